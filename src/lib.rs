@@ -1,0 +1,3 @@
+//! Virtual Planetarium: a self-gravitating gas simulation shown on a planetarium dome.
+
+pub mod sim;
