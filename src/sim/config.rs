@@ -1,13 +1,621 @@
-//! Presets: what to simulate.
+//! Presets: what to simulate, read from TOML with every value range-checked.
+//!
+//! A preset is a TOML document with two sections, `[simulation]` and `[initial]`
+//! (and an optional top-level `description`). Every key has a default (the paper's
+//! test problem), unknown keys are refused, and [`Preset::validate`] checks every
+//! value against its allowed range before any work starts. The built-in presets
+//! (the files in `presets/`, embedded in the binary) are listed by [`builtin`].
 
-/// A complete simulation description (skeleton).
-#[derive(Clone, Debug, Default)]
-pub struct Preset {}
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::error::ConfigError;
+
+/// Largest grid side accepted (cells).
+pub const MAX_GRID: i64 = 1024;
+/// Largest particle count accepted.
+pub const MAX_PARTICLES: i64 = 100_000_000;
+
+/// Which physics: gravity only, or gravity plus gas pressure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Model {
+    /// Pressureless (stars, collisionless gas): eqs. (1)-(9).
+    Kinetic,
+    /// Isothermal gas, p = T rho (eqs. (10)-(16), gamma = 1).
+    Isothermal,
+    /// Adiabatic gas, p = S rho^gamma.
+    Adiabatic,
+}
+
+/// Mass-assignment kernel; forces are interpolated back with the same kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KernelKind {
+    /// Nearest grid point (the paper's eq. 5).
+    Ngp,
+    /// Cloud in cell (linear).
+    Cic,
+    /// Triangular-shaped cloud (quadratic).
+    Tsc,
+}
+
+/// Green's function of the FFT Poisson solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GreenKind {
+    /// The paper's eq. (6): inverse of the compact 27-point Laplacian (sign corrected).
+    Paper27,
+    /// The continuum -4 pi G / k^2.
+    Continuous,
+}
+
+/// Boundary condition of the gravity solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Boundary {
+    /// Periodic box (the paper's choice); the mean density does not gravitate.
+    Periodic,
+}
+
+/// Which initial conditions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialKind {
+    /// Uniform sphere with rotation and velocity dispersion (the paper's problem).
+    RotatingSphere,
+    /// Uniform sphere at rest (rotation and dispersion ignored).
+    ColdSphere,
+    /// Uniform medium with a plane-wave perturbation along x, quiet (lattice) start.
+    PlaneWave,
+}
+
+/// Rotation of the sphere.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rotation {
+    /// Rigid rotation about z with Omega = sqrt(G M / R^3) (Keplerian speed at the edge).
+    Keplerian,
+    /// No rotation.
+    None,
+}
+
+/// How the dispersion `delta` is read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DispersionMode {
+    /// 1D Gaussian sigma = delta (code velocity units; the circular speed at the
+    /// edge of the paper's sphere is 1).
+    Absolute,
+    /// sigma = delta times the local rotation speed Omega * sqrt(x^2 + y^2).
+    Relative,
+}
+
+/// Velocity field of the plane wave.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WaveMode {
+    /// Velocity of a wave travelling towards +x at the linear-theory phase speed.
+    Traveling,
+    /// At rest (a standing wave: two travelling waves).
+    Standing,
+    /// The Jeans growing mode (requires k below k_J; otherwise an error).
+    Growing,
+}
+
+/// Grid cells per side: one number for a cube, or `[nx, ny, nz]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum GridCells {
+    /// N^3.
+    Cube(i64),
+    /// nx, ny, nz (one cell size h = box_size / nx for all axes).
+    Cells([i64; 3]),
+}
+
+impl GridCells {
+    /// The three sides (unchecked).
+    pub fn sides(&self) -> [i64; 3] {
+        match *self {
+            GridCells::Cube(n) => [n; 3],
+            GridCells::Cells(c) => c,
+        }
+    }
+}
+
+/// `[simulation]`: the numerical method.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimulationConfig {
+    /// Physics (default: `isothermal`).
+    pub model: Model,
+    /// Cells per side, or `[nx, ny, nz]` (default: 128; allowed 2..=1024, even).
+    pub grid: GridCells,
+    /// Box side along x, L (code length; default: 3.2). Cell size h = L / nx; the other
+    /// sides are ny h and nz h.
+    pub box_size: f64,
+    /// Number of particles D (default: 1,000,000; allowed 1..=100,000,000). For the
+    /// plane wave it must be (cells) x m^3 for an integer m (a lattice).
+    pub particles: i64,
+    /// Mass assignment and force interpolation kernel (default: `ngp`, the paper's).
+    pub kernel: KernelKind,
+    /// Green's function (default: `paper27`).
+    pub green: GreenKind,
+    /// Gravity boundary (default: `periodic`).
+    pub boundary: Boundary,
+    /// Gravity on or off (default: true; off for pure sound waves).
+    pub gravity: bool,
+    /// Courant number (default: 0.5; allowed 0 < cfl < 1).
+    pub cfl: f64,
+    /// Largest allowed time step (default: 0 = no limit beyond Courant).
+    pub max_time_step: f64,
+    /// Isothermal temperature T = c^2 (default: 0.1; allowed 0..=1e6).
+    pub temperature: f64,
+    /// Adiabatic index gamma (default: 5/3; allowed 1 < gamma <= 5).
+    pub gamma: f64,
+    /// Adiabatic entropy constant S in p = S rho^gamma (default: 0.1; allowed 0..=1e6).
+    pub entropy: f64,
+    /// End time of a run (default: 6; allowed 0 < t_end <= 1e6).
+    pub t_end: f64,
+    /// Seed of the PCG random stream (default: 1).
+    pub seed: i64,
+    /// Sort particles by cell every this many steps (default: 4; 0 = never).
+    pub sort_every: i64,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        Self {
+            model: Model::Isothermal,
+            grid: GridCells::Cube(128),
+            box_size: 3.2,
+            particles: 1_000_000,
+            kernel: KernelKind::Ngp,
+            green: GreenKind::Paper27,
+            boundary: Boundary::Periodic,
+            gravity: true,
+            cfl: 0.5,
+            max_time_step: 0.0,
+            temperature: 0.1,
+            gamma: 5.0 / 3.0,
+            entropy: 0.1,
+            t_end: 6.0,
+            seed: 1,
+            sort_every: 4,
+        }
+    }
+}
+
+/// `[initial]`: the initial conditions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InitialConfig {
+    /// Which set-up (default: `rotating_sphere`).
+    pub kind: InitialKind,
+    /// Sphere radius R (default: 1; must fit in the box).
+    pub radius: f64,
+    /// Sphere mass M (default: 1; allowed 0 < M <= 1e6).
+    pub mass: f64,
+    /// Rotation (default: `keplerian`).
+    pub rotation: Rotation,
+    /// Velocity dispersion delta (default: 0.5; allowed 0..=10).
+    pub dispersion: f64,
+    /// Reading of delta (default: `absolute`).
+    pub dispersion_mode: DispersionMode,
+    /// Plane wave: background density rho_0 (default: 1).
+    pub density: f64,
+    /// Plane wave: relative density amplitude A, rho = rho_0 (1 + A cos kx) (default: 1e-3;
+    /// allowed 0..=0.5).
+    pub amplitude: f64,
+    /// Plane wave: wavelength (default: the box length along x; the box length must be an
+    /// integer multiple of it).
+    pub wavelength: f64,
+    /// Plane wave: velocity field (default: `traveling`).
+    pub wave_mode: WaveMode,
+}
+
+impl Default for InitialConfig {
+    fn default() -> Self {
+        Self {
+            kind: InitialKind::RotatingSphere,
+            radius: 1.0,
+            mass: 1.0,
+            rotation: Rotation::Keplerian,
+            dispersion: 0.5,
+            dispersion_mode: DispersionMode::Absolute,
+            density: 1.0,
+            amplitude: 1e-3,
+            wavelength: 0.0,
+            wave_mode: WaveMode::Traveling,
+        }
+    }
+}
+
+/// A complete simulation description.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Preset {
+    /// One line shown by `vplanet presets`.
+    pub description: String,
+    /// The numerical method.
+    pub simulation: SimulationConfig,
+    /// The initial conditions.
+    pub initial: InitialConfig,
+    /// Where the preset came from (file path or built-in name); not part of the file.
+    #[serde(skip)]
+    pub source_name: String,
+}
+
+impl Default for Preset {
+    fn default() -> Self {
+        Self {
+            description: String::new(),
+            simulation: SimulationConfig::default(),
+            initial: InitialConfig::default(),
+            source_name: "defaults".into(),
+        }
+    }
+}
+
+/// One built-in preset: its name and TOML text (the file in `presets/`).
+#[derive(Clone, Copy, Debug)]
+pub struct BuiltinPreset {
+    /// Name without `.toml`.
+    pub name: &'static str,
+    /// The file's text.
+    pub text: &'static str,
+}
+
+macro_rules! builtin_presets {
+    ($($name:literal),* $(,)?) => {
+        &[$(BuiltinPreset { name: $name, text: include_str!(concat!("../../presets/", $name, ".toml")) }),*]
+    };
+}
+
+/// The presets embedded in the binary, in display order.
+pub fn builtin() -> &'static [BuiltinPreset] {
+    builtin_presets!(
+        "paper-delta-0.1",
+        "paper-delta-0.3",
+        "paper-delta-0.5",
+        "paper-delta-0.8",
+        "cold-collapse",
+        "sound-wave",
+        "jeans-unstable",
+        "jeans-stable",
+    )
+}
+
+/// The default preset of the live show.
+pub const DEFAULT_PRESET: &str = "paper-delta-0.5";
 
 impl Preset {
-    /// Loads a preset by embedded name or file path, applying `section.key=value` overrides.
-    pub fn load(name_or_path: &str, overrides: &[String]) -> Result<Self, crate::sim::ConfigError> {
-        let _ = (name_or_path, overrides);
-        Ok(Self {})
+    /// Loads a preset by built-in name or file path, applying `section.key=value`
+    /// overrides, and validates it.
+    ///
+    /// A path that exists wins over a built-in of the same name.
+    pub fn load(name_or_path: &str, overrides: &[String]) -> Result<Self, ConfigError> {
+        let path = Path::new(name_or_path);
+        let (text, source_name) = if path.is_file() {
+            let text = std::fs::read_to_string(path).map_err(|e| ConfigError::NotFound {
+                name: name_or_path.into(),
+                known: builtin_names(),
+                reason: e.to_string(),
+            })?;
+            (text, path.display().to_string())
+        } else if let Some(b) = builtin()
+            .iter()
+            .find(|b| b.name == name_or_path.trim_end_matches(".toml"))
+        {
+            (b.text.to_string(), format!("preset '{}'", b.name))
+        } else {
+            let reason = match std::fs::metadata(path) {
+                Ok(_) => "not a regular file".to_string(),
+                Err(e) => e.to_string(),
+            };
+            return Err(ConfigError::NotFound {
+                name: name_or_path.into(),
+                known: builtin_names(),
+                reason,
+            });
+        };
+        Self::from_toml(&text, &source_name, overrides)
+    }
+
+    /// Parses TOML text (named `source_name` in errors), applies overrides, validates.
+    pub fn from_toml(
+        text: &str,
+        source_name: &str,
+        overrides: &[String],
+    ) -> Result<Self, ConfigError> {
+        let mut table: toml::Table =
+            text.parse()
+                .map_err(|e: toml::de::Error| ConfigError::Syntax {
+                    source_name: source_name.into(),
+                    message: e.to_string().trim_end().to_string(),
+                })?;
+        for text in overrides {
+            apply_override(&mut table, text)?;
+        }
+        let named = if overrides.is_empty() {
+            source_name.to_string()
+        } else {
+            format!("{source_name} (with --set overrides)")
+        };
+        let mut preset: Preset =
+            Preset::deserialize(toml::Value::Table(table)).map_err(|e| ConfigError::Schema {
+                source_name: named.clone(),
+                message: e.to_string().trim_end().to_string(),
+            })?;
+        preset.source_name = named;
+        preset.validate()?;
+        Ok(preset)
+    }
+
+    /// The grid sides, validated.
+    pub fn grid_cells(&self) -> [usize; 3] {
+        let s = self.simulation.grid.sides();
+        [s[0] as usize, s[1] as usize, s[2] as usize]
+    }
+
+    /// Cell size h = box_size / nx.
+    pub fn cell_size(&self) -> f64 {
+        self.simulation.box_size / self.grid_cells()[0] as f64
+    }
+
+    /// Box side lengths (nx h, ny h, nz h).
+    pub fn box_lengths(&self) -> [f64; 3] {
+        let h = self.cell_size();
+        self.grid_cells().map(|n| n as f64 * h)
+    }
+
+    /// Wavelength of the plane wave (the box length along x when not set).
+    pub fn wavelength(&self) -> f64 {
+        if self.initial.wavelength > 0.0 {
+            self.initial.wavelength
+        } else {
+            self.box_lengths()[0]
+        }
+    }
+
+    /// Checks every value against its allowed range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let s = &self.simulation;
+        let i = &self.initial;
+        let range = |key: &str, value: String, allowed: &str| ConfigError::Range {
+            source_name: self.source_name.clone(),
+            key: key.into(),
+            value,
+            allowed: allowed.into(),
+        };
+        let check = |key: &str, v: f64, ok: bool, allowed: &str| {
+            if ok && v.is_finite() {
+                Ok(())
+            } else {
+                Err(range(key, v.to_string(), allowed))
+            }
+        };
+        match s.grid {
+            GridCells::Cube(n) => {
+                if !(2..=MAX_GRID).contains(&n) || n % 2 != 0 {
+                    return Err(range(
+                        "simulation.grid",
+                        n.to_string(),
+                        "an even number of cells per side, 2 ..= 1024",
+                    ));
+                }
+            }
+            GridCells::Cells(c) => {
+                if c.iter()
+                    .any(|&n| !(2..=MAX_GRID).contains(&n) || n % 2 != 0)
+                {
+                    return Err(range(
+                        "simulation.grid",
+                        format!("{c:?}"),
+                        "even numbers of cells, 2 ..= 1024 on each side",
+                    ));
+                }
+            }
+        }
+        if !(1..=MAX_PARTICLES).contains(&s.particles) {
+            return Err(range(
+                "simulation.particles",
+                s.particles.to_string(),
+                "1 ..= 100000000",
+            ));
+        }
+        check(
+            "simulation.box_size",
+            s.box_size,
+            s.box_size > 0.0 && s.box_size <= 1e6,
+            "0 < box_size <= 1e6",
+        )?;
+        check(
+            "simulation.cfl",
+            s.cfl,
+            s.cfl > 0.0 && s.cfl < 1.0,
+            "0 < cfl < 1",
+        )?;
+        check(
+            "simulation.max_time_step",
+            s.max_time_step,
+            s.max_time_step >= 0.0,
+            ">= 0 (0 = no limit)",
+        )?;
+        check(
+            "simulation.temperature",
+            s.temperature,
+            (0.0..=1e6).contains(&s.temperature),
+            "0 ..= 1e6",
+        )?;
+        check(
+            "simulation.gamma",
+            s.gamma,
+            s.gamma > 1.0 && s.gamma <= 5.0,
+            "1 < gamma <= 5",
+        )?;
+        check(
+            "simulation.entropy",
+            s.entropy,
+            (0.0..=1e6).contains(&s.entropy),
+            "0 ..= 1e6",
+        )?;
+        check(
+            "simulation.t_end",
+            s.t_end,
+            s.t_end > 0.0 && s.t_end <= 1e6,
+            "0 < t_end <= 1e6",
+        )?;
+        if s.seed < 0 {
+            return Err(range("simulation.seed", s.seed.to_string(), ">= 0"));
+        }
+        if !(0..=1_000_000).contains(&s.sort_every) {
+            return Err(range(
+                "simulation.sort_every",
+                s.sort_every.to_string(),
+                "0 ..= 1000000 (0 = never)",
+            ));
+        }
+        check(
+            "initial.mass",
+            i.mass,
+            i.mass > 0.0 && i.mass <= 1e6,
+            "0 < mass <= 1e6",
+        )?;
+        check(
+            "initial.dispersion",
+            i.dispersion,
+            (0.0..=10.0).contains(&i.dispersion),
+            "0 ..= 10",
+        )?;
+        let lengths = self.box_lengths();
+        match i.kind {
+            InitialKind::RotatingSphere | InitialKind::ColdSphere => {
+                let fit = lengths.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
+                check(
+                    "initial.radius",
+                    i.radius,
+                    i.radius > 0.0 && i.radius < fit,
+                    &format!("0 < radius < {fit} (half the smallest box side)"),
+                )?;
+            }
+            InitialKind::PlaneWave => {
+                check(
+                    "initial.density",
+                    i.density,
+                    i.density > 0.0 && i.density <= 1e9,
+                    "0 < density <= 1e9",
+                )?;
+                check(
+                    "initial.amplitude",
+                    i.amplitude,
+                    (0.0..=0.5).contains(&i.amplitude),
+                    "0 ..= 0.5",
+                )?;
+                let lx = lengths[0];
+                let waves = lx / self.wavelength();
+                check(
+                    "initial.wavelength",
+                    i.wavelength,
+                    i.wavelength >= 0.0
+                        && (waves - waves.round()).abs() < 1e-9 * waves.max(1.0)
+                        && waves.round() >= 1.0,
+                    &format!(
+                        "box length along x ({lx}) divided by an integer >= 1, or 0 for the box length"
+                    ),
+                )?;
+                let cells: i64 = self.simulation.grid.sides().iter().product();
+                let per_cell = s.particles as f64 / cells as f64;
+                let m = per_cell.cbrt().round() as i64;
+                if m < 1 || m * m * m * cells != s.particles {
+                    return Err(range(
+                        "simulation.particles",
+                        s.particles.to_string(),
+                        &format!(
+                            "for a plane wave, a lattice: cells ({cells}) x m^3 for an integer m >= 1, e.g. {}",
+                            cells * 8
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn builtin_names() -> String {
+    builtin()
+        .iter()
+        .map(|b| b.name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Applies one `section.key=value` override to a parsed preset table.
+///
+/// The value is read as a TOML value (`0.3`, `true`, `[64, 8, 8]`); when it is not
+/// one, as a bare string (`cic`).
+fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), ConfigError> {
+    let err = |reason: &str| ConfigError::Override {
+        text: text.into(),
+        reason: reason.into(),
+    };
+    let (key, value) = text
+        .split_once('=')
+        .ok_or_else(|| err("expected section.key=value"))?;
+    let (section, field) = key
+        .trim()
+        .split_once('.')
+        .ok_or_else(|| err("the key must name its section, e.g. simulation.kernel"))?;
+    let (section, field, value) = (section.trim(), field.trim(), value.trim());
+    if !matches!(section, "simulation" | "initial") {
+        return Err(err("unknown section: allowed 'simulation' or 'initial'"));
+    }
+    if field.is_empty() || value.is_empty() {
+        return Err(err("empty key or value"));
+    }
+    let parsed: toml::Value = match format!("v = {value}").parse::<toml::Table>() {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(value.into())),
+        Err(_) => toml::Value::String(value.into()),
+    };
+    let entry = table
+        .entry(section.to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    match entry {
+        toml::Value::Table(t) => {
+            t.insert(field.to_string(), parsed);
+            Ok(())
+        }
+        _ => Err(err("that section is not a table in the preset")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_preset_parses_and_validates() {
+        for b in builtin() {
+            Preset::load(b.name, &[]).unwrap_or_else(|e| panic!("{}: {e}", b.name));
+        }
+    }
+
+    #[test]
+    fn override_sets_a_value() {
+        let p = Preset::load("paper-delta-0.5", &["simulation.kernel=cic".into()]).unwrap();
+        assert_eq!(p.simulation.kernel, KernelKind::Cic);
+        let p = Preset::load(
+            "sound-wave",
+            &[
+                "simulation.grid=[32, 4, 4]".into(),
+                "simulation.particles=4096".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(p.grid_cells(), [32, 4, 4]);
     }
 }

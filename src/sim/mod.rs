@@ -2,32 +2,208 @@
 //!
 //! This module is a headless library: it depends on no window, GPU or UI crate.
 //! Everything an application needs is [`Preset`] (what to simulate) and
-//! [`Simulation`] (the running state).
+//! [`Simulation`] (the running state). One step is the paper's algorithm (steps 4-14)
+//! as a kick-drift-kick leapfrog:
+//!
+//! ```text
+//! choose dt -> kick dt/2 + drift dt + wrap -> (sort by cell) -> deposit rho (and u)
+//!   -> FFT -> Green -> inverse FFT -> gradient (+ pressure flux) -> interpolate + kick dt/2
+//! ```
+//!
+//! `docs/method.md` maps every part to the paper's equations and states the choices the
+//! paper leaves open.
 
 pub mod config;
+pub mod diagnostics;
 pub mod error;
+pub mod field;
+pub mod grid;
+pub mod initial;
+pub mod kernel;
 pub mod particles;
+pub mod poisson;
 
-pub use config::Preset;
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+pub use config::{KernelKind, Model, Preset};
+pub use diagnostics::{CSV_HEADER, Diagnostics};
 pub use error::{ConfigError, SimError};
+pub use field::Eos;
+pub use grid::GridShape;
 pub use particles::Particles;
+pub use poisson::{PeriodicFftSolver, PoissonSolver};
 
-/// A running simulation (API skeleton; the implementation lands with issue 2).
+use diagnostics::CHUNK;
+use initial::{G, wrap_position};
+use kernel::Depositor;
+use particles::CellSorter;
+
+/// Wall time of each phase of the last step.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PhaseTimes {
+    /// Counting sort by cell (zero on steps that do not sort).
+    pub sort: Duration,
+    /// Mass (and momentum) assignment, cell velocities and pressure.
+    pub deposit: Duration,
+    /// Forward FFT.
+    pub fft: Duration,
+    /// Green's function multiply.
+    pub green: Duration,
+    /// Inverse FFT.
+    pub inverse_fft: Duration,
+    /// Central-difference gravity gradient.
+    pub gradient: Duration,
+    /// Pressure flux (gas models only).
+    pub pressure: Duration,
+    /// First half kick, drift and wrap.
+    pub kick_drift: Duration,
+    /// Force interpolation and second half kick.
+    pub interpolate_kick: Duration,
+    /// The whole step.
+    pub total: Duration,
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug)]
+pub struct StepInfo {
+    /// The time step taken.
+    pub time_step: f64,
+    /// Time after the step.
+    pub time: f64,
+}
+
+/// Reductions from the last force evaluation.
+#[derive(Clone, Copy, Debug, Default)]
+struct ForceStats {
+    max_speed: f64,
+    max_accel: f64,
+    potential_sum: f64,
+    max_density: f64,
+    max_sound_speed: f64,
+    thermal: f64,
+}
+
+/// A running simulation.
 pub struct Simulation {
+    preset: Preset,
+    shape: GridShape,
+    kernel: KernelKind,
+    eos: Option<Eos>,
     particles: Particles,
-    box_size: [f32; 3],
     time: f64,
+    step: u64,
+    last_time_step: f64,
+    solver: Box<dyn PoissonSolver>,
+    mass_depositor: Depositor<1>,
+    gas_depositor: Depositor<4>,
+    mass_grid: Vec<[f32; 1]>,
+    gas: Vec<[f32; 4]>,
+    density: Vec<f32>,
+    pressure: Vec<f32>,
+    potential: Vec<f32>,
+    field: Vec<[f32; 4]>,
+    sorter: CellSorter,
+    stats: ForceStats,
+    times: PhaseTimes,
+    radii2: Vec<f32>,
 }
 
 impl Simulation {
-    /// Builds the initial conditions of `preset` and computes the first forces.
+    /// Builds the initial conditions of `preset` (validated again here) and computes the
+    /// first forces.
     pub fn new(preset: &Preset) -> Result<Self, SimError> {
-        let _ = preset;
-        Ok(Self {
-            particles: Particles::default(),
-            box_size: [3.2; 3],
-            time: 0.0,
-        })
+        preset.validate()?;
+        let particles = initial::generate(preset)?;
+        Self::from_particles(preset, particles, 0.0)
+    }
+
+    /// Starts from given particles at time `time` (positions are wrapped into the box).
+    pub fn from_particles(
+        preset: &Preset,
+        mut particles: Particles,
+        time: f64,
+    ) -> Result<Self, SimError> {
+        preset.validate()?;
+        let cells = preset.grid_cells();
+        let shape = GridShape {
+            cells,
+            cell_size: preset.cell_size() as f32,
+        };
+        let lengths = shape.box_lengths();
+        for (axis, len) in [&mut particles.x, &mut particles.y, &mut particles.z]
+            .into_iter()
+            .zip(lengths)
+        {
+            axis.iter_mut().for_each(|v| *v = wrap_position(*v, len));
+        }
+        let s = &preset.simulation;
+        let eos = match s.model {
+            Model::Kinetic => None,
+            Model::Isothermal => Some(Eos::Isothermal {
+                temperature: s.temperature as f32,
+            }),
+            Model::Adiabatic => Some(Eos::Adiabatic {
+                entropy: s.entropy as f32,
+                gamma: s.gamma as f32,
+            }),
+        };
+        let len = shape.len();
+        let gas_len = if eos.is_some() { len } else { 0 };
+        let mut sim = Self {
+            preset: preset.clone(),
+            shape,
+            kernel: s.kernel,
+            eos,
+            particles,
+            time,
+            step: 0,
+            last_time_step: 0.0,
+            solver: Box::new(PeriodicFftSolver::new(shape, s.green, G)),
+            mass_depositor: Depositor::default(),
+            gas_depositor: Depositor::default(),
+            mass_grid: if eos.is_none() {
+                vec![[0.0]; len]
+            } else {
+                Vec::new()
+            },
+            gas: vec![[0.0; 4]; gas_len],
+            density: vec![0.0; len],
+            pressure: vec![0.0; gas_len],
+            potential: vec![0.0; len],
+            field: vec![[0.0; 4]; len],
+            sorter: CellSorter::default(),
+            stats: ForceStats::default(),
+            times: PhaseTimes::default(),
+            radii2: Vec::new(),
+        };
+        if s.sort_every > 0 {
+            sim.sorter.sort(&sim.shape, &mut sim.particles);
+        }
+        sim.compute_forces()
+            .map_err(|quantity| sim.non_finite(quantity))?;
+        sim.interpolate_kick(0.0)
+            .map_err(|quantity| sim.non_finite(quantity))?;
+        Ok(sim)
+    }
+
+    fn non_finite(&self, quantity: &'static str) -> SimError {
+        SimError::NonFinite {
+            step: self.step + 1,
+            time: self.time,
+            quantity,
+        }
+    }
+
+    /// The preset this simulation runs (with live changes such as the temperature).
+    pub fn preset(&self) -> &Preset {
+        &self.preset
+    }
+
+    /// Grid shape and cell size.
+    pub fn shape(&self) -> &GridShape {
+        &self.shape
     }
 
     /// Current simulation time (code units).
@@ -35,18 +211,14 @@ impl Simulation {
         self.time
     }
 
-    /// Advances by one Courant step, never past `t_limit`.
-    pub fn step_until(&mut self, t_limit: f64) -> Result<(), SimError> {
-        self.time = t_limit;
-        Ok(())
+    /// Completed steps.
+    pub fn step_count(&self) -> u64 {
+        self.step
     }
 
-    /// Advances with Courant steps until the time is exactly `time`.
-    pub fn advance_to(&mut self, time: f64) -> Result<(), SimError> {
-        while self.time < time {
-            self.step_until(time)?;
-        }
-        Ok(())
+    /// The last time step taken (0 before the first step).
+    pub fn last_time_step(&self) -> f64 {
+        self.last_time_step
     }
 
     /// The particles (structure of arrays, positions in `[0, box_size)`).
@@ -56,12 +228,360 @@ impl Simulation {
 
     /// Box side lengths along x, y, z (code units).
     pub fn box_size(&self) -> [f32; 3] {
-        self.box_size
+        self.shape.box_lengths()
+    }
+
+    /// The density grid of the last force evaluation (x-major).
+    pub fn density_grid(&self) -> &[f32] {
+        &self.density
+    }
+
+    /// The potential grid of the last force evaluation (x-major).
+    pub fn potential_grid(&self) -> &[f32] {
+        &self.potential
+    }
+
+    /// Timings of the phases of the last step.
+    pub fn phase_times(&self) -> PhaseTimes {
+        self.times
+    }
+
+    /// Changes the isothermal temperature (or adiabatic entropy) live: only the pressure
+    /// force changes, from the next step on. Ignored by the kinetic model.
+    pub fn set_temperature(&mut self, temperature: f64) -> Result<(), SimError> {
+        let mut p = self.preset.clone();
+        match &mut self.eos {
+            Some(Eos::Isothermal { temperature: t }) => {
+                p.simulation.temperature = temperature;
+                p.validate()?;
+                *t = temperature as f32;
+            }
+            Some(Eos::Adiabatic { entropy, .. }) => {
+                p.simulation.entropy = temperature;
+                p.validate()?;
+                *entropy = temperature as f32;
+            }
+            None => return Ok(()),
+        }
+        self.preset = p;
+        Ok(())
     }
 
     /// Writes, for each particle, the density of the grid cell it is in.
     pub fn particle_cell_density(&self, out: &mut Vec<f32>) {
+        let p = &self.particles;
+        let (shape, density) = (&self.shape, &self.density);
         out.clear();
-        out.resize(self.particles.len(), 0.0);
+        out.par_extend(
+            (0..p.len())
+                .into_par_iter()
+                .map(|i| density[shape.cell_of(p.x[i], p.y[i], p.z[i])]),
+        );
     }
+
+    /// The time step the next step would take (before clipping to a target time):
+    /// `cfl h / (max|u| + c)`, limited by `cfl sqrt(h / max|a|)` and `max_time_step`.
+    pub fn courant_time_step(&self) -> f64 {
+        let s = &self.preset.simulation;
+        let h = self.shape.cell_size as f64;
+        let mut dt = f64::INFINITY;
+        let signal = self.stats.max_speed + self.stats.max_sound_speed;
+        if signal > 0.0 {
+            dt = s.cfl * h / signal;
+        }
+        if self.stats.max_accel > 0.0 {
+            dt = dt.min(s.cfl * (h / self.stats.max_accel).sqrt());
+        }
+        if s.max_time_step > 0.0 {
+            dt = dt.min(s.max_time_step);
+        }
+        if !dt.is_finite() {
+            // Nothing moves and nothing pushes: any step is exact; take one cell per unit
+            // velocity.
+            dt = s.cfl * h;
+        }
+        dt
+    }
+
+    /// Advances by one step, never past `t_limit` (landing on it exactly when the
+    /// Courant step would overshoot).
+    pub fn step_until(&mut self, t_limit: f64) -> Result<StepInfo, SimError> {
+        let start = Instant::now();
+        let mut dt = self.courant_time_step();
+        let remaining = t_limit - self.time;
+        let lands = remaining <= dt;
+        if lands {
+            dt = remaining;
+        }
+        if dt <= 0.0 || !dt.is_finite() {
+            return Err(SimError::TimeStep {
+                time_step: dt,
+                time: self.time,
+                reason: format!("target time {t_limit} is not after the current time"),
+            });
+        }
+        self.times = PhaseTimes::default();
+
+        let t = Instant::now();
+        self.kick_drift(dt as f32).map_err(|q| self.non_finite(q))?;
+        self.times.kick_drift = t.elapsed();
+
+        let every = self.preset.simulation.sort_every as u64;
+        if every > 0 && (self.step + 1) % every == 0 {
+            let t = Instant::now();
+            self.sorter.sort(&self.shape, &mut self.particles);
+            self.times.sort = t.elapsed();
+        }
+
+        self.compute_forces().map_err(|q| self.non_finite(q))?;
+        let t = Instant::now();
+        self.interpolate_kick(0.5 * dt as f32)
+            .map_err(|q| self.non_finite(q))?;
+        self.times.interpolate_kick = t.elapsed();
+
+        self.step += 1;
+        self.time = if lands { t_limit } else { self.time + dt };
+        self.last_time_step = dt;
+        self.times.total = start.elapsed();
+        Ok(StepInfo {
+            time_step: dt,
+            time: self.time,
+        })
+    }
+
+    /// Advances by one Courant step (no target time).
+    pub fn step(&mut self) -> Result<StepInfo, SimError> {
+        self.step_until(f64::INFINITY)
+    }
+
+    /// Advances with Courant steps until the time is exactly `time` (no-op if it is
+    /// not in the future).
+    pub fn advance_to(&mut self, time: f64) -> Result<(), SimError> {
+        while self.time < time {
+            self.step_until(time)?;
+        }
+        Ok(())
+    }
+
+    /// Diagnostics of the current state.
+    pub fn diagnostics(&mut self) -> Diagnostics {
+        let mut d = Diagnostics {
+            step: self.step,
+            time: self.time,
+            dt: self.last_time_step,
+            ..Default::default()
+        };
+        diagnostics::fill_particle_diagnostics(&self.particles, &mut d, &mut self.radii2);
+        d.potential = 0.5 * self.particles.particle_mass as f64 * self.stats.potential_sum;
+        d.thermal = self.stats.thermal;
+        d.total_energy = d.kinetic + d.potential + d.thermal;
+        d.max_density = self.stats.max_density;
+        d
+    }
+
+    /// v += a dt/2 with the stored acceleration, x += v dt, wrap.
+    fn kick_drift(&mut self, dt: f32) -> Result<(), &'static str> {
+        let half = 0.5 * dt;
+        let [lx, ly, lz] = self.shape.box_lengths();
+        let p = &mut self.particles;
+        let bad =
+            p.x.par_chunks_mut(CHUNK)
+                .zip(p.y.par_chunks_mut(CHUNK))
+                .zip(p.z.par_chunks_mut(CHUNK))
+                .zip(p.vx.par_chunks_mut(CHUNK))
+                .zip(p.vy.par_chunks_mut(CHUNK))
+                .zip(p.vz.par_chunks_mut(CHUNK))
+                .zip(p.ax.par_chunks(CHUNK))
+                .zip(p.ay.par_chunks(CHUNK))
+                .zip(p.az.par_chunks(CHUNK))
+                .map(|((((((((x, y), z), vx), vy), vz), ax), ay), az)| {
+                    let mut finite = true;
+                    for i in 0..x.len() {
+                        vx[i] += half * ax[i];
+                        vy[i] += half * ay[i];
+                        vz[i] += half * az[i];
+                        x[i] = wrap_position(x[i] + dt * vx[i], lx);
+                        y[i] = wrap_position(y[i] + dt * vy[i], ly);
+                        z[i] = wrap_position(z[i] + dt * vz[i], lz);
+                        finite &= (vx[i] + vy[i] + vz[i]).is_finite();
+                    }
+                    !finite
+                })
+                .any(|b| b);
+        if bad {
+            Err("particle velocity")
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Deposit, potential, grid accelerations.
+    fn compute_forces(&mut self) -> Result<(), &'static str> {
+        let t = Instant::now();
+        let shape = self.shape;
+        let p = &self.particles;
+        let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
+        let to_density = p.particle_mass / shape.cell_volume();
+        let cell_mass = p.particle_mass as f64;
+        let (max_density, thermal, max_c2) = if let Some(eos) = self.eos {
+            let (vx, vy, vz) = (&p.vx, &p.vy, &p.vz);
+            self.gas_depositor.deposit(
+                &shape,
+                self.kernel,
+                pos,
+                |i| [1.0, vx[i], vy[i], vz[i]],
+                &mut self.gas,
+            );
+            let gamma = eos.gamma();
+            let slab = shape.slab_len();
+            let parts: Vec<(f64, f64, f64)> = self
+                .gas
+                .par_chunks_mut(slab)
+                .zip(self.density.par_chunks_mut(slab))
+                .zip(self.pressure.par_chunks_mut(slab))
+                .map(|((g, d), pr)| {
+                    let (mut mx, mut th, mut c2) = (0.0f64, 0.0f64, 0.0f64);
+                    for c in 0..g.len() {
+                        let w = g[c][0];
+                        let rho = w * to_density;
+                        let inv = if w > 0.0 { 1.0 / w } else { 0.0 };
+                        g[c] = [rho, g[c][1] * inv, g[c][2] * inv, g[c][3] * inv];
+                        d[c] = rho;
+                        let pc = eos.pressure(rho);
+                        pr[c] = pc;
+                        if w > 0.0 {
+                            mx = mx.max(rho as f64);
+                            th += w as f64 * cell_mass * eos.specific_energy(rho);
+                            c2 = c2.max((gamma * pc / rho) as f64);
+                        } else if !rho.is_finite() {
+                            mx = f64::NAN;
+                        }
+                    }
+                    (mx, th, c2)
+                })
+                .collect();
+            fold_grid_stats(&parts)
+        } else {
+            self.mass_depositor
+                .deposit(&shape, self.kernel, pos, |_| [1.0], &mut self.mass_grid);
+            let slab = shape.slab_len();
+            let parts: Vec<(f64, f64, f64)> = self
+                .mass_grid
+                .par_chunks(slab)
+                .zip(self.density.par_chunks_mut(slab))
+                .map(|(m, d)| {
+                    let mut mx = 0.0f64;
+                    for c in 0..m.len() {
+                        d[c] = m[c][0] * to_density;
+                        mx = if d[c].is_finite() {
+                            mx.max(d[c] as f64)
+                        } else {
+                            f64::NAN
+                        };
+                    }
+                    (mx, 0.0, 0.0)
+                })
+                .collect();
+            fold_grid_stats(&parts)
+        };
+        self.times.deposit = t.elapsed();
+        if !max_density.is_finite() || !thermal.is_finite() {
+            return Err("density grid");
+        }
+        self.stats.max_density = max_density;
+        self.stats.thermal = thermal;
+        self.stats.max_sound_speed = max_c2.sqrt();
+
+        if self.preset.simulation.gravity {
+            self.solver.solve(&self.density, &mut self.potential);
+            let pt = self.solver.times();
+            self.times.fft = pt.fft;
+            self.times.green = pt.green;
+            self.times.inverse_fft = pt.inverse_fft;
+        } else {
+            self.potential.fill(0.0);
+        }
+        let t = Instant::now();
+        field::gravity_field(&shape, &self.potential, &mut self.field);
+        self.times.gradient = t.elapsed();
+        if let Some(eos) = self.eos {
+            let t = Instant::now();
+            field::add_pressure_field(&shape, &eos, &self.gas, &self.pressure, &mut self.field);
+            self.times.pressure = t.elapsed();
+        }
+        Ok(())
+    }
+
+    /// Interpolates the grid field to the particles, stores the acceleration, kicks by
+    /// `half_dt`, and collects the reductions for the next time step and diagnostics.
+    fn interpolate_kick(&mut self, half_dt: f32) -> Result<(), &'static str> {
+        let shape = self.shape;
+        let kernel = self.kernel;
+        let field = &self.field;
+        let p = &mut self.particles;
+        let parts: Vec<[f64; 4]> =
+            p.x.par_chunks(CHUNK)
+                .zip(p.y.par_chunks(CHUNK))
+                .zip(p.z.par_chunks(CHUNK))
+                .zip(p.vx.par_chunks_mut(CHUNK))
+                .zip(p.vy.par_chunks_mut(CHUNK))
+                .zip(p.vz.par_chunks_mut(CHUNK))
+                .zip(p.ax.par_chunks_mut(CHUNK))
+                .zip(p.ay.par_chunks_mut(CHUNK))
+                .zip(p.az.par_chunks_mut(CHUNK))
+                .map(|((((((((x, y), z), vx), vy), vz), ax), ay), az)| {
+                    let (mut v2max, mut a2max, mut phi) = (0.0f32, 0.0f32, 0.0f64);
+                    let mut finite = true;
+                    for i in 0..x.len() {
+                        let f = kernel::interpolate(&shape, kernel, field, x[i], y[i], z[i]);
+                        ax[i] = f[0];
+                        ay[i] = f[1];
+                        az[i] = f[2];
+                        vx[i] += half_dt * f[0];
+                        vy[i] += half_dt * f[1];
+                        vz[i] += half_dt * f[2];
+                        phi += f[3] as f64;
+                        let a2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
+                        let v2 = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
+                        finite &= (a2 + v2).is_finite();
+                        a2max = a2max.max(a2);
+                        v2max = v2max.max(v2);
+                    }
+                    [
+                        v2max as f64,
+                        a2max as f64,
+                        phi,
+                        if finite { 0.0 } else { 1.0 },
+                    ]
+                })
+                .collect();
+        let mut s = [0.0f64; 4];
+        for q in &parts {
+            s[0] = s[0].max(q[0]);
+            s[1] = s[1].max(q[1]);
+            s[2] += q[2];
+            s[3] += q[3];
+        }
+        if s[3] > 0.0 || !s[2].is_finite() {
+            return Err("particle acceleration");
+        }
+        self.stats.max_speed = s[0].sqrt();
+        self.stats.max_accel = s[1].sqrt();
+        self.stats.potential_sum = s[2];
+        Ok(())
+    }
+}
+
+fn fold_grid_stats(parts: &[(f64, f64, f64)]) -> (f64, f64, f64) {
+    let mut out = (0.0f64, 0.0f64, 0.0f64);
+    for &(m, t, c) in parts {
+        out.0 = if m.is_nan() || out.0.is_nan() {
+            f64::NAN
+        } else {
+            out.0.max(m)
+        };
+        out.1 += t;
+        out.2 = out.2.max(c);
+    }
+    out
 }

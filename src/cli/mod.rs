@@ -1,0 +1,104 @@
+//! Command-line interface: argument definitions and the subcommands.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+
+use vplanet::sim::config::{DEFAULT_PRESET, builtin};
+
+mod bench;
+mod run;
+
+/// Virtual Planetarium: a self-gravitating gas cloud (Kulikov & Protasov 2019) on a dome.
+#[derive(Debug, Parser)]
+#[command(name = "vplanet", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run a simulation headless, with a progress bar and a diagnostics CSV.
+    Run(run::RunArgs),
+    /// List the built-in presets.
+    Presets,
+    /// Time the simulation step and its phases (median of many steps).
+    Bench(bench::BenchArgs),
+}
+
+/// Options shared by every command that builds a simulation.
+#[derive(Debug, Args, Clone)]
+pub struct SimArgs {
+    /// Built-in preset name (see `vplanet presets`) or path to a preset TOML file.
+    #[arg(long, default_value = DEFAULT_PRESET)]
+    pub preset: String,
+    /// Override one preset value: `section.key=value` (repeatable), e.g.
+    /// `--set simulation.kernel=cic`.
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Number of particles (shorthand for `--set simulation.particles=N`).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub particles: Option<String>,
+    /// Worker threads for the simulation (default: all cores).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub threads: Option<String>,
+}
+
+impl SimArgs {
+    /// Loads and validates the preset with all overrides.
+    pub fn preset(&self) -> Result<vplanet::sim::Preset> {
+        let mut sets = self.set.clone();
+        if let Some(n) = &self.particles {
+            sets.push(format!("simulation.particles={n}"));
+        }
+        Ok(vplanet::sim::Preset::load(&self.preset, &sets)?)
+    }
+
+    /// Builds the rayon pool the simulation runs in.
+    pub fn pool(&self) -> Result<rayon::ThreadPool> {
+        let threads = match &self.threads {
+            None => 0,
+            Some(t) => match t.parse::<i64>() {
+                Ok(n) if (1..=256).contains(&n) => n as usize,
+                _ => bail!("--threads {t}: allowed an integer 1 ..= 256"),
+            },
+        };
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("sim-worker-{i}"))
+            .build()
+            .context("starting the simulation thread pool")
+    }
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Some(Command::Run(a)) => run::run(&a),
+        Some(Command::Presets) => {
+            print_presets();
+            Ok(())
+        }
+        Some(Command::Bench(a)) => bench::run(&a),
+        None => {
+            use clap::CommandFactory;
+            Cli::command().print_help()?;
+            println!();
+            print_presets();
+            println!(
+                "\nThe live dome window is not part of this build yet: run a preset headless with\n  vplanet run --preset {DEFAULT_PRESET} --until 1 --diagnostics diag.csv"
+            );
+            Ok(())
+        }
+    }
+}
+
+fn print_presets() {
+    println!("Built-in presets (editable copies in presets/; pass a file path to --preset):");
+    for b in builtin() {
+        let description = vplanet::sim::Preset::from_toml(b.text, b.name, &[])
+            .map(|p| p.description)
+            .unwrap_or_else(|e| format!("(invalid: {e})"));
+        println!("  {:<18} {}", b.name, description);
+    }
+}

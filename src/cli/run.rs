@@ -1,0 +1,159 @@
+//! `vplanet run`: a headless run with a progress bar and a diagnostics CSV.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use vplanet::sim::{CSV_HEADER, Simulation};
+
+use super::SimArgs;
+
+/// Arguments of `vplanet run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    sim: SimArgs,
+    /// Run until this simulation time (default: the preset's t_end).
+    #[arg(
+        long,
+        value_name = "TIME",
+        conflicts_with = "steps",
+        allow_hyphen_values = true
+    )]
+    until: Option<f64>,
+    /// Run this many steps instead of to a time.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    steps: Option<i64>,
+    /// Write one diagnostics row per step to this CSV file.
+    #[arg(long, value_name = "FILE.csv")]
+    diagnostics: Option<PathBuf>,
+}
+
+/// The CSV is written next to its destination and renamed into place when the run ends
+/// (normally or at a non-finite value), so an interrupted run never tears an existing file.
+struct CsvOut {
+    partial: PathBuf,
+    target: PathBuf,
+    writer: BufWriter<File>,
+}
+
+impl CsvOut {
+    fn create(target: &Path) -> Result<Self> {
+        let mut partial = target.as_os_str().to_owned();
+        partial.push(".partial");
+        let partial = PathBuf::from(partial);
+        let file = File::create(&partial).with_context(|| {
+            format!(
+                "--diagnostics {}: cannot create {}",
+                target.display(),
+                partial.display()
+            )
+        })?;
+        let mut writer = BufWriter::new(file);
+        writeln!(writer, "{CSV_HEADER}")?;
+        Ok(Self {
+            partial,
+            target: target.to_path_buf(),
+            writer,
+        })
+    }
+
+    fn finish(mut self) -> Result<()> {
+        self.writer.flush()?;
+        self.writer.get_ref().sync_all()?;
+        std::fs::rename(&self.partial, &self.target).with_context(|| {
+            format!(
+                "renaming {} to {}",
+                self.partial.display(),
+                self.target.display()
+            )
+        })
+    }
+}
+
+pub fn run(a: &RunArgs) -> Result<()> {
+    let preset = a.sim.preset()?;
+    let until = a.until.unwrap_or(preset.simulation.t_end);
+    if !(until > 0.0 && until <= 1e6) {
+        bail!("--until {until}: allowed 0 < TIME <= 1e6");
+    }
+    if let Some(s) = a.steps {
+        if !(1..=100_000_000).contains(&s) {
+            bail!("--steps {s}: allowed 1 ..= 100000000");
+        }
+    }
+    let pool = a.sim.pool()?;
+    let mut csv = a.diagnostics.as_deref().map(CsvOut::create).transpose()?;
+
+    pool.install(|| -> Result<()> {
+        let started = std::time::Instant::now();
+        let mut sim = Simulation::new(&preset)?;
+        eprintln!(
+            "{}: {} particles, grid {:?}, set up in {:.2} s",
+            preset.source_name,
+            sim.particles().len(),
+            sim.shape().cells,
+            started.elapsed().as_secs_f64()
+        );
+        let bar = match a.steps {
+            Some(n) => ProgressBar::new(n as u64),
+            None => ProgressBar::new(1000),
+        };
+        bar.set_style(
+            ProgressStyle::with_template("{bar:40} {msg} [{elapsed_precise}, eta {eta}]")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        if let Some(c) = &mut csv {
+            writeln!(c.writer, "{}", sim.diagnostics().csv_row())?;
+        }
+        let result = loop {
+            let done = match a.steps {
+                Some(n) => sim.step_count() >= n as u64,
+                None => sim.time() >= until,
+            };
+            if done {
+                break Ok(());
+            }
+            let target = if a.steps.is_some() { f64::INFINITY } else { until };
+            if let Err(e) = sim.step_until(target) {
+                break Err(e);
+            }
+            if let Some(c) = &mut csv {
+                writeln!(c.writer, "{}", sim.diagnostics().csv_row())?;
+            }
+            bar.set_position(match a.steps {
+                Some(_) => sim.step_count(),
+                None => (sim.time() / until * 1000.0) as u64,
+            });
+            bar.set_message(format!(
+                "t = {:.4} step {} dt = {:.2e}",
+                sim.time(),
+                sim.step_count(),
+                sim.last_time_step()
+            ));
+        };
+        bar.finish_and_clear();
+        if let Some(c) = csv.take() {
+            c.finish()?;
+        }
+        result?;
+        let d = sim.diagnostics();
+        eprintln!(
+            "done: t = {:.4} after {} steps in {:.1} s; E = {:.6} (K {:.4}, W {:.4}, U {:.4}), r50 = {:.4}, A2 = {:.4}",
+            d.time,
+            d.step,
+            started.elapsed().as_secs_f64(),
+            d.total_energy,
+            d.kinetic,
+            d.potential,
+            d.thermal,
+            d.r50,
+            d.a2
+        );
+        Ok(())
+    })
+}

@@ -1,0 +1,199 @@
+//! Diagnostics of the state: energies, momentum, angular momentum, density peak,
+//! Lagrangian radii and the m = 2 Fourier amplitude.
+//!
+//! Every sum is accumulated in f64 over fixed chunks of particles and the chunk sums
+//! are added in order, so the numbers do not depend on the thread count.
+
+use rayon::prelude::*;
+
+use super::particles::Particles;
+
+/// Particles per reduction chunk (fixed: results must not depend on the thread count).
+pub(crate) const CHUNK: usize = 16384;
+
+/// Header of the diagnostics CSV (the column names are part of the interface).
+pub const CSV_HEADER: &str = "step,time,dt,kinetic,potential,thermal,total_energy,momentum_x,momentum_y,momentum_z,angular_momentum_z,max_density,r10,r50,r90,a2";
+
+/// One row of diagnostics.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Diagnostics {
+    /// Completed steps.
+    pub step: u64,
+    /// Simulation time.
+    pub time: f64,
+    /// The last time step.
+    pub dt: f64,
+    /// Kinetic energy, 1/2 sum m v^2.
+    pub kinetic: f64,
+    /// Potential energy, 1/2 sum m Phi(x_p) (Phi interpolated with the kernel).
+    pub potential: f64,
+    /// Thermal (internal) energy, sum over cells of M_cell e(rho_cell): isothermal
+    /// e = c^2 ln rho, adiabatic e = p / ((gamma - 1) rho); zero for the kinetic model.
+    pub thermal: f64,
+    /// kinetic + potential + thermal.
+    pub total_energy: f64,
+    /// Total momentum sum m v.
+    pub momentum: [f64; 3],
+    /// sum m |v|, the scale against which momentum round-off is judged.
+    pub momentum_scale: f64,
+    /// L_z about the centre of mass.
+    pub angular_momentum_z: f64,
+    /// Largest cell density.
+    pub max_density: f64,
+    /// Radii about the centre of mass enclosing 10%, 50%, 90% of the mass.
+    pub r10: f64,
+    /// See `r10`.
+    pub r50: f64,
+    /// See `r10`.
+    pub r90: f64,
+    /// m = 2 amplitude |sum m e^{2 i phi}| / sum m in the x-y plane, over particles
+    /// within r90 of the centre of mass.
+    pub a2: f64,
+}
+
+impl Diagnostics {
+    /// The CSV row matching [`CSV_HEADER`].
+    pub fn csv_row(&self) -> String {
+        format!(
+            "{},{:.9e},{:.6e},{:.9e},{:.9e},{:.9e},{:.9e},{:.6e},{:.6e},{:.6e},{:.9e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}",
+            self.step,
+            self.time,
+            self.dt,
+            self.kinetic,
+            self.potential,
+            self.thermal,
+            self.total_energy,
+            self.momentum[0],
+            self.momentum[1],
+            self.momentum[2],
+            self.angular_momentum_z,
+            self.max_density,
+            self.r10,
+            self.r50,
+            self.r90,
+            self.a2
+        )
+    }
+}
+
+fn chunked<const K: usize>(
+    n: usize,
+    f: impl Fn(std::ops::Range<usize>) -> [f64; K] + Sync,
+) -> [f64; K] {
+    let parts: Vec<[f64; K]> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| f(c * CHUNK..((c + 1) * CHUNK).min(n)))
+        .collect();
+    let mut total = [0.0; K];
+    for p in parts {
+        for (t, v) in total.iter_mut().zip(p) {
+            *t += v;
+        }
+    }
+    total
+}
+
+/// Kinetic energy, momentum, momentum scale, centre of mass.
+pub(crate) fn particle_moments(p: &Particles) -> ([f64; 3], f64, f64, [f64; 3]) {
+    let n = p.len();
+    let s = chunked::<8>(n, |r| {
+        let mut a = [0.0f64; 8];
+        for i in r {
+            let (vx, vy, vz) = (p.vx[i] as f64, p.vy[i] as f64, p.vz[i] as f64);
+            let v2 = vx * vx + vy * vy + vz * vz;
+            a[0] += v2;
+            a[1] += vx;
+            a[2] += vy;
+            a[3] += vz;
+            a[4] += v2.sqrt();
+            a[5] += p.x[i] as f64;
+            a[6] += p.y[i] as f64;
+            a[7] += p.z[i] as f64;
+        }
+        a
+    });
+    let m = p.particle_mass as f64;
+    let nn = n.max(1) as f64;
+    (
+        [s[1] * m, s[2] * m, s[3] * m],
+        0.5 * m * s[0],
+        s[4] * m,
+        [s[5] / nn, s[6] / nn, s[7] / nn],
+    )
+}
+
+/// Fills the particle-only parts of `d` (kinetic, momentum, L_z, radii, A2).
+/// The centre of mass is the plain mean position (the cloud does not straddle the box
+/// boundary in the problems here).
+pub(crate) fn fill_particle_diagnostics(p: &Particles, d: &mut Diagnostics, radii2: &mut Vec<f32>) {
+    let n = p.len();
+    let (momentum, kinetic, scale, com) = particle_moments(p);
+    d.kinetic = kinetic;
+    d.momentum = momentum;
+    d.momentum_scale = scale;
+    let m = p.particle_mass as f64;
+    let lz = chunked::<1>(n, |r| {
+        let mut l = 0.0;
+        for i in r {
+            let dx = p.x[i] as f64 - com[0];
+            let dy = p.y[i] as f64 - com[1];
+            l += dx * p.vy[i] as f64 - dy * p.vx[i] as f64;
+        }
+        [l]
+    });
+    d.angular_momentum_z = lz[0] * m;
+
+    radii2.clear();
+    radii2.par_extend((0..n).into_par_iter().map(|i| {
+        let dx = p.x[i] as f64 - com[0];
+        let dy = p.y[i] as f64 - com[1];
+        let dz = p.z[i] as f64 - com[2];
+        (dx * dx + dy * dy + dz * dz) as f32
+    }));
+    if n == 0 {
+        return;
+    }
+    let rank = |f: f64| (((f * n as f64).ceil() as usize).max(1) - 1).min(n - 1);
+    let (k10, k50, k90) = (rank(0.1), rank(0.5), rank(0.9));
+    let cmp = |a: &f32, b: &f32| a.total_cmp(b);
+    let (left, mid, right) = radii2.select_nth_unstable_by(k50, cmp);
+    let r50 = *mid;
+    let r10 = if k10 < k50 {
+        *left.select_nth_unstable_by(k10, cmp).1
+    } else {
+        r50
+    };
+    let r90 = if k90 > k50 {
+        *right.select_nth_unstable_by(k90 - k50 - 1, cmp).1
+    } else {
+        r50
+    };
+    d.r10 = (r10 as f64).sqrt();
+    d.r50 = (r50 as f64).sqrt();
+    d.r90 = (r90 as f64).sqrt();
+
+    let limit = r90 as f64;
+    let a = chunked::<3>(n, |r| {
+        let mut s = [0.0f64; 3];
+        for i in r {
+            let dx = p.x[i] as f64 - com[0];
+            let dy = p.y[i] as f64 - com[1];
+            let dz = p.z[i] as f64 - com[2];
+            if dx * dx + dy * dy + dz * dz > limit {
+                continue;
+            }
+            s[2] += 1.0;
+            let rho2 = dx * dx + dy * dy;
+            if rho2 > 0.0 {
+                s[0] += (dx * dx - dy * dy) / rho2;
+                s[1] += 2.0 * dx * dy / rho2;
+            }
+        }
+        s
+    });
+    d.a2 = if a[2] > 0.0 {
+        (a[0] * a[0] + a[1] * a[1]).sqrt() / a[2]
+    } else {
+        0.0
+    };
+}

@@ -1,0 +1,154 @@
+//! Grid accelerations: the gravity gradient by central differences (eq. 12) and the
+//! pressure force from the acoustic Godunov flux between cells (eqs. 13-16 corrected).
+//!
+//! The field is stored as `[a_x, a_y, a_z, Phi]` per cell so that one interpolation
+//! gives a particle both its acceleration and its potential.
+
+use rayon::prelude::*;
+
+use super::grid::{GridShape, wrap};
+
+/// Equation of state of the gas.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Eos {
+    /// p = T rho, c^2 = T.
+    Isothermal {
+        /// Temperature T (= c^2).
+        temperature: f32,
+    },
+    /// p = S rho^gamma, c^2 = gamma p / rho.
+    Adiabatic {
+        /// Entropy constant S.
+        entropy: f32,
+        /// Adiabatic index gamma.
+        gamma: f32,
+    },
+}
+
+impl Eos {
+    /// Pressure at density `rho`.
+    #[inline(always)]
+    pub fn pressure(&self, rho: f32) -> f32 {
+        match *self {
+            Eos::Isothermal { temperature } => temperature * rho,
+            Eos::Adiabatic { entropy, gamma } => entropy * rho.powf(gamma),
+        }
+    }
+
+    /// gamma (1 for isothermal).
+    pub fn gamma(&self) -> f32 {
+        match *self {
+            Eos::Isothermal { .. } => 1.0,
+            Eos::Adiabatic { gamma, .. } => gamma,
+        }
+    }
+
+    /// Specific internal energy at density `rho` (isothermal: c^2 ln rho, the free
+    /// energy whose sum with kinetic and potential energy is conserved; adiabatic:
+    /// p / ((gamma - 1) rho)).
+    pub fn specific_energy(&self, rho: f32) -> f64 {
+        let rho = rho as f64;
+        match *self {
+            Eos::Isothermal { temperature } => temperature as f64 * rho.ln(),
+            Eos::Adiabatic { entropy, gamma } => {
+                let g = gamma as f64;
+                entropy as f64 * rho.powf(g - 1.0) / (g - 1.0)
+            }
+        }
+    }
+}
+
+/// Writes `[-dPhi/dx, -dPhi/dy, -dPhi/dz, Phi]` into `field` (central differences).
+pub fn gravity_field(shape: &GridShape, potential: &[f32], field: &mut [[f32; 4]]) {
+    let [nx, ny, nz] = shape.cells;
+    let slab = shape.slab_len();
+    let inv_2h = 0.5 / shape.cell_size;
+    field.par_chunks_mut(slab).enumerate().for_each(|(i, out)| {
+        let ip = wrap(i as isize + 1, nx) * slab;
+        let im = wrap(i as isize - 1, nx) * slab;
+        let here = &potential[i * slab..(i + 1) * slab];
+        let xp = &potential[ip..ip + slab];
+        let xm = &potential[im..im + slab];
+        for j in 0..ny {
+            let jp = wrap(j as isize + 1, ny) * nz;
+            let jm = wrap(j as isize - 1, ny) * nz;
+            let r = j * nz;
+            for k in 0..nz {
+                let kp = wrap(k as isize + 1, nz);
+                let km = wrap(k as isize - 1, nz);
+                let c = r + k;
+                out[c] = [
+                    -(xp[c] - xm[c]) * inv_2h,
+                    -(here[jp + k] - here[jm + k]) * inv_2h,
+                    -(here[r + kp] - here[r + km]) * inv_2h,
+                    here[c],
+                ];
+            }
+        }
+    });
+}
+
+/// Pressure at the face between a left and a right cell (eq. 14 corrected):
+/// `(p_L + p_R)/2 + (u_L - u_R)/2 * rho_face * c_face`, zero when either cell is empty.
+#[inline(always)]
+fn face_pressure(gamma: f32, rl: f32, pl: f32, ul: f32, rr: f32, pr: f32, ur: f32) -> f32 {
+    if rl <= 0.0 || rr <= 0.0 {
+        return 0.0;
+    }
+    let rho_face = 0.5 * (rl + rr);
+    let c_face = (gamma * (pl + pr) / (rl + rr)).sqrt();
+    0.5 * (pl + pr) + 0.5 * (ul - ur) * rho_face * c_face
+}
+
+/// Adds the pressure acceleration `-(P_{i+1/2} - P_{i-1/2}) / (h rho_i)` on each axis to
+/// `field`. `gas` holds `[rho, u_x, u_y, u_z]` per cell, `pressure` the pressure.
+pub fn add_pressure_field(
+    shape: &GridShape,
+    eos: &Eos,
+    gas: &[[f32; 4]],
+    pressure: &[f32],
+    field: &mut [[f32; 4]],
+) {
+    let [nx, ny, nz] = shape.cells;
+    let slab = shape.slab_len();
+    let inv_h = 1.0 / shape.cell_size;
+    let gamma = eos.gamma();
+    field.par_chunks_mut(slab).enumerate().for_each(|(i, out)| {
+        let ip = wrap(i as isize + 1, nx) * slab;
+        let im = wrap(i as isize - 1, nx) * slab;
+        let i0 = i * slab;
+        for j in 0..ny {
+            let jp = wrap(j as isize + 1, ny) * nz;
+            let jm = wrap(j as isize - 1, ny) * nz;
+            let r = j * nz;
+            for k in 0..nz {
+                let c = r + k;
+                let g = gas[i0 + c];
+                let rho = g[0];
+                if rho <= 0.0 {
+                    continue;
+                }
+                let p = pressure[i0 + c];
+                let face = |o: usize, d: usize, upper: bool| {
+                    let n = gas[o];
+                    let pn = pressure[o];
+                    if upper {
+                        face_pressure(gamma, rho, p, g[d], n[0], pn, n[d])
+                    } else {
+                        face_pressure(gamma, n[0], pn, n[d], rho, p, g[d])
+                    }
+                };
+                let kp = wrap(k as isize + 1, nz);
+                let km = wrap(k as isize - 1, nz);
+                let ax = face(ip + c, 1, true) - face(im + c, 1, false);
+                let ay = face(i0 + jp + k, 2, true) - face(i0 + jm + k, 2, false);
+                let az = face(i0 + r + kp, 3, true) - face(i0 + r + km, 3, false);
+                let s = -inv_h / rho;
+                let o = &mut out[c];
+                o[0] += s * ax;
+                o[1] += s * ay;
+                o[2] += s * az;
+            }
+        }
+    });
+}

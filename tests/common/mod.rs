@@ -1,0 +1,64 @@
+//! Helpers shared by the physics tests.
+#![allow(dead_code)]
+
+use vplanet::sim::{Preset, Simulation};
+
+/// Loads a built-in preset with overrides, panicking with the error on failure.
+pub fn preset(name: &str, sets: &[&str]) -> Preset {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Preset::load(name, &sets).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// The complex Fourier amplitude (1/N) sum exp(-i k x) of the particle positions along x.
+pub fn mode_amplitude(sim: &Simulation, k: f64) -> (f64, f64) {
+    let p = sim.particles();
+    let (mut re, mut im) = (0.0f64, 0.0f64);
+    for &x in &p.x {
+        let (s, c) = (k * x as f64).sin_cos();
+        re += c;
+        im -= s;
+    }
+    let n = p.len() as f64;
+    (re / n, im / n)
+}
+
+/// Least-squares slope and intercept of y against x.
+pub fn linear_fit(x: &[f64], y: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let mx = x.iter().sum::<f64>() / n;
+    let my = y.iter().sum::<f64>() / n;
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    let slope = sxy / sxx;
+    (slope, my - slope * mx)
+}
+
+/// Records the mode amplitude over a run until `t_end`; returns (t, |a|, unwrapped phase).
+pub fn track_mode(sim: &mut Simulation, k: f64, t_end: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let (mut t, mut amp, mut phase) = (vec![], vec![], vec![]);
+    let mut last = f64::NAN;
+    let mut offset = 0.0;
+    loop {
+        let (re, im) = mode_amplitude(sim, k);
+        let mut ph = im.atan2(re) + offset;
+        if last.is_finite() {
+            while ph - last > std::f64::consts::PI {
+                ph -= 2.0 * std::f64::consts::PI;
+                offset -= 2.0 * std::f64::consts::PI;
+            }
+            while ph - last < -std::f64::consts::PI {
+                ph += 2.0 * std::f64::consts::PI;
+                offset += 2.0 * std::f64::consts::PI;
+            }
+        }
+        last = ph;
+        t.push(sim.time());
+        amp.push((re * re + im * im).sqrt());
+        phase.push(ph);
+        if sim.time() >= t_end {
+            break;
+        }
+        sim.step_until(t_end).expect("step");
+    }
+    (t, amp, phase)
+}
