@@ -64,22 +64,21 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .filter(|t| !t.sort.is_zero())
             .map(|t| t.sort.as_secs_f64() * 1e3)
             .collect();
-        let rows: [(&str, f64); 9] = [
-            ("kick+drift", ms(|t| t.kick_drift)),
+        let rows: [(&str, f64); 8] = [
+            ("interp+kick+drift", ms(|t| t.kick_drift)),
             ("deposit", ms(|t| t.deposit)),
             ("fft", ms(|t| t.fft)),
             ("green", ms(|t| t.green)),
             ("inverse fft", ms(|t| t.inverse_fft)),
             ("gradient", ms(|t| t.gradient)),
             ("pressure", ms(|t| t.pressure)),
-            ("interp+kick", ms(|t| t.interpolate_kick)),
             ("sort (when run)", median(sorted)),
         ];
         println!("median over {} steps (ms):", a.steps);
         for (name, v) in rows {
-            println!("  {name:<16} {v:8.2}");
+            println!("  {name:<18} {v:8.2}");
         }
-        println!("  {:<16} {:8.2}", "step total", ms(|t| t.total));
+        println!("  {:<18} {:8.2}", "step total", ms(|t| t.total));
         println!(
             "  sort runs every {} steps; step total includes it on those steps",
             preset.simulation.sort_every

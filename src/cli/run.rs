@@ -81,10 +81,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if !(until > 0.0 && until <= 1e6) {
         bail!("--until {until}: allowed 0 < TIME <= 1e6");
     }
-    if let Some(s) = a.steps {
-        if !(1..=100_000_000).contains(&s) {
-            bail!("--steps {s}: allowed 1 ..= 100000000");
-        }
+    if let Some(s) = a.steps
+        && !(1..=100_000_000).contains(&s)
+    {
+        bail!("--steps {s}: allowed 1 ..= 100000000");
     }
     let pool = a.sim.pool()?;
     let mut csv = a.diagnostics.as_deref().map(CsvOut::create).transpose()?;

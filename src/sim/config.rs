@@ -160,7 +160,9 @@ pub struct SimulationConfig {
     pub t_end: f64,
     /// Seed of the PCG random stream (default: 1).
     pub seed: i64,
-    /// Sort particles by cell every this many steps (default: 4; 0 = never).
+    /// Sort particles by cell at least every this many steps (default: 0 = only when
+    /// needed: particles are also sorted whenever they have drifted too far for the
+    /// deposit's slab groups, about every 3 cells of motion).
     pub sort_every: i64,
 }
 
@@ -182,7 +184,7 @@ impl Default for SimulationConfig {
             entropy: 0.1,
             t_end: 6.0,
             seed: 1,
-            sort_every: 4,
+            sort_every: 0,
         }
     }
 }
@@ -474,7 +476,7 @@ impl Preset {
             return Err(range(
                 "simulation.sort_every",
                 s.sort_every.to_string(),
-                "0 ..= 1000000 (0 = never)",
+                "0 ..= 1000000 (0 = only when needed)",
             ));
         }
         check(

@@ -93,55 +93,26 @@ fn chunked<const K: usize>(
     total
 }
 
-/// Kinetic energy, momentum, momentum scale, centre of mass.
-pub(crate) fn particle_moments(p: &Particles) -> ([f64; 3], f64, f64, [f64; 3]) {
+/// Fills the position-only parts of `d` (r10, r50, r90, A2) and returns the centre of
+/// mass. The centre of mass is the plain mean position (the cloud does not straddle the
+/// box boundary in the problems here).
+pub(crate) fn fill_position_diagnostics(
+    p: &Particles,
+    d: &mut Diagnostics,
+    radii2: &mut Vec<f32>,
+) -> [f64; 3] {
     let n = p.len();
-    let s = chunked::<8>(n, |r| {
-        let mut a = [0.0f64; 8];
+    let s = chunked::<3>(n, |r| {
+        let mut a = [0.0f64; 3];
         for i in r {
-            let (vx, vy, vz) = (p.vx[i] as f64, p.vy[i] as f64, p.vz[i] as f64);
-            let v2 = vx * vx + vy * vy + vz * vz;
-            a[0] += v2;
-            a[1] += vx;
-            a[2] += vy;
-            a[3] += vz;
-            a[4] += v2.sqrt();
-            a[5] += p.x[i] as f64;
-            a[6] += p.y[i] as f64;
-            a[7] += p.z[i] as f64;
+            a[0] += p.x[i] as f64;
+            a[1] += p.y[i] as f64;
+            a[2] += p.z[i] as f64;
         }
         a
     });
-    let m = p.particle_mass as f64;
     let nn = n.max(1) as f64;
-    (
-        [s[1] * m, s[2] * m, s[3] * m],
-        0.5 * m * s[0],
-        s[4] * m,
-        [s[5] / nn, s[6] / nn, s[7] / nn],
-    )
-}
-
-/// Fills the particle-only parts of `d` (kinetic, momentum, L_z, radii, A2).
-/// The centre of mass is the plain mean position (the cloud does not straddle the box
-/// boundary in the problems here).
-pub(crate) fn fill_particle_diagnostics(p: &Particles, d: &mut Diagnostics, radii2: &mut Vec<f32>) {
-    let n = p.len();
-    let (momentum, kinetic, scale, com) = particle_moments(p);
-    d.kinetic = kinetic;
-    d.momentum = momentum;
-    d.momentum_scale = scale;
-    let m = p.particle_mass as f64;
-    let lz = chunked::<1>(n, |r| {
-        let mut l = 0.0;
-        for i in r {
-            let dx = p.x[i] as f64 - com[0];
-            let dy = p.y[i] as f64 - com[1];
-            l += dx * p.vy[i] as f64 - dy * p.vx[i] as f64;
-        }
-        [l]
-    });
-    d.angular_momentum_z = lz[0] * m;
+    let com = [s[0] / nn, s[1] / nn, s[2] / nn];
 
     radii2.clear();
     radii2.par_extend((0..n).into_par_iter().map(|i| {
@@ -151,7 +122,7 @@ pub(crate) fn fill_particle_diagnostics(p: &Particles, d: &mut Diagnostics, radi
         (dx * dx + dy * dy + dz * dz) as f32
     }));
     if n == 0 {
-        return;
+        return com;
     }
     let rank = |f: f64| (((f * n as f64).ceil() as usize).max(1) - 1).min(n - 1);
     let (k10, k50, k90) = (rank(0.1), rank(0.5), rank(0.9));
@@ -172,14 +143,14 @@ pub(crate) fn fill_particle_diagnostics(p: &Particles, d: &mut Diagnostics, radi
     d.r50 = (r50 as f64).sqrt();
     d.r90 = (r90 as f64).sqrt();
 
-    let limit = r90 as f64;
+    let limit = r90;
     let a = chunked::<3>(n, |r| {
         let mut s = [0.0f64; 3];
         for i in r {
             let dx = p.x[i] as f64 - com[0];
             let dy = p.y[i] as f64 - com[1];
             let dz = p.z[i] as f64 - com[2];
-            if dx * dx + dy * dy + dz * dz > limit {
+            if ((dx * dx + dy * dy + dz * dz) as f32) > limit {
                 continue;
             }
             s[2] += 1.0;
@@ -196,4 +167,5 @@ pub(crate) fn fill_particle_diagnostics(p: &Particles, d: &mut Diagnostics, radi
     } else {
         0.0
     };
+    com
 }

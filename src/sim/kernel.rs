@@ -5,34 +5,41 @@
 //! exerts on itself through the grid cancels (no self-force) and total momentum is
 //! conserved to round-off.
 //!
-//! The deposit is parallel and deterministic: particles are cut into groups of a fixed
-//! size (independent of the thread count); each group deposits into a private window
-//! of x-slabs just wide enough for its particles, and the windows are added into the
-//! grid slab by slab in group order. With particles sorted by cell a window spans a
-//! few slabs; unsorted particles still give the right answer, only slower.
+//! The deposit is parallel, writes straight into the grid and is deterministic: each
+//! particle belongs to a group of `B` x-slabs; a particle touches at most the slabs of
+//! its group and a margin on either side, so all even groups can deposit at once without
+//! touching the same cell, then all odd groups. Each cell therefore receives its
+//! contributions in a fixed order (group, then particle index), whatever the number of
+//! threads. When the particles were sorted by cell recently ([`Grouping::Sorted`]) the
+//! groups are contiguous index ranges taken from the sort, valid while no particle has
+//! moved more than `(B - 2) / 2` slabs since; otherwise the group index lists are built
+//! by a counting sort on the group number. The kernels are monomorphised on their width
+//! so the stencil loops unroll.
+
+// Index loops over several parallel arrays (structure of arrays) read better than zips.
+#![allow(clippy::needless_range_loop)]
 
 use rayon::prelude::*;
 
 use super::config::KernelKind;
 use super::grid::{GridShape, wrap};
 
-/// Particles per deposit group (fixed, so results do not depend on the thread count).
-const GROUP_MIN: usize = 4096;
-/// Upper bound on the number of deposit groups.
-const GROUPS_MAX: usize = 64;
+/// Particles per chunk when the group index lists are built.
+const INDEX_CHUNK: usize = 1 << 16;
 
-/// Per-axis stencil: first cell index (may be -1 or n) and up to three weights.
+/// Per-axis stencil of a kernel of width `W`: first cell index (may be -1 or n) and
+/// the weights (`W` of the three are used).
 #[inline(always)]
-pub(crate) fn stencil(kind: KernelKind, s: f32) -> (isize, [f32; 3]) {
-    match kind {
-        KernelKind::Ngp => (s.floor() as isize, [1.0, 0.0, 0.0]),
-        KernelKind::Cic => {
+fn stencil<const W: usize>(s: f32) -> (isize, [f32; 3]) {
+    match W {
+        1 => (s as isize, [1.0, 0.0, 0.0]),
+        2 => {
             let t = s - 0.5;
             let f = t.floor();
             let w = t - f;
             (f as isize, [1.0 - w, w, 0.0])
         }
-        KernelKind::Tsc => {
+        _ => {
             let f = s.floor();
             let d = s - f - 0.5;
             let a = 0.5 - d;
@@ -42,8 +49,17 @@ pub(crate) fn stencil(kind: KernelKind, s: f32) -> (isize, [f32; 3]) {
     }
 }
 
+/// The stencil of `kind` (for tests and callers that do not know the width statically).
+pub fn stencil_of(kind: KernelKind, s: f32) -> (isize, [f32; 3]) {
+    match kind {
+        KernelKind::Ngp => stencil::<1>(s),
+        KernelKind::Cic => stencil::<2>(s),
+        KernelKind::Tsc => stencil::<3>(s),
+    }
+}
+
 /// Number of cells per axis a kernel touches.
-pub(crate) fn width(kind: KernelKind) -> usize {
+pub fn width(kind: KernelKind) -> usize {
     match kind {
         KernelKind::Ngp => 1,
         KernelKind::Cic => 2,
@@ -51,132 +67,253 @@ pub(crate) fn width(kind: KernelKind) -> usize {
     }
 }
 
-/// One group's private window of x-slabs.
-#[derive(Default)]
-struct Window<const C: usize> {
-    /// First absolute slab.
-    start: usize,
-    /// Number of slabs (<= nx).
-    slabs: usize,
-    data: Vec<[f32; C]>,
+/// Wrapped cell indices and weights of one particle along one axis.
+#[inline(always)]
+fn axis<const W: usize>(s: f32, n: usize) -> ([usize; W], [f32; W]) {
+    let (first, w) = stencil::<W>(s);
+    let idx = std::array::from_fn(|a| wrap(first + a as isize, n));
+    let wt = std::array::from_fn(|a| w[a]);
+    (idx, wt)
+}
+
+/// A raw pointer to the grid, shared between the threads of one deposit phase.
+#[derive(Clone, Copy)]
+struct GridPtr<T>(*mut T);
+// SAFETY: the pointer is only used inside `Depositor::deposit`, where the groups that
+// run concurrently write disjoint sets of x-slabs (see there).
+unsafe impl<T> Send for GridPtr<T> {}
+unsafe impl<T> Sync for GridPtr<T> {}
+
+impl<T> GridPtr<T> {
+    /// The pointer (a method, so closures capture the `Sync` wrapper, not the field).
+    #[inline(always)]
+    fn get(self) -> *mut T {
+        self.0
+    }
+}
+
+/// How the particles are laid out, as far as the deposit is concerned.
+#[derive(Clone, Copy, Debug)]
+pub enum Grouping<'a> {
+    /// Sorted by cell (x-major): `slab_starts[s]` is the index of the first particle whose
+    /// NGP slab was `s` at sort time (`nx + 1` entries), and no particle has moved more
+    /// than `drift_slabs` slabs since.
+    Sorted {
+        /// First particle of each slab at sort time.
+        slab_starts: &'a [usize],
+        /// Bound on the slabs any particle has crossed since the sort.
+        drift_slabs: usize,
+    },
+    /// No usable order.
+    Unsorted,
+}
+
+/// The group width in slabs usable with sorted particles that drifted `drift_slabs`
+/// (a group of `b` slabs tolerates `(b - 2) / 2`), or `None`.
+pub fn sorted_group_slabs(nx: usize, drift_slabs: usize) -> Option<usize> {
+    [8usize, 4]
+        .into_iter()
+        .find(|&b| nx.is_multiple_of(2 * b) && drift_slabs <= (b - 2) / 2)
 }
 
 /// Reusable buffers of the deterministic parallel deposit.
 #[derive(Default)]
 pub struct Depositor<const C: usize> {
-    windows: Vec<Window<C>>,
+    /// Particle indices ordered by group (index-list mode only).
+    order: Vec<u32>,
+    /// Start of each group, in `order` (index-list mode) or in the particle arrays
+    /// (sorted mode); groups + 1 entries.
+    starts: Vec<usize>,
+    /// Per index chunk, per group counts (then offsets).
+    counts: Vec<usize>,
+    /// Group of each particle.
+    group_of: Vec<u16>,
 }
 
 impl<const C: usize> Depositor<C> {
     /// Deposits `payload(p)` times the kernel weight of every particle `p` onto `grid`
-    /// (overwritten). `x, y, z` are positions in `[0, L)`.
+    /// (overwritten). Positions are in `[0, L)`.
     pub fn deposit<F>(
         &mut self,
         shape: &GridShape,
         kind: KernelKind,
         pos: [&[f32]; 3],
+        grouping: Grouping<'_>,
         payload: F,
         grid: &mut [[f32; C]],
     ) where
         F: Fn(usize) -> [f32; C] + Sync,
     {
-        let n = pos[0].len();
-        let [nx, ny, nz] = shape.cells;
-        let slab = shape.slab_len();
-        let inv_h = 1.0 / shape.cell_size;
-        let w = width(kind);
-        let group = n.div_ceil(GROUPS_MAX).max(GROUP_MIN);
-        let groups = n.div_ceil(group);
-        self.windows.resize_with(groups, Window::default);
+        grid.par_chunks_mut(shape.slab_len())
+            .for_each(|s| s.fill([0.0; C]));
+        let sorted = match grouping {
+            Grouping::Sorted {
+                slab_starts,
+                drift_slabs,
+            } => sorted_group_slabs(shape.cells[0], drift_slabs).inspect(|&b| {
+                self.starts.clear();
+                self.starts.extend(slab_starts.iter().step_by(b).copied());
+            }),
+            Grouping::Unsorted => None,
+        };
+        let (b, indexed) = match sorted {
+            Some(b) => (b, false),
+            None => (self.build_index_lists(shape, pos), true),
+        };
+        let run = DepositRun {
+            shape,
+            pos,
+            b,
+            order: indexed.then_some(self.order.as_slice()),
+            starts: &self.starts,
+        };
+        match kind {
+            KernelKind::Ngp => run.deposit::<1, C, F>(payload, grid),
+            KernelKind::Cic => run.deposit::<2, C, F>(payload, grid),
+            KernelKind::Tsc => run.deposit::<3, C, F>(payload, grid),
+        }
+    }
 
-        self.windows
-            .par_iter_mut()
+    /// Builds `order` and `starts` by a counting sort on the group number (groups of
+    /// `b` slabs by the current NGP slab); returns `b`.
+    fn build_index_lists(&mut self, shape: &GridShape, pos: [&[f32]; 3]) -> usize {
+        let n = pos[0].len();
+        let nx = shape.cells[0];
+        let inv_h = 1.0 / shape.cell_size;
+        // With every particle in the group of its current slab a group of b >= 2 slabs
+        // suffices (CIC and TSC reach one slab beyond their own), and an even number of
+        // groups makes even and odd alternate around the periodic ring.
+        let b = if nx.is_multiple_of(8) {
+            4
+        } else if nx.is_multiple_of(4) {
+            2
+        } else {
+            nx
+        };
+        let groups = nx / b;
+        self.group_of.resize(n, 0);
+        let chunks = n.div_ceil(INDEX_CHUNK);
+        self.counts.clear();
+        self.counts.resize(chunks * groups, 0);
+        self.group_of
+            .par_chunks_mut(INDEX_CHUNK)
+            .zip(self.counts.par_chunks_mut(groups))
             .enumerate()
-            .for_each(|(g, win)| {
-                let range = g * group..((g + 1) * group).min(n);
-                // Extent of the first touched slab, relative to the group's first particle.
-                let first = |p: usize| stencil(kind, pos[0][p] * inv_h).0;
-                let reference = first(range.start);
-                let half = (nx / 2) as isize;
-                let (mut lo, mut hi) = (0isize, 0isize);
-                for p in range.clone() {
-                    let mut rel = first(p) - reference;
-                    if rel < -half {
-                        rel += nx as isize;
-                    } else if rel >= half {
-                        rel -= nx as isize;
+            .for_each(|(c, (gs, counts))| {
+                let x = &pos[0][c * INDEX_CHUNK..];
+                for (i, g) in gs.iter_mut().enumerate() {
+                    let mut slab = (x[i] * inv_h) as usize;
+                    if slab >= nx {
+                        slab -= nx;
                     }
-                    lo = lo.min(rel);
-                    hi = hi.max(rel);
-                }
-                let span = (hi - lo) as usize + w;
-                if span >= nx {
-                    win.start = 0;
-                    win.slabs = nx;
-                } else {
-                    win.start = wrap(reference + lo, nx);
-                    win.slabs = span;
-                }
-                win.data.clear();
-                win.data.resize(win.slabs * slab, [0.0; C]);
-                let start = win.start;
-                let data = &mut win.data;
-                for p in range {
-                    let (fx, wx) = stencil(kind, pos[0][p] * inv_h);
-                    let (fy, wy) = stencil(kind, pos[1][p] * inv_h);
-                    let (fz, wz) = stencil(kind, pos[2][p] * inv_h);
-                    let q = payload(p);
-                    for a in 0..w {
-                        let i = wrap(fx + a as isize, nx);
-                        let li = if i >= start {
-                            i - start
-                        } else {
-                            i + nx - start
-                        };
-                        for b in 0..w {
-                            let j = wrap(fy + b as isize, ny);
-                            let wab = wx[a] * wy[b];
-                            let row = (li * ny + j) * nz;
-                            for c in 0..w {
-                                let k = wrap(fz + c as isize, nz);
-                                let wt = wab * wz[c];
-                                let cell = &mut data[row + k];
-                                for (v, qv) in cell.iter_mut().zip(q) {
-                                    *v += wt * qv;
-                                }
-                            }
-                        }
-                    }
+                    let gi = slab / b;
+                    *g = gi as u16;
+                    counts[gi] += 1;
                 }
             });
+        self.starts.clear();
+        self.starts.resize(groups + 1, 0);
+        let mut offset = 0;
+        for g in 0..groups {
+            self.starts[g] = offset;
+            for c in 0..chunks {
+                let v = self.counts[c * groups + g];
+                self.counts[c * groups + g] = offset;
+                offset += v;
+            }
+        }
+        self.starts[groups] = offset;
+        self.order.resize(n, 0);
+        let order = GridPtr(self.order.as_mut_ptr());
+        let group_of = &self.group_of;
+        self.counts
+            .par_chunks_mut(groups)
+            .enumerate()
+            .for_each(|(c, offsets)| {
+                let lo = c * INDEX_CHUNK;
+                let hi = (lo + INDEX_CHUNK).min(n);
+                for i in lo..hi {
+                    let g = group_of[i] as usize;
+                    // SAFETY: the offsets of each (chunk, group) pair are disjoint ranges
+                    // of `order` (prefix sums of the counts), each written by one chunk.
+                    unsafe { *order.get().add(offsets[g]) = i as u32 };
+                    offsets[g] += 1;
+                }
+            });
+        b
+    }
+}
 
-        let windows = &self.windows;
-        grid.par_chunks_mut(slab).enumerate().for_each(|(i, out)| {
-            out.fill([0.0; C]);
-            for win in windows {
-                let li = if i >= win.start {
-                    i - win.start
-                } else {
-                    i + nx - win.start
-                };
-                if li < win.slabs {
-                    let src = &win.data[li * slab..(li + 1) * slab];
-                    for (o, s) in out.iter_mut().zip(src) {
-                        for (ov, sv) in o.iter_mut().zip(s) {
-                            *ov += sv;
+/// One deposit: the groups and how to find their particles.
+struct DepositRun<'a> {
+    shape: &'a GridShape,
+    pos: [&'a [f32]; 3],
+    /// Slabs per group.
+    b: usize,
+    /// Index lists (`None`: groups are contiguous index ranges).
+    order: Option<&'a [u32]>,
+    /// Group starts (into `order` or into the particle arrays).
+    starts: &'a [usize],
+}
+
+impl DepositRun<'_> {
+    fn deposit<const W: usize, const C: usize, F>(&self, payload: F, grid: &mut [[f32; C]])
+    where
+        F: Fn(usize) -> [f32; C] + Sync,
+    {
+        let [nx, ny, nz] = self.shape.cells;
+        let inv_h = 1.0 / self.shape.cell_size;
+        let groups = nx / self.b;
+        let pos = self.pos;
+        let len = grid.len();
+        let ptr = GridPtr(grid.as_mut_ptr());
+        let add = |p: usize| {
+            let (ix, wx) = axis::<W>(pos[0][p] * inv_h, nx);
+            let (iy, wy) = axis::<W>(pos[1][p] * inv_h, ny);
+            let (iz, wz) = axis::<W>(pos[2][p] * inv_h, nz);
+            let q = payload(p);
+            for a in 0..W {
+                for bb in 0..W {
+                    let row = (ix[a] * ny + iy[bb]) * nz;
+                    let wab = wx[a] * wy[bb];
+                    for c in 0..W {
+                        let cell = row + iz[c];
+                        assert!(cell < len);
+                        let wt = wab * wz[c];
+                        // SAFETY: `cell < len`; groups running concurrently (same parity)
+                        // touch disjoint sets of slabs (module docs), so no other thread
+                        // reads or writes this cell during this phase.
+                        let v = unsafe { &mut *ptr.get().add(cell) };
+                        for (vv, qv) in v.iter_mut().zip(q) {
+                            *vv += wt * qv;
                         }
                     }
                 }
             }
-        });
+        };
+        for parity in 0..2 {
+            (0..groups)
+                .into_par_iter()
+                .filter(|g| g % 2 == parity || groups == 1)
+                .for_each(|g| {
+                    let range = self.starts[g]..self.starts[g + 1];
+                    match self.order {
+                        Some(order) => order[range].iter().for_each(|&p| add(p as usize)),
+                        None => range.for_each(add),
+                    }
+                });
+            if groups == 1 {
+                break;
+            }
+        }
     }
 }
 
-/// Interpolates a 4-component grid field to the position `(x, y, z)` with the kernel.
+/// Interpolates a 4-component grid field to the position `(x, y, z)` with the kernel
+/// of width `W`.
 #[inline(always)]
-pub(crate) fn interpolate(
+pub(crate) fn interpolate_w<const W: usize>(
     shape: &GridShape,
-    kind: KernelKind,
     field: &[[f32; 4]],
     x: f32,
     y: f32,
@@ -184,21 +321,17 @@ pub(crate) fn interpolate(
 ) -> [f32; 4] {
     let [nx, ny, nz] = shape.cells;
     let inv_h = 1.0 / shape.cell_size;
-    let w = width(kind);
-    let (fx, wx) = stencil(kind, x * inv_h);
-    let (fy, wy) = stencil(kind, y * inv_h);
-    let (fz, wz) = stencil(kind, z * inv_h);
+    let (ix, wx) = axis::<W>(x * inv_h, nx);
+    let (iy, wy) = axis::<W>(y * inv_h, ny);
+    let (iz, wz) = axis::<W>(z * inv_h, nz);
     let mut acc = [0.0f32; 4];
-    for a in 0..w {
-        let i = wrap(fx + a as isize, nx);
-        for b in 0..w {
-            let j = wrap(fy + b as isize, ny);
+    for a in 0..W {
+        for b in 0..W {
+            let row = (ix[a] * ny + iy[b]) * nz;
             let wab = wx[a] * wy[b];
-            let row = (i * ny + j) * nz;
-            for c in 0..w {
-                let k = wrap(fz + c as isize, nz);
+            for c in 0..W {
                 let wt = wab * wz[c];
-                let f = field[row + k];
+                let f = field[row + iz[c]];
                 for (o, v) in acc.iter_mut().zip(f) {
                     *o += wt * v;
                 }
@@ -206,6 +339,35 @@ pub(crate) fn interpolate(
         }
     }
     acc
+}
+
+/// Calls `visit(i, field_at_particle_i)` for particles `range` of `pos`, with the field
+/// interpolated by `kind`. The kernel is chosen once per call, not per particle.
+pub fn for_each_interpolated(
+    shape: &GridShape,
+    kind: KernelKind,
+    field: &[[f32; 4]],
+    pos: [&[f32]; 3],
+    mut visit: impl FnMut(usize, [f32; 4]),
+) {
+    fn run<const W: usize>(
+        shape: &GridShape,
+        field: &[[f32; 4]],
+        pos: [&[f32]; 3],
+        visit: &mut impl FnMut(usize, [f32; 4]),
+    ) {
+        for i in 0..pos[0].len() {
+            visit(
+                i,
+                interpolate_w::<W>(shape, field, pos[0][i], pos[1][i], pos[2][i]),
+            );
+        }
+    }
+    match kind {
+        KernelKind::Ngp => run::<1>(shape, field, pos, &mut visit),
+        KernelKind::Cic => run::<2>(shape, field, pos, &mut visit),
+        KernelKind::Tsc => run::<3>(shape, field, pos, &mut visit),
+    }
 }
 
 #[cfg(test)]
@@ -216,7 +378,7 @@ mod tests {
     fn weights_sum_to_one() {
         for kind in [KernelKind::Ngp, KernelKind::Cic, KernelKind::Tsc] {
             for s in [0.0f32, 0.25, 0.5, 0.75, 0.999, 3.3, 7.9] {
-                let (_, w) = stencil(kind, s);
+                let (_, w) = stencil_of(kind, s);
                 let sum: f32 = w.iter().sum();
                 assert!((sum - 1.0).abs() < 1e-6, "{kind:?} at {s}: {sum}");
             }
@@ -224,15 +386,90 @@ mod tests {
     }
 
     #[test]
-    fn cic_first_moment_is_the_position() {
-        // CIC and TSC place the centre of mass of the assigned weights at the particle.
+    fn cic_and_tsc_weights_centre_on_the_particle() {
+        // The first moment of the assigned weights is the particle position.
         for kind in [KernelKind::Cic, KernelKind::Tsc] {
             for s in [2.1f32, 2.5, 2.9, 3.49] {
-                let (f, w) = stencil(kind, s);
-                let m: f32 = (0..width(kind))
-                    .map(|a| w[a] * ((f + a as isize) as f32 + 0.5))
+                let (f, w) = stencil_of(kind, s);
+                let m: f32 = w
+                    .iter()
+                    .take(width(kind))
+                    .enumerate()
+                    .map(|(a, wa)| wa * ((f + a as isize) as f32 + 0.5))
                     .sum();
                 assert!((m - s).abs() < 1e-5, "{kind:?} {s}: {m}");
+            }
+        }
+    }
+
+    #[test]
+    fn parallel_deposit_matches_a_serial_sum() {
+        let shape = GridShape {
+            cells: [16, 8, 12],
+            cell_size: 0.25,
+        };
+        let l = shape.box_lengths();
+        let n = 5000;
+        // A deterministic scatter over the whole box, including the periodic edges,
+        // then ordered by x-slab as the cell sort would leave it.
+        let coord = |i: usize, d: usize| ((i * (7 + 13 * d) + d * 3) % 997) as f32 / 997.0 * l[d];
+        let mut pts: Vec<[f32; 3]> = (0..n)
+            .map(|i| [coord(i, 0), coord(i, 1), coord(i, 2)])
+            .collect();
+        pts.sort_by_key(|p| (p[0] / shape.cell_size) as usize);
+        let x: Vec<f32> = pts.iter().map(|p| p[0]).collect();
+        let y: Vec<f32> = pts.iter().map(|p| p[1]).collect();
+        let z: Vec<f32> = pts.iter().map(|p| p[2]).collect();
+        let slab_starts: Vec<usize> = (0..=16)
+            .map(|s| {
+                x.iter()
+                    .take_while(|&&v| ((v / shape.cell_size) as usize) < s)
+                    .count()
+            })
+            .collect();
+        for kind in [KernelKind::Ngp, KernelKind::Cic, KernelKind::Tsc] {
+            let mut serial = vec![0.0f64; shape.len()];
+            let w = width(kind);
+            for i in 0..n {
+                let st: Vec<(isize, [f32; 3])> = [x[i], y[i], z[i]]
+                    .iter()
+                    .map(|&v| stencil_of(kind, v / shape.cell_size))
+                    .collect();
+                for a in 0..w {
+                    for b in 0..w {
+                        for c in 0..w {
+                            let ci = wrap(st[0].0 + a as isize, 16);
+                            let cj = wrap(st[1].0 + b as isize, 8);
+                            let ck = wrap(st[2].0 + c as isize, 12);
+                            serial[shape.index(ci, cj, ck)] +=
+                                (st[0].1[a] * st[1].1[b] * st[2].1[c]) as f64;
+                        }
+                    }
+                }
+            }
+            for grouping in [
+                Grouping::Unsorted,
+                Grouping::Sorted {
+                    slab_starts: &slab_starts,
+                    drift_slabs: 0,
+                },
+            ] {
+                let mut grid = vec![[0.0f32; 1]; shape.len()];
+                Depositor::<1>::default().deposit(
+                    &shape,
+                    kind,
+                    [&x, &y, &z],
+                    grouping,
+                    |_| [1.0],
+                    &mut grid,
+                );
+                let worst = grid
+                    .iter()
+                    .zip(&serial)
+                    .map(|(g, s)| (g[0] as f64 - s).abs())
+                    .fold(0.0, f64::max);
+                // f32 accumulation of at most ~100 weights per cell: 1e-4 absolute.
+                assert!(worst < 1e-4, "{kind:?} {grouping:?}: {worst}");
             }
         }
     }

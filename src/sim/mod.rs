@@ -3,12 +3,18 @@
 //! This module is a headless library: it depends on no window, GPU or UI crate.
 //! Everything an application needs is [`Preset`] (what to simulate) and
 //! [`Simulation`] (the running state). One step is the paper's algorithm (steps 4-14)
-//! as a kick-drift-kick leapfrog:
+//! as a kick-drift-kick leapfrog whose two half kicks between drifts are merged into one
+//! pass over the particles (the paper's eqs. 7-8 with variable steps):
 //!
 //! ```text
-//! choose dt -> kick dt/2 + drift dt + wrap -> (sort by cell) -> deposit rho (and u)
-//!   -> FFT -> Green -> inverse FFT -> gradient (+ pressure flux) -> interpolate + kick dt/2
+//! choose dt_n -> interpolate a(x_n) + kick (dt_{n-1} + dt_n)/2 + drift dt_n + wrap
+//!   -> (sort by cell) -> deposit rho (and u) at x_{n+1} -> FFT -> Green -> inverse FFT
+//!   -> gradient (+ pressure flux)
 //! ```
+//!
+//! Between steps the positions are at the current time and the velocities half a step
+//! earlier (`t - dt_{n-1}/2`); [`Simulation::diagnostics`] completes the last half kick
+//! on the fly, so energies and momenta are those of the synchronized state.
 //!
 //! `docs/method.md` maps every part to the paper's equations and states the choices the
 //! paper leaves open.
@@ -57,10 +63,8 @@ pub struct PhaseTimes {
     pub gradient: Duration,
     /// Pressure flux (gas models only).
     pub pressure: Duration,
-    /// First half kick, drift and wrap.
+    /// Force interpolation, kick, drift and wrap (one fused pass over the particles).
     pub kick_drift: Duration,
-    /// Force interpolation and second half kick.
-    pub interpolate_kick: Duration,
     /// The whole step.
     pub total: Duration,
 }
@@ -74,12 +78,13 @@ pub struct StepInfo {
     pub time: f64,
 }
 
-/// Reductions from the last force evaluation.
+/// Reductions from the last force evaluation and particle pass.
 #[derive(Clone, Copy, Debug, Default)]
 struct ForceStats {
+    /// max |v| of the current (half-step) velocities.
     max_speed: f64,
+    /// max |a| from the last interpolation (the previous step's forces).
     max_accel: f64,
-    potential_sum: f64,
     max_density: f64,
     max_sound_speed: f64,
     thermal: f64,
@@ -105,6 +110,9 @@ pub struct Simulation {
     potential: Vec<f32>,
     field: Vec<[f32; 4]>,
     sorter: CellSorter,
+    /// Bound on the distance (in cells) any particle has moved since the last sort
+    /// (infinite before the first).
+    drift_since_sort: f64,
     stats: ForceStats,
     times: PhaseTimes,
     radii2: Vec<f32>,
@@ -174,17 +182,21 @@ impl Simulation {
             potential: vec![0.0; len],
             field: vec![[0.0; 4]; len],
             sorter: CellSorter::default(),
+            drift_since_sort: f64::INFINITY,
             stats: ForceStats::default(),
             times: PhaseTimes::default(),
             radii2: Vec::new(),
         };
-        if s.sort_every > 0 {
-            sim.sorter.sort(&sim.shape, &mut sim.particles);
-        }
+        sim.sort();
         sim.compute_forces()
             .map_err(|quantity| sim.non_finite(quantity))?;
-        sim.interpolate_kick(0.0)
-            .map_err(|quantity| sim.non_finite(quantity))?;
+        // The first step's Courant estimate needs max |v| and max |a| at t = 0.
+        let (max_speed, max_accel) = sim.scan_speeds();
+        if !(max_speed.is_finite() && max_accel.is_finite()) {
+            return Err(sim.non_finite("initial velocity or acceleration"));
+        }
+        sim.stats.max_speed = max_speed;
+        sim.stats.max_accel = max_accel;
         Ok(sim)
     }
 
@@ -323,21 +335,21 @@ impl Simulation {
         self.times = PhaseTimes::default();
 
         let t = Instant::now();
-        self.kick_drift(dt as f32).map_err(|q| self.non_finite(q))?;
+        let kick = 0.5 * (self.last_time_step + dt);
+        self.kick_drift(kick as f32, dt as f32)
+            .map_err(|q| self.non_finite(q))?;
         self.times.kick_drift = t.elapsed();
 
+        self.drift_since_sort += self.stats.max_speed * dt / self.shape.cell_size as f64;
         let every = self.preset.simulation.sort_every as u64;
-        if every > 0 && (self.step + 1) % every == 0 {
+        let scheduled = every > 0 && (self.step + 1).is_multiple_of(every);
+        if scheduled || self.grouping_is_stale() {
             let t = Instant::now();
-            self.sorter.sort(&self.shape, &mut self.particles);
+            self.sort();
             self.times.sort = t.elapsed();
         }
 
         self.compute_forces().map_err(|q| self.non_finite(q))?;
-        let t = Instant::now();
-        self.interpolate_kick(0.5 * dt as f32)
-            .map_err(|q| self.non_finite(q))?;
-        self.times.interpolate_kick = t.elapsed();
 
         self.step += 1;
         self.time = if lands { t_limit } else { self.time + dt };
@@ -363,7 +375,8 @@ impl Simulation {
         Ok(())
     }
 
-    /// Diagnostics of the current state.
+    /// Diagnostics of the current state. Velocities are synchronized on the fly
+    /// (v = v_half + a dt/2 with the current forces); the stored state is not changed.
     pub fn diagnostics(&mut self) -> Diagnostics {
         let mut d = Diagnostics {
             step: self.step,
@@ -371,48 +384,153 @@ impl Simulation {
             dt: self.last_time_step,
             ..Default::default()
         };
-        diagnostics::fill_particle_diagnostics(&self.particles, &mut d, &mut self.radii2);
-        d.potential = 0.5 * self.particles.particle_mass as f64 * self.stats.potential_sum;
+        let com = diagnostics::fill_position_diagnostics(&self.particles, &mut d, &mut self.radii2);
+        let shape = self.shape;
+        let kernel = self.kernel;
+        let field = &self.field;
+        let half = 0.5 * self.last_time_step as f32;
+        let p = &self.particles;
+        let parts: Vec<[f64; 7]> = (0..p.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let r = c * CHUNK..((c + 1) * CHUNK).min(p.len());
+                let pos = [&p.x[r.clone()], &p.y[r.clone()], &p.z[r.clone()]];
+                let (vx, vy, vz) = (&p.vx[r.clone()], &p.vy[r.clone()], &p.vz[r.clone()]);
+                let mut s = [0.0f64; 7];
+                kernel::for_each_interpolated(&shape, kernel, field, pos, |i, f| {
+                    let ux = (vx[i] + half * f[0]) as f64;
+                    let uy = (vy[i] + half * f[1]) as f64;
+                    let uz = (vz[i] + half * f[2]) as f64;
+                    let u2 = ux * ux + uy * uy + uz * uz;
+                    s[0] += u2;
+                    s[1] += ux;
+                    s[2] += uy;
+                    s[3] += uz;
+                    s[4] += u2.sqrt();
+                    s[5] += (pos[0][i] as f64 - com[0]) * uy - (pos[1][i] as f64 - com[1]) * ux;
+                    s[6] += f[3] as f64;
+                });
+                s
+            })
+            .collect();
+        let mut s = [0.0f64; 7];
+        for q in parts {
+            for (a, b) in s.iter_mut().zip(q) {
+                *a += b;
+            }
+        }
+        let m = p.particle_mass as f64;
+        d.kinetic = 0.5 * m * s[0];
+        d.momentum = [m * s[1], m * s[2], m * s[3]];
+        d.momentum_scale = m * s[4];
+        d.angular_momentum_z = m * s[5];
+        d.potential = 0.5 * m * s[6];
         d.thermal = self.stats.thermal;
         d.total_energy = d.kinetic + d.potential + d.thermal;
         d.max_density = self.stats.max_density;
         d
     }
 
-    /// v += a dt/2 with the stored acceleration, x += v dt, wrap.
-    fn kick_drift(&mut self, dt: f32) -> Result<(), &'static str> {
-        let half = 0.5 * dt;
+    /// max |v| and max |a| (forces interpolated from the current field).
+    fn scan_speeds(&self) -> (f64, f64) {
+        let p = &self.particles;
+        let (shape, kernel, field) = (self.shape, self.kernel, &self.field);
+        let parts: Vec<(f32, f32, bool)> = (0..p.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let r = c * CHUNK..((c + 1) * CHUNK).min(p.len());
+                let pos = [&p.x[r.clone()], &p.y[r.clone()], &p.z[r.clone()]];
+                let (vx, vy, vz) = (&p.vx[r.clone()], &p.vy[r.clone()], &p.vz[r.clone()]);
+                let (mut v2, mut a2, mut finite) = (0.0f32, 0.0f32, true);
+                kernel::for_each_interpolated(&shape, kernel, field, pos, |i, f| {
+                    let pv = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
+                    let pa = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
+                    finite &= (pv + pa).is_finite();
+                    v2 = v2.max(pv);
+                    a2 = a2.max(pa);
+                });
+                (v2, a2, finite)
+            })
+            .collect();
+        let (v2, a2, finite) = parts
+            .iter()
+            .fold((0.0f32, 0.0f32, true), |(v, a, ok), &(pv, pa, pok)| {
+                (v.max(pv), a.max(pa), ok && pok)
+            });
+        if !finite {
+            return (f64::NAN, f64::NAN);
+        }
+        (v2.sqrt() as f64, a2.sqrt() as f64)
+    }
+
+    /// Sorts the particles by cell.
+    fn sort(&mut self) {
+        self.sorter.sort(&self.shape, &mut self.particles);
+        self.drift_since_sort = 0.0;
+    }
+
+    /// Slabs any particle may have crossed since the last sort.
+    fn drift_slabs(&self) -> usize {
+        if self.drift_since_sort.is_finite() {
+            self.drift_since_sort.ceil() as usize
+        } else {
+            usize::MAX
+        }
+    }
+
+    /// True when the sort is too old for the deposit to use its slab ranges (the
+    /// deposit then falls back to building index lists, which is slower than a sort).
+    fn grouping_is_stale(&self) -> bool {
+        let nx = self.shape.cells[0];
+        kernel::sorted_group_slabs(nx, 0).is_some()
+            && kernel::sorted_group_slabs(nx, self.drift_slabs()).is_none()
+    }
+
+    /// One fused pass: interpolate a(x), v += a kick, x += v drift, wrap; collects
+    /// max |v| and max |a| for the next Courant step.
+    fn kick_drift(&mut self, kick: f32, drift: f32) -> Result<(), &'static str> {
         let [lx, ly, lz] = self.shape.box_lengths();
+        let shape = self.shape;
+        let kernel = self.kernel;
+        let field = &self.field;
         let p = &mut self.particles;
-        let bad =
+        let parts: Vec<(f32, f32, bool)> =
             p.x.par_chunks_mut(CHUNK)
                 .zip(p.y.par_chunks_mut(CHUNK))
                 .zip(p.z.par_chunks_mut(CHUNK))
                 .zip(p.vx.par_chunks_mut(CHUNK))
                 .zip(p.vy.par_chunks_mut(CHUNK))
                 .zip(p.vz.par_chunks_mut(CHUNK))
-                .zip(p.ax.par_chunks(CHUNK))
-                .zip(p.ay.par_chunks(CHUNK))
-                .zip(p.az.par_chunks(CHUNK))
-                .map(|((((((((x, y), z), vx), vy), vz), ax), ay), az)| {
-                    let mut finite = true;
-                    for i in 0..x.len() {
-                        vx[i] += half * ax[i];
-                        vy[i] += half * ay[i];
-                        vz[i] += half * az[i];
-                        x[i] = wrap_position(x[i] + dt * vx[i], lx);
-                        y[i] = wrap_position(y[i] + dt * vy[i], ly);
-                        z[i] = wrap_position(z[i] + dt * vz[i], lz);
-                        finite &= (vx[i] + vy[i] + vz[i]).is_finite();
+                .map(|(((((x, y), z), vx), vy), vz)| {
+                    let chunk = KickDriftChunk {
+                        x,
+                        y,
+                        z,
+                        vx,
+                        vy,
+                        vz,
+                    };
+                    let l = [lx, ly, lz];
+                    match kernel {
+                        KernelKind::Ngp => chunk.run::<1>(&shape, field, kick, drift, l),
+                        KernelKind::Cic => chunk.run::<2>(&shape, field, kick, drift, l),
+                        KernelKind::Tsc => chunk.run::<3>(&shape, field, kick, drift, l),
                     }
-                    !finite
                 })
-                .any(|b| b);
-        if bad {
-            Err("particle velocity")
-        } else {
-            Ok(())
+                .collect();
+        let mut finite = true;
+        let (mut v2, mut a2) = (0.0f32, 0.0f32);
+        for &(pv, pa, ok) in &parts {
+            v2 = v2.max(pv);
+            a2 = a2.max(pa);
+            finite &= ok;
         }
+        if !finite {
+            return Err("particle velocity or acceleration");
+        }
+        self.stats.max_speed = v2.sqrt() as f64;
+        self.stats.max_accel = a2.sqrt() as f64;
+        Ok(())
     }
 
     /// Deposit, potential, grid accelerations.
@@ -422,6 +540,14 @@ impl Simulation {
         let p = &self.particles;
         let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
         let to_density = p.particle_mass / shape.cell_volume();
+        let grouping = if self.drift_since_sort.is_finite() {
+            kernel::Grouping::Sorted {
+                slab_starts: self.sorter.slab_starts(),
+                drift_slabs: self.drift_slabs(),
+            }
+        } else {
+            kernel::Grouping::Unsorted
+        };
         let cell_mass = p.particle_mass as f64;
         let (max_density, thermal, max_c2) = if let Some(eos) = self.eos {
             let (vx, vy, vz) = (&p.vx, &p.vy, &p.vz);
@@ -429,6 +555,7 @@ impl Simulation {
                 &shape,
                 self.kernel,
                 pos,
+                grouping,
                 |i| [1.0, vx[i], vy[i], vz[i]],
                 &mut self.gas,
             );
@@ -462,8 +589,14 @@ impl Simulation {
                 .collect();
             fold_grid_stats(&parts)
         } else {
-            self.mass_depositor
-                .deposit(&shape, self.kernel, pos, |_| [1.0], &mut self.mass_grid);
+            self.mass_depositor.deposit(
+                &shape,
+                self.kernel,
+                pos,
+                grouping,
+                |_| [1.0],
+                &mut self.mass_grid,
+            );
             let slab = shape.slab_len();
             let parts: Vec<(f64, f64, f64)> = self
                 .mass_grid
@@ -511,64 +644,49 @@ impl Simulation {
         }
         Ok(())
     }
+}
 
-    /// Interpolates the grid field to the particles, stores the acceleration, kicks by
-    /// `half_dt`, and collects the reductions for the next time step and diagnostics.
-    fn interpolate_kick(&mut self, half_dt: f32) -> Result<(), &'static str> {
-        let shape = self.shape;
-        let kernel = self.kernel;
-        let field = &self.field;
-        let p = &mut self.particles;
-        let parts: Vec<[f64; 4]> =
-            p.x.par_chunks(CHUNK)
-                .zip(p.y.par_chunks(CHUNK))
-                .zip(p.z.par_chunks(CHUNK))
-                .zip(p.vx.par_chunks_mut(CHUNK))
-                .zip(p.vy.par_chunks_mut(CHUNK))
-                .zip(p.vz.par_chunks_mut(CHUNK))
-                .zip(p.ax.par_chunks_mut(CHUNK))
-                .zip(p.ay.par_chunks_mut(CHUNK))
-                .zip(p.az.par_chunks_mut(CHUNK))
-                .map(|((((((((x, y), z), vx), vy), vz), ax), ay), az)| {
-                    let (mut v2max, mut a2max, mut phi) = (0.0f32, 0.0f32, 0.0f64);
-                    let mut finite = true;
-                    for i in 0..x.len() {
-                        let f = kernel::interpolate(&shape, kernel, field, x[i], y[i], z[i]);
-                        ax[i] = f[0];
-                        ay[i] = f[1];
-                        az[i] = f[2];
-                        vx[i] += half_dt * f[0];
-                        vy[i] += half_dt * f[1];
-                        vz[i] += half_dt * f[2];
-                        phi += f[3] as f64;
-                        let a2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
-                        let v2 = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
-                        finite &= (a2 + v2).is_finite();
-                        a2max = a2max.max(a2);
-                        v2max = v2max.max(v2);
-                    }
-                    [
-                        v2max as f64,
-                        a2max as f64,
-                        phi,
-                        if finite { 0.0 } else { 1.0 },
-                    ]
-                })
-                .collect();
-        let mut s = [0.0f64; 4];
-        for q in &parts {
-            s[0] = s[0].max(q[0]);
-            s[1] = s[1].max(q[1]);
-            s[2] += q[2];
-            s[3] += q[3];
+/// One chunk of particles for the fused interpolate-kick-drift pass.
+struct KickDriftChunk<'a> {
+    x: &'a mut [f32],
+    y: &'a mut [f32],
+    z: &'a mut [f32],
+    vx: &'a mut [f32],
+    vy: &'a mut [f32],
+    vz: &'a mut [f32],
+}
+
+impl KickDriftChunk<'_> {
+    /// Returns (max v^2, max a^2, all finite), monomorphised on the kernel width.
+    #[inline(never)]
+    fn run<const W: usize>(
+        self,
+        shape: &GridShape,
+        field: &[[f32; 4]],
+        kick: f32,
+        drift: f32,
+        l: [f32; 3],
+    ) -> (f32, f32, bool) {
+        let (mut v2max, mut a2max) = (0.0f32, 0.0f32);
+        let mut finite = true;
+        for i in 0..self.x.len() {
+            let f = kernel::interpolate_w::<W>(shape, field, self.x[i], self.y[i], self.z[i]);
+            let ux = self.vx[i] + kick * f[0];
+            let uy = self.vy[i] + kick * f[1];
+            let uz = self.vz[i] + kick * f[2];
+            self.vx[i] = ux;
+            self.vy[i] = uy;
+            self.vz[i] = uz;
+            self.x[i] = wrap_position(self.x[i] + drift * ux, l[0]);
+            self.y[i] = wrap_position(self.y[i] + drift * uy, l[1]);
+            self.z[i] = wrap_position(self.z[i] + drift * uz, l[2]);
+            let v2 = ux * ux + uy * uy + uz * uz;
+            let a2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
+            finite &= (v2 + a2).is_finite();
+            v2max = v2max.max(v2);
+            a2max = a2max.max(a2);
         }
-        if s[3] > 0.0 || !s[2].is_finite() {
-            return Err("particle acceleration");
-        }
-        self.stats.max_speed = s[0].sqrt();
-        self.stats.max_accel = s[1].sqrt();
-        self.stats.potential_sum = s[2];
-        Ok(())
+        (v2max, a2max, finite)
     }
 }
 
@@ -584,4 +702,30 @@ fn fold_grid_stats(parts: &[(f64, f64, f64)]) -> (f64, f64, f64) {
         out.2 = out.2.max(c);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_during_a_run_stops_it_at_that_step() {
+        let p = Preset::load(
+            "paper-delta-0.5",
+            &[
+                "simulation.grid=16".into(),
+                "simulation.particles=2000".into(),
+            ],
+        )
+        .unwrap();
+        let mut sim = Simulation::new(&p).unwrap();
+        for _ in 0..3 {
+            sim.step().unwrap();
+        }
+        sim.particles.vy[42] = f32::INFINITY;
+        let err = sim.step().expect_err("the step must fail");
+        let msg = err.to_string();
+        assert!(msg.contains("step 4") && msg.contains("velocity"), "{msg}");
+        assert_eq!(sim.step_count(), 3, "the failed step is not counted");
+    }
 }

@@ -4,9 +4,9 @@ use super::grid::GridShape;
 
 /// The material points. Positions lie in `[0, box_size)` on each axis.
 ///
-/// Besides positions and velocities the store keeps each particle's last acceleration
-/// (the kick-drift-kick leapfrog reuses it) and a stable identifier (the order changes
-/// when particles are sorted by cell).
+/// Velocities are leapfrog half-step velocities: between steps they are the velocities
+/// at `t - dt/2` (the last drift's), see [`crate::sim::Simulation`]. Each particle also
+/// has a stable identifier (the order changes when particles are sorted by cell).
 #[derive(Clone, Debug, Default)]
 pub struct Particles {
     /// Positions along x (code length units).
@@ -21,12 +21,6 @@ pub struct Particles {
     pub vy: Vec<f32>,
     /// Velocities along z.
     pub vz: Vec<f32>,
-    /// Last acceleration along x (code units).
-    pub ax: Vec<f32>,
-    /// Last acceleration along y.
-    pub ay: Vec<f32>,
-    /// Last acceleration along z.
-    pub az: Vec<f32>,
     /// Stable identifier: the index of the particle at creation.
     pub id: Vec<u32>,
     /// The mass of every particle (all particles have equal mass M / D).
@@ -34,7 +28,7 @@ pub struct Particles {
 }
 
 impl Particles {
-    /// Builds a store from positions and velocities (accelerations zero).
+    /// Builds a store from positions and velocities.
     pub fn from_arrays(pos: [Vec<f32>; 3], vel: [Vec<f32>; 3], particle_mass: f32) -> Self {
         let n = pos[0].len();
         let [x, y, z] = pos;
@@ -46,9 +40,6 @@ impl Particles {
             vx,
             vy,
             vz,
-            ax: vec![0.0; n],
-            ay: vec![0.0; n],
-            az: vec![0.0; n],
             id: (0..n as u32).collect(),
             particle_mass,
         }
@@ -71,25 +62,41 @@ pub struct CellSorter {
     keys: Vec<u32>,
     counts: Vec<u32>,
     order: Vec<u32>,
-    scratch_f: Vec<f32>,
+    scratch_f: Vec<Vec<f32>>,
     scratch_u: Vec<u32>,
+    slab_starts: Vec<usize>,
 }
 
 impl CellSorter {
+    /// Index of the first particle of each x-slab after the last sort (`nx + 1` entries).
+    pub fn slab_starts(&self) -> &[usize] {
+        &self.slab_starts
+    }
+
     /// Reorders the particles by NGP cell index (x-major), stably.
     pub fn sort(&mut self, shape: &GridShape, p: &mut Particles) {
+        use rayon::prelude::*;
         let n = p.len();
         self.keys.clear();
-        self.keys
-            .extend((0..n).map(|i| shape.cell_of(p.x[i], p.y[i], p.z[i]) as u32));
+        self.keys.par_extend(
+            (0..n)
+                .into_par_iter()
+                .map(|i| shape.cell_of(p.x[i], p.y[i], p.z[i]) as u32),
+        );
         self.counts.clear();
         self.counts.resize(shape.len() + 1, 0);
         for &k in &self.keys {
             self.counts[k as usize + 1] += 1;
         }
-        for c in 1..self.counts.len() {
-            self.counts[c] += self.counts[c - 1];
+        let mut sum = 0;
+        for c in self.counts.iter_mut() {
+            sum += *c;
+            *c = sum;
         }
+        let slab = shape.slab_len();
+        self.slab_starts.clear();
+        self.slab_starts
+            .extend((0..=shape.cells[0]).map(|s| self.counts[s * slab] as usize));
         self.order.resize(n, 0);
         for (i, &k) in self.keys.iter().enumerate() {
             let slot = &mut self.counts[k as usize];
@@ -97,14 +104,18 @@ impl CellSorter {
             *slot += 1;
         }
         let order = &self.order;
-        for v in [
-            &mut p.x, &mut p.y, &mut p.z, &mut p.vx, &mut p.vy, &mut p.vz, &mut p.ax, &mut p.ay,
-            &mut p.az,
-        ] {
-            self.scratch_f.clear();
-            self.scratch_f.extend(order.iter().map(|&i| v[i as usize]));
-            std::mem::swap(v, &mut self.scratch_f);
-        }
+        self.scratch_f.resize_with(6, Vec::new);
+        let arrays = [
+            &mut p.x, &mut p.y, &mut p.z, &mut p.vx, &mut p.vy, &mut p.vz,
+        ];
+        arrays
+            .into_par_iter()
+            .zip(self.scratch_f.par_iter_mut())
+            .for_each(|(v, scratch)| {
+                scratch.clear();
+                scratch.extend(order.iter().map(|&i| v[i as usize]));
+                std::mem::swap(v, scratch);
+            });
         self.scratch_u.clear();
         self.scratch_u
             .extend(order.iter().map(|&i| p.id[i as usize]));
