@@ -1,0 +1,20 @@
+// Uniforms shared by sprites.wgsl and tonemap.wgsl.
+// NOTE: keep in sync with `Globals` in src/render/renderer.rs (same field order, all f32).
+struct Globals {
+    // World -> dome frame (camera at the origin).
+    dome_from_world: mat4x4<f32>,
+    // width px, height px, centre x px, centre y px
+    frame: vec4<f32>,
+    // projection (0 fisheye, 1 perspective), fisheye radius px, theta_max rad, focal px
+    proj: vec4<f32>,
+    // sprite sigma rad, minimum sigma px, flux per particle, reference distance (world)
+    sprite: vec4<f32>,
+    // colour mode (0 colormap, 1 fixed), range lo, range hi, near distance (world)
+    color: vec4<f32>,
+    // linear rgb of the fixed colour, distance (world) below which brightness stops growing
+    fixed_color: vec4<f32>,
+    // exposure, gamma, log scaling (0|1), fade
+    tone: vec4<f32>,
+    // encode sRGB in the shader (0|1), dither amplitude (output units), unused, unused
+    encode: vec4<f32>,
+}

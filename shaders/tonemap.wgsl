@@ -1,0 +1,81 @@
+//!include globals.wgsl
+//!include projection.wgsl
+//
+// HDR accumulation -> surface brightness (divide by the pixel solid angle) -> exposure,
+// tone curve, gamma, fade -> (sRGB) output. Black outside the fisheye circle.
+
+@group(0) @binding(0) var<uniform> g: Globals;
+@group(0) @binding(1) var hdr: texture_2d<f32>;
+
+// Dynamic range of the logarithmic curve: 1 maps to 1/ln(1+LOG_RANGE) ... LOG_RANGE to 1.
+const LOG_RANGE: f32 = 1000.0;
+
+@vertex
+fn vs_fullscreen(@builtin(vertex_index) vertex: u32) -> @builtin(position) vec4<f32> {
+    // One triangle covering the target.
+    let uv = vec2<f32>(f32((vertex << 1u) & 2u), f32(vertex & 2u));
+    return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
+}
+
+fn srgb_from_linear(c: vec3<f32>) -> vec3<f32> {
+    let lo = c * 12.92;
+    let hi = 1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(hi, lo, c <= vec3<f32>(0.0031308));
+}
+
+fn linear_from_srgb(c: vec3<f32>) -> vec3<f32> {
+    let lo = c / 12.92;
+    let hi = pow((c + 0.055) / 1.055, vec3<f32>(2.4));
+    return select(hi, lo, c <= vec3<f32>(0.04045));
+}
+
+// Deterministic per-pixel noise in [0, 1) for dithering.
+fn hash(p: vec2<u32>) -> f32 {
+    var h = (p.x * 0x8da6b343u) ^ (p.y * 0xd8163841u);
+    h = (h ^ (h >> 15u)) * 0x2c1b3c6du;
+    h = (h ^ (h >> 12u)) * 0x297a2d39u;
+    h = h ^ (h >> 15u);
+    return f32(h >> 8u) / 16777216.0;
+}
+
+@fragment
+fn fs_tonemap(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    let pixel = pos.xy;
+    let texel = vec2<i32>(pixel);
+    let sum = textureLoad(hdr, texel, 0).rgb;
+    let centre = g.frame.zw;
+
+    var omega = 1.0;
+    var coverage = 1.0;
+    if (g.proj.x < 0.5) {
+        let r = length(pixel - centre);
+        let radius = g.proj.y;
+        omega = fisheye_relative_pixel_solid_angle(r / radius * g.proj.z);
+        coverage = clamp(radius - r + 0.5, 0.0, 1.0);
+    } else {
+        let d = length(pixel - centre);
+        let f = g.proj.w;
+        omega = perspective_relative_pixel_solid_angle(f / sqrt(f * f + d * d));
+    }
+
+    let x = max(sum / omega, vec3<f32>(0.0)) * g.tone.x;
+    var y: vec3<f32>;
+    if (g.tone.z > 0.5) {
+        y = log(vec3<f32>(1.0) + x) / log(1.0 + LOG_RANGE);
+    } else {
+        y = vec3<f32>(1.0) - exp(-x);
+    }
+    y = pow(clamp(y, vec3<f32>(0.0), vec3<f32>(1.0)), vec3<f32>(1.0 / g.tone.y));
+    y = y * (g.tone.w * coverage);
+
+    // Dither in the encoded domain (where quantisation happens), never on black.
+    var encoded = srgb_from_linear(y);
+    let lit = select(0.0, 1.0, max(max(y.r, y.g), y.b) > 1e-5);
+    let n = hash(vec2<u32>(texel)) - 0.5;
+    encoded = clamp(encoded + vec3<f32>(n * g.encode.y * lit), vec3<f32>(0.0), vec3<f32>(1.0));
+    if (g.encode.x > 0.5) {
+        return vec4<f32>(encoded, 1.0);
+    }
+    // sRGB render target: the hardware encodes, so hand it linear values.
+    return vec4<f32>(linear_from_srgb(encoded), 1.0);
+}

@@ -1,0 +1,229 @@
+//! View settings of the dome renderer: plain data, serialisable, with defaults.
+//!
+//! Angles are in degrees here because this struct is the UI / settings-file edge;
+//! the renderer converts them to radians once, in [`crate::render::ViewGeometry`].
+
+use serde::{Deserialize, Serialize};
+
+/// How directions are mapped onto the image.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Projection {
+    /// Domemaster angular fisheye (equidistant, r ∝ θ from the dome axis), circle
+    /// inscribed in the image, black outside. The bottom of the frame is the front of the
+    /// dome.
+    #[default]
+    Fisheye,
+    /// Ordinary rectilinear perspective for flat monitors; looks along the camera's
+    /// forward direction (dome tilt and heading are ignored).
+    Perspective,
+}
+
+/// Which per-particle quantity picks the colour.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ColorQuantity {
+    /// Density of the particle's grid cell, mapped on a log10 scale.
+    #[default]
+    Density,
+    /// Particle speed |v| (code velocity units), mapped linearly.
+    Speed,
+    /// Every particle has [`DomeSettings::fixed_color`].
+    Fixed,
+}
+
+impl ColorQuantity {
+    /// Maps a raw quantity value to the scale the colormap range is expressed in:
+    /// log10 for density, identity for speed.
+    pub fn scaled(self, raw: f32) -> f32 {
+        match self {
+            ColorQuantity::Density => raw.max(1e-30).log10(),
+            ColorQuantity::Speed | ColorQuantity::Fixed => raw,
+        }
+    }
+}
+
+/// Colormaps baked into the renderer's lookup texture (from the `colorous` crate).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Colormap {
+    /// Perceptually uniform blue-green-yellow.
+    Viridis,
+    /// Black-purple-orange-white.
+    Magma,
+    /// Black-purple-red-yellow (default: reads as glowing gas).
+    #[default]
+    Inferno,
+}
+
+/// The range of the (scaled) colour quantity that spans the colormap.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ColorRange {
+    /// From the 1st to the 99.5th percentile of the uploaded particles (recomputed on
+    /// every upload).
+    #[default]
+    Auto,
+    /// A fixed range, in the scaled unit of the quantity (log10 density, or speed).
+    Manual {
+        /// Value mapped to the start of the colormap.
+        min: f32,
+        /// Value mapped to the end of the colormap.
+        max: f32,
+    },
+}
+
+/// Everything that decides how the particle cloud looks, apart from the particles.
+///
+/// Missing fields take their defaults when deserialised (`#[serde(default)]`), so old
+/// settings files keep loading.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct DomeSettings {
+    /// Fisheye (domemaster) or perspective (default: fisheye).
+    pub projection: Projection,
+    /// Full field of view of the fisheye, degrees, 90..=360 (default: 180, a hemisphere).
+    pub aperture_deg: f32,
+    /// Vertical field of view of the perspective mode, degrees, 10..=150 (default: 60).
+    pub perspective_fov_deg: f32,
+    /// Angle between the dome axis (zenith) and the camera's forward direction, degrees,
+    /// -90..=90. Positive moves what the camera looks at towards the front of the dome
+    /// (the bottom of the frame): 0 puts it at the zenith, 60 at 30° elevation in front
+    /// (default: 0).
+    pub tilt_deg: f32,
+    /// Azimuth on the dome of the camera's forward direction, degrees, measured from the
+    /// front towards the audience's right (default: 0).
+    pub heading_deg: f32,
+    /// Camera orbit around the cloud centre: longitude about the world +z axis, degrees
+    /// (default: 30).
+    pub orbit_yaw_deg: f32,
+    /// Camera orbit latitude above the world x-y plane, degrees, -89..=89 (default: 40).
+    pub orbit_pitch_deg: f32,
+    /// Camera distance from the cloud centre, in units of the box side (largest side of
+    /// the simulation box), > 0 (default: 0.4).
+    pub distance_box_sides: f32,
+    /// Brightness multiplier before the tone curve, > 0 (default: 1.2).
+    pub exposure: f32,
+    /// Display gamma applied after the tone curve: output = tone^(1/gamma), on top of
+    /// the sRGB encoding, > 0 (default: 1.2).
+    pub gamma: f32,
+    /// Logarithmic tone curve (shows faint and bright gas at once) instead of the soft
+    /// exponential roll-off (default: false).
+    pub log_scaling: bool,
+    /// Sprite size: standard deviation of each particle's gaussian, as an angle on the
+    /// sky, degrees, > 0 (default: 0.12). Never drawn narrower than 0.7 pixel.
+    pub sprite_size_deg: f32,
+    /// Density-adaptive sprites: each sprite is enlarged by (ρ_median / ρ)^(1/3), at
+    /// most 6×, where the particle set carries densities, so sparse gas reads as smooth
+    /// haze instead of dots while dense gas keeps its detail (default: true).
+    pub adaptive_sprites: bool,
+    /// Quantity that picks each particle's colour (default: density).
+    pub color_quantity: ColorQuantity,
+    /// Linear RGB colour used with [`ColorQuantity::Fixed`] (default: warm white).
+    pub fixed_color: [f32; 3],
+    /// Colormap for density or speed (default: inferno).
+    pub colormap: Colormap,
+    /// Range of the colour quantity (default: automatic).
+    pub color_range: ColorRange,
+    /// Brightness multiplier for fades, 0 (black) ..= 1 (default: 1).
+    pub fade: f32,
+}
+
+impl Default for DomeSettings {
+    fn default() -> Self {
+        Self {
+            projection: Projection::Fisheye,
+            aperture_deg: 180.0,
+            perspective_fov_deg: 60.0,
+            tilt_deg: 0.0,
+            heading_deg: 0.0,
+            orbit_yaw_deg: 30.0,
+            orbit_pitch_deg: 40.0,
+            distance_box_sides: 0.4,
+            exposure: 1.2,
+            gamma: 1.2,
+            log_scaling: false,
+            sprite_size_deg: 0.12,
+            adaptive_sprites: true,
+            color_quantity: ColorQuantity::Density,
+            fixed_color: [1.0, 0.85, 0.7],
+            colormap: Colormap::Inferno,
+            color_range: ColorRange::Auto,
+            fade: 1.0,
+        }
+    }
+}
+
+/// A setting outside its allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("render setting `{name}` = {value} is outside the allowed range {allowed}")]
+pub struct SettingError {
+    /// Field name.
+    pub name: &'static str,
+    /// The offending value, formatted.
+    pub value: String,
+    /// Allowed range, in words.
+    pub allowed: &'static str,
+}
+
+impl DomeSettings {
+    /// Checks every field against its documented range.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        fn check(
+            name: &'static str,
+            value: f32,
+            ok: bool,
+            allowed: &'static str,
+        ) -> Result<(), SettingError> {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(SettingError {
+                    name,
+                    value: value.to_string(),
+                    allowed,
+                })
+            }
+        }
+        let a = self.aperture_deg;
+        check("aperture_deg", a, (90.0..=360.0).contains(&a), "90..=360")?;
+        let f = self.perspective_fov_deg;
+        check(
+            "perspective_fov_deg",
+            f,
+            (10.0..=150.0).contains(&f),
+            "10..=150",
+        )?;
+        let t = self.tilt_deg;
+        check("tilt_deg", t, (-90.0..=90.0).contains(&t), "-90..=90")?;
+        check("heading_deg", self.heading_deg, true, "any finite angle")?;
+        check(
+            "orbit_yaw_deg",
+            self.orbit_yaw_deg,
+            true,
+            "any finite angle",
+        )?;
+        let p = self.orbit_pitch_deg;
+        check(
+            "orbit_pitch_deg",
+            p,
+            (-89.0..=89.0).contains(&p),
+            "-89..=89",
+        )?;
+        let d = self.distance_box_sides;
+        check("distance_box_sides", d, d > 0.0, "> 0")?;
+        check("exposure", self.exposure, self.exposure > 0.0, "> 0")?;
+        check("gamma", self.gamma, self.gamma > 0.0, "> 0")?;
+        let s = self.sprite_size_deg;
+        check("sprite_size_deg", s, s > 0.0 && s <= 10.0, "(0, 10]")?;
+        check("fade", self.fade, (0.0..=1.0).contains(&self.fade), "0..=1")?;
+        for c in self.fixed_color {
+            check("fixed_color", c, c >= 0.0, ">= 0 per channel")?;
+        }
+        if let ColorRange::Manual { min, max } = self.color_range {
+            check("color_range.min", min, min < max, "< color_range.max")?;
+            check("color_range.max", max, true, "finite")?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,236 @@
+//! An offscreen render target with CPU readback (export, tests, benchmarks).
+
+use super::RenderError;
+
+/// A texture [`crate::render::DomeRenderer::render`] can draw into, plus the buffer to
+/// read it back.
+pub struct OffscreenTarget {
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    size_px: [u32; 2],
+    format: wgpu::TextureFormat,
+    readback: wgpu::Buffer,
+    padded_bytes_per_row: u32,
+}
+
+/// Output format for a PNG bit depth on `device`: 8 -> `Rgba8UnormSrgb`;
+/// 16 -> `Rgba16Unorm` where the device has `TEXTURE_FORMAT_16BIT_NORM`, else
+/// `Rgba16Float` (about 11 significant bits, still above 8).
+pub fn format_for_bit_depth(device: &wgpu::Device, bits: u8) -> wgpu::TextureFormat {
+    if bits <= 8 {
+        wgpu::TextureFormat::Rgba8UnormSrgb
+    } else if device
+        .features()
+        .contains(wgpu::Features::TEXTURE_FORMAT_16BIT_NORM)
+    {
+        wgpu::TextureFormat::Rgba16Unorm
+    } else {
+        wgpu::TextureFormat::Rgba16Float
+    }
+}
+
+fn bytes_per_pixel(format: wgpu::TextureFormat) -> Result<u32, RenderError> {
+    use wgpu::TextureFormat as F;
+    match format {
+        F::Rgba8UnormSrgb | F::Rgba8Unorm | F::Bgra8UnormSrgb | F::Bgra8Unorm => Ok(4),
+        F::Rgba16Unorm | F::Rgba16Float => Ok(8),
+        other => Err(RenderError::UnsupportedFormat(other)),
+    }
+}
+
+impl OffscreenTarget {
+    /// A `size_px` target of `format` (see [`format_for_bit_depth`]).
+    pub fn new(
+        device: &wgpu::Device,
+        size_px: [u32; 2],
+        format: wgpu::TextureFormat,
+    ) -> Result<Self, RenderError> {
+        let bpp = bytes_per_pixel(format)?;
+        let [width, height] = size_px;
+        let max = device.limits().max_texture_dimension_2d;
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(RenderError::TargetTooLarge { width, height, max });
+        }
+        let padded_bytes_per_row =
+            (width * bpp).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let scope = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("offscreen target"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("offscreen readback"),
+            size: u64::from(padded_bytes_per_row) * u64::from(height),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        if let Some(e) = pollster::block_on(validation.pop()) {
+            return Err(RenderError::Gpu(e.to_string()));
+        }
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(RenderError::Gpu(e.to_string()));
+        }
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        Ok(Self {
+            texture,
+            view,
+            size_px,
+            format,
+            readback,
+            padded_bytes_per_row,
+        })
+    }
+
+    /// The view to render into.
+    pub fn view(&self) -> &wgpu::TextureView {
+        &self.view
+    }
+
+    /// Size in pixels.
+    pub fn size_px(&self) -> [u32; 2] {
+        self.size_px
+    }
+
+    /// Texture format.
+    pub fn format(&self) -> wgpu::TextureFormat {
+        self.format
+    }
+
+    /// Copies the texture to the CPU: rows unpadded, top row first, raw texel bytes.
+    fn read_raw(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<u8>, RenderError> {
+        let [width, height] = self.size_px;
+        let bpp = bytes_per_pixel(self.format)?;
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("readback"),
+        });
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &self.readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(self.padded_bytes_per_row),
+                    rows_per_image: Some(height),
+                },
+            },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+        );
+        queue.submit([encoder.finish()]);
+        let (tx, rx) = crossbeam_channel::bounded(1);
+        self.readback.map_async(wgpu::MapMode::Read, .., move |r| {
+            // The receiver waits below; a send error means it is gone, nothing to do.
+            let _ = tx.send(r);
+        });
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| RenderError::Readback(e.to_string()))?
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        let row = (width * bpp) as usize;
+        let mut out = Vec::with_capacity(row * height as usize);
+        {
+            let mapped = self
+                .readback
+                .get_mapped_range(..)
+                .map_err(|e| RenderError::Readback(e.to_string()))?;
+            for chunk in mapped.chunks_exact(self.padded_bytes_per_row as usize) {
+                out.extend_from_slice(&chunk[..row]);
+            }
+        }
+        self.readback.unmap();
+        Ok(out)
+    }
+
+    /// Reads an 8-bit target back as RGBA8 (sRGB-encoded), `width * height * 4` bytes.
+    pub fn read_rgba8(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> Result<Vec<u8>, RenderError> {
+        use wgpu::TextureFormat as F;
+        let mut raw = self.read_raw(device, queue)?;
+        match self.format {
+            F::Rgba8UnormSrgb | F::Rgba8Unorm => Ok(raw),
+            F::Bgra8UnormSrgb | F::Bgra8Unorm => {
+                for px in raw.chunks_exact_mut(4) {
+                    px.swap(0, 2);
+                }
+                Ok(raw)
+            }
+            other => Err(RenderError::UnsupportedFormat(other)),
+        }
+    }
+
+    /// Reads a 16-bit target back as RGBA16 (sRGB-encoded), `width * height * 4` values.
+    pub fn read_rgba16(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> Result<Vec<u16>, RenderError> {
+        use wgpu::TextureFormat as F;
+        let raw = self.read_raw(device, queue)?;
+        let halves = raw
+            .chunks_exact(2)
+            .map(|b| u16::from_le_bytes([b[0], b[1]]));
+        match self.format {
+            F::Rgba16Unorm => Ok(halves.collect()),
+            F::Rgba16Float => Ok(halves
+                .map(|h| (f32_from_f16(h).clamp(0.0, 1.0) * 65535.0).round() as u16)
+                .collect()),
+            other => Err(RenderError::UnsupportedFormat(other)),
+        }
+    }
+}
+
+/// IEEE half -> f32 (no crate needed for this one conversion).
+fn f32_from_f16(h: u16) -> f32 {
+    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
+    let exp = i32::from((h >> 10) & 0x1f);
+    let frac = f32::from(h & 0x3ff);
+    match exp {
+        0 => sign * frac * 2f32.powi(-24),
+        31 => {
+            if frac == 0.0 {
+                sign * f32::INFINITY
+            } else {
+                f32::NAN
+            }
+        }
+        _ => sign * (1.0 + frac / 1024.0) * 2f32.powi(exp - 15),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::f32_from_f16;
+
+    #[test]
+    fn half_conversion() {
+        assert_eq!(f32_from_f16(0x3c00), 1.0);
+        assert_eq!(f32_from_f16(0x3800), 0.5);
+        assert_eq!(f32_from_f16(0x0000), 0.0);
+        assert_eq!(f32_from_f16(0xc000), -2.0);
+        assert_eq!(f32_from_f16(0x0001), 2f32.powi(-24));
+    }
+}
