@@ -13,20 +13,38 @@ pub struct OffscreenTarget {
     padded_bytes_per_row: u32,
 }
 
-/// Output format for a PNG bit depth on `device`: 8 -> `Rgba8UnormSrgb`;
-/// 16 -> `Rgba16Unorm` where the device has `TEXTURE_FORMAT_16BIT_NORM`, else
-/// `Rgba16Float` (about 11 significant bits, still above 8).
-pub fn format_for_bit_depth(device: &wgpu::Device, bits: u8) -> wgpu::TextureFormat {
+/// Output format for a PNG bit depth: 8 -> `Rgba8UnormSrgb`; 16 -> the first of
+/// `Rgba16Unorm` (exact 16 bit), `Rgba32Float` (24-bit mantissa) and `Rgba16Float`
+/// (11 significant bits, still above 8) that `adapter` can render to and the device
+/// has enabled.
+pub fn format_for_bit_depth(
+    adapter: &wgpu::Adapter,
+    device: &wgpu::Device,
+    bits: u8,
+) -> wgpu::TextureFormat {
+    use wgpu::TextureFormat as F;
     if bits <= 8 {
-        wgpu::TextureFormat::Rgba8UnormSrgb
-    } else if device
-        .features()
-        .contains(wgpu::Features::TEXTURE_FORMAT_16BIT_NORM)
-    {
-        wgpu::TextureFormat::Rgba16Unorm
-    } else {
-        wgpu::TextureFormat::Rgba16Float
+        return F::Rgba8UnormSrgb;
     }
+    let usages = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+    let renderable = |f: F| {
+        // Without TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES the device allows only the
+        // guaranteed usages, whatever the adapter could do.
+        let features = if device
+            .features()
+            .contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES)
+        {
+            adapter.get_texture_format_features(f)
+        } else {
+            f.guaranteed_format_features(device.features())
+        };
+        features.allowed_usages.contains(usages)
+            && device.features().contains(f.required_features())
+    };
+    [F::Rgba16Unorm, F::Rgba32Float]
+        .into_iter()
+        .find(|&f| renderable(f))
+        .unwrap_or(F::Rgba16Float)
 }
 
 fn bytes_per_pixel(format: wgpu::TextureFormat) -> Result<u32, RenderError> {
@@ -34,6 +52,7 @@ fn bytes_per_pixel(format: wgpu::TextureFormat) -> Result<u32, RenderError> {
     match format {
         F::Rgba8UnormSrgb | F::Rgba8Unorm | F::Bgra8UnormSrgb | F::Bgra8Unorm => Ok(4),
         F::Rgba16Unorm | F::Rgba16Float => Ok(8),
+        F::Rgba32Float => Ok(16),
         other => Err(RenderError::UnsupportedFormat(other)),
     }
 }
@@ -190,13 +209,16 @@ impl OffscreenTarget {
     ) -> Result<Vec<u16>, RenderError> {
         use wgpu::TextureFormat as F;
         let raw = self.read_raw(device, queue)?;
+        let quantise = |v: f32| (v.clamp(0.0, 1.0) * 65535.0).round() as u16;
         let halves = raw
             .chunks_exact(2)
             .map(|b| u16::from_le_bytes([b[0], b[1]]));
         match self.format {
             F::Rgba16Unorm => Ok(halves.collect()),
-            F::Rgba16Float => Ok(halves
-                .map(|h| (f32_from_f16(h).clamp(0.0, 1.0) * 65535.0).round() as u16)
+            F::Rgba16Float => Ok(halves.map(|h| quantise(f32_from_f16(h))).collect()),
+            F::Rgba32Float => Ok(raw
+                .chunks_exact(4)
+                .map(|b| quantise(f32::from_le_bytes([b[0], b[1], b[2], b[3]])))
                 .collect()),
             other => Err(RenderError::UnsupportedFormat(other)),
         }

@@ -1,0 +1,87 @@
+//! Errors of the exporter.
+
+use std::path::PathBuf;
+
+use crate::render::RenderError;
+use crate::sim::{ConfigError, SimError};
+
+/// Everything that stops an export.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    /// A flag outside its allowed range (refused before any work).
+    #[error("{flag} {value}: {reason} (allowed: {allowed})")]
+    InvalidOption {
+        /// The command-line flag, e.g. `--size`.
+        flag: &'static str,
+        /// The value given.
+        value: String,
+        /// What is wrong.
+        reason: &'static str,
+        /// The allowed range, in words.
+        allowed: String,
+    },
+    /// The output directory cannot be created or written.
+    #[error("--out {}: cannot write there: {source}", path.display())]
+    OutputNotWritable {
+        /// The directory.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The disk does not have room for the estimated output.
+    #[error(
+        "--out {}: not enough disk space: about {needed_mib} MiB needed for {frames} frames, \
+         {available_mib} MiB free",
+        path.display()
+    )]
+    NotEnoughDisk {
+        /// The directory.
+        path: PathBuf,
+        /// Frames still to write.
+        frames: u64,
+        /// Estimated need, MiB.
+        needed_mib: u64,
+        /// Free space, MiB.
+        available_mib: u64,
+    },
+    /// Frames exist and `--resume` was not given.
+    #[error(
+        "--out {}: already holds {first}; pass --resume to continue that export, or choose \
+         another --out or --prefix",
+        path.display()
+    )]
+    FramesExist {
+        /// The directory.
+        path: PathBuf,
+        /// The first existing frame file name.
+        first: String,
+    },
+    /// The preset could not be loaded.
+    #[error("--preset: {0}")]
+    Preset(#[from] ConfigError),
+    /// The simulation failed.
+    #[error("simulation: {0}")]
+    Sim(#[from] SimError),
+    /// The renderer failed (including: no GPU adapter).
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    /// PNG encoding failed.
+    #[error("PNG encoding of frame {frame}: {source}")]
+    Png {
+        /// Frame number (as in the file name).
+        frame: u64,
+        /// The encoder's error.
+        source: png::EncodingError,
+    },
+    /// Writing a frame file failed.
+    #[error("writing {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A pipeline thread could not be started or panicked.
+    #[error("export thread {0} failed")]
+    Thread(String),
+}

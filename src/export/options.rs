@@ -1,0 +1,266 @@
+//! What `vplanet export` is asked to do, and the checks made before any work starts.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::ExportError;
+use crate::render::DomeSettings;
+
+/// Smallest and largest frame side, pixels.
+pub const SIZE_RANGE: std::ops::RangeInclusive<u32> = 512..=8192;
+/// Frame rates accepted, frames per second.
+pub const FPS_RANGE: std::ops::RangeInclusive<f64> = 1.0..=240.0;
+/// Frame numbers have five digits (fulldome convention `NAME_00001.png`).
+pub const MAX_FRAMES: u64 = 99_999;
+/// Estimated PNG size as a fraction of the raw RGB size. Domemaster frames are mostly
+/// black outside and inside the cloud; measured compressed sizes of rendered clouds were
+/// 5-25 % of raw, so 0.4 leaves a margin without refusing exports that would fit.
+pub const PNG_SIZE_ESTIMATE: f64 = 0.4;
+
+/// Options of `vplanet export` (see `docs/rendering.md`). Plain data.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ExportOptions {
+    /// Preset name or file (`--preset`).
+    pub preset: String,
+    /// `section.key=value` overrides (`--set`, repeatable).
+    pub overrides: Vec<String>,
+    /// Output directory (`--out`); created when missing.
+    pub out_dir: PathBuf,
+    /// File name prefix (`--prefix`, default `frame`): `frame_00001.png`, ...
+    pub prefix: String,
+    /// Frames per second of the show (`--fps`, 1..=240, default 30).
+    pub fps: f64,
+    /// Length of the show, seconds (`--duration`, > 0, default 10).
+    pub duration_s: f64,
+    /// Simulation time per second of show (`--time-scale`, > 0, default 1).
+    pub time_scale: f64,
+    /// Frame side, pixels (`--size`, 512..=8192, default 4096).
+    pub size_px: u32,
+    /// PNG bit depth (`--bit-depth`, 8 or 16, default 8).
+    pub bit_depth: u8,
+    /// Continue after the last complete frame (`--resume`).
+    pub resume: bool,
+    /// Camera orbit speed about the cloud, degrees of yaw per second of show (default 0).
+    pub orbit_deg_per_s: f64,
+    /// Parallel PNG encoder threads (default 2; at least 1).
+    pub encoder_threads: usize,
+    /// How the frames look.
+    pub settings: DomeSettings,
+}
+
+impl Default for ExportOptions {
+    fn default() -> Self {
+        Self {
+            preset: String::new(),
+            overrides: Vec::new(),
+            out_dir: PathBuf::from("out"),
+            prefix: "frame".into(),
+            fps: 30.0,
+            duration_s: 10.0,
+            time_scale: 1.0,
+            size_px: 4096,
+            bit_depth: 8,
+            resume: false,
+            orbit_deg_per_s: 0.0,
+            encoder_threads: 2,
+            settings: DomeSettings::default(),
+        }
+    }
+}
+
+fn invalid(
+    flag: &'static str,
+    value: impl ToString,
+    reason: &'static str,
+    allowed: impl ToString,
+) -> ExportError {
+    ExportError::InvalidOption {
+        flag,
+        value: value.to_string(),
+        reason,
+        allowed: allowed.to_string(),
+    }
+}
+
+impl ExportOptions {
+    /// Number of frames: `round(fps × duration)`.
+    pub fn frame_count(&self) -> u64 {
+        (self.fps * self.duration_s).round().max(0.0) as u64
+    }
+
+    /// Simulation time shown by frame `index` (0-based; file number `index + 1`):
+    /// `index × time_scale / fps`, computed the same way on every run.
+    pub fn frame_time(&self, index: u64) -> f64 {
+        index as f64 * self.time_scale / self.fps
+    }
+
+    /// File name of frame `index` (0-based): `PREFIX_{index+1:05}.png`.
+    pub fn frame_name(&self, index: u64) -> String {
+        format!("{}_{:05}.png", self.prefix, index + 1)
+    }
+
+    /// Path of frame `index`.
+    pub fn frame_path(&self, index: u64) -> PathBuf {
+        self.out_dir.join(self.frame_name(index))
+    }
+
+    /// Temporary path frame `index` is written to before the rename.
+    pub fn temp_path(&self, index: u64) -> PathBuf {
+        self.out_dir
+            .join(format!(".{}.tmp", self.frame_name(index)))
+    }
+
+    /// Estimated bytes of one PNG frame.
+    pub fn estimated_frame_bytes(&self) -> u64 {
+        let raw = f64::from(self.size_px).powi(2) * 3.0 * f64::from(self.bit_depth) / 8.0;
+        (raw * PNG_SIZE_ESTIMATE) as u64
+    }
+
+    /// Checks every option without touching the disk: flag ranges and view settings.
+    pub fn validate_values(&self) -> Result<(), ExportError> {
+        if self.preset.trim().is_empty() {
+            return Err(invalid(
+                "--preset",
+                "\"\"",
+                "missing",
+                "a preset name or file",
+            ));
+        }
+        if !SIZE_RANGE.contains(&self.size_px) {
+            return Err(invalid(
+                "--size",
+                self.size_px,
+                "frame side out of range",
+                "512..=8192 pixels",
+            ));
+        }
+        if !self.fps.is_finite() || !FPS_RANGE.contains(&self.fps) {
+            return Err(invalid(
+                "--fps",
+                self.fps,
+                "frame rate out of range",
+                "1..=240 frames per second",
+            ));
+        }
+        if !self.duration_s.is_finite() || self.duration_s <= 0.0 {
+            return Err(invalid(
+                "--duration",
+                self.duration_s,
+                "must be positive",
+                "> 0 seconds",
+            ));
+        }
+        let frames = self.frame_count();
+        if frames == 0 || frames > MAX_FRAMES {
+            return Err(invalid(
+                "--duration",
+                self.duration_s,
+                "gives a frame count out of range",
+                format!(
+                    "1..={MAX_FRAMES} frames at --fps {} (five-digit frame numbers)",
+                    self.fps
+                ),
+            ));
+        }
+        if !self.time_scale.is_finite() || self.time_scale <= 0.0 {
+            return Err(invalid(
+                "--time-scale",
+                self.time_scale,
+                "must be positive",
+                "> 0 simulation time units per second",
+            ));
+        }
+        if !matches!(self.bit_depth, 8 | 16) {
+            return Err(invalid(
+                "--bit-depth",
+                self.bit_depth,
+                "unsupported PNG bit depth",
+                "8 or 16",
+            ));
+        }
+        if self.prefix.is_empty()
+            || self.prefix.contains(['/', '\\'])
+            || self.prefix.starts_with('.')
+        {
+            return Err(invalid(
+                "--prefix",
+                &self.prefix,
+                "not a plain file name prefix",
+                "non-empty, no '/', not starting with '.'",
+            ));
+        }
+        if !self.orbit_deg_per_s.is_finite() {
+            return Err(invalid(
+                "--orbit",
+                self.orbit_deg_per_s,
+                "must be finite",
+                "degrees per second",
+            ));
+        }
+        self.settings
+            .validate()
+            .map_err(|e| ExportError::InvalidOption {
+                flag: e.name,
+                value: e.value,
+                reason: "render setting out of range",
+                allowed: e.allowed.into(),
+            })?;
+        Ok(())
+    }
+
+    /// [`Self::validate_values`], then the output directory: created if missing,
+    /// writable (a probe file is written and removed), and holding at least the
+    /// estimated size of the frames still to write (`first_missing..frame_count`).
+    pub fn validate(&self, first_missing: u64) -> Result<(), ExportError> {
+        self.validate_values()?;
+        let dir = &self.out_dir;
+        let not_writable = |source| ExportError::OutputNotWritable {
+            path: dir.clone(),
+            source,
+        };
+        std::fs::create_dir_all(dir).map_err(not_writable)?;
+        let probe = dir.join(format!(".{}.write-probe", self.prefix));
+        std::fs::write(&probe, b"probe").map_err(not_writable)?;
+        std::fs::remove_file(&probe).map_err(not_writable)?;
+        let frames = self.frame_count().saturating_sub(first_missing);
+        let needed = frames.saturating_mul(self.estimated_frame_bytes());
+        if let Some(available) = free_bytes(dir)
+            && available < needed
+        {
+            return Err(ExportError::NotEnoughDisk {
+                path: dir.clone(),
+                frames,
+                needed_mib: needed >> 20,
+                available_mib: available >> 20,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Free bytes for unprivileged users on the file system holding `dir` (`None` where
+/// unknown).
+#[cfg(unix)]
+pub fn free_bytes(dir: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let path = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    let mut stat = std::mem::MaybeUninit::<libc::statvfs>::zeroed();
+    // SAFETY: `path` is a valid NUL-terminated string and `stat` points to writable
+    // memory of the right type; statvfs only writes into it.
+    let rc = unsafe { libc::statvfs(path.as_ptr(), stat.as_mut_ptr()) };
+    if rc != 0 {
+        return None;
+    }
+    // SAFETY: statvfs returned 0, so it filled the struct.
+    let stat = unsafe { stat.assume_init() };
+    #[allow(clippy::unnecessary_cast)] // the field types differ between platforms
+    Some((stat.f_bavail as u64).saturating_mul(stat.f_frsize as u64))
+}
+
+/// Free bytes: unknown on this platform.
+#[cfg(not(unix))]
+pub fn free_bytes(_dir: &Path) -> Option<u64> {
+    None
+}

@@ -1,0 +1,367 @@
+//! The export pipeline: simulation thread -> render thread -> parallel PNG encoders,
+//! joined by bounded channels so the slowest stage sets the pace.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{Receiver, Sender, bounded};
+
+use super::png_out::{Pixels, encode_png, write_atomically};
+use super::source::{FrameData, FrameSource, SimSource};
+use super::{ExportError, ExportOptions};
+use crate::render::{
+    DomeRenderer, GpuContext, OffscreenTarget, ParticleSet, Scene, format_for_bit_depth,
+};
+use crate::sim::Preset;
+
+/// Frames that may wait between two stages (per queue). Two keeps every stage busy
+/// while bounding memory (a 4096² RGBA8 frame is 64 MiB).
+pub const QUEUE_DEPTH: usize = 2;
+
+/// What an export did, with the time each stage was busy.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ExportSummary {
+    /// Frames of the whole show.
+    pub frames_total: u64,
+    /// Frames written by this run.
+    pub frames_written: u64,
+    /// Index (0-based) of the first frame this run wrote (`> 0` after `--resume`).
+    pub first_frame: u64,
+    /// Bytes of PNG written by this run.
+    pub bytes_written: u64,
+    /// Wall-clock time of the pipeline, seconds (after validation and GPU setup).
+    pub wall_s: f64,
+    /// Frames written per wall-clock second.
+    pub frames_per_s: f64,
+    /// Simulation busy time per frame written (including frames simulated but skipped
+    /// on resume), milliseconds.
+    pub sim_ms_per_frame: f64,
+    /// Render + readback busy time per frame, milliseconds.
+    pub render_ms_per_frame: f64,
+    /// PNG encode + write busy time per frame (one thread), milliseconds.
+    pub encode_ms_per_frame: f64,
+    /// Number of encoder threads.
+    pub encoder_threads: usize,
+    /// True when the export stopped early because [`ExportControl::cancel`] was called.
+    pub cancelled: bool,
+    /// The GPU adapter used.
+    pub adapter: String,
+}
+
+impl ExportSummary {
+    /// The frame rate the slowest stage alone would allow (encoders count in parallel).
+    pub fn slowest_stage_frames_per_s(&self) -> f64 {
+        let encode = self.encode_ms_per_frame / self.encoder_threads.max(1) as f64;
+        let slowest = self
+            .sim_ms_per_frame
+            .max(self.render_ms_per_frame)
+            .max(encode);
+        if slowest > 0.0 { 1000.0 / slowest } else { 0.0 }
+    }
+}
+
+/// A handle to stop a running export cleanly (Ctrl-C): the frames already written stay
+/// complete and `--resume` continues from them.
+#[derive(Clone, Debug, Default)]
+pub struct ExportControl {
+    cancelled: Arc<AtomicBool>,
+}
+
+impl ExportControl {
+    /// A new, not cancelled, control.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Asks the export to stop after the frames in flight.
+    pub fn cancel(&self) {
+        self.cancelled.store(true, Ordering::SeqCst);
+    }
+
+    /// Whether [`Self::cancel`] was called.
+    pub fn is_cancelled(&self) -> bool {
+        self.cancelled.load(Ordering::SeqCst)
+    }
+}
+
+/// The first frame index (0-based) whose file is missing in the output directory
+/// (`frame_count` when all exist).
+pub fn first_missing_frame(opts: &ExportOptions) -> u64 {
+    (0..opts.frame_count())
+        .find(|&k| !opts.frame_path(k).is_file())
+        .unwrap_or(opts.frame_count())
+}
+
+/// Runs `vplanet export`: validates everything (options, output directory, disk space,
+/// preset, GPU adapter) before simulating, then runs the threaded pipeline. With
+/// `progress` a progress bar (frames, frames/s, ETA) is drawn on stderr.
+pub fn run_export(opts: &ExportOptions, progress: bool) -> Result<ExportSummary, ExportError> {
+    opts.validate_values()?;
+    let preset = Preset::load(&opts.preset, &opts.overrides)?;
+    run_export_with_source(opts, progress, &ExportControl::new(), move || {
+        SimSource::new(&preset)
+    })
+}
+
+/// [`run_export`] with any deterministic [`FrameSource`], built on the simulation
+/// thread by `make_source` (tests and benchmarks use a synthetic cloud), and a
+/// [`ExportControl`] to cancel.
+pub fn run_export_with_source<S, F>(
+    opts: &ExportOptions,
+    progress: bool,
+    control: &ExportControl,
+    make_source: F,
+) -> Result<ExportSummary, ExportError>
+where
+    S: FrameSource,
+    F: FnOnce() -> Result<S, ExportError> + Send + 'static,
+{
+    opts.validate_values()?;
+    let total = opts.frame_count();
+    let start = if opts.resume {
+        first_missing_frame(opts)
+    } else {
+        if let Some(k) = (0..total).find(|&k| opts.frame_path(k).exists()) {
+            return Err(ExportError::FramesExist {
+                path: opts.out_dir.clone(),
+                first: opts.frame_name(k),
+            });
+        }
+        0
+    };
+    opts.validate(start)?;
+    // Temp files of a killed run are incomplete by construction: remove them.
+    for k in start..total {
+        let _ = std::fs::remove_file(opts.temp_path(k));
+    }
+    let gpu = GpuContext::new_headless()?;
+    let adapter = gpu.adapter_summary();
+    let format = format_for_bit_depth(&gpu.adapter, &gpu.device, opts.bit_depth);
+    let size = [opts.size_px, opts.size_px];
+    let target = OffscreenTarget::new(&gpu.device, size, format)?;
+    let mut renderer = DomeRenderer::new(&gpu.device, &gpu.queue, format)?;
+    renderer.set_settings(opts.settings.clone())?;
+
+    let bar = if progress {
+        indicatif::ProgressBar::new(total)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:40.cyan/blue}] {pos}/{len} frames  {per_sec}  ETA {eta}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_position(start);
+    bar.reset_eta();
+
+    let stop = control.clone();
+    let (frame_tx, frame_rx) = bounded::<FrameData>(QUEUE_DEPTH);
+    let (pixel_tx, pixel_rx) = bounded::<(u64, Pixels)>(QUEUE_DEPTH);
+    let (done_tx, done_rx) = bounded::<Result<(u64, u64), ExportError>>(QUEUE_DEPTH * 4);
+    let began = Instant::now();
+
+    let spawn = |name: String, f: Box<dyn FnOnce() -> Duration + Send>| {
+        std::thread::Builder::new()
+            .name(name.clone())
+            .spawn(f)
+            .map_err(|_| ExportError::Thread(name))
+    };
+
+    // Stage 1: simulation.
+    let sim_opts = opts.clone();
+    let sim_done = done_tx.clone();
+    let sim_stop = stop.clone();
+    let quantity = opts.settings.color_quantity;
+    let sim = spawn(
+        "vplanet-export-sim".into(),
+        Box::new(move || {
+            let mut busy = Duration::ZERO;
+            let t0 = Instant::now();
+            let mut source = match make_source() {
+                Ok(s) => s,
+                Err(e) => {
+                    let _ = sim_done.send(Err(e));
+                    return t0.elapsed();
+                }
+            };
+            busy += t0.elapsed();
+            for k in 0..total {
+                if sim_stop.is_cancelled() {
+                    break;
+                }
+                let t0 = Instant::now();
+                if let Err(e) = source.advance_to(sim_opts.frame_time(k)) {
+                    let _ = sim_done.send(Err(e));
+                    break;
+                }
+                if k < start {
+                    busy += t0.elapsed();
+                    continue;
+                }
+                let mut frame = FrameData {
+                    index: k,
+                    time: source.time(),
+                    ..FrameData::default()
+                };
+                source.fill(quantity, &mut frame);
+                busy += t0.elapsed();
+                if frame_tx.send(frame).is_err() {
+                    break; // the render stage stopped (and reported why)
+                }
+            }
+            busy
+        }),
+    )?;
+
+    // Stage 2: render + readback.
+    let render_done = done_tx.clone();
+    let render_stop = stop.clone();
+    let render_opts = opts.clone();
+    let render = spawn(
+        "vplanet-export-render".into(),
+        Box::new(move || {
+            let mut busy = Duration::ZERO;
+            for frame in frame_rx.iter() {
+                if render_stop.is_cancelled() {
+                    break;
+                }
+                let t0 = Instant::now();
+                let result = render_frame(&gpu, &mut renderer, &target, &render_opts, &frame);
+                busy += t0.elapsed();
+                match result {
+                    Ok(pixels) => {
+                        if pixel_tx.send((frame.index, pixels)).is_err() {
+                            break;
+                        }
+                    }
+                    Err(e) => {
+                        let _ = render_done.send(Err(e));
+                        break;
+                    }
+                }
+            }
+            busy
+        }),
+    )?;
+
+    // Stage 3: PNG encoders in parallel.
+    let mut encoders = Vec::new();
+    for i in 0..opts.encoder_threads.max(1) {
+        let rx: Receiver<(u64, Pixels)> = pixel_rx.clone();
+        let tx: Sender<_> = done_tx.clone();
+        let enc_opts = opts.clone();
+        encoders.push(spawn(
+            format!("vplanet-export-png-{i}"),
+            Box::new(move || {
+                let mut busy = Duration::ZERO;
+                for (k, pixels) in rx.iter() {
+                    let t0 = Instant::now();
+                    let result = encode_png(k + 1, size, &pixels).and_then(|bytes| {
+                        write_atomically(&enc_opts.temp_path(k), &enc_opts.frame_path(k), &bytes)
+                            .map(|()| (k, bytes.len() as u64))
+                    });
+                    busy += t0.elapsed();
+                    let failed = result.is_err();
+                    if tx.send(result).is_err() || failed {
+                        break;
+                    }
+                }
+                busy
+            }),
+        )?);
+    }
+    drop(pixel_rx);
+    drop(done_tx);
+
+    let mut first_error = None;
+    let mut written = 0u64;
+    let mut bytes = 0u64;
+    for result in done_rx.iter() {
+        match result {
+            Ok((_, b)) => {
+                written += 1;
+                bytes += b;
+                bar.inc(1);
+            }
+            Err(e) => {
+                stop.cancel();
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    let join = |h: std::thread::JoinHandle<Duration>, name: &str| {
+        h.join().map_err(|_| ExportError::Thread(name.to_owned()))
+    };
+    let sim_busy = join(sim, "vplanet-export-sim")?;
+    let render_busy = join(render, "vplanet-export-render")?;
+    let mut encode_busy = Duration::ZERO;
+    for h in encoders {
+        encode_busy += join(h, "vplanet-export-png")?;
+    }
+    bar.finish_and_clear();
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    let wall_s = began.elapsed().as_secs_f64();
+    let per = |d: Duration| {
+        if written > 0 {
+            d.as_secs_f64() * 1e3 / written as f64
+        } else {
+            0.0
+        }
+    };
+    Ok(ExportSummary {
+        frames_total: total,
+        frames_written: written,
+        first_frame: start,
+        bytes_written: bytes,
+        wall_s,
+        frames_per_s: if wall_s > 0.0 {
+            written as f64 / wall_s
+        } else {
+            0.0
+        },
+        sim_ms_per_frame: per(sim_busy),
+        render_ms_per_frame: per(render_busy),
+        encode_ms_per_frame: per(encode_busy),
+        encoder_threads: opts.encoder_threads.max(1),
+        cancelled: control.is_cancelled() && start + written < total,
+        adapter,
+    })
+}
+
+/// Uploads, renders and reads back one frame.
+fn render_frame(
+    gpu: &GpuContext,
+    renderer: &mut DomeRenderer,
+    target: &OffscreenTarget,
+    opts: &ExportOptions,
+    frame: &FrameData,
+) -> Result<Pixels, ExportError> {
+    let mut settings = opts.settings.clone();
+    let seconds = frame.index as f64 / opts.fps;
+    settings.orbit_yaw_deg = (f64::from(settings.orbit_yaw_deg) + opts.orbit_deg_per_s * seconds)
+        .rem_euclid(360.0) as f32;
+    renderer.set_settings(settings)?;
+    renderer.set_scene(Scene::from_box_size(frame.box_size));
+    let nonempty = |v: &[f32]| v.len() == frame.x.len() && !v.is_empty();
+    renderer.upload_particles(
+        &gpu.device,
+        &gpu.queue,
+        &ParticleSet {
+            x: &frame.x,
+            y: &frame.y,
+            z: &frame.z,
+            quantity: nonempty(&frame.quantity).then_some(frame.quantity.as_slice()),
+            density: nonempty(&frame.density).then_some(frame.density.as_slice()),
+        },
+    )?;
+    renderer.render(&gpu.device, &gpu.queue, target.view(), target.size_px())?;
+    Ok(if opts.bit_depth == 8 {
+        Pixels::Rgba8(target.read_rgba8(&gpu.device, &gpu.queue)?)
+    } else {
+        Pixels::Rgba16(target.read_rgba16(&gpu.device, &gpu.queue)?)
+    })
+}

@@ -1,0 +1,125 @@
+//! Where export frames come from: the simulation, or a synthetic cloud (tests, bench).
+
+use super::ExportError;
+use crate::render::ColorQuantity;
+use crate::render::synthetic::SyntheticCloud;
+use crate::sim::{Preset, Simulation};
+
+/// One frame's particles, copied out of the source so the source can step on.
+#[derive(Clone, Debug, Default)]
+pub struct FrameData {
+    /// Frame index (0-based).
+    pub index: u64,
+    /// Simulation time of the frame.
+    pub time: f64,
+    /// Box size, world units.
+    pub box_size: [f32; 3],
+    /// Positions.
+    pub x: Vec<f32>,
+    /// Positions.
+    pub y: Vec<f32>,
+    /// Positions.
+    pub z: Vec<f32>,
+    /// Raw colour quantity (empty for fixed colour).
+    pub quantity: Vec<f32>,
+    /// Cell density of each particle (for adaptive sprites; may be empty).
+    pub density: Vec<f32>,
+}
+
+/// A deterministic sequence of particle states.
+pub trait FrameSource {
+    /// Current time.
+    fn time(&self) -> f64;
+    /// Advances to exactly `time` (never backwards).
+    fn advance_to(&mut self, time: f64) -> Result<(), ExportError>;
+    /// Copies the current state into `frame` (positions, box, the colour `quantity`,
+    /// densities).
+    fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData);
+}
+
+/// The simulation as a frame source.
+pub struct SimSource {
+    sim: Simulation,
+}
+
+impl SimSource {
+    /// Builds the simulation of `preset`.
+    pub fn new(preset: &Preset) -> Result<Self, ExportError> {
+        Ok(Self {
+            sim: Simulation::new(preset)?,
+        })
+    }
+}
+
+impl FrameSource for SimSource {
+    fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    fn advance_to(&mut self, time: f64) -> Result<(), ExportError> {
+        Ok(self.sim.advance_to(time)?)
+    }
+
+    fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
+        let p = self.sim.particles();
+        frame.box_size = self.sim.box_size();
+        frame.x.clone_from(&p.x);
+        frame.y.clone_from(&p.y);
+        frame.z.clone_from(&p.z);
+        self.sim.particle_cell_density(&mut frame.density);
+        match quantity {
+            ColorQuantity::Density => frame.quantity.clone_from(&frame.density),
+            other => crate::render::color_quantity_of(&self.sim, other, &mut frame.quantity),
+        }
+    }
+}
+
+/// A synthetic rotating cloud ([`SyntheticCloud`]) as a frame source: `time` is its
+/// rotation time. Deterministic for the same `(particles, seed)`.
+pub struct SyntheticSource {
+    particles: usize,
+    seed: u64,
+    time: f64,
+    box_size: f32,
+}
+
+impl SyntheticSource {
+    /// `particles` particles from `seed` in a box of side 3.2.
+    pub fn new(particles: usize, seed: u64) -> Self {
+        Self {
+            particles,
+            seed,
+            time: 0.0,
+            box_size: 3.2,
+        }
+    }
+}
+
+impl FrameSource for SyntheticSource {
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn advance_to(&mut self, time: f64) -> Result<(), ExportError> {
+        self.time = time;
+        Ok(())
+    }
+
+    fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
+        let c = SyntheticCloud::new(self.particles, self.seed, self.time as f32, self.box_size);
+        frame.box_size = [self.box_size; 3];
+        frame.quantity = match quantity {
+            ColorQuantity::Density => c.density.clone(),
+            ColorQuantity::Speed => {
+                let mut v = Vec::new();
+                crate::render::renderer::speeds(&c.vx, &c.vy, &c.vz, &mut v);
+                v
+            }
+            ColorQuantity::Fixed => Vec::new(),
+        };
+        frame.x = c.x;
+        frame.y = c.y;
+        frame.z = c.z;
+        frame.density = c.density;
+    }
+}
