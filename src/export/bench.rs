@@ -1,1 +1,208 @@
-//! Benchmarks (placeholder).
+//! The rendering and export benchmark (`vplanet bench-render`).
+//!
+//! Measures, on whatever adapter `GpuContext::new_headless` opens (lavapipe here):
+//! median ms per frame (render + readback) for N particles at each size, PNG encode ms
+//! per frame at the largest size, and the export pipeline's frames/s end to end against
+//! the slowest stage.
+
+use std::time::Instant;
+
+use super::png_out::{Pixels, encode_png};
+use super::{ExportControl, ExportError, ExportOptions, SyntheticSource, run_export_with_source};
+use crate::render::synthetic::SyntheticCloud;
+use crate::render::{DomeRenderer, DomeSettings, GpuContext, OffscreenTarget, ParticleSet, Scene};
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct BenchOptions {
+    /// Particles (default 1,000,000).
+    pub particles: usize,
+    /// Frame sides to time (default 1024, 2048, 4096).
+    pub sizes_px: Vec<u32>,
+    /// Timed repetitions per size after one warm-up (default 5).
+    pub repeats: usize,
+    /// Frames of the end-to-end export (default 12).
+    pub export_frames: u32,
+    /// Frame side of the end-to-end export (default 2048).
+    pub export_size_px: u32,
+    /// Where the export writes (default `target/bench-export`; emptied first).
+    pub export_dir: std::path::PathBuf,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        Self {
+            particles: 1_000_000,
+            sizes_px: vec![1024, 2048, 4096],
+            repeats: 5,
+            export_frames: 12,
+            export_size_px: 2048,
+            export_dir: "target/bench-export".into(),
+        }
+    }
+}
+
+/// Timings of one size.
+#[derive(Clone, Debug)]
+pub struct SizeTiming {
+    /// Frame side, pixels.
+    pub size_px: u32,
+    /// Median render + readback time, milliseconds.
+    pub median_ms: f64,
+    /// Median readback share, milliseconds.
+    pub readback_median_ms: f64,
+}
+
+/// Benchmark results.
+#[derive(Clone, Debug)]
+pub struct BenchReport {
+    /// Adapter.
+    pub adapter: String,
+    /// Particles.
+    pub particles: usize,
+    /// Per size.
+    pub sizes: Vec<SizeTiming>,
+    /// Frame side used for the PNG timing (largest of `sizes_px`).
+    pub png_size_px: u32,
+    /// Median PNG encode time per frame (one thread), milliseconds.
+    pub png_encode_median_ms: f64,
+    /// Encoded bytes of that frame.
+    pub png_bytes: usize,
+    /// End-to-end export.
+    pub export: super::ExportSummary,
+    /// Frame side of the export.
+    pub export_size_px: u32,
+}
+
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "adapter: {}", self.adapter)?;
+        writeln!(f, "particles: {}", self.particles)?;
+        for s in &self.sizes {
+            writeln!(
+                f,
+                "render {0}x{0}: median {1:.1} ms/frame (of which readback {2:.1} ms)",
+                s.size_px, s.median_ms, s.readback_median_ms
+            )?;
+        }
+        writeln!(
+            f,
+            "PNG encode {0}x{0} 8-bit: median {1:.1} ms/frame ({2:.1} MiB)",
+            self.png_size_px,
+            self.png_encode_median_ms,
+            self.png_bytes as f64 / 1048576.0
+        )?;
+        let e = &self.export;
+        writeln!(
+            f,
+            "export {0}x{0}, {1} frames: {2:.2} frames/s end to end; stages: sim {3:.1} ms, \
+             render {4:.1} ms, PNG {5:.1} ms x{6} threads per frame -> slowest stage allows \
+             {7:.2} frames/s ({8:.0} % of it reached)",
+            self.export_size_px,
+            e.frames_written,
+            e.frames_per_s,
+            e.sim_ms_per_frame,
+            e.render_ms_per_frame,
+            e.encode_ms_per_frame,
+            e.encoder_threads,
+            e.slowest_stage_frames_per_s(),
+            100.0 * e.frames_per_s / e.slowest_stage_frames_per_s().max(1e-9)
+        )
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs the benchmark.
+pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
+    let gpu = GpuContext::new_headless()?;
+    let cloud = SyntheticCloud::new(opts.particles, 11, 1.0, 3.2);
+    let format = wgpu::TextureFormat::Rgba8UnormSrgb;
+    let mut renderer = DomeRenderer::new(&gpu.device, &gpu.queue, format)?;
+    renderer.set_scene(Scene::from_box_size([3.2; 3]));
+    renderer.set_settings(DomeSettings::default())?;
+    renderer.upload_particles(
+        &gpu.device,
+        &gpu.queue,
+        &ParticleSet {
+            x: &cloud.x,
+            y: &cloud.y,
+            z: &cloud.z,
+            quantity: Some(&cloud.density),
+            density: Some(&cloud.density),
+        },
+    )?;
+    let mut sizes = Vec::new();
+    let mut last_pixels = None;
+    for &size in &opts.sizes_px {
+        let target = OffscreenTarget::new(&gpu.device, [size, size], format)?;
+        let mut total = Vec::new();
+        let mut readback = Vec::new();
+        for rep in 0..=opts.repeats.max(1) {
+            let t0 = Instant::now();
+            renderer.render(&gpu.device, &gpu.queue, target.view(), [size, size])?;
+            // Wait for the GPU so the readback is timed on its own.
+            let _ = gpu.device.poll(wgpu::PollType::wait_indefinitely());
+            let t1 = Instant::now();
+            let px = target.read_rgba8(&gpu.device, &gpu.queue)?;
+            let t2 = Instant::now();
+            if rep > 0 {
+                total.push((t2 - t0).as_secs_f64() * 1e3);
+                readback.push((t2 - t1).as_secs_f64() * 1e3);
+            }
+            last_pixels = Some((size, px));
+        }
+        sizes.push(SizeTiming {
+            size_px: size,
+            median_ms: median(total),
+            readback_median_ms: median(readback),
+        });
+    }
+    let (png_size_px, png_encode_median_ms, png_bytes) = match last_pixels {
+        Some((size, px)) => {
+            let pixels = Pixels::Rgba8(px);
+            let mut t = Vec::new();
+            let mut bytes = 0;
+            for _ in 0..opts.repeats.max(1) {
+                let t0 = Instant::now();
+                bytes = encode_png(1, [size, size], &pixels)?.len();
+                t.push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+            (size, median(t), bytes)
+        }
+        None => (0, 0.0, 0),
+    };
+    drop(renderer);
+    drop(gpu);
+
+    let _ = std::fs::remove_dir_all(&opts.export_dir);
+    let export_opts = ExportOptions {
+        preset: "synthetic".into(),
+        out_dir: opts.export_dir.clone(),
+        fps: 30.0,
+        duration_s: f64::from(opts.export_frames.max(1)) / 30.0,
+        size_px: opts.export_size_px,
+        ..ExportOptions::default()
+    };
+    let n = opts.particles;
+    let export = run_export_with_source(&export_opts, false, &ExportControl::new(), move || {
+        Ok(SyntheticSource::new(n, 11))
+    })?;
+    let _ = std::fs::remove_dir_all(&opts.export_dir);
+    Ok(BenchReport {
+        adapter: export.adapter.clone(),
+        particles: opts.particles,
+        sizes,
+        png_size_px,
+        png_encode_median_ms,
+        png_bytes,
+        export,
+        export_size_px: opts.export_size_px,
+    })
+}
