@@ -2,4 +2,6 @@
 //!
 //! - [`sim`]: the headless particle-mesh simulation (no GPU, window or UI dependency).
 
+pub mod export;
+pub mod render;
 pub mod sim;
