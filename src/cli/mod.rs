@@ -6,6 +6,7 @@ use clap::{Args, Parser, Subcommand};
 use vplanet::sim::config::{DEFAULT_PRESET, builtin};
 
 mod bench;
+mod export;
 mod run;
 
 /// Virtual Planetarium: a self-gravitating gas cloud (Kulikov & Protasov 2019) on a dome.
@@ -24,6 +25,10 @@ enum Command {
     Presets,
     /// Time the simulation step and its phases (median of many steps).
     Bench(bench::BenchArgs),
+    /// Render a recorded show: numbered domemaster PNG frames on show time.
+    Export(export::ExportArgs),
+    /// Time the dome renderer (ms per frame by size, PNG encode, export frames/s).
+    BenchRender(export::BenchRenderArgs),
 }
 
 /// Options shared by every command that builds a simulation.
@@ -80,6 +85,8 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Bench(a)) => bench::run(&a),
+        Some(Command::Export(a)) => export::run(&a),
+        Some(Command::BenchRender(a)) => export::bench_render(&a),
         None => {
             use clap::CommandFactory;
             Cli::command().print_help()?;

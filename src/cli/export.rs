@@ -1,0 +1,152 @@
+//! `vplanet export` (numbered domemaster PNG frames) and `vplanet bench-render`.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use vplanet::export::{ExportOptions, bench, run_export};
+use vplanet::render::DomeSettings;
+
+use super::SimArgs;
+
+/// Arguments of `vplanet export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    #[command(flatten)]
+    sim: SimArgs,
+    /// Output directory (created when missing).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// File name prefix: PREFIX_00001.png, ...
+    #[arg(long, default_value = "frame")]
+    prefix: String,
+    /// Frames per second of the show (1 ..= 240).
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
+    fps: f64,
+    /// Length of the show, seconds.
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 10.0,
+        allow_hyphen_values = true
+    )]
+    duration: f64,
+    /// Simulation time per second of show.
+    #[arg(
+        long,
+        value_name = "SIM_TIME_PER_SECOND",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    time_scale: f64,
+    /// Frame side in pixels (512 ..= 8192).
+    #[arg(long, default_value_t = 4096, allow_hyphen_values = true)]
+    size: i64,
+    /// PNG bit depth (8 or 16).
+    #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
+    bit_depth: i64,
+    /// Continue after the last complete frame (byte-identical to an uninterrupted run).
+    #[arg(long)]
+    resume: bool,
+    /// Camera orbit about the cloud, degrees per second of show.
+    #[arg(
+        long,
+        value_name = "DEG_PER_S",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    orbit: f64,
+    /// Dome look: a TOML file of dome settings (aperture_deg, tilt_deg, exposure, ...;
+    /// see docs/rendering.md). Missing keys take their defaults.
+    #[arg(long, value_name = "FILE.toml")]
+    dome: Option<PathBuf>,
+}
+
+fn to_u32(flag: &str, v: i64, allowed: &str) -> Result<u32> {
+    u32::try_from(v).map_err(|_| anyhow::anyhow!("{flag} {v}: allowed {allowed}"))
+}
+
+pub fn run(a: &ExportArgs) -> Result<()> {
+    let settings = match &a.dome {
+        None => DomeSettings::default(),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("--dome {}: cannot read", path.display()))?;
+            toml::from_str(&text).map_err(|e| {
+                anyhow::anyhow!("--dome {}: {}", path.display(), e.to_string().trim_end())
+            })?
+        }
+    };
+    let mut overrides = a.sim.set.clone();
+    if let Some(n) = &a.sim.particles {
+        overrides.push(format!("simulation.particles={n}"));
+    }
+    let opts = ExportOptions {
+        preset: a.sim.preset.clone(),
+        overrides,
+        out_dir: a.out.clone(),
+        prefix: a.prefix.clone(),
+        fps: a.fps,
+        duration_s: a.duration,
+        time_scale: a.time_scale,
+        size_px: to_u32("--size", a.size, "512 ..= 8192")?,
+        bit_depth: u8::try_from(a.bit_depth)
+            .map_err(|_| anyhow::anyhow!("--bit-depth {}: allowed 8 or 16", a.bit_depth))?,
+        resume: a.resume,
+        orbit_deg_per_s: a.orbit,
+        settings,
+        ..ExportOptions::default()
+    };
+    let pool = a.sim.pool()?;
+    let summary = pool.install(|| run_export(&opts, true))?;
+    eprintln!(
+        "wrote {} of {} frames to {} ({:.1} MiB) in {:.1} s: {:.2} frames/s (slowest stage alone: {:.2}); per frame: sim {:.0} ms, render {:.0} ms, PNG {:.0} ms x {} threads [{}]",
+        summary.frames_written,
+        summary.frames_total,
+        opts.out_dir.display(),
+        summary.bytes_written as f64 / (1 << 20) as f64,
+        summary.wall_s,
+        summary.frames_per_s,
+        summary.slowest_stage_frames_per_s(),
+        summary.sim_ms_per_frame,
+        summary.render_ms_per_frame,
+        summary.encode_ms_per_frame,
+        summary.encoder_threads,
+        summary.adapter
+    );
+    Ok(())
+}
+
+/// Arguments of `vplanet bench-render`.
+#[derive(Debug, Args)]
+pub struct BenchRenderArgs {
+    /// Particles of the synthetic cloud.
+    #[arg(long, default_value_t = 1_000_000)]
+    particles: usize,
+    /// Frame sides to time, comma separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [1024u32, 2048, 4096])]
+    sizes: Vec<u32>,
+    /// Timed repetitions per size (after one warm-up).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    /// Frames of the end-to-end export measurement (0 skips it).
+    #[arg(long, default_value_t = 12)]
+    export_frames: u32,
+    /// Frame side of the end-to-end export.
+    #[arg(long, default_value_t = 2048)]
+    export_size: u32,
+}
+
+pub fn bench_render(a: &BenchRenderArgs) -> Result<()> {
+    let report = bench::run(&bench::BenchOptions {
+        particles: a.particles,
+        sizes_px: a.sizes.clone(),
+        repeats: a.repeats,
+        export_frames: a.export_frames,
+        export_size_px: a.export_size,
+        ..bench::BenchOptions::default()
+    })?;
+    println!("{report}");
+    Ok(())
+}
