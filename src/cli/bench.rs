@@ -64,14 +64,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .filter(|t| !t.sort.is_zero())
             .map(|t| t.sort.as_secs_f64() * 1e3)
             .collect();
-        let rows: [(&str, f64); 8] = [
+        let rows: [(&str, f64); 7] = [
             ("interp+kick+drift", ms(|t| t.kick_drift)),
             ("deposit", ms(|t| t.deposit)),
             ("fft", ms(|t| t.fft)),
             ("green", ms(|t| t.green)),
             ("inverse fft", ms(|t| t.inverse_fft)),
-            ("gradient", ms(|t| t.gradient)),
-            ("pressure", ms(|t| t.pressure)),
+            ("gradient+pressure", ms(|t| t.field)),
             ("sort (when run)", median(sorted)),
         ];
         println!("median over {} steps (ms):", a.steps);

@@ -58,34 +58,15 @@ impl Eos {
     }
 }
 
-/// Writes `[-dPhi/dx, -dPhi/dy, -dPhi/dz, Phi]` into `field` (central differences).
-pub fn gravity_field(shape: &GridShape, potential: &[f32], field: &mut [[f32; 4]]) {
-    let [nx, ny, nz] = shape.cells;
-    let slab = shape.slab_len();
-    let inv_2h = 0.5 / shape.cell_size;
-    field.par_chunks_mut(slab).enumerate().for_each(|(i, out)| {
-        let ip = wrap(i as isize + 1, nx) * slab;
-        let im = wrap(i as isize - 1, nx) * slab;
-        let here = &potential[i * slab..(i + 1) * slab];
-        let xp = &potential[ip..ip + slab];
-        let xm = &potential[im..im + slab];
-        for j in 0..ny {
-            let jp = wrap(j as isize + 1, ny) * nz;
-            let jm = wrap(j as isize - 1, ny) * nz;
-            let r = j * nz;
-            for k in 0..nz {
-                let kp = wrap(k as isize + 1, nz);
-                let km = wrap(k as isize - 1, nz);
-                let c = r + k;
-                out[c] = [
-                    -(xp[c] - xm[c]) * inv_2h,
-                    -(here[jp + k] - here[jm + k]) * inv_2h,
-                    -(here[r + kp] - here[r + km]) * inv_2h,
-                    here[c],
-                ];
-            }
-        }
-    });
+/// The gas on the grid, for the pressure force.
+#[derive(Clone, Copy)]
+pub struct GasGrid<'a> {
+    /// Equation of state.
+    pub eos: Eos,
+    /// `[rho, u_x, u_y, u_z]` per cell (u: mass-weighted cell velocity, eq. 16).
+    pub cells: &'a [[f32; 4]],
+    /// Pressure per cell.
+    pub pressure: &'a [f32],
 }
 
 /// Pressure at the face between a left and a right cell (eq. 14 corrected):
@@ -100,54 +81,66 @@ fn face_pressure(gamma: f32, rl: f32, pl: f32, ul: f32, rr: f32, pr: f32, ur: f3
     0.5 * (pl + pr) + 0.5 * (ul - ur) * rho_face * c_face
 }
 
-/// Adds the pressure acceleration `-(P_{i+1/2} - P_{i-1/2}) / (h rho_i)` on each axis to
-/// `field`. `gas` holds `[rho, u_x, u_y, u_z]` per cell, `pressure` the pressure.
-pub fn add_pressure_field(
+/// Writes the grid acceleration and potential `[a_x, a_y, a_z, Phi]` into `field`, in one
+/// pass: the gravity gradient by central differences, `-(Phi_{i+1} - Phi_{i-1}) / (2h)`
+/// (eq. 12), plus, with `gas`, the pressure acceleration
+/// `-(P_{i+1/2} - P_{i-1/2}) / (h rho_i)` on each axis (eqs. 13-15 corrected).
+pub fn compute_field(
     shape: &GridShape,
-    eos: &Eos,
-    gas: &[[f32; 4]],
-    pressure: &[f32],
+    potential: &[f32],
+    gas: Option<GasGrid<'_>>,
     field: &mut [[f32; 4]],
 ) {
     let [nx, ny, nz] = shape.cells;
     let slab = shape.slab_len();
     let inv_h = 1.0 / shape.cell_size;
-    let gamma = eos.gamma();
+    let inv_2h = 0.5 * inv_h;
     field.par_chunks_mut(slab).enumerate().for_each(|(i, out)| {
         let ip = wrap(i as isize + 1, nx) * slab;
         let im = wrap(i as isize - 1, nx) * slab;
         let i0 = i * slab;
+        let here = &potential[i0..i0 + slab];
+        let xp = &potential[ip..ip + slab];
+        let xm = &potential[im..im + slab];
         for j in 0..ny {
             let jp = wrap(j as isize + 1, ny) * nz;
             let jm = wrap(j as isize - 1, ny) * nz;
             let r = j * nz;
             for k in 0..nz {
-                let c = r + k;
-                let g = gas[i0 + c];
-                let rho = g[0];
-                if rho <= 0.0 {
-                    continue;
-                }
-                let p = pressure[i0 + c];
-                let face = |o: usize, d: usize, upper: bool| {
-                    let n = gas[o];
-                    let pn = pressure[o];
-                    if upper {
-                        face_pressure(gamma, rho, p, g[d], n[0], pn, n[d])
-                    } else {
-                        face_pressure(gamma, n[0], pn, n[d], rho, p, g[d])
-                    }
-                };
                 let kp = wrap(k as isize + 1, nz);
                 let km = wrap(k as isize - 1, nz);
-                let ax = face(ip + c, 1, true) - face(im + c, 1, false);
-                let ay = face(i0 + jp + k, 2, true) - face(i0 + jm + k, 2, false);
-                let az = face(i0 + r + kp, 3, true) - face(i0 + r + km, 3, false);
-                let s = -inv_h / rho;
-                let o = &mut out[c];
-                o[0] += s * ax;
-                o[1] += s * ay;
-                o[2] += s * az;
+                let c = r + k;
+                let mut a = [
+                    -(xp[c] - xm[c]) * inv_2h,
+                    -(here[jp + k] - here[jm + k]) * inv_2h,
+                    -(here[r + kp] - here[r + km]) * inv_2h,
+                    here[c],
+                ];
+                if let Some(gas) = &gas {
+                    let g = gas.cells[i0 + c];
+                    let rho = g[0];
+                    if rho > 0.0 {
+                        let gamma = gas.eos.gamma();
+                        let p = gas.pressure[i0 + c];
+                        let face = |o: usize, d: usize, upper: bool| {
+                            let n = gas.cells[o];
+                            let pn = gas.pressure[o];
+                            if upper {
+                                face_pressure(gamma, rho, p, g[d], n[0], pn, n[d])
+                            } else {
+                                face_pressure(gamma, n[0], pn, n[d], rho, p, g[d])
+                            }
+                        };
+                        let fx = face(ip + c, 1, true) - face(im + c, 1, false);
+                        let fy = face(i0 + jp + k, 2, true) - face(i0 + jm + k, 2, false);
+                        let fz = face(i0 + r + kp, 3, true) - face(i0 + r + km, 3, false);
+                        let s = -inv_h / rho;
+                        a[0] += s * fx;
+                        a[1] += s * fy;
+                        a[2] += s * fz;
+                    }
+                }
+                out[c] = a;
             }
         }
     });

@@ -36,7 +36,17 @@ pub fn generate(preset: &Preset) -> Result<Particles, SimError> {
 /// Wraps a coordinate into `[0, len)`.
 #[inline(always)]
 pub fn wrap_position(v: f32, len: f32) -> f32 {
-    let mut w = v - (v / len).floor() * len;
+    // The common cases (inside, or one box length out after a drift) without a division.
+    if (0.0..len).contains(&v) {
+        return v;
+    }
+    let mut w = if v < 0.0 && v >= -len {
+        v + len
+    } else if v >= len && v < 2.0 * len {
+        v - len
+    } else {
+        v - (v / len).floor() * len
+    };
     if w >= len {
         w -= len;
     }

@@ -109,11 +109,12 @@ pub enum Grouping<'a> {
 }
 
 /// The group width in slabs usable with sorted particles that drifted `drift_slabs`
-/// (a group of `b` slabs tolerates `(b - 2) / 2`), or `None`.
+/// (a group of `b` slabs tolerates `(b - 2) / 2`), or `None`. Narrow groups balance the
+/// threads better; wide ones let the sort wait longer.
 pub fn sorted_group_slabs(nx: usize, drift_slabs: usize) -> Option<usize> {
-    [8usize, 4]
+    [4usize, 8, 16]
         .into_iter()
-        .find(|&b| nx.is_multiple_of(2 * b) && drift_slabs <= (b - 2) / 2)
+        .find(|&b| nx.is_multiple_of(2 * b) && nx / b >= 4 && drift_slabs <= (b - 2) / 2)
 }
 
 /// Reusable buffers of the deterministic parallel deposit.

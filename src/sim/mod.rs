@@ -59,10 +59,9 @@ pub struct PhaseTimes {
     pub green: Duration,
     /// Inverse FFT.
     pub inverse_fft: Duration,
-    /// Central-difference gravity gradient.
-    pub gradient: Duration,
-    /// Pressure flux (gas models only).
-    pub pressure: Duration,
+    /// Grid accelerations: central-difference gravity gradient plus, for gas, the
+    /// pressure flux (one pass).
+    pub field: Duration,
     /// Force interpolation, kick, drift and wrap (one fused pass over the particles).
     pub kick_drift: Duration,
     /// The whole step.
@@ -103,7 +102,6 @@ pub struct Simulation {
     solver: Box<dyn PoissonSolver>,
     mass_depositor: Depositor<1>,
     gas_depositor: Depositor<4>,
-    mass_grid: Vec<[f32; 1]>,
     gas: Vec<[f32; 4]>,
     density: Vec<f32>,
     pressure: Vec<f32>,
@@ -171,11 +169,6 @@ impl Simulation {
             solver: Box::new(PeriodicFftSolver::new(shape, s.green, G)),
             mass_depositor: Depositor::default(),
             gas_depositor: Depositor::default(),
-            mass_grid: if eos.is_none() {
-                vec![[0.0]; len]
-            } else {
-                Vec::new()
-            },
             gas: vec![[0.0; 4]; gas_len],
             density: vec![0.0; len],
             pressure: vec![0.0; gas_len],
@@ -427,7 +420,14 @@ impl Simulation {
         d.potential = 0.5 * m * s[6];
         d.thermal = self.stats.thermal;
         d.total_energy = d.kinetic + d.potential + d.thermal;
-        d.max_density = self.stats.max_density;
+        d.max_density = if self.stats.max_density.is_nan() {
+            self.density
+                .par_chunks(CHUNK)
+                .map(|c| c.iter().fold(0.0f32, |m, &v| m.max(v)))
+                .reduce(|| 0.0, f32::max) as f64
+        } else {
+            self.stats.max_density
+        };
         d
     }
 
@@ -589,36 +589,25 @@ impl Simulation {
                 .collect();
             fold_grid_stats(&parts)
         } else {
+            // The kinetic model deposits straight into the density grid.
+            let density: &mut [[f32; 1]] = bytemuck::cast_slice_mut(&mut self.density);
             self.mass_depositor.deposit(
                 &shape,
                 self.kernel,
                 pos,
                 grouping,
-                |_| [1.0],
-                &mut self.mass_grid,
+                |_| [to_density],
+                density,
             );
-            let slab = shape.slab_len();
-            let parts: Vec<(f64, f64, f64)> = self
-                .mass_grid
-                .par_chunks(slab)
-                .zip(self.density.par_chunks_mut(slab))
-                .map(|(m, d)| {
-                    let mut mx = 0.0f64;
-                    for c in 0..m.len() {
-                        d[c] = m[c][0] * to_density;
-                        mx = if d[c].is_finite() {
-                            mx.max(d[c] as f64)
-                        } else {
-                            f64::NAN
-                        };
-                    }
-                    (mx, 0.0, 0.0)
-                })
-                .collect();
-            fold_grid_stats(&parts)
+            // NaN positions are caught by the particle pass; the peak density is found
+            // when diagnostics ask for it.
+            (f64::NAN, 0.0, 0.0)
         };
         self.times.deposit = t.elapsed();
-        if !max_density.is_finite() || !thermal.is_finite() {
+        if max_density.is_infinite()
+            || (self.eos.is_some() && !max_density.is_finite())
+            || !thermal.is_finite()
+        {
             return Err("density grid");
         }
         self.stats.max_density = max_density;
@@ -635,13 +624,13 @@ impl Simulation {
             self.potential.fill(0.0);
         }
         let t = Instant::now();
-        field::gravity_field(&shape, &self.potential, &mut self.field);
-        self.times.gradient = t.elapsed();
-        if let Some(eos) = self.eos {
-            let t = Instant::now();
-            field::add_pressure_field(&shape, &eos, &self.gas, &self.pressure, &mut self.field);
-            self.times.pressure = t.elapsed();
-        }
+        let gas = self.eos.map(|eos| field::GasGrid {
+            eos,
+            cells: &self.gas,
+            pressure: &self.pressure,
+        });
+        field::compute_field(&shape, &self.potential, gas, &mut self.field);
+        self.times.field = t.elapsed();
         Ok(())
     }
 }

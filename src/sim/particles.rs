@@ -73,18 +73,24 @@ impl CellSorter {
         &self.slab_starts
     }
 
-    /// Reorders the particles by NGP cell index (x-major), stably.
+    /// Reorders the particles by grid row (the NGP cell's `(i, j)`, x-major), stably.
+    ///
+    /// Rows rather than cells: a row of `nz` cells is a few KiB of grid, so particles in
+    /// row order touch the grid as locally as particles in cell order, and the histogram
+    /// of `nx * ny` rows stays in cache.
     pub fn sort(&mut self, shape: &GridShape, p: &mut Particles) {
         use rayon::prelude::*;
         let n = p.len();
         self.keys.clear();
+        let nz = shape.cells[2];
         self.keys.par_extend(
             (0..n)
                 .into_par_iter()
-                .map(|i| shape.cell_of(p.x[i], p.y[i], p.z[i]) as u32),
+                .map(|i| (shape.cell_of(p.x[i], p.y[i], 0.0) / nz) as u32),
         );
+        let rows = shape.cells[0] * shape.cells[1];
         self.counts.clear();
-        self.counts.resize(shape.len() + 1, 0);
+        self.counts.resize(rows + 1, 0);
         for &k in &self.keys {
             self.counts[k as usize + 1] += 1;
         }
@@ -93,10 +99,10 @@ impl CellSorter {
             sum += *c;
             *c = sum;
         }
-        let slab = shape.slab_len();
+        let ny = shape.cells[1];
         self.slab_starts.clear();
         self.slab_starts
-            .extend((0..=shape.cells[0]).map(|s| self.counts[s * slab] as usize));
+            .extend((0..=shape.cells[0]).map(|s| self.counts[s * ny] as usize));
         self.order.resize(n, 0);
         for (i, &k) in self.keys.iter().enumerate() {
             let slot = &mut self.counts[k as usize];

@@ -61,6 +61,8 @@ pub struct PeriodicFftSolver {
     green: GreenKind,
     /// -(2/3) pi G h^2 / Ntot (paper27) or -4 pi G / Ntot (continuous).
     scale: f64,
+    /// The multiplier of every mode in the layout of `c` (`[kz][ky][kx]`), computed once.
+    table: Vec<f32>,
     times: PoissonTimes,
 }
 
@@ -99,7 +101,7 @@ impl PeriodicFftSolver {
             GreenKind::Continuous => -4.0 * PI * g / ntot,
         };
         let zero = Complex32::new(0.0, 0.0);
-        Self {
+        let mut solver = Self {
             shape,
             nzc,
             r2c: rp.plan_fft_forward(nz),
@@ -114,8 +116,19 @@ impl PeriodicFftSolver {
             axis,
             green,
             scale,
+            table: Vec::new(),
             times: PoissonTimes::default(),
+        };
+        let mut table = Vec::with_capacity(nzc * ny * nx);
+        for kz in 0..nzc {
+            for ky in 0..ny {
+                for kx in 0..nx {
+                    table.push(solver.green_at(kx, ky, kz) as f32);
+                }
+            }
         }
+        solver.table = table;
+        solver
     }
 
     /// The Green's function multiplier (including 1/Ntot) of mode (p, q, r), r < nzc.
@@ -186,18 +199,14 @@ impl PoissonSolver for PeriodicFftSolver {
         let t1 = Instant::now();
 
         // 3. Multiply by the Green's function.
-        let mut c = std::mem::take(&mut self.c);
-        let this = &*self;
-        c.par_chunks_mut(ny * nx)
-            .enumerate()
-            .for_each(|(kz, plane)| {
-                for (y, row) in plane.chunks_mut(nx).enumerate() {
-                    for (x, v) in row.iter_mut().enumerate() {
-                        *v *= this.green_at(x, y, kz) as f32;
-                    }
+        self.c
+            .par_chunks_mut(ny * nx)
+            .zip(self.table.par_chunks(ny * nx))
+            .for_each(|(plane, g)| {
+                for (v, &m) in plane.iter_mut().zip(g) {
+                    *v *= m;
                 }
             });
-        self.c = c;
         let t2 = Instant::now();
 
         // 4. Inverse along x, transpose per kz to [x][y], inverse along y (into b).
