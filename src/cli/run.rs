@@ -8,7 +8,8 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use vplanet::sim::{CSV_HEADER, Simulation};
+use vplanet::sim::config::Boundary;
+use vplanet::sim::{CSV_HEADER, CSV_HEADER_ISOLATED, Diagnostics, Simulation};
 
 use super::SimArgs;
 
@@ -39,10 +40,11 @@ struct CsvOut {
     partial: PathBuf,
     target: PathBuf,
     writer: BufWriter<File>,
+    isolated: bool,
 }
 
 impl CsvOut {
-    fn create(target: &Path) -> Result<Self> {
+    fn create(target: &Path, isolated: bool) -> Result<Self> {
         let mut partial = target.as_os_str().to_owned();
         partial.push(".partial");
         let partial = PathBuf::from(partial);
@@ -54,12 +56,31 @@ impl CsvOut {
             )
         })?;
         let mut writer = BufWriter::new(file);
-        writeln!(writer, "{CSV_HEADER}")?;
+        writeln!(
+            writer,
+            "{}",
+            if isolated {
+                CSV_HEADER_ISOLATED
+            } else {
+                CSV_HEADER
+            }
+        )?;
         Ok(Self {
             partial,
             target: target.to_path_buf(),
             writer,
+            isolated,
         })
+    }
+
+    fn row(&mut self, d: &Diagnostics) -> Result<()> {
+        let row = if self.isolated {
+            d.csv_row_isolated()
+        } else {
+            d.csv_row()
+        };
+        writeln!(self.writer, "{row}")?;
+        Ok(())
     }
 
     fn finish(mut self) -> Result<()> {
@@ -87,7 +108,12 @@ pub fn run(a: &RunArgs) -> Result<()> {
         bail!("--steps {s}: allowed 1 ..= 100000000");
     }
     let pool = a.sim.pool()?;
-    let mut csv = a.diagnostics.as_deref().map(CsvOut::create).transpose()?;
+    let isolated = preset.simulation.boundary == Boundary::Isolated;
+    let mut csv = a
+        .diagnostics
+        .as_deref()
+        .map(|p| CsvOut::create(p, isolated))
+        .transpose()?;
 
     pool.install(|| -> Result<()> {
         let started = std::time::Instant::now();
@@ -108,7 +134,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         if let Some(c) = &mut csv {
-            writeln!(c.writer, "{}", sim.diagnostics().csv_row())?;
+            c.row(&sim.diagnostics())?;
         }
         let result = loop {
             let done = match a.steps {
@@ -123,7 +149,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
                 break Err(e);
             }
             if let Some(c) = &mut csv {
-                writeln!(c.writer, "{}", sim.diagnostics().csv_row())?;
+                c.row(&sim.diagnostics())?;
             }
             bar.set_position(match a.steps {
                 Some(_) => sim.step_count(),

@@ -57,6 +57,9 @@ pub enum GreenKind {
 pub enum Boundary {
     /// Periodic box (the paper's choice); the mean density does not gravitate.
     Periodic,
+    /// Isolated system in vacuum (zero-padded FFT with -G/r); particles that leave the
+    /// grid are not wrapped (see `docs/method.md`).
+    Isolated,
 }
 
 /// Which initial conditions.
@@ -142,7 +145,8 @@ pub struct SimulationConfig {
     pub kernel: KernelKind,
     /// Green's function (default: `paper27`).
     pub green: GreenKind,
-    /// Gravity boundary (default: `periodic`).
+    /// Gravity boundary (default: `periodic`, as in the paper; `isolated` for a cloud
+    /// alone in vacuum; `green` then does not apply: the solver samples -G/r).
     pub boundary: Boundary,
     /// Gravity on or off (default: true; off for pure sound waves).
     pub gravity: bool,

@@ -14,6 +14,10 @@ pub(crate) const CHUNK: usize = 16384;
 /// Header of the diagnostics CSV (the column names are part of the interface).
 pub const CSV_HEADER: &str = "step,time,dt,kinetic,potential,thermal,total_energy,momentum_x,momentum_y,momentum_z,angular_momentum_z,max_density,r10,r50,r90,a2";
 
+/// Header of the diagnostics CSV with isolated boundaries: one more column, the number
+/// of particles off the grid.
+pub const CSV_HEADER_ISOLATED: &str = "step,time,dt,kinetic,potential,thermal,total_energy,momentum_x,momentum_y,momentum_z,angular_momentum_z,max_density,r10,r50,r90,a2,off_grid";
+
 /// One row of diagnostics.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Diagnostics {
@@ -49,9 +53,17 @@ pub struct Diagnostics {
     /// m = 2 amplitude |sum m e^{2 i phi}| / sum m in the x-y plane, over particles
     /// within r90 of the centre of mass.
     pub a2: f64,
+    /// Isolated boundaries: particles off the grid (not deposited, no grid force,
+    /// moving ballistically; still in every sum above). Always 0 when periodic.
+    pub off_grid: u64,
 }
 
 impl Diagnostics {
+    /// The CSV row matching [`CSV_HEADER_ISOLATED`].
+    pub fn csv_row_isolated(&self) -> String {
+        format!("{},{}", self.csv_row(), self.off_grid)
+    }
+
     /// The CSV row matching [`CSV_HEADER`].
     pub fn csv_row(&self) -> String {
         format!(

@@ -76,6 +76,23 @@ fn axis<const W: usize>(s: f32, n: usize) -> ([usize; W], [f32; W]) {
     (idx, wt)
 }
 
+/// True when a particle is on the grid with isolated boundaries: at least two cells
+/// inside every face of the box. Then its stencil (up to TSC) never reaches the outer
+/// layer of cells, so the outer layer stays empty and the central differences of the
+/// cells that carry mass never reach across the box (which would break momentum
+/// conservation). Particles outside that region are off the grid: they are not
+/// deposited and feel no grid force (they move ballistically).
+#[inline(always)]
+pub fn on_grid(shape: &GridShape, x: f32, y: f32, z: f32) -> bool {
+    let inv_h = 1.0 / shape.cell_size;
+    let [nx, ny, nz] = shape.cells;
+    let inside = |v: f32, n: usize| {
+        let s = v * inv_h;
+        s >= 2.0 && s < (n - 2) as f32
+    };
+    inside(x, nx) && inside(y, ny) && inside(z, nz)
+}
+
 /// A raw pointer to the grid, shared between the threads of one deposit phase.
 #[derive(Clone, Copy)]
 struct GridPtr<T>(*mut T);
@@ -134,12 +151,15 @@ pub struct Depositor<const C: usize> {
 impl<const C: usize> Depositor<C> {
     /// Deposits `payload(p)` times the kernel weight of every particle `p` onto `grid`
     /// (overwritten). Positions are in `[0, L)`.
+    /// With `isolated`, particles off the grid ([`on_grid`]) are skipped.
+    #[allow(clippy::too_many_arguments)]
     pub fn deposit<F>(
         &mut self,
         shape: &GridShape,
         kind: KernelKind,
         pos: [&[f32]; 3],
         grouping: Grouping<'_>,
+        isolated: bool,
         payload: F,
         grid: &mut [[f32; C]],
     ) where
@@ -168,10 +188,13 @@ impl<const C: usize> Depositor<C> {
             order: indexed.then_some(self.order.as_slice()),
             starts: &self.starts,
         };
-        match kind {
-            KernelKind::Ngp => run.deposit::<1, C, F>(payload, grid),
-            KernelKind::Cic => run.deposit::<2, C, F>(payload, grid),
-            KernelKind::Tsc => run.deposit::<3, C, F>(payload, grid),
+        match (kind, isolated) {
+            (KernelKind::Ngp, false) => run.deposit::<1, false, C, F>(payload, grid),
+            (KernelKind::Cic, false) => run.deposit::<2, false, C, F>(payload, grid),
+            (KernelKind::Tsc, false) => run.deposit::<3, false, C, F>(payload, grid),
+            (KernelKind::Ngp, true) => run.deposit::<1, true, C, F>(payload, grid),
+            (KernelKind::Cic, true) => run.deposit::<2, true, C, F>(payload, grid),
+            (KernelKind::Tsc, true) => run.deposit::<3, true, C, F>(payload, grid),
         }
     }
 
@@ -203,9 +226,11 @@ impl<const C: usize> Depositor<C> {
             .for_each(|(c, (gs, counts))| {
                 let x = &pos[0][c * INDEX_CHUNK..];
                 for (i, g) in gs.iter_mut().enumerate() {
+                    // Periodic positions are in [0, L) (a rounding may give nx); isolated
+                    // ones may be anywhere, but those off the grid are skipped: clamp.
                     let mut slab = (x[i] * inv_h) as usize;
                     if slab >= nx {
-                        slab -= nx;
+                        slab = if slab == nx { 0 } else { nx - 1 };
                     }
                     let gi = slab / b;
                     *g = gi as u16;
@@ -258,8 +283,11 @@ struct DepositRun<'a> {
 }
 
 impl DepositRun<'_> {
-    fn deposit<const W: usize, const C: usize, F>(&self, payload: F, grid: &mut [[f32; C]])
-    where
+    fn deposit<const W: usize, const ISOLATED: bool, const C: usize, F>(
+        &self,
+        payload: F,
+        grid: &mut [[f32; C]],
+    ) where
         F: Fn(usize) -> [f32; C] + Sync,
     {
         let [nx, ny, nz] = self.shape.cells;
@@ -268,7 +296,11 @@ impl DepositRun<'_> {
         let pos = self.pos;
         let len = grid.len();
         let ptr = GridPtr(grid.as_mut_ptr());
+        let shape = self.shape;
         let add = |p: usize| {
+            if ISOLATED && !on_grid(shape, pos[0][p], pos[1][p], pos[2][p]) {
+                return;
+            }
             let (ix, wx) = axis::<W>(pos[0][p] * inv_h, nx);
             let (iy, wy) = axis::<W>(pos[1][p] * inv_h, ny);
             let (iz, wz) = axis::<W>(pos[2][p] * inv_h, nz);
@@ -342,32 +374,38 @@ pub(crate) fn interpolate_w<const W: usize>(
     acc
 }
 
-/// Calls `visit(i, field_at_particle_i)` for particles `range` of `pos`, with the field
-/// interpolated by `kind`. The kernel is chosen once per call, not per particle.
+/// Calls `visit(i, field_at_particle_i)` for the particles of `pos`, with the field
+/// interpolated by `kind` (zero for particles off the grid when `isolated`). The kernel
+/// is chosen once per call, not per particle.
 pub fn for_each_interpolated(
     shape: &GridShape,
     kind: KernelKind,
+    isolated: bool,
     field: &[[f32; 4]],
     pos: [&[f32]; 3],
     mut visit: impl FnMut(usize, [f32; 4]),
 ) {
     fn run<const W: usize>(
         shape: &GridShape,
+        isolated: bool,
         field: &[[f32; 4]],
         pos: [&[f32]; 3],
         visit: &mut impl FnMut(usize, [f32; 4]),
     ) {
         for i in 0..pos[0].len() {
-            visit(
-                i,
-                interpolate_w::<W>(shape, field, pos[0][i], pos[1][i], pos[2][i]),
-            );
+            let (x, y, z) = (pos[0][i], pos[1][i], pos[2][i]);
+            let f = if isolated && !on_grid(shape, x, y, z) {
+                [0.0; 4]
+            } else {
+                interpolate_w::<W>(shape, field, x, y, z)
+            };
+            visit(i, f);
         }
     }
     match kind {
-        KernelKind::Ngp => run::<1>(shape, field, pos, &mut visit),
-        KernelKind::Cic => run::<2>(shape, field, pos, &mut visit),
-        KernelKind::Tsc => run::<3>(shape, field, pos, &mut visit),
+        KernelKind::Ngp => run::<1>(shape, isolated, field, pos, &mut visit),
+        KernelKind::Cic => run::<2>(shape, isolated, field, pos, &mut visit),
+        KernelKind::Tsc => run::<3>(shape, isolated, field, pos, &mut visit),
     }
 }
 
@@ -461,6 +499,7 @@ mod tests {
                     kind,
                     [&x, &y, &z],
                     grouping,
+                    false,
                     |_| [1.0],
                     &mut grid,
                 );

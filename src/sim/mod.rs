@@ -34,12 +34,12 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 pub use config::{KernelKind, Model, Preset};
-pub use diagnostics::{CSV_HEADER, Diagnostics};
+pub use diagnostics::{CSV_HEADER, CSV_HEADER_ISOLATED, Diagnostics};
 pub use error::{ConfigError, SimError};
 pub use field::Eos;
 pub use grid::GridShape;
 pub use particles::Particles;
-pub use poisson::{PeriodicFftSolver, PoissonSolver};
+pub use poisson::{IsolatedFftSolver, PeriodicFftSolver, PoissonSolver};
 
 use diagnostics::CHUNK;
 use initial::{G, wrap_position};
@@ -94,6 +94,8 @@ pub struct Simulation {
     preset: Preset,
     shape: GridShape,
     kernel: KernelKind,
+    /// Isolated boundaries: no wrap, particles off the grid move ballistically.
+    isolated: bool,
     eos: Option<Eos>,
     particles: Particles,
     time: f64,
@@ -137,14 +139,17 @@ impl Simulation {
             cells,
             cell_size: preset.cell_size() as f32,
         };
-        let lengths = shape.box_lengths();
-        for (axis, len) in [&mut particles.x, &mut particles.y, &mut particles.z]
-            .into_iter()
-            .zip(lengths)
-        {
-            axis.iter_mut().for_each(|v| *v = wrap_position(*v, len));
-        }
         let s = &preset.simulation;
+        let isolated = s.boundary == config::Boundary::Isolated;
+        if !isolated {
+            let lengths = shape.box_lengths();
+            for (axis, len) in [&mut particles.x, &mut particles.y, &mut particles.z]
+                .into_iter()
+                .zip(lengths)
+            {
+                axis.iter_mut().for_each(|v| *v = wrap_position(*v, len));
+            }
+        }
         let eos = match s.model {
             Model::Kinetic => None,
             Model::Isothermal => Some(Eos::Isothermal {
@@ -161,12 +166,16 @@ impl Simulation {
             preset: preset.clone(),
             shape,
             kernel: s.kernel,
+            isolated,
             eos,
             particles,
             time,
             step: 0,
             last_time_step: 0.0,
-            solver: Box::new(PeriodicFftSolver::new(shape, s.green, G)),
+            solver: match s.boundary {
+                config::Boundary::Periodic => Box::new(PeriodicFftSolver::new(shape, s.green, G)),
+                config::Boundary::Isolated => Box::new(IsolatedFftSolver::new(shape, G)),
+            },
             mass_depositor: Depositor::default(),
             gas_depositor: Depositor::default(),
             gas: vec![[0.0; 4]; gas_len],
@@ -204,6 +213,11 @@ impl Simulation {
     /// The preset this simulation runs (with live changes such as the temperature).
     pub fn preset(&self) -> &Preset {
         &self.preset
+    }
+
+    /// True with isolated (vacuum) gravity boundaries.
+    pub fn is_isolated(&self) -> bool {
+        self.isolated
     }
 
     /// Grid shape and cell size.
@@ -380,6 +394,7 @@ impl Simulation {
         let com = diagnostics::fill_position_diagnostics(&self.particles, &mut d, &mut self.radii2);
         let shape = self.shape;
         let kernel = self.kernel;
+        let isolated = self.isolated;
         let field = &self.field;
         let half = 0.5 * self.last_time_step as f32;
         let p = &self.particles;
@@ -390,7 +405,7 @@ impl Simulation {
                 let pos = [&p.x[r.clone()], &p.y[r.clone()], &p.z[r.clone()]];
                 let (vx, vy, vz) = (&p.vx[r.clone()], &p.vy[r.clone()], &p.vz[r.clone()]);
                 let mut s = [0.0f64; 7];
-                kernel::for_each_interpolated(&shape, kernel, field, pos, |i, f| {
+                kernel::for_each_interpolated(&shape, kernel, isolated, field, pos, |i, f| {
                     let ux = (vx[i] + half * f[0]) as f64;
                     let uy = (vy[i] + half * f[1]) as f64;
                     let uz = (vz[i] + half * f[2]) as f64;
@@ -420,6 +435,14 @@ impl Simulation {
         d.potential = 0.5 * m * s[6];
         d.thermal = self.stats.thermal;
         d.total_energy = d.kinetic + d.potential + d.thermal;
+        if self.isolated {
+            let shape = self.shape;
+            let p = &self.particles;
+            d.off_grid = (0..p.len())
+                .into_par_iter()
+                .filter(|&i| !kernel::on_grid(&shape, p.x[i], p.y[i], p.z[i]))
+                .count() as u64;
+        }
         d.max_density = if self.stats.max_density.is_nan() {
             self.density
                 .par_chunks(CHUNK)
@@ -435,6 +458,7 @@ impl Simulation {
     fn scan_speeds(&self) -> (f64, f64) {
         let p = &self.particles;
         let (shape, kernel, field) = (self.shape, self.kernel, &self.field);
+        let isolated = self.isolated;
         let parts: Vec<(f32, f32, bool)> = (0..p.len().div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
@@ -442,7 +466,7 @@ impl Simulation {
                 let pos = [&p.x[r.clone()], &p.y[r.clone()], &p.z[r.clone()]];
                 let (vx, vy, vz) = (&p.vx[r.clone()], &p.vy[r.clone()], &p.vz[r.clone()]);
                 let (mut v2, mut a2, mut finite) = (0.0f32, 0.0f32, true);
-                kernel::for_each_interpolated(&shape, kernel, field, pos, |i, f| {
+                kernel::for_each_interpolated(&shape, kernel, isolated, field, pos, |i, f| {
                     let pv = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
                     let pa = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
                     finite &= (pv + pa).is_finite();
@@ -492,6 +516,7 @@ impl Simulation {
         let [lx, ly, lz] = self.shape.box_lengths();
         let shape = self.shape;
         let kernel = self.kernel;
+        let isolated = self.isolated;
         let field = &self.field;
         let p = &mut self.particles;
         let parts: Vec<(f32, f32, bool)> =
@@ -511,10 +536,14 @@ impl Simulation {
                         vz,
                     };
                     let l = [lx, ly, lz];
-                    match kernel {
-                        KernelKind::Ngp => chunk.run::<1>(&shape, field, kick, drift, l),
-                        KernelKind::Cic => chunk.run::<2>(&shape, field, kick, drift, l),
-                        KernelKind::Tsc => chunk.run::<3>(&shape, field, kick, drift, l),
+                    let (f, k, d) = (field, kick, drift);
+                    match (kernel, isolated) {
+                        (KernelKind::Ngp, false) => chunk.run::<1, false>(&shape, f, k, d, l),
+                        (KernelKind::Cic, false) => chunk.run::<2, false>(&shape, f, k, d, l),
+                        (KernelKind::Tsc, false) => chunk.run::<3, false>(&shape, f, k, d, l),
+                        (KernelKind::Ngp, true) => chunk.run::<1, true>(&shape, f, k, d, l),
+                        (KernelKind::Cic, true) => chunk.run::<2, true>(&shape, f, k, d, l),
+                        (KernelKind::Tsc, true) => chunk.run::<3, true>(&shape, f, k, d, l),
                     }
                 })
                 .collect();
@@ -556,6 +585,7 @@ impl Simulation {
                 self.kernel,
                 pos,
                 grouping,
+                self.isolated,
                 |i| [1.0, vx[i], vy[i], vz[i]],
                 &mut self.gas,
             );
@@ -596,6 +626,7 @@ impl Simulation {
                 self.kernel,
                 pos,
                 grouping,
+                self.isolated,
                 |_| [to_density],
                 density,
             );
@@ -646,9 +677,10 @@ struct KickDriftChunk<'a> {
 }
 
 impl KickDriftChunk<'_> {
-    /// Returns (max v^2, max a^2, all finite), monomorphised on the kernel width.
+    /// Returns (max v^2, max a^2, all finite), monomorphised on the kernel width and the
+    /// boundary (isolated: no wrap, no grid force off the grid).
     #[inline(never)]
-    fn run<const W: usize>(
+    fn run<const W: usize, const ISOLATED: bool>(
         self,
         shape: &GridShape,
         field: &[[f32; 4]],
@@ -659,16 +691,27 @@ impl KickDriftChunk<'_> {
         let (mut v2max, mut a2max) = (0.0f32, 0.0f32);
         let mut finite = true;
         for i in 0..self.x.len() {
-            let f = kernel::interpolate_w::<W>(shape, field, self.x[i], self.y[i], self.z[i]);
+            let (px, py, pz) = (self.x[i], self.y[i], self.z[i]);
+            let f = if ISOLATED && !kernel::on_grid(shape, px, py, pz) {
+                [0.0; 4]
+            } else {
+                kernel::interpolate_w::<W>(shape, field, px, py, pz)
+            };
             let ux = self.vx[i] + kick * f[0];
             let uy = self.vy[i] + kick * f[1];
             let uz = self.vz[i] + kick * f[2];
             self.vx[i] = ux;
             self.vy[i] = uy;
             self.vz[i] = uz;
-            self.x[i] = wrap_position(self.x[i] + drift * ux, l[0]);
-            self.y[i] = wrap_position(self.y[i] + drift * uy, l[1]);
-            self.z[i] = wrap_position(self.z[i] + drift * uz, l[2]);
+            if ISOLATED {
+                self.x[i] = px + drift * ux;
+                self.y[i] = py + drift * uy;
+                self.z[i] = pz + drift * uz;
+            } else {
+                self.x[i] = wrap_position(px + drift * ux, l[0]);
+                self.y[i] = wrap_position(py + drift * uy, l[1]);
+                self.z[i] = wrap_position(pz + drift * uz, l[2]);
+            }
             let v2 = ux * ux + uy * uy + uz * uz;
             let a2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
             finite &= (v2 + a2).is_finite();
