@@ -21,7 +21,7 @@ pub enum ExportError {
         allowed: String,
     },
     /// The output directory cannot be created or written.
-    #[error("--out {}: cannot write there: {source}", path.display())]
+    #[error("--out {}: cannot write there", path.display())]
     OutputNotWritable {
         /// The directory.
         path: PathBuf,
@@ -57,16 +57,16 @@ pub enum ExportError {
         first: String,
     },
     /// The preset could not be loaded.
-    #[error("--preset: {0}")]
+    #[error("--preset")]
     Preset(#[from] ConfigError),
     /// The simulation failed.
-    #[error("simulation: {0}")]
+    #[error("simulation")]
     Sim(#[from] SimError),
     /// The renderer failed (including: no GPU adapter).
     #[error(transparent)]
     Render(#[from] RenderError),
     /// PNG encoding failed.
-    #[error("PNG encoding of frame {frame}: {source}")]
+    #[error("PNG encoding of frame {frame}")]
     Png {
         /// Frame number (as in the file name).
         frame: u64,
@@ -74,7 +74,7 @@ pub enum ExportError {
         source: png::EncodingError,
     },
     /// Writing a frame file failed.
-    #[error("writing {}: {source}", path.display())]
+    #[error("writing {}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
