@@ -363,3 +363,43 @@ fn a_nan_stops_the_run_naming_the_step_and_quantity() {
         "{msg}"
     );
 }
+
+#[test]
+fn a_run_restored_from_a_checkpoint_continues_bit_identically() {
+    for sets in [
+        &[
+            "simulation.grid=32",
+            "simulation.particles=20000",
+            "simulation.kernel=cic",
+        ][..],
+        &[
+            "simulation.grid=32",
+            "simulation.particles=20000",
+            "simulation.boundary=isolated",
+            "simulation.model=kinetic",
+        ][..],
+    ] {
+        let p = preset("paper-delta-0.5", sets);
+        let mut sim = Simulation::new(&p).unwrap();
+        for _ in 0..17 {
+            sim.step().unwrap();
+        }
+        let checkpoint = sim.checkpoint();
+        // The preset travels as text (as in a snapshot file).
+        let text = p.to_toml();
+        let reread = vplanet::sim::Preset::from_toml(&text, "checkpoint", &[]).unwrap();
+        assert_eq!(reread.simulation, p.simulation);
+        assert_eq!(reread.initial, p.initial);
+        let mut restored = Simulation::restore(&reread, checkpoint).unwrap();
+        for _ in 0..23 {
+            sim.step().unwrap();
+            restored.step().unwrap();
+            // Bit-identical: same time steps, same diagnostics, same particles.
+            assert_eq!(sim.diagnostics(), restored.diagnostics(), "{sets:?}");
+        }
+        assert!(
+            sim.particles() == restored.particles(),
+            "{sets:?}: particles differ"
+        );
+    }
+}

@@ -359,6 +359,13 @@ impl Preset {
         Ok(preset)
     }
 
+    /// The preset as TOML text (all keys, defaults written out); [`Preset::from_toml`]
+    /// reads it back to an equal preset.
+    pub fn to_toml(&self) -> String {
+        // Serialising plain data with string keys cannot fail.
+        toml::to_string(self).unwrap_or_default()
+    }
+
     /// The grid sides, validated.
     pub fn grid_cells(&self) -> [usize; 3] {
         let s = self.simulation.grid.sides();

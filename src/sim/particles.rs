@@ -7,7 +7,7 @@ use super::grid::GridShape;
 /// Velocities are leapfrog half-step velocities: between steps they are the velocities
 /// at `t - dt/2` (the last drift's), see [`crate::sim::Simulation`]. Each particle also
 /// has a stable identifier (the order changes when particles are sorted by cell).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Particles {
     /// Positions along x (code length units).
     pub x: Vec<f32>,
@@ -71,6 +71,11 @@ impl CellSorter {
     /// Index of the first particle of each x-slab after the last sort (`nx + 1` entries).
     pub fn slab_starts(&self) -> &[usize] {
         &self.slab_starts
+    }
+
+    /// Restores the slab starts of a sort made earlier (from a checkpoint).
+    pub fn set_slab_starts(&mut self, slab_starts: Vec<usize>) {
+        self.slab_starts = slab_starts;
     }
 
     /// Reorders the particles by grid row (the NGP cell's `(i, j)`, x-major), stably.
