@@ -85,9 +85,15 @@ fn face_pressure(gamma: f32, rl: f32, pl: f32, ul: f32, rr: f32, pr: f32, ur: f3
 /// pass: the gravity gradient by central differences, `-(Phi_{i+1} - Phi_{i-1}) / (2h)`
 /// (eq. 12), plus, with `gas`, the pressure acceleration
 /// `-(P_{i+1/2} - P_{i-1/2}) / (h rho_i)` on each axis (eqs. 13-15 corrected).
+///
+/// Only cells with mass (`density > 0`) are written; the others keep stale values. No
+/// particle reads them: interpolation uses the same kernel and positions as the deposit,
+/// so every cell a particle reads holds (a positive weight of) that particle's own mass,
+/// and a cell with weight exactly zero contributes zero times a finite value.
 pub fn compute_field(
     shape: &GridShape,
     potential: &[f32],
+    density: &[f32],
     gas: Option<GasGrid<'_>>,
     field: &mut [[f32; 4]],
 ) {
@@ -102,11 +108,15 @@ pub fn compute_field(
         let here = &potential[i0..i0 + slab];
         let xp = &potential[ip..ip + slab];
         let xm = &potential[im..im + slab];
+        let mass = &density[i0..i0 + slab];
         for j in 0..ny {
             let jp = wrap(j as isize + 1, ny) * nz;
             let jm = wrap(j as isize - 1, ny) * nz;
             let r = j * nz;
             for k in 0..nz {
+                if mass[r + k] <= 0.0 {
+                    continue;
+                }
                 let kp = wrap(k as isize + 1, nz);
                 let km = wrap(k as isize - 1, nz);
                 let c = r + k;

@@ -752,7 +752,7 @@ impl Simulation {
             cells: &self.gas,
             pressure: &self.pressure,
         });
-        field::compute_field(&shape, &self.potential, gas, &mut self.field);
+        field::compute_field(&shape, &self.potential, &self.density, gas, &mut self.field);
         self.times.field = t.elapsed();
         Ok(())
     }
