@@ -1,5 +1,20 @@
 //! Virtual Planetarium: a self-gravitating gas simulation shown on a planetarium dome.
 //!
+//! The simulation is a headless library:
+//!
+//! ```
+//! use vplanet::sim::{Preset, Simulation};
+//!
+//! let sets = ["simulation.grid=16".to_string(), "simulation.particles=4096".to_string()];
+//! let preset = Preset::load("cold-collapse", &sets)?;
+//! let mut sim = Simulation::new(&preset)?;
+//! let r50_start = sim.diagnostics().r50;
+//! sim.advance_to(0.5)?; // lands exactly on t = 0.5
+//! assert_eq!(sim.time(), 0.5);
+//! assert!(sim.diagnostics().r50 < r50_start, "a cold sphere contracts");
+//! # Ok::<(), vplanet::sim::SimError>(())
+//! ```
+//!
 //! - [`sim`]: the headless particle-mesh simulation (no GPU, window or UI dependency).
 
 pub mod export;
