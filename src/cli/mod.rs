@@ -7,6 +7,7 @@ use vplanet::sim::config::{DEFAULT_PRESET, builtin};
 
 mod bench;
 mod run;
+mod show;
 
 /// Virtual Planetarium: a self-gravitating gas cloud (Kulikov & Protasov 2019) on a dome.
 #[derive(Debug, Parser)]
@@ -24,6 +25,8 @@ enum Command {
     Presets,
     /// Time the simulation step and its phases (median of many steps).
     Bench(bench::BenchArgs),
+    /// The live show: dome output window and operator console (the default command).
+    Show(show::ShowArgs),
 }
 
 /// Options shared by every command that builds a simulation.
@@ -80,16 +83,9 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Bench(a)) => bench::run(&a),
-        None => {
-            use clap::CommandFactory;
-            Cli::command().print_help()?;
-            println!();
-            print_presets();
-            println!(
-                "\nThe live dome window is not part of this build yet: run a preset headless with\n  vplanet run --preset {DEFAULT_PRESET} --until 1 --diagnostics diag.csv"
-            );
-            Ok(())
-        }
+        Some(Command::Show(a)) => show::run(&a),
+        // No subcommand: the live show with the default preset.
+        None => show::run_default(),
     }
 }
 

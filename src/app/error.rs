@@ -1,0 +1,40 @@
+//! Errors of the live show.
+
+/// Everything that can stop the live show from starting or running.
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    /// No display server to open windows on.
+    #[error(
+        "no display to open the show windows on ({reason}).\n\
+         The live show needs a desktop session (X11 or Wayland). Without one, render the \
+         show to a PNG sequence instead, e.g.\n  \
+         vplanet export --preset {preset} --out frames --duration 10 --size 2048\n\
+         or run under a virtual display: xvfb-run -a vplanet show --windowed"
+    )]
+    NoDisplay {
+        /// Why no display was found (the environment or winit's message).
+        reason: String,
+        /// The preset the show would have started with.
+        preset: String,
+    },
+    /// The windowing system failed.
+    #[error("window system: {0}")]
+    Window(String),
+    /// The GPU could not be opened or failed.
+    #[error(transparent)]
+    Render(#[from] crate::render::RenderError),
+    /// The preset could not be loaded.
+    #[error(transparent)]
+    Config(#[from] crate::sim::ConfigError),
+    /// A thread could not be started.
+    #[error("could not start the {0} thread")]
+    Thread(&'static str),
+    /// Writing a screenshot or the frame log failed.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file involved.
+        path: std::path::PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+}

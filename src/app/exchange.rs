@@ -1,0 +1,194 @@
+//! The published simulation state and the triple buffer that hands it from the
+//! simulation thread to the render thread without either ever waiting for the other.
+//!
+//! Three slots: the writer owns one, the reader owns one, the third is the "middle"
+//! slot, whose index lives in an atomic with a `FRESH` bit. Publishing swaps the
+//! writer's slot with the middle one (marking it fresh); fetching swaps the middle slot
+//! with the reader's one when it is fresh. Each slot is behind a `Mutex`, but by this
+//! protocol a slot is only ever locked by its current owner, so every lock is
+//! uncontended (`try_lock` is used, and a failure would be reported, not waited on).
+
+use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
+use std::time::Duration;
+
+/// Bit of [`Shared::middle`] set when the middle slot holds a state the reader has not
+/// taken yet.
+const FRESH: u8 = 0b100;
+/// Bits of [`Shared::middle`] holding the slot index.
+const INDEX: u8 = 0b011;
+
+/// Timings of the simulation, carried with each published state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepStats {
+    /// Steps per second of wall time (smoothed).
+    pub steps_per_s: f64,
+    /// The last time step, simulation time units.
+    pub time_step: f64,
+    /// Wall time of the phases of the last step, milliseconds:
+    /// sort, deposit, FFT, Green, inverse FFT, gradient, pressure, kick+drift, total.
+    pub phase_ms: [f64; 9],
+    /// Wall time spent copying the state for publication, milliseconds.
+    pub publish_ms: f64,
+}
+
+/// Names of [`StepStats::phase_ms`], in order.
+pub const PHASE_NAMES: [&str; 9] = [
+    "sort",
+    "deposit",
+    "FFT",
+    "Green",
+    "inverse FFT",
+    "gradient",
+    "pressure",
+    "kick+drift",
+    "total",
+];
+
+impl StepStats {
+    /// Phase times of a step, in milliseconds, in [`PHASE_NAMES`] order.
+    pub fn phases_from(t: &crate::sim::PhaseTimes) -> [f64; 9] {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        [
+            ms(t.sort),
+            ms(t.deposit),
+            ms(t.fft),
+            ms(t.green),
+            ms(t.inverse_fft),
+            ms(t.gradient),
+            ms(t.pressure),
+            ms(t.kick_drift),
+            ms(t.total),
+        ]
+    }
+}
+
+/// One finished simulation state as the render side sees it. Arrays are in particle
+/// id order (the simulation sorts particles by cell; publishing undoes that), so two
+/// states can be interpolated particle by particle.
+#[derive(Clone, Debug, Default)]
+pub struct SimState {
+    /// Which run this belongs to: incremented on every restart.
+    pub generation: u64,
+    /// Simulation time (code units).
+    pub time: f64,
+    /// Completed steps.
+    pub step: u64,
+    /// Box side lengths (world units).
+    pub box_size: [f32; 3],
+    /// Positions along x, by particle id.
+    pub x: Vec<f32>,
+    /// Positions along y.
+    pub y: Vec<f32>,
+    /// Positions along z.
+    pub z: Vec<f32>,
+    /// Density of each particle's grid cell (colour quantity and adaptive sprites).
+    pub density: Vec<f32>,
+    /// Speed |v| of each particle (half-step velocity; colour quantity).
+    pub speed: Vec<f32>,
+    /// Timings.
+    pub stats: StepStats,
+}
+
+impl SimState {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// True when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+}
+
+/// A slot lock that failed: by the exchange protocol this cannot happen; it is reported
+/// instead of waited on.
+#[derive(Debug, thiserror::Error)]
+#[error("state exchange slot {0} was busy (protocol violation)")]
+pub struct SlotBusy(pub usize);
+
+struct Shared {
+    slots: [Mutex<SimState>; 3],
+    middle: AtomicU8,
+}
+
+/// The simulation side of the exchange.
+pub struct StatePublisher {
+    shared: Arc<Shared>,
+    write: usize,
+}
+
+/// The render side of the exchange.
+pub struct StateReader {
+    shared: Arc<Shared>,
+    read: usize,
+    has_state: bool,
+}
+
+/// A new exchange: slot 0 to the writer, 1 in the middle, 2 to the reader.
+pub fn state_exchange() -> (StatePublisher, StateReader) {
+    let shared = Arc::new(Shared {
+        slots: Default::default(),
+        middle: AtomicU8::new(1),
+    });
+    (
+        StatePublisher {
+            shared: shared.clone(),
+            write: 0,
+        },
+        StateReader {
+            shared,
+            read: 2,
+            has_state: false,
+        },
+    )
+}
+
+fn lock(slot: &Mutex<SimState>, index: usize) -> Result<MutexGuard<'_, SimState>, SlotBusy> {
+    match slot.try_lock() {
+        Ok(g) => Ok(g),
+        // A panic while a slot was held leaves valid (if partial) data: keep going.
+        Err(TryLockError::Poisoned(p)) => Ok(p.into_inner()),
+        Err(TryLockError::WouldBlock) => Err(SlotBusy(index)),
+    }
+}
+
+impl StatePublisher {
+    /// Fills the writer's slot with `fill` (which may reuse its allocations) and makes
+    /// it the latest state. Never waits for the reader.
+    pub fn publish_with(&mut self, fill: impl FnOnce(&mut SimState)) -> Result<(), SlotBusy> {
+        {
+            let mut slot = lock(&self.shared.slots[self.write], self.write)?;
+            fill(&mut slot);
+        }
+        let old = self
+            .shared
+            .middle
+            .swap(self.write as u8 | FRESH, Ordering::AcqRel);
+        self.write = (old & INDEX) as usize;
+        Ok(())
+    }
+}
+
+impl StateReader {
+    /// Takes the latest published state if there is a new one; returns whether it did.
+    /// Never waits for the writer.
+    pub fn fetch(&mut self) -> bool {
+        if self.shared.middle.load(Ordering::Acquire) & FRESH == 0 {
+            return false;
+        }
+        let old = self.shared.middle.swap(self.read as u8, Ordering::AcqRel);
+        self.read = (old & INDEX) as usize;
+        self.has_state = true;
+        true
+    }
+
+    /// The state taken by the last successful [`Self::fetch`] (`None` before any).
+    pub fn current(&self) -> Result<Option<MutexGuard<'_, SimState>>, SlotBusy> {
+        if !self.has_state {
+            return Ok(None);
+        }
+        lock(&self.shared.slots[self.read], self.read).map(Some)
+    }
+}

@@ -1,0 +1,182 @@
+//! The console's export panel: a PNG-sequence export with the same engine as
+//! `vplanet export` ([`crate::export::run_export_with_source`]), on its own thread, with
+//! progress read from the frames on disk and a cancel button.
+
+use std::path::PathBuf;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{Receiver, bounded};
+
+use super::sim_thread::Snapshot;
+use crate::export::{
+    ExportControl, ExportError, ExportOptions, ExportSummary, FrameData, FrameSource, SimSource,
+    run_export_with_source,
+};
+use crate::render::ColorQuantity;
+use crate::sim::{Preset, Simulation};
+
+/// A simulation continued from a snapshot of the live run: export time 0 is the
+/// snapshot's time.
+pub struct SnapshotSource {
+    sim: Simulation,
+    start_time: f64,
+}
+
+impl SnapshotSource {
+    /// Rebuilds a simulation from `snapshot` (forces are recomputed; the half-step
+    /// velocities are taken as they are, an error of half a time step in velocity).
+    pub fn new(snapshot: Snapshot) -> Result<Self, ExportError> {
+        let sim = Simulation::from_particles(&snapshot.preset, snapshot.particles, snapshot.time)?;
+        Ok(Self {
+            sim,
+            start_time: snapshot.time,
+        })
+    }
+}
+
+impl FrameSource for SnapshotSource {
+    fn time(&self) -> f64 {
+        self.sim.time() - self.start_time
+    }
+
+    fn advance_to(&mut self, time: f64) -> Result<(), ExportError> {
+        Ok(self.sim.advance_to(time + self.start_time)?)
+    }
+
+    fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
+        let p = self.sim.particles();
+        frame.box_size = self.sim.box_size();
+        frame.x.clone_from(&p.x);
+        frame.y.clone_from(&p.y);
+        frame.z.clone_from(&p.z);
+        self.sim.particle_cell_density(&mut frame.density);
+        match quantity {
+            ColorQuantity::Density => frame.quantity.clone_from(&frame.density),
+            other => crate::render::color_quantity_of(&self.sim, other, &mut frame.quantity),
+        }
+    }
+}
+
+/// Where the exported run starts.
+#[derive(Debug)]
+pub enum ExportStart {
+    /// Re-simulate this preset from t = 0.
+    FromStart(Box<Preset>),
+    /// Continue from a snapshot of the live run, delivered on this channel by the
+    /// simulation thread.
+    FromNow(Receiver<Snapshot>),
+}
+
+/// A running (or finished) export.
+pub struct ExportJob {
+    options: ExportOptions,
+    control: ExportControl,
+    result: Receiver<Result<ExportSummary, ExportError>>,
+    join: Option<JoinHandle<()>>,
+    started: Instant,
+    frames_seen: u64,
+    last_scan: Option<Instant>,
+    /// The outcome once finished.
+    pub outcome: Option<Result<ExportSummary, String>>,
+}
+
+impl ExportJob {
+    /// Starts the export on a thread named `vplanet-export`.
+    pub fn start(options: ExportOptions, start: ExportStart) -> Result<Self, String> {
+        options.validate_values().map_err(|e| e.to_string())?;
+        let control = ExportControl::new();
+        let (tx, result) = bounded(1);
+        let opts = options.clone();
+        let ctl = control.clone();
+        let join = std::thread::Builder::new()
+            .name("vplanet-export".into())
+            .spawn(move || {
+                let r = match start {
+                    ExportStart::FromStart(preset) => {
+                        run_export_with_source(&opts, false, &ctl, move || SimSource::new(&preset))
+                    }
+                    ExportStart::FromNow(rx) => {
+                        run_export_with_source(&opts, false, &ctl, move || {
+                            match rx.recv_timeout(Duration::from_secs(30)) {
+                                Ok(s) => SnapshotSource::new(s),
+                                Err(_) => Err(ExportError::Thread(
+                                    "no snapshot of the live run arrived".into(),
+                                )),
+                            }
+                        })
+                    }
+                };
+                let _ = tx.send(r);
+            })
+            .map_err(|e| format!("could not start the export thread: {e}"))?;
+        Ok(Self {
+            options,
+            control,
+            result,
+            join: Some(join),
+            started: Instant::now(),
+            frames_seen: 0,
+            last_scan: None,
+            outcome: None,
+        })
+    }
+
+    /// Polls for completion and, at most twice a second, counts the finished frames
+    /// on disk. Returns (frames done, frames total).
+    pub fn poll(&mut self) -> (u64, u64) {
+        let total = self.options.frame_count();
+        if self.outcome.is_none() {
+            if let Ok(r) = self.result.try_recv() {
+                self.outcome = Some(r.map_err(|e| e.to_string()));
+                if let Some(j) = self.join.take() {
+                    let _ = j.join();
+                }
+            }
+            let due = self
+                .last_scan
+                .is_none_or(|t| t.elapsed() >= Duration::from_millis(500));
+            if due {
+                while self.frames_seen < total
+                    && self.options.frame_path(self.frames_seen).is_file()
+                {
+                    self.frames_seen += 1;
+                }
+                self.last_scan = Some(Instant::now());
+            }
+        }
+        if let Some(Ok(s)) = &self.outcome {
+            return (s.frames_written + s.first_frame, total);
+        }
+        (self.frames_seen, total)
+    }
+
+    /// Asks the export to stop after the frames in flight.
+    pub fn cancel(&self) {
+        self.control.cancel();
+    }
+
+    /// Whether the job has finished (successfully, with an error, or cancelled).
+    pub fn is_finished(&self) -> bool {
+        self.outcome.is_some()
+    }
+
+    /// Wall time since the start.
+    pub fn elapsed(&self) -> Duration {
+        self.started.elapsed()
+    }
+
+    /// The output directory.
+    pub fn out_dir(&self) -> &PathBuf {
+        &self.options.out_dir
+    }
+}
+
+impl Drop for ExportJob {
+    fn drop(&mut self) {
+        self.control.cancel();
+        if let Some(j) = self.join.take() {
+            let _ = j.join();
+        }
+    }
+}

@@ -1,0 +1,284 @@
+//! GPU pieces of the show that are not the dome renderer: the dome image texture
+//! (rendered once per frame, shown in the dome window and the console preview), the
+//! blit onto window surfaces, and texture readback for screenshots.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use super::AppError;
+use crate::render::RenderError;
+
+/// Format of the dome image: 8-bit sRGB, read as sRGB by egui and by sRGB surfaces;
+/// a plain `Rgba8Unorm` view passes the encoded bytes to non-sRGB surfaces unchanged.
+pub const DOME_IMAGE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+const DOME_IMAGE_RAW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// The texture the dome renderer draws into each frame.
+pub struct DomeImage {
+    /// The texture.
+    pub texture: wgpu::Texture,
+    /// sRGB view (egui preview, sRGB surfaces).
+    pub view: wgpu::TextureView,
+    /// Raw-bytes view (non-sRGB surfaces).
+    pub raw_view: wgpu::TextureView,
+    /// Size, pixels.
+    pub size_px: [u32; 2],
+}
+
+impl DomeImage {
+    /// A new image of `size_px`.
+    pub fn new(device: &wgpu::Device, size_px: [u32; 2]) -> Self {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("dome image"),
+            size: wgpu::Extent3d {
+                width: size_px[0].max(1),
+                height: size_px[1].max(1),
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DOME_IMAGE_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[DOME_IMAGE_RAW_FORMAT],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let raw_view = texture.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(DOME_IMAGE_RAW_FORMAT),
+            ..Default::default()
+        });
+        Self {
+            texture,
+            view,
+            raw_view,
+            size_px,
+        }
+    }
+}
+
+/// Draws a texture over a whole render target (one pipeline per target format).
+pub struct Blitter {
+    module: wgpu::ShaderModule,
+    layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
+    sampler: wgpu::Sampler,
+    pipelines: HashMap<wgpu::TextureFormat, wgpu::RenderPipeline>,
+}
+
+impl Blitter {
+    /// Compiles the blit shader.
+    pub fn new(device: &wgpu::Device) -> Self {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("blit.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("blit.wgsl").into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("blit layout"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("blit pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("blit sampler"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        Self {
+            module,
+            layout,
+            pipeline_layout,
+            sampler,
+            pipelines: HashMap::new(),
+        }
+    }
+
+    fn pipeline(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) -> &wgpu::RenderPipeline {
+        self.pipelines.entry(format).or_insert_with(|| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("blit"),
+                layout: Some(&self.pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &self.module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: &self.module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                primitive: wgpu::PrimitiveState::default(),
+                depth_stencil: None,
+                multisample: wgpu::MultisampleState::default(),
+                multiview_mask: None,
+                cache: None,
+            })
+        })
+    }
+
+    /// Records a pass that covers `target` (of `format`) with `image`.
+    pub fn blit(
+        &mut self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        image: &DomeImage,
+        target: &wgpu::TextureView,
+        format: wgpu::TextureFormat,
+    ) {
+        // sRGB target: sample the sRGB view (decode, re-encode: identity); otherwise
+        // pass the encoded bytes through.
+        let src = if format.is_srgb() {
+            &image.view
+        } else {
+            &image.raw_view
+        };
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("blit bind group"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(src),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&self.sampler),
+                },
+            ],
+        });
+        let pipeline = self.pipeline(device, format).clone();
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("blit"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &bind_group, &[]);
+        pass.draw(0..3, 0..1);
+    }
+}
+
+/// Reads an 8-bit colour texture (`Rgba8*` or `Bgra8*`) back as RGBA8 rows, top first.
+pub fn read_rgba8(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+) -> Result<Vec<u8>, RenderError> {
+    let (width, height) = (texture.width(), texture.height());
+    let padded = (width * 4).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("screenshot readback"),
+        size: u64::from(padded) * u64::from(height),
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("screenshot"),
+    });
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(height),
+            },
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+    );
+    queue.submit([encoder.finish()]);
+    let (tx, rx) = crossbeam_channel::bounded(1);
+    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| RenderError::Readback(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| RenderError::Readback(e.to_string()))?
+        .map_err(|e| RenderError::Readback(e.to_string()))?;
+    let row = (width * 4) as usize;
+    let mut out = Vec::with_capacity(row * height as usize);
+    {
+        let mapped = buffer
+            .get_mapped_range(..)
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        for chunk in mapped.chunks_exact(padded as usize) {
+            out.extend_from_slice(&chunk[..row]);
+        }
+    }
+    buffer.unmap();
+    use wgpu::TextureFormat as F;
+    match texture.format() {
+        F::Rgba8UnormSrgb | F::Rgba8Unorm => {}
+        F::Bgra8UnormSrgb | F::Bgra8Unorm => {
+            for px in out.chunks_exact_mut(4) {
+                px.swap(0, 2);
+            }
+        }
+        other => return Err(RenderError::UnsupportedFormat(other)),
+    }
+    Ok(out)
+}
+
+/// Writes RGBA8 pixels as a PNG (atomically: temporary file, then rename).
+pub fn save_png(path: &Path, size_px: [u32; 2], rgba: Vec<u8>) -> Result<(), AppError> {
+    let io = |message: String| AppError::Io {
+        path: path.into(),
+        message,
+    };
+    let bytes = crate::export::png_out::encode_png(0, size_px, &crate::export::png_out::Pixels::Rgba8(rgba))
+        .map_err(|e| io(e.to_string()))?;
+    let temp = path.with_extension("png.tmp");
+    crate::export::png_out::write_atomically(&temp, path, &bytes).map_err(|e| io(e.to_string()))
+}

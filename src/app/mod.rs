@@ -1,0 +1,84 @@
+//! The live show: a simulation thread, the render loop (dome output window and
+//! operator console, winit + wgpu + egui), settings persistence and the export panel's
+//! job. `docs/live-show.md` describes threads, data flow and use.
+//!
+//! - [`exchange`]: the published state and the lock-free triple buffer.
+//! - [`playback`]: keyframes, display clock and interpolation (render side, no GPU).
+//! - [`sim_thread`]: the simulation thread, its commands and events.
+//! - [`settings`]: the persistent settings file.
+//! - [`export_job`]: the console's PNG-sequence export.
+//! - [`gpu`]: the dome image texture, the surface blit, readback.
+//! - [`window`]: the winit application (windows, frame loop, screenshots).
+
+pub mod error;
+pub mod exchange;
+pub mod export_job;
+pub mod gpu;
+pub mod playback;
+pub mod settings;
+pub mod sim_thread;
+pub mod window;
+
+use std::path::PathBuf;
+
+pub use error::AppError;
+pub use sim_thread::SimThreadOptions;
+
+use crate::sim::Preset;
+
+/// How the show is started (from `vplanet show` flags).
+#[derive(Clone, Debug)]
+pub struct ShowOptions {
+    /// The preset to start with.
+    pub preset: Preset,
+    /// Its name as given (shown in the picker).
+    pub preset_name: String,
+    /// Dome output in a normal window instead of fullscreen.
+    pub windowed: bool,
+    /// Fullscreen dome on this monitor (overrides the saved choice).
+    pub dome_monitor: Option<usize>,
+    /// Panels over the dome view in one window (laptop demo).
+    pub single_window: bool,
+    /// Quit after this many frames (smoke tests, benchmarks).
+    pub exit_after_frames: Option<u64>,
+    /// Save `dome.png` and `console.png` here on the last frame (with
+    /// `exit_after_frames`) or on exit.
+    pub screenshot_dir: Option<PathBuf>,
+    /// Settings file (`None`: the user's config directory; see [`settings`]).
+    pub settings_path: Option<PathBuf>,
+    /// Do not read or write any settings file.
+    pub no_settings: bool,
+    /// Size of the windowed dome output, pixels.
+    pub dome_size_px: [u32; 2],
+    /// Size of the console window, pixels.
+    pub console_size_px: [u32; 2],
+    /// Rendered-particle budget (overrides the saved one; 0 = all).
+    pub particle_budget: Option<usize>,
+    /// Simulation time per real second (overrides the saved one).
+    pub speed: Option<f64>,
+    /// Write one CSV line per frame (frame times, display and simulation time) here.
+    pub frame_log: Option<PathBuf>,
+    /// The simulation thread.
+    pub sim: SimThreadOptions,
+}
+
+/// Whether a display server is reachable (by the environment); `Err` says why not.
+pub fn display_available() -> Result<(), String> {
+    let set = |k: &str| std::env::var_os(k).is_some_and(|v| !v.is_empty());
+    if cfg!(target_os = "linux") && !set("DISPLAY") && !set("WAYLAND_DISPLAY") && !set("WAYLAND_SOCKET")
+    {
+        return Err("neither DISPLAY nor WAYLAND_DISPLAY is set".into());
+    }
+    Ok(())
+}
+
+/// Runs the show until the operator quits (or `exit_after_frames`).
+pub fn run(options: ShowOptions) -> Result<(), AppError> {
+    if let Err(reason) = display_available() {
+        return Err(AppError::NoDisplay {
+            reason,
+            preset: options.preset_name.clone(),
+        });
+    }
+    window::run(options)
+}

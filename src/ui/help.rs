@@ -1,0 +1,32 @@
+//! The keyboard help panel.
+
+/// Keys of the show, as (key, what it does); the console and the dome window obey them.
+pub const KEYS: [(&str, &str); 10] = [
+    ("Space", "pause / resume"),
+    ("R", "restart from the current parameters"),
+    ("F", "dome fullscreen on / off"),
+    ("H", "hide / show panels (single-window mode)"),
+    ("1 – 4", "paper presets δ = 0.1, 0.3, 0.5, 0.8"),
+    ("← →", "orbit yaw"),
+    ("↑ ↓", "orbit pitch"),
+    ("drag", "orbit (on the preview)"),
+    ("scroll", "zoom (camera distance)"),
+    ("close", "asks before quitting"),
+];
+
+/// Draws the key list.
+pub fn keys_ui(ui: &mut egui::Ui) {
+    ui.heading("Keys");
+    ui.separator();
+    egui::Grid::new("keys")
+        .num_columns(2)
+        .striped(true)
+        .spacing([12.0, 2.0])
+        .show(ui, |ui| {
+            for (k, what) in KEYS {
+                ui.monospace(k);
+                ui.label(what);
+                ui.end_row();
+            }
+        });
+}

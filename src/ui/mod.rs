@@ -1,0 +1,596 @@
+//! The operator console (egui): simulation, dome, plots, export and help panels, and
+//! the keyboard. It holds no window or GPU objects: it draws into any `egui::Ui` (the
+//! console window, the single-window overlay, or a test harness) and talks to the
+//! simulation only through [`SimControl`]; what the window must do is returned as
+//! [`WindowAction`]s.
+
+pub mod dome;
+pub mod export;
+pub mod help;
+pub mod plots;
+pub mod simulation;
+
+use egui::{Color32, RichText};
+
+use crate::app::exchange::StepStats;
+use crate::app::settings::ShowSettings;
+use crate::app::sim_thread::{SimCommand, SimControl, SimEvent};
+use crate::sim::Preset;
+use crate::sim::config::builtin;
+
+pub use export::ExportPanel;
+pub use plots::History;
+
+/// The four paper presets on keys 1-4.
+pub const PAPER_PRESETS: [&str; 4] = [
+    "paper-delta-0.1",
+    "paper-delta-0.3",
+    "paper-delta-0.5",
+    "paper-delta-0.8",
+];
+
+/// What the console asks of the window layer.
+#[derive(Clone, Debug, PartialEq)]
+pub enum WindowAction {
+    /// Toggle the dome window between fullscreen (on the chosen monitor) and windowed.
+    ToggleDomeFullscreen,
+    /// Put the dome fullscreen on this monitor (`None`: windowed).
+    SetDomeMonitor(Option<usize>),
+    /// Open the dome window again after it was closed.
+    OpenDomeWindow,
+    /// The rendered-particle budget changed: resample the current state.
+    BudgetChanged,
+    /// Quit the show (confirmed).
+    Quit,
+}
+
+/// A keyboard (or dome-window) command, shared by the console and the dome window.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum KeyAction {
+    /// Space.
+    TogglePause,
+    /// R.
+    Restart,
+    /// F.
+    ToggleFullscreen,
+    /// H.
+    TogglePanels,
+    /// 1-4: one of [`PAPER_PRESETS`].
+    PaperPreset(usize),
+    /// Arrows / drag: orbit by these angles, degrees.
+    Orbit {
+        /// Change of orbit yaw.
+        yaw_deg: f32,
+        /// Change of orbit pitch.
+        pitch_deg: f32,
+    },
+    /// Scroll: camera distance × this factor.
+    Zoom(f32),
+}
+
+/// What the simulation reported last.
+#[derive(Clone, Debug, Default)]
+pub struct SimStatus {
+    /// Current run.
+    pub generation: u64,
+    /// Initial conditions are being generated.
+    pub generating: bool,
+    /// The preset of the current run.
+    pub running: Option<Preset>,
+    /// Simulation time of the newest state.
+    pub time: f64,
+    /// Steps of the newest state.
+    pub step: u64,
+    /// Particles in the run.
+    pub particles: usize,
+    /// Grid cells per axis.
+    pub grid: [usize; 3],
+    /// Timings of the newest state.
+    pub stats: StepStats,
+    /// Wall time of the last generation, ms.
+    pub generate_ms: f64,
+    /// Last error of the simulation.
+    pub error: Option<String>,
+    /// Whether the simulation confirmed a pause.
+    pub paused: bool,
+}
+
+/// Measurements of the window layer, shown in the console.
+#[derive(Clone, Debug, Default)]
+pub struct FrameStats {
+    /// Render loop frame time, ms (smoothed).
+    pub frame_ms: f64,
+    /// Dome render (upload + draw) time, ms (smoothed).
+    pub dome_ms: f64,
+    /// Displayed simulation time.
+    pub display_time: f64,
+    /// Particles drawn.
+    pub drawn_particles: usize,
+    /// Dome image size, pixels.
+    pub dome_size_px: [u32; 2],
+    /// Adapter name and backend.
+    pub adapter: String,
+    /// Whether the adapter is a software rasteriser.
+    pub software: bool,
+    /// Monitor names (for the dome monitor picker).
+    pub monitors: Vec<String>,
+    /// Whether the dome window is open.
+    pub dome_open: bool,
+}
+
+/// The operator console's state.
+pub struct Console {
+    /// Persistent settings (dome look, console choices).
+    pub settings: ShowSettings,
+    /// Commands to the simulation.
+    pub control: SimControl,
+    /// Parameters of the next run (edited by the simulation panel).
+    pub draft: Preset,
+    /// Apply temperature changes live (no restart).
+    pub temperature_live: bool,
+    /// What the simulation reported.
+    pub status: SimStatus,
+    /// Diagnostics of this run and the previous one.
+    pub history: History,
+    /// Export panel.
+    pub export: ExportPanel,
+    /// The dome image registered with the egui renderer (`None` in tests).
+    pub preview: Option<egui::TextureId>,
+    /// Measurements from the window layer.
+    pub frame: FrameStats,
+    /// Paused by the operator.
+    pub paused: bool,
+    /// Messages for the operator (bad settings file, errors), newest last.
+    pub messages: Vec<String>,
+    /// Presets the picker offers.
+    pub preset_names: Vec<String>,
+    /// Single-window mode: panels over the dome view.
+    pub single_window: bool,
+    /// The quit confirmation is open.
+    pub confirm_quit: bool,
+    /// The help window is open.
+    pub help_open: bool,
+    /// The plots window is open (single-window mode).
+    pub plots_open: bool,
+    /// A fade in progress towards this brightness (0 black, 1 full).
+    pub fade_target: Option<f32>,
+    actions: Vec<WindowAction>,
+}
+
+impl Console {
+    /// A console for `draft` (the preset the show starts with) sending to `control`.
+    pub fn new(settings: ShowSettings, control: SimControl, draft: Preset) -> Self {
+        let mut preset_names: Vec<String> = builtin().iter().map(|b| b.name.to_string()).collect();
+        // Extra presets in ./presets that are not built in.
+        if let Ok(dir) = std::fs::read_dir("presets") {
+            let mut extra: Vec<String> = dir
+                .filter_map(|e| e.ok())
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .filter(|p| {
+                    p.file_stem()
+                        .is_some_and(|s| !preset_names.iter().any(|n| n.as_str() == s))
+                })
+                .map(|p| p.display().to_string())
+                .collect();
+            extra.sort();
+            preset_names.extend(extra);
+        }
+        Self {
+            settings,
+            control,
+            draft,
+            temperature_live: true,
+            status: SimStatus::default(),
+            history: History::default(),
+            export: ExportPanel::default(),
+            preview: None,
+            frame: FrameStats::default(),
+            paused: false,
+            messages: Vec::new(),
+            preset_names,
+            single_window: false,
+            confirm_quit: false,
+            help_open: false,
+            plots_open: false,
+            fade_target: None,
+            actions: Vec::new(),
+        }
+    }
+
+    /// Takes the window actions requested since the last call.
+    pub fn take_actions(&mut self) -> Vec<WindowAction> {
+        std::mem::take(&mut self.actions)
+    }
+
+    /// Queues a window action.
+    pub fn push_action(&mut self, a: WindowAction) {
+        self.actions.push(a);
+    }
+
+    /// Restarts the simulation from the draft's initial conditions.
+    pub fn restart(&mut self) {
+        self.control
+            .send(SimCommand::Restart(Box::new(self.draft.clone())));
+        self.status.generating = true;
+    }
+
+    /// Loads a preset (built-in name or path) into the draft and restarts.
+    pub fn load_preset(&mut self, name: &str) {
+        match Preset::load(name, &[]) {
+            Ok(p) => {
+                self.draft = p;
+                self.settings.console.preset = name.to_string();
+                self.restart();
+            }
+            Err(e) => self.messages.push(e.to_string()),
+        }
+    }
+
+    /// Pauses or resumes.
+    pub fn set_paused(&mut self, paused: bool) {
+        self.paused = paused;
+        self.control.send(SimCommand::Pause(paused));
+    }
+
+    /// Applies a keyboard command (from the console or the dome window).
+    pub fn apply_key(&mut self, key: KeyAction) {
+        match key {
+            KeyAction::TogglePause => self.set_paused(!self.paused),
+            KeyAction::Restart => self.restart(),
+            KeyAction::ToggleFullscreen => self.actions.push(WindowAction::ToggleDomeFullscreen),
+            KeyAction::TogglePanels => {
+                let c = &mut self.settings.console;
+                c.panels_visible = !c.panels_visible;
+            }
+            KeyAction::PaperPreset(i) => {
+                if let Some(name) = PAPER_PRESETS.get(i) {
+                    self.load_preset(name);
+                }
+            }
+            KeyAction::Orbit { yaw_deg, pitch_deg } => {
+                let d = &mut self.settings.dome;
+                d.orbit_yaw_deg = (d.orbit_yaw_deg + yaw_deg).rem_euclid(360.0);
+                d.orbit_pitch_deg = (d.orbit_pitch_deg + pitch_deg).clamp(-89.0, 89.0);
+            }
+            KeyAction::Zoom(f) => {
+                let d = &mut self.settings.dome;
+                d.distance_box_sides = (d.distance_box_sides * f).clamp(0.05, 20.0);
+            }
+        }
+    }
+
+    /// Takes one event from the simulation thread.
+    pub fn on_sim_event(&mut self, e: SimEvent) {
+        match e {
+            SimEvent::Generating { generation, preset } => {
+                self.status.generation = generation;
+                self.status.generating = true;
+                self.status.error = None;
+                self.history.start_run(generation, run_label(&preset));
+                self.status.running = Some(*preset);
+            }
+            SimEvent::Started {
+                generation,
+                particles,
+                grid,
+                generate_ms,
+            } => {
+                if generation == self.status.generation {
+                    self.status.generating = false;
+                    self.status.particles = particles;
+                    self.status.grid = grid;
+                    self.status.generate_ms = generate_ms;
+                }
+            }
+            SimEvent::Diagnostics {
+                generation,
+                diagnostics,
+            } => self.history.push(generation, diagnostics),
+            SimEvent::TemperatureSet(t) => {
+                if let Some(p) = &mut self.status.running {
+                    p.simulation.temperature = t;
+                }
+            }
+            SimEvent::Paused(p) => self.status.paused = p,
+            SimEvent::Error {
+                generation,
+                message,
+            } => {
+                if generation == self.status.generation {
+                    self.status.generating = false;
+                }
+                self.messages.push(format!("simulation: {message}"));
+                self.status.error = Some(message);
+            }
+        }
+    }
+
+    /// Records the newest published state's time, steps and timings.
+    pub fn on_state(&mut self, time: f64, step: u64, stats: StepStats) {
+        self.status.time = time;
+        self.status.step = step;
+        self.status.stats = stats;
+    }
+
+    /// Reads the console's keys (when no text field has focus).
+    fn keys(&mut self, ctx: &egui::Context) {
+        if ctx.egui_wants_keyboard_input() || self.confirm_quit {
+            return;
+        }
+        use egui::Key;
+        let (pressed, held, dt) = ctx.input(|i| {
+            let keys = [
+                (Key::Space, KeyAction::TogglePause),
+                (Key::R, KeyAction::Restart),
+                (Key::F, KeyAction::ToggleFullscreen),
+                (Key::H, KeyAction::TogglePanels),
+                (Key::Num1, KeyAction::PaperPreset(0)),
+                (Key::Num2, KeyAction::PaperPreset(1)),
+                (Key::Num3, KeyAction::PaperPreset(2)),
+                (Key::Num4, KeyAction::PaperPreset(3)),
+            ];
+            let pressed: Vec<KeyAction> = keys
+                .iter()
+                .filter(|(k, _)| i.key_pressed(*k))
+                .map(|(_, a)| *a)
+                .collect();
+            let axis = |neg: Key, pos: Key| {
+                (i.key_down(pos) as i32 - i.key_down(neg) as i32) as f32
+            };
+            let held = (
+                axis(Key::ArrowLeft, Key::ArrowRight),
+                axis(Key::ArrowDown, Key::ArrowUp),
+            );
+            (pressed, held, i.stable_dt.min(0.1))
+        });
+        for a in pressed {
+            self.apply_key(a);
+        }
+        if held != (0.0, 0.0) {
+            const ORBIT_DEG_PER_S: f32 = 60.0;
+            self.apply_key(KeyAction::Orbit {
+                yaw_deg: held.0 * ORBIT_DEG_PER_S * dt,
+                pitch_deg: held.1 * ORBIT_DEG_PER_S * dt,
+            });
+            ctx.request_repaint();
+        }
+    }
+
+    fn fade(&mut self, ctx: &egui::Context) {
+        let Some(target) = self.fade_target else {
+            return;
+        };
+        let dt = ctx.input(|i| i.stable_dt).min(0.1);
+        let f = &mut self.settings.dome.fade;
+        let step = dome::FADE_PER_S * dt;
+        *f = if *f < target {
+            (*f + step).min(target)
+        } else {
+            (*f - step).max(target)
+        };
+        if *f == target {
+            self.fade_target = None;
+        }
+        ctx.request_repaint();
+    }
+
+    /// Draws the whole console into `ui` (the root of a window or harness).
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        self.keys(&ctx);
+        self.control.flush();
+        self.export.poll();
+        self.fade(&ctx);
+
+        self.top_bar_ui(ui);
+        let panels = !self.single_window || self.settings.console.panels_visible;
+        if panels {
+            egui::Panel::left("simulation panel")
+                .resizable(true)
+                .default_size(310.0)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        simulation::simulation_ui(self, ui);
+                        ui.add_space(8.0);
+                        export::export_ui(self, ui);
+                    });
+                });
+            egui::Panel::right("dome panel")
+                .resizable(true)
+                .default_size(290.0)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        dome::dome_ui(self, ui);
+                        ui.add_space(8.0);
+                        help::keys_ui(ui);
+                    });
+                });
+        }
+        if self.single_window {
+            egui::CentralPanel::no_frame().show(ui, |ui| {
+                self.orbit_area_ui(ui, ui.max_rect());
+            });
+            if self.plots_open {
+                let mut open = true;
+                egui::Window::new("Plots")
+                    .open(&mut open)
+                    .default_size([640.0, 420.0])
+                    .show(&ctx, |ui| plots::plots_ui(&self.history, ui));
+                self.plots_open = open;
+            }
+        } else {
+            egui::Panel::bottom("plots panel")
+                .resizable(true)
+                .default_size(300.0)
+                .show(ui, |ui| plots::plots_ui(&self.history, ui));
+            egui::CentralPanel::default_margins().show(ui, |ui| self.preview_ui(ui));
+        }
+        if self.help_open {
+            let mut open = true;
+            egui::Window::new("Keys")
+                .open(&mut open)
+                .show(&ctx, help::keys_ui);
+            self.help_open = open;
+        }
+        self.quit_dialog_ui(&ctx);
+    }
+
+    fn top_bar_ui(&mut self, ui: &mut egui::Ui) {
+        egui::Panel::top("top bar").show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.label(RichText::new("VIRTUAL PLANETARIUM").strong().size(15.0));
+                ui.separator();
+                let (text, colour) = if self.status.error.is_some() {
+                    ("ERROR", Color32::from_rgb(230, 80, 70))
+                } else if self.status.generating {
+                    ("GENERATING", Color32::from_rgb(240, 190, 60))
+                } else if self.paused {
+                    ("PAUSED", Color32::from_rgb(120, 170, 240))
+                } else {
+                    ("RUNNING", Color32::from_rgb(90, 200, 120))
+                };
+                ui.label(RichText::new(text).strong().color(colour));
+                ui.separator();
+                ui.monospace(format!(
+                    "t = {:8.4}  shown {:8.4}",
+                    self.status.time, self.frame.display_time
+                ));
+                ui.separator();
+                ui.monospace(format!(
+                    "frame {:6.1} ms  dome {:6.1} ms",
+                    self.frame.frame_ms, self.frame.dome_ms
+                ));
+                ui.separator();
+                ui.label(format!(
+                    "fade {:.0} %",
+                    self.settings.dome.fade * 100.0
+                ));
+                ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                    if ui.button("Quit…").clicked() {
+                        self.confirm_quit = true;
+                    }
+                    if ui.button("Keys").clicked() {
+                        self.help_open = !self.help_open;
+                    }
+                    if self.single_window && ui.button("Plots").clicked() {
+                        self.plots_open = !self.plots_open;
+                    }
+                    if !self.single_window && !self.frame.dome_open && ui.button("Open dome window").clicked() {
+                        self.actions.push(WindowAction::OpenDomeWindow);
+                    }
+                    ui.label(
+                        RichText::new(&self.frame.adapter)
+                            .small()
+                            .color(Color32::GRAY),
+                    );
+                });
+            });
+            if let Some(m) = self.messages.last().cloned() {
+                ui.horizontal(|ui| {
+                    ui.label(RichText::new(m).color(Color32::from_rgb(240, 190, 60)));
+                    if ui.small_button("dismiss").clicked() {
+                        self.messages.clear();
+                    }
+                });
+            }
+        });
+    }
+
+    /// The dome preview (the dome window's own image), with drag to orbit and scroll
+    /// to zoom.
+    fn preview_ui(&mut self, ui: &mut egui::Ui) {
+        let avail = ui.available_size();
+        let [w, h] = self.frame.dome_size_px;
+        let aspect = if w > 0 && h > 0 { w as f32 / h as f32 } else { 1.0 };
+        let mut size = egui::vec2(avail.x, avail.x / aspect);
+        if size.y > avail.y {
+            size = egui::vec2(avail.y * aspect, avail.y);
+        }
+        ui.vertical_centered(|ui| {
+            let (rect, _) = ui.allocate_exact_size(size, egui::Sense::hover());
+            ui.painter().rect_filled(rect, 0.0, Color32::BLACK);
+            if let Some(id) = self.preview {
+                ui.painter().image(
+                    id,
+                    rect,
+                    egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                    Color32::WHITE,
+                );
+            } else {
+                ui.painter().text(
+                    rect.center(),
+                    egui::Align2::CENTER_CENTER,
+                    "no dome image",
+                    egui::FontId::proportional(14.0),
+                    Color32::GRAY,
+                );
+            }
+            if self.status.generating {
+                ui.painter().text(
+                    rect.left_top() + egui::vec2(8.0, 8.0),
+                    egui::Align2::LEFT_TOP,
+                    "generating initial conditions…",
+                    egui::FontId::proportional(14.0),
+                    Color32::from_rgb(240, 190, 60),
+                );
+            }
+            self.orbit_area_ui(ui, rect);
+        });
+    }
+
+    fn orbit_area_ui(&mut self, ui: &mut egui::Ui, rect: egui::Rect) {
+        let r = ui.interact(rect, ui.scope_id().with("orbit area"), egui::Sense::drag());
+        if r.dragged() {
+            let d = r.drag_delta();
+            self.apply_key(KeyAction::Orbit {
+                yaw_deg: -d.x * 0.3,
+                pitch_deg: d.y * 0.3,
+            });
+        }
+        if r.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.apply_key(KeyAction::Zoom((-scroll * 0.002).exp()));
+            }
+        }
+    }
+
+    fn quit_dialog_ui(&mut self, ctx: &egui::Context) {
+        if !self.confirm_quit {
+            return;
+        }
+        let r = egui::Modal::new(egui::Id::unique("quit dialog")).show(ctx, |ui| {
+            ui.set_width(300.0);
+            ui.heading("Quit the show?");
+            ui.label("The dome output closes and the simulation stops.");
+            if self.export.is_running() {
+                ui.label(
+                    RichText::new("An export is running and will be cancelled.")
+                        .color(Color32::from_rgb(240, 190, 60)),
+                );
+            }
+            ui.add_space(8.0);
+            ui.horizontal(|ui| {
+                if ui.button("Quit").clicked() {
+                    self.actions.push(WindowAction::Quit);
+                }
+                if ui.button("Cancel").clicked() {
+                    self.confirm_quit = false;
+                }
+            });
+        });
+        if r.should_close() {
+            self.confirm_quit = false;
+        }
+    }
+}
+
+/// A short label of a run for plot legends: preset name and δ.
+pub fn run_label(p: &Preset) -> String {
+    let name = std::path::Path::new(&p.source_name)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.source_name.clone());
+    format!("{name} δ={:.2}", p.initial.dispersion)
+}

@@ -1,0 +1,282 @@
+//! The simulation panel: preset, parameters of the next run, run controls, readings.
+
+use egui::{Color32, RichText};
+
+use super::Console;
+use crate::app::exchange::PHASE_NAMES;
+use crate::app::sim_thread::SimCommand;
+use crate::sim::config::{DispersionMode, GridCells, InitialKind, Model};
+
+/// Particle counts offered by the picker.
+const PARTICLE_CHOICES: [i64; 7] = [
+    10_000, 50_000, 100_000, 250_000, 500_000, 1_000_000, 2_000_000,
+];
+/// Grid sizes offered by the picker.
+const GRID_CHOICES: [i64; 5] = [32, 64, 96, 128, 256];
+
+fn count_label(n: i64) -> String {
+    if n >= 1_000_000 && n % 1_000_000 == 0 {
+        format!("{}M", n / 1_000_000)
+    } else if n >= 1000 && n % 1000 == 0 {
+        format!("{}k", n / 1000)
+    } else {
+        n.to_string()
+    }
+}
+
+/// Draws the simulation panel.
+pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
+    ui.heading("Simulation");
+    ui.separator();
+    let mut restart = false;
+
+    egui::Grid::new("sim params")
+        .num_columns(2)
+        .spacing([10.0, 6.0])
+        .show(ui, |ui| {
+            ui.label("Preset");
+            let current = c.settings.console.preset.clone();
+            let mut chosen: Option<String> = None;
+            egui::ComboBox::from_id_salt("preset picker")
+                .selected_text(&current)
+                .width(190.0)
+                .show_ui(ui, |ui| {
+                    for name in &c.preset_names {
+                        if ui.selectable_label(*name == current, name).clicked() {
+                            chosen = Some(name.clone());
+                        }
+                    }
+                });
+            ui.end_row();
+            if let Some(name) = chosen {
+                c.load_preset(&name);
+            }
+
+            let sphere = c.draft.initial.kind == InitialKind::RotatingSphere;
+            ui.label("Dispersion δ");
+            ui.add_enabled_ui(sphere, |ui| {
+                let r = ui.add(
+                    egui::Slider::new(&mut c.draft.initial.dispersion, 0.0..=1.0)
+                        .step_by(0.01)
+                        .fixed_decimals(2),
+                );
+                // Restart when the operator lets go of the slider (or types a value).
+                if r.drag_stopped() || (r.changed() && !r.dragged()) {
+                    restart = true;
+                }
+            });
+            ui.end_row();
+
+            ui.label("δ reading");
+            ui.horizontal(|ui| {
+                let m = &mut c.draft.initial.dispersion_mode;
+                let before = *m;
+                ui.selectable_value(m, DispersionMode::Absolute, "absolute");
+                ui.selectable_value(m, DispersionMode::Relative, "relative");
+                if *m != before {
+                    restart = true;
+                }
+            });
+            ui.end_row();
+
+            let gas = c.draft.simulation.model != Model::Kinetic;
+            let adiabatic = c.draft.simulation.model == Model::Adiabatic;
+            ui.label(if adiabatic { "Entropy S" } else { "Temperature T" });
+            ui.add_enabled_ui(gas, |ui| {
+                let value = if adiabatic {
+                    &mut c.draft.simulation.entropy
+                } else {
+                    &mut c.draft.simulation.temperature
+                };
+                let r = ui.add(
+                    egui::Slider::new(value, 0.0..=1.0)
+                        .step_by(0.005)
+                        .fixed_decimals(3),
+                );
+                let value = *value;
+                let done = r.drag_stopped() || (r.changed() && !r.dragged());
+                if c.temperature_live && r.changed() {
+                    c.control.send(SimCommand::SetTemperature(value));
+                } else if !c.temperature_live && done {
+                    restart = true;
+                }
+            });
+            ui.end_row();
+            ui.label("");
+            ui.checkbox(&mut c.temperature_live, "change T live (no restart)");
+            ui.end_row();
+
+            ui.label("Particles");
+            let n = c.draft.simulation.particles;
+            egui::ComboBox::from_id_salt("particles picker")
+                .selected_text(count_label(n))
+                .show_ui(ui, |ui| {
+                    for choice in PARTICLE_CHOICES {
+                        if ui
+                            .selectable_value(
+                                &mut c.draft.simulation.particles,
+                                choice,
+                                count_label(choice),
+                            )
+                            .clicked()
+                        {
+                            restart = true;
+                        }
+                    }
+                });
+            ui.end_row();
+
+            ui.label("Grid");
+            let cube = match c.draft.simulation.grid {
+                GridCells::Cube(n) => Some(n),
+                GridCells::Cells(_) => None,
+            };
+            let label = match c.draft.simulation.grid {
+                GridCells::Cube(n) => format!("{n}³"),
+                GridCells::Cells([a, b, d]) => format!("{a}×{b}×{d}"),
+            };
+            egui::ComboBox::from_id_salt("grid picker")
+                .selected_text(label)
+                .show_ui(ui, |ui| {
+                    for g in GRID_CHOICES {
+                        if ui.selectable_label(cube == Some(g), format!("{g}³")).clicked() {
+                            c.draft.simulation.grid = GridCells::Cube(g);
+                            restart = true;
+                        }
+                    }
+                });
+            ui.end_row();
+
+            ui.label("Model");
+            ui.horizontal(|ui| {
+                let m = &mut c.draft.simulation.model;
+                let before = *m;
+                ui.selectable_value(m, Model::Kinetic, "kinetic");
+                ui.selectable_value(m, Model::Isothermal, "isothermal");
+                ui.selectable_value(m, Model::Adiabatic, "adiabatic");
+                if *m != before {
+                    restart = true;
+                }
+            });
+            ui.end_row();
+
+            ui.label("Seed");
+            let r = ui.add(egui::DragValue::new(&mut c.draft.simulation.seed).range(0..=i64::MAX));
+            if r.drag_stopped() || r.lost_focus() {
+                restart = true;
+            }
+            ui.end_row();
+        });
+
+    ui.add_space(6.0);
+    ui.horizontal(|ui| {
+        if ui
+            .add(egui::Button::new(RichText::new("⟲ Restart").strong()).min_size([90.0, 26.0].into()))
+            .on_hover_text("New initial conditions from these parameters (R)")
+            .clicked()
+        {
+            restart = true;
+        }
+        let label = if c.paused { "▶ Resume" } else { "⏸ Pause" };
+        if ui
+            .add(egui::Button::new(label).min_size([90.0, 26.0].into()))
+            .on_hover_text("Space")
+            .clicked()
+        {
+            c.set_paused(!c.paused);
+        }
+        if ui
+            .add_enabled(c.paused, egui::Button::new("Step").min_size([60.0, 26.0].into()))
+            .on_hover_text("One step (when paused)")
+            .clicked()
+        {
+            c.control.send(SimCommand::Step);
+        }
+    });
+    if restart {
+        c.restart();
+    }
+
+    ui.add_space(4.0);
+    ui.horizontal(|ui| {
+        ui.label("Speed");
+        let r = ui.add(
+            egui::Slider::new(&mut c.settings.console.speed, 0.01..=5.0)
+                .logarithmic(true)
+                .suffix(" t/s"),
+        );
+        if r.changed() {
+            c.control
+                .send(SimCommand::SetSpeed(c.settings.console.speed));
+        }
+    })
+    .response
+    .on_hover_text("Simulation time per real second");
+
+    ui.add_space(6.0);
+    ui.label(RichText::new("Readings").strong());
+    let s = &c.status;
+    let running = s.running.as_ref();
+    egui::Grid::new("sim readings")
+        .num_columns(2)
+        .striped(true)
+        .spacing([10.0, 2.0])
+        .show(ui, |ui| {
+            let row = |ui: &mut egui::Ui, k: &str, v: String| {
+                ui.label(k);
+                ui.monospace(v);
+                ui.end_row();
+            };
+            row(ui, "sim time", format!("{:.4}", s.time));
+            row(ui, "steps", s.step.to_string());
+            row(ui, "steps/s", format!("{:.2}", s.stats.steps_per_s));
+            row(ui, "dt", format!("{:.3e}", s.stats.time_step));
+            row(ui, "particles", count_label(s.particles as i64));
+            row(
+                ui,
+                "grid",
+                format!("{}×{}×{}", s.grid[0], s.grid[1], s.grid[2]),
+            );
+            if let Some(p) = running {
+                row(
+                    ui,
+                    "δ (running)",
+                    format!(
+                        "{:.3} {}",
+                        p.initial.dispersion,
+                        match p.initial.dispersion_mode {
+                            DispersionMode::Absolute => "abs",
+                            DispersionMode::Relative => "rel",
+                        }
+                    ),
+                );
+                // Both readings: σ in code units and relative to the edge speed.
+                let r = p.initial.radius.max(1e-12);
+                let omega = (p.initial.mass / (r * r * r)).sqrt();
+                let v_edge = omega * r;
+                let (abs, rel) = match p.initial.dispersion_mode {
+                    DispersionMode::Absolute => (p.initial.dispersion, p.initial.dispersion / v_edge),
+                    DispersionMode::Relative => (p.initial.dispersion * v_edge, p.initial.dispersion),
+                };
+                row(ui, "σ abs / rel", format!("{abs:.3} / {rel:.3}"));
+                row(ui, "T (running)", format!("{:.3}", p.simulation.temperature));
+            }
+            row(ui, "generate", format!("{:.0} ms", s.generate_ms));
+            row(ui, "publish", format!("{:.1} ms", s.stats.publish_ms));
+        });
+    ui.collapsing("ms per phase", |ui| {
+        egui::Grid::new("phases")
+            .num_columns(2)
+            .striped(true)
+            .show(ui, |ui| {
+                for (name, ms) in PHASE_NAMES.iter().zip(c.status.stats.phase_ms) {
+                    ui.label(*name);
+                    ui.monospace(format!("{ms:8.2}"));
+                    ui.end_row();
+                }
+            });
+    });
+    if let Some(e) = &c.status.error {
+        ui.label(RichText::new(e).color(Color32::from_rgb(230, 80, 70)));
+    }
+}
