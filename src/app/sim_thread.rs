@@ -184,6 +184,23 @@ impl DisplayTime {
     }
 }
 
+/// Nice value of the simulation workers (Linux): the render thread and the software
+/// rasteriser's threads win the cores when both want them, so frame pacing does not
+/// depend on how busy the simulation is.
+pub const SIM_NICE: i32 = 10;
+
+/// Lowers the calling thread's scheduling priority to [`SIM_NICE`] (Linux; elsewhere a
+/// no-op). Failure is harmless (the thread keeps its priority).
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority/gettid have no memory-safety preconditions; on Linux
+    // PRIO_PROCESS with a thread id changes only that thread.
+    unsafe {
+        let tid = libc::gettid();
+        let _ = libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, SIM_NICE);
+    }
+}
+
 /// Options of the simulation thread.
 #[derive(Clone, Debug, Default)]
 pub struct SimThreadOptions {
@@ -224,6 +241,7 @@ impl SimHandle {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(options.threads)
             .thread_name(|i| format!("sim-worker-{i}"))
+            .start_handler(|_| lower_priority())
             .build()
             .map_err(|_| AppError::Thread("simulation worker pool"))?;
         let mut worker = Worker {

@@ -234,7 +234,7 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
             let mut w = std::io::BufWriter::new(f);
             let _ = writeln!(
                 w,
-                "frame,wall_ms,frame_work_ms,dome_ms,display_time,newest_sim_time,steps_per_s,drawn,dome_w,dome_h"
+                "frame,wall_ms,frame_work_ms,dome_ms,dome_window_ms,console_ms,display_time,newest_sim_time,steps_per_s,drawn,dome_w,dome_h"
             );
             Some(w)
         }
@@ -614,6 +614,7 @@ impl Show {
             gpu.queue.present(frame);
         }
 
+        let dome_window_ms = work_start.elapsed().as_secs_f64() * 1e3 - dome_ms;
         // Console window (or the single window: dome image under the panels).
         let last = self
             .options
@@ -634,11 +635,13 @@ impl Show {
         if let Some(log) = &mut self.frame_log {
             let _ = writeln!(
                 log,
-                "{},{:.3},{:.3},{:.3},{:.6},{:.6},{:.3},{},{},{}",
+                "{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.6},{:.6},{:.3},{},{},{}",
                 self.frame_index,
                 wall_s * 1e3,
                 work_ms,
                 dome_ms,
+                dome_window_ms,
+                work_ms - dome_ms - dome_window_ms,
                 t,
                 self.playback.newest_time().unwrap_or(0.0),
                 self.console.status.stats.steps_per_s,

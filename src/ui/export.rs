@@ -95,10 +95,10 @@ pub fn export_ui(c: &mut Console, ui: &mut egui::Ui) {
             });
     });
     ui.horizontal(|ui| {
-        if !running && ui.button("● Record").clicked() {
+        if !running && ui.button("Record").clicked() {
             start_export(c);
         }
-        if running && ui.button("■ Cancel").clicked()
+        if running && ui.button("Cancel export").clicked()
             && let Some(j) = &c.export.job
         {
             j.cancel();

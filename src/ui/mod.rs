@@ -588,9 +588,13 @@ impl Console {
 
 /// A short label of a run for plot legends: preset name and δ.
 pub fn run_label(p: &Preset) -> String {
-    let name = std::path::Path::new(&p.source_name)
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| p.source_name.clone());
-    format!("{name} δ={:.2}", p.initial.dispersion)
+    let source = p.source_name.trim_end_matches(" (with --set overrides)");
+    let name = match source.strip_prefix("preset '") {
+        Some(rest) => rest.trim_end_matches('\'').to_string(),
+        None => std::path::Path::new(source)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| source.to_string()),
+    };
+    format!("{name}, δ = {:.2}", p.initial.dispersion)
 }

@@ -84,39 +84,56 @@ fn plot_ui(
 ) {
     ui.vertical(|ui| {
         ui.label(egui::RichText::new(title).strong());
-        Plot::new(id)
+        let mut plot = Plot::new(id)
             .width(size.x)
             .height(size.y)
-            .legend(Legend::default())
             .allow_scroll(false)
-            .x_axis_label("sim time")
-            .show(ui, |p| {
-                for (name, colour, get) in curves {
-                    if let Some(prev) = &history.previous {
-                        p.line(
-                            Line::new(format!("{name} (prev: {})", prev.label), series(prev, *get))
-                                .color(colour.gamma_multiply(0.45))
-                                .style(LineStyle::dashed_loose()),
-                        );
-                    }
-                    if let Some(cur) = &history.current {
-                        p.line(
-                            Line::new(format!("{name} ({})", cur.label), series(cur, *get))
-                                .color(*colour)
-                                .width(1.8),
-                        );
-                    }
+            .show_x(false);
+        if curves.len() > 1 {
+            plot = plot.legend(Legend::default().text_style(egui::TextStyle::Small));
+        }
+        plot.show(ui, |p| {
+            for (name, colour, get) in curves {
+                if let Some(prev) = &history.previous {
+                    p.line(
+                        Line::new(format!("{name}"), series(prev, *get))
+                            .color(colour.gamma_multiply(0.5))
+                            .style(LineStyle::dashed_loose())
+                            .allow_hover(false),
+                    );
                 }
-            });
+                if let Some(cur) = &history.current {
+                    p.line(
+                        Line::new(name.to_string(), series(cur, *get))
+                            .color(*colour)
+                            .width(1.6),
+                    );
+                }
+            }
+        });
     });
 }
 
 /// Draws the four plots in a 2 × 2 grid filling the available space.
 pub fn plots_ui(history: &History, ui: &mut egui::Ui) {
+    ui.horizontal(|ui| {
+        ui.label(egui::RichText::new("Diagnostics vs sim time").strong());
+        ui.separator();
+        let label = |r: &Option<RunHistory>| {
+            r.as_ref()
+                .map_or_else(|| "—".to_string(), |r| r.label.clone())
+        };
+        ui.label(format!("solid: {}", label(&history.current)));
+        ui.separator();
+        ui.label(
+            egui::RichText::new(format!("dashed: previous run ({})", label(&history.previous)))
+                .weak(),
+        );
+    });
     let avail = ui.available_size();
     let size = egui::vec2(
         ((avail.x - 16.0) / 2.0).max(120.0),
-        ((avail.y - 48.0) / 2.0).max(80.0),
+        ((avail.y - 52.0) / 2.0).max(60.0),
     );
     let energy: [(&str, Color32, Getter); 4] = [
         ("total", Color32::from_rgb(240, 240, 240), |d| d.total_energy),

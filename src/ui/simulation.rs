@@ -53,13 +53,15 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
             }
 
             let sphere = c.draft.initial.kind == InitialKind::RotatingSphere;
-            ui.label("Dispersion δ");
+            let label = ui.label("Dispersion δ");
             ui.add_enabled_ui(sphere, |ui| {
-                let r = ui.add(
-                    egui::Slider::new(&mut c.draft.initial.dispersion, 0.0..=1.0)
-                        .step_by(0.01)
-                        .fixed_decimals(2),
-                );
+                let r = ui
+                    .add(
+                        egui::Slider::new(&mut c.draft.initial.dispersion, 0.0..=1.0)
+                            .step_by(0.01)
+                            .fixed_decimals(2),
+                    )
+                    .labelled_by(label.id);
                 // Restart when the operator lets go of the slider (or types a value).
                 if r.drag_stopped() || (r.changed() && !r.dragged()) {
                     restart = true;
@@ -81,18 +83,20 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
 
             let gas = c.draft.simulation.model != Model::Kinetic;
             let adiabatic = c.draft.simulation.model == Model::Adiabatic;
-            ui.label(if adiabatic { "Entropy S" } else { "Temperature T" });
+            let label = ui.label(if adiabatic { "Entropy S" } else { "Temperature T" });
             ui.add_enabled_ui(gas, |ui| {
                 let value = if adiabatic {
                     &mut c.draft.simulation.entropy
                 } else {
                     &mut c.draft.simulation.temperature
                 };
-                let r = ui.add(
-                    egui::Slider::new(value, 0.0..=1.0)
-                        .step_by(0.005)
-                        .fixed_decimals(3),
-                );
+                let r = ui
+                    .add(
+                        egui::Slider::new(value, 0.0..=1.0)
+                            .step_by(0.005)
+                            .fixed_decimals(3),
+                    )
+                    .labelled_by(label.id);
                 let value = *value;
                 let done = r.drag_stopped() || (r.changed() && !r.dragged());
                 if c.temperature_live && r.changed() {
@@ -171,13 +175,13 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
     ui.add_space(6.0);
     ui.horizontal(|ui| {
         if ui
-            .add(egui::Button::new(RichText::new("⟲ Restart").strong()).min_size([90.0, 26.0].into()))
+            .add(egui::Button::new(RichText::new("Restart").strong()).min_size([90.0, 26.0].into()))
             .on_hover_text("New initial conditions from these parameters (R)")
             .clicked()
         {
             restart = true;
         }
-        let label = if c.paused { "▶ Resume" } else { "⏸ Pause" };
+        let label = if c.paused { "Resume" } else { "Pause" };
         if ui
             .add(egui::Button::new(label).min_size([90.0, 26.0].into()))
             .on_hover_text("Space")

@@ -1,0 +1,341 @@
+//! The state exchange between the simulation thread and the render loop: the triple
+//! buffer never blocks, restarts take effect, interpolation is exact for straight-line
+//! motion, and the render side's per-frame work does not depend on the simulation's
+//! step time.
+
+use std::time::{Duration, Instant};
+
+use vplanet::app::exchange::{SimState, state_exchange};
+use vplanet::app::playback::{
+    DisplayFrame, Keyframe, Playback, PlaybackClock, interpolate, lerp_periodic, subsample_index,
+};
+use vplanet::app::sim_thread::{SimCommand, SimEvent, SimHandle, SimThreadOptions};
+use vplanet::sim::Preset;
+
+fn small_preset(particles: usize, seed: i64) -> Preset {
+    Preset::load(
+        "paper-delta-0.5",
+        &[
+            format!("simulation.particles={particles}"),
+            "simulation.grid=16".into(),
+            format!("simulation.seed={seed}"),
+        ],
+    )
+    .expect("small preset")
+}
+
+fn state(generation: u64, time: f64, x: Vec<f32>) -> SimState {
+    let n = x.len();
+    SimState {
+        generation,
+        time,
+        box_size: [1.0; 3],
+        y: vec![0.5; n],
+        z: vec![0.5; n],
+        density: vec![1.0; n],
+        speed: vec![0.0; n],
+        x,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn reader_never_waits_for_a_writer_in_the_middle_of_publishing() {
+    let (mut publisher, mut reader) = state_exchange();
+    publisher
+        .publish_with(|s| *s = state(1, 0.0, vec![0.1]))
+        .expect("publish");
+    assert!(reader.fetch(), "the first state must be fetched");
+    let writer = std::thread::Builder::new()
+        .name("slow-writer".into())
+        .spawn(move || {
+            // A publish that takes 600 ms to fill its slot.
+            publisher
+                .publish_with(|s| {
+                    std::thread::sleep(Duration::from_millis(600));
+                    *s = state(1, 1.0, vec![0.2]);
+                })
+                .expect("publish");
+            publisher
+        })
+        .expect("spawn");
+    std::thread::sleep(Duration::from_millis(50));
+    // While the writer is inside its publish, every read returns at once with the
+    // state the reader already has.
+    let mut slowest = Duration::ZERO;
+    let until = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < until {
+        let t0 = Instant::now();
+        let fresh = reader.fetch();
+        let guard = reader.current().expect("slot").expect("state");
+        let x = guard.x[0];
+        drop(guard);
+        slowest = slowest.max(t0.elapsed());
+        assert!(!fresh, "nothing new was published yet");
+        assert_eq!(x, 0.1);
+    }
+    // A read that waited for the writer would take >= 550 ms; 100 ms leaves room for
+    // a loaded machine's scheduling.
+    assert!(
+        slowest < Duration::from_millis(100),
+        "a read took {slowest:?} while the writer was busy (tolerance 100 ms; the writer holds its slot 600 ms)"
+    );
+    let _publisher = writer.join().expect("writer");
+    assert!(reader.fetch(), "the slow publish must arrive");
+    let guard = reader.current().expect("slot").expect("state");
+    assert_eq!((guard.time, guard.x[0]), (1.0, 0.2));
+}
+
+#[test]
+fn reader_gets_the_newest_state_and_only_once() {
+    let (mut publisher, mut reader) = state_exchange();
+    assert!(!reader.fetch());
+    assert!(reader.current().expect("slot").is_none());
+    for k in 0..5 {
+        publisher
+            .publish_with(|s| *s = state(1, k as f64, vec![k as f32 * 0.1]))
+            .expect("publish");
+    }
+    assert!(reader.fetch());
+    assert_eq!(reader.current().expect("slot").expect("state").time, 4.0);
+    assert!(!reader.fetch(), "no new state since the last fetch");
+    assert_eq!(reader.current().expect("slot").expect("state").time, 4.0);
+}
+
+#[test]
+fn interpolation_is_exact_for_straight_line_motion_across_the_periodic_box() {
+    let box_side = 3.2f32;
+    let n = 1000;
+    let (t_a, t_b) = (2.0f64, 2.25f64);
+    // Particles on straight lines x(t) = x0 + v t (wrapped), some crossing the boundary.
+    let x0: Vec<f32> = (0..n).map(|i| (i as f32 * 0.731) % box_side).collect();
+    let v: Vec<f32> = (0..n).map(|i| ((i % 21) as f32 - 10.0) * 0.37).collect();
+    let at = |t: f64| -> Vec<f32> {
+        x0.iter()
+            .zip(&v)
+            .map(|(&x, &v)| (x + v * t as f32).rem_euclid(box_side))
+            .collect()
+    };
+    let key = |t: f64| Keyframe {
+        generation: 3,
+        time: t,
+        box_size: [box_side; 3],
+        x: at(t),
+        y: vec![1.0; n],
+        z: vec![1.0; n],
+        density: vec![1.0; n],
+        speed: vec![1.0; n],
+        total_particles: n,
+    };
+    let (a, b) = (key(t_a), key(t_b));
+    let crossing = (0..n)
+        .filter(|&i| (a.x[i] - b.x[i]).abs() > box_side / 2.0)
+        .count();
+    assert!(crossing > 10, "the test must include boundary crossings ({crossing})");
+    let mut out = DisplayFrame::default();
+    for s in [0.0, 0.1, 0.37, 0.5, 0.99, 1.0] {
+        let t = t_a + s * (t_b - t_a);
+        interpolate(&a, &b, t, &mut out);
+        let expected = at(t);
+        for i in 0..n {
+            // Distance on the periodic circle, so 3.1999 and 0.0001 count as close.
+            let d = (out.x[i] - expected[i]).abs();
+            let d = d.min(box_side - d);
+            assert!(
+                d < 2e-5 * box_side,
+                "particle {i} at s = {s}: {} vs {} (tolerance 2e-5 box)",
+                out.x[i],
+                expected[i]
+            );
+            assert!((0.0..box_side).contains(&out.x[i]));
+        }
+    }
+    // Outside the span: the nearer keyframe.
+    interpolate(&a, &b, t_b + 1.0, &mut out);
+    assert_eq!(out.x, b.x);
+    interpolate(&a, &b, t_a - 1.0, &mut out);
+    assert_eq!(out.x, a.x);
+    // Half way from 3.1 to 0.1 through the boundary is 3.2 ≡ 0, not 1.6.
+    let mid = lerp_periodic(3.1, 0.1, 0.5, 3.2);
+    assert!(mid.min(3.2 - mid) < 1e-5, "{mid}");
+}
+
+#[test]
+fn subsample_is_deterministic_evenly_strided_and_complete_without_budget() {
+    let n = 1_000_000;
+    let budget = 200_000;
+    let idx: Vec<usize> = (0..budget).map(|k| subsample_index(k, n, budget)).collect();
+    assert_eq!(idx[0], 0);
+    assert!(idx.windows(2).all(|w| w[1] == w[0] + 5), "stride 5 expected");
+    assert_eq!(subsample_index(7, 10, 0), 7);
+    assert_eq!(subsample_index(7, 10, 50), 7);
+}
+
+#[test]
+fn display_clock_never_passes_the_newest_state_and_follows_a_slow_simulation() {
+    let mut clock = PlaybackClock::new(1.0);
+    let t0 = Instant::now();
+    clock.on_state(t0, 0.0, 1);
+    // The simulation delivers 0.1 sim time per real second (10x slower than asked).
+    clock.on_state(t0 + Duration::from_secs(1), 0.1, 1);
+    assert!((clock.sim_rate().unwrap_or(0.0) - 0.1).abs() < 1e-9);
+    let t = clock.advance(0.5, 0.0, 0.1);
+    // 0.97 × measured rate × 0.5 s.
+    assert!((t - 0.0485).abs() < 1e-9, "display time {t}");
+    let t = clock.advance(10.0, 0.0, 0.1);
+    assert_eq!(t, 0.1, "never past the newest state");
+    clock.paused = true;
+    assert_eq!(clock.advance(0.1, 0.0, 0.3), 0.3, "paused shows the newest state");
+}
+
+#[test]
+fn playback_interpolates_between_the_keyframes_that_bracket_the_display_time() {
+    let mut p = Playback::new(1.0);
+    let now = Instant::now();
+    for (k, t) in [0.0, 0.1, 0.2].into_iter().enumerate() {
+        let mut s = state(1, t, vec![0.25 + t as f32]);
+        s.step = k as u64;
+        // Arrivals 50 ms apart: the simulation runs faster than the display asks.
+        p.receive(&s, 0, now + Duration::from_millis(50 * k as u64));
+    }
+    assert_eq!(p.keyframe_count(), 3);
+    // Advancing 0.15 s at speed 1 shows t = 0.15.
+    let t = p.advance(0.15);
+    assert!((t - 0.15).abs() < 1e-9, "{t}");
+    let mut out = DisplayFrame::default();
+    assert!(p.frame(&mut out));
+    assert!((out.x[0] - 0.40).abs() < 1e-6, "{}", out.x[0]);
+    // A new run replaces the keyframes and restarts the clock at its first state.
+    p.receive(&state(2, 0.0, vec![0.9]), 0, now + Duration::from_secs(1));
+    assert_eq!(p.keyframe_count(), 1);
+    assert_eq!(p.advance(0.5), 0.0);
+    assert!(p.frame(&mut out));
+    assert_eq!(out.x[0], 0.9);
+}
+
+fn wait_for<T>(
+    handle: &SimHandle,
+    timeout: Duration,
+    mut pick: impl FnMut(&SimEvent) -> Option<T>,
+) -> Option<T> {
+    let until = Instant::now() + timeout;
+    while Instant::now() < until {
+        if let Ok(e) = handle.events.recv_timeout(Duration::from_millis(20))
+            && let Some(v) = pick(&e)
+        {
+            return Some(v);
+        }
+    }
+    None
+}
+
+#[test]
+fn restart_command_takes_effect_with_the_new_parameters() {
+    let mut sim = SimHandle::spawn(
+        small_preset(1500, 1),
+        SimThreadOptions {
+            threads: 1,
+            // Paced by the displayed time, which stays 0 here: the run stays near t = 0.
+            speed: 1.0,
+            ..Default::default()
+        },
+    )
+    .expect("spawn");
+    let first = wait_for(&sim, Duration::from_secs(30), |e| match e {
+        SimEvent::Started {
+            generation,
+            particles,
+            ..
+        } => Some((*generation, *particles)),
+        _ => None,
+    });
+    assert_eq!(first, Some((1, 1500)));
+    let mut preset = small_preset(2500, 7);
+    preset.initial.dispersion = 0.2;
+    sim.control.send(SimCommand::Restart(Box::new(preset)));
+    let generating = wait_for(&sim, Duration::from_secs(30), |e| match e {
+        SimEvent::Generating { generation, preset } => {
+            Some((*generation, preset.initial.dispersion, preset.simulation.seed))
+        }
+        _ => None,
+    });
+    assert_eq!(generating, Some((2, 0.2, 7)));
+    // The published state switches to the new run: generation 2, 2500 particles,
+    // starting again from (near) t = 0.
+    let until = Instant::now() + Duration::from_secs(30);
+    let mut seen = None;
+    while Instant::now() < until && seen.is_none() {
+        if sim.reader.fetch()
+            && let Some(s) = sim.reader.current().expect("slot")
+            && s.generation == 2
+        {
+            seen = Some((s.len(), s.time));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let (n, t) = seen.expect("a state of the restarted run within 30 s");
+    assert_eq!(n, 2500);
+    assert!(t < 0.5, "the restarted run starts from its initial conditions (t = {t})");
+    let started = wait_for(&sim, Duration::from_secs(30), |e| match e {
+        SimEvent::Started {
+            generation: 2,
+            particles,
+            ..
+        } => Some(*particles),
+        _ => None,
+    });
+    assert_eq!(started, Some(2500));
+}
+
+#[test]
+fn render_side_work_per_frame_does_not_depend_on_a_slow_simulation() {
+    // A deliberately slow simulation: every step sleeps 250 ms.
+    let mut sim = SimHandle::spawn(
+        small_preset(20_000, 3),
+        SimThreadOptions {
+            threads: 1,
+            debug_step_sleep: Duration::from_millis(250),
+            free_run: true,
+            ..Default::default()
+        },
+    )
+    .expect("spawn");
+    let mut playback = Playback::new(1.0);
+    let mut out = DisplayFrame::default();
+    let mut work = Vec::new();
+    let mut states = 0;
+    let mut last = Instant::now();
+    let until = Instant::now() + Duration::from_secs(4);
+    while Instant::now() < until {
+        // One "frame" of the render loop without the GPU: fetch, keyframe, clock,
+        // interpolation. A 16 ms display period.
+        let t0 = Instant::now();
+        let now = Instant::now();
+        if sim.reader.fetch()
+            && let Some(s) = sim.reader.current().expect("slot")
+        {
+            playback.receive(&s, 0, now);
+            states += 1;
+        }
+        let t = playback.advance(now.duration_since(last).as_secs_f64());
+        last = now;
+        if let Some(k) = playback.newest() {
+            sim.display.set(k.generation, t);
+        }
+        playback.frame(&mut out);
+        work.push(t0.elapsed());
+        std::thread::sleep(Duration::from_millis(16));
+    }
+    sim.control.send(SimCommand::Shutdown);
+    assert!(states >= 3, "the slow simulation still publishes ({states} states)");
+    work.sort();
+    let median = work[work.len() / 2];
+    let p99 = work[work.len() * 99 / 100];
+    // Frames that copy a new 20k-particle state cost ~0.1 ms; a frame that waited for a
+    // 250 ms step would show it.
+    assert!(
+        p99 < Duration::from_millis(20),
+        "99th percentile of render-side work {p99:?} (median {median:?}; tolerance 20 ms, step 250 ms)"
+    );
+    assert!(work.len() > 150, "{} frames in 4 s at a 16 ms period", work.len());
+}

@@ -1,0 +1,124 @@
+//! The operator console driven offscreen with egui_kittest (through AccessKit, as a
+//! screen reader or a test robot would): changing δ and pressing Restart must reach the
+//! simulation side as commands with the new parameters.
+
+use crossbeam_channel::Receiver;
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+
+use vplanet::app::settings::ShowSettings;
+use vplanet::app::sim_thread::{SimCommand, SimControl};
+use vplanet::sim::Preset;
+use vplanet::ui::Console;
+
+fn console() -> (Console, Receiver<SimCommand>) {
+    let (control, rx) = SimControl::channel(64);
+    let preset = Preset::load("paper-delta-0.5", &[]).expect("preset");
+    (Console::new(ShowSettings::default(), control, preset), rx)
+}
+
+fn harness(c: Console) -> Harness<'static, Console> {
+    Harness::builder()
+        .with_size([1280.0, 800.0])
+        // Not every slider and picker carries an accessible name yet (the ones this test
+        // drives do, through `labelled_by`); see docs/live-show.md.
+        .with_accessibility_check(false)
+        .build_ui_state(|ui, c: &mut Console| c.ui(ui), c)
+}
+
+/// The δ of every Restart command received so far, in order.
+fn restarts(rx: &Receiver<SimCommand>) -> Vec<f64> {
+    rx.try_iter()
+        .filter_map(|c| match c {
+            SimCommand::Restart(p) => Some(p.initial.dispersion),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn changing_delta_and_pressing_restart_reaches_the_simulation() {
+    let (c, rx) = console();
+    let mut h = harness(c);
+    h.run();
+    assert!(restarts(&rx).is_empty(), "nothing is sent before the operator acts");
+
+    // δ slider: set to 0.2 (a released slider restarts the run by itself).
+    h.get_by_role_and_label(Role::Slider, "Dispersion δ").set_value_accesskit(0.2);
+    h.run();
+    let after_slider = restarts(&rx);
+    assert_eq!(after_slider.len(), 1, "one restart when δ changes: {after_slider:?}");
+    assert!((after_slider[0] - 0.2).abs() < 1e-9, "δ sent {}", after_slider[0]);
+    assert!((h.state().draft.initial.dispersion - 0.2).abs() < 1e-9);
+
+    // Restart button: the same δ again.
+    h.get_by_label("Restart").click();
+    h.run();
+    let after_button = restarts(&rx);
+    assert_eq!(after_button.len(), 1, "one restart per click: {after_button:?}");
+    assert!((after_button[0] - 0.2).abs() < 1e-9);
+    assert!(h.state().status.generating, "the console shows the new run is being built");
+}
+
+#[test]
+fn pause_step_and_live_temperature_are_sent() {
+    let (c, rx) = console();
+    let mut h = harness(c);
+    h.run();
+    h.get_by_label("Pause").click();
+    h.run();
+    h.get_by_label("Step").click();
+    h.run();
+    h.get_by_role_and_label(Role::Slider, "Temperature T").set_value_accesskit(0.25);
+    h.run();
+    let got: Vec<String> = rx
+        .try_iter()
+        .map(|c| match c {
+            SimCommand::Pause(p) => format!("pause {p}"),
+            SimCommand::Step => "step".into(),
+            SimCommand::SetTemperature(t) => format!("T {t:.3}"),
+            other => format!("{other:?}"),
+        })
+        .collect();
+    assert_eq!(got, ["pause true", "step", "T 0.250"]);
+    assert!(h.state().paused);
+}
+
+#[test]
+fn keys_space_and_r_pause_and_restart() {
+    let (c, rx) = console();
+    let mut h = harness(c);
+    h.run();
+    h.key_press(egui::Key::Space);
+    h.run();
+    h.key_press(egui::Key::R);
+    h.run();
+    h.key_press(egui::Key::Num1);
+    h.run();
+    let got: Vec<String> = rx
+        .try_iter()
+        .map(|c| match c {
+            SimCommand::Pause(p) => format!("pause {p}"),
+            SimCommand::Restart(p) => format!("restart {:.1}", p.initial.dispersion),
+            other => format!("{other:?}"),
+        })
+        .collect();
+    // Key 1 loads the paper preset with δ = 0.1.
+    assert_eq!(got, ["pause true", "restart 0.5", "restart 0.1"]);
+}
+
+#[test]
+fn closing_asks_before_quitting() {
+    let (mut c, _rx) = console();
+    c.confirm_quit = true;
+    let mut h = harness(c);
+    h.run();
+    assert!(h.state_mut().take_actions().is_empty());
+    h.get_by_label("Quit").click();
+    h.run();
+    assert_eq!(
+        h.state_mut().take_actions(),
+        [vplanet::ui::WindowAction::Quit]
+    );
+}
