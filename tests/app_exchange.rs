@@ -131,23 +131,25 @@ fn interpolation_is_exact_for_straight_line_motion_across_the_periodic_box() {
     let crossing = (0..n)
         .filter(|&i| (a.x[i] - b.x[i]).abs() > box_side / 2.0)
         .count();
-    assert!(crossing > 10, "the test must include boundary crossings ({crossing})");
+    assert!(
+        crossing > 10,
+        "the test must include boundary crossings ({crossing})"
+    );
     let mut out = DisplayFrame::default();
     for s in [0.0, 0.1, 0.37, 0.5, 0.99, 1.0] {
         let t = t_a + s * (t_b - t_a);
         interpolate(&a, &b, t, &mut out);
         let expected = at(t);
-        for i in 0..n {
+        assert_eq!(out.x.len(), n);
+        for (i, (&got, &want)) in out.x.iter().zip(&expected).enumerate() {
             // Distance on the periodic circle, so 3.1999 and 0.0001 count as close.
-            let d = (out.x[i] - expected[i]).abs();
+            let d = (got - want).abs();
             let d = d.min(box_side - d);
             assert!(
                 d < 2e-5 * box_side,
-                "particle {i} at s = {s}: {} vs {} (tolerance 2e-5 box)",
-                out.x[i],
-                expected[i]
+                "particle {i} at s = {s}: {got} vs {want} (tolerance 2e-5 box)"
             );
-            assert!((0.0..box_side).contains(&out.x[i]));
+            assert!((0.0..box_side).contains(&got));
         }
     }
     // Outside the span: the nearer keyframe.
@@ -166,7 +168,10 @@ fn subsample_is_deterministic_evenly_strided_and_complete_without_budget() {
     let budget = 200_000;
     let idx: Vec<usize> = (0..budget).map(|k| subsample_index(k, n, budget)).collect();
     assert_eq!(idx[0], 0);
-    assert!(idx.windows(2).all(|w| w[1] == w[0] + 5), "stride 5 expected");
+    assert!(
+        idx.windows(2).all(|w| w[1] == w[0] + 5),
+        "stride 5 expected"
+    );
     assert_eq!(subsample_index(7, 10, 0), 7);
     assert_eq!(subsample_index(7, 10, 50), 7);
 }
@@ -185,7 +190,11 @@ fn display_clock_never_passes_the_newest_state_and_follows_a_slow_simulation() {
     let t = clock.advance(10.0, 0.0, 0.1);
     assert_eq!(t, 0.1, "never past the newest state");
     clock.paused = true;
-    assert_eq!(clock.advance(0.1, 0.0, 0.3), 0.3, "paused shows the newest state");
+    assert_eq!(
+        clock.advance(0.1, 0.0, 0.3),
+        0.3,
+        "paused shows the newest state"
+    );
 }
 
 #[test]
@@ -254,9 +263,11 @@ fn restart_command_takes_effect_with_the_new_parameters() {
     preset.initial.dispersion = 0.2;
     sim.control.send(SimCommand::Restart(Box::new(preset)));
     let generating = wait_for(&sim, Duration::from_secs(30), |e| match e {
-        SimEvent::Generating { generation, preset } => {
-            Some((*generation, preset.initial.dispersion, preset.simulation.seed))
-        }
+        SimEvent::Generating { generation, preset } => Some((
+            *generation,
+            preset.initial.dispersion,
+            preset.simulation.seed,
+        )),
         _ => None,
     });
     assert_eq!(generating, Some((2, 0.2, 7)));
@@ -275,7 +286,10 @@ fn restart_command_takes_effect_with_the_new_parameters() {
     }
     let (n, t) = seen.expect("a state of the restarted run within 30 s");
     assert_eq!(n, 2500);
-    assert!(t < 0.5, "the restarted run starts from its initial conditions (t = {t})");
+    assert!(
+        t < 0.5,
+        "the restarted run starts from its initial conditions (t = {t})"
+    );
     let started = wait_for(&sim, Duration::from_secs(30), |e| match e {
         SimEvent::Started {
             generation: 2,
@@ -327,7 +341,10 @@ fn render_side_work_per_frame_does_not_depend_on_a_slow_simulation() {
         std::thread::sleep(Duration::from_millis(16));
     }
     sim.control.send(SimCommand::Shutdown);
-    assert!(states >= 3, "the slow simulation still publishes ({states} states)");
+    assert!(
+        states >= 3,
+        "the slow simulation still publishes ({states} states)"
+    );
     work.sort();
     let median = work[work.len() / 2];
     let p99 = work[work.len() * 99 / 100];
@@ -337,5 +354,9 @@ fn render_side_work_per_frame_does_not_depend_on_a_slow_simulation() {
         p99 < Duration::from_millis(20),
         "99th percentile of render-side work {p99:?} (median {median:?}; tolerance 20 ms, step 250 ms)"
     );
-    assert!(work.len() > 150, "{} frames in 4 s at a 16 ms period", work.len());
+    assert!(
+        work.len() > 150,
+        "{} frames in 4 s at a 16 ms period",
+        work.len()
+    );
 }

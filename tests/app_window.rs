@@ -143,7 +143,10 @@ fn show_smoke_under_xvfb_saves_a_fisheye_dome_and_the_console() {
         }
     }
     assert_eq!(outside_max, 0, "outside the fisheye circle must be black");
-    assert!(inside_lit > 500, "particles inside the circle: {inside_lit} lit pixels (> 500 expected)");
+    assert!(
+        inside_lit > 500,
+        "particles inside the circle: {inside_lit} lit pixels (> 500 expected)"
+    );
 
     // Console: its own image, with panels (text on dark panels) and the dome preview.
     let (w, h, console) = read_png(&dir.join("console.png"));
@@ -162,10 +165,19 @@ fn show_smoke_under_xvfb_saves_a_fisheye_dome_and_the_console() {
     let left_text = region_lit(0, 300, 40, 700, 150.0);
     let right_text = region_lit(980, 1280, 40, 700, 150.0);
     let dark_left = 300 * 660 - region_lit(0, 300, 40, 700, 60.0);
-    assert!(left_text > 1000, "simulation panel text: {left_text} bright pixels");
-    assert!(right_text > 1000, "dome panel text: {right_text} bright pixels");
+    assert!(
+        left_text > 1000,
+        "simulation panel text: {left_text} bright pixels"
+    );
+    assert!(
+        right_text > 1000,
+        "dome panel text: {right_text} bright pixels"
+    );
     assert!(dark_left > 300 * 660 / 2, "panels are dark with light text");
     let preview_lit = region_lit(340, 960, 40, 480, 40.0);
-    assert!(preview_lit > 200, "the preview shows the dome image: {preview_lit} lit pixels");
+    assert!(
+        preview_lit > 200,
+        "the preview shows the dome image: {preview_lit} lit pixels"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

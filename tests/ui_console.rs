@@ -42,23 +42,42 @@ fn changing_delta_and_pressing_restart_reaches_the_simulation() {
     let (c, rx) = console();
     let mut h = harness(c);
     h.run();
-    assert!(restarts(&rx).is_empty(), "nothing is sent before the operator acts");
+    assert!(
+        restarts(&rx).is_empty(),
+        "nothing is sent before the operator acts"
+    );
 
     // δ slider: set to 0.2 (a released slider restarts the run by itself).
-    h.get_by_role_and_label(Role::Slider, "Dispersion δ").set_value_accesskit(0.2);
+    h.get_by_role_and_label(Role::Slider, "Dispersion δ")
+        .set_value_accesskit(0.2);
     h.run();
     let after_slider = restarts(&rx);
-    assert_eq!(after_slider.len(), 1, "one restart when δ changes: {after_slider:?}");
-    assert!((after_slider[0] - 0.2).abs() < 1e-9, "δ sent {}", after_slider[0]);
+    assert_eq!(
+        after_slider.len(),
+        1,
+        "one restart when δ changes: {after_slider:?}"
+    );
+    assert!(
+        (after_slider[0] - 0.2).abs() < 1e-9,
+        "δ sent {}",
+        after_slider[0]
+    );
     assert!((h.state().draft.initial.dispersion - 0.2).abs() < 1e-9);
 
     // Restart button: the same δ again.
     h.get_by_label("Restart").click();
     h.run();
     let after_button = restarts(&rx);
-    assert_eq!(after_button.len(), 1, "one restart per click: {after_button:?}");
+    assert_eq!(
+        after_button.len(),
+        1,
+        "one restart per click: {after_button:?}"
+    );
     assert!((after_button[0] - 0.2).abs() < 1e-9);
-    assert!(h.state().status.generating, "the console shows the new run is being built");
+    assert!(
+        h.state().status.generating,
+        "the console shows the new run is being built"
+    );
 }
 
 #[test]
@@ -70,7 +89,8 @@ fn pause_step_and_live_temperature_are_sent() {
     h.run();
     h.get_by_label("Step").click();
     h.run();
-    h.get_by_role_and_label(Role::Slider, "Temperature T").set_value_accesskit(0.25);
+    h.get_by_role_and_label(Role::Slider, "Temperature T")
+        .set_value_accesskit(0.25);
     h.run();
     let got: Vec<String> = rx
         .try_iter()

@@ -115,7 +115,11 @@ impl Blitter {
         }
     }
 
-    fn pipeline(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) -> &wgpu::RenderPipeline {
+    fn pipeline(
+        &mut self,
+        device: &wgpu::Device,
+        format: wgpu::TextureFormat,
+    ) -> &wgpu::RenderPipeline {
         self.pipelines.entry(format).or_insert_with(|| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("blit"),
@@ -277,8 +281,12 @@ pub fn save_png(path: &Path, size_px: [u32; 2], rgba: Vec<u8>) -> Result<(), App
         path: path.into(),
         message,
     };
-    let bytes = crate::export::png_out::encode_png(0, size_px, &crate::export::png_out::Pixels::Rgba8(rgba))
-        .map_err(|e| io(e.to_string()))?;
+    let bytes = crate::export::png_out::encode_png(
+        0,
+        size_px,
+        &crate::export::png_out::Pixels::Rgba8(rgba),
+    )
+    .map_err(|e| io(e.to_string()))?;
     let temp = path.with_extension("png.tmp");
     crate::export::png_out::write_atomically(&temp, path, &bytes).map_err(|e| io(e.to_string()))
 }

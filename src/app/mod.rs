@@ -39,7 +39,8 @@ pub struct ShowOptions {
     pub dome_monitor: Option<usize>,
     /// Panels over the dome view in one window (laptop demo).
     pub single_window: bool,
-    /// Quit after this many frames (smoke tests, benchmarks).
+    /// Quit after this many frames showing a simulation state (smoke tests,
+    /// benchmarks).
     pub exit_after_frames: Option<u64>,
     /// Save `dome.png` and `console.png` here on the last frame (with
     /// `exit_after_frames`) or on exit.
@@ -65,7 +66,10 @@ pub struct ShowOptions {
 /// Whether a display server is reachable (by the environment); `Err` says why not.
 pub fn display_available() -> Result<(), String> {
     let set = |k: &str| std::env::var_os(k).is_some_and(|v| !v.is_empty());
-    if cfg!(target_os = "linux") && !set("DISPLAY") && !set("WAYLAND_DISPLAY") && !set("WAYLAND_SOCKET")
+    if cfg!(target_os = "linux")
+        && !set("DISPLAY")
+        && !set("WAYLAND_DISPLAY")
+        && !set("WAYLAND_SOCKET")
     {
         return Err("neither DISPLAY nor WAYLAND_DISPLAY is set".into());
     }

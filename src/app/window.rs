@@ -166,6 +166,7 @@ struct Show {
     positions: DisplayFrame,
     last_frame: Instant,
     frame_index: u64,
+    shown_frames: u64,
     frame_log: Option<std::io::BufWriter<std::fs::File>>,
     last_save: Instant,
     saved: ShowSettings,
@@ -258,6 +259,7 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
         positions: DisplayFrame::default(),
         last_frame: Instant::now(),
         frame_index: 0,
+        shown_frames: 0,
         frame_log,
         last_save: Instant::now(),
         saved: settings,
@@ -399,9 +401,10 @@ impl Show {
                 )
                 .map_err(|e| AppError::Window(e.to_string()))?,
         );
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle_from_env(
-            Box::new(event_loop.owned_display_handle()),
-        ));
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle_from_env(
+                Box::new(event_loop.owned_display_handle()),
+            ));
         let surface = instance
             .create_surface(console_window.clone())
             .map_err(|e| AppError::Window(format!("creating a surface: {e}")))?;
@@ -449,7 +452,8 @@ impl Show {
             device,
             queue,
         };
-        let console_surface = WindowSurface::with_surface(&gpu, console_window.clone(), surface, false)?;
+        let console_surface =
+            WindowSurface::with_surface(&gpu, console_window.clone(), surface, false)?;
         let format = console_surface.config.format;
         let state = egui_winit::State::new(
             self.egui_ctx.clone(),
@@ -604,10 +608,14 @@ impl Show {
             (&self.gpu, &mut self.dome, &self.image, &mut self.blitter)
             && let Some(frame) = dome.acquire(gpu)
         {
-            let view = frame.texture.create_view(&wgpu::TextureViewDescriptor::default());
+            let view = frame
+                .texture
+                .create_view(&wgpu::TextureViewDescriptor::default());
             let mut encoder = gpu
                 .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("dome window") });
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("dome window"),
+                });
             blitter.blit(&gpu.device, &mut encoder, image, &view, dome.config.format);
             gpu.queue.submit([encoder.finish()]);
             dome.window.pre_present_notify();
@@ -616,10 +624,14 @@ impl Show {
 
         let dome_window_ms = work_start.elapsed().as_secs_f64() * 1e3 - dome_ms;
         // Console window (or the single window: dome image under the panels).
+        // Frames are counted from the first one that shows a simulation state.
+        if self.playback.newest().is_some() {
+            self.shown_frames += 1;
+        }
         let last = self
             .options
             .exit_after_frames
-            .is_some_and(|n| self.frame_index + 1 >= n);
+            .is_some_and(|n| self.shown_frames >= n);
         if let Err(e) = self.draw_console(last) {
             self.console.messages.push(e.to_string());
         }
@@ -627,7 +639,13 @@ impl Show {
 
         let work_ms = work_start.elapsed().as_secs_f64() * 1e3;
         let f = &mut self.console.frame;
-        let smooth = |old: f64, new: f64| if old == 0.0 { new } else { 0.9 * old + 0.1 * new };
+        let smooth = |old: f64, new: f64| {
+            if old == 0.0 {
+                new
+            } else {
+                0.9 * old + 0.1 * new
+            }
+        };
         f.frame_ms = smooth(f.frame_ms, wall_s * 1e3);
         if rendered {
             f.dome_ms = smooth(f.dome_ms, dome_ms);
@@ -795,7 +813,8 @@ impl Show {
                      blitter: &mut Option<Blitter>,
                      view: &wgpu::TextureView,
                      format: wgpu::TextureFormat| {
-            let cmds = renderer.update_buffers(&gpu.device, &gpu.queue, encoder, &jobs, &descriptor);
+            let cmds =
+                renderer.update_buffers(&gpu.device, &gpu.queue, encoder, &jobs, &descriptor);
             let load = match (single, blitter.as_mut(), &self.image) {
                 (true, Some(b), Some(image)) => {
                     b.blit(&gpu.device, encoder, image, view, format);
@@ -828,10 +847,14 @@ impl Show {
             cmds
         };
         if let Some(frame) = win.acquire(gpu) {
-            let view = frame.texture.create_view(&wgpu::TextureViewDescriptor::default());
+            let view = frame
+                .texture
+                .create_view(&wgpu::TextureViewDescriptor::default());
             let mut encoder = gpu
                 .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("console") });
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("console"),
+                });
             let cmds = paint(
                 &mut encoder,
                 &mut egui_layer.renderer,
@@ -863,7 +886,9 @@ impl Show {
             let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
             let mut encoder = gpu
                 .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("console shot") });
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("console shot"),
+                });
             let cmds = paint(
                 &mut encoder,
                 &mut egui_layer.renderer,
@@ -907,11 +932,12 @@ impl ApplicationHandler for Show {
     }
 
     fn window_event(&mut self, event_loop: &ActiveEventLoop, id: WindowId, event: WindowEvent) {
-        let is_console = self.console_window.as_ref().is_some_and(|w| w.window.id() == id);
+        let is_console = self
+            .console_window
+            .as_ref()
+            .is_some_and(|w| w.window.id() == id);
         let is_dome = self.dome.as_ref().is_some_and(|w| w.window.id() == id);
-        if is_console
-            && let (Some(egui), Some(w)) = (&mut self.egui, &self.console_window)
-        {
+        if is_console && let (Some(egui), Some(w)) = (&mut self.egui, &self.console_window) {
             let _ = egui.state.on_window_event(&w.window, &event);
         }
         match event {
@@ -940,10 +966,8 @@ impl ApplicationHandler for Show {
                     self.console.apply_key(a);
                 }
             }
-            WindowEvent::RedrawRequested if is_console => {
-                if !self.done {
-                    self.frame(event_loop);
-                }
+            WindowEvent::RedrawRequested if is_console && !self.done => {
+                self.frame(event_loop);
             }
             _ => {}
         }

@@ -24,7 +24,8 @@ pub struct ShowArgs {
     /// One window: the operator panels over the dome view (H hides them).
     #[arg(long)]
     pub single_window: bool,
-    /// Quit after N frames (smoke tests and benchmarks).
+    /// Quit after N frames that show the simulation (counted from the first published
+    /// state; smoke tests and benchmarks).
     #[arg(long, value_name = "N")]
     pub exit_after_frames: Option<u64>,
     /// Save dome.png and console.png (each window's own image) here on the last frame
@@ -84,7 +85,9 @@ pub fn run(a: &ShowArgs) -> Result<()> {
         },
     };
     if a.screenshot_dir.is_some() && a.exit_after_frames.is_none() {
-        bail!("--screenshot-dir needs --exit-after-frames N (the screenshots are taken on the last frame)");
+        bail!(
+            "--screenshot-dir needs --exit-after-frames N (the screenshots are taken on the last frame)"
+        );
     }
     if let Some(s) = a.speed
         && !(s.is_finite() && s > 0.0)

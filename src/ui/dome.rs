@@ -102,7 +102,10 @@ pub fn dome_ui(c: &mut Console, ui: &mut egui::Ui) {
                 d.color_range = if auto {
                     ColorRange::Auto
                 } else {
-                    ColorRange::Manual { min: -1.0, max: 2.0 }
+                    ColorRange::Manual {
+                        min: -1.0,
+                        max: 2.0,
+                    }
                 };
             }
             ui.end_row();
@@ -159,7 +162,10 @@ pub fn dome_ui(c: &mut Console, ui: &mut egui::Ui) {
                         choice = Some(None);
                     }
                     for i in 0..monitors.len() {
-                        if ui.selectable_label(current == Some(i), name(Some(i))).clicked() {
+                        if ui
+                            .selectable_label(current == Some(i), name(Some(i)))
+                            .clicked()
+                        {
                             choice = Some(Some(i));
                         }
                     }

@@ -77,7 +77,11 @@ pub fn export_ui(c: &mut Console, ui: &mut egui::Ui) {
                     });
                 ui.end_row();
                 ui.label("Frame rate");
-                ui.add(egui::DragValue::new(&mut s.export_fps).range(1.0..=240.0).suffix(" fps"));
+                ui.add(
+                    egui::DragValue::new(&mut s.export_fps)
+                        .range(1.0..=240.0)
+                        .suffix(" fps"),
+                );
                 ui.end_row();
                 ui.label("Duration");
                 ui.add(
@@ -98,7 +102,8 @@ pub fn export_ui(c: &mut Console, ui: &mut egui::Ui) {
         if !running && ui.button("Record").clicked() {
             start_export(c);
         }
-        if running && ui.button("Cancel export").clicked()
+        if running
+            && ui.button("Cancel export").clicked()
             && let Some(j) = &c.export.job
         {
             j.cancel();
@@ -106,9 +111,14 @@ pub fn export_ui(c: &mut Console, ui: &mut egui::Ui) {
     });
     if running {
         let (done, total) = c.export.progress;
-        let f = if total > 0 { done as f32 / total as f32 } else { 0.0 };
+        let f = if total > 0 {
+            done as f32 / total as f32
+        } else {
+            0.0
+        };
         ui.add(egui::ProgressBar::new(f).text(format!("{done} / {total} frames")));
-        ui.ctx().request_repaint_after(std::time::Duration::from_millis(250));
+        ui.ctx()
+            .request_repaint_after(std::time::Duration::from_millis(250));
     }
     if let Some(m) = &c.export.message {
         ui.label(RichText::new(m).small().color(Color32::LIGHT_GRAY));
@@ -117,11 +127,7 @@ pub fn export_ui(c: &mut Console, ui: &mut egui::Ui) {
 
 fn start_export(c: &mut Console) {
     let s = &c.settings.console;
-    let preset = c
-        .status
-        .running
-        .clone()
-        .unwrap_or_else(|| c.draft.clone());
+    let preset = c.status.running.clone().unwrap_or_else(|| c.draft.clone());
     let options = ExportOptions {
         preset: preset.source_name.clone(),
         out_dir: s.export_dir.clone(),

@@ -335,9 +335,8 @@ impl Console {
                 .filter(|(k, _)| i.key_pressed(*k))
                 .map(|(_, a)| *a)
                 .collect();
-            let axis = |neg: Key, pos: Key| {
-                (i.key_down(pos) as i32 - i.key_down(neg) as i32) as f32
-            };
+            let axis =
+                |neg: Key, pos: Key| (i.key_down(pos) as i32 - i.key_down(neg) as i32) as f32;
             let held = (
                 axis(Key::ArrowLeft, Key::ArrowRight),
                 axis(Key::ArrowDown, Key::ArrowUp),
@@ -462,10 +461,7 @@ impl Console {
                     self.frame.frame_ms, self.frame.dome_ms
                 ));
                 ui.separator();
-                ui.label(format!(
-                    "fade {:.0} %",
-                    self.settings.dome.fade * 100.0
-                ));
+                ui.label(format!("fade {:.0} %", self.settings.dome.fade * 100.0));
                 ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                     if ui.button("Quit…").clicked() {
                         self.confirm_quit = true;
@@ -476,7 +472,10 @@ impl Console {
                     if self.single_window && ui.button("Plots").clicked() {
                         self.plots_open = !self.plots_open;
                     }
-                    if !self.single_window && !self.frame.dome_open && ui.button("Open dome window").clicked() {
+                    if !self.single_window
+                        && !self.frame.dome_open
+                        && ui.button("Open dome window").clicked()
+                    {
                         self.actions.push(WindowAction::OpenDomeWindow);
                     }
                     ui.label(
@@ -502,7 +501,11 @@ impl Console {
     fn preview_ui(&mut self, ui: &mut egui::Ui) {
         let avail = ui.available_size();
         let [w, h] = self.frame.dome_size_px;
-        let aspect = if w > 0 && h > 0 { w as f32 / h as f32 } else { 1.0 };
+        let aspect = if w > 0 && h > 0 {
+            w as f32 / h as f32
+        } else {
+            1.0
+        };
         let mut size = egui::vec2(avail.x, avail.x / aspect);
         if size.y > avail.y {
             size = egui::vec2(avail.y * aspect, avail.y);

@@ -96,7 +96,7 @@ fn plot_ui(
             for (name, colour, get) in curves {
                 if let Some(prev) = &history.previous {
                     p.line(
-                        Line::new(format!("{name}"), series(prev, *get))
+                        Line::new(name.to_string(), series(prev, *get))
                             .color(colour.gamma_multiply(0.5))
                             .style(LineStyle::dashed_loose())
                             .allow_hover(false),
@@ -126,8 +126,11 @@ pub fn plots_ui(history: &History, ui: &mut egui::Ui) {
         ui.label(format!("solid: {}", label(&history.current)));
         ui.separator();
         ui.label(
-            egui::RichText::new(format!("dashed: previous run ({})", label(&history.previous)))
-                .weak(),
+            egui::RichText::new(format!(
+                "dashed: previous run ({})",
+                label(&history.previous)
+            ))
+            .weak(),
         );
     });
     let avail = ui.available_size();
@@ -136,9 +139,13 @@ pub fn plots_ui(history: &History, ui: &mut egui::Ui) {
         ((avail.y - 52.0) / 2.0).max(60.0),
     );
     let energy: [(&str, Color32, Getter); 4] = [
-        ("total", Color32::from_rgb(240, 240, 240), |d| d.total_energy),
+        ("total", Color32::from_rgb(240, 240, 240), |d| {
+            d.total_energy
+        }),
         ("kinetic", Color32::from_rgb(240, 140, 60), |d| d.kinetic),
-        ("potential", Color32::from_rgb(90, 150, 240), |d| d.potential),
+        ("potential", Color32::from_rgb(90, 150, 240), |d| {
+            d.potential
+        }),
         ("thermal", Color32::from_rgb(220, 80, 120), |d| d.thermal),
     ];
     ui.horizontal(|ui| {

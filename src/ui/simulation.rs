@@ -83,7 +83,11 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
 
             let gas = c.draft.simulation.model != Model::Kinetic;
             let adiabatic = c.draft.simulation.model == Model::Adiabatic;
-            let label = ui.label(if adiabatic { "Entropy S" } else { "Temperature T" });
+            let label = ui.label(if adiabatic {
+                "Entropy S"
+            } else {
+                "Temperature T"
+            });
             ui.add_enabled_ui(gas, |ui| {
                 let value = if adiabatic {
                     &mut c.draft.simulation.entropy
@@ -143,7 +147,10 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 .selected_text(label)
                 .show_ui(ui, |ui| {
                     for g in GRID_CHOICES {
-                        if ui.selectable_label(cube == Some(g), format!("{g}³")).clicked() {
+                        if ui
+                            .selectable_label(cube == Some(g), format!("{g}³"))
+                            .clicked()
+                        {
                             c.draft.simulation.grid = GridCells::Cube(g);
                             restart = true;
                         }
@@ -190,7 +197,10 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
             c.set_paused(!c.paused);
         }
         if ui
-            .add_enabled(c.paused, egui::Button::new("Step").min_size([60.0, 26.0].into()))
+            .add_enabled(
+                c.paused,
+                egui::Button::new("Step").min_size([60.0, 26.0].into()),
+            )
             .on_hover_text("One step (when paused)")
             .clicked()
         {
@@ -259,11 +269,19 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 let omega = (p.initial.mass / (r * r * r)).sqrt();
                 let v_edge = omega * r;
                 let (abs, rel) = match p.initial.dispersion_mode {
-                    DispersionMode::Absolute => (p.initial.dispersion, p.initial.dispersion / v_edge),
-                    DispersionMode::Relative => (p.initial.dispersion * v_edge, p.initial.dispersion),
+                    DispersionMode::Absolute => {
+                        (p.initial.dispersion, p.initial.dispersion / v_edge)
+                    }
+                    DispersionMode::Relative => {
+                        (p.initial.dispersion * v_edge, p.initial.dispersion)
+                    }
                 };
                 row(ui, "σ abs / rel", format!("{abs:.3} / {rel:.3}"));
-                row(ui, "T (running)", format!("{:.3}", p.simulation.temperature));
+                row(
+                    ui,
+                    "T (running)",
+                    format!("{:.3}", p.simulation.temperature),
+                );
             }
             row(ui, "generate", format!("{:.0} ms", s.generate_ms));
             row(ui, "publish", format!("{:.1} ms", s.stats.publish_ms));
