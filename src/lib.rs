@@ -16,7 +16,12 @@
 //! ```
 //!
 //! - [`sim`]: the headless particle-mesh simulation (no GPU, window or UI dependency).
+//! - [`render`]: the dome renderer (wgpu); [`export`]: PNG sequences.
+//! - [`app`]: the live show (simulation thread, windows, frame loop); [`ui`]: its
+//!   operator console (egui).
 
+pub mod app;
 pub mod export;
 pub mod render;
 pub mod sim;
+pub mod ui;

@@ -8,6 +8,7 @@ use vplanet::sim::config::{DEFAULT_PRESET, builtin};
 mod bench;
 mod export;
 mod run;
+mod show;
 
 /// Virtual Planetarium: a self-gravitating gas cloud (Kulikov & Protasov 2019) on a dome.
 #[derive(Debug, Parser)]
@@ -29,6 +30,8 @@ enum Command {
     Export(export::ExportArgs),
     /// Time the dome renderer (ms per frame by size, PNG encode, export frames/s).
     BenchRender(export::BenchRenderArgs),
+    /// The live show: dome output window and operator console (the default command).
+    Show(show::ShowArgs),
 }
 
 /// Options shared by every command that builds a simulation.
@@ -87,16 +90,9 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Bench(a)) => bench::run(&a),
         Some(Command::Export(a)) => export::run(&a),
         Some(Command::BenchRender(a)) => export::bench_render(&a),
-        None => {
-            use clap::CommandFactory;
-            Cli::command().print_help()?;
-            println!();
-            print_presets();
-            println!(
-                "\nThe live dome window is not part of this build yet: run a preset headless with\n  vplanet run --preset {DEFAULT_PRESET} --until 1 --diagnostics diag.csv"
-            );
-            Ok(())
-        }
+        Some(Command::Show(a)) => show::run(&a),
+        // No subcommand: the live show with the default preset.
+        None => show::run_default(),
     }
 }
 
