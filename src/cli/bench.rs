@@ -71,16 +71,24 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             ("green", ms(|t| t.green)),
             ("inverse fft", ms(|t| t.inverse_fft)),
             ("gradient+pressure", ms(|t| t.field)),
-            ("sort (when run)", median(sorted)),
+            ("sort (when run)", median(sorted.clone())),
         ];
         println!("median over {} steps (ms):", a.steps);
         for (name, v) in rows {
             println!("  {name:<18} {v:8.2}");
         }
         println!("  {:<18} {:8.2}", "step total", ms(|t| t.total));
+        let mean = times
+            .iter()
+            .map(|t| t.total.as_secs_f64() * 1e3)
+            .sum::<f64>()
+            / times.len() as f64;
         println!(
-            "  sort runs every {} steps; step total includes it on those steps",
-            preset.simulation.sort_every
+            "  {:<18} {:8.2}   (mean over all steps: the sort ran on {} of {} steps)",
+            "step, sorts incl.",
+            mean,
+            sorted.len(),
+            times.len()
         );
         Ok(())
     })
