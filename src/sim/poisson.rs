@@ -160,16 +160,15 @@ impl Fft3 {
         self.c.par_chunks_mut(ny * nx).enumerate().for_each_init(
             || vec![zero; fft_x.get_inplace_scratch_len()],
             |scratch, (kz, c)| {
-                for x in 0..nx {
-                    if x >= ex {
-                        for y in 0..ny {
-                            c[y * nx + x] = zero;
-                        }
-                        continue;
-                    }
+                for x in 0..ex {
                     let row = &b[(x * nzc + kz) * ny..(x * nzc + kz + 1) * ny];
                     for (y, v) in row.iter().enumerate() {
                         c[y * nx + x] = *v;
+                    }
+                }
+                if ex < nx {
+                    for line in c.chunks_mut(nx) {
+                        line[ex..].fill(zero);
                     }
                 }
                 fft_x.process_with_scratch(c, scratch);
