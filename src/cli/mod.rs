@@ -8,6 +8,7 @@ use vplanet::sim::config::{DEFAULT_PRESET, builtin};
 mod bench;
 mod export;
 mod run;
+mod snapshots;
 
 /// Virtual Planetarium: a self-gravitating gas cloud (Kulikov & Protasov 2019) on a dome.
 #[derive(Debug, Parser)]

@@ -8,10 +8,11 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use vplanet::sim::config::Boundary;
+use vplanet::sim::config::{Boundary, DEFAULT_PRESET};
 use vplanet::sim::{CSV_HEADER, CSV_HEADER_ISOLATED, Diagnostics, Simulation};
 
 use super::SimArgs;
+use super::snapshots::{Restart, SnapshotPlan};
 
 /// Arguments of `vplanet run`.
 #[derive(Debug, Args)]
@@ -32,6 +33,18 @@ pub struct RunArgs {
     /// Write one diagnostics row per step to this CSV file.
     #[arg(long, value_name = "FILE.csv")]
     diagnostics: Option<PathBuf>,
+    /// Write a snapshot (GADGET-4 HDF5 layout, a complete restart file) every SIM_TIME
+    /// into --snapshots DIR: snap_000.hdf5 at time 0, snap_001.hdf5, ...; the run lands
+    /// on each snapshot time exactly.
+    #[arg(long, value_name = "SIM_TIME", allow_hyphen_values = true)]
+    snapshot_every: Option<f64>,
+    /// Directory for --snapshot-every (created when missing).
+    #[arg(long, value_name = "DIR")]
+    snapshots: Option<PathBuf>,
+    /// Continue a run from a snapshot file: its stored preset and state; the run
+    /// continues bit-identically (with the same --snapshot-every as the original run).
+    #[arg(long, value_name = "FILE.hdf5")]
+    restart: Option<PathBuf>,
 }
 
 /// The CSV is written next to its destination and renamed into place when the run ends
@@ -97,7 +110,24 @@ impl CsvOut {
 }
 
 pub fn run(a: &RunArgs) -> Result<()> {
-    let preset = a.sim.preset()?;
+    let restart = match &a.restart {
+        None => None,
+        Some(path) => {
+            if !a.sim.set.is_empty() || a.sim.particles.is_some() || a.sim.preset != DEFAULT_PRESET
+            {
+                bail!(
+                    "--restart {}: the preset comes from the snapshot; --preset, --set and \
+                     --particles are not allowed with it",
+                    path.display()
+                );
+            }
+            Some(Restart::read(path)?)
+        }
+    };
+    let preset = match &restart {
+        Some(r) => r.preset().clone(),
+        None => a.sim.preset()?,
+    };
     let until = a.until.unwrap_or(preset.simulation.t_end);
     if !(until > 0.0 && until <= 1e6) {
         bail!("--until {until}: allowed 0 < TIME <= 1e6");
@@ -107,6 +137,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
     {
         bail!("--steps {s}: allowed 1 ..= 100000000");
     }
+    let mut plan = SnapshotPlan::from_args(a.snapshot_every, a.snapshots.as_deref())?;
     let pool = a.sim.pool()?;
     let isolated = preset.simulation.boundary == Boundary::Isolated;
     let mut csv = a
@@ -117,7 +148,15 @@ pub fn run(a: &RunArgs) -> Result<()> {
 
     pool.install(|| -> Result<()> {
         let started = std::time::Instant::now();
-        let mut sim = Simulation::new(&preset)?;
+        let fresh = restart.is_none();
+        let mut sim = match restart {
+            Some(r) => r.into_simulation()?,
+            None => Simulation::new(&preset)?,
+        };
+        if let Some(p) = &mut plan {
+            p.prepare(sim.time(), fresh)?;
+            p.write_if_due(&sim)?;
+        }
         eprintln!(
             "{}: {} particles, grid {:?}, set up in {:.2} s",
             preset.source_name,
@@ -144,8 +183,16 @@ pub fn run(a: &RunArgs) -> Result<()> {
             if done {
                 break Ok(());
             }
-            let target = if a.steps.is_some() { f64::INFINITY } else { until };
+            let mut target = if a.steps.is_some() { f64::INFINITY } else { until };
+            if let Some(p) = &plan {
+                target = target.min(p.next_time());
+            }
             if let Err(e) = sim.step_until(target) {
+                break Err(e.into());
+            }
+            if let Some(p) = &mut plan
+                && let Err(e) = p.write_if_due(&sim)
+            {
                 break Err(e);
             }
             if let Some(c) = &mut csv {
@@ -167,6 +214,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
             c.finish()?;
         }
         result?;
+        if let Some(p) = &plan {
+            eprintln!("wrote {}", p.summary());
+        }
         let d = sim.diagnostics();
         eprintln!(
             "done: t = {:.4} after {} steps in {:.1} s; E = {:.6} (K {:.4}, W {:.4}, U {:.4}), r50 = {:.4}, A2 = {:.4}",

@@ -1,0 +1,296 @@
+//! Snapshot files written by vplanet: round trip, restart bit-identity (library and
+//! `vplanet run --restart`), and damaged files reported with file and dataset names.
+#![cfg(feature = "snapshots")]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use vplanet::sim::{Preset, Simulation};
+use vplanet::snapshot::{
+    ReadOptions, SnapshotError, Units, WriteOptions, read_header, read_restart, read_snapshot,
+    write_snapshot,
+};
+
+fn preset(sets: &[&str]) -> Preset {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Preset::load("paper-delta-0.5", &sets).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("vplanet-snap-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+const SMALL: &[&str] = &[
+    "simulation.grid=16",
+    "simulation.particles=3000",
+    "simulation.kernel=cic",
+];
+
+#[test]
+fn write_then_read_gives_identical_arrays_and_header() {
+    let dir = scratch("roundtrip");
+    let mut sim = Simulation::new(&preset(SMALL)).unwrap();
+    for _ in 0..5 {
+        sim.step().unwrap();
+    }
+    for compress in [false, true] {
+        let path = dir.join(format!("snap_{compress}.hdf5"));
+        let units = Units::gravity_one(2.0e18, 3.0e33);
+        write_snapshot(&path, &sim, &WriteOptions { units, compress }).unwrap();
+        // No temporary file is left behind.
+        let leftovers: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            .collect();
+        assert!(leftovers.is_empty(), "{leftovers:?}");
+
+        let h = read_header(&path).unwrap();
+        let n = sim.particles().len() as u64;
+        assert_eq!(h.num_part_this_file, [n, 0, 0, 0, 0, 0]);
+        assert_eq!(h.num_part_total, [n, 0, 0, 0, 0, 0]);
+        assert_eq!(h.mass_table, [0.0; 6]);
+        assert_eq!(h.time, sim.time());
+        assert_eq!(h.box_size, sim.box_size().map(f64::from));
+        assert_eq!(h.num_files_per_snapshot, 1);
+        assert_eq!(h.units, Some(units));
+
+        let snap = read_snapshot(&path, &ReadOptions::default()).unwrap();
+        assert_eq!(snap.parts.len(), 1);
+        let gas = &snap.parts[0];
+        let p = sim.particles();
+        let back =
+            |v: &[f64], k: usize| -> Vec<f32> { v.chunks_exact(3).map(|c| c[k] as f32).collect() };
+        assert_eq!(back(&gas.coordinates, 0), p.x);
+        assert_eq!(back(&gas.coordinates, 1), p.y);
+        assert_eq!(back(&gas.coordinates, 2), p.z);
+        assert_eq!(back(&gas.velocities, 0), p.vx);
+        assert_eq!(back(&gas.velocities, 1), p.vy);
+        assert_eq!(back(&gas.velocities, 2), p.vz);
+        let ids: Vec<u32> = gas.ids.iter().map(|&i| i as u32).collect();
+        assert_eq!(ids, p.id);
+        assert!(gas.masses.iter().all(|&m| m as f32 == p.particle_mass));
+        let mut density = Vec::new();
+        sim.particle_cell_density(&mut density);
+        let d: Vec<f32> = gas.density.iter().map(|&d| d as f32).collect();
+        assert_eq!(d, density);
+
+        let r = read_restart(&path).unwrap();
+        assert_eq!(r.checkpoint, sim.checkpoint());
+        assert_eq!(r.preset.simulation, sim.preset().simulation);
+        assert_eq!(r.preset.initial, sim.preset().initial);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_run_restarted_from_a_snapshot_file_continues_bit_identically() {
+    let dir = scratch("restart");
+    for sets in [
+        SMALL,
+        &[
+            "simulation.grid=16",
+            "simulation.particles=3000",
+            "simulation.boundary=isolated",
+            "simulation.model=kinetic",
+        ][..],
+    ] {
+        let mut sim = Simulation::new(&preset(sets)).unwrap();
+        for _ in 0..9 {
+            sim.step().unwrap();
+        }
+        let path = dir.join("snap_k.hdf5");
+        write_snapshot(&path, &sim, &WriteOptions::default()).unwrap();
+        let mut restored = read_restart(&path).unwrap().into_simulation().unwrap();
+        assert_eq!(restored.step_count(), 9);
+        for _ in 0..12 {
+            sim.step().unwrap();
+            restored.step().unwrap();
+            assert_eq!(sim.diagnostics(), restored.diagnostics(), "{sets:?}");
+        }
+        assert!(sim.particles() == restored.particles(), "{sets:?}");
+        assert_eq!(sim.time().to_bits(), restored.time().to_bits());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn vplanet(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_vplanet"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn positions(path: &Path) -> Vec<f64> {
+    let s = read_snapshot(path, &ReadOptions::default()).unwrap();
+    s.parts[0].coordinates.clone()
+}
+
+#[test]
+fn vplanet_run_restart_matches_the_uninterrupted_run() {
+    let dir = scratch("cli-restart");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let common = [
+        "--set",
+        "simulation.grid=16",
+        "--particles",
+        "3000",
+        "--threads",
+        "1",
+        "--snapshot-every",
+        "0.05",
+    ];
+    let run = |extra: &[&str], out: &Path| {
+        let mut args = vec!["run"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--snapshots", out.to_str().unwrap()]);
+        let o = vplanet(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let mut full: Vec<&str> = common.to_vec();
+    full.extend_from_slice(&["--until", "0.2"]);
+    run(&full, &a);
+    for k in 0..=4 {
+        assert!(a.join(format!("snap_{k:03}.hdf5")).is_file(), "snap_{k:03}");
+    }
+    let restart = a.join("snap_002.hdf5");
+    let o = vplanet(&[
+        "run",
+        "--restart",
+        restart.to_str().unwrap(),
+        "--threads",
+        "1",
+        "--snapshot-every",
+        "0.05",
+        "--snapshots",
+        b.to_str().unwrap(),
+        "--until",
+        "0.2",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for k in 3..=4 {
+        let name = format!("snap_{k:03}.hdf5");
+        assert_eq!(
+            positions(&a.join(&name)),
+            positions(&b.join(&name)),
+            "{name}"
+        );
+        let (ra, rb) = (
+            read_restart(&a.join(&name)).unwrap(),
+            read_restart(&b.join(&name)).unwrap(),
+        );
+        assert_eq!(ra.checkpoint, rb.checkpoint, "{name}");
+    }
+    assert!(
+        !b.join("snap_002.hdf5").exists(),
+        "the restart file is not rewritten"
+    );
+
+    // Refusals name the flag, the value and the allowed range, before any work.
+    let o = vplanet(&["run", "--snapshot-every", "0.1", "--until", "0.1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--snapshots"), "{err}");
+    let o = vplanet(&[
+        "run",
+        "--snapshot-every",
+        "-1",
+        "--snapshots",
+        dir.join("c").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--snapshot-every -1") && err.contains("allowed"),
+        "{err}"
+    );
+    let o = vplanet(&[
+        "run",
+        "--restart",
+        dir.join("missing.hdf5").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--restart") && err.contains("missing.hdf5"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_truncated_or_malformed_file_is_reported_with_file_and_dataset() {
+    let dir = scratch("damaged");
+    let sim = Simulation::new(&preset(SMALL)).unwrap();
+    let good = dir.join("good.hdf5");
+    write_snapshot(&good, &sim, &WriteOptions::default()).unwrap();
+
+    // Truncated: cut in the middle of the particle data.
+    let bytes = std::fs::read(&good).unwrap();
+    let cut = dir.join("cut.hdf5");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let e = read_snapshot(&cut, &ReadOptions::default()).unwrap_err();
+    assert!(matches!(e, SnapshotError::Open { .. }), "{e:?}");
+    let msg = e.chain();
+    assert!(
+        msg.contains("cut.hdf5") && msg.contains("truncated"),
+        "{msg}"
+    );
+    assert!(read_restart(&cut).is_err());
+
+    // Not HDF5 at all.
+    let junk = dir.join("junk.hdf5");
+    std::fs::write(&junk, b"not an hdf5 file").unwrap();
+    let msg = read_header(&junk).unwrap_err().chain();
+    assert!(msg.contains("junk.hdf5"), "{msg}");
+
+    // Wrong shape and missing dataset: the message names file and dataset.
+    let bad = dir.join("bad.hdf5");
+    {
+        let f = hdf5::File::create(&bad).unwrap();
+        let h = f.create_group("Header").unwrap();
+        for (name, v) in [("NumPart_ThisFile", 4u64), ("NumPart_Total", 4u64)] {
+            h.new_attr::<u64>()
+                .shape(6)
+                .create(name)
+                .unwrap()
+                .write_raw(&[v, 0, 0, 0, 0, 0])
+                .unwrap();
+        }
+        h.new_attr::<f64>()
+            .shape(())
+            .create("Time")
+            .unwrap()
+            .write_scalar(&0.0)
+            .unwrap();
+        let g = f.create_group("PartType0").unwrap();
+        g.new_dataset::<u32>()
+            .shape(4)
+            .create("ParticleIDs")
+            .unwrap()
+            .write_raw(&[1u32, 2, 3, 4])
+            .unwrap();
+        g.new_dataset::<f32>()
+            .shape((4, 2))
+            .create("Coordinates")
+            .unwrap()
+            .write_raw(&[0f32; 8])
+            .unwrap();
+    }
+    let e = read_snapshot(&bad, &ReadOptions::default()).unwrap_err();
+    let msg = e.chain();
+    assert!(
+        matches!(e, SnapshotError::Shape { .. })
+            && msg.contains("bad.hdf5")
+            && msg.contains("PartType0/Coordinates")
+            && msg.contains("[4, 2]"),
+        "{msg}"
+    );
+    // A foreign file is not a restart file.
+    let msg = read_restart(&bad).unwrap_err().chain();
+    assert!(
+        msg.contains("bad.hdf5") && msg.contains("VirtualPlanetarium"),
+        "{msg}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
