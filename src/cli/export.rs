@@ -61,6 +61,32 @@ pub struct ExportArgs {
     /// see docs/rendering.md). Missing keys take their defaults.
     #[arg(long, value_name = "FILE.toml")]
     dome: Option<PathBuf>,
+    /// Play a snapshot sequence instead of simulating: directories and/or HDF5 files in
+    /// the GADGET-4/SWIFT/AREPO layout (multi-file snapshots by any part). Types 0 (gas),
+    /// 1 (dark matter) and 4 (stars), each in its own colour, positions interpolated
+    /// between snapshots; show time 0 is the first snapshot, --time-scale is snapshot
+    /// time per second of show. Damaged snapshots are reported and skipped.
+    #[arg(long, value_name = "DIR_OR_FILES", num_args = 1..)]
+    snapshots: Vec<PathBuf>,
+    /// With --snapshots: keep about this many particles (a deterministic subsample by
+    /// ParticleIDs, the same particles in every snapshot).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 2_000_000,
+        allow_hyphen_values = true
+    )]
+    max_particles: i64,
+    /// With --snapshots: length unit in cm where the files carry no UnitLength_in_cm.
+    #[arg(long, value_name = "CM", allow_hyphen_values = true)]
+    unit_length_cm: Option<f64>,
+    /// With --snapshots: mass unit in g where the files carry no UnitMass_in_g.
+    #[arg(long, value_name = "G", allow_hyphen_values = true)]
+    unit_mass_g: Option<f64>,
+    /// With --snapshots: velocity unit in cm/s where the files carry no
+    /// UnitVelocity_in_cm_per_s.
+    #[arg(long, value_name = "CM_PER_S", allow_hyphen_values = true)]
+    unit_velocity_cm_per_s: Option<f64>,
 }
 
 fn to_u32(flag: &str, v: i64, allowed: &str) -> Result<u32> {
@@ -98,8 +124,24 @@ pub fn run(a: &ExportArgs) -> Result<()> {
         settings,
         ..ExportOptions::default()
     };
-    let pool = a.sim.pool()?;
-    let summary = pool.install(|| run_export(&opts, true))?;
+    let summary = if a.snapshots.is_empty() {
+        let pool = a.sim.pool()?;
+        pool.install(|| run_export(&opts, true))?
+    } else {
+        super::snapshots::export(
+            opts.clone(),
+            &super::snapshots::SnapshotExportArgs {
+                inputs: a.snapshots.clone(),
+                max_particles: a.max_particles,
+                unit_length_cm: a.unit_length_cm,
+                unit_mass_g: a.unit_mass_g,
+                unit_velocity_cm_per_s: a.unit_velocity_cm_per_s,
+                sim_flags_given: !a.sim.set.is_empty()
+                    || a.sim.particles.is_some()
+                    || a.sim.preset != vplanet::sim::config::DEFAULT_PRESET,
+            },
+        )?
+    };
     eprintln!(
         "wrote {} of {} frames to {} ({:.1} MiB) in {:.1} s: {:.2} frames/s (slowest stage alone: {:.2}); per frame: sim {:.0} ms, render {:.0} ms, PNG {:.0} ms x {} threads [{}]",
         summary.frames_written,

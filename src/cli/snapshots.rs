@@ -94,10 +94,123 @@ impl SnapshotPlan {
     }
 }
 
+/// The `--snapshots` flags of `vplanet export`.
+pub struct SnapshotExportArgs {
+    pub inputs: Vec<PathBuf>,
+    pub max_particles: i64,
+    pub unit_length_cm: Option<f64>,
+    pub unit_mass_g: Option<f64>,
+    pub unit_velocity_cm_per_s: Option<f64>,
+    /// `--preset`, `--set` or `--particles` were given (they do not apply).
+    pub sim_flags_given: bool,
+}
+
 #[cfg(feature = "snapshots")]
 mod imp {
     use super::*;
     use anyhow::Context;
+    use vplanet::export::{ExportControl, ExportOptions, ExportSummary, run_export_with_source};
+    use vplanet::render::{ColorQuantity, ColorRange};
+    use vplanet::snapshot::{Playback, PlaybackOptions, SnapshotSource, Units};
+
+    /// `vplanet export --snapshots`: validates the flags, opens the sequence (damaged
+    /// snapshots are reported on stderr and skipped), then runs the export pipeline
+    /// with the sequence as its frame source.
+    pub fn export(mut opts: ExportOptions, a: &SnapshotExportArgs) -> Result<ExportSummary> {
+        if a.sim_flags_given {
+            bail!(
+                "--snapshots: --preset, --set and --particles do not apply when playing \
+                 snapshots"
+            );
+        }
+        if !(1..=100_000_000).contains(&a.max_particles) {
+            bail!(
+                "--max-particles {}: allowed 1 ..= 100000000",
+                a.max_particles
+            );
+        }
+        let unit = |flag: &str, v: Option<f64>| -> Result<Option<f64>> {
+            match v {
+                Some(x) if !(x.is_finite() && x > 0.0) => {
+                    bail!("{flag} {x}: allowed a finite number > 0")
+                }
+                other => Ok(other),
+            }
+        };
+        let fallback = match (
+            unit("--unit-length-cm", a.unit_length_cm)?,
+            unit("--unit-mass-g", a.unit_mass_g)?,
+            unit("--unit-velocity-cm-per-s", a.unit_velocity_cm_per_s)?,
+        ) {
+            (None, None, None) => None,
+            (Some(l), Some(m), Some(v)) => Some(Units {
+                length_cm: l,
+                mass_g: m,
+                velocity_cm_per_s: v,
+            }),
+            _ => bail!(
+                "--unit-length-cm, --unit-mass-g, --unit-velocity-cm-per-s: give all three \
+                 or none"
+            ),
+        };
+        // Colour by particle type: the source gives each type's colormap coordinate.
+        if opts.settings.color_quantity != ColorQuantity::Fixed {
+            opts.settings.color_quantity = ColorQuantity::Speed;
+            opts.settings.color_range = ColorRange::Manual { min: 0.0, max: 1.0 };
+        }
+        opts.validate_values()?;
+        let playback = Playback::open(
+            &a.inputs,
+            &PlaybackOptions {
+                budget: a.max_particles as u64,
+                fallback_units: fallback,
+                ..PlaybackOptions::default()
+            },
+            Some(Box::new(|e| {
+                eprintln!("warning: skipping snapshot: {}", e.chain())
+            })),
+        )
+        .context("--snapshots")?;
+        let times = playback.times();
+        let span = playback.end_time() - playback.start_time();
+        eprintln!(
+            "{} snapshot(s), time {} .. {} ({} per second of show: {:.1} s of show); box {:?}{}",
+            times.len(),
+            playback.start_time(),
+            playback.end_time(),
+            opts.time_scale,
+            span / opts.time_scale,
+            playback.box_size(),
+            if playback.subsample().keeps_all() {
+                String::new()
+            } else {
+                format!("; subsample of about {} particles", a.max_particles)
+            }
+        );
+        match playback.units() {
+            (Some(u), from_file) => eprintln!(
+                "units ({}): length {:.4e} cm, mass {:.4e} g, velocity {:.4e} cm/s, time {:.4e} s",
+                if from_file {
+                    "from the files"
+                } else {
+                    "from the flags"
+                },
+                u.length_cm,
+                u.mass_g,
+                u.velocity_cm_per_s,
+                u.time_s()
+            ),
+            (None, _) => eprintln!(
+                "units: none in the files and none given (--unit-length-cm, ...): code units"
+            ),
+        }
+        Ok(run_export_with_source(
+            &opts,
+            true,
+            &ExportControl::new(),
+            move || Ok(SnapshotSource::new(playback)),
+        )?)
+    }
     use vplanet::snapshot::{RestartState, WriteOptions, read_restart, snapshot_file_name};
 
     pub fn check_feature(_flag: &str) -> Result<()> {
@@ -139,6 +252,12 @@ mod imp {
 #[cfg(not(feature = "snapshots"))]
 mod imp {
     use super::*;
+    use vplanet::export::{ExportOptions, ExportSummary};
+
+    pub fn export(_opts: ExportOptions, _a: &SnapshotExportArgs) -> Result<ExportSummary> {
+        check_feature("--snapshots")?;
+        bail!("--snapshots: snapshots are not available in this build")
+    }
 
     pub fn check_feature(flag: &str) -> Result<()> {
         bail!("{flag}: this vplanet was built without the `snapshots` feature (HDF5)")
@@ -171,5 +290,5 @@ mod imp {
     }
 }
 
-pub use imp::Restart;
+pub use imp::{Restart, export};
 use imp::{check_feature, file_name, write};
