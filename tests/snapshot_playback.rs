@@ -107,6 +107,7 @@ fn the_h5py_gadget4_fixture_is_read_correctly() {
             for (k, e) in mine.iter().enumerate() {
                 assert_eq!(p.ids[k], e.0);
                 let want = at(e.2, e.3, 1.0);
+                #[allow(clippy::needless_range_loop)]
                 for d in 0..3 {
                     assert_eq!(
                         p.coordinates[3 * k + d],
@@ -244,7 +245,7 @@ fn a_damaged_snapshot_in_a_sequence_is_reported_and_skipped() {
     let reports = std::sync::Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
     let sink = reports.clone();
     let mut pb = Playback::open(
-        &[dir.clone()],
+        std::slice::from_ref(&dir),
         &PlaybackOptions::default(),
         Some(Box::new(move |e| {
             if let Ok(mut r) = sink.lock() {
@@ -280,9 +281,13 @@ fn a_damaged_snapshot_in_a_sequence_is_reported_and_skipped() {
     // Nothing usable at all: an error, not a panic.
     let bad = scratch("all-bad");
     std::fs::write(bad.join("snap_000.hdf5"), b"junk").unwrap();
-    let e = Playback::open(&[bad.clone()], &PlaybackOptions::default(), None)
-        .err()
-        .unwrap();
+    let e = Playback::open(
+        std::slice::from_ref(&bad),
+        &PlaybackOptions::default(),
+        None,
+    )
+    .err()
+    .unwrap();
     assert!(
         e.chain().contains("none of the 1 snapshots"),
         "{}",

@@ -95,6 +95,7 @@ impl SnapshotPlan {
 }
 
 /// The `--snapshots` flags of `vplanet export`.
+#[cfg_attr(not(feature = "snapshots"), allow(dead_code))]
 pub struct SnapshotExportArgs {
     pub inputs: Vec<PathBuf>,
     pub max_particles: i64,

@@ -10,23 +10,14 @@ use super::{FORMAT_VERSION, NUM_TYPES, SnapshotError, Units, VPLANET_GROUP};
 use crate::sim::Simulation;
 use crate::sim::config::Boundary;
 
-/// How snapshots are written.
-#[derive(Clone, Debug)]
+/// How snapshots are written (default: 1 pc / 1 Msun units, uncompressed).
+#[derive(Clone, Debug, Default)]
 pub struct WriteOptions {
     /// The unit system recorded in the header (the simulation itself is dimensionless
     /// with G = 1; default 1 pc and 1 Msun, see [`Units::gravity_one`]).
     pub units: Units,
     /// Chunked, shuffled, gzip-compressed particle datasets (smaller, slower to write).
     pub compress: bool,
-}
-
-impl Default for WriteOptions {
-    fn default() -> Self {
-        Self {
-            units: Units::default(),
-            compress: false,
-        }
-    }
 }
 
 /// `snap_000.hdf5`, `snap_001.hdf5`, ... (the GADGET naming).
