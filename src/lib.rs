@@ -19,9 +19,13 @@
 //! - [`render`]: the dome renderer (wgpu); [`export`]: PNG sequences.
 //! - [`app`]: the live show (simulation thread, windows, frame loop); [`ui`]: its
 //!   operator console (egui).
+//! - `snapshot` (feature `snapshots`, on by default): GADGET-4/SWIFT HDF5 snapshots:
+//!   restart files, and playback of snapshot sequences from other codes.
 
 pub mod app;
 pub mod export;
 pub mod render;
 pub mod sim;
 pub mod ui;
+#[cfg(feature = "snapshots")]
+pub mod snapshot;

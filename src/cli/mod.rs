@@ -9,6 +9,7 @@ mod bench;
 mod export;
 mod run;
 mod show;
+mod snapshots;
 
 /// Virtual Planetarium: a self-gravitating gas cloud (Kulikov & Protasov 2019) on a dome.
 #[derive(Debug, Parser)]
