@@ -26,6 +26,6 @@ pub mod app;
 pub mod export;
 pub mod render;
 pub mod sim;
-pub mod ui;
 #[cfg(feature = "snapshots")]
 pub mod snapshot;
+pub mod ui;
