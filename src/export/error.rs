@@ -81,6 +81,10 @@ pub enum ExportError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// A frame source other than the simulation failed (e.g. snapshot playback); the
+    /// message is the source's own, with its cause chain.
+    #[error("frame source: {0}")]
+    Source(String),
     /// A pipeline thread could not be started or panicked.
     #[error("export thread {0} failed")]
     Thread(String),

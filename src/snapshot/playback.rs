@@ -7,7 +7,6 @@ use super::read::{ReadOptions, find_snapshots, read_header, read_snapshot};
 use super::{Header, SnapshotError, Subsample, TYPE_DARK_MATTER, TYPE_GAS, TYPE_STARS, Units};
 use crate::export::{ExportError, FrameData, FrameSource};
 use crate::render::ColorQuantity;
-use crate::sim::{ConfigError, SimError};
 
 /// Default particle budget of playback (the subsample kept from big snapshots).
 pub const DEFAULT_PARTICLE_BUDGET: u64 = 2_000_000;
@@ -421,12 +420,7 @@ impl SnapshotSource {
 }
 
 fn export_error(e: &SnapshotError) -> ExportError {
-    // ExportError has no variant for a frame source's own errors; this one prints as
-    // "simulation: snapshots: <the full message>".
-    ExportError::Sim(SimError::Config(ConfigError::Schema {
-        source_name: "snapshots".into(),
-        message: e.chain(),
-    }))
+    ExportError::Source(format!("snapshots: {}", e.chain()))
 }
 
 impl FrameSource for SnapshotSource {
