@@ -181,3 +181,148 @@ fn show_smoke_under_xvfb_saves_a_fisheye_dome_and_the_console() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Lit pixels inside the fisheye circle and the brightest channel outside it.
+fn fisheye_stats(w: u32, h: u32, dome: &[[u8; 3]], level: f32) -> (usize, u8) {
+    let (cx, cy, r) = (w as f32 / 2.0, h as f32 / 2.0, w.min(h) as f32 / 2.0);
+    let mut outside_max = 0u8;
+    let mut inside_lit = 0usize;
+    for (i, p) in dome.iter().enumerate() {
+        let (x, y) = ((i as u32 % w) as f32 + 0.5, (i as u32 / w) as f32 + 0.5);
+        let d = ((x - cx).powi(2) + (y - cy).powi(2)).sqrt();
+        if d > r + 1.0 {
+            outside_max = outside_max.max(p[0].max(p[1]).max(p[2]));
+        } else if d < r - 1.0 && luminance(*p) > level {
+            inside_lit += 1;
+        }
+    }
+    (inside_lit, outside_max)
+}
+
+#[test]
+fn show_plays_a_snapshot_sequence_under_xvfb() {
+    let dir = out_dir("snapshots");
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/gadget4");
+    let mut cmd = xvfb_run();
+    cmd.arg(BIN)
+        .args(["show", "--windowed", "--no-config", "--snapshots"]);
+    cmd.arg(&fixture).args([
+        "--dome-size",
+        "512x512",
+        "--exit-after-frames",
+        "15",
+        "--screenshot-dir",
+    ]);
+    cmd.arg(&dir);
+    let (ok, text) = run_with_deadline("snapshots", cmd, Duration::from_secs(300));
+    assert!(ok, "vplanet show --snapshots failed:\n{text}");
+    assert!(!text.contains("GPU error"), "{text}");
+    assert!(
+        !text.contains("warning"),
+        "the fixture is not damaged:\n{text}"
+    );
+
+    // The fixture's 260 particles on the fisheye, black outside the circle.
+    let (w, h, dome) = read_png(&dir.join("dome.png"));
+    assert_eq!((w, h), (512, 512));
+    let (inside_lit, outside_max) = fisheye_stats(w, h, &dome, 20.0);
+    assert_eq!(outside_max, 0, "outside the fisheye circle must be black");
+    assert!(
+        inside_lit > 200,
+        "snapshot particles inside the circle: {inside_lit} lit pixels (> 200 expected)"
+    );
+    // Colour by type (inferno): violet dark matter, pale-yellow stars.
+    let violet = dome
+        .iter()
+        .filter(|p| p[2] as i32 > p[1] as i32 + 30 && p[0] as i32 > p[1] as i32 + 30)
+        .count();
+    let pale_yellow = dome
+        .iter()
+        .filter(|p| p[0] > 200 && p[1] > 200 && (p[2] as i32) < p[1] as i32 - 20)
+        .count();
+    assert!(
+        violet > 200 && pale_yellow > 100,
+        "each type its own colour: {violet} violet, {pale_yellow} pale-yellow pixels"
+    );
+
+    // The console says it is playing snapshots (its panel has text) and shows the dome.
+    let (w, _, console) = read_png(&dir.join("console.png"));
+    let lit = |x0: u32, x1: u32, y0: u32, y1: u32, level: f32| {
+        (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .filter(|&(x, y)| luminance(console[(y * w + x) as usize]) > level)
+            .count()
+    };
+    assert!(lit(0, 300, 40, 700, 150.0) > 1000, "simulation panel text");
+    assert!(
+        lit(340, 960, 40, 480, 40.0) > 50,
+        "the preview shows the dome image"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn show_snapshot_flags_are_checked_before_any_window_opens() {
+    // No display: a flag error must come first (not the "no display" hint).
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/gadget4");
+    let fixture = fixture.to_str().expect("utf-8 path");
+    let cases: [(&[&str], &str); 6] = [
+        (
+            &["--snapshots", "/no/such/dir"],
+            "--snapshots /no/such/dir: no such file or directory",
+        ),
+        (
+            &["--snapshots", fixture, "--max-particles", "0"],
+            "--max-particles 0: allowed 1 ..= 100000000",
+        ),
+        (
+            &["--snapshots", fixture, "--max-particles", "200000000"],
+            "--max-particles 200000000: allowed 1 ..= 100000000",
+        ),
+        (
+            &["--snapshots", fixture, "--preset", "paper-delta-0.8"],
+            "--snapshots: --preset paper-delta-0.8 does not apply",
+        ),
+        (
+            &["--max-particles", "1000"],
+            "--max-particles 1000: only with --snapshots",
+        ),
+        (
+            &["--snapshots", fixture, "--unit-length-cm", "-1"],
+            "--unit-length-cm -1: allowed a finite number > 0",
+        ),
+    ];
+    for (args, expected) in cases {
+        let mut cmd = Command::new(BIN);
+        cmd.args(["show", "--no-config"])
+            .args(args)
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
+            .env_remove("WAYLAND_SOCKET");
+        let (ok, text) = run_with_deadline("snapshot-flags", cmd, Duration::from_secs(60));
+        assert!(!ok, "{args:?} must fail:\n{text}");
+        assert!(
+            text.contains(expected),
+            "{args:?}: expected {expected:?} in:\n{text}"
+        );
+        assert!(
+            !text.contains("no display"),
+            "{args:?}: checked before any window"
+        );
+        assert!(!text.contains("panicked"), "{text}");
+    }
+    // Valid flags but no display: the hint says how to export the same sequence.
+    let mut cmd = Command::new(BIN);
+    cmd.args(["show", "--no-config", "--snapshots", fixture])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET");
+    let (ok, text) = run_with_deadline("snapshot-nodisplay", cmd, Duration::from_secs(60));
+    assert!(!ok);
+    assert!(
+        text.contains(&format!(
+            "vplanet export --snapshots {fixture} --out frames"
+        )),
+        "{text}"
+    );
+}

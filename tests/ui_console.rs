@@ -142,3 +142,77 @@ fn closing_asks_before_quitting() {
         [vplanet::ui::WindowAction::Quit]
     );
 }
+
+#[test]
+fn playing_snapshots_shows_the_sequence_and_disables_simulation_controls() {
+    use egui_kittest::kittest::NodeT;
+    use vplanet::app::sim_thread::{PlaybackInfo, SimEvent};
+
+    let (mut c, rx) = console();
+    c.snapshot_mode = true;
+    c.on_sim_event(SimEvent::Playback {
+        generation: 1,
+        info: Box::new(PlaybackInfo {
+            files: vec!["run/snap_000.0.hdf5".into(), "run/snap_001.0.hdf5".into()],
+            times: vec![0.5, 1.0],
+            box_size: [10.0; 3],
+            periodic: true,
+            counts: [120, 100, 40, 0],
+            subsampled: false,
+            budget: 2_000_000,
+            units: "code units (none in the files)".into(),
+            skipped: vec![],
+        }),
+    });
+    c.on_sim_event(SimEvent::Warning(
+        "skipping snapshot: run/snap_002.hdf5".into(),
+    ));
+    assert!(!c.status.generating);
+    assert_eq!(c.status.particles, 260);
+    let mut h = harness(c);
+    h.run();
+
+    // The panel says what is played: files, time range, counts per type.
+    assert!(h.query_all_by_label("PLAYING SNAPSHOTS").count() >= 1);
+    for text in [
+        "snap_000.0.hdf5 … snap_001.0.hdf5",
+        "0.5000 … 1.0000",
+        "120",
+        "100",
+        "40",
+        "skipping snapshot: run/snap_002.hdf5",
+    ] {
+        assert!(
+            h.query_all_by_label_contains(text).next().is_some(),
+            "the console shows {text:?}"
+        );
+    }
+    // The simulation's parameters do not apply: disabled.
+    for slider in ["Dispersion δ", "Temperature T"] {
+        let node = h.get_by_role_and_label(Role::Slider, slider);
+        assert!(node.accesskit_node().is_disabled(), "{slider} is disabled");
+    }
+    assert!(
+        h.get_by_label("kinetic").accesskit_node().is_disabled(),
+        "model picker disabled"
+    );
+    // Keys 1-4 load no preset; R, Pause and Step still go to the playback thread.
+    h.key_press(egui::Key::Num1);
+    h.run();
+    h.key_press(egui::Key::R);
+    h.run();
+    h.get_by_label("Pause").click();
+    h.run();
+    h.get_by_label("Step").click();
+    h.run();
+    let got: Vec<String> = rx
+        .try_iter()
+        .map(|c| match c {
+            SimCommand::Pause(p) => format!("pause {p}"),
+            SimCommand::Restart(_) => "restart".into(),
+            SimCommand::Step => "step".into(),
+            other => format!("{other:?}"),
+        })
+        .collect();
+    assert_eq!(got, ["restart", "pause true", "step"]);
+}

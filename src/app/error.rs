@@ -8,14 +8,14 @@ pub enum AppError {
         "no display to open the show windows on ({reason}).\n\
          The live show needs a desktop session (X11 or Wayland). Without one, render the \
          show to a PNG sequence instead, e.g.\n  \
-         vplanet export --preset {preset} --out frames --duration 10 --size 2048\n\
+         vplanet export {export_args}\n\
          or run under a virtual display: xvfb-run -a vplanet show --windowed"
     )]
     NoDisplay {
         /// Why no display was found (the environment or winit's message).
         reason: String,
-        /// The preset the show would have started with.
-        preset: String,
+        /// The `vplanet export` arguments that render the same show.
+        export_args: String,
     },
     /// The windowing system failed.
     #[error("window system: {0}")]
@@ -26,6 +26,9 @@ pub enum AppError {
     /// The preset could not be loaded.
     #[error(transparent)]
     Config(#[from] crate::sim::ConfigError),
+    /// A feature this build lacks was asked for.
+    #[error("{0}")]
+    Unsupported(String),
     /// A thread could not be started.
     #[error("could not start the {0} thread")]
     Thread(&'static str),

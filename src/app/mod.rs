@@ -5,6 +5,8 @@
 //! - [`exchange`]: the published state and the lock-free triple buffer.
 //! - [`playback`]: keyframes, display clock and interpolation (render side, no GPU).
 //! - [`sim_thread`]: the simulation thread, its commands and events.
+//! - `snapshot_thread` (feature `snapshots`): the snapshot playback thread that takes
+//!   the simulation thread's place with `vplanet show --snapshots`.
 //! - [`settings`]: the persistent settings file.
 //! - [`export_job`]: the console's PNG-sequence export.
 //! - [`gpu`]: the dome image texture, the surface blit, readback.
@@ -17,6 +19,8 @@ pub mod gpu;
 pub mod playback;
 pub mod settings;
 pub mod sim_thread;
+#[cfg(feature = "snapshots")]
+pub mod snapshot_thread;
 pub mod window;
 
 use std::path::PathBuf;
@@ -61,6 +65,40 @@ pub struct ShowOptions {
     pub frame_log: Option<PathBuf>,
     /// The simulation thread.
     pub sim: SimThreadOptions,
+    /// Play this snapshot sequence instead of simulating (`--snapshots`; needs the
+    /// `snapshots` feature).
+    pub snapshots: Option<SnapshotShowOptions>,
+}
+
+/// `vplanet show --snapshots`: what to play (validated by the command line).
+#[derive(Clone, Debug, Default)]
+pub struct SnapshotShowOptions {
+    /// Directories and/or snapshot files.
+    pub inputs: Vec<PathBuf>,
+    /// Keep about this many particles (`--max-particles`, 1 ..= 100,000,000).
+    pub max_particles: u64,
+    /// Units where the files carry none: length cm, mass g, velocity cm/s.
+    pub fallback_units: Option<[f64; 3]>,
+}
+
+impl ShowOptions {
+    /// The `vplanet export` arguments that render this show without a display.
+    pub fn export_hint(&self) -> String {
+        match &self.snapshots {
+            Some(s) => {
+                let inputs: Vec<String> =
+                    s.inputs.iter().map(|p| p.display().to_string()).collect();
+                format!(
+                    "--snapshots {} --out frames --time-scale 0.05 --duration 10 --size 2048",
+                    inputs.join(" ")
+                )
+            }
+            None => format!(
+                "--preset {} --out frames --duration 10 --size 2048",
+                self.preset_name
+            ),
+        }
+    }
 }
 
 /// Whether a display server is reachable (by the environment); `Err` says why not.
@@ -81,7 +119,7 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
     if let Err(reason) = display_available() {
         return Err(AppError::NoDisplay {
             reason,
-            preset: options.preset_name.clone(),
+            export_args: options.export_hint(),
         });
     }
     window::run(options)

@@ -101,8 +101,14 @@ pub struct DisplayFrame {
 }
 
 /// Linear interpolation of one periodic coordinate: from `a` towards the nearest image
-/// of `b`, by fraction `s`, wrapped back into `[0, box_side)`.
+/// of `b`, by fraction `s`, wrapped back into `[0, box_side)`. When either end lies
+/// outside `[0, box_side)` the coordinate is not periodic (an isolated run, a
+/// non-periodic snapshot's display box): plain linear interpolation, no wrapping.
 pub fn lerp_periodic(a: f32, b: f32, s: f32, box_side: f32) -> f32 {
+    let inside = |v: f32| (0.0..box_side).contains(&v);
+    if !(inside(a) && inside(b)) {
+        return a + (b - a) * s;
+    }
     let mut d = b - a;
     let half = 0.5 * box_side;
     if d > half {

@@ -92,6 +92,18 @@ pub enum SimEvent {
     TemperatureSet(f64),
     /// Pause state changed.
     Paused(bool),
+    /// Snapshot playback (`vplanet show --snapshots`): run `generation` plays this
+    /// sequence. Sent when the sequence is opened, on every restart (back to the first
+    /// snapshot) and when a snapshot is reported damaged during playback.
+    Playback {
+        /// The run (incremented by every restart).
+        generation: u64,
+        /// What is played.
+        info: Box<PlaybackInfo>,
+    },
+    /// Something the operator should know that stops nothing (a damaged snapshot
+    /// skipped).
+    Warning(String),
     /// Something failed; the thread keeps running (a new preset can be loaded).
     Error {
         /// The run it concerns.
@@ -99,6 +111,49 @@ pub enum SimEvent {
         /// The message.
         message: String,
     },
+}
+
+/// What a snapshot sequence played by the show holds (plain data for the console; filled
+/// by the playback thread, [`super::snapshot_thread`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlaybackInfo {
+    /// The usable snapshots (part 0 of multi-file ones), by time.
+    pub files: Vec<String>,
+    /// Their `Header/Time`s, ascending.
+    pub times: Vec<f64>,
+    /// Display box (`BoxSize`, or the fitted cube of a non-periodic sequence).
+    pub box_size: [f32; 3],
+    /// Whether positions wrap in the box.
+    pub periodic: bool,
+    /// Particles loaded at the first snapshot (after the `--max-particles`
+    /// subsample): gas (type 0), dark matter (1), stars (4), other types.
+    pub counts: [usize; 4],
+    /// Whether `--max-particles` thinned the sequence.
+    pub subsampled: bool,
+    /// The `--max-particles` budget.
+    pub budget: u64,
+    /// Units, as a line of text (from the files, the flags, or none).
+    pub units: String,
+    /// Snapshots reported damaged and skipped (messages).
+    pub skipped: Vec<String>,
+}
+
+impl PlaybackInfo {
+    /// Time of the first snapshot.
+    pub fn start_time(&self) -> f64 {
+        self.times.first().copied().unwrap_or(0.0)
+    }
+
+    /// Time of the last snapshot.
+    pub fn end_time(&self) -> f64 {
+        self.times.last().copied().unwrap_or(0.0)
+    }
+
+    /// Number of snapshots shown at or before time `t` (1-based index of the interval's
+    /// start snapshot; 0 before any).
+    pub fn snapshot_index(&self, t: f64) -> usize {
+        self.times.iter().take_while(|&&s| s <= t).count()
+    }
 }
 
 /// The UI's sending end of the command channel. Never blocks: a command that does not
@@ -279,6 +334,27 @@ impl SimHandle {
             stop,
             join: Some(join),
         })
+    }
+
+    /// A handle on a thread started elsewhere (the snapshot playback thread), with the
+    /// same channels and shutdown protocol as the simulation thread.
+    #[cfg_attr(not(feature = "snapshots"), allow(dead_code))]
+    pub(crate) fn from_parts(
+        control: SimControl,
+        reader: StateReader,
+        events: Receiver<SimEvent>,
+        display: DisplayTime,
+        stop: Arc<AtomicBool>,
+        join: JoinHandle<()>,
+    ) -> Self {
+        Self {
+            control,
+            reader,
+            events,
+            display,
+            stop,
+            join: Some(join),
+        }
     }
 
     /// Whether the thread is still running.

@@ -182,7 +182,7 @@ struct Show {
 pub fn run(options: ShowOptions) -> Result<(), AppError> {
     let event_loop = EventLoop::new().map_err(|e| AppError::NoDisplay {
         reason: e.to_string(),
-        preset: options.preset_name.clone(),
+        export_args: options.export_hint(),
     })?;
     event_loop.set_control_flow(ControlFlow::Poll);
 
@@ -217,7 +217,10 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
     }
     let mut sim_options = options.sim.clone();
     sim_options.speed = settings.console.speed;
-    let sim = SimHandle::spawn(options.preset.clone(), sim_options)?;
+    let sim = match &options.snapshots {
+        None => SimHandle::spawn(options.preset.clone(), sim_options)?,
+        Some(snapshots) => spawn_playback(snapshots, settings.console.speed)?,
+    };
     let mut console = Console::new(
         settings.clone(),
         sim.control.clone_sender(),
@@ -226,6 +229,7 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
     console.messages = messages;
     console.single_window = options.single_window;
     console.status.generating = true;
+    console.snapshot_mode = options.snapshots.is_some();
     let frame_log = match &options.frame_log {
         Some(p) => {
             let f = std::fs::File::create(p).map_err(|e| AppError::Io {
@@ -278,6 +282,42 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
         Some(e) => Err(e),
         None => Ok(()),
     }
+}
+
+/// The snapshot playback thread in the simulation thread's place.
+#[cfg(feature = "snapshots")]
+fn spawn_playback(s: &super::SnapshotShowOptions, speed: f64) -> Result<SimHandle, AppError> {
+    use super::snapshot_thread::{PlaybackThreadOptions, spawn_playback};
+    spawn_playback(PlaybackThreadOptions {
+        inputs: s.inputs.clone(),
+        budget: s.max_particles,
+        fallback_units: s.fallback_units.map(|[l, m, v]| crate::snapshot::Units {
+            length_cm: l,
+            mass_g: m,
+            velocity_cm_per_s: v,
+        }),
+        speed,
+        free_run: false,
+    })
+}
+
+#[cfg(not(feature = "snapshots"))]
+fn spawn_playback(_s: &super::SnapshotShowOptions, _speed: f64) -> Result<SimHandle, AppError> {
+    Err(AppError::Unsupported(
+        "--snapshots: this vplanet was built without the `snapshots` feature (HDF5)".into(),
+    ))
+}
+
+/// The dome settings the renderer uses: the console's, except that snapshot playback
+/// colours by particle type (each type's colormap coordinate is in `speed`, on a
+/// manual range 0..1, as `vplanet export --snapshots` does) unless the colour is fixed.
+pub fn render_settings(dome: &DomeSettings, snapshot_mode: bool) -> DomeSettings {
+    let mut s = dome.clone();
+    if snapshot_mode && s.color_quantity != ColorQuantity::Fixed {
+        s.color_quantity = ColorQuantity::Speed;
+        s.color_range = crate::render::ColorRange::Manual { min: 0.0, max: 1.0 };
+    }
+    s
 }
 
 fn key_action(event: &KeyEvent) -> Option<KeyAction> {
@@ -471,7 +511,10 @@ impl Show {
         });
         self.egui_ctx.set_visuals(egui::Visuals::dark());
         let mut dome = DomeRenderer::new(&gpu.device, &gpu.queue, super::gpu::DOME_IMAGE_FORMAT)?;
-        dome.set_settings(self.console.settings.dome.clone())?;
+        dome.set_settings(render_settings(
+            &self.console.settings.dome,
+            self.console.snapshot_mode,
+        ))?;
         self.renderer = Some(dome);
         self.blitter = Some(Blitter::new(&gpu.device));
         self.gpu = Some(gpu);
@@ -716,14 +759,14 @@ impl Show {
             self.console.frame.dome_size_px = size;
             resized = true;
         }
-        let settings = &self.console.settings.dome;
-        let settings_changed = self.rendered_settings.as_ref() != Some(settings);
+        let settings = render_settings(&self.console.settings.dome, self.console.snapshot_mode);
+        let settings_changed = self.rendered_settings.as_ref() != Some(&settings);
         if settings_changed {
             if let Err(e) = renderer.set_settings(settings.clone()) {
                 // Keep the last valid settings; say what was wrong.
                 self.console.messages.push(e.to_string());
             }
-            self.rendered_settings = Some(settings.clone());
+            self.rendered_settings = Some(settings);
         }
         let Some(colour) = self.playback.colour_keyframe() else {
             // Nothing published yet: a black dome.

@@ -6,7 +6,7 @@ use std::time::Duration;
 use anyhow::{Result, bail};
 use clap::Args;
 
-use vplanet::app::{ShowOptions, SimThreadOptions};
+use vplanet::app::{ShowOptions, SimThreadOptions, SnapshotShowOptions};
 
 use super::SimArgs;
 
@@ -60,6 +60,132 @@ pub struct ShowArgs {
     /// simulation, to check that frame pacing does not depend on it).
     #[arg(long, value_name = "MS", default_value_t = 0)]
     pub debug_sim_sleep_ms: u64,
+    /// Play a snapshot sequence on the dome instead of simulating: directories and/or
+    /// HDF5 files in the GADGET-4/SWIFT/AREPO layout (multi-file snapshots by any part;
+    /// ours too). Types 0 (gas), 1 (dark matter) and 4 (stars), each in its own colour,
+    /// positions interpolated between snapshots; --speed is snapshot time per second.
+    /// Damaged snapshots are reported in the console and skipped.
+    #[arg(long, value_name = "DIR_OR_FILES", num_args = 1..)]
+    pub snapshots: Vec<PathBuf>,
+    /// With --snapshots: keep about N particles (a deterministic subsample by
+    /// ParticleIDs, the same particles in every snapshot). Default 2,000,000.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub max_particles: Option<i64>,
+    /// With --snapshots: length unit in cm where the files carry no UnitLength_in_cm.
+    #[arg(long, value_name = "CM", allow_hyphen_values = true)]
+    pub unit_length_cm: Option<f64>,
+    /// With --snapshots: mass unit in g where the files carry no UnitMass_in_g.
+    #[arg(long, value_name = "G", allow_hyphen_values = true)]
+    pub unit_mass_g: Option<f64>,
+    /// With --snapshots: velocity unit in cm/s where the files carry no
+    /// UnitVelocity_in_cm_per_s.
+    #[arg(long, value_name = "CM_PER_S", allow_hyphen_values = true)]
+    pub unit_velocity_cm_per_s: Option<f64>,
+}
+
+/// Default of `--max-particles` (as `vplanet export --snapshots`).
+const DEFAULT_MAX_PARTICLES: i64 = 2_000_000;
+/// Largest `--max-particles`.
+const MAX_MAX_PARTICLES: i64 = 100_000_000;
+
+/// Validates the snapshot flags (before any window opens): `None` without
+/// `--snapshots`.
+fn snapshot_options(a: &ShowArgs) -> Result<Option<SnapshotShowOptions>> {
+    let units_given = [a.unit_length_cm, a.unit_mass_g, a.unit_velocity_cm_per_s]
+        .iter()
+        .any(Option::is_some);
+    if a.snapshots.is_empty() {
+        if let Some(n) = a.max_particles {
+            bail!("--max-particles {n}: only with --snapshots DIR_OR_FILES");
+        }
+        if units_given {
+            bail!(
+                "--unit-length-cm, --unit-mass-g, --unit-velocity-cm-per-s: only with \
+                 --snapshots DIR_OR_FILES"
+            );
+        }
+        return Ok(None);
+    }
+    if !cfg!(feature = "snapshots") {
+        bail!("--snapshots: this vplanet was built without the `snapshots` feature (HDF5)");
+    }
+    if a.sim.preset != vplanet::sim::config::DEFAULT_PRESET {
+        bail!(
+            "--snapshots: --preset {} does not apply when playing snapshots (give one or \
+             the other)",
+            a.sim.preset
+        );
+    }
+    if let Some(s) = a.sim.set.first() {
+        bail!("--snapshots: --set {s} does not apply when playing snapshots");
+    }
+    if let Some(n) = &a.sim.particles {
+        bail!(
+            "--snapshots: --particles {n} does not apply when playing snapshots (use \
+             --max-particles N to thin the sequence)"
+        );
+    }
+    if a.debug_sim_sleep_ms != 0 {
+        bail!(
+            "--snapshots: --debug-sim-sleep-ms {} does not apply when playing snapshots",
+            a.debug_sim_sleep_ms
+        );
+    }
+    for p in &a.snapshots {
+        if !p.exists() {
+            bail!(
+                "--snapshots {}: no such file or directory (allowed: snapshot directories \
+                 and HDF5 files, *.hdf5 / *.h5)",
+                p.display()
+            );
+        }
+        if p.is_dir() {
+            let has_snapshot = std::fs::read_dir(p)
+                .map_err(|e| anyhow::anyhow!("--snapshots {}: cannot list ({e})", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .any(|f| {
+                    f.is_file()
+                        && !f
+                            .file_name()
+                            .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+                        && f.extension().is_some_and(|x| x == "hdf5" || x == "h5")
+                });
+            if !has_snapshot {
+                bail!(
+                    "--snapshots {}: the directory holds no snapshot files (*.hdf5, *.h5)",
+                    p.display()
+                );
+            }
+        }
+    }
+    let max_particles = a.max_particles.unwrap_or(DEFAULT_MAX_PARTICLES);
+    if !(1..=MAX_MAX_PARTICLES).contains(&max_particles) {
+        bail!("--max-particles {max_particles}: allowed 1 ..= {MAX_MAX_PARTICLES}");
+    }
+    let unit = |flag: &str, v: Option<f64>| -> Result<Option<f64>> {
+        match v {
+            Some(x) if !(x.is_finite() && x > 0.0) => {
+                bail!("{flag} {x}: allowed a finite number > 0")
+            }
+            other => Ok(other),
+        }
+    };
+    let fallback_units = match (
+        unit("--unit-length-cm", a.unit_length_cm)?,
+        unit("--unit-mass-g", a.unit_mass_g)?,
+        unit("--unit-velocity-cm-per-s", a.unit_velocity_cm_per_s)?,
+    ) {
+        (None, None, None) => None,
+        (Some(l), Some(m), Some(v)) => Some([l, m, v]),
+        _ => bail!(
+            "--unit-length-cm, --unit-mass-g, --unit-velocity-cm-per-s: give all three or none"
+        ),
+    };
+    Ok(Some(SnapshotShowOptions {
+        inputs: a.snapshots.clone(),
+        max_particles: max_particles as u64,
+        fallback_units,
+    }))
 }
 
 fn parse_size(flag: &str, s: &str) -> Result<[u32; 2]> {
@@ -76,6 +202,7 @@ fn parse_size(flag: &str, s: &str) -> Result<[u32; 2]> {
 
 /// Runs the live show.
 pub fn run(a: &ShowArgs) -> Result<()> {
+    let snapshots = snapshot_options(a)?;
     let preset = a.sim.preset()?;
     let threads = match &a.sim.threads {
         None => 0,
@@ -115,6 +242,7 @@ pub fn run(a: &ShowArgs) -> Result<()> {
             free_run: false,
             speed: 0.0,
         },
+        snapshots,
     };
     Ok(vplanet::app::run(options)?)
 }

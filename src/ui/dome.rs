@@ -24,6 +24,7 @@ pub fn dome_ui(c: &mut Console, ui: &mut egui::Ui) {
     ui.heading("Dome");
     ui.separator();
     let monitors = c.frame.monitors.clone();
+    let snapshots = c.snapshot_mode;
     let d = &mut c.settings.dome;
     egui::Grid::new("dome params")
         .num_columns(2)
@@ -89,6 +90,12 @@ pub fn dome_ui(c: &mut Console, ui: &mut egui::Ui) {
                 ui.selectable_value(&mut d.color_quantity, ColorQuantity::Fixed, "fixed");
             });
             ui.end_row();
+            if snapshots {
+                // The window colours snapshots by type unless the colour is fixed.
+                ui.label("");
+                ui.label(RichText::new("snapshots: by particle type").small());
+                ui.end_row();
+            }
             ui.label("Colormap");
             ui.horizontal(|ui| {
                 ui.selectable_value(&mut d.colormap, Colormap::Inferno, "inferno");

@@ -54,6 +54,16 @@ impl ExportPanel {
 pub fn export_ui(c: &mut Console, ui: &mut egui::Ui) {
     ui.heading("Export");
     ui.separator();
+    if c.snapshot_mode && !c.export.is_running() {
+        ui.label(
+            RichText::new(
+                "Playing snapshots: record them with\n  vplanet export --snapshots DIR --out frames",
+            )
+            .small()
+            .color(Color32::LIGHT_GRAY),
+        );
+        return;
+    }
     let running = c.export.is_running();
     let s = &mut c.settings.console;
     ui.add_enabled_ui(!running, |ui| {

@@ -14,7 +14,7 @@ use egui::{Color32, RichText};
 
 use crate::app::exchange::StepStats;
 use crate::app::settings::ShowSettings;
-use crate::app::sim_thread::{SimCommand, SimControl, SimEvent};
+use crate::app::sim_thread::{PlaybackInfo, SimCommand, SimControl, SimEvent};
 use crate::sim::Preset;
 use crate::sim::config::builtin;
 
@@ -154,6 +154,12 @@ pub struct Console {
     pub plots_open: bool,
     /// A fade in progress towards this brightness (0 black, 1 full).
     pub fade_target: Option<f32>,
+    /// Playing a snapshot sequence (`vplanet show --snapshots`) instead of simulating:
+    /// the simulation's parameters do not apply (their controls are disabled), Restart
+    /// goes back to the first snapshot, Step to the next snapshot.
+    pub snapshot_mode: bool,
+    /// The sequence being played, once the playback thread has opened it.
+    pub playback: Option<PlaybackInfo>,
     actions: Vec<WindowAction>,
 }
 
@@ -194,6 +200,8 @@ impl Console {
             help_open: false,
             plots_open: false,
             fade_target: None,
+            snapshot_mode: false,
+            playback: None,
             actions: Vec::new(),
         }
     }
@@ -243,6 +251,9 @@ impl Console {
                 let c = &mut self.settings.console;
                 c.panels_visible = !c.panels_visible;
             }
+            KeyAction::PaperPreset(_) if self.snapshot_mode => self
+                .messages
+                .push("playing snapshots: presets do not apply (keys 1-4)".into()),
             KeyAction::PaperPreset(i) => {
                 if let Some(name) = PAPER_PRESETS.get(i) {
                     self.load_preset(name);
@@ -292,15 +303,35 @@ impl Console {
                     p.simulation.temperature = t;
                 }
             }
+            SimEvent::Playback { generation, info } => {
+                if generation != self.status.generation {
+                    self.history.start_run(generation, "snapshots".into());
+                }
+                self.status.generation = generation;
+                self.status.generating = false;
+                self.status.error = None;
+                self.status.particles = info.counts.iter().sum();
+                self.status.grid = [0; 3];
+                self.playback = Some(*info);
+            }
+            SimEvent::Warning(message) => self.messages.push(message),
             SimEvent::Paused(p) => self.status.paused = p,
             SimEvent::Error {
                 generation,
                 message,
             } => {
-                if generation == self.status.generation {
+                // (A sequence that cannot be opened has no run yet: loading is over.)
+                if generation == self.status.generation || self.snapshot_mode {
                     self.status.generating = false;
                 }
-                self.messages.push(format!("simulation: {message}"));
+                self.messages.push(format!(
+                    "{}: {message}",
+                    if self.snapshot_mode {
+                        "playback"
+                    } else {
+                        "simulation"
+                    }
+                ));
                 self.status.error = Some(message);
             }
         }
@@ -442,10 +473,14 @@ impl Console {
                 ui.separator();
                 let (text, colour) = if self.status.error.is_some() {
                     ("ERROR", Color32::from_rgb(230, 80, 70))
+                } else if self.status.generating && self.snapshot_mode {
+                    ("LOADING", Color32::from_rgb(240, 190, 60))
                 } else if self.status.generating {
                     ("GENERATING", Color32::from_rgb(240, 190, 60))
                 } else if self.paused {
                     ("PAUSED", Color32::from_rgb(120, 170, 240))
+                } else if self.snapshot_mode {
+                    ("PLAYING SNAPSHOTS", Color32::from_rgb(90, 200, 120))
                 } else {
                     ("RUNNING", Color32::from_rgb(90, 200, 120))
                 };
@@ -533,7 +568,11 @@ impl Console {
                 ui.painter().text(
                     rect.left_top() + egui::vec2(8.0, 8.0),
                     egui::Align2::LEFT_TOP,
-                    "generating initial conditions…",
+                    if self.snapshot_mode {
+                        "loading snapshots…"
+                    } else {
+                        "generating initial conditions…"
+                    },
                     egui::FontId::proportional(14.0),
                     Color32::from_rgb(240, 190, 60),
                 );

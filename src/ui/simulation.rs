@@ -29,161 +29,182 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
     ui.heading("Simulation");
     ui.separator();
     let mut restart = false;
+    let snapshots = c.snapshot_mode;
+    if snapshots {
+        snapshot_info_ui(c, ui);
+        ui.add_space(4.0);
+        ui.label(
+            RichText::new("Simulation parameters do not apply while playing snapshots.")
+                .small()
+                .color(Color32::GRAY),
+        );
+    }
 
-    egui::Grid::new("sim params")
-        .num_columns(2)
-        .spacing([10.0, 6.0])
-        .show(ui, |ui| {
-            ui.label("Preset");
-            let current = c.settings.console.preset.clone();
-            let mut chosen: Option<String> = None;
-            egui::ComboBox::from_id_salt("preset picker")
-                .selected_text(&current)
-                .width(190.0)
-                .show_ui(ui, |ui| {
-                    for name in &c.preset_names {
-                        if ui.selectable_label(*name == current, name).clicked() {
-                            chosen = Some(name.clone());
+    ui.add_enabled_ui(!snapshots, |ui| {
+        egui::Grid::new("sim params")
+            .num_columns(2)
+            .spacing([10.0, 6.0])
+            .show(ui, |ui| {
+                ui.label("Preset");
+                let current = c.settings.console.preset.clone();
+                let mut chosen: Option<String> = None;
+                egui::ComboBox::from_id_salt("preset picker")
+                    .selected_text(&current)
+                    .width(190.0)
+                    .show_ui(ui, |ui| {
+                        for name in &c.preset_names {
+                            if ui.selectable_label(*name == current, name).clicked() {
+                                chosen = Some(name.clone());
+                            }
                         }
+                    });
+                ui.end_row();
+                if let Some(name) = chosen {
+                    c.load_preset(&name);
+                }
+
+                let sphere = c.draft.initial.kind == InitialKind::RotatingSphere;
+                let label = ui.label("Dispersion δ");
+                ui.add_enabled_ui(sphere, |ui| {
+                    let r = ui
+                        .add(
+                            egui::Slider::new(&mut c.draft.initial.dispersion, 0.0..=1.0)
+                                .step_by(0.01)
+                                .fixed_decimals(2),
+                        )
+                        .labelled_by(label.id);
+                    // Restart when the operator lets go of the slider (or types a value).
+                    if r.drag_stopped() || (r.changed() && !r.dragged()) {
+                        restart = true;
                     }
                 });
-            ui.end_row();
-            if let Some(name) = chosen {
-                c.load_preset(&name);
-            }
+                ui.end_row();
 
-            let sphere = c.draft.initial.kind == InitialKind::RotatingSphere;
-            let label = ui.label("Dispersion δ");
-            ui.add_enabled_ui(sphere, |ui| {
-                let r = ui
-                    .add(
-                        egui::Slider::new(&mut c.draft.initial.dispersion, 0.0..=1.0)
-                            .step_by(0.01)
-                            .fixed_decimals(2),
-                    )
-                    .labelled_by(label.id);
-                // Restart when the operator lets go of the slider (or types a value).
-                if r.drag_stopped() || (r.changed() && !r.dragged()) {
-                    restart = true;
-                }
-            });
-            ui.end_row();
+                ui.label("δ reading");
+                ui.horizontal(|ui| {
+                    let m = &mut c.draft.initial.dispersion_mode;
+                    let before = *m;
+                    ui.selectable_value(m, DispersionMode::Absolute, "absolute");
+                    ui.selectable_value(m, DispersionMode::Relative, "relative");
+                    if *m != before {
+                        restart = true;
+                    }
+                });
+                ui.end_row();
 
-            ui.label("δ reading");
-            ui.horizontal(|ui| {
-                let m = &mut c.draft.initial.dispersion_mode;
-                let before = *m;
-                ui.selectable_value(m, DispersionMode::Absolute, "absolute");
-                ui.selectable_value(m, DispersionMode::Relative, "relative");
-                if *m != before {
-                    restart = true;
-                }
-            });
-            ui.end_row();
-
-            let gas = c.draft.simulation.model != Model::Kinetic;
-            let adiabatic = c.draft.simulation.model == Model::Adiabatic;
-            let label = ui.label(if adiabatic {
-                "Entropy S"
-            } else {
-                "Temperature T"
-            });
-            ui.add_enabled_ui(gas, |ui| {
-                let value = if adiabatic {
-                    &mut c.draft.simulation.entropy
+                let gas = c.draft.simulation.model != Model::Kinetic;
+                let adiabatic = c.draft.simulation.model == Model::Adiabatic;
+                let label = ui.label(if adiabatic {
+                    "Entropy S"
                 } else {
-                    &mut c.draft.simulation.temperature
+                    "Temperature T"
+                });
+                ui.add_enabled_ui(gas, |ui| {
+                    let value = if adiabatic {
+                        &mut c.draft.simulation.entropy
+                    } else {
+                        &mut c.draft.simulation.temperature
+                    };
+                    let r = ui
+                        .add(
+                            egui::Slider::new(value, 0.0..=1.0)
+                                .step_by(0.005)
+                                .fixed_decimals(3),
+                        )
+                        .labelled_by(label.id);
+                    let value = *value;
+                    let done = r.drag_stopped() || (r.changed() && !r.dragged());
+                    if c.temperature_live && r.changed() {
+                        c.control.send(SimCommand::SetTemperature(value));
+                    } else if !c.temperature_live && done {
+                        restart = true;
+                    }
+                });
+                ui.end_row();
+                ui.label("");
+                ui.checkbox(&mut c.temperature_live, "change T live (no restart)");
+                ui.end_row();
+
+                ui.label("Particles");
+                let n = c.draft.simulation.particles;
+                egui::ComboBox::from_id_salt("particles picker")
+                    .selected_text(count_label(n))
+                    .show_ui(ui, |ui| {
+                        for choice in PARTICLE_CHOICES {
+                            if ui
+                                .selectable_value(
+                                    &mut c.draft.simulation.particles,
+                                    choice,
+                                    count_label(choice),
+                                )
+                                .clicked()
+                            {
+                                restart = true;
+                            }
+                        }
+                    });
+                ui.end_row();
+
+                ui.label("Grid");
+                let cube = match c.draft.simulation.grid {
+                    GridCells::Cube(n) => Some(n),
+                    GridCells::Cells(_) => None,
                 };
-                let r = ui
-                    .add(
-                        egui::Slider::new(value, 0.0..=1.0)
-                            .step_by(0.005)
-                            .fixed_decimals(3),
-                    )
-                    .labelled_by(label.id);
-                let value = *value;
-                let done = r.drag_stopped() || (r.changed() && !r.dragged());
-                if c.temperature_live && r.changed() {
-                    c.control.send(SimCommand::SetTemperature(value));
-                } else if !c.temperature_live && done {
-                    restart = true;
-                }
-            });
-            ui.end_row();
-            ui.label("");
-            ui.checkbox(&mut c.temperature_live, "change T live (no restart)");
-            ui.end_row();
-
-            ui.label("Particles");
-            let n = c.draft.simulation.particles;
-            egui::ComboBox::from_id_salt("particles picker")
-                .selected_text(count_label(n))
-                .show_ui(ui, |ui| {
-                    for choice in PARTICLE_CHOICES {
-                        if ui
-                            .selectable_value(
-                                &mut c.draft.simulation.particles,
-                                choice,
-                                count_label(choice),
-                            )
-                            .clicked()
-                        {
-                            restart = true;
+                let label = match c.draft.simulation.grid {
+                    GridCells::Cube(n) => format!("{n}³"),
+                    GridCells::Cells([a, b, d]) => format!("{a}×{b}×{d}"),
+                };
+                egui::ComboBox::from_id_salt("grid picker")
+                    .selected_text(label)
+                    .show_ui(ui, |ui| {
+                        for g in GRID_CHOICES {
+                            if ui
+                                .selectable_label(cube == Some(g), format!("{g}³"))
+                                .clicked()
+                            {
+                                c.draft.simulation.grid = GridCells::Cube(g);
+                                restart = true;
+                            }
                         }
+                    });
+                ui.end_row();
+
+                ui.label("Model");
+                ui.horizontal(|ui| {
+                    let m = &mut c.draft.simulation.model;
+                    let before = *m;
+                    ui.selectable_value(m, Model::Kinetic, "kinetic");
+                    ui.selectable_value(m, Model::Isothermal, "isothermal");
+                    ui.selectable_value(m, Model::Adiabatic, "adiabatic");
+                    if *m != before {
+                        restart = true;
                     }
                 });
-            ui.end_row();
+                ui.end_row();
 
-            ui.label("Grid");
-            let cube = match c.draft.simulation.grid {
-                GridCells::Cube(n) => Some(n),
-                GridCells::Cells(_) => None,
-            };
-            let label = match c.draft.simulation.grid {
-                GridCells::Cube(n) => format!("{n}³"),
-                GridCells::Cells([a, b, d]) => format!("{a}×{b}×{d}"),
-            };
-            egui::ComboBox::from_id_salt("grid picker")
-                .selected_text(label)
-                .show_ui(ui, |ui| {
-                    for g in GRID_CHOICES {
-                        if ui
-                            .selectable_label(cube == Some(g), format!("{g}³"))
-                            .clicked()
-                        {
-                            c.draft.simulation.grid = GridCells::Cube(g);
-                            restart = true;
-                        }
-                    }
-                });
-            ui.end_row();
-
-            ui.label("Model");
-            ui.horizontal(|ui| {
-                let m = &mut c.draft.simulation.model;
-                let before = *m;
-                ui.selectable_value(m, Model::Kinetic, "kinetic");
-                ui.selectable_value(m, Model::Isothermal, "isothermal");
-                ui.selectable_value(m, Model::Adiabatic, "adiabatic");
-                if *m != before {
+                ui.label("Seed");
+                let r =
+                    ui.add(egui::DragValue::new(&mut c.draft.simulation.seed).range(0..=i64::MAX));
+                if r.drag_stopped() || r.lost_focus() {
                     restart = true;
                 }
-            });
-            ui.end_row();
-
-            ui.label("Seed");
-            let r = ui.add(egui::DragValue::new(&mut c.draft.simulation.seed).range(0..=i64::MAX));
-            if r.drag_stopped() || r.lost_focus() {
-                restart = true;
-            }
-            ui.end_row();
-        });
+                ui.end_row();
+            })
+    });
+    if snapshots {
+        // Nothing in the disabled grid restarts anything.
+        restart = false;
+    }
 
     ui.add_space(6.0);
     ui.horizontal(|ui| {
         if ui
             .add(egui::Button::new(RichText::new("Restart").strong()).min_size([90.0, 26.0].into()))
-            .on_hover_text("New initial conditions from these parameters (R)")
+            .on_hover_text(if snapshots {
+                "Back to the first snapshot (R)"
+            } else {
+                "New initial conditions from these parameters (R)"
+            })
             .clicked()
         {
             restart = true;
@@ -201,7 +222,11 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 c.paused,
                 egui::Button::new("Step").min_size([60.0, 26.0].into()),
             )
-            .on_hover_text("One step (when paused)")
+            .on_hover_text(if snapshots {
+                "To the next snapshot (when paused)"
+            } else {
+                "One step (when paused)"
+            })
             .clicked()
         {
             c.control.send(SimCommand::Step);
@@ -225,8 +250,18 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
         }
     })
     .response
-    .on_hover_text("Simulation time per real second");
+    .on_hover_text(if snapshots {
+        "Snapshot time per real second"
+    } else {
+        "Simulation time per real second"
+    });
 
+    if snapshots {
+        if let Some(e) = &c.status.error {
+            ui.label(RichText::new(e).color(Color32::from_rgb(230, 80, 70)));
+        }
+        return;
+    }
     ui.add_space(6.0);
     ui.label(RichText::new("Readings").strong());
     let s = &c.status;
@@ -301,4 +336,114 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
     if let Some(e) = &c.status.error {
         ui.label(RichText::new(e).color(Color32::from_rgb(230, 80, 70)));
     }
+}
+
+/// The snapshot sequence being played: files, time range, particle counts, units.
+fn snapshot_info_ui(c: &Console, ui: &mut egui::Ui) {
+    ui.label(
+        RichText::new("PLAYING SNAPSHOTS")
+            .strong()
+            .color(Color32::from_rgb(90, 200, 120)),
+    );
+    let Some(p) = &c.playback else {
+        ui.label(if c.status.error.is_some() {
+            "no usable snapshot (see the message)"
+        } else {
+            "opening the sequence…"
+        });
+        return;
+    };
+    let shown = c.frame.display_time;
+    egui::Grid::new("snapshot readings")
+        .num_columns(2)
+        .striped(true)
+        .spacing([10.0, 2.0])
+        .show(ui, |ui| {
+            let row = |ui: &mut egui::Ui, k: &str, v: String| {
+                ui.label(k);
+                ui.monospace(v);
+                ui.end_row();
+            };
+            row(ui, "snapshots", p.times.len().to_string());
+            let first = p.files.first().map_or("", String::as_str);
+            let last = p.files.last().map_or("", String::as_str);
+            let name = |f: &str| {
+                std::path::Path::new(f)
+                    .file_name()
+                    .map_or_else(|| f.to_string(), |n| n.to_string_lossy().into_owned())
+            };
+            row(
+                ui,
+                "files",
+                if p.files.len() > 1 {
+                    format!("{} … {}", name(first), name(last))
+                } else {
+                    name(first)
+                },
+            );
+            if let Some(dir) = std::path::Path::new(first).parent() {
+                row(ui, "folder", dir.display().to_string());
+            }
+            row(
+                ui,
+                "time range",
+                format!("{:.4} … {:.4}", p.start_time(), p.end_time()),
+            );
+            row(
+                ui,
+                "shown",
+                format!(
+                    "{:.4} (snapshot {} of {})",
+                    shown,
+                    p.snapshot_index(shown).max(1),
+                    p.times.len()
+                ),
+            );
+            let [g, d, s, o] = p.counts;
+            row(ui, "gas (0)", count_label(g as i64));
+            row(ui, "dark matter (1)", count_label(d as i64));
+            row(ui, "stars (4)", count_label(s as i64));
+            if o > 0 {
+                row(ui, "other types", count_label(o as i64));
+            }
+            if p.subsampled {
+                row(
+                    ui,
+                    "subsample",
+                    format!("≈ {} (--max-particles)", count_label(p.budget as i64)),
+                );
+            }
+            row(
+                ui,
+                "box",
+                format!(
+                    "{:.3} × {:.3} × {:.3}{}",
+                    p.box_size[0],
+                    p.box_size[1],
+                    p.box_size[2],
+                    if p.periodic { "" } else { " (fitted)" }
+                ),
+            );
+            row(ui, "units", p.units.clone());
+            row(ui, "skipped", p.skipped.len().to_string());
+        });
+    if !p.skipped.is_empty() {
+        ui.collapsing(
+            format!("{} damaged snapshot(s) skipped", p.skipped.len()),
+            |ui| {
+                for m in &p.skipped {
+                    ui.label(
+                        RichText::new(m)
+                            .small()
+                            .color(Color32::from_rgb(240, 190, 60)),
+                    );
+                }
+            },
+        );
+    }
+    ui.label(
+        RichText::new("colour by particle type: dark matter · gas · stars")
+            .small()
+            .color(Color32::GRAY),
+    );
 }
