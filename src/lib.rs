@@ -2,6 +2,7 @@
 //!
 //! - [`sim`]: the headless particle-mesh simulation (no GPU, window or UI dependency).
 
+pub mod analysis;
 pub mod export;
 pub mod render;
 pub mod sim;

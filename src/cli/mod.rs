@@ -7,6 +7,7 @@ use vplanet::sim::config::{DEFAULT_PRESET, builtin};
 
 mod bench;
 mod export;
+mod reproduce;
 mod run;
 
 /// Virtual Planetarium: a self-gravitating gas cloud (Kulikov & Protasov 2019) on a dome.
@@ -29,6 +30,8 @@ enum Command {
     Export(export::ExportArgs),
     /// Time the dome renderer (ms per frame by size, PNG encode, export frames/s).
     BenchRender(export::BenchRenderArgs),
+    /// Reproduce the paper's delta sweep: runs, 2x2 figures, A2(t) and r50(t), CSVs.
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 /// Options shared by every command that builds a simulation.
@@ -87,6 +90,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Bench(a)) => bench::run(&a),
         Some(Command::Export(a)) => export::run(&a),
         Some(Command::BenchRender(a)) => export::bench_render(&a),
+        Some(Command::Reproduce(a)) => reproduce::run(&a),
         None => {
             use clap::CommandFactory;
             Cli::command().print_help()?;

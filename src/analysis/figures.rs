@@ -1,0 +1,478 @@
+//! The study's outputs from finished runs: combined CSVs, per-run summary, 2x2 density
+//! figures (one colour scale) at a chosen time and as a sequence, A2(t), r50(t),
+//! sigma_z(t) and the per-m power excess Z_m(t).
+
+use std::fmt::Write as _;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use super::plot::{
+    DensityPanel, LinePlot, Series, density_figure, line_plot, line_plot_grid, palette,
+};
+use super::spectrum::{MODES, a2_noise_floor};
+use super::study::{MIN_BIN_COUNT, PANEL_LETTERS, PAPER_DELTAS, RunRecord, StudyError};
+
+/// What to draw.
+#[derive(Clone, Debug)]
+pub struct FigureOptions {
+    /// Readings of delta, one figure set each.
+    pub readings: Vec<String>,
+    /// Time of the 2x2 figures.
+    pub figure_time: f64,
+}
+
+/// Per-run numbers of the summary table (also used by the tests and the report).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunSummary {
+    /// Reading of delta.
+    pub reading: String,
+    /// delta.
+    pub delta: f64,
+    /// Particles.
+    pub particles: usize,
+    /// Kernel.
+    pub kernel: String,
+    /// Grid cells per side.
+    pub grid: usize,
+    /// End time.
+    pub until: f64,
+    /// Steps.
+    pub steps: u64,
+    /// Wall time (s).
+    pub wall_s: f64,
+    /// Noise floor of the global A2 (particles within r90).
+    pub a2_floor: f64,
+    /// A2 at the figure time.
+    pub a2_fig: f64,
+    /// Largest A2 and its time.
+    pub a2_max: f64,
+    /// Time of `a2_max`.
+    pub t_a2_max: f64,
+    /// First time A2 exceeds 5 times its noise floor (NaN: never).
+    pub t_a2_5floor: f64,
+    /// Spectrum at the figure time: power excess Z_m, m = 1..4.
+    pub z: [f64; MODES],
+    /// Radial phase coherence C_m at the figure time.
+    pub coherence: [f64; MODES],
+    /// Bins with A_m > 3 floor at the figure time.
+    pub significant: [usize; MODES],
+    /// Bins used at the figure time.
+    pub bins_used: usize,
+    /// Dominant m at the figure time.
+    pub dominant_m: usize,
+    /// sigma_z at t = 0 and t = 0.5 (the residual vertical dispersion).
+    pub sigma_z0: f64,
+    /// See `sigma_z0`.
+    pub sigma_z05: f64,
+    /// r50 at t = 0 and at the end.
+    pub r50_0: f64,
+    /// See `r50_0`.
+    pub r50_end: f64,
+    /// (E_end - E_0) / |W_0|.
+    pub de_rel: f64,
+    /// (Lz_end - Lz_0) / Lz_0.
+    pub dlz_rel: f64,
+    /// Largest max_density of the run and its time.
+    pub max_density: f64,
+    /// Time of `max_density`.
+    pub t_max_density: f64,
+}
+
+/// Header of `summary.csv`.
+pub const SUMMARY_HEADER: &str = "reading,delta,particles,kernel,grid,until,steps,wall_s,a2_floor,a2_fig,a2_max,t_a2_max,t_a2_5floor,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,bins_used,dominant_m,sigma_z0,sigma_z05,r50_0,r50_end,dE_over_W0,dLz_over_Lz0,max_density,t_max_density";
+
+impl RunSummary {
+    /// The CSV row of [`SUMMARY_HEADER`].
+    pub fn csv_row(&self) -> String {
+        let mut s = format!(
+            "{},{},{},{},{},{},{},{:.1},{:.4e},{:.4e},{:.4e},{:.3},{:.3}",
+            self.reading,
+            self.delta,
+            self.particles,
+            self.kernel,
+            self.grid,
+            self.until,
+            self.steps,
+            self.wall_s,
+            self.a2_floor,
+            self.a2_fig,
+            self.a2_max,
+            self.t_a2_max,
+            self.t_a2_5floor
+        );
+        for v in self.z {
+            let _ = write!(s, ",{v:.2}");
+        }
+        for v in self.coherence {
+            let _ = write!(s, ",{v:.3}");
+        }
+        for v in self.significant {
+            let _ = write!(s, ",{v}");
+        }
+        let _ = write!(
+            s,
+            ",{},{},{:.4},{:.4},{:.4},{:.4},{:.4e},{:.4e},{:.4},{:.3}",
+            self.bins_used,
+            self.dominant_m,
+            self.sigma_z0,
+            self.sigma_z05,
+            self.r50_0,
+            self.r50_end,
+            self.de_rel,
+            self.dlz_rel,
+            self.max_density,
+            self.t_max_density
+        );
+        s
+    }
+}
+
+/// Summarises one run at `figure_time`.
+pub fn summarise(r: &RunRecord, figure_time: f64) -> RunSummary {
+    let t = r.column("time");
+    let a2 = r.column("a2");
+    let floor = a2_noise_floor(0.9 * r.spec.particles as f64);
+    let mut s = RunSummary {
+        reading: r.spec.reading.clone(),
+        delta: r.spec.delta,
+        particles: r.spec.particles,
+        kernel: r.spec.kernel.clone(),
+        grid: r.spec.grid,
+        until: r.spec.until,
+        steps: r.cost.steps,
+        wall_s: r.cost.wall_s,
+        a2_floor: floor,
+        a2_fig: r.at("a2", figure_time),
+        t_a2_5floor: f64::NAN,
+        ..Default::default()
+    };
+    for (i, (&ti, &ai)) in t.iter().zip(&a2).enumerate() {
+        if ai > s.a2_max || i == 0 {
+            s.a2_max = ai;
+            s.t_a2_max = ti;
+        }
+        if s.t_a2_5floor.is_nan() && ai > 5.0 * floor {
+            s.t_a2_5floor = ti;
+        }
+    }
+    if let Some(sp) = r.spectrum_at(figure_time) {
+        let sum = sp.summary(MIN_BIN_COUNT);
+        s.z = sum.power_excess;
+        s.coherence = sum.coherence;
+        s.significant = sum.significant_bins;
+        s.bins_used = sum.bins_used;
+        s.dominant_m = sum.dominant_m();
+    }
+    s.sigma_z0 = r.at("sigma_z", 0.0);
+    s.sigma_z05 = r.at("sigma_z", 0.5);
+    s.r50_0 = r.at("r50", 0.0);
+    s.r50_end = r.at("r50", r.spec.until);
+    let (e0, w0) = (r.at("total_energy", 0.0), r.at("potential", 0.0));
+    s.de_rel = (r.at("total_energy", r.spec.until) - e0) / w0.abs();
+    let lz0 = r.at("angular_momentum_z", 0.0);
+    s.dlz_rel = (r.at("angular_momentum_z", r.spec.until) - lz0) / lz0;
+    for (&ti, &d) in t.iter().zip(&r.column("max_density")) {
+        if d > s.max_density {
+            s.max_density = d;
+            s.t_max_density = ti;
+        }
+    }
+    s
+}
+
+fn write(path: &Path, text: &str) -> Result<(), StudyError> {
+    fs::write(path, text).map_err(|e| StudyError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })
+}
+
+fn delta_label(d: f64) -> String {
+    let i = PAPER_DELTAS.iter().position(|&p| p == d).unwrap_or(0);
+    format!("δ = {d} ({})", PANEL_LETTERS[i])
+}
+
+/// The log10 colour range shared by a set of maps: from the largest surface density
+/// down 3.5 decades.
+fn colour_range<'a>(maps: impl Iterator<Item = &'a super::projection::ProjectedMap>) -> (f64, f64) {
+    let max = maps.map(|m| m.max() as f64).fold(1e-30, f64::max);
+    let hi = max.log10();
+    (hi - 3.5, hi)
+}
+
+/// Half width shown in the density figures (the sphere has radius 1).
+pub const SHOW_HALF_WIDTH: f64 = 1.4;
+
+/// Writes every output of `records` into `out` and returns the paths written.
+pub fn write_all(
+    records: &[RunRecord],
+    out: &Path,
+    opt: &FigureOptions,
+) -> Result<Vec<PathBuf>, StudyError> {
+    let mut written = Vec::new();
+    let fig_dir = out.join("figures");
+    fs::create_dir_all(fig_dir.join("sequence")).map_err(|e| StudyError::Io {
+        path: fig_dir.clone(),
+        source: e,
+    })?;
+
+    // Combined CSVs.
+    let prefix = |r: &RunRecord| {
+        format!(
+            "{},{},{},{},{}",
+            r.spec.reading, r.spec.delta, r.spec.particles, r.spec.kernel, r.spec.grid
+        )
+    };
+    let mut diag = String::new();
+    let mut spec = String::new();
+    let mut modes = String::from(
+        "reading,delta,particles,kernel,grid,time,bins_used,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,dominant_m,a2,a2_floor,r50\n",
+    );
+    let mut summary = format!("{SUMMARY_HEADER}\n");
+    for (k, r) in records.iter().enumerate() {
+        if k == 0 {
+            let _ = writeln!(
+                diag,
+                "reading,delta,particles,kernel,grid,{}",
+                r.columns.join(",")
+            );
+            let _ = writeln!(
+                spec,
+                "reading,delta,particles,kernel,grid,{}",
+                super::study::SPECTRUM_HEADER
+            );
+        }
+        let p = prefix(r);
+        for row in &r.rows {
+            let vals: Vec<String> = row.iter().map(|v| format!("{v:e}")).collect();
+            let _ = writeln!(diag, "{p},{}", vals.join(","));
+        }
+        for sp in &r.spectra {
+            for (i, b) in sp.bins.iter().enumerate() {
+                let _ = write!(
+                    spec,
+                    "{p},{:.6},{i},{:.4},{:.4},{},{:.6e}",
+                    sp.time,
+                    b.r_in,
+                    b.r_out,
+                    b.count,
+                    b.floor()
+                );
+                for m in 0..MODES {
+                    let _ = write!(spec, ",{:.6e}", b.amplitude[m]);
+                }
+                for m in 0..MODES {
+                    let _ = write!(spec, ",{:.6}", b.phase[m]);
+                }
+                spec.push('\n');
+            }
+            let s = sp.summary(MIN_BIN_COUNT);
+            let _ = write!(modes, "{p},{:.4},{}", sp.time, s.bins_used);
+            for v in s.power_excess {
+                let _ = write!(modes, ",{v:.2}");
+            }
+            for v in s.coherence {
+                let _ = write!(modes, ",{v:.3}");
+            }
+            for v in s.significant_bins {
+                let _ = write!(modes, ",{v}");
+            }
+            let _ = writeln!(
+                modes,
+                ",{},{:.4e},{:.4e},{:.4}",
+                s.dominant_m(),
+                r.at("a2", sp.time),
+                a2_noise_floor(0.9 * r.spec.particles as f64),
+                r.at("r50", sp.time)
+            );
+        }
+        let _ = writeln!(summary, "{}", summarise(r, opt.figure_time).csv_row());
+    }
+    for (name, text) in [
+        ("diagnostics_all.csv", &diag),
+        ("spectra_all.csv", &spec),
+        ("modes.csv", &modes),
+        ("summary.csv", &summary),
+    ] {
+        let path = out.join(name);
+        write(&path, text)?;
+        written.push(path);
+    }
+
+    for reading in &opt.readings {
+        let runs: Vec<&RunRecord> = records
+            .iter()
+            .filter(|r| &r.spec.reading == reading)
+            .collect();
+        if runs.is_empty() {
+            continue;
+        }
+        let s0 = &runs[0].spec;
+        let setup = format!(
+            "{} particles, {}^3, {}",
+            s0.particles,
+            s0.grid,
+            s0.kernel.to_uppercase()
+        );
+        // 2x2 at the figure time, one colour scale.
+        let maps: Vec<_> = runs
+            .iter()
+            .filter_map(|r| r.map_at(opt.figure_time).map(|m| (r, m)))
+            .collect();
+        let (lo, hi) = colour_range(maps.iter().map(|(_, m)| *m));
+        let panels: Vec<DensityPanel<'_>> = maps
+            .iter()
+            .map(|(r, m)| DensityPanel {
+                map: m,
+                label: delta_label(r.spec.delta),
+            })
+            .collect();
+        let t_fig = maps.first().map(|(_, m)| m.time).unwrap_or(opt.figure_time);
+        let path = fig_dir.join(format!("density_{reading}_t{t_fig:.1}.png"));
+        density_figure(
+            &panels,
+            &format!("Face-on projected density, {reading} δ, t = {t_fig:.2} ({setup})"),
+            SHOW_HALF_WIDTH,
+            lo,
+            hi,
+            &path,
+        )?;
+        written.push(path);
+
+        // Sequence: one colour scale over the whole sequence.
+        let all_maps = runs.iter().flat_map(|r| r.maps.iter());
+        let (lo, hi) = colour_range(all_maps);
+        let n_snap = runs.iter().map(|r| r.maps.len()).min().unwrap_or(0);
+        for i in 0..n_snap {
+            let panels: Vec<DensityPanel<'_>> = runs
+                .iter()
+                .map(|r| DensityPanel {
+                    map: &r.maps[i],
+                    label: delta_label(r.spec.delta),
+                })
+                .collect();
+            let t = runs[0].maps[i].time;
+            let path = fig_dir
+                .join("sequence")
+                .join(format!("density_{reading}_{i:03}.png"));
+            density_figure(
+                &panels,
+                &format!("Face-on projected density, {reading} δ, t = {t:.2} ({setup})"),
+                SHOW_HALF_WIDTH,
+                lo,
+                hi,
+                &path,
+            )?;
+            written.push(path);
+        }
+
+        // A2(t) with its noise floor.
+        let floor = a2_noise_floor(0.9 * s0.particles as f64);
+        let mut series: Vec<Series> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, r)| Series {
+                label: format!("δ = {}", r.spec.delta),
+                points: r.column("time").into_iter().zip(r.column("a2")).collect(),
+                colour: palette(i),
+                dashed: false,
+            })
+            .collect();
+        let t_end = s0.until;
+        series.push(Series {
+            label: format!("noise floor sqrt(π/4N) = {floor:.1e}"),
+            points: vec![(0.0, floor), (t_end, floor)],
+            colour: palette(7),
+            dashed: true,
+        });
+        series.push(Series {
+            label: "5 x floor".into(),
+            points: vec![(0.0, 5.0 * floor), (t_end, 5.0 * floor)],
+            colour: palette(6),
+            dashed: true,
+        });
+        let path = fig_dir.join(format!("a2_{reading}.png"));
+        line_plot(
+            &LinePlot {
+                title: format!("m = 2 amplitude A2 within r90, {reading} δ ({setup})"),
+                x_label: "time t".into(),
+                y_label: "log10 A2".into(),
+                log_y: true,
+                series,
+            },
+            &path,
+        )?;
+        written.push(path);
+
+        for (col, name, ylab, log) in [
+            ("r50", "r50", "half-mass radius r50", false),
+            ("sigma_z", "sigma_z", "log10 σ_z (v_z - a z residual)", true),
+            ("max_density", "max_density", "log10 max cell density", true),
+        ] {
+            let series = runs
+                .iter()
+                .enumerate()
+                .map(|(i, r)| Series {
+                    label: format!("δ = {}", r.spec.delta),
+                    points: r.column("time").into_iter().zip(r.column(col)).collect(),
+                    colour: palette(i),
+                    dashed: false,
+                })
+                .collect();
+            let path = fig_dir.join(format!("{name}_{reading}.png"));
+            line_plot(
+                &LinePlot {
+                    title: format!("{ylab}, {reading} δ ({setup})"),
+                    x_label: "time t".into(),
+                    y_label: ylab.into(),
+                    log_y: log,
+                    series,
+                },
+                &path,
+            )?;
+            written.push(path);
+        }
+
+        // Power excess Z_m(t), one panel per delta.
+        let plots: Vec<LinePlot> = runs
+            .iter()
+            .map(|r| {
+                let mut series: Vec<Series> = (0..MODES)
+                    .map(|m| Series {
+                        label: format!("m = {}", m + 1),
+                        points: r
+                            .spectra
+                            .iter()
+                            .map(|sp| (sp.time, sp.summary(MIN_BIN_COUNT).power_excess[m]))
+                            .collect(),
+                        colour: palette(m),
+                        dashed: false,
+                    })
+                    .collect();
+                series.push(Series {
+                    label: "noise 3σ".into(),
+                    points: vec![(0.0, 3.0), (r.spec.until, 3.0)],
+                    colour: palette(7),
+                    dashed: true,
+                });
+                LinePlot {
+                    title: delta_label(r.spec.delta),
+                    x_label: "time t".into(),
+                    y_label: "power excess Z_m".into(),
+                    log_y: false,
+                    series,
+                }
+            })
+            .collect();
+        let path = fig_dir.join(format!("modes_{reading}.png"));
+        line_plot_grid(
+            &plots,
+            2,
+            2,
+            &format!("Power excess Z_m of m = 1..4 in radial bins, {reading} δ ({setup})"),
+            &path,
+        )?;
+        written.push(path);
+    }
+    Ok(written)
+}

@@ -1,0 +1,24 @@
+//! Headless analysis of a run, for the reproduction of the paper's delta sweep (issue 5).
+//!
+//! - [`projection`]: face-on (x-y) projected surface density maps of the particles.
+//! - [`spectrum`]: the azimuthal Fourier spectrum (m = 1..4) of the face-on projected
+//!   density in radial bins, its noise floor, a power-excess statistic per m and the
+//!   radial phase coherence; the residual vertical velocity dispersion.
+//! - [`study`]: one run of the study (simulation, diagnostics rows, maps, spectra) and the
+//!   files it writes; reading them back.
+//! - [`plot`]: PNG figures (2x2 log density panels with one colour bar, line plots),
+//!   rendered on the CPU with `plotters` and a bundled font.
+//!
+//! No GPU, window or UI dependency: everything here runs in CI.
+
+pub mod figures;
+pub mod plot;
+pub mod projection;
+pub mod spectrum;
+pub mod study;
+
+pub use projection::{ProjectedMap, centre_of_mass, project_face_on};
+pub use spectrum::{
+    AzimuthalSpectrum, MODES, RadialBin, SpectrumSummary, a2_noise_floor, azimuthal_spectrum,
+    vertical_dispersion,
+};

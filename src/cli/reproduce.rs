@@ -1,0 +1,225 @@
+//! `vplanet reproduce`: the paper's delta sweep (issue 5) for both readings of delta, with
+//! figures, plots and CSVs.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+
+use vplanet::analysis::figures::{self, FigureOptions};
+use vplanet::analysis::study::{self, PAPER_DELTAS, RunSpec};
+
+/// Arguments of `vplanet reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Output directory (runs are kept there and reused when the command is run again).
+    #[arg(long, value_name = "DIR", default_value = "reproduce-out")]
+    out: PathBuf,
+    /// Particles per run (the paper presets: 1000000).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    particles: Option<String>,
+    /// End time of every run (the paper presets: 6).
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    until: Option<String>,
+    /// Mass assignment kernel: ngp (the paper), cic or tsc.
+    #[arg(long, value_name = "KERNEL", default_value = "ngp")]
+    kernel: String,
+    /// Grid cells per side (the paper: 128).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value = "128",
+        allow_hyphen_values = true
+    )]
+    grid: String,
+    /// Comma-separated subset of the paper's deltas 0.1,0.3,0.5,0.8.
+    #[arg(long, value_name = "LIST", default_value = "0.1,0.3,0.5,0.8")]
+    deltas: String,
+    /// Comma-separated readings of delta: absolute, relative.
+    #[arg(long, value_name = "LIST", default_value = "absolute,relative")]
+    readings: String,
+    /// Time between snapshots (maps, spectra, the PNG sequence).
+    #[arg(
+        long,
+        value_name = "DT",
+        default_value = "0.5",
+        allow_hyphen_values = true
+    )]
+    snapshot_every: String,
+    /// Time of the 2x2 figures (default: the end time).
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    figure_time: Option<String>,
+    /// Worker threads for the simulation (default: all cores).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    threads: Option<String>,
+}
+
+fn parse_f64(flag: &str, v: &str, lo: f64, hi: f64, lo_open: bool) -> Result<f64> {
+    let range = if lo_open {
+        format!("a number > {lo} and <= {hi}")
+    } else {
+        format!("a number {lo} ..= {hi}")
+    };
+    match v.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x <= hi && (x > lo || (!lo_open && x == lo)) => Ok(x),
+        _ => bail!("{flag} {v}: allowed {range}"),
+    }
+}
+
+fn parse_int(flag: &str, v: &str, lo: i64, hi: i64) -> Result<usize> {
+    match v.trim().parse::<i64>() {
+        Ok(n) if (lo..=hi).contains(&n) => Ok(n as usize),
+        _ => bail!("{flag} {v}: allowed an integer {lo} ..= {hi}"),
+    }
+}
+
+/// The validated study plan.
+struct Plan {
+    specs: Vec<RunSpec>,
+    readings: Vec<String>,
+    figure_time: f64,
+    threads: usize,
+}
+
+fn plan(a: &ReproduceArgs) -> Result<Plan> {
+    let particles = match &a.particles {
+        Some(v) => parse_int("--particles", v, 1000, 50_000_000)?,
+        None => 1_000_000,
+    };
+    let until = match &a.until {
+        Some(v) => parse_f64("--until", v, 0.0, 50.0, true)?,
+        None => 6.0,
+    };
+    let kernel = a.kernel.trim().to_ascii_lowercase();
+    if !["ngp", "cic", "tsc"].contains(&kernel.as_str()) {
+        bail!("--kernel {}: allowed ngp, cic or tsc", a.kernel);
+    }
+    let grid = parse_int("--grid", &a.grid, 8, 512)?;
+    let snapshot_every = parse_f64("--snapshot-every", &a.snapshot_every, 0.0, until, true)
+        .with_context(|| format!("the snapshot interval must not exceed --until {until}"))?;
+    if until / snapshot_every > 200.0 {
+        bail!(
+            "--snapshot-every {}: allowed at most 200 snapshots up to --until {until} (>= {})",
+            a.snapshot_every,
+            until / 200.0
+        );
+    }
+    let figure_time = match &a.figure_time {
+        Some(v) => parse_f64("--figure-time", v, 0.0, until, false)?,
+        None => until,
+    };
+    let mut deltas = Vec::new();
+    for d in a.deltas.split(',') {
+        match d.trim().parse::<f64>() {
+            Ok(x) if PAPER_DELTAS.contains(&x) => {
+                if !deltas.contains(&x) {
+                    deltas.push(x)
+                }
+            }
+            _ => bail!(
+                "--deltas {}: '{}' is not one of the paper's deltas 0.1, 0.3, 0.5, 0.8",
+                a.deltas,
+                d.trim()
+            ),
+        }
+    }
+    deltas.sort_by(f64::total_cmp);
+    let mut readings = Vec::new();
+    for r in a.readings.split(',') {
+        let r = r.trim().to_ascii_lowercase();
+        if r != "absolute" && r != "relative" {
+            bail!(
+                "--readings {}: '{r}' is not absolute or relative",
+                a.readings
+            );
+        }
+        if !readings.contains(&r) {
+            readings.push(r);
+        }
+    }
+    let threads = match &a.threads {
+        None => 0,
+        Some(t) => parse_int("--threads", t, 1, 256)?,
+    };
+    let mut specs = Vec::new();
+    for r in &readings {
+        for &delta in &deltas {
+            let spec = RunSpec {
+                delta,
+                reading: r.clone(),
+                particles,
+                kernel: kernel.clone(),
+                grid,
+                until,
+                snapshot_every,
+                diag_every: 10,
+            };
+            // Builds (and so validates) every preset before any work.
+            spec.preset()
+                .with_context(|| format!("preset {} for run {}", spec.preset_name(), spec.tag()))?;
+            specs.push(spec);
+        }
+    }
+    Ok(Plan {
+        specs,
+        readings,
+        figure_time,
+        threads,
+    })
+}
+
+/// Runs `vplanet reproduce`.
+pub fn run(a: &ReproduceArgs) -> Result<()> {
+    let plan = plan(a)?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("--out {}: cannot create the directory", a.out.display()))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(plan.threads)
+        .thread_name(|i| format!("sim-worker-{i}"))
+        .build()
+        .context("starting the simulation thread pool")?;
+    let start = Instant::now();
+    for (k, spec) in plan.specs.iter().enumerate() {
+        eprintln!(
+            "[{}/{}] {} (preset {}, until t = {})",
+            k + 1,
+            plan.specs.len(),
+            spec.tag(),
+            spec.preset_name(),
+            spec.until
+        );
+        let cost = pool.install(|| {
+            study::run(spec, &a.out, |t, steps| {
+                eprintln!(
+                    "    t = {t:.2}  steps {steps}  ({:.0} s)",
+                    start.elapsed().as_secs_f64()
+                )
+            })
+        })?;
+        if cost.reused {
+            eprintln!(
+                "    reused the finished run in {}",
+                spec.dir(&a.out).display()
+            );
+        } else {
+            eprintln!("    {} steps in {:.0} s", cost.steps, cost.wall_s);
+        }
+    }
+    let mut records = Vec::new();
+    for spec in &plan.specs {
+        records.push(study::load(spec, &a.out)?);
+    }
+    let written = figures::write_all(
+        &records,
+        &a.out,
+        &FigureOptions {
+            readings: plan.readings.clone(),
+            figure_time: plan.figure_time,
+        },
+    )?;
+    for p in written {
+        println!("{}", p.display());
+    }
+    Ok(())
+}
