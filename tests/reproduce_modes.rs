@@ -33,6 +33,7 @@ fn reduced_sweep_grows_four_arms_not_two_and_forgets_delta() {
         particles: 125_000,
         kernel: "ngp".into(),
         grid: 64,
+        box_size: 3.2,
         until: 6.0,
         snapshot_every: 1.0,
         diag_every: 10,
@@ -112,6 +113,54 @@ fn reduced_sweep_grows_four_arms_not_two_and_forgets_delta() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// The control: the same resolution (h = 0.05, ~3.7 particles per cell) in a box 1.5
+/// times the paper's (L = 4.8, 96^3), where the nearest periodic images are 4.8 away
+/// instead of 3.2. The four box-aligned arms do not form; a two-armed bar (m = 2) grows
+/// out of the noise instead. Relative delta = 0.1 (the largest bar of the sweep).
+#[test]
+fn in_a_larger_box_a_two_armed_bar_grows_instead() {
+    let spec = RunSpec {
+        delta: 0.1,
+        reading: "relative".into(),
+        particles: 125_000,
+        kernel: "ngp".into(),
+        grid: 96,
+        box_size: 4.8,
+        until: 6.0,
+        snapshot_every: 1.0,
+        diag_every: 10,
+    };
+    let out = out_dir("reproduce-bigbox");
+    study::run(&spec, &out, |_, _| {}).expect("run");
+    let rec = study::load(&spec, &out).expect("load");
+    let s = summarise(&rec, 6.0);
+    eprintln!("{}", s.csv_row());
+    // Measured: Z_2 = 228, Z_4 = 4.5, A2 = 0.045 = 17 floors at t = 6 (L = 6.4 at the same
+    // resolution: Z_2 = 815, A2 = 0.087). Noise: Z = 0 +- 1, A2 ~ 1 floor.
+    assert_eq!(s.dominant_m, 2, "{s:?}");
+    assert!(s.z[1] > 50.0, "Z_2 = {}", s.z[1]);
+    assert!(
+        s.z[3] < 0.2 * s.z[1],
+        "Z_4 = {} vs Z_2 = {}",
+        s.z[3],
+        s.z[1]
+    );
+    assert!(s.coherence[1] > 0.5, "C_2 = {}", s.coherence[1]);
+    let floor = a2_noise_floor(0.9 * spec.particles as f64);
+    assert!(
+        s.a2_fig > 8.0 * floor,
+        "A2(6) = {} vs floor {floor}",
+        s.a2_fig
+    );
+    // The bar grows out of the noise late (t ~ 4.5 here, about four free-fall times).
+    assert!(
+        (3.5..6.0).contains(&s.t_a2_5floor),
+        "A2 crossed 5 floors at t = {}",
+        s.t_a2_5floor
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn reproduce_rejects_bad_flags_before_any_work() {
     let exe = env!("CARGO_BIN_EXE_vplanet");
@@ -122,6 +171,7 @@ fn reproduce_rejects_bad_flags_before_any_work() {
         (vec!["--deltas", "0.4"], "--deltas 0.4"),
         (vec!["--readings", "both"], "--readings both"),
         (vec!["--grid", "4"], "--grid 4"),
+        (vec!["--box-size", "1"], "--box-size 1"),
         (
             vec!["--until", "2", "--figure-time", "3"],
             "--figure-time 3",

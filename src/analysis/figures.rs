@@ -34,6 +34,8 @@ pub struct RunSummary {
     pub kernel: String,
     /// Grid cells per side.
     pub grid: usize,
+    /// Box side.
+    pub box_size: f64,
     /// End time.
     pub until: f64,
     /// Steps.
@@ -79,18 +81,19 @@ pub struct RunSummary {
 }
 
 /// Header of `summary.csv`.
-pub const SUMMARY_HEADER: &str = "reading,delta,particles,kernel,grid,until,steps,wall_s,a2_floor,a2_fig,a2_max,t_a2_max,t_a2_5floor,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,bins_used,dominant_m,sigma_z0,sigma_z05,r50_0,r50_end,dE_over_W0,dLz_over_Lz0,max_density,t_max_density";
+pub const SUMMARY_HEADER: &str = "reading,delta,particles,kernel,grid,box_size,until,steps,wall_s,a2_floor,a2_fig,a2_max,t_a2_max,t_a2_5floor,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,bins_used,dominant_m,sigma_z0,sigma_z05,r50_0,r50_end,dE_over_W0,dLz_over_Lz0,max_density,t_max_density";
 
 impl RunSummary {
     /// The CSV row of [`SUMMARY_HEADER`].
     pub fn csv_row(&self) -> String {
         let mut s = format!(
-            "{},{},{},{},{},{},{},{:.1},{:.4e},{:.4e},{:.4e},{:.3},{:.3}",
+            "{},{},{},{},{},{},{},{},{:.1},{:.4e},{:.4e},{:.4e},{:.3},{:.3}",
             self.reading,
             self.delta,
             self.particles,
             self.kernel,
             self.grid,
+            self.box_size,
             self.until,
             self.steps,
             self.wall_s,
@@ -138,6 +141,7 @@ pub fn summarise(r: &RunRecord, figure_time: f64) -> RunSummary {
         particles: r.spec.particles,
         kernel: r.spec.kernel.clone(),
         grid: r.spec.grid,
+        box_size: r.spec.box_size,
         until: r.spec.until,
         steps: r.cost.steps,
         wall_s: r.cost.wall_s,
@@ -219,26 +223,31 @@ pub fn write_all(
     // Combined CSVs.
     let prefix = |r: &RunRecord| {
         format!(
-            "{},{},{},{},{}",
-            r.spec.reading, r.spec.delta, r.spec.particles, r.spec.kernel, r.spec.grid
+            "{},{},{},{},{},{}",
+            r.spec.reading,
+            r.spec.delta,
+            r.spec.particles,
+            r.spec.kernel,
+            r.spec.grid,
+            r.spec.box_size
         )
     };
     let mut diag = String::new();
     let mut spec = String::new();
     let mut modes = String::from(
-        "reading,delta,particles,kernel,grid,time,bins_used,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,dominant_m,a2,a2_floor,r50\n",
+        "reading,delta,particles,kernel,grid,box_size,time,bins_used,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,dominant_m,a2,a2_floor,r50\n",
     );
     let mut summary = format!("{SUMMARY_HEADER}\n");
     for (k, r) in records.iter().enumerate() {
         if k == 0 {
             let _ = writeln!(
                 diag,
-                "reading,delta,particles,kernel,grid,{}",
+                "reading,delta,particles,kernel,grid,box_size,{}",
                 r.columns.join(",")
             );
             let _ = writeln!(
                 spec,
-                "reading,delta,particles,kernel,grid,{}",
+                "reading,delta,particles,kernel,grid,box_size,{}",
                 super::study::SPECTRUM_HEADER
             );
         }
@@ -309,9 +318,10 @@ pub fn write_all(
         }
         let s0 = &runs[0].spec;
         let setup = format!(
-            "{} particles, {}^3, {}",
+            "{} particles, {}^3, L = {}, {}",
             s0.particles,
             s0.grid,
+            s0.box_size,
             s0.kernel.to_uppercase()
         );
         // 2x2 at the figure time, one colour scale.
@@ -433,6 +443,53 @@ pub fn write_all(
             written.push(path);
         }
 
+        // A_m(R) / floor(R) at the figure time, one panel per delta.
+        let plots: Vec<LinePlot> = runs
+            .iter()
+            .filter_map(|r| r.spectrum_at(opt.figure_time).map(|sp| (r, sp)))
+            .map(|(r, sp)| {
+                let bins: Vec<_> = sp
+                    .bins
+                    .iter()
+                    .filter(|b| b.count >= MIN_BIN_COUNT)
+                    .collect();
+                let mut series: Vec<Series> = (0..MODES)
+                    .map(|m| Series {
+                        label: format!("m = {}", m + 1),
+                        points: bins
+                            .iter()
+                            .map(|b| (0.5 * (b.r_in + b.r_out), b.amplitude[m] / b.floor()))
+                            .collect(),
+                        colour: palette(m),
+                        dashed: false,
+                    })
+                    .collect();
+                let r_max = bins.last().map(|b| b.r_out).unwrap_or(1.0);
+                series.push(Series {
+                    label: "3 x floor".into(),
+                    points: vec![(0.0, 3.0), (r_max, 3.0)],
+                    colour: palette(7),
+                    dashed: true,
+                });
+                LinePlot {
+                    title: format!("{}, t = {:.1}", delta_label(r.spec.delta), sp.time),
+                    x_label: "cylindrical radius R".into(),
+                    y_label: "log10 (A_m / floor)".into(),
+                    log_y: true,
+                    series,
+                }
+            })
+            .collect();
+        let path = fig_dir.join(format!("radial_{reading}.png"));
+        line_plot_grid(
+            &plots,
+            2,
+            2,
+            &format!("A_m(R) over the noise floor sqrt(π/4N_bin), {reading} δ ({setup})"),
+            &path,
+        )?;
+        written.push(path);
+
         // Power excess Z_m(t), one panel per delta.
         let plots: Vec<LinePlot> = runs
             .iter()
@@ -473,6 +530,134 @@ pub fn write_all(
             &path,
         )?;
         written.push(path);
+    }
+    Ok(written)
+}
+
+/// Compares finished runs from several studies (particle counts, kernels): writes
+/// `compare_summary.csv` (one row per run, [`SUMMARY_HEADER`], at each run's end time) and,
+/// for every delta present, `figures/compare_{a2,sigma_z,z4}_d<delta>.png` with one line
+/// per (reading, particles, kernel). A2 is shown in units of its own noise floor so that
+/// different particle counts compare.
+pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf>, StudyError> {
+    let mut written = Vec::new();
+    let fig_dir = out.join("figures");
+    fs::create_dir_all(&fig_dir).map_err(|e| StudyError::Io {
+        path: fig_dir.clone(),
+        source: e,
+    })?;
+    let mut summary = format!("{SUMMARY_HEADER}\n");
+    for r in records {
+        let _ = writeln!(summary, "{}", summarise(r, r.spec.until).csv_row());
+    }
+    let path = out.join("compare_summary.csv");
+    write(&path, &summary)?;
+    written.push(path);
+    let mut deltas: Vec<f64> = records.iter().map(|r| r.spec.delta).collect();
+    deltas.sort_by(f64::total_cmp);
+    deltas.dedup();
+    for d in deltas {
+        let runs: Vec<&RunRecord> = records.iter().filter(|r| r.spec.delta == d).collect();
+        let label = |r: &RunRecord| {
+            format!(
+                "{} N={} {} {}^3 L={}",
+                r.spec.reading,
+                r.spec.particles,
+                r.spec.kernel.to_uppercase(),
+                r.spec.grid,
+                r.spec.box_size
+            )
+        };
+        let colour = |i: usize| palette(i);
+        let a2: Vec<Series> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let f = a2_noise_floor(0.9 * r.spec.particles as f64);
+                Series {
+                    label: label(r),
+                    points: r
+                        .column("time")
+                        .into_iter()
+                        .zip(r.column("a2"))
+                        .map(|(t, a)| (t, a / f))
+                        .collect(),
+                    colour: colour(i),
+                    dashed: r.spec.reading == "absolute",
+                }
+            })
+            .collect();
+        let sz: Vec<Series> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, r)| Series {
+                label: label(r),
+                points: r
+                    .column("time")
+                    .into_iter()
+                    .zip(r.column("sigma_z"))
+                    .collect(),
+                colour: colour(i),
+                dashed: r.spec.reading == "absolute",
+            })
+            .collect();
+        let z4: Vec<Series> = runs
+            .iter()
+            .enumerate()
+            .flat_map(|(i, r)| {
+                [1usize, 3].map(|m| Series {
+                    label: format!("m = {} {}", m + 1, label(r)),
+                    points: r
+                        .spectra
+                        .iter()
+                        .map(|sp| {
+                            let z = sp.summary(MIN_BIN_COUNT).power_excess[m];
+                            (sp.time, z.max(0.1))
+                        })
+                        .collect(),
+                    colour: colour(i),
+                    dashed: m == 1,
+                })
+            })
+            .collect();
+        for (name, title, ylab, log, series) in [
+            (
+                "a2",
+                format!("A2 / noise floor, δ = {d} (dashed: absolute δ)"),
+                "log10 (A2 / sqrt(π/4N))",
+                true,
+                a2,
+            ),
+            (
+                "sigma_z",
+                format!("residual vertical dispersion σ_z, δ = {d} (dashed: absolute δ)"),
+                "log10 σ_z",
+                true,
+                sz,
+            ),
+            (
+                "z24",
+                format!("power excess Z_4 (solid) and Z_2 (dashed), δ = {d}"),
+                "log10 max(Z_m, 0.1)",
+                true,
+                z4,
+            ),
+        ] {
+            let path = fig_dir.join(format!("compare_{name}_d{d}.png"));
+            super::plot::render_png(1000, 650, &path, |root| {
+                super::plot::draw_line_plot(
+                    root,
+                    &LinePlot {
+                        title,
+                        x_label: "time t".into(),
+                        y_label: ylab.into(),
+                        log_y: log,
+                        series,
+                    },
+                )
+            })?;
+            written.push(path);
+        }
     }
     Ok(written)
 }

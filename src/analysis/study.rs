@@ -22,6 +22,9 @@ use super::projection::{ProjectedMap, centre_of_mass, project_face_on};
 use super::spectrum::vertical_dispersion;
 use super::spectrum::{AzimuthalSpectrum, MODES, RadialBin, a2_noise_floor, azimuthal_spectrum};
 
+/// The paper's box side.
+pub const PAPER_BOX: f64 = 3.2;
+
 /// The paper's four dispersions.
 pub const PAPER_DELTAS: [f64; 4] = [0.1, 0.3, 0.5, 0.8];
 
@@ -53,6 +56,8 @@ pub struct RunSpec {
     pub kernel: String,
     /// Grid cells per side (the paper: 128).
     pub grid: usize,
+    /// Box side (the paper: 3.2).
+    pub box_size: f64,
     /// End time.
     pub until: f64,
     /// Time between snapshots (maps and spectra).
@@ -67,12 +72,16 @@ impl RunSpec {
         format!("paper-delta-{}", self.delta)
     }
 
-    /// Directory name of the run.
+    /// Directory name of the run (`-L<box>` is appended when the box is not the paper's).
     pub fn tag(&self) -> String {
-        format!(
+        let mut t = format!(
             "{}-d{}-n{}-{}-g{}",
             self.reading, self.delta, self.particles, self.kernel, self.grid
-        )
+        );
+        if self.box_size != PAPER_BOX {
+            t.push_str(&format!("-L{}", self.box_size));
+        }
+        t
     }
 
     /// The preset with this run's overrides.
@@ -83,6 +92,7 @@ impl RunSpec {
                 format!("simulation.particles={}", self.particles),
                 format!("simulation.kernel={}", self.kernel),
                 format!("simulation.grid={}", self.grid),
+                format!("simulation.box_size={}", self.box_size),
                 format!("simulation.t_end={}", self.until.max(1e-6)),
                 format!("initial.dispersion_mode={}", self.reading),
             ],
@@ -394,4 +404,59 @@ impl StudyError {
             source,
         }
     }
+}
+
+/// Parses a run directory name written by [`RunSpec::tag`] (the end time and snapshot
+/// interval are not in the name: they are set from the run's data by [`discover`]).
+pub fn parse_tag(tag: &str) -> Option<RunSpec> {
+    let mut it = tag.split('-');
+    let reading = it.next()?.to_string();
+    let delta = it.next()?.strip_prefix('d')?.parse().ok()?;
+    let particles = it.next()?.strip_prefix('n')?.parse().ok()?;
+    let kernel = it.next()?.to_string();
+    let grid = it.next()?.strip_prefix('g')?.parse().ok()?;
+    let box_size = match it.next() {
+        Some(l) => l.strip_prefix('L')?.parse().ok()?,
+        None => PAPER_BOX,
+    };
+    if it.next().is_some() {
+        return None;
+    }
+    Some(RunSpec {
+        delta,
+        reading,
+        particles,
+        kernel,
+        grid,
+        box_size,
+        until: 0.0,
+        snapshot_every: 0.0,
+        diag_every: 10,
+    })
+}
+
+/// Every finished run under `out/runs`, read back, in name order.
+pub fn discover(out: &Path) -> Result<Vec<RunRecord>, StudyError> {
+    let dir = out.join("runs");
+    let entries = fs::read_dir(&dir).map_err(|e| StudyError::io(&dir, e))?;
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().join("done").exists())
+        .filter_map(|e| e.file_name().into_string().ok())
+        .collect();
+    names.sort();
+    let mut records = Vec::new();
+    for name in names {
+        let Some(spec) = parse_tag(&name) else {
+            continue;
+        };
+        let mut r = load(&spec, out)?;
+        let t = r.column("time");
+        r.spec.until = t.last().copied().unwrap_or(0.0);
+        if r.maps.len() > 1 {
+            r.spec.snapshot_every = r.maps[1].time - r.maps[0].time;
+        }
+        records.push(r);
+    }
+    Ok(records)
 }

@@ -33,6 +33,15 @@ pub struct ReproduceArgs {
         allow_hyphen_values = true
     )]
     grid: String,
+    /// Box side (the paper: 3.2); a larger box at the same cell size moves the periodic
+    /// images away.
+    #[arg(
+        long,
+        value_name = "L",
+        default_value = "3.2",
+        allow_hyphen_values = true
+    )]
+    box_size: String,
     /// Comma-separated subset of the paper's deltas 0.1,0.3,0.5,0.8.
     #[arg(long, value_name = "LIST", default_value = "0.1,0.3,0.5,0.8")]
     deltas: String,
@@ -53,6 +62,10 @@ pub struct ReproduceArgs {
     /// Worker threads for the simulation (default: all cores).
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     threads: Option<String>,
+    /// Instead of running: compare the finished runs of these output directories
+    /// (comma-separated) and write the comparison CSV and figures into --out.
+    #[arg(long, value_name = "DIRS")]
+    compare: Option<String>,
 }
 
 fn parse_f64(flag: &str, v: &str, lo: f64, hi: f64, lo_open: bool) -> Result<f64> {
@@ -96,6 +109,7 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
         bail!("--kernel {}: allowed ngp, cic or tsc", a.kernel);
     }
     let grid = parse_int("--grid", &a.grid, 8, 512)?;
+    let box_size = parse_f64("--box-size", &a.box_size, 2.5, 12.8, false)?;
     let snapshot_every = parse_f64("--snapshot-every", &a.snapshot_every, 0.0, until, true)
         .with_context(|| format!("the snapshot interval must not exceed --until {until}"))?;
     if until / snapshot_every > 200.0 {
@@ -151,6 +165,7 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
                 particles,
                 kernel: kernel.clone(),
                 grid,
+                box_size,
                 until,
                 snapshot_every,
                 diag_every: 10,
@@ -171,6 +186,9 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
 
 /// Runs `vplanet reproduce`.
 pub fn run(a: &ReproduceArgs) -> Result<()> {
+    if let Some(dirs) = &a.compare {
+        return compare(a, dirs);
+    }
     let plan = plan(a)?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("--out {}: cannot create the directory", a.out.display()))?;
@@ -219,6 +237,27 @@ pub fn run(a: &ReproduceArgs) -> Result<()> {
         },
     )?;
     for p in written {
+        println!("{}", p.display());
+    }
+    Ok(())
+}
+
+fn compare(a: &ReproduceArgs, dirs: &str) -> Result<()> {
+    let mut records = Vec::new();
+    for d in dirs.split(',').filter(|d| !d.trim().is_empty()) {
+        let found = study::discover(std::path::Path::new(d.trim()))
+            .with_context(|| format!("--compare {dirs}: reading the runs of {d}"))?;
+        if found.is_empty() {
+            bail!("--compare {dirs}: no finished run in {d}/runs");
+        }
+        records.extend(found);
+    }
+    if records.is_empty() {
+        bail!("--compare {dirs}: allowed a comma-separated list of output directories");
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("--out {}: cannot create the directory", a.out.display()))?;
+    for p in figures::write_comparison(&records, &a.out)? {
         println!("{}", p.display());
     }
     Ok(())
