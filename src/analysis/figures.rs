@@ -70,7 +70,10 @@ pub struct RunSummary {
     pub r50_0: f64,
     /// See `r50_0`.
     pub r50_end: f64,
-    /// (E_end - E_0) / |W_0|.
+    /// E_end - E_0 (code units).
+    pub de: f64,
+    /// (E_end - E_0) / |W_0| (W_0: the periodic, zero-mean potential energy at t = 0,
+    /// which depends on the box size).
     pub de_rel: f64,
     /// (Lz_end - Lz_0) / Lz_0.
     pub dlz_rel: f64,
@@ -81,7 +84,7 @@ pub struct RunSummary {
 }
 
 /// Header of `summary.csv`.
-pub const SUMMARY_HEADER: &str = "reading,delta,particles,kernel,grid,box_size,until,steps,wall_s,a2_floor,a2_fig,a2_max,t_a2_max,t_a2_5floor,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,bins_used,dominant_m,sigma_z0,sigma_z05,r50_0,r50_end,dE_over_W0,dLz_over_Lz0,max_density,t_max_density";
+pub const SUMMARY_HEADER: &str = "reading,delta,particles,kernel,grid,box_size,until,steps,wall_s,a2_floor,a2_fig,a2_max,t_a2_max,t_a2_5floor,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,bins_used,dominant_m,sigma_z0,sigma_z05,r50_0,r50_end,dE,dE_over_W0,dLz_over_Lz0,max_density,t_max_density";
 
 impl RunSummary {
     /// The CSV row of [`SUMMARY_HEADER`].
@@ -114,13 +117,14 @@ impl RunSummary {
         }
         let _ = write!(
             s,
-            ",{},{},{:.4},{:.4},{:.4},{:.4},{:.4e},{:.4e},{:.4},{:.3}",
+            ",{},{},{:.4},{:.4},{:.4},{:.4},{:.4e},{:.4e},{:.4e},{:.4},{:.3}",
             self.bins_used,
             self.dominant_m,
             self.sigma_z0,
             self.sigma_z05,
             self.r50_0,
             self.r50_end,
+            self.de,
             self.de_rel,
             self.dlz_rel,
             self.max_density,
@@ -172,7 +176,8 @@ pub fn summarise(r: &RunRecord, figure_time: f64) -> RunSummary {
     s.r50_0 = r.at("r50", 0.0);
     s.r50_end = r.at("r50", r.spec.until);
     let (e0, w0) = (r.at("total_energy", 0.0), r.at("potential", 0.0));
-    s.de_rel = (r.at("total_energy", r.spec.until) - e0) / w0.abs();
+    s.de = r.at("total_energy", r.spec.until) - e0;
+    s.de_rel = s.de / w0.abs();
     let lz0 = r.at("angular_momentum_z", 0.0);
     s.dlz_rel = (r.at("angular_momentum_z", r.spec.until) - lz0) / lz0;
     for (&ti, &d) in t.iter().zip(&r.column("max_density")) {
@@ -253,7 +258,7 @@ pub fn write_all(
         }
         let p = prefix(r);
         for row in &r.rows {
-            let vals: Vec<String> = row.iter().map(|v| format!("{v:e}")).collect();
+            let vals: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
             let _ = writeln!(diag, "{p},{}", vals.join(","));
         }
         for sp in &r.spectra {
@@ -485,7 +490,7 @@ pub fn write_all(
             &plots,
             2,
             2,
-            &format!("A_m(R) over the noise floor sqrt(π/4N_bin), {reading} δ ({setup})"),
+            &format!("A_m(R) / noise floor, {reading} δ ({setup})"),
             &path,
         )?;
         written.push(path);
@@ -500,7 +505,10 @@ pub fn write_all(
                         points: r
                             .spectra
                             .iter()
-                            .map(|sp| (sp.time, sp.summary(MIN_BIN_COUNT).power_excess[m]))
+                            .map(|sp| {
+                                let z = sp.summary(MIN_BIN_COUNT).power_excess[m];
+                                (sp.time, z.max(0.1))
+                            })
                             .collect(),
                         colour: palette(m),
                         dashed: false,
@@ -515,8 +523,8 @@ pub fn write_all(
                 LinePlot {
                     title: delta_label(r.spec.delta),
                     x_label: "time t".into(),
-                    y_label: "power excess Z_m".into(),
-                    log_y: false,
+                    y_label: "log10 max(Z_m, 0.1)".into(),
+                    log_y: true,
                     series,
                 }
             })
@@ -526,7 +534,7 @@ pub fn write_all(
             &plots,
             2,
             2,
-            &format!("Power excess Z_m of m = 1..4 in radial bins, {reading} δ ({setup})"),
+            &format!("Power excess Z_m(t), {reading} δ ({setup})"),
             &path,
         )?;
         written.push(path);
