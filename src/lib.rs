@@ -22,6 +22,7 @@
 //! - `snapshot` (feature `snapshots`, on by default): GADGET-4/SWIFT HDF5 snapshots:
 //!   restart files, and playback of snapshot sequences from other codes.
 
+pub mod analysis;
 pub mod app;
 pub mod export;
 pub mod render;

@@ -7,6 +7,7 @@ use vplanet::sim::config::{DEFAULT_PRESET, builtin};
 
 mod bench;
 mod export;
+mod reproduce;
 mod run;
 mod show;
 mod snapshots;
@@ -33,6 +34,8 @@ enum Command {
     BenchRender(export::BenchRenderArgs),
     /// The live show: dome output window and operator console (the default command).
     Show(show::ShowArgs),
+    /// Reproduce the paper's delta sweep: runs, 2x2 figures, A2(t) and r50(t), CSVs.
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 /// Options shared by every command that builds a simulation.
@@ -91,6 +94,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Bench(a)) => bench::run(&a),
         Some(Command::Export(a)) => export::run(&a),
         Some(Command::BenchRender(a)) => export::bench_render(&a),
+        Some(Command::Reproduce(a)) => reproduce::run(&a),
         Some(Command::Show(a)) => show::run(&a),
         // No subcommand: the live show with the default preset.
         None => show::run_default(),
