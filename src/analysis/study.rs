@@ -58,6 +58,8 @@ pub struct RunSpec {
     pub grid: usize,
     /// Box side (the paper: 3.2).
     pub box_size: f64,
+    /// Isolated (vacuum) gravity boundaries instead of the paper's periodic box.
+    pub isolated: bool,
     /// End time.
     pub until: f64,
     /// Time between snapshots (maps and spectra).
@@ -81,11 +83,19 @@ impl RunSpec {
         if self.box_size != PAPER_BOX {
             t.push_str(&format!("-L{}", self.box_size));
         }
+        if self.isolated {
+            t.push_str("-iso");
+        }
         t
     }
 
     /// The preset with this run's overrides.
     pub fn preset(&self) -> Result<Preset, crate::sim::ConfigError> {
+        let boundary = if self.isolated {
+            "isolated"
+        } else {
+            "periodic"
+        };
         Preset::load(
             &self.preset_name(),
             &[
@@ -94,6 +104,7 @@ impl RunSpec {
                 format!("simulation.grid={}", self.grid),
                 format!("simulation.box_size={}", self.box_size),
                 format!("simulation.t_end={}", self.until.max(1e-6)),
+                format!("simulation.boundary={boundary}"),
                 format!("initial.dispersion_mode={}", self.reading),
             ],
         )
@@ -415,13 +426,16 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
     let particles = it.next()?.strip_prefix('n')?.parse().ok()?;
     let kernel = it.next()?.to_string();
     let grid = it.next()?.strip_prefix('g')?.parse().ok()?;
-    let box_size = match it.next() {
-        Some(l) => l.strip_prefix('L')?.parse().ok()?,
-        None => PAPER_BOX,
-    };
-    if it.next().is_some() {
-        return None;
+    let mut rest: Vec<&str> = it.collect();
+    let isolated = rest.last() == Some(&"iso");
+    if isolated {
+        rest.pop();
     }
+    let box_size = match rest.as_slice() {
+        [l] => l.strip_prefix('L')?.parse().ok()?,
+        [] => PAPER_BOX,
+        _ => return None,
+    };
     Some(RunSpec {
         delta,
         reading,
@@ -429,6 +443,7 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
         kernel,
         grid,
         box_size,
+        isolated,
         until: 0.0,
         snapshot_every: 0.0,
         diag_every: 10,

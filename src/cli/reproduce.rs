@@ -42,6 +42,9 @@ pub struct ReproduceArgs {
         allow_hyphen_values = true
     )]
     box_size: String,
+    /// Gravity boundary: periodic (the paper) or isolated (a cloud alone in vacuum).
+    #[arg(long, value_name = "BOUNDARY", default_value = "periodic")]
+    boundary: String,
     /// Comma-separated subset of the paper's deltas 0.1,0.3,0.5,0.8.
     #[arg(long, value_name = "LIST", default_value = "0.1,0.3,0.5,0.8")]
     deltas: String,
@@ -110,6 +113,11 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
     }
     let grid = parse_int("--grid", &a.grid, 8, 512)?;
     let box_size = parse_f64("--box-size", &a.box_size, 2.5, 12.8, false)?;
+    let isolated = match a.boundary.trim().to_ascii_lowercase().as_str() {
+        "periodic" => false,
+        "isolated" => true,
+        _ => bail!("--boundary {}: allowed periodic or isolated", a.boundary),
+    };
     let snapshot_every = parse_f64("--snapshot-every", &a.snapshot_every, 0.0, until, true)
         .with_context(|| format!("the snapshot interval must not exceed --until {until}"))?;
     if until / snapshot_every > 200.0 {
@@ -166,6 +174,7 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
                 kernel: kernel.clone(),
                 grid,
                 box_size,
+                isolated,
                 until,
                 snapshot_every,
                 diag_every: 10,
