@@ -85,10 +85,13 @@ impl Snapshot {
 }
 
 fn open(path: &Path) -> Result<hdf5::File, SnapshotError> {
-    hdf5::File::open(path).map_err(|source| SnapshotError::Open {
-        file: path.to_path_buf(),
-        source,
-    })
+    hdf5::File::with_options()
+        .with_fapl(|fapl| fapl.file_locking(false))
+        .open(path)
+        .map_err(|source| SnapshotError::Open {
+            file: path.to_path_buf(),
+            source,
+        })
 }
 
 fn group(file: &hdf5::File, path: &Path, name: &str) -> Result<hdf5::Group, SnapshotError> {

@@ -86,7 +86,14 @@ fn write_contents(tmp: &Path, sim: &Simulation, opts: &WriteOptions) -> Result<(
     let preset = sim.preset();
     let p = &cp.particles;
     let n = p.len();
-    let file = hdf5::File::create(tmp).map_err(fail("the file"))?;
+    // No HDF5 file locking (here and when reading): HDF5 takes flock() locks on
+    // descriptors opened without O_CLOEXEC, so a child process spawned meanwhile inherits
+    // the lock and later opens fail with EAGAIN. Snapshots never need it: each is written
+    // once, under a temporary name, and renamed into place.
+    let file = hdf5::File::with_options()
+        .with_fapl(|fapl| fapl.file_locking(false))
+        .create(tmp)
+        .map_err(fail("the file"))?;
 
     // Header (GADGET-4 names and types).
     let header = file.create_group("Header").map_err(fail("Header"))?;
