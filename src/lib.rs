@@ -29,4 +29,5 @@ pub mod render;
 pub mod sim;
 #[cfg(feature = "snapshots")]
 pub mod snapshot;
+pub mod threads;
 pub mod ui;

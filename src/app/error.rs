@@ -32,6 +32,15 @@ pub enum AppError {
     /// A thread could not be started.
     #[error("could not start the {0} thread")]
     Thread(&'static str),
+    /// The quit-signal handlers could not be installed.
+    #[error("installing the handler for signal {signal}")]
+    Signals {
+        /// The signal number.
+        signal: i32,
+        /// What the system reported.
+        #[source]
+        source: std::io::Error,
+    },
     /// Writing a screenshot or the frame log failed.
     #[error("{path}: {message}")]
     Io {

@@ -18,6 +18,7 @@ pub mod export_job;
 pub mod gpu;
 pub mod playback;
 pub mod settings;
+pub mod signals;
 pub mod sim_thread;
 #[cfg(feature = "snapshots")]
 pub mod snapshot_thread;

@@ -293,12 +293,10 @@ impl SimHandle {
         let (publisher, reader) = state_exchange();
         let display = DisplayTime::default();
         let stop = Arc::new(AtomicBool::new(false));
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(options.threads)
-            .thread_name(|i| format!("sim-worker-{i}"))
-            .start_handler(|_| lower_priority())
-            .build()
-            .map_err(|_| AppError::Thread("simulation worker pool"))?;
+        // Joined when the vplanet-sim thread ends, so no worker outlives the show.
+        let pool =
+            crate::threads::JoinedPool::new("sim-worker", options.threads, |_| lower_priority())
+                .map_err(|_| AppError::Thread("simulation worker pool"))?;
         let mut worker = Worker {
             commands,
             events: events_tx,

@@ -32,11 +32,13 @@ const SOFTWARE_BUDGET: usize = 200_000;
 /// Settings are saved at most this often (and on exit).
 const SAVE_EVERY: Duration = Duration::from_secs(10);
 
+/// The show's GPU context. Fields drop in declaration order: queue, device, adapter,
+/// instance (see [`Show::shut_down`]).
 struct Gpu {
-    instance: wgpu::Instance,
-    adapter: wgpu::Adapter,
-    device: wgpu::Device,
     queue: wgpu::Queue,
+    device: wgpu::Device,
+    adapter: wgpu::Adapter,
+    instance: wgpu::Instance,
 }
 
 struct WindowSurface {
@@ -176,6 +178,8 @@ struct Show {
     rendered_size: [u32; 2],
     error: Option<AppError>,
     done: bool,
+    /// Set by SIGINT/SIGTERM/SIGHUP (see [`super::signals`]).
+    quit_signal: Arc<std::sync::atomic::AtomicBool>,
 }
 
 /// Runs the show's event loop (called by [`super::run`] once a display is known).
@@ -185,6 +189,7 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
         export_args: options.export_hint(),
     })?;
     event_loop.set_control_flow(ControlFlow::Poll);
+    let quit_signal = super::signals::quit_flag()?;
 
     let settings_path = if options.no_settings {
         None
@@ -273,12 +278,19 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
         rendered_size: [0, 0],
         error: None,
         done: false,
+        quit_signal,
     };
-    event_loop
+    let ran = event_loop
         .run_app(&mut show)
-        .map_err(|e| AppError::Window(e.to_string()))?;
+        .map_err(|e| AppError::Window(e.to_string()));
     show.save_settings();
-    match show.error.take() {
+    let error = show.error.take();
+    // Joins the simulation thread (and its pool) and any export started from the console;
+    // the GPU side went in `exiting`, or never existed when the loop failed early.
+    show.release_gpu();
+    drop(show);
+    ran?;
+    match error {
         Some(e) => Err(e),
         None => Ok(()),
     }
@@ -358,6 +370,35 @@ fn key_action(event: &KeyEvent) -> Option<KeyAction> {
 }
 
 impl Show {
+    /// The GPU half of the orderly end of the show (issue 20), run from winit's
+    /// `exiting` while the event loop and its display connection still exist: every GPU
+    /// resource, then the surfaces with their windows, and last the device, adapter and
+    /// instance, after the device has finished its work. Nothing GPU-side is left to the
+    /// process's exit handlers. The threads (simulation with its worker pool, an export
+    /// started from the console) are joined when `run` drops the show.
+    fn release_gpu(&mut self) {
+        drop(self.egui.take());
+        drop(self.renderer.take());
+        drop(self.image.take());
+        drop(self.blitter.take());
+        drop(self.dome.take());
+        drop(self.console_window.take());
+        if let Some(gpu) = self.gpu.take() {
+            let _ = gpu.device.poll(wgpu::PollType::wait_indefinitely());
+            drop(gpu);
+        }
+    }
+
+    /// Quits when SIGINT, SIGTERM or SIGHUP has arrived: settings are saved and the show
+    /// exits 0 through the same path as the Quit dialog.
+    fn quit_on_signal(&mut self, event_loop: &ActiveEventLoop) {
+        if !self.done && self.quit_signal.load(std::sync::atomic::Ordering::SeqCst) {
+            eprintln!("vplanet show: quit signal received; saving settings and exiting");
+            self.done = true;
+            event_loop.exit();
+        }
+    }
+
     fn fail(&mut self, event_loop: &ActiveEventLoop, e: AppError) {
         if self.error.is_none() {
             self.error = Some(e);
@@ -487,10 +528,10 @@ impl Show {
             })
             .collect();
         let gpu = Gpu {
-            instance,
-            adapter,
-            device,
             queue,
+            device,
+            adapter,
+            instance,
         };
         let console_surface =
             WindowSurface::with_surface(&gpu, console_window.clone(), surface, false)?;
@@ -1022,7 +1063,8 @@ impl ApplicationHandler for Show {
         }
     }
 
-    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        self.quit_on_signal(event_loop);
         if let Some(w) = &self.console_window
             && !self.done
         {
@@ -1032,6 +1074,7 @@ impl ApplicationHandler for Show {
 
     fn exiting(&mut self, _event_loop: &ActiveEventLoop) {
         self.sim.control.send(SimCommand::Shutdown);
+        self.release_gpu();
     }
 }
 

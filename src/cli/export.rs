@@ -125,8 +125,12 @@ pub fn run(a: &ExportArgs) -> Result<()> {
         ..ExportOptions::default()
     };
     let summary = if a.snapshots.is_empty() {
-        let pool = a.sim.pool()?;
-        pool.install(|| run_export(&opts, true))?
+        // The export's simulation thread runs in its own pool of this many workers.
+        let opts = ExportOptions {
+            sim_threads: a.sim.thread_count()?,
+            ..opts.clone()
+        };
+        run_export(&opts, true)?
     } else {
         super::snapshots::export(
             opts.clone(),

@@ -1,6 +1,6 @@
 //! Command-line interface: argument definitions and the subcommands.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::{Args, Parser, Subcommand};
 
 use vplanet::sim::config::{DEFAULT_PRESET, builtin};
@@ -66,20 +66,25 @@ impl SimArgs {
         Ok(vplanet::sim::Preset::load(&self.preset, &sets)?)
     }
 
-    /// Builds the rayon pool the simulation runs in.
-    pub fn pool(&self) -> Result<rayon::ThreadPool> {
-        let threads = match &self.threads {
+    /// The `--threads` value (0 when not given: one per core), range-checked.
+    pub fn thread_count(&self) -> Result<usize> {
+        Ok(match &self.threads {
             None => 0,
             Some(t) => match t.parse::<i64>() {
                 Ok(n) if (1..=256).contains(&n) => n as usize,
                 _ => bail!("--threads {t}: allowed an integer 1 ..= 256"),
             },
-        };
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("sim-worker-{i}"))
-            .build()
-            .context("starting the simulation thread pool")
+        })
+    }
+
+    /// Builds the rayon pool the simulation runs in (its workers are joined when it is
+    /// dropped, before the command returns).
+    pub fn pool(&self) -> Result<vplanet::threads::JoinedPool> {
+        Ok(vplanet::threads::JoinedPool::new(
+            "sim-worker",
+            self.thread_count()?,
+            |_| {},
+        )?)
     }
 }
 

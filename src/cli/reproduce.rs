@@ -201,11 +201,7 @@ pub fn run(a: &ReproduceArgs) -> Result<()> {
     let plan = plan(a)?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("--out {}: cannot create the directory", a.out.display()))?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(plan.threads)
-        .thread_name(|i| format!("sim-worker-{i}"))
-        .build()
-        .context("starting the simulation thread pool")?;
+    let pool = vplanet::threads::JoinedPool::new("sim-worker", plan.threads, |_| {})?;
     let start = Instant::now();
     for (k, spec) in plan.specs.iter().enumerate() {
         eprintln!(

@@ -46,6 +46,10 @@ pub struct ExportOptions {
     pub orbit_deg_per_s: f64,
     /// Parallel PNG encoder threads (default 2; at least 1).
     pub encoder_threads: usize,
+    /// Simulation worker threads of the export's own pool (`--threads`; 0, the default:
+    /// one per core). The pool lives on the export's simulation thread and is joined
+    /// with it.
+    pub sim_threads: usize,
     /// How the frames look.
     pub settings: DomeSettings,
 }
@@ -65,6 +69,7 @@ impl Default for ExportOptions {
             resume: false,
             orbit_deg_per_s: 0.0,
             encoder_threads: 2,
+            sim_threads: 0,
             settings: DomeSettings::default(),
         }
     }

@@ -14,6 +14,7 @@ use crate::render::{
     DomeRenderer, GpuContext, OffscreenTarget, ParticleSet, Scene, format_for_bit_depth,
 };
 use crate::sim::Preset;
+use crate::threads::JoinedPool;
 
 /// Frames that may wait between two stages (per queue). Two keeps every stage busy
 /// while bounding memory (a 4096² RGBA8 frame is 64 MiB).
@@ -174,44 +175,55 @@ where
     let sim_done = done_tx.clone();
     let sim_stop = stop.clone();
     let quantity = opts.settings.color_quantity;
+    let sim_threads = opts.sim_threads;
     let sim = spawn(
         "vplanet-export-sim".into(),
         Box::new(move || {
-            let mut busy = Duration::ZERO;
-            let t0 = Instant::now();
-            let mut source = match make_source() {
-                Ok(s) => s,
+            // The simulation runs in a pool of its own, joined when this thread ends.
+            let pool = match JoinedPool::new("sim-worker", sim_threads, |_| {}) {
+                Ok(pool) => pool,
                 Err(e) => {
-                    let _ = sim_done.send(Err(e));
-                    return t0.elapsed();
+                    let _ = sim_done.send(Err(ExportError::Thread(e.to_string())));
+                    return Duration::ZERO;
                 }
             };
-            busy += t0.elapsed();
-            for k in 0..total {
-                if sim_stop.is_cancelled() {
-                    break;
-                }
+            pool.install(move || {
+                let mut busy = Duration::ZERO;
                 let t0 = Instant::now();
-                if let Err(e) = source.advance_to(sim_opts.frame_time(k)) {
-                    let _ = sim_done.send(Err(e));
-                    break;
-                }
-                if k < start {
-                    busy += t0.elapsed();
-                    continue;
-                }
-                let mut frame = FrameData {
-                    index: k,
-                    time: source.time(),
-                    ..FrameData::default()
+                let mut source = match make_source() {
+                    Ok(s) => s,
+                    Err(e) => {
+                        let _ = sim_done.send(Err(e));
+                        return t0.elapsed();
+                    }
                 };
-                source.fill(quantity, &mut frame);
                 busy += t0.elapsed();
-                if frame_tx.send(frame).is_err() {
-                    break; // the render stage stopped (and reported why)
+                for k in 0..total {
+                    if sim_stop.is_cancelled() {
+                        break;
+                    }
+                    let t0 = Instant::now();
+                    if let Err(e) = source.advance_to(sim_opts.frame_time(k)) {
+                        let _ = sim_done.send(Err(e));
+                        break;
+                    }
+                    if k < start {
+                        busy += t0.elapsed();
+                        continue;
+                    }
+                    let mut frame = FrameData {
+                        index: k,
+                        time: source.time(),
+                        ..FrameData::default()
+                    };
+                    source.fill(quantity, &mut frame);
+                    busy += t0.elapsed();
+                    if frame_tx.send(frame).is_err() {
+                        break; // the render stage stopped (and reported why)
+                    }
                 }
-            }
-            busy
+                busy
+            })
         }),
     )?;
 
@@ -242,6 +254,11 @@ where
                     }
                 }
             }
+            // GPU teardown on this thread, in dependency order, before it is joined:
+            // resources first, then the context (device, adapter, instance).
+            drop(renderer);
+            drop(target);
+            drop(gpu);
             busy
         }),
     )?;

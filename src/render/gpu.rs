@@ -2,14 +2,22 @@
 
 use super::RenderError;
 
-/// An adapter with its device and queue.
+/// An instance with its adapter, device and queue, torn down in dependency order.
+///
+/// The fields are declared (and so dropped) queue, device, adapter, instance; [`Drop`]
+/// first waits for the device to finish its work. Everything GPU-side a command opened is
+/// released before the command returns, never left to the process's exit handlers, where
+/// Mesa's own teardown would race with it (issue 20). Drop every buffer, texture and
+/// pipeline made with `device` before the context: they keep the device alive.
 pub struct GpuContext {
-    /// The adapter (software lavapipe/llvmpipe on machines without a GPU).
-    pub adapter: wgpu::Adapter,
-    /// The device.
-    pub device: wgpu::Device,
     /// Its queue.
     pub queue: wgpu::Queue,
+    /// The device.
+    pub device: wgpu::Device,
+    /// The adapter (software lavapipe/llvmpipe on machines without a GPU).
+    pub adapter: wgpu::Adapter,
+    /// The instance the adapter came from.
+    pub instance: wgpu::Instance,
 }
 
 impl GpuContext {
@@ -35,9 +43,10 @@ impl GpuContext {
                 ..Default::default()
             }))?;
         Ok(Self {
-            adapter,
-            device,
             queue,
+            device,
+            adapter,
+            instance,
         })
     }
 
@@ -45,5 +54,13 @@ impl GpuContext {
     pub fn adapter_summary(&self) -> String {
         let info = self.adapter.get_info();
         format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
+    }
+}
+
+impl Drop for GpuContext {
+    fn drop(&mut self) {
+        // Finish submitted work and run its callbacks before the device goes; the fields
+        // then drop in declaration order (queue, device, adapter, instance).
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
     }
 }
