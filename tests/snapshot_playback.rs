@@ -219,28 +219,16 @@ fn a_damaged_snapshot_in_a_sequence_is_reported_and_skipped() {
     std::fs::write(dir.join("snap_0003.hdf5"), &bytes[..bytes.len() / 3]).unwrap();
     // A good header whose particle data is missing: found when it is loaded.
     {
-        let f = hdf5::File::create(dir.join("snap_0002.hdf5")).unwrap();
-        let h = f.create_group("Header").unwrap();
+        use hdf5_pure::{AttrValue, FileBuilder};
+        let mut f = FileBuilder::new();
+        let mut h = f.create_group("Header");
         for name in ["NumPart_ThisFile", "NumPart_Total"] {
-            h.new_attr::<u32>()
-                .shape(6)
-                .create(name)
-                .unwrap()
-                .write_raw(&[120u32, 0, 0, 0, 0, 0])
-                .unwrap();
+            h.set_attr(name, AttrValue::U32Array(vec![120, 0, 0, 0, 0, 0]));
         }
-        h.new_attr::<f64>()
-            .shape(())
-            .create("Time")
-            .unwrap()
-            .write_scalar(&1.5)
-            .unwrap();
-        h.new_attr::<f64>()
-            .shape(())
-            .create("BoxSize")
-            .unwrap()
-            .write_scalar(&10.0)
-            .unwrap();
+        h.set_attr("Time", AttrValue::F64(1.5));
+        h.set_attr("BoxSize", AttrValue::F64(10.0));
+        f.add_group(h.finish());
+        f.write(dir.join("snap_0002.hdf5")).unwrap();
     }
     let reports = std::sync::Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
     let sink = reports.clone();

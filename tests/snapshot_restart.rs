@@ -247,35 +247,22 @@ fn a_truncated_or_malformed_file_is_reported_with_file_and_dataset() {
     // Wrong shape and missing dataset: the message names file and dataset.
     let bad = dir.join("bad.hdf5");
     {
-        let f = hdf5::File::create(&bad).unwrap();
-        let h = f.create_group("Header").unwrap();
-        for (name, v) in [("NumPart_ThisFile", 4u64), ("NumPart_Total", 4u64)] {
-            h.new_attr::<u64>()
-                .shape(6)
-                .create(name)
-                .unwrap()
-                .write_raw(&[v, 0, 0, 0, 0, 0])
-                .unwrap();
+        use hdf5_pure::{AttrValue, FileBuilder};
+        let mut f = FileBuilder::new();
+        let mut h = f.create_group("Header");
+        for name in ["NumPart_ThisFile", "NumPart_Total"] {
+            h.set_attr(name, AttrValue::U64Array(vec![4, 0, 0, 0, 0, 0]));
         }
-        h.new_attr::<f64>()
-            .shape(())
-            .create("Time")
-            .unwrap()
-            .write_scalar(&0.0)
-            .unwrap();
-        let g = f.create_group("PartType0").unwrap();
-        g.new_dataset::<u32>()
-            .shape(4)
-            .create("ParticleIDs")
-            .unwrap()
-            .write_raw(&[1u32, 2, 3, 4])
-            .unwrap();
-        g.new_dataset::<f32>()
-            .shape((4, 2))
-            .create("Coordinates")
-            .unwrap()
-            .write_raw(&[0f32; 8])
-            .unwrap();
+        h.set_attr("Time", AttrValue::F64(0.0));
+        f.add_group(h.finish());
+        let mut g = f.create_group("PartType0");
+        g.create_dataset("ParticleIDs")
+            .with_u32_data(&[1, 2, 3, 4]);
+        g.create_dataset("Coordinates")
+            .with_f32_data(&[0.0; 8])
+            .with_shape(&[4, 2]);
+        f.add_group(g.finish());
+        f.write(&bad).unwrap();
     }
     let e = read_snapshot(&bad, &ReadOptions::default()).unwrap_err();
     let msg = e.chain();

@@ -13,8 +13,8 @@ pub enum SnapshotError {
     Open {
         /// The file.
         file: PathBuf,
-        /// The HDF5 library's error.
-        source: hdf5::Error,
+        /// The HDF5 reader's or writer's error (hdf5-pure).
+        source: hdf5_pure::Error,
     },
     /// A required group, dataset or attribute is missing.
     #[error("{}: missing {object}", file.display())]
@@ -31,8 +31,8 @@ pub enum SnapshotError {
         file: PathBuf,
         /// The dataset or attribute.
         object: String,
-        /// The HDF5 library's error.
-        source: hdf5::Error,
+        /// The HDF5 reader's or writer's error (hdf5-pure).
+        source: hdf5_pure::Error,
     },
     /// A dataset has the wrong shape.
     #[error("{}: {object} has shape {found:?}, expected {expected}", file.display())]
@@ -63,8 +63,8 @@ pub enum SnapshotError {
         file: PathBuf,
         /// The group, dataset or attribute.
         object: String,
-        /// The HDF5 library's error.
-        source: hdf5::Error,
+        /// The HDF5 reader's or writer's error (hdf5-pure).
+        source: hdf5_pure::Error,
     },
     /// A file-system operation (sync, rename, directory listing) failed.
     #[error("{}: {what}", file.display())]
@@ -91,6 +91,14 @@ pub enum SnapshotError {
         file: PathBuf,
         /// The simulation's error.
         source: SimError,
+    },
+    /// A preset setting that the requested output cannot represent.
+    #[error("{setting}: {reason}")]
+    Unsupported {
+        /// The setting and its value, e.g. `simulation.model = "kinetic"`.
+        setting: String,
+        /// Why, and what is allowed.
+        reason: String,
     },
     /// No snapshot files were found.
     #[error("{}: no snapshot files (*.hdf5, *.h5)", path.display())]

@@ -4,7 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use hdf5::types::{H5Type, VarLenUnicode};
+use std::collections::HashMap;
+
+use hdf5_pure::{AttrValue, Dataset, File, Group};
 
 use super::{Header, NUM_TYPES, SnapshotError, Subsample, Units, VPLANET_GROUP};
 use crate::sim::{Checkpoint, Particles, Preset, Simulation};
@@ -21,7 +23,8 @@ pub struct ReadOptions {
     pub subsample: Subsample,
     /// Read `Velocities` (required then).
     pub velocities: bool,
-    /// Read `Masses` (or the `MassTable` entry) and, for gas, `Density` where present.
+    /// Read `Masses` (or the `MassTable` entry) and, for gas, `Density`,
+    /// `InternalEnergy` and `SmoothingLength` where present.
     pub extras: bool,
 }
 
@@ -51,6 +54,11 @@ pub struct PartTypeData {
     pub masses: Vec<f64>,
     /// Gas `Density` (empty unless read and present in every file).
     pub density: Vec<f64>,
+    /// Gas `InternalEnergy` (specific, code units; empty unless read and present in
+    /// every file: SWIFT and GADGET snapshots and initial conditions).
+    pub internal_energy: Vec<f64>,
+    /// Gas `SmoothingLength` (empty unless read and present in every file).
+    pub smoothing_length: Vec<f64>,
 }
 
 impl PartTypeData {
@@ -84,18 +92,33 @@ impl Snapshot {
     }
 }
 
-fn open(path: &Path) -> Result<hdf5::File, SnapshotError> {
-    hdf5::File::with_options()
-        .with_fapl(|fapl| fapl.file_locking(false))
-        .open(path)
-        .map_err(|source| SnapshotError::Open {
-            file: path.to_path_buf(),
-            source,
-        })
+/// Opens a snapshot for reading on demand: metadata and the rows asked for are read
+/// from the file as needed, so a multi-GB file is never held in memory whole.
+fn open(path: &Path) -> Result<File, SnapshotError> {
+    let open_err = |source| SnapshotError::Open {
+        file: path.to_path_buf(),
+        source,
+    };
+    let file = File::open_streaming(path).map_err(open_err)?;
+    // A file cut short (a copy in progress, a full disk) ends before the end-of-file
+    // address its superblock records: refuse it here, before any dataset is read.
+    let sb = file.superblock();
+    let end = sb.base_address.get().saturating_add(sb.eof_address);
+    let size = file.file_size();
+    if end > size {
+        return Err(open_err(hdf5_pure::Error::Format(
+            hdf5_pure::FormatError::UnexpectedEof {
+                expected: usize::try_from(end).unwrap_or(usize::MAX),
+                available: usize::try_from(size).unwrap_or(usize::MAX),
+            },
+        )));
+    }
+    Ok(file)
 }
 
-fn group(file: &hdf5::File, path: &Path, name: &str) -> Result<hdf5::Group, SnapshotError> {
-    if !file.link_exists(name) {
+/// The child group `name` of the root group.
+fn group(file: &File, path: &Path, name: &str) -> Result<Group, SnapshotError> {
+    if !has_group(file, path, name)? {
         return Err(SnapshotError::Missing {
             file: path.to_path_buf(),
             object: name.into(),
@@ -108,50 +131,113 @@ fn group(file: &hdf5::File, path: &Path, name: &str) -> Result<hdf5::Group, Snap
     })
 }
 
-/// Reads attribute `name` of `loc` (named `owner` in errors); `None` if absent.
-fn attr<T: H5Type>(
-    loc: &hdf5::Location,
-    path: &Path,
-    owner: &str,
-    name: &str,
-) -> Result<Option<Vec<T>>, SnapshotError> {
-    let object = || format!("{owner}/{name}");
-    let names = loc.attr_names().map_err(|source| SnapshotError::Read {
+fn has_group(file: &File, path: &Path, name: &str) -> Result<bool, SnapshotError> {
+    let names = file.root().groups().map_err(|source| SnapshotError::Read {
         file: path.to_path_buf(),
-        object: owner.into(),
+        object: "/ (the root group)".into(),
         source,
     })?;
-    if !names.iter().any(|n| n == name) {
-        return Ok(None);
-    }
-    loc.attr(name)
-        .and_then(|a| a.read_raw::<T>())
-        .map(Some)
-        .map_err(|source| SnapshotError::Read {
-            file: path.to_path_buf(),
-            object: object(),
-            source,
-        })
+    Ok(names.iter().any(|n| n == name))
 }
 
-fn required<T: H5Type>(
-    loc: &hdf5::Location,
-    path: &Path,
-    owner: &str,
-    name: &str,
-) -> Result<Vec<T>, SnapshotError> {
-    let v = attr::<T>(loc, path, owner, name)?.ok_or_else(|| SnapshotError::Missing {
-        file: path.to_path_buf(),
-        object: format!("{owner}/{name}"),
-    })?;
-    if v.is_empty() {
-        return Err(SnapshotError::Invalid {
+/// The attributes of a group (named `owner` in errors).
+struct Attrs<'a> {
+    map: HashMap<String, AttrValue>,
+    path: &'a Path,
+    owner: &'a str,
+}
+
+impl<'a> Attrs<'a> {
+    fn of(g: &Group, path: &'a Path, owner: &'a str) -> Result<Self, SnapshotError> {
+        let map = g.attrs().map_err(|source| SnapshotError::Read {
             file: path.to_path_buf(),
-            object: format!("{owner}/{name}"),
-            reason: "empty".into(),
-        });
+            object: owner.into(),
+            source,
+        })?;
+        Ok(Self { map, path, owner })
     }
-    Ok(v)
+
+    fn object(&self, name: &str) -> String {
+        format!("{}/{name}", self.owner)
+    }
+
+    fn invalid(&self, name: &str, v: &AttrValue, wanted: &str) -> SnapshotError {
+        SnapshotError::Invalid {
+            file: self.path.to_path_buf(),
+            object: self.object(name),
+            reason: format!("holds {}, expected {wanted}", v.type_name()),
+        }
+    }
+
+    /// Numbers (floats, or integers converted); `None` if absent.
+    fn floats(&self, name: &str) -> Result<Option<Vec<f64>>, SnapshotError> {
+        let Some(v) = self.map.get(name) else {
+            return Ok(None);
+        };
+        let x = v
+            .to_f64s()
+            .or_else(|| v.to_i64s().map(|x| x.into_iter().map(|i| i as f64).collect()))
+            .or_else(|| v.to_u64s().map(|x| x.into_iter().map(|i| i as f64).collect()));
+        x.map(Some).ok_or_else(|| self.invalid(name, v, "numbers"))
+    }
+
+    /// Non-negative integers (or floats holding them); `None` if absent.
+    fn counts(&self, name: &str) -> Result<Option<Vec<u64>>, SnapshotError> {
+        let Some(v) = self.map.get(name) else {
+            return Ok(None);
+        };
+        let x = v.to_u64s().or_else(|| {
+            let f = v.to_f64s()?;
+            f.iter()
+                .all(|&x| x >= 0.0 && x.fract() == 0.0 && x < u64::MAX as f64)
+                .then(|| f.iter().map(|&x| x as u64).collect())
+        });
+        x.map(Some)
+            .ok_or_else(|| self.invalid(name, v, "non-negative integers"))
+    }
+
+    fn first_float(&self, name: &str) -> Result<Option<f64>, SnapshotError> {
+        Ok(self.floats(name)?.and_then(|v| v.first().copied()))
+    }
+
+    fn required<T>(&self, name: &str, v: Option<Vec<T>>) -> Result<Vec<T>, SnapshotError> {
+        let v = v.ok_or_else(|| SnapshotError::Missing {
+            file: self.path.to_path_buf(),
+            object: self.object(name),
+        })?;
+        if v.is_empty() {
+            return Err(SnapshotError::Invalid {
+                file: self.path.to_path_buf(),
+                object: self.object(name),
+                reason: "empty".into(),
+            });
+        }
+        Ok(v)
+    }
+
+    fn required_counts(&self, name: &str) -> Result<Vec<u64>, SnapshotError> {
+        let v = self.counts(name)?;
+        self.required(name, v)
+    }
+
+    fn required_float(&self, name: &str) -> Result<f64, SnapshotError> {
+        let v = self.floats(name)?;
+        Ok(self.required(name, v)?[0])
+    }
+
+    fn required_count(&self, name: &str) -> Result<u64, SnapshotError> {
+        Ok(self.required_counts(name)?[0])
+    }
+
+    fn required_text(&self, name: &str) -> Result<String, SnapshotError> {
+        let v = self.map.get(name).ok_or_else(|| SnapshotError::Missing {
+            file: self.path.to_path_buf(),
+            object: self.object(name),
+        })?;
+        v.as_str()
+            .map(str::to_string)
+            .ok_or_else(|| self.invalid(name, v, "one string"))
+    }
 }
 
 fn per_type<T: Copy + Default>(v: &[T]) -> [T; NUM_TYPES] {
@@ -162,19 +248,17 @@ fn per_type<T: Copy + Default>(v: &[T]) -> [T; NUM_TYPES] {
     out
 }
 
-fn units_of(file: &hdf5::File, path: &Path) -> Result<Option<Units>, SnapshotError> {
+fn units_of(file: &File, path: &Path) -> Result<Option<Units>, SnapshotError> {
     // GADGET-4 / AREPO (Header or Parameters).
     for owner in ["Header", "Parameters"] {
-        if !file.link_exists(owner) {
+        if !has_group(file, path, owner)? {
             continue;
         }
-        let g = group(file, path, owner)?;
-        let l = attr::<f64>(&g, path, owner, "UnitLength_in_cm")?;
-        let m = attr::<f64>(&g, path, owner, "UnitMass_in_g")?;
-        let v = attr::<f64>(&g, path, owner, "UnitVelocity_in_cm_per_s")?;
-        if let (Some(l), Some(m), Some(v)) = (l, m, v)
-            && let (Some(&l), Some(&m), Some(&v)) = (l.first(), m.first(), v.first())
-        {
+        let a = Attrs::of(&group(file, path, owner)?, path, owner)?;
+        let l = a.first_float("UnitLength_in_cm")?;
+        let m = a.first_float("UnitMass_in_g")?;
+        let v = a.first_float("UnitVelocity_in_cm_per_s")?;
+        if let (Some(l), Some(m), Some(v)) = (l, m, v) {
             let u = Units {
                 length_cm: l,
                 mass_g: m,
@@ -186,14 +270,12 @@ fn units_of(file: &hdf5::File, path: &Path) -> Result<Option<Units>, SnapshotErr
         }
     }
     // SWIFT.
-    if file.link_exists("Units") {
-        let g = group(file, path, "Units")?;
-        let l = attr::<f64>(&g, path, "Units", "Unit length in cgs (U_L)")?;
-        let m = attr::<f64>(&g, path, "Units", "Unit mass in cgs (U_M)")?;
-        let t = attr::<f64>(&g, path, "Units", "Unit time in cgs (U_t)")?;
-        if let (Some(l), Some(m), Some(t)) = (l, m, t)
-            && let (Some(&l), Some(&m), Some(&t)) = (l.first(), m.first(), t.first())
-        {
+    if has_group(file, path, "Units")? {
+        let a = Attrs::of(&group(file, path, "Units")?, path, "Units")?;
+        let l = a.first_float("Unit length in cgs (U_L)")?;
+        let m = a.first_float("Unit mass in cgs (U_M)")?;
+        let t = a.first_float("Unit time in cgs (U_t)")?;
+        if let (Some(l), Some(m), Some(t)) = (l, m, t) {
             let u = Units {
                 length_cm: l,
                 mass_g: m,
@@ -207,26 +289,24 @@ fn units_of(file: &hdf5::File, path: &Path) -> Result<Option<Units>, SnapshotErr
     Ok(None)
 }
 
-fn header_of(file: &hdf5::File, path: &Path) -> Result<Header, SnapshotError> {
-    let g = group(file, path, "Header")?;
-    let o = "Header";
-    let this_file = required::<u64>(&g, path, o, "NumPart_ThisFile")?;
-    let total = required::<u64>(&g, path, o, "NumPart_Total")?;
-    let high = attr::<u64>(&g, path, o, "NumPart_Total_HighWord")?.unwrap_or_default();
-    let mass_table = attr::<f64>(&g, path, o, "MassTable")?.unwrap_or_default();
-    let time = required::<f64>(&g, path, o, "Time")?[0];
-    let redshift = attr::<f64>(&g, path, o, "Redshift")?
-        .and_then(|v| v.first().copied())
-        .unwrap_or(0.0);
-    let box_size = match attr::<f64>(&g, path, o, "BoxSize")? {
+fn header_of(file: &File, path: &Path) -> Result<Header, SnapshotError> {
+    let a = Attrs::of(&group(file, path, "Header")?, path, "Header")?;
+    let this_file = a.required_counts("NumPart_ThisFile")?;
+    let total = a.required_counts("NumPart_Total")?;
+    let high = a.counts("NumPart_Total_HighWord")?.unwrap_or_default();
+    let mass_table = a.floats("MassTable")?.unwrap_or_default();
+    let time = a.required_float("Time")?;
+    let redshift = a.first_float("Redshift")?.unwrap_or(0.0);
+    let box_size = match a.floats("BoxSize")? {
         None => [0.0; 3],
         Some(v) if v.len() >= 3 => [v[0], v[1], v[2]],
         Some(v) => [v.first().copied().unwrap_or(0.0); 3],
     };
-    let files = attr::<u32>(&g, path, o, "NumFilesPerSnapshot")?
+    let files = a
+        .counts("NumFilesPerSnapshot")?
         .and_then(|v| v.first().copied())
         .unwrap_or(1)
-        .max(1);
+        .clamp(1, u64::from(u32::MAX)) as u32;
     let mut num_part_total = per_type(&total);
     for (t, h) in num_part_total.iter_mut().zip(per_type(&high)) {
         *t += h << 32;
@@ -334,25 +414,32 @@ pub fn find_snapshots(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, SnapshotError>
 
 /// Opens a dataset and checks its shape: `[rows]` (`cols == 0`) or `[rows, cols]`.
 fn dataset(
-    g: &hdf5::Group,
+    g: &Group,
+    names: &[String],
     path: &Path,
     object: &str,
     name: &str,
     rows: usize,
     cols: usize,
-) -> Result<hdf5::Dataset, SnapshotError> {
-    if !g.link_exists(name) {
+) -> Result<Dataset, SnapshotError> {
+    if !names.iter().any(|n| n == name) {
         return Err(SnapshotError::Missing {
             file: path.to_path_buf(),
             object: object.into(),
         });
     }
-    let ds = g.dataset(name).map_err(|source| SnapshotError::Read {
+    let err = |source| SnapshotError::Read {
         file: path.to_path_buf(),
         object: object.into(),
         source,
-    })?;
-    let shape = ds.shape();
+    };
+    let ds = g.dataset(name).map_err(err)?;
+    let shape: Vec<usize> = ds
+        .shape()
+        .map_err(err)?
+        .into_iter()
+        .map(|d| usize::try_from(d).unwrap_or(usize::MAX))
+        .collect();
     let ok = if cols == 0 {
         // GADGET also accepts [rows, 1] for scalars.
         shape == [rows] || shape == [rows, 1]
@@ -374,44 +461,52 @@ fn dataset(
     Ok(ds)
 }
 
-/// Reads rows `a..b` of a dataset as a flat vector.
-fn rows<T: H5Type + Copy>(
-    ds: &hdf5::Dataset,
-    path: &Path,
-    object: &str,
-    a: usize,
-    b: usize,
-) -> Result<Vec<T>, SnapshotError> {
-    let err = |source| SnapshotError::Read {
-        file: path.to_path_buf(),
-        object: object.into(),
-        source,
-    };
-    if ds.ndim() == 1 {
-        Ok(ds
-            .read_slice_1d::<T, _>(a..b)
-            .map_err(err)?
-            .iter()
-            .copied()
-            .collect())
-    } else {
-        Ok(ds
-            .read_slice_2d::<T, _>((a..b, ..))
-            .map_err(err)?
-            .iter()
-            .copied()
-            .collect())
+/// Rows `a..b` of a dataset as a flat vector of `f64` (any stored number type).
+fn rows_f64(ds: &Dataset, path: &Path, object: &str, a: usize, b: usize) -> Result<Vec<f64>, SnapshotError> {
+    ds.read_f64_rows(a as u64, (b - a) as u64)
+        .map_err(|source| SnapshotError::Read {
+            file: path.to_path_buf(),
+            object: object.into(),
+            source,
+        })
+}
+
+/// Rows `a..b` of an integer dataset as `u64`.
+fn rows_u64(ds: &Dataset, path: &Path, object: &str, a: usize, b: usize) -> Result<Vec<u64>, SnapshotError> {
+    ds.read_u64_rows(a as u64, (b - a) as u64)
+        .map_err(|source| SnapshotError::Read {
+            file: path.to_path_buf(),
+            object: object.into(),
+            source,
+        })
+}
+
+/// Which optional gas datasets are present in every file read so far.
+#[derive(Clone, Copy, Debug)]
+struct GasExtras {
+    density: bool,
+    internal_energy: bool,
+    smoothing_length: bool,
+}
+
+impl Default for GasExtras {
+    fn default() -> Self {
+        Self {
+            density: true,
+            internal_energy: true,
+            smoothing_length: true,
+        }
     }
 }
 
 fn read_type_from_file(
-    file: &hdf5::File,
+    file: &File,
     path: &Path,
     header: &Header,
     t: u8,
     opts: &ReadOptions,
     out: &mut PartTypeData,
-    density_everywhere: &mut bool,
+    everywhere: &mut GasExtras,
 ) -> Result<(), SnapshotError> {
     let n = usize::try_from(header.num_part_this_file[usize::from(t)]).unwrap_or(usize::MAX);
     if n == 0 {
@@ -419,59 +514,97 @@ fn read_type_from_file(
     }
     let gname = format!("PartType{t}");
     let g = group(file, path, &gname)?;
+    let names = g.datasets().map_err(|source| SnapshotError::Read {
+        file: path.to_path_buf(),
+        object: gname.clone(),
+        source,
+    })?;
     let obj = |name: &str| format!("{gname}/{name}");
-    let ids_ds = dataset(&g, path, &obj("ParticleIDs"), "ParticleIDs", n, 0)?;
-    let pos_ds = dataset(&g, path, &obj("Coordinates"), "Coordinates", n, 3)?;
+    let open = |name: &str, cols: usize| dataset(&g, &names, path, &obj(name), name, n, cols);
+    let ids_ds = open("ParticleIDs", 0)?;
+    let pos_ds = open("Coordinates", 3)?;
     let vel_ds = if opts.velocities {
-        Some(dataset(&g, path, &obj("Velocities"), "Velocities", n, 3)?)
+        Some(open("Velocities", 3)?)
     } else {
         None
     };
     let table_mass = header.mass_table[usize::from(t)];
     let mass_ds = if opts.extras && table_mass == 0.0 {
-        Some(dataset(&g, path, &obj("Masses"), "Masses", n, 0)?)
+        Some(open("Masses", 0)?)
     } else {
         None
     };
-    let dens_ds = if opts.extras && t == 0 && g.link_exists("Density") {
-        Some(dataset(&g, path, &obj("Density"), "Density", n, 0)?)
-    } else {
-        *density_everywhere = false;
-        None
+    // Optional gas datasets, by their initial-conditions name or the plural one
+    // SWIFT writes in its snapshots.
+    let optional = |alt: &[&str], flag: &mut bool| -> Result<Option<Dataset>, SnapshotError> {
+        let found = alt.iter().find(|a| names.iter().any(|x| x == *a));
+        match found {
+            Some(name) if opts.extras && t == 0 => Ok(Some(open(name, 0)?)),
+            _ => {
+                *flag = false;
+                Ok(None)
+            }
+        }
     };
+    let dens_ds = optional(&["Density", "Densities"], &mut everywhere.density)?;
+    let u_ds = optional(
+        &["InternalEnergy", "InternalEnergies"],
+        &mut everywhere.internal_energy,
+    )?;
+    let h_ds = optional(
+        &["SmoothingLength", "SmoothingLengths"],
+        &mut everywhere.smoothing_length,
+    )?;
     let mut a = 0;
     while a < n {
         let b = (a + BLOCK_ROWS).min(n);
-        let ids: Vec<u64> = rows(&ids_ds, path, &obj("ParticleIDs"), a, b)?;
-        let keep: Vec<usize> = (0..ids.len())
-            .filter(|&i| opts.subsample.keeps(ids[i]))
-            .collect();
+        let ids = rows_u64(&ids_ds, path, &obj("ParticleIDs"), a, b)?;
+        let keep: Vec<usize> = if opts.subsample.keeps_all() {
+            (0..ids.len()).collect()
+        } else {
+            (0..ids.len())
+                .filter(|&i| opts.subsample.keeps(ids[i]))
+                .collect()
+        };
         if !keep.is_empty() {
+            let all = keep.len() == ids.len();
             out.ids.extend(keep.iter().map(|&i| ids[i]));
-            let pos: Vec<f64> = rows(&pos_ds, path, &obj("Coordinates"), a, b)?;
-            out.coordinates.extend(
-                keep.iter()
-                    .flat_map(|&i| pos[3 * i..3 * i + 3].iter().copied()),
-            );
+            let triples = |ds: &Dataset, name: &str, to: &mut Vec<f64>| {
+                let v = rows_f64(ds, path, &obj(name), a, b)?;
+                if all {
+                    to.extend_from_slice(&v);
+                } else {
+                    to.extend(keep.iter().flat_map(|&i| v[3 * i..3 * i + 3].iter().copied()));
+                }
+                Ok::<(), SnapshotError>(())
+            };
+            let singles = |ds: &Dataset, name: &str, to: &mut Vec<f64>| {
+                let v = rows_f64(ds, path, &obj(name), a, b)?;
+                if all {
+                    to.extend_from_slice(&v);
+                } else {
+                    to.extend(keep.iter().map(|&i| v[i]));
+                }
+                Ok::<(), SnapshotError>(())
+            };
+            triples(&pos_ds, "Coordinates", &mut out.coordinates)?;
             if let Some(ds) = &vel_ds {
-                let v: Vec<f64> = rows(ds, path, &obj("Velocities"), a, b)?;
-                out.velocities.extend(
-                    keep.iter()
-                        .flat_map(|&i| v[3 * i..3 * i + 3].iter().copied()),
-                );
+                triples(ds, "Velocities", &mut out.velocities)?;
             }
             if opts.extras {
                 match &mass_ds {
-                    Some(ds) => {
-                        let m: Vec<f64> = rows(ds, path, &obj("Masses"), a, b)?;
-                        out.masses.extend(keep.iter().map(|&i| m[i]));
-                    }
+                    Some(ds) => singles(ds, "Masses", &mut out.masses)?,
                     None => out.masses.extend(keep.iter().map(|_| table_mass)),
                 }
             }
             if let Some(ds) = &dens_ds {
-                let d: Vec<f64> = rows(ds, path, &obj("Density"), a, b)?;
-                out.density.extend(keep.iter().map(|&i| d[i]));
+                singles(ds, "Density", &mut out.density)?;
+            }
+            if let Some(ds) = &u_ds {
+                singles(ds, "InternalEnergy", &mut out.internal_energy)?;
+            }
+            if let Some(ds) = &h_ds {
+                singles(ds, "SmoothingLength", &mut out.smoothing_length)?;
             }
         }
         a = b;
@@ -494,12 +627,12 @@ pub fn read_snapshot(path: &Path, opts: &ReadOptions) -> Result<Snapshot, Snapsh
         })
         .collect();
     let mut sums = [0u64; NUM_TYPES];
-    let mut density_everywhere = vec![true; parts.len()];
+    let mut everywhere = vec![GasExtras::default(); parts.len()];
     for f in &files {
         let file = open(f)?;
         let h = header_of(&file, f)?;
-        for (p, dens) in parts.iter_mut().zip(density_everywhere.iter_mut()) {
-            read_type_from_file(&file, f, &h, p.ptype, opts, p, dens)?;
+        for (p, e) in parts.iter_mut().zip(everywhere.iter_mut()) {
+            read_type_from_file(&file, f, &h, p.ptype, opts, p, e)?;
         }
         for (s, n) in sums.iter_mut().zip(h.num_part_this_file) {
             *s += n;
@@ -529,9 +662,15 @@ pub fn read_snapshot(path: &Path, opts: &ReadOptions) -> Result<Snapshot, Snapsh
         }
     }
     header.num_part_this_file = sums;
-    for (p, dens) in parts.iter_mut().zip(density_everywhere) {
-        if !dens {
+    for (p, e) in parts.iter_mut().zip(everywhere) {
+        if !e.density {
             p.density.clear();
+        }
+        if !e.internal_energy {
+            p.internal_energy.clear();
+        }
+        if !e.smoothing_length {
+            p.smoothing_length.clear();
         }
     }
     parts.retain(|p| !p.is_empty());
@@ -568,15 +707,10 @@ impl RestartState {
     }
 }
 
-fn scalar<T: H5Type>(g: &hdf5::Group, path: &Path, name: &str) -> Result<T, SnapshotError> {
-    let mut v = required::<T>(g, path, VPLANET_GROUP, name)?;
-    Ok(v.swap_remove(0))
-}
-
 /// Reads a snapshot written by [`super::write_snapshot`] as a restart file.
 pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
     let file = open(path)?;
-    if !file.link_exists(VPLANET_GROUP) {
+    if !has_group(&file, path, VPLANET_GROUP)? {
         return Err(SnapshotError::Invalid {
             file: path.to_path_buf(),
             object: VPLANET_GROUP.into(),
@@ -586,38 +720,45 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
         });
     }
     let g = group(&file, path, VPLANET_GROUP)?;
-    let text = scalar::<VarLenUnicode>(&g, path, "Preset")?;
+    let a = Attrs::of(&g, path, VPLANET_GROUP)?;
+    let text = a.required_text("Preset")?;
     let name = format!("{} ({VPLANET_GROUP}/Preset)", path.display());
     let preset =
-        Preset::from_toml(text.as_str(), &name, &[]).map_err(|source| SnapshotError::Preset {
+        Preset::from_toml(&text, &name, &[]).map_err(|source| SnapshotError::Preset {
             file: path.to_path_buf(),
             source,
         })?;
     let slab_object = format!("{VPLANET_GROUP}/SlabStarts");
-    let slab_starts: Vec<usize> = if g.link_exists("SlabStarts") {
-        g.dataset("SlabStarts")
-            .and_then(|d| d.read_raw::<u64>())
-            .map_err(|source| SnapshotError::Read {
-                file: path.to_path_buf(),
-                object: slab_object.clone(),
-                source,
-            })?
-            .into_iter()
-            .map(|s| s as usize)
-            .collect()
-    } else {
+    let names = g.datasets().map_err(|source| SnapshotError::Read {
+        file: path.to_path_buf(),
+        object: VPLANET_GROUP.into(),
+        source,
+    })?;
+    if !names.iter().any(|n| n == "SlabStarts") {
         return Err(SnapshotError::Missing {
             file: path.to_path_buf(),
             object: slab_object,
         });
-    };
-    let time = scalar::<f64>(&g, path, "Time")?;
-    let step = scalar::<u64>(&g, path, "Step")?;
-    let last_time_step = scalar::<f64>(&g, path, "LastTimeStep")?;
-    let drift_since_sort = scalar::<f64>(&g, path, "DriftSinceSort")?;
-    let max_speed = scalar::<f64>(&g, path, "MaxSpeed")?;
-    let max_accel = scalar::<f64>(&g, path, "MaxAccel")?;
-    let particle_mass = scalar::<f32>(&g, path, "ParticleMass")?;
+    }
+    let slab_starts: Vec<usize> = g
+        .dataset("SlabStarts")
+        .and_then(|d| d.read_u64())
+        .map_err(|source| SnapshotError::Read {
+            file: path.to_path_buf(),
+            object: slab_object.clone(),
+            source,
+        })?
+        .into_iter()
+        .map(|s| s as usize)
+        .collect();
+    // Exact: the attributes hold the values at their written widths (f64, u64, f32).
+    let time = a.required_float("Time")?;
+    let step = a.required_count("Step")?;
+    let last_time_step = a.required_float("LastTimeStep")?;
+    let drift_since_sort = a.required_float("DriftSinceSort")?;
+    let max_speed = a.required_float("MaxSpeed")?;
+    let max_accel = a.required_float("MaxAccel")?;
+    let particle_mass = a.required_float("ParticleMass")? as f32;
     drop(g);
     drop(file);
 

@@ -1,10 +1,10 @@
 //! Writing snapshots: one HDF5 file per snapshot, GADGET-4 layout plus the
 //! [`VPLANET_GROUP`] restart group, written to a temporary name and renamed into place.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
-use hdf5::types::{H5Type, VarLenUnicode};
+use hdf5_pure::{AttrValue, FileBuilder, GroupBuilder, H5Element};
 
 use super::{FORMAT_VERSION, NUM_TYPES, SnapshotError, Units, VPLANET_GROUP};
 use crate::sim::Simulation;
@@ -37,6 +37,16 @@ pub fn write_snapshot(
     sim: &Simulation,
     opts: &WriteOptions,
 ) -> Result<(), SnapshotError> {
+    write_atomically(path, |tmp| write_contents(tmp, sim, opts))
+}
+
+/// Writes `path` through `fill` on `.NAME.tmp` next to it, syncs it, and renames it into
+/// place (then syncs the directory, best effort). On failure the temporary file is
+/// removed and whatever was at `path` before is left untouched.
+pub(super) fn write_atomically(
+    path: &Path,
+    fill: impl FnOnce(&Path) -> Result<(), SnapshotError>,
+) -> Result<(), SnapshotError> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -47,17 +57,17 @@ pub fn write_snapshot(
         .unwrap_or_else(|| "snapshot.hdf5".into());
     let tmp = dir.join(format!(".{name}.tmp"));
     let _ = std::fs::remove_file(&tmp);
-    let result = write_contents(&tmp, sim, opts).and_then(|()| {
+    let result = fill(&tmp).and_then(|()| {
         let io = |what| {
             let file = tmp.clone();
             move |source| SnapshotError::Io { file, what, source }
         };
         std::fs::File::open(&tmp)
             .and_then(|f| f.sync_all())
-            .map_err(io("syncing the temporary snapshot"))?;
+            .map_err(io("syncing the temporary file"))?;
         std::fs::rename(&tmp, path).map_err(|source| SnapshotError::Io {
             file: path.to_path_buf(),
-            what: "renaming the temporary snapshot into place",
+            what: "renaming the temporary file into place",
             source,
         })?;
         // Make the rename durable (best effort: not every file system syncs directories).
@@ -73,178 +83,187 @@ pub fn write_snapshot(
 }
 
 fn write_contents(tmp: &Path, sim: &Simulation, opts: &WriteOptions) -> Result<(), SnapshotError> {
-    let fail = |object: &str| {
-        let file = tmp.to_path_buf();
-        let object = object.to_string();
-        move |source| SnapshotError::Write {
-            file,
-            object,
-            source,
-        }
-    };
     let cp = sim.checkpoint();
     let preset = sim.preset();
     let p = &cp.particles;
     let n = p.len();
-    // No HDF5 file locking (here and when reading): HDF5 takes flock() locks on
-    // descriptors opened without O_CLOEXEC, so a child process spawned meanwhile inherits
-    // the lock and later opens fail with EAGAIN. Snapshots never need it: each is written
-    // once, under a temporary name, and renamed into place.
-    let file = hdf5::File::with_options()
-        .with_fapl(|fapl| fapl.file_locking(false))
-        .create(tmp)
-        .map_err(fail("the file"))?;
+    let mut file = FileBuilder::new();
 
     // Header (GADGET-4 names and types).
-    let header = file.create_group("Header").map_err(fail("Header"))?;
-    let mut this_file = [0u64; NUM_TYPES];
-    this_file[0] = n as u64;
     let box_size = sim.box_size().map(f64::from);
-    let cubic = box_size[0] == box_size[1] && box_size[1] == box_size[2];
-    let h = |name: &str| format!("Header/{name}");
-    attr_slice(&header, "NumPart_ThisFile", &this_file).map_err(fail(&h("NumPart_ThisFile")))?;
-    attr_slice(&header, "NumPart_Total", &this_file).map_err(fail(&h("NumPart_Total")))?;
-    attr_slice(&header, "NumPart_Total_HighWord", &[0u32; NUM_TYPES])
-        .map_err(fail(&h("NumPart_Total_HighWord")))?;
-    // Per-particle masses are in PartType0/Masses (MassTable 0 means "see Masses").
-    attr_slice(&header, "MassTable", &[0f64; NUM_TYPES]).map_err(fail(&h("MassTable")))?;
-    attr_scalar(&header, "Time", &cp.time).map_err(fail(&h("Time")))?;
-    attr_scalar(&header, "Redshift", &0f64).map_err(fail(&h("Redshift")))?;
-    if cubic {
-        attr_scalar(&header, "BoxSize", &box_size[0]).map_err(fail(&h("BoxSize")))?;
-    } else {
-        attr_slice(&header, "BoxSize", &box_size).map_err(fail(&h("BoxSize")))?;
-    }
-    attr_scalar(&header, "NumFilesPerSnapshot", &1u32).map_err(fail(&h("NumFilesPerSnapshot")))?;
-    attr_scalar(&header, "Omega0", &0f64).map_err(fail(&h("Omega0")))?;
-    attr_scalar(&header, "OmegaLambda", &0f64).map_err(fail(&h("OmegaLambda")))?;
-    attr_scalar(&header, "HubbleParam", &1f64).map_err(fail(&h("HubbleParam")))?;
-    attr_scalar(&header, "UnitLength_in_cm", &opts.units.length_cm)
-        .map_err(fail(&h("UnitLength_in_cm")))?;
-    attr_scalar(&header, "UnitMass_in_g", &opts.units.mass_g).map_err(fail(&h("UnitMass_in_g")))?;
-    attr_scalar(
-        &header,
-        "UnitVelocity_in_cm_per_s",
-        &opts.units.velocity_cm_per_s,
-    )
-    .map_err(fail(&h("UnitVelocity_in_cm_per_s")))?;
+    let mut header = file.create_group("Header");
+    write_header(
+        &mut header,
+        &HeaderValues {
+            num_part: n as u64,
+            mass_table_gas: 0.0,
+            time: cp.time,
+            box_size,
+            units: opts.units,
+            flag_entropy_ics: None,
+        },
+    );
+    file.add_group(header.finish());
 
     // Gas particles, in the simulation's current order (the order is part of the state).
-    let gas = file.create_group("PartType0").map_err(fail("PartType0"))?;
-    let interleave = |a: &[f32], b: &[f32], c: &[f32]| -> Vec<f32> {
-        let mut v = Vec::with_capacity(3 * a.len());
-        for i in 0..a.len() {
-            v.extend_from_slice(&[a[i], b[i], c[i]]);
-        }
-        v
-    };
+    let mut gas = file.create_group("PartType0");
     let mut density = Vec::new();
     sim.particle_cell_density(&mut density);
     let masses = vec![p.particle_mass; n];
     let c = opts.compress;
-    dataset_rows(&gas, "Coordinates", &interleave(&p.x, &p.y, &p.z), n, 3, c)
-        .map_err(fail("PartType0/Coordinates"))?;
-    dataset_rows(
-        &gas,
-        "Velocities",
-        &interleave(&p.vx, &p.vy, &p.vz),
-        n,
-        3,
-        c,
-    )
-    .map_err(fail("PartType0/Velocities"))?;
-    dataset_rows(&gas, "Masses", &masses, n, 1, c).map_err(fail("PartType0/Masses"))?;
-    dataset_rows(&gas, "ParticleIDs", &p.id, n, 1, c).map_err(fail("PartType0/ParticleIDs"))?;
-    dataset_rows(&gas, "Density", &density, n, 1, c).map_err(fail("PartType0/Density"))?;
+    dataset_rows(&mut gas, "Coordinates", &interleave(&p.x, &p.y, &p.z), 3, c);
+    dataset_rows(&mut gas, "Velocities", &interleave(&p.vx, &p.vy, &p.vz), 3, c);
+    dataset_rows(&mut gas, "Masses", &masses, 1, c);
+    dataset_rows(&mut gas, "ParticleIDs", &p.id, 1, c);
+    dataset_rows(&mut gas, "Density", &density, 1, c);
+    file.add_group(gas.finish());
 
     // This project's restart data.
-    let vp = file
-        .create_group(VPLANET_GROUP)
-        .map_err(fail(VPLANET_GROUP))?;
-    let v = |name: &str| format!("{VPLANET_GROUP}/{name}");
-    let text = |s: &str| VarLenUnicode::from_str(s).unwrap_or_default();
-    attr_scalar(&vp, "FormatVersion", &FORMAT_VERSION).map_err(fail(&v("FormatVersion")))?;
-    attr_scalar(&vp, "Preset", &text(&preset.to_toml())).map_err(fail(&v("Preset")))?;
-    attr_scalar(&vp, "PresetSource", &text(&preset.source_name))
-        .map_err(fail(&v("PresetSource")))?;
-    attr_scalar(&vp, "Seed", &preset.simulation.seed).map_err(fail(&v("Seed")))?;
+    let mut vp = file.create_group(VPLANET_GROUP);
+    let text = |s: &str| AttrValue::VarLenString(s.to_string());
+    vp.set_attr("FormatVersion", AttrValue::U32(FORMAT_VERSION));
+    vp.set_attr("Preset", text(&preset.to_toml()));
+    vp.set_attr("PresetSource", text(&preset.source_name));
+    vp.set_attr("Seed", AttrValue::I64(preset.simulation.seed));
     let boundary = match preset.simulation.boundary {
         Boundary::Isolated => "isolated",
         _ => "periodic",
     };
-    attr_scalar(&vp, "Boundary", &text(boundary)).map_err(fail(&v("Boundary")))?;
-    attr_scalar(&vp, "Time", &cp.time).map_err(fail(&v("Time")))?;
-    attr_scalar(&vp, "Step", &cp.step).map_err(fail(&v("Step")))?;
-    attr_scalar(&vp, "LastTimeStep", &cp.last_time_step).map_err(fail(&v("LastTimeStep")))?;
-    attr_scalar(&vp, "DriftSinceSort", &cp.drift_since_sort).map_err(fail(&v("DriftSinceSort")))?;
-    attr_scalar(&vp, "MaxSpeed", &cp.max_speed).map_err(fail(&v("MaxSpeed")))?;
-    attr_scalar(&vp, "MaxAccel", &cp.max_accel).map_err(fail(&v("MaxAccel")))?;
-    attr_scalar(&vp, "ParticleMass", &p.particle_mass).map_err(fail(&v("ParticleMass")))?;
-    attr_scalar(
-        &vp,
+    vp.set_attr("Boundary", text(boundary));
+    vp.set_attr("Time", AttrValue::F64(cp.time));
+    vp.set_attr("Step", AttrValue::U64(cp.step));
+    vp.set_attr("LastTimeStep", AttrValue::F64(cp.last_time_step));
+    vp.set_attr("DriftSinceSort", AttrValue::F64(cp.drift_since_sort));
+    vp.set_attr("MaxSpeed", AttrValue::F64(cp.max_speed));
+    vp.set_attr("MaxAccel", AttrValue::F64(cp.max_accel));
+    vp.set_attr("ParticleMass", AttrValue::F32(p.particle_mass));
+    vp.set_attr(
         "VelocityConvention",
-        &text(
+        text(
             "PartType0/Velocities are the leapfrog half-step velocities v(Time - LastTimeStep/2) \
              (not synchronized), so that a restart continues bit-identically",
         ),
-    )
-    .map_err(fail(&v("VelocityConvention")))?;
-    attr_scalar(
-        &vp,
+    );
+    vp.set_attr(
         "DensityConvention",
-        &text("PartType0/Density is the density of the particle's grid cell (code units)"),
-    )
-    .map_err(fail(&v("DensityConvention")))?;
+        text("PartType0/Density is the density of the particle's grid cell (code units)"),
+    );
     let slabs: Vec<u64> = cp.slab_starts.iter().map(|&s| s as u64).collect();
-    vp.new_dataset::<u64>()
-        .shape(slabs.len())
-        .create("SlabStarts")
-        .and_then(|d| d.write_raw(&slabs))
-        .map_err(fail(&v("SlabStarts")))?;
-    drop((header, gas, vp));
-    file.close().map_err(fail("the file (closing)"))
+    vp.create_dataset("SlabStarts").with_u64_data(&slabs);
+    file.add_group(vp.finish());
+    write_file(tmp, file)
 }
 
-fn attr_scalar<T: H5Type>(loc: &hdf5::Location, name: &str, value: &T) -> hdf5::Result<()> {
-    loc.new_attr::<T>()
-        .shape(())
-        .create(name)?
-        .write_scalar(value)
+/// Serialises `file` onto `path` (created or truncated) and flushes it to the OS; the
+/// caller syncs and renames.
+pub(super) fn write_file(path: &Path, file: FileBuilder) -> Result<(), SnapshotError> {
+    let out = std::fs::File::create(path).map_err(|source| SnapshotError::Io {
+        file: path.to_path_buf(),
+        what: "creating the file",
+        source,
+    })?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, out);
+    file.finish_to(&mut w)
+        .map_err(|source| SnapshotError::Write {
+            file: path.to_path_buf(),
+            object: "the file".into(),
+            source,
+        })?;
+    w.flush().map_err(|source| SnapshotError::Io {
+        file: path.to_path_buf(),
+        what: "writing the file",
+        source,
+    })
 }
 
-fn attr_slice<T: H5Type>(loc: &hdf5::Location, name: &str, values: &[T]) -> hdf5::Result<()> {
-    loc.new_attr::<T>()
-        .shape(values.len())
-        .create(name)?
-        .write_raw(values)
+/// The values of a GADGET-4 `Header` with gas particles only.
+pub(super) struct HeaderValues {
+    /// Gas particles (this file and in total: one file).
+    pub num_part: u64,
+    /// `MassTable[0]` (0: per-particle `Masses`).
+    pub mass_table_gas: f64,
+    /// `Time`.
+    pub time: f64,
+    /// Box sides (a scalar `BoxSize` is written when they are equal).
+    pub box_size: [f64; 3],
+    /// The units (in the header, GADGET style).
+    pub units: Units,
+    /// `Flag_Entropy_ICs` (initial conditions only; `Some(0)`: `InternalEnergy` holds
+    /// the specific internal energy).
+    pub flag_entropy_ics: Option<u32>,
 }
 
-/// A dataset of `rows` rows of `cols` values (`cols == 1`: one-dimensional).
-fn dataset_rows<T: H5Type>(
-    group: &hdf5::Group,
+/// Writes the `Header` attributes (GADGET-4 names and types).
+pub(super) fn write_header(header: &mut GroupBuilder, v: &HeaderValues) {
+    let mut this_file = [0u64; NUM_TYPES];
+    this_file[0] = v.num_part;
+    let mut mass_table = [0f64; NUM_TYPES];
+    mass_table[0] = v.mass_table_gas;
+    let b = v.box_size;
+    let cubic = b[0] == b[1] && b[1] == b[2];
+    header.set_attr("NumPart_ThisFile", AttrValue::U64Array(this_file.to_vec()));
+    header.set_attr("NumPart_Total", AttrValue::U64Array(this_file.to_vec()));
+    header.set_attr(
+        "NumPart_Total_HighWord",
+        AttrValue::U32Array(vec![0; NUM_TYPES]),
+    );
+    // MassTable 0 means "see PartType0/Masses".
+    header.set_attr("MassTable", AttrValue::F64Array(mass_table.to_vec()));
+    header.set_attr("Time", AttrValue::F64(v.time));
+    header.set_attr("Redshift", AttrValue::F64(0.0));
+    if cubic {
+        header.set_attr("BoxSize", AttrValue::F64(b[0]));
+    } else {
+        header.set_attr("BoxSize", AttrValue::F64Array(b.to_vec()));
+    }
+    header.set_attr("NumFilesPerSnapshot", AttrValue::U32(1));
+    if let Some(flag) = v.flag_entropy_ics {
+        header.set_attr("Flag_Entropy_ICs", AttrValue::U32(flag));
+    }
+    header.set_attr("Omega0", AttrValue::F64(0.0));
+    header.set_attr("OmegaLambda", AttrValue::F64(0.0));
+    header.set_attr("HubbleParam", AttrValue::F64(1.0));
+    header.set_attr("UnitLength_in_cm", AttrValue::F64(v.units.length_cm));
+    header.set_attr("UnitMass_in_g", AttrValue::F64(v.units.mass_g));
+    header.set_attr(
+        "UnitVelocity_in_cm_per_s",
+        AttrValue::F64(v.units.velocity_cm_per_s),
+    );
+}
+
+/// `[x0, y0, z0, x1, ...]` from three component arrays.
+pub(super) fn interleave(a: &[f32], b: &[f32], c: &[f32]) -> Vec<f32> {
+    let mut v = Vec::with_capacity(3 * a.len());
+    for i in 0..a.len() {
+        v.extend_from_slice(&[a[i], b[i], c[i]]);
+    }
+    v
+}
+
+/// A dataset of `data.len() / cols` rows of `cols` values (`cols == 1`:
+/// one-dimensional); chunked, shuffled and gzip-compressed when `compress`.
+pub(super) fn dataset_rows<T: H5Element>(
+    group: &mut GroupBuilder,
     name: &str,
     data: &[T],
-    rows: usize,
     cols: usize,
     compress: bool,
-) -> hdf5::Result<()> {
-    let builder = group.new_dataset::<T>();
-    let chunk = CHUNK_ROWS.min(rows);
-    let ds = match (cols, compress && rows > 0) {
-        (1, false) => builder.shape(rows).create(name)?,
-        (1, true) => builder
-            .shape(rows)
-            .chunk(chunk)
-            .shuffle()
-            .deflate(4)
-            .create(name)?,
-        (_, false) => builder.shape((rows, cols)).create(name)?,
-        (_, true) => builder
-            .shape((rows, cols))
-            .chunk((chunk, cols))
-            .shuffle()
-            .deflate(4)
-            .create(name)?,
-    };
-    ds.write_raw(data)
+) {
+    let rows = data.len() / cols.max(1);
+    let ds = group.create_dataset(name);
+    ds.with_data(data);
+    let chunk = CHUNK_ROWS.min(rows) as u64;
+    if cols == 1 {
+        ds.with_shape(&[rows as u64]);
+        if compress && rows > 0 {
+            ds.with_chunks(&[chunk]).with_shuffle().with_deflate(4);
+        }
+    } else {
+        ds.with_shape(&[rows as u64, cols as u64]);
+        if compress && rows > 0 {
+            ds.with_chunks(&[chunk, cols as u64])
+                .with_shuffle()
+                .with_deflate(4);
+        }
+    }
 }
