@@ -331,3 +331,55 @@ fn vplanet_export_plays_a_snapshot_sequence() {
     assert!(!out.join("x").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn the_h5py_swift_fixture_is_read_correctly() {
+    // tests/fixtures/make_swift_fixture.py: SWIFT's initial-conditions layout.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/swift/swift_ics.hdf5");
+    let snap = read_snapshot(&path, &ReadOptions::default()).unwrap();
+    let h = &snap.header;
+    assert_eq!(h.box_size, [4.0, 4.0, 2.0]);
+    assert_eq!(h.num_part_total, [48, 0, 0, 0, 0, 0]);
+    assert_eq!(h.time, 0.0);
+    // Units from the SWIFT `Units` group: 1 pc, 1 Msun, and the time unit of G = 1, so
+    // the velocity unit L / t is vplanet's default to rounding (a few ulp).
+    let u = h.units.expect("units from the Units group");
+    let d = Units::default();
+    assert_eq!((u.length_cm, u.mass_g), (d.length_cm, d.mass_g));
+    assert!(
+        (u.velocity_cm_per_s / d.velocity_cm_per_s - 1.0).abs() < 1e-14,
+        "{u:?}"
+    );
+    assert_eq!(snap.parts.len(), 1);
+    let gas = &snap.parts[0];
+    assert_eq!(gas.len(), 48);
+    for i in 0..48usize {
+        let f = |x: usize| x as f64;
+        assert_eq!(gas.ids[i], 1 + 7 * i as u64);
+        assert_eq!(
+            gas.coordinates[3 * i..3 * i + 3],
+            [
+                0.25 + f(i % 8) * 0.5,
+                0.25 + f(i / 8) * 0.5,
+                0.5 + f(i % 3) * 0.5
+            ]
+        );
+        assert_eq!(
+            gas.velocities[3 * i..3 * i + 3],
+            [0.125 * (f(i % 4) - 1.5), -0.25, 0.0625 * f(i % 2)]
+        );
+        assert_eq!(gas.masses[i], 1.0 / 64.0);
+        assert_eq!(gas.internal_energy[i], 0.1484375);
+        assert_eq!(gas.smoothing_length[i], 0.5 + f(i % 4) * 0.125);
+    }
+    assert!(gas.density.is_empty(), "the fixture has no Density");
+    // It plays: a periodic, non-cubic box, the same positions at its one time.
+    let mut pb = Playback::open(&[path], &PlaybackOptions::default(), None).unwrap();
+    assert!(pb.is_periodic());
+    assert_eq!(pb.box_size(), [4.0, 4.0, 2.0]);
+    let mut frame = PlaybackFrame::default();
+    pb.frame_at(0.0, &mut frame).unwrap();
+    assert_eq!(frame.ids.len(), 48);
+    let k = frame.ids.iter().position(|&id| id == 1 + 7 * 9).unwrap();
+    assert_eq!([frame.x[k], frame.y[k], frame.z[k]], [0.75, 0.75, 0.5]);
+}

@@ -7,6 +7,7 @@ use vplanet::sim::config::{DEFAULT_PRESET, builtin};
 
 mod bench;
 mod export;
+mod ics;
 mod reproduce;
 mod run;
 mod show;
@@ -36,6 +37,9 @@ enum Command {
     Show(show::ShowArgs),
     /// Reproduce the paper's delta sweep: runs, 2x2 figures, A2(t) and r50(t), CSVs.
     Reproduce(reproduce::ReproduceArgs),
+    /// Write a preset's initial conditions for SWIFT or GADGET-4 (HDF5, parameter
+    /// files, README with the exact commands).
+    Ics(ics::IcsArgs),
 }
 
 /// Options shared by every command that builds a simulation.
@@ -95,6 +99,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Export(a)) => export::run(&a),
         Some(Command::BenchRender(a)) => export::bench_render(&a),
         Some(Command::Reproduce(a)) => reproduce::run(&a),
+        Some(Command::Ics(a)) => ics::run(&a),
         Some(Command::Show(a)) => show::run(&a),
         // No subcommand: the live show with the default preset.
         None => show::run_default(),

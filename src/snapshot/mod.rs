@@ -9,6 +9,8 @@
 //! - [`read_snapshot`]: any GADGET-style snapshot, one or several files
 //!   (`snap_000.0.hdf5`, `snap_000.1.hdf5`, ...), particle types 0..=5, with a
 //!   deterministic [`Subsample`] for big files.
+//! - [`write_ics`]: the initial conditions of a preset for SWIFT or GADGET-4 (their IC
+//!   layout, a parameter file, a README; docs/big-runs.md).
 //! - [`Playback`]: a sequence of snapshots as positions at any time (interpolated between
 //!   consecutive snapshots, matched by `ParticleIDs`); [`SnapshotSource`] is the
 //!   exporter's [`crate::export::FrameSource`] over it.
@@ -16,11 +18,16 @@
 //! See docs/snapshots.md for the layout, the conventions and the choices made.
 
 mod error;
+mod ics;
 mod playback;
 mod read;
 mod write;
 
 pub use error::SnapshotError;
+pub use ics::{
+    IC_FILE_NAME, IcCode, IcFiles, IcOptions, README_NAME, RESOLUTION_ETA, SWIFT_ISOTHERMAL_GAMMA,
+    check_ics_preset, gadget4_config, gadget4_param, gas_state, readme, swift_yml, write_ics,
+};
 pub use playback::{
     DEFAULT_PARTICLE_BUDGET, Playback, PlaybackFrame, PlaybackOptions, SnapshotSource,
     type_color_coordinate,
