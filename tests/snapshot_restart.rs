@@ -256,8 +256,7 @@ fn a_truncated_or_malformed_file_is_reported_with_file_and_dataset() {
         h.set_attr("Time", AttrValue::F64(0.0));
         f.add_group(h.finish());
         let mut g = f.create_group("PartType0");
-        g.create_dataset("ParticleIDs")
-            .with_u32_data(&[1, 2, 3, 4]);
+        g.create_dataset("ParticleIDs").with_u32_data(&[1, 2, 3, 4]);
         g.create_dataset("Coordinates")
             .with_f32_data(&[0.0; 8])
             .with_shape(&[4, 2]);

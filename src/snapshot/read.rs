@@ -176,8 +176,14 @@ impl<'a> Attrs<'a> {
         };
         let x = v
             .to_f64s()
-            .or_else(|| v.to_i64s().map(|x| x.into_iter().map(|i| i as f64).collect()))
-            .or_else(|| v.to_u64s().map(|x| x.into_iter().map(|i| i as f64).collect()));
+            .or_else(|| {
+                v.to_i64s()
+                    .map(|x| x.into_iter().map(|i| i as f64).collect())
+            })
+            .or_else(|| {
+                v.to_u64s()
+                    .map(|x| x.into_iter().map(|i| i as f64).collect())
+            });
         x.map(Some).ok_or_else(|| self.invalid(name, v, "numbers"))
     }
 
@@ -462,7 +468,13 @@ fn dataset(
 }
 
 /// Rows `a..b` of a dataset as a flat vector of `f64` (any stored number type).
-fn rows_f64(ds: &Dataset, path: &Path, object: &str, a: usize, b: usize) -> Result<Vec<f64>, SnapshotError> {
+fn rows_f64(
+    ds: &Dataset,
+    path: &Path,
+    object: &str,
+    a: usize,
+    b: usize,
+) -> Result<Vec<f64>, SnapshotError> {
     ds.read_f64_rows(a as u64, (b - a) as u64)
         .map_err(|source| SnapshotError::Read {
             file: path.to_path_buf(),
@@ -472,7 +484,13 @@ fn rows_f64(ds: &Dataset, path: &Path, object: &str, a: usize, b: usize) -> Resu
 }
 
 /// Rows `a..b` of an integer dataset as `u64`.
-fn rows_u64(ds: &Dataset, path: &Path, object: &str, a: usize, b: usize) -> Result<Vec<u64>, SnapshotError> {
+fn rows_u64(
+    ds: &Dataset,
+    path: &Path,
+    object: &str,
+    a: usize,
+    b: usize,
+) -> Result<Vec<u64>, SnapshotError> {
     ds.read_u64_rows(a as u64, (b - a) as u64)
         .map_err(|source| SnapshotError::Read {
             file: path.to_path_buf(),
@@ -574,7 +592,10 @@ fn read_type_from_file(
                 if all {
                     to.extend_from_slice(&v);
                 } else {
-                    to.extend(keep.iter().flat_map(|&i| v[3 * i..3 * i + 3].iter().copied()));
+                    to.extend(
+                        keep.iter()
+                            .flat_map(|&i| v[3 * i..3 * i + 3].iter().copied()),
+                    );
                 }
                 Ok::<(), SnapshotError>(())
             };
@@ -723,11 +744,10 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
     let a = Attrs::of(&g, path, VPLANET_GROUP)?;
     let text = a.required_text("Preset")?;
     let name = format!("{} ({VPLANET_GROUP}/Preset)", path.display());
-    let preset =
-        Preset::from_toml(&text, &name, &[]).map_err(|source| SnapshotError::Preset {
-            file: path.to_path_buf(),
-            source,
-        })?;
+    let preset = Preset::from_toml(&text, &name, &[]).map_err(|source| SnapshotError::Preset {
+        file: path.to_path_buf(),
+        source,
+    })?;
     let slab_object = format!("{VPLANET_GROUP}/SlabStarts");
     let names = g.datasets().map_err(|source| SnapshotError::Read {
         file: path.to_path_buf(),

@@ -112,7 +112,13 @@ fn write_contents(tmp: &Path, sim: &Simulation, opts: &WriteOptions) -> Result<(
     let masses = vec![p.particle_mass; n];
     let c = opts.compress;
     dataset_rows(&mut gas, "Coordinates", &interleave(&p.x, &p.y, &p.z), 3, c);
-    dataset_rows(&mut gas, "Velocities", &interleave(&p.vx, &p.vy, &p.vz), 3, c);
+    dataset_rows(
+        &mut gas,
+        "Velocities",
+        &interleave(&p.vx, &p.vy, &p.vz),
+        3,
+        c,
+    );
     dataset_rows(&mut gas, "Masses", &masses, 1, c);
     dataset_rows(&mut gas, "ParticleIDs", &p.id, 1, c);
     dataset_rows(&mut gas, "Density", &density, 1, c);
