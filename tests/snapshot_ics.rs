@@ -227,6 +227,23 @@ fn bad_flags_are_refused_before_anything_is_written() {
             vec!["--snapshot-every", "100", "--for", "swift", "--out", o],
             &["--snapshot-every 100", "t_end"],
         ),
+        (
+            vec!["--unit-length-cm", "1e18", "--for", "swift", "--out", o],
+            &["--unit-mass-g", "both"],
+        ),
+        (
+            vec![
+                "--unit-length-cm",
+                "-1",
+                "--unit-mass-g",
+                "1e33",
+                "--for",
+                "swift",
+                "--out",
+                o,
+            ],
+            &["--unit-length-cm -1", "allowed"],
+        ),
     ];
     for (flags, words) in cases {
         let mut args = vec!["ics", "--preset", "paper-delta-0.5"];

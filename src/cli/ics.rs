@@ -31,6 +31,13 @@ pub struct IcsArgs {
     /// Simulation time between the other code's snapshots (default: t_end / 60).
     #[arg(long, value_name = "SIM_TIME", allow_hyphen_values = true)]
     snapshot_every: Option<f64>,
+    /// Length unit in cm (with --unit-mass-g; default 1 pc). The velocity unit is
+    /// sqrt(G M / L), so that G = 1 as in vplanet.
+    #[arg(long, value_name = "CM", allow_hyphen_values = true)]
+    unit_length_cm: Option<f64>,
+    /// Mass unit in g (with --unit-length-cm; default 1 Msun).
+    #[arg(long, value_name = "G", allow_hyphen_values = true)]
+    unit_mass_g: Option<f64>,
 }
 
 /// The command line as typed, quoted where a shell needs it (for the README).
@@ -67,6 +74,21 @@ pub fn run(a: &IcsArgs) -> Result<()> {
     if !(snapshot_every.is_finite() && snapshot_every > 0.0 && snapshot_every <= t_end) {
         bail!("--snapshot-every {snapshot_every}: allowed 0 < SIM_TIME <= t_end ({t_end})");
     }
+    let positive = |flag: &str, v: f64| -> Result<f64> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            bail!("{flag} {v}: allowed a finite number > 0")
+        }
+    };
+    let units = match (a.unit_length_cm, a.unit_mass_g) {
+        (None, None) => Units::default(),
+        (Some(l), Some(m)) => Units::gravity_one(
+            positive("--unit-length-cm", l)?,
+            positive("--unit-mass-g", m)?,
+        ),
+        _ => bail!("--unit-length-cm, --unit-mass-g: give both or neither"),
+    };
     if a.out.exists() && !a.out.is_dir() {
         bail!("--out {}: exists and is not a directory", a.out.display());
     }
@@ -87,7 +109,7 @@ pub fn run(a: &IcsArgs) -> Result<()> {
     let sim = pool.install(|| Simulation::new(&preset))?;
     let opts = IcOptions {
         code,
-        units: Units::default(),
+        units,
         snapshot_every,
         command: command_line(),
     };

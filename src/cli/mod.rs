@@ -40,6 +40,8 @@ enum Command {
     /// Write a preset's initial conditions for SWIFT or GADGET-4 (HDF5, parameter
     /// files, README with the exact commands).
     Ics(ics::IcsArgs),
+    /// Time writing and reading one snapshot (median wall times).
+    BenchSnapshots(snapshots::BenchSnapshotsArgs),
 }
 
 /// Options shared by every command that builds a simulation.
@@ -100,6 +102,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::BenchRender(a)) => export::bench_render(&a),
         Some(Command::Reproduce(a)) => reproduce::run(&a),
         Some(Command::Ics(a)) => ics::run(&a),
+        Some(Command::BenchSnapshots(a)) => snapshots::bench(&a),
         Some(Command::Show(a)) => show::run(&a),
         // No subcommand: the live show with the default preset.
         None => show::run_default(),

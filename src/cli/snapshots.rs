@@ -214,6 +214,99 @@ mod imp {
     }
     use vplanet::snapshot::{RestartState, WriteOptions, read_restart, snapshot_file_name};
 
+    /// `vplanet bench-snapshots`: median wall times of writing and reading one snapshot.
+    pub fn bench(a: &BenchSnapshotsArgs) -> Result<()> {
+        use std::time::Instant;
+        use vplanet::snapshot::{ReadOptions, Subsample, read_snapshot, write_snapshot};
+        if !(1..=1000).contains(&a.repeats) {
+            bail!("--repeats {}: allowed 1 ..= 1000", a.repeats);
+        }
+        let preset = a.sim.preset()?;
+        let pool = a.sim.pool()?;
+        let sim = pool.install(|| Simulation::new(&preset))?;
+        let n = sim.particles().len() as u64;
+        let dir = a.dir.clone().unwrap_or_else(|| {
+            std::env::temp_dir().join(format!("vplanet-bench-snapshots-{}", std::process::id()))
+        });
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| anyhow::anyhow!("--dir {}: cannot create ({e})", dir.display()))?;
+        println!(
+            "{}: {n} particles, {} repeats, files in {}",
+            preset.source_name,
+            a.repeats,
+            dir.display()
+        );
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let time = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
+            let mut v = Vec::with_capacity(a.repeats);
+            for _ in 0..a.repeats {
+                let t = Instant::now();
+                f()?;
+                v.push(t.elapsed().as_secs_f64());
+            }
+            Ok(median(v))
+        };
+        let mut rows = Vec::new();
+        for compress in [false, true] {
+            let path = dir.join(format!(
+                "bench_{}.hdf5",
+                if compress { "gzip" } else { "plain" }
+            ));
+            let opts = WriteOptions {
+                compress,
+                ..WriteOptions::default()
+            };
+            let w = time(&mut || Ok(write_snapshot(&path, &sim, &opts)?))?;
+            let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+            let label = if compress {
+                "gzip+shuffle"
+            } else {
+                "contiguous"
+            };
+            rows.push((format!("write ({label}, {:.1} MB)", size as f64 / 1e6), w));
+            let all = ReadOptions::default();
+            let r = time(&mut || {
+                let s = read_snapshot(&path, &all)?;
+                std::hint::black_box(&s);
+                Ok(())
+            })?;
+            rows.push((format!("read_snapshot, all ({label})"), r));
+            let sub = ReadOptions {
+                subsample: Subsample::for_budget(n / 100, n),
+                velocities: false,
+                extras: false,
+                ..ReadOptions::default()
+            };
+            let r = time(&mut || {
+                let s = read_snapshot(&path, &sub)?;
+                std::hint::black_box(&s);
+                Ok(())
+            })?;
+            rows.push((
+                format!("read_snapshot, 1% subsample, positions ({label})"),
+                r,
+            ));
+            let r = time(&mut || {
+                let s = read_restart(&path)?;
+                std::hint::black_box(&s);
+                Ok(())
+            })?;
+            rows.push((format!("read_restart ({label})"), r));
+            let _ = std::fs::remove_file(&path);
+        }
+        println!("median wall time (s):");
+        for (name, t) in rows {
+            println!("  {name:<52} {t:8.3}");
+        }
+        if a.dir.is_none() {
+            let _ = std::fs::remove_dir(&dir);
+        }
+        Ok(())
+    }
+
     pub fn check_feature(_flag: &str) -> Result<()> {
         Ok(())
     }
@@ -255,6 +348,10 @@ mod imp {
     use super::*;
     use vplanet::export::{ExportOptions, ExportSummary};
 
+    pub fn bench(_a: &BenchSnapshotsArgs) -> Result<()> {
+        check_feature("bench-snapshots")
+    }
+
     pub fn export(_opts: ExportOptions, _a: &SnapshotExportArgs) -> Result<ExportSummary> {
         check_feature("--snapshots")?;
         bail!("--snapshots: snapshots are not available in this build")
@@ -291,5 +388,18 @@ mod imp {
     }
 }
 
-pub use imp::{Restart, export};
+/// Arguments of `vplanet bench-snapshots`.
+#[derive(Debug, clap::Args)]
+pub struct BenchSnapshotsArgs {
+    #[command(flatten)]
+    pub sim: super::SimArgs,
+    /// Timed repetitions of each operation (the median is printed).
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// Directory for the files written (default: a temporary directory, removed).
+    #[arg(long, value_name = "DIR")]
+    pub dir: Option<PathBuf>,
+}
+
+pub use imp::{Restart, bench, export};
 use imp::{check_feature, file_name, write};

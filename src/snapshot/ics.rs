@@ -197,7 +197,10 @@ pub fn write_ics(dir: &Path, sim: &Simulation, opts: &IcOptions) -> Result<IcFil
             ("Config.sh", gadget4_config(sim)),
         ],
     };
-    for (name, text) in texts.into_iter().chain([(README_NAME, readme(sim, opts))]) {
+    for (name, text) in texts
+        .into_iter()
+        .chain([(README_NAME, readme(sim, opts, dir))])
+    {
         let path = dir.join(name);
         write_atomically(&path, |tmp| {
             std::fs::write(tmp, text.as_bytes()).map_err(|source| SnapshotError::Io {
@@ -311,7 +314,7 @@ pub fn swift_yml(sim: &Simulation, opts: &IcOptions) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "# SWIFT parameters for vplanet preset {} ({} particles), written by:\n#   {}\n\
+        "# SWIFT parameters for {} ({} particles), written by:\n#   {}\n\
          # Units: G = 1 with 1 length unit = {:e} cm and 1 mass unit = {:e} g\n\
          # (velocity unit sqrt(G M / L) = {:e} cm/s, time unit {:e} s). See README.txt.\n",
         sim.preset().source_name,
@@ -403,7 +406,7 @@ pub fn gadget4_param(sim: &Simulation, opts: &IcOptions) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "% GADGET-4 parameters for vplanet preset {} ({} particles), written by:\n%   {}\n\
+        "% GADGET-4 parameters for {} ({} particles), written by:\n%   {}\n\
          % Build GADGET-4 with the options of Config.sh. See README.txt.\n",
         sim.preset().source_name,
         sim.particles().len(),
@@ -517,7 +520,8 @@ pub fn gadget4_config(sim: &Simulation) -> String {
 }
 
 /// README.txt: what the files are, the exact commands, the unit mapping.
-pub fn readme(sim: &Simulation, opts: &IcOptions) -> String {
+pub fn readme(sim: &Simulation, opts: &IcOptions, dir: &Path) -> String {
+    let here = dir.display().to_string();
     let preset = sim.preset();
     let s = &preset.simulation;
     let u = &opts.units;
@@ -525,7 +529,7 @@ pub fn readme(sim: &Simulation, opts: &IcOptions) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "Initial conditions of vplanet preset {} for {}\n\nWritten by:\n  {}\n",
+        "Initial conditions of {} for {}\n\nWritten by:\n  {}\n",
         preset.source_name,
         match opts.code {
             IcCode::Swift => "SWIFT",
@@ -615,7 +619,7 @@ pub fn readme(sim: &Simulation, opts: &IcOptions) -> String {
             let _ = writeln!(
                 t,
                 "Run (SWIFT source tree):\n  ./configure{eos}{gamma} && make -j\n  \
-                 cd THIS_DIRECTORY && /path/to/swift/swift --hydro{gravity} --threads=16 swift.yml\n\
+                 cd {here} && /path/to/swift/swift --hydro{gravity} --threads=16 swift.yml\n\
                  On a cluster (MPI):\n  mpirun -np NODES /path/to/swift/swift_mpi --hydro{gravity} \
                  --threads=CORES_PER_NODE swift.yml\n"
             );
@@ -623,13 +627,13 @@ pub fn readme(sim: &Simulation, opts: &IcOptions) -> String {
         IcCode::Gadget4 => {
             let _ = writeln!(
                 t,
-                "Run (GADGET-4 source tree):\n  make CONFIG=THIS_DIRECTORY/Config.sh \
-                 BUILD_DIR=build-vplanet -j\n  cd THIS_DIRECTORY && mpirun -np 16 \
+                "Run (GADGET-4 source tree):\n  make CONFIG={here}/Config.sh \
+                 BUILD_DIR=build-vplanet -j\n  cd {here} && mpirun -np 16 \
                  /path/to/gadget4/Gadget4 param.txt\n"
             );
         }
     }
-    let out = "THIS_DIRECTORY/output";
+    let out = format!("{here}/output");
     let _ = writeln!(
         t,
         "Bring the snapshots back (every {} time units):\n  vplanet show --snapshots {out}\n  \
