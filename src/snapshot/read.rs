@@ -1,5 +1,5 @@
 //! Reading snapshots: headers, particle types (one or several files per snapshot,
-//! chunked and compressed datasets, any integer or float type HDF5 can convert), the
+//! chunked and compressed datasets, any integer or float type, read on demand), the
 //! deterministic subsample, and restart files.
 
 use std::path::{Path, PathBuf};
