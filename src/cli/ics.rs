@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 
 use super::SimArgs;
@@ -41,6 +41,7 @@ pub struct IcsArgs {
 }
 
 /// The command line as typed, quoted where a shell needs it (for the README).
+#[cfg(feature = "snapshots")]
 fn command_line() -> String {
     std::env::args()
         .map(|a| {
@@ -59,6 +60,7 @@ fn command_line() -> String {
 
 #[cfg(feature = "snapshots")]
 pub fn run(a: &IcsArgs) -> Result<()> {
+    use anyhow::Context;
     use vplanet::sim::Simulation;
     use vplanet::snapshot::{IcCode, IcOptions, Units, check_ics_preset, write_ics};
 
