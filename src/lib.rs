@@ -18,13 +18,15 @@
 //! - [`sim`]: the headless particle-mesh simulation (no GPU, window or UI dependency).
 //! - [`render`]: the dome renderer (wgpu); [`export`]: PNG sequences.
 //! - [`app`]: the live show (simulation thread, windows, frame loop); [`ui`]: its
-//!   operator console (egui).
+//!   operator console (egui); [`protocol`]: the commands, events and settings the two
+//!   share (neither imports the other's internals; `ui` never imports `app`).
 //! - `snapshot` (feature `snapshots`, on by default): GADGET-4/SWIFT HDF5 snapshots:
 //!   restart files, and playback of snapshot sequences from other codes.
 
 pub mod analysis;
 pub mod app;
 pub mod export;
+pub mod protocol;
 pub mod render;
 pub mod sim;
 #[cfg(feature = "snapshots")]

@@ -9,7 +9,8 @@ use vplanet::app::exchange::{SimState, state_exchange};
 use vplanet::app::playback::{
     DisplayFrame, Keyframe, Playback, PlaybackClock, interpolate, lerp_periodic, subsample_index,
 };
-use vplanet::app::sim_thread::{SimCommand, SimEvent, SimHandle, SimThreadOptions};
+use vplanet::app::sim_thread::{SimHandle, SimThreadOptions};
+use vplanet::protocol::{SimCommand, SimEvent};
 use vplanet::sim::Preset;
 
 fn small_preset(particles: usize, seed: i64) -> Preset {

@@ -1,7 +1,7 @@
 //! The show's settings file: round trip, atomic writes, malformed files replaced by
 //! defaults (reported, set aside), old files with missing keys still load.
 
-use vplanet::app::settings::{SettingsError, ShowSettings};
+use vplanet::protocol::settings::{SettingsError, ShowSettings};
 
 fn temp_dir(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("vplanet-settings-{name}-{}", std::process::id()));

@@ -11,8 +11,9 @@ use std::time::{Duration, Instant};
 
 use vplanet::app::exchange::SimState;
 use vplanet::app::playback::{Playback as RenderPlayback, lerp_periodic};
-use vplanet::app::sim_thread::{PlaybackInfo, SimCommand, SimEvent, SimHandle};
+use vplanet::app::sim_thread::SimHandle;
 use vplanet::app::snapshot_thread::{PUBLISH_EVERY_S, PlaybackThreadOptions, spawn_playback};
+use vplanet::protocol::{PlaybackInfo, SimCommand, SimEvent};
 use vplanet::sim::Preset;
 use vplanet::snapshot::{Playback, PlaybackFrame, PlaybackOptions, type_color_coordinate};
 

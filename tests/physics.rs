@@ -138,7 +138,7 @@ fn momentum_is_conserved_to_round_off_for_every_kernel_and_model() {
             }
             println!("{model} {kernel}: max |P| / sum m|v| = {worst:.2e}");
             // f32 round-off gives ~1e-8 here; a flux that leaks at empty cells or a kernel
-            // mismatch between deposit and interpolation gives ~1e-3 (METHOD.md).
+            // mismatch between deposit and interpolation gives ~1e-3 (docs/method.md).
             assert!(worst < 1e-5, "{model} {kernel}: {worst:e}");
         }
     }
@@ -241,7 +241,7 @@ fn isothermal_sound_wave_travels_at_c() {
         c * h * k * k / 4.0
     );
     // The tolerance: 1%. The scheme's dispersion error at 64 cells per wavelength
-    // is about 8 (h / lambda)^2 = 0.2% (METHOD.md).
+    // is about 8 (h / lambda)^2 = 0.2% (docs/method.md).
     assert!((speed / c - 1.0).abs() < 0.01, "speed {speed} vs c {c}");
     // The flux's velocity term damps the wave (numerical viscosity); it must damp, and not
     // by more than a few times the c h k^2 / 4 estimate.

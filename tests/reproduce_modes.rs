@@ -16,8 +16,9 @@
 use std::path::PathBuf;
 
 use vplanet::analysis::figures::{FigureOptions, summarise, write_all};
-use vplanet::analysis::spectrum::a2_noise_floor;
+use vplanet::analysis::spectrum::mode_noise_floor;
 use vplanet::analysis::study::{self, MIN_BIN_COUNT, RunSpec};
+use vplanet::sim::config::{DispersionMode, KernelKind};
 
 fn out_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("vplanet-{name}-{}", std::process::id()));
@@ -29,9 +30,9 @@ fn out_dir(name: &str) -> PathBuf {
 fn reduced_sweep_grows_four_arms_not_two_and_forgets_delta() {
     let spec = RunSpec {
         delta: 0.5,
-        reading: "relative".into(),
+        reading: DispersionMode::Relative,
         particles: 125_000,
-        kernel: "ngp".into(),
+        kernel: KernelKind::Ngp,
         grid: 64,
         box_size: 3.2,
         isolated: false,
@@ -80,7 +81,7 @@ fn reduced_sweep_grows_four_arms_not_two_and_forgets_delta() {
     // 3. A2 of the whole cloud (within r90) stays near its noise floor until t = 5:
     //    A2 <= 5 floors means no bar (a bar of the paper's kind has A2 ~ 0.1 - 0.5,
     //    ~100 floors here).
-    let floor = a2_noise_floor(0.9 * spec.particles as f64);
+    let floor = mode_noise_floor(0.9 * spec.particles as f64);
     for (t, a2) in rec.column("time").into_iter().zip(rec.column("a2")) {
         if t <= 5.0 {
             assert!(a2 < 5.0 * floor, "A2({t}) = {a2} > 5 x floor {floor}");
@@ -122,9 +123,9 @@ fn reduced_sweep_grows_four_arms_not_two_and_forgets_delta() {
 fn in_a_larger_box_a_two_armed_bar_grows_instead() {
     let spec = RunSpec {
         delta: 0.1,
-        reading: "relative".into(),
+        reading: DispersionMode::Relative,
         particles: 125_000,
-        kernel: "ngp".into(),
+        kernel: KernelKind::Ngp,
         grid: 96,
         box_size: 4.8,
         isolated: false,
@@ -148,7 +149,7 @@ fn in_a_larger_box_a_two_armed_bar_grows_instead() {
         s.z[1]
     );
     assert!(s.coherence[1] > 0.5, "C_2 = {}", s.coherence[1]);
-    let floor = a2_noise_floor(0.9 * spec.particles as f64);
+    let floor = mode_noise_floor(0.9 * spec.particles as f64);
     assert!(
         s.a2_fig > 8.0 * floor,
         "A2(6) = {} vs floor {floor}",

@@ -7,8 +7,7 @@ use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
-use vplanet::app::settings::ShowSettings;
-use vplanet::app::sim_thread::{SimCommand, SimControl};
+use vplanet::protocol::{ShowSettings, SimCommand, SimControl};
 use vplanet::sim::Preset;
 use vplanet::ui::Console;
 
@@ -146,7 +145,7 @@ fn closing_asks_before_quitting() {
 #[test]
 fn playing_snapshots_shows_the_sequence_and_disables_simulation_controls() {
     use egui_kittest::kittest::NodeT;
-    use vplanet::app::sim_thread::{PlaybackInfo, SimEvent};
+    use vplanet::protocol::{PlaybackInfo, SimEvent};
 
     let (mut c, rx) = console();
     c.snapshot_mode = true;

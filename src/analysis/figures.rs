@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 use super::plot::{
     DensityPanel, LinePlot, Series, density_figure, line_plot, line_plot_grid, palette,
 };
-use super::spectrum::{MODES, a2_noise_floor};
+use super::spectrum::{MODES, mode_noise_floor};
 use super::study::{MIN_BIN_COUNT, PANEL_LETTERS, PAPER_DELTAS, RunRecord, StudyError};
+use crate::sim::config::DispersionMode;
 
 /// What to draw.
 #[derive(Clone, Debug)]
@@ -106,15 +107,7 @@ impl RunSummary {
             self.t_a2_max,
             self.t_a2_5floor
         );
-        for v in self.z {
-            let _ = write!(s, ",{v:.2}");
-        }
-        for v in self.coherence {
-            let _ = write!(s, ",{v:.3}");
-        }
-        for v in self.significant {
-            let _ = write!(s, ",{v}");
-        }
+        write_mode_columns(&mut s, &self.z, &self.coherence, &self.significant);
         let _ = write!(
             s,
             ",{},{},{:.4},{:.4},{:.4},{:.4},{:.4e},{:.4e},{:.4e},{:.4},{:.3}",
@@ -138,12 +131,12 @@ impl RunSummary {
 pub fn summarise(r: &RunRecord, figure_time: f64) -> RunSummary {
     let t = r.column("time");
     let a2 = r.column("a2");
-    let floor = a2_noise_floor(0.9 * r.spec.particles as f64);
+    let floor = mode_noise_floor(0.9 * r.spec.particles as f64);
     let mut s = RunSummary {
-        reading: r.spec.reading.clone(),
+        reading: r.spec.reading_name().to_string(),
         delta: r.spec.delta,
         particles: r.spec.particles,
-        kernel: r.spec.kernel.clone(),
+        kernel: r.spec.kernel_name().to_string(),
         grid: r.spec.grid,
         box_size: r.spec.box_size,
         until: r.spec.until,
@@ -229,10 +222,10 @@ pub fn write_all(
     let prefix = |r: &RunRecord| {
         format!(
             "{},{},{},{},{},{}",
-            r.spec.reading,
+            r.spec.reading_name(),
             r.spec.delta,
             r.spec.particles,
-            r.spec.kernel,
+            r.spec.kernel_name(),
             r.spec.grid,
             r.spec.box_size
         )
@@ -282,21 +275,18 @@ pub fn write_all(
             }
             let s = sp.summary(MIN_BIN_COUNT);
             let _ = write!(modes, "{p},{:.4},{}", sp.time, s.bins_used);
-            for v in s.power_excess {
-                let _ = write!(modes, ",{v:.2}");
-            }
-            for v in s.coherence {
-                let _ = write!(modes, ",{v:.3}");
-            }
-            for v in s.significant_bins {
-                let _ = write!(modes, ",{v}");
-            }
+            write_mode_columns(
+                &mut modes,
+                &s.power_excess,
+                &s.coherence,
+                &s.significant_bins,
+            );
             let _ = writeln!(
                 modes,
                 ",{},{:.4e},{:.4e},{:.4}",
                 s.dominant_m(),
                 r.at("a2", sp.time),
-                a2_noise_floor(0.9 * r.spec.particles as f64),
+                mode_noise_floor(0.9 * r.spec.particles as f64),
                 r.at("r50", sp.time)
             );
         }
@@ -316,7 +306,7 @@ pub fn write_all(
     for reading in &opt.readings {
         let runs: Vec<&RunRecord> = records
             .iter()
-            .filter(|r| &r.spec.reading == reading)
+            .filter(|r| r.spec.reading_name() == reading)
             .collect();
         if runs.is_empty() {
             continue;
@@ -327,7 +317,7 @@ pub fn write_all(
             s0.particles,
             s0.grid,
             s0.box_size,
-            s0.kernel.to_uppercase()
+            s0.kernel_name().to_uppercase()
         );
         // 2x2 at the figure time, one colour scale.
         let maps: Vec<_> = runs
@@ -382,7 +372,7 @@ pub fn write_all(
         }
 
         // A2(t) with its noise floor.
-        let floor = a2_noise_floor(0.9 * s0.particles as f64);
+        let floor = mode_noise_floor(0.9 * s0.particles as f64);
         let mut series: Vec<Series> = runs
             .iter()
             .enumerate()
@@ -569,9 +559,9 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
         let label = |r: &RunRecord| {
             format!(
                 "{} N={} {} {}^3 L={}",
-                r.spec.reading,
+                r.spec.reading_name(),
                 r.spec.particles,
-                r.spec.kernel.to_uppercase(),
+                r.spec.kernel_name().to_uppercase(),
                 r.spec.grid,
                 r.spec.box_size
             )
@@ -581,7 +571,7 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
             .iter()
             .enumerate()
             .map(|(i, r)| {
-                let f = a2_noise_floor(0.9 * r.spec.particles as f64);
+                let f = mode_noise_floor(0.9 * r.spec.particles as f64);
                 Series {
                     label: label(r),
                     points: r
@@ -591,7 +581,7 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
                         .map(|(t, a)| (t, a / f))
                         .collect(),
                     colour: colour(i),
-                    dashed: r.spec.reading == "absolute",
+                    dashed: r.spec.reading == DispersionMode::Absolute,
                 }
             })
             .collect();
@@ -606,7 +596,7 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
                     .zip(r.column("sigma_z"))
                     .collect(),
                 colour: colour(i),
-                dashed: r.spec.reading == "absolute",
+                dashed: r.spec.reading == DispersionMode::Absolute,
             })
             .collect();
         let z4: Vec<Series> = runs
@@ -668,4 +658,23 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
         }
     }
     Ok(written)
+}
+
+/// The per-m CSV columns of a spectrum summary: power excess z_m (2 decimals), phase
+/// coherence (3 decimals) and significant bins, each for m = 1..=MODES.
+fn write_mode_columns(
+    out: &mut String,
+    power_excess: &[f64; MODES],
+    coherence: &[f64; MODES],
+    significant: &[usize; MODES],
+) {
+    for v in power_excess {
+        let _ = write!(out, ",{v:.2}");
+    }
+    for v in coherence {
+        let _ = write!(out, ",{v:.3}");
+    }
+    for v in significant {
+        let _ = write!(out, ",{v}");
+    }
 }

@@ -19,6 +19,6 @@ pub mod study;
 
 pub use projection::{ProjectedMap, centre_of_mass, project_face_on};
 pub use spectrum::{
-    AzimuthalSpectrum, MODES, RadialBin, SpectrumSummary, a2_noise_floor, azimuthal_spectrum,
+    AzimuthalSpectrum, MODES, RadialBin, SpectrumSummary, azimuthal_spectrum, mode_noise_floor,
     vertical_dispersion,
 };

@@ -61,8 +61,13 @@ impl ProjectedMap {
         }
         let u = |o: usize| u64::from_le_bytes(b[o..o + 8].try_into().unwrap());
         let f = |o: usize| f64::from_le_bytes(b[o..o + 8].try_into().unwrap());
-        let n = u(8) as usize;
-        if b.len() != 48 + 4 * n * n {
+        // The side comes from the file: the expected size must not overflow.
+        let n = usize::try_from(u(8)).ok()?;
+        let expected = n
+            .checked_mul(n)
+            .and_then(|cells| cells.checked_mul(4))
+            .and_then(|bytes| bytes.checked_add(48))?;
+        if b.len() != expected {
             return None;
         }
         let data = b[48..]

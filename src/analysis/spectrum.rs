@@ -13,7 +13,7 @@
 //!
 //! Noise: for `N` independent uniform azimuths `N A_m^2` is exponentially distributed
 //! with mean 1 (large N), so `A_m` has a Rayleigh distribution with mean
-//! `sqrt(pi / (4 N))` ([`a2_noise_floor`]); P(A_m > 3 floor) = exp(-9 pi / 4) = 8.5e-4.
+//! `sqrt(pi / (4 N))` ([`mode_noise_floor`]); P(A_m > 3 floor) = exp(-9 pi / 4) = 8.5e-4.
 //! The power excess of mode m over the `B` bins used,
 //! `Z_m = sum_b (N_b A_{m,b}^2 - 1) / sqrt(B)`, has mean 0 and standard deviation 1 for
 //! noise: a structure with m arms shows `Z_m >> 1` and `Z_m` largest among m = 1..4.
@@ -28,8 +28,9 @@ use crate::sim::Particles;
 /// The azimuthal orders measured: m = 1..=MODES.
 pub const MODES: usize = 4;
 
-/// Mean of the noise amplitude `A_m` of `n` random azimuths: `sqrt(pi / (4 n))`.
-pub fn a2_noise_floor(n: f64) -> f64 {
+/// Mean of the noise amplitude `A_m` of `n` random azimuths, the same for every m:
+/// `sqrt(pi / (4 n))`.
+pub fn mode_noise_floor(n: f64) -> f64 {
     if n <= 0.0 {
         return f64::INFINITY;
     }
@@ -54,7 +55,7 @@ pub struct RadialBin {
 impl RadialBin {
     /// The noise floor of this bin's amplitudes.
     pub fn floor(&self) -> f64 {
-        a2_noise_floor(self.count as f64)
+        mode_noise_floor(self.count as f64)
     }
 }
 

@@ -16,11 +16,12 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::sim::config::{DispersionMode, KernelKind};
 use crate::sim::{CSV_HEADER, Preset, SimError, Simulation};
 
 use super::projection::{ProjectedMap, centre_of_mass, project_face_on};
 use super::spectrum::vertical_dispersion;
-use super::spectrum::{AzimuthalSpectrum, MODES, RadialBin, a2_noise_floor, azimuthal_spectrum};
+use super::spectrum::{AzimuthalSpectrum, MODES, RadialBin, azimuthal_spectrum, mode_noise_floor};
 
 /// The paper's box side.
 pub const PAPER_BOX: f64 = 3.2;
@@ -48,12 +49,12 @@ pub const MAP_PIXELS: usize = 256;
 pub struct RunSpec {
     /// Initial dispersion delta (one of the paper presets).
     pub delta: f64,
-    /// `"absolute"` or `"relative"`.
-    pub reading: String,
+    /// The reading of delta.
+    pub reading: DispersionMode,
     /// Particle count.
     pub particles: usize,
-    /// `"ngp"`, `"cic"` or `"tsc"`.
-    pub kernel: String,
+    /// The mass-assignment kernel.
+    pub kernel: KernelKind,
     /// Grid cells per side (the paper: 128).
     pub grid: usize,
     /// Box side (the paper: 3.2).
@@ -68,7 +69,48 @@ pub struct RunSpec {
     pub diag_every: u64,
 }
 
+/// The name of a reading of delta in run tags, CSVs, flags and preset overrides.
+pub fn reading_name(reading: DispersionMode) -> &'static str {
+    match reading {
+        DispersionMode::Absolute => "absolute",
+        DispersionMode::Relative => "relative",
+    }
+}
+
+/// The reading named `name` (as [`reading_name`] writes it).
+pub fn parse_reading(name: &str) -> Option<DispersionMode> {
+    [DispersionMode::Absolute, DispersionMode::Relative]
+        .into_iter()
+        .find(|&r| reading_name(r) == name)
+}
+
+/// The name of a kernel in run tags, CSVs, flags and preset overrides.
+pub fn kernel_name(kernel: KernelKind) -> &'static str {
+    match kernel {
+        KernelKind::Ngp => "ngp",
+        KernelKind::Cic => "cic",
+        KernelKind::Tsc => "tsc",
+    }
+}
+
+/// The kernel named `name` (as [`kernel_name`] writes it).
+pub fn parse_kernel(name: &str) -> Option<KernelKind> {
+    [KernelKind::Ngp, KernelKind::Cic, KernelKind::Tsc]
+        .into_iter()
+        .find(|&k| kernel_name(k) == name)
+}
+
 impl RunSpec {
+    /// The name of this run's reading of delta.
+    pub fn reading_name(&self) -> &'static str {
+        reading_name(self.reading)
+    }
+
+    /// The name of this run's kernel.
+    pub fn kernel_name(&self) -> &'static str {
+        kernel_name(self.kernel)
+    }
+
     /// The preset name of this delta.
     pub fn preset_name(&self) -> String {
         format!("paper-delta-{}", self.delta)
@@ -78,7 +120,11 @@ impl RunSpec {
     pub fn tag(&self) -> String {
         let mut t = format!(
             "{}-d{}-n{}-{}-g{}",
-            self.reading, self.delta, self.particles, self.kernel, self.grid
+            self.reading_name(),
+            self.delta,
+            self.particles,
+            self.kernel_name(),
+            self.grid
         );
         if self.box_size != PAPER_BOX {
             t.push_str(&format!("-L{}", self.box_size));
@@ -100,12 +146,12 @@ impl RunSpec {
             &self.preset_name(),
             &[
                 format!("simulation.particles={}", self.particles),
-                format!("simulation.kernel={}", self.kernel),
+                format!("simulation.kernel={}", self.kernel_name()),
                 format!("simulation.grid={}", self.grid),
                 format!("simulation.box_size={}", self.box_size),
                 format!("simulation.t_end={}", self.until.max(1e-6)),
                 format!("simulation.boundary={boundary}"),
-                format!("initial.dispersion_mode={}", self.reading),
+                format!("initial.dispersion_mode={}", self.reading_name()),
             ],
         )
     }
@@ -169,7 +215,7 @@ fn diag_row(sim: &mut Simulation) -> String {
     let mean_vz = p.vz.iter().map(|&v| v as f64).sum::<f64>() / p.len().max(1) as f64;
     let (sigma_z, _) = vertical_dispersion(p, com[2], mean_vz);
     // The a2 of the diagnostics is over the particles within r90.
-    let floor = a2_noise_floor(0.9 * p.len() as f64);
+    let floor = mode_noise_floor(0.9 * p.len() as f64);
     format!("{},{sigma_z:.6e},{floor:.6e}\n", d.csv_row())
 }
 
@@ -421,10 +467,10 @@ impl StudyError {
 /// interval are not in the name: they are set from the run's data by [`discover`]).
 pub fn parse_tag(tag: &str) -> Option<RunSpec> {
     let mut it = tag.split('-');
-    let reading = it.next()?.to_string();
+    let reading = parse_reading(it.next()?)?;
     let delta = it.next()?.strip_prefix('d')?.parse().ok()?;
     let particles = it.next()?.strip_prefix('n')?.parse().ok()?;
-    let kernel = it.next()?.to_string();
+    let kernel = parse_kernel(it.next()?)?;
     let grid = it.next()?.strip_prefix('g')?.parse().ok()?;
     let mut rest: Vec<&str> = it.collect();
     let isolated = rest.last() == Some(&"iso");

@@ -17,9 +17,15 @@ pub enum AppError {
         /// The `vplanet export` arguments that render the same show.
         export_args: String,
     },
-    /// The windowing system failed.
-    #[error("window system: {0}")]
-    Window(String),
+    /// The windowing system (or a window's surface) failed.
+    #[error("window system: {context}: {source}")]
+    Window {
+        /// What the show was doing.
+        context: &'static str,
+        /// The cause (winit's or wgpu's error).
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// The GPU could not be opened or failed.
     #[error(transparent)]
     Render(#[from] crate::render::RenderError),
@@ -42,11 +48,15 @@ pub enum AppError {
         source: std::io::Error,
     },
     /// Writing a screenshot or the frame log failed.
-    #[error("{path}: {message}")]
+    #[error("{path}: {source}")]
     Io {
         /// The file involved.
         path: std::path::PathBuf,
-        /// What went wrong.
-        message: String,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
     },
+    /// Writing a screenshot failed (encoding or the atomic write).
+    #[error(transparent)]
+    Export(#[from] crate::export::ExportError),
 }

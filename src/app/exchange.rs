@@ -10,56 +10,14 @@
 
 use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
-use std::time::Duration;
+
+use crate::protocol::StepStats;
 
 /// Bit of [`Shared::middle`] set when the middle slot holds a state the reader has not
 /// taken yet.
 const FRESH: u8 = 0b100;
 /// Bits of [`Shared::middle`] holding the slot index.
 const INDEX: u8 = 0b011;
-
-/// Timings of the simulation, carried with each published state.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StepStats {
-    /// Steps per second of wall time (smoothed).
-    pub steps_per_s: f64,
-    /// The last time step, simulation time units.
-    pub time_step: f64,
-    /// Wall time of the phases of the last step, milliseconds:
-    /// sort, deposit, FFT, Green, inverse FFT, gradient+pressure, interp+kick+drift, total.
-    pub phase_ms: [f64; 8],
-    /// Wall time spent copying the state for publication, milliseconds.
-    pub publish_ms: f64,
-}
-
-/// Names of [`StepStats::phase_ms`], in order.
-pub const PHASE_NAMES: [&str; 8] = [
-    "sort",
-    "deposit",
-    "FFT",
-    "Green",
-    "inverse FFT",
-    "gradient+pressure",
-    "interp+kick+drift",
-    "total",
-];
-
-impl StepStats {
-    /// Phase times of a step, in milliseconds, in [`PHASE_NAMES`] order.
-    pub fn phases_from(t: &crate::sim::PhaseTimes) -> [f64; 8] {
-        let ms = |d: Duration| d.as_secs_f64() * 1e3;
-        [
-            ms(t.sort),
-            ms(t.deposit),
-            ms(t.fft),
-            ms(t.green),
-            ms(t.inverse_fft),
-            ms(t.field),
-            ms(t.kick_drift),
-            ms(t.total),
-        ]
-    }
-}
 
 /// One finished simulation state as the render side sees it. Arrays are in particle
 /// id order (the simulation sorts particles by cell; publishing undoes that), so two

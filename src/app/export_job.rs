@@ -8,13 +8,15 @@ use std::time::{Duration, Instant};
 
 use crossbeam_channel::{Receiver, bounded};
 
-use super::sim_thread::Snapshot;
+use crate::export::source::fill_from_simulation;
 use crate::export::{
     ExportControl, ExportError, ExportOptions, ExportSummary, FrameData, FrameSource, SimSource,
     run_export_with_source,
 };
+use crate::protocol::LiveCopy;
 use crate::render::ColorQuantity;
 use crate::sim::{Preset, Simulation};
+use crate::ui::ExportStatus;
 
 /// A simulation continued from a snapshot of the live run: export time 0 is the
 /// snapshot's time.
@@ -26,7 +28,7 @@ pub struct SnapshotSource {
 impl SnapshotSource {
     /// Rebuilds a simulation from `snapshot` (forces are recomputed; the half-step
     /// velocities are taken as they are, an error of half a time step in velocity).
-    pub fn new(snapshot: Snapshot) -> Result<Self, ExportError> {
+    pub fn new(snapshot: LiveCopy) -> Result<Self, ExportError> {
         let sim = Simulation::from_particles(&snapshot.preset, snapshot.particles, snapshot.time)?;
         Ok(Self {
             sim,
@@ -45,16 +47,7 @@ impl FrameSource for SnapshotSource {
     }
 
     fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
-        let p = self.sim.particles();
-        frame.box_size = self.sim.box_size();
-        frame.x.clone_from(&p.x);
-        frame.y.clone_from(&p.y);
-        frame.z.clone_from(&p.z);
-        self.sim.particle_cell_density(&mut frame.density);
-        match quantity {
-            ColorQuantity::Density => frame.quantity.clone_from(&frame.density),
-            other => crate::render::color_quantity_of(&self.sim, other, &mut frame.quantity),
-        }
+        fill_from_simulation(&self.sim, quantity, frame);
     }
 }
 
@@ -65,7 +58,7 @@ pub enum ExportStart {
     FromStart(Box<Preset>),
     /// Continue from a snapshot of the live run, delivered on this channel by the
     /// simulation thread.
-    FromNow(Receiver<Snapshot>),
+    FromNow(Receiver<LiveCopy>),
 }
 
 /// A running (or finished) export.
@@ -149,6 +142,32 @@ impl ExportJob {
             return (s.frames_written + s.first_frame, total);
         }
         (self.frames_seen, total)
+    }
+
+    /// Polls (see [`Self::poll`]) and says how the export stands, for the console: the
+    /// progress while it runs, a summary or the error once it is over.
+    pub fn status(&mut self) -> ExportStatus {
+        let (frames_done, frames_total) = self.poll();
+        let message = self.outcome.as_ref().map(|outcome| match outcome {
+            Ok(s) if s.cancelled => format!(
+                "cancelled after {} frames in {}",
+                s.frames_written,
+                self.out_dir().display()
+            ),
+            Ok(s) => format!(
+                "{} frames in {} ({:.1} frames/s)",
+                s.frames_written,
+                self.out_dir().display(),
+                s.frames_per_s
+            ),
+            Err(e) => format!("export failed: {e}"),
+        });
+        ExportStatus {
+            running: !self.is_finished(),
+            frames_done,
+            frames_total,
+            message,
+        }
     }
 
     /// Asks the export to stop after the frames in flight.

@@ -1,17 +1,18 @@
 //! GPU pieces of the show that are not the dome renderer: the dome image texture
 //! (rendered once per frame, shown in the dome window and the console preview), the
-//! blit onto window surfaces, and texture readback for screenshots.
+//! blit onto window surfaces, and writing screenshots.
 
 use std::collections::HashMap;
 use std::path::Path;
 
 use super::AppError;
-use crate::render::RenderError;
 
 /// Format of the dome image: 8-bit sRGB, read as sRGB by egui and by sRGB surfaces;
 /// a plain `Rgba8Unorm` view passes the encoded bytes to non-sRGB surfaces unchanged.
 pub const DOME_IMAGE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DOME_IMAGE_RAW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// The blit shader (`shaders/blit.wgsl`, validated with the others by naga).
+const BLIT_WGSL: &str = include_str!("../../shaders/blit.wgsl");
 
 /// The texture the dome renderer draws into each frame.
 pub struct DomeImage {
@@ -72,7 +73,7 @@ impl Blitter {
     pub fn new(device: &wgpu::Device) -> Self {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("blit.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("blit.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(BLIT_WGSL.into()),
         });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("blit layout"),
@@ -202,91 +203,13 @@ impl Blitter {
     }
 }
 
-/// Reads an 8-bit colour texture (`Rgba8*` or `Bgra8*`) back as RGBA8 rows, top first.
-pub fn read_rgba8(
-    device: &wgpu::Device,
-    queue: &wgpu::Queue,
-    texture: &wgpu::Texture,
-) -> Result<Vec<u8>, RenderError> {
-    let (width, height) = (texture.width(), texture.height());
-    let padded = (width * 4).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
-    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("screenshot readback"),
-        size: u64::from(padded) * u64::from(height),
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-        label: Some("screenshot"),
-    });
-    encoder.copy_texture_to_buffer(
-        wgpu::TexelCopyTextureInfo {
-            texture,
-            mip_level: 0,
-            origin: wgpu::Origin3d::ZERO,
-            aspect: wgpu::TextureAspect::All,
-        },
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(padded),
-                rows_per_image: Some(height),
-            },
-        },
-        wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-    );
-    queue.submit([encoder.finish()]);
-    let (tx, rx) = crossbeam_channel::bounded(1);
-    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
-        let _ = tx.send(r);
-    });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| RenderError::Readback(e.to_string()))?;
-    rx.recv()
-        .map_err(|e| RenderError::Readback(e.to_string()))?
-        .map_err(|e| RenderError::Readback(e.to_string()))?;
-    let row = (width * 4) as usize;
-    let mut out = Vec::with_capacity(row * height as usize);
-    {
-        let mapped = buffer
-            .get_mapped_range(..)
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        for chunk in mapped.chunks_exact(padded as usize) {
-            out.extend_from_slice(&chunk[..row]);
-        }
-    }
-    buffer.unmap();
-    use wgpu::TextureFormat as F;
-    match texture.format() {
-        F::Rgba8UnormSrgb | F::Rgba8Unorm => {}
-        F::Bgra8UnormSrgb | F::Bgra8Unorm => {
-            for px in out.chunks_exact_mut(4) {
-                px.swap(0, 2);
-            }
-        }
-        other => return Err(RenderError::UnsupportedFormat(other)),
-    }
-    Ok(out)
-}
-
 /// Writes RGBA8 pixels as a PNG (atomically: temporary file, then rename).
 pub fn save_png(path: &Path, size_px: [u32; 2], rgba: Vec<u8>) -> Result<(), AppError> {
-    let io = |message: String| AppError::Io {
-        path: path.into(),
-        message,
-    };
-    let bytes = crate::export::png_out::encode_png(
-        0,
-        size_px,
-        &crate::export::png_out::Pixels::Rgba8(rgba),
-    )
-    .map_err(|e| io(e.to_string()))?;
-    let temp = path.with_extension("png.tmp");
-    crate::export::png_out::write_atomically(&temp, path, &bytes).map_err(|e| io(e.to_string()))
+    use crate::export::png_out::{Pixels, encode_png, write_atomically};
+    let bytes = encode_png(0, size_px, &Pixels::Rgba8(rgba))?;
+    Ok(write_atomically(
+        &path.with_extension("png.tmp"),
+        path,
+        &bytes,
+    )?)
 }

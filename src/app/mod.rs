@@ -7,22 +7,37 @@
 //! - [`sim_thread`]: the simulation thread, its commands and events.
 //! - `snapshot_thread` (feature `snapshots`): the snapshot playback thread that takes
 //!   the simulation thread's place with `vplanet show --snapshots`.
-//! - [`settings`]: the persistent settings file.
+//! - [`worker`]: what both threads share (channels, command loop, pacing, publishing).
+//! - [`startup`]: settings file merged with the flags; which thread feeds the show.
 //! - [`export_job`]: the console's PNG-sequence export.
-//! - [`gpu`]: the dome image texture, the surface blit, readback.
-//! - [`window`]: the winit application (windows, frame loop, screenshots).
+//! - [`surface`]: adapter and device, window surfaces (set-up, acquire).
+//! - [`console_layer`]: the console window's egui layer (input, paint, preview).
+//! - [`dome_view`]: the dome image: renderer, particle upload, when to redraw.
+//! - [`gpu`]: the dome image texture, the surface blit, PNG writing.
+//! - [`screenshot`]: `--screenshot-dir` (console and dome PNGs).
+//! - [`frame_log`]: `--frame-log` (one CSV row per frame).
+//! - [`window`]: the winit application (windows, frame loop, the console's intents).
+//!
+//! The commands, events and settings the window shares with the console are in
+//! [`crate::protocol`].
 
+pub mod console_layer;
+pub mod dome_view;
 pub mod error;
 pub mod exchange;
 pub mod export_job;
+pub mod frame_log;
 pub mod gpu;
 pub mod playback;
-pub mod settings;
+pub mod screenshot;
 pub mod signals;
 pub mod sim_thread;
 #[cfg(feature = "snapshots")]
 pub mod snapshot_thread;
+pub mod startup;
+pub mod surface;
 pub mod window;
+pub mod worker;
 
 use std::path::PathBuf;
 

@@ -1,5 +1,6 @@
-//! The render side of the state exchange: the last two states seen (subsampled to the
-//! rendered-particle budget), the display clock, and interpolation between them.
+//! The render side of the state exchange: the last few states seen ([`MAX_KEYFRAMES`],
+//! subsampled to the rendered-particle budget), the display clock, and interpolation
+//! between the two that bracket the displayed time.
 //!
 //! The display clock runs at the requested speed (simulation time per real second)
 //! when the simulation keeps up. It never passes the newest state (nothing is
@@ -10,6 +11,7 @@
 use std::time::Instant;
 
 use super::exchange::SimState;
+use crate::sim::grid::minimum_image;
 
 /// A deterministic subsample of one published state (the render side's own copy).
 #[derive(Clone, Debug, Default)]
@@ -109,13 +111,9 @@ pub fn lerp_periodic(a: f32, b: f32, s: f32, box_side: f32) -> f32 {
     if !(inside(a) && inside(b)) {
         return a + (b - a) * s;
     }
-    let mut d = b - a;
-    let half = 0.5 * box_side;
-    if d > half {
-        d -= box_side;
-    } else if d < -half {
-        d += box_side;
-    }
+    // (The separation of two f32 positions is exact in f64; back in f32 it is the
+    // correctly rounded f32 difference.)
+    let d = minimum_image(f64::from(b) - f64::from(a), f64::from(box_side)) as f32;
     let mut x = a + d * s;
     if x >= box_side {
         x -= box_side;

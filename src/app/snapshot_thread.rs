@@ -21,18 +21,11 @@
 //! on a manual range 0..1 unless the dome's colour is `fixed`.
 
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
-
-use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, bounded};
+use std::time::Instant;
 
 use super::AppError;
-use super::exchange::{StatePublisher, StepStats, state_exchange};
-use super::sim_thread::{
-    COMMAND_CAPACITY, DisplayTime, EVENT_CAPACITY, PlaybackInfo, SimCommand, SimControl, SimEvent,
-    SimHandle,
-};
+use super::worker::{self, Ends, Job, SimHandle};
+use crate::protocol::{PlaybackInfo, SimCommand, SimEvent, StepStats};
 use crate::snapshot::{
     Playback, PlaybackFrame, PlaybackOptions, SnapshotError, TYPE_DARK_MATTER, TYPE_GAS,
     TYPE_STARS, Units, type_color_coordinate,
@@ -40,8 +33,6 @@ use crate::snapshot::{
 
 /// Real seconds between two published states (at the requested speed).
 pub const PUBLISH_EVERY_S: f64 = 0.05;
-/// Real-time lead of the playback ahead of the display, on top of two publish times.
-const LEAD_S: f64 = 0.1;
 
 /// What the playback thread plays, and how.
 #[derive(Clone, Debug)]
@@ -63,62 +54,39 @@ pub struct PlaybackThreadOptions {
 /// [`SimEvent::Warning`]s (and on stderr), and a sequence with no usable snapshot as
 /// [`SimEvent::Error`] (the show keeps running; the console says why).
 pub fn spawn_playback(options: PlaybackThreadOptions) -> Result<SimHandle, AppError> {
-    let (control, commands) = SimControl::channel(COMMAND_CAPACITY);
-    let (events_tx, events) = bounded(EVENT_CAPACITY);
-    let (publisher, reader) = state_exchange();
-    let display = DisplayTime::default();
-    let stop = Arc::new(AtomicBool::new(false));
-    let speed = if options.speed.is_finite() && options.speed > 0.0 {
-        options.speed
-    } else {
-        1.0
-    };
-    let mut worker = Worker {
-        commands,
-        events: events_tx,
-        publisher,
-        display: display.clone(),
-        stop: stop.clone(),
-        options,
-        playback: None,
-        info: PlaybackInfo::default(),
-        frame: PlaybackFrame::default(),
-        generation: 0,
-        time: 0.0,
-        published: 0,
-        paused: false,
-        step_once: false,
-        speed,
-        publish_wall_s: 0.0,
-    };
-    let join = std::thread::Builder::new()
-        .name("vplanet-playback".into())
-        .spawn(move || worker.run())
-        .map_err(|_| AppError::Thread("snapshot playback"))?;
-    Ok(SimHandle::from_parts(
-        control, reader, events, display, stop, join,
-    ))
+    worker::start(options.speed, options.free_run, move |ends| {
+        let mut w = Worker {
+            ends,
+            options,
+            playback: None,
+            info: PlaybackInfo::default(),
+            frame: PlaybackFrame::default(),
+            time: 0.0,
+            published: 0,
+            restart: false,
+        };
+        std::thread::Builder::new()
+            .name("vplanet-playback".into())
+            .spawn(move || {
+                w.open();
+                worker::run(&mut w)
+            })
+    })
+    .map_err(|_| AppError::Thread("snapshot playback"))
 }
 
 struct Worker {
-    commands: Receiver<SimCommand>,
-    events: Sender<SimEvent>,
-    publisher: StatePublisher,
-    display: DisplayTime,
-    stop: Arc<AtomicBool>,
+    ends: Ends,
     options: PlaybackThreadOptions,
     playback: Option<Playback>,
     info: PlaybackInfo,
     frame: PlaybackFrame,
-    generation: u64,
     /// Snapshot time of the newest published state.
     time: f64,
     /// States published in this run.
     published: u64,
-    paused: bool,
-    step_once: bool,
-    speed: f64,
-    publish_wall_s: f64,
+    /// A restart was asked for in this round of commands.
+    restart: bool,
 }
 
 fn units_line(units: (Option<Units>, bool)) -> String {
@@ -135,65 +103,50 @@ fn units_line(units: (Option<Units>, bool)) -> String {
     }
 }
 
-impl Worker {
-    fn emit(&self, e: SimEvent) {
-        let _ = self.events.try_send(e);
+impl Job for Worker {
+    fn ends(&mut self) -> &mut Ends {
+        &mut self.ends
     }
 
-    fn run(&mut self) {
-        self.open();
-        loop {
-            if self.stop.load(Ordering::SeqCst) {
-                return;
-            }
-            let next = if self.wants_publish() {
-                self.commands.try_recv().ok()
-            } else {
-                match self.commands.recv_timeout(Duration::from_millis(5)) {
-                    Ok(c) => Some(c),
-                    Err(RecvTimeoutError::Timeout) => None,
-                    Err(RecvTimeoutError::Disconnected) => return,
-                }
-            };
-            let mut restart = false;
-            let mut next = next;
-            while let Some(cmd) = next {
-                match cmd {
-                    SimCommand::Restart(_) => restart = true,
-                    SimCommand::Pause(p) => {
-                        self.paused = p;
-                        self.emit(SimEvent::Paused(p));
-                    }
-                    SimCommand::Step => self.step_once = true,
-                    SimCommand::SetSpeed(s) => {
-                        if s.is_finite() && s > 0.0 {
-                            self.speed = s;
-                        }
-                    }
-                    // Nothing to change live, and no simulation state to copy.
-                    SimCommand::SetTemperature(_) | SimCommand::Snapshot(_) => {}
-                    SimCommand::Shutdown => return,
-                }
-                next = self.commands.try_recv().ok();
-            }
-            if restart {
-                if self.playback.is_none() {
-                    // The sequence could not be opened (or read) before: try again.
-                    self.open();
-                } else {
-                    self.restart();
-                }
-                continue;
-            }
-            if self.wants_publish() {
-                self.advance();
-            }
+    fn wants_work(&mut self) -> bool {
+        let Some(pb) = &self.playback else {
+            return false;
+        };
+        self.published > 0 && self.time < pb.end_time() && self.ends.wants_work(self.time)
+    }
+
+    fn handle(&mut self, cmd: SimCommand) -> bool {
+        match self.ends.common_command(cmd) {
+            Some(SimCommand::Restart(_)) => self.restart = true,
+            Some(SimCommand::Shutdown) => return false,
+            // Nothing to change live, and no simulation state to copy.
+            _ => {}
         }
+        true
     }
 
+    fn after_commands(&mut self) -> bool {
+        if !std::mem::take(&mut self.restart) {
+            return false;
+        }
+        if self.playback.is_none() {
+            // The sequence could not be opened (or read) before: try again.
+            self.open();
+        } else {
+            self.restart();
+        }
+        true
+    }
+
+    fn work(&mut self) {
+        self.advance();
+    }
+}
+
+impl Worker {
     /// Opens the sequence (reporting damaged snapshots) and publishes its first state.
     fn open(&mut self) {
-        let tx = self.events.clone();
+        let tx = self.ends.events.clone();
         let reporter = Box::new(move |e: &SnapshotError| {
             let message = format!("skipping snapshot: {}", e.chain());
             eprintln!("warning: {message}");
@@ -210,11 +163,8 @@ impl Worker {
                 self.restart();
             }
             Err(e) => {
-                self.generation += 1;
-                self.emit(SimEvent::Error {
-                    generation: self.generation,
-                    message: format!("--snapshots: {}", e.chain()),
-                });
+                self.ends.generation += 1;
+                self.ends.error(format!("--snapshots: {}", e.chain()));
             }
         }
     }
@@ -232,8 +182,8 @@ impl Worker {
     }
 
     fn send_info(&self) {
-        self.emit(SimEvent::Playback {
-            generation: self.generation,
+        self.ends.emit(SimEvent::Playback {
+            generation: self.ends.generation,
             info: Box::new(self.info.clone()),
         });
     }
@@ -241,10 +191,10 @@ impl Worker {
     /// Back to the first snapshot, as a new run.
     fn restart(&mut self) {
         let Some(pb) = &self.playback else { return };
-        self.generation += 1;
+        self.ends.generation += 1;
         self.published = 0;
-        self.publish_wall_s = 0.0;
-        self.step_once = false;
+        self.ends.pacing.work_wall_s = 0.0;
+        self.ends.pacing.step_once = false;
         let start = pb.start_time();
         if self.publish_at(start) {
             let mut counts = [0usize; 4];
@@ -263,30 +213,10 @@ impl Worker {
         self.send_info();
     }
 
-    fn wants_publish(&self) -> bool {
-        let Some(pb) = &self.playback else {
-            return false;
-        };
-        if self.published == 0 {
-            return false;
-        }
-        if self.time >= pb.end_time() {
-            return false;
-        }
-        if self.paused {
-            return self.step_once;
-        }
-        if self.options.free_run {
-            return true;
-        }
-        let lead = self.speed * (LEAD_S + 2.0 * self.publish_wall_s);
-        self.time < self.display.get(self.generation) + lead
-    }
-
     /// Publishes the next state: one interval on at the current speed (a step: the next
     /// snapshot), never skipping a snapshot time, never past the last.
     fn advance(&mut self) {
-        let step = std::mem::take(&mut self.step_once);
+        let step = std::mem::take(&mut self.ends.pacing.step_once);
         let Some(pb) = &self.playback else { return };
         let next_snapshot = pb
             .times()
@@ -296,7 +226,7 @@ impl Worker {
         let t = if step {
             next_snapshot
         } else {
-            (self.time + self.speed * PUBLISH_EVERY_S).min(next_snapshot)
+            (self.time + self.ends.pacing.sim_time_per_s * PUBLISH_EVERY_S).min(next_snapshot)
         };
         let skipped = pb.skipped().len();
         self.publish_at(t);
@@ -316,47 +246,30 @@ impl Worker {
         let t0 = Instant::now();
         if let Err(e) = pb.frame_at(t, &mut self.frame) {
             self.playback = None;
-            self.emit(SimEvent::Error {
-                generation: self.generation,
-                message: format!("--snapshots: {}", e.chain()),
-            });
+            self.ends.error(format!("--snapshots: {}", e.chain()));
             return false;
         }
         let box_size = pb.box_size();
         let frame = &self.frame;
-        let generation = self.generation;
-        let step = self.published;
-        let time_step = self.speed * PUBLISH_EVERY_S;
-        let publish_ms = self.publish_wall_s * 1e3;
-        let result = self.publisher.publish_with(|s| {
-            s.generation = generation;
-            s.time = frame.time;
-            s.step = step;
-            s.box_size = box_size;
-            s.x.clone_from(&frame.x);
-            s.y.clone_from(&frame.y);
-            s.z.clone_from(&frame.z);
-            s.density.clear();
-            s.speed.clear();
-            s.speed
-                .extend(frame.ptype.iter().map(|&p| type_color_coordinate(p)));
-            s.stats = StepStats {
-                time_step,
-                publish_ms,
-                ..StepStats::default()
-            };
-        });
-        let wall = t0.elapsed().as_secs_f64();
-        self.publish_wall_s = if self.publish_wall_s > 0.0 {
-            0.8 * self.publish_wall_s + 0.2 * wall
-        } else {
-            wall
+        let stats = StepStats {
+            time_step: self.ends.pacing.sim_time_per_s * PUBLISH_EVERY_S,
+            publish_ms: self.ends.pacing.work_wall_s * 1e3,
+            ..StepStats::default()
         };
-        if let Err(e) = result {
-            self.emit(SimEvent::Error {
-                generation,
-                message: e.to_string(),
+        let published = self
+            .ends
+            .publish(frame.time, self.published, box_size, |s| {
+                s.x.clone_from(&frame.x);
+                s.y.clone_from(&frame.y);
+                s.z.clone_from(&frame.z);
+                s.density.clear();
+                s.speed.clear();
+                s.speed
+                    .extend(frame.ptype.iter().map(|&p| type_color_coordinate(p)));
+                s.stats = stats;
             });
+        self.ends.pacing.record_work(t0.elapsed().as_secs_f64());
+        if !published {
             return false;
         }
         self.time = self.frame.time;

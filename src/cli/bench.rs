@@ -56,28 +56,28 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             sim.step()?;
             times.push(sim.phase_times());
         }
-        let ms = |f: fn(&PhaseTimes) -> Duration| {
-            median(times.iter().map(|t| f(t).as_secs_f64() * 1e3).collect())
-        };
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
         let sorted: Vec<f64> = times
             .iter()
             .filter(|t| !t.sort.is_zero())
-            .map(|t| t.sort.as_secs_f64() * 1e3)
+            .map(|t| ms(t.sort))
             .collect();
-        let rows: [(&str, f64); 7] = [
-            ("interp+kick+drift", ms(|t| t.kick_drift)),
-            ("deposit", ms(|t| t.deposit)),
-            ("fft", ms(|t| t.fft)),
-            ("green", ms(|t| t.green)),
-            ("inverse fft", ms(|t| t.inverse_fft)),
-            ("gradient+pressure", ms(|t| t.field)),
-            ("sort (when run)", median(sorted.clone())),
-        ];
         println!("median over {} steps (ms):", a.steps);
-        for (name, v) in rows {
-            println!("  {name:<18} {v:8.2}");
+        // The phase names are the console's ([`PhaseTimes::named`]); the sort only
+        // counts the steps that ran it.
+        for (k, (name, _)) in PhaseTimes::default().named().into_iter().enumerate() {
+            let v = if name == "sort" {
+                median(sorted.clone())
+            } else {
+                median(times.iter().map(|t| ms(t.named()[k].1)).collect())
+            };
+            let label = if name == "sort" {
+                "sort (when run)"
+            } else {
+                name
+            };
+            println!("  {label:<18} {v:8.2}");
         }
-        println!("  {:<18} {:8.2}", "step total", ms(|t| t.total));
         let mean = times
             .iter()
             .map(|t| t.total.as_secs_f64() * 1e3)

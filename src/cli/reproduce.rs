@@ -107,10 +107,9 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
         Some(v) => parse_f64("--until", v, 0.0, 50.0, true)?,
         None => 6.0,
     };
-    let kernel = a.kernel.trim().to_ascii_lowercase();
-    if !["ngp", "cic", "tsc"].contains(&kernel.as_str()) {
+    let Some(kernel) = study::parse_kernel(&a.kernel.trim().to_ascii_lowercase()) else {
         bail!("--kernel {}: allowed ngp, cic or tsc", a.kernel);
-    }
+    };
     let grid = parse_int("--grid", &a.grid, 8, 512)?;
     let box_size = parse_f64("--box-size", &a.box_size, 2.5, 12.8, false)?;
     let isolated = match a.boundary.trim().to_ascii_lowercase().as_str() {
@@ -169,9 +168,9 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
         for &delta in &deltas {
             let spec = RunSpec {
                 delta,
-                reading: r.clone(),
+                reading: study::parse_reading(r).context("checked above")?,
                 particles,
-                kernel: kernel.clone(),
+                kernel,
                 grid,
                 box_size,
                 isolated,

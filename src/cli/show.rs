@@ -85,8 +85,6 @@ pub struct ShowArgs {
 
 /// Default of `--max-particles` (as `vplanet export --snapshots`).
 const DEFAULT_MAX_PARTICLES: i64 = 2_000_000;
-/// Largest `--max-particles`.
-const MAX_MAX_PARTICLES: i64 = 100_000_000;
 
 /// Validates the snapshot flags (before any window opens): `None` without
 /// `--snapshots`.
@@ -158,32 +156,13 @@ fn snapshot_options(a: &ShowArgs) -> Result<Option<SnapshotShowOptions>> {
             }
         }
     }
-    let max_particles = a.max_particles.unwrap_or(DEFAULT_MAX_PARTICLES);
-    if !(1..=MAX_MAX_PARTICLES).contains(&max_particles) {
-        bail!("--max-particles {max_particles}: allowed 1 ..= {MAX_MAX_PARTICLES}");
-    }
-    let unit = |flag: &str, v: Option<f64>| -> Result<Option<f64>> {
-        match v {
-            Some(x) if !(x.is_finite() && x > 0.0) => {
-                bail!("{flag} {x}: allowed a finite number > 0")
-            }
-            other => Ok(other),
-        }
-    };
-    let fallback_units = match (
-        unit("--unit-length-cm", a.unit_length_cm)?,
-        unit("--unit-mass-g", a.unit_mass_g)?,
-        unit("--unit-velocity-cm-per-s", a.unit_velocity_cm_per_s)?,
-    ) {
-        (None, None, None) => None,
-        (Some(l), Some(m), Some(v)) => Some([l, m, v]),
-        _ => bail!(
-            "--unit-length-cm, --unit-mass-g, --unit-velocity-cm-per-s: give all three or none"
-        ),
-    };
+    let (max_particles, fallback_units) = super::snapshots::check_playback_flags(
+        a.max_particles.unwrap_or(DEFAULT_MAX_PARTICLES),
+        [a.unit_length_cm, a.unit_mass_g, a.unit_velocity_cm_per_s],
+    )?;
     Ok(Some(SnapshotShowOptions {
         inputs: a.snapshots.clone(),
-        max_particles: max_particles as u64,
+        max_particles,
         fallback_units,
     }))
 }

@@ -94,6 +94,42 @@ impl SnapshotPlan {
     }
 }
 
+/// Largest `--max-particles` (`vplanet show` and `vplanet export` with `--snapshots`).
+pub const MAX_MAX_PARTICLES: i64 = 100_000_000;
+
+/// Checks the playback flags shared by `vplanet show` and `vplanet export` with
+/// `--snapshots`: `--max-particles` (1 ..= [`MAX_MAX_PARTICLES`]) and the three unit
+/// flags (all or none, each finite and > 0). Returns the budget and the fallback units
+/// `[length cm, mass g, velocity cm/s]`.
+pub fn check_playback_flags(
+    max_particles: i64,
+    [length_cm, mass_g, velocity_cm_per_s]: [Option<f64>; 3],
+) -> Result<(u64, Option<[f64; 3]>)> {
+    if !(1..=MAX_MAX_PARTICLES).contains(&max_particles) {
+        bail!("--max-particles {max_particles}: allowed 1 ..= {MAX_MAX_PARTICLES}");
+    }
+    let unit = |flag: &str, v: Option<f64>| -> Result<Option<f64>> {
+        match v {
+            Some(x) if !(x.is_finite() && x > 0.0) => {
+                bail!("{flag} {x}: allowed a finite number > 0")
+            }
+            other => Ok(other),
+        }
+    };
+    let units = match (
+        unit("--unit-length-cm", length_cm)?,
+        unit("--unit-mass-g", mass_g)?,
+        unit("--unit-velocity-cm-per-s", velocity_cm_per_s)?,
+    ) {
+        (None, None, None) => None,
+        (Some(l), Some(m), Some(v)) => Some([l, m, v]),
+        _ => bail!(
+            "--unit-length-cm, --unit-mass-g, --unit-velocity-cm-per-s: give all three or none"
+        ),
+    };
+    Ok((max_particles as u64, units))
+}
+
 /// The `--snapshots` flags of `vplanet export`.
 #[cfg_attr(not(feature = "snapshots"), allow(dead_code))]
 pub struct SnapshotExportArgs {
@@ -124,36 +160,15 @@ mod imp {
                  snapshots"
             );
         }
-        if !(1..=100_000_000).contains(&a.max_particles) {
-            bail!(
-                "--max-particles {}: allowed 1 ..= 100000000",
-                a.max_particles
-            );
-        }
-        let unit = |flag: &str, v: Option<f64>| -> Result<Option<f64>> {
-            match v {
-                Some(x) if !(x.is_finite() && x > 0.0) => {
-                    bail!("{flag} {x}: allowed a finite number > 0")
-                }
-                other => Ok(other),
-            }
-        };
-        let fallback = match (
-            unit("--unit-length-cm", a.unit_length_cm)?,
-            unit("--unit-mass-g", a.unit_mass_g)?,
-            unit("--unit-velocity-cm-per-s", a.unit_velocity_cm_per_s)?,
-        ) {
-            (None, None, None) => None,
-            (Some(l), Some(m), Some(v)) => Some(Units {
-                length_cm: l,
-                mass_g: m,
-                velocity_cm_per_s: v,
-            }),
-            _ => bail!(
-                "--unit-length-cm, --unit-mass-g, --unit-velocity-cm-per-s: give all three \
-                 or none"
-            ),
-        };
+        let (budget, fallback) = check_playback_flags(
+            a.max_particles,
+            [a.unit_length_cm, a.unit_mass_g, a.unit_velocity_cm_per_s],
+        )?;
+        let fallback = fallback.map(|[l, m, v]| Units {
+            length_cm: l,
+            mass_g: m,
+            velocity_cm_per_s: v,
+        });
         // Colour by particle type: the source gives each type's colormap coordinate.
         if opts.settings.color_quantity != ColorQuantity::Fixed {
             opts.settings.color_quantity = ColorQuantity::Speed;
@@ -163,7 +178,7 @@ mod imp {
         let playback = Playback::open(
             &a.inputs,
             &PlaybackOptions {
-                budget: a.max_particles as u64,
+                budget,
                 fallback_units: fallback,
                 ..PlaybackOptions::default()
             },

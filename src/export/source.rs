@@ -61,16 +61,23 @@ impl FrameSource for SimSource {
     }
 
     fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
-        let p = self.sim.particles();
-        frame.box_size = self.sim.box_size();
-        frame.x.clone_from(&p.x);
-        frame.y.clone_from(&p.y);
-        frame.z.clone_from(&p.z);
-        self.sim.particle_cell_density(&mut frame.density);
-        match quantity {
-            ColorQuantity::Density => frame.quantity.clone_from(&frame.density),
-            other => crate::render::color_quantity_of(&self.sim, other, &mut frame.quantity),
-        }
+        fill_from_simulation(&self.sim, quantity, frame);
+    }
+}
+
+/// Copies the current state of `sim` into `frame`: positions, box, cell densities and
+/// the colour `quantity` (the cell density, the speed |v|, or nothing when fixed).
+pub fn fill_from_simulation(sim: &Simulation, quantity: ColorQuantity, frame: &mut FrameData) {
+    let p = sim.particles();
+    frame.box_size = sim.box_size();
+    frame.x.clone_from(&p.x);
+    frame.y.clone_from(&p.y);
+    frame.z.clone_from(&p.z);
+    sim.particle_cell_density(&mut frame.density);
+    match quantity {
+        ColorQuantity::Density => frame.quantity.clone_from(&frame.density),
+        ColorQuantity::Speed => p.speeds(&mut frame.quantity),
+        ColorQuantity::Fixed => frame.quantity.clear(),
     }
 }
 
@@ -112,7 +119,7 @@ impl FrameSource for SyntheticSource {
             ColorQuantity::Density => c.density.clone(),
             ColorQuantity::Speed => {
                 let mut v = Vec::new();
-                crate::render::renderer::speeds(&c.vx, &c.vy, &c.vz, &mut v);
+                crate::sim::particles::speeds(&c.vx, &c.vy, &c.vz, &mut v);
                 v
             }
             ColorQuantity::Fixed => Vec::new(),

@@ -35,9 +35,21 @@ impl GpuContext {
         ))
         .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
         let wanted = wgpu::Features::TEXTURE_FORMAT_16BIT_NORM | wgpu::Features::FLOAT32_BLENDABLE;
+        Self::open(instance, adapter, "vplanet headless device", wanted)
+    }
+
+    /// Opens a device on `adapter` (of `instance`) with the adapter's own limits and
+    /// those of the `wanted` features it has (the headless context and the live show's
+    /// window both open theirs this way).
+    pub fn open(
+        instance: wgpu::Instance,
+        adapter: wgpu::Adapter,
+        label: &str,
+        wanted: wgpu::Features,
+    ) -> Result<Self, RenderError> {
         let (device, queue) =
             pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-                label: Some("vplanet headless device"),
+                label: Some(label),
                 required_features: adapter.features() & wanted,
                 required_limits: adapter.limits(),
                 ..Default::default()

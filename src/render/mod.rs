@@ -10,6 +10,7 @@
 pub mod colormap;
 pub mod error;
 pub mod gpu;
+pub mod particles;
 pub mod projection;
 pub mod renderer;
 pub mod settings;
@@ -19,22 +20,8 @@ pub mod target;
 
 pub use error::RenderError;
 pub use gpu::GpuContext;
+pub use particles::ParticleSet;
 pub use projection::{Scene, ViewGeometry};
-pub use renderer::{DomeRenderer, ParticleSet, preferred_hdr_format};
+pub use renderer::{DomeRenderer, preferred_hdr_format};
 pub use settings::{ColorQuantity, ColorRange, Colormap, DomeSettings, Projection, SettingError};
-pub use target::{OffscreenTarget, format_for_bit_depth};
-
-use crate::sim::Simulation;
-
-/// Fills `out` with the raw colour quantity of every particle of `sim`: the density of
-/// its cell, its speed, or nothing for [`ColorQuantity::Fixed`] (`out` is cleared).
-pub fn color_quantity_of(sim: &Simulation, quantity: ColorQuantity, out: &mut Vec<f32>) {
-    match quantity {
-        ColorQuantity::Density => sim.particle_cell_density(out),
-        ColorQuantity::Speed => {
-            let p = sim.particles();
-            renderer::speeds(&p.vx, &p.vy, &p.vz, out);
-        }
-        ColorQuantity::Fixed => out.clear(),
-    }
-}
+pub use target::{OffscreenTarget, format_for_bit_depth, read_texture_rgba8};

@@ -1,9 +1,9 @@
 //! The dome renderer: gaussian sprites, additive HDR accumulation, tone map.
 
 use bytemuck::{Pod, Zeroable};
-use glam::Vec3;
 
 use super::colormap::{LUT_SIZE, lut_rgba8};
+use super::particles::{INSTANCE_STRIDE, Instance, ParticleSet, auto_range, pack_instances};
 use super::projection::{Scene, ViewGeometry};
 use super::settings::{ColorQuantity, ColorRange, Colormap, DomeSettings, Projection};
 use super::{RenderError, shaders};
@@ -52,54 +52,6 @@ struct Globals {
     fixed_color: [f32; 4],
     tone: [f32; 4],
     encode: [f32; 4],
-}
-
-/// One particle as the vertex shader sees it.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct Instance {
-    /// World position.
-    position: [f32; 3],
-    /// Colour coordinate (scaled quantity).
-    color: f32,
-    /// Sprite size relative to the base size.
-    size: f32,
-}
-
-/// Bytes per [`Instance`].
-const INSTANCE_STRIDE: u64 = std::mem::size_of::<Instance>() as u64;
-
-/// Largest density-adaptive enlargement of a sprite.
-pub const MAX_ADAPTIVE_SCALE: f32 = 6.0;
-
-/// The particles to draw, as borrowed structure-of-arrays slices (world units).
-#[derive(Clone, Copy, Debug)]
-pub struct ParticleSet<'a> {
-    /// Positions along x.
-    pub x: &'a [f32],
-    /// Positions along y.
-    pub y: &'a [f32],
-    /// Positions along z.
-    pub z: &'a [f32],
-    /// The raw colour quantity per particle (cell density or speed, as chosen by
-    /// [`DomeSettings::color_quantity`]); `None` draws every particle at the bottom of
-    /// the colormap (or in the fixed colour).
-    pub quantity: Option<&'a [f32]>,
-    /// Density of each particle's cell (any unit), for density-adaptive sprite sizes
-    /// ([`DomeSettings::adaptive_sprites`]); `None` gives every sprite the base size.
-    pub density: Option<&'a [f32]>,
-}
-
-impl<'a> ParticleSet<'a> {
-    /// Number of particles.
-    pub fn len(&self) -> usize {
-        self.x.len()
-    }
-
-    /// True when there are no particles.
-    pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
-    }
 }
 
 /// Draws a particle cloud as a domemaster fisheye or a perspective view.
@@ -447,44 +399,7 @@ impl DomeRenderer {
         queue: &wgpu::Queue,
         particles: &ParticleSet<'_>,
     ) -> Result<(), RenderError> {
-        let n = particles.x.len();
-        if particles.y.len() != n
-            || particles.z.len() != n
-            || particles.quantity.is_some_and(|q| q.len() != n)
-            || particles.density.is_some_and(|d| d.len() != n)
-        {
-            return Err(RenderError::ParticleLengths {
-                x: n,
-                y: particles.y.len(),
-                z: particles.z.len(),
-                quantity: particles.quantity.map(<[f32]>::len),
-            });
-        }
-        let quantity = self.settings.color_quantity;
-        let adaptive = self.settings.adaptive_sprites;
-        // Sprite scale (ρ_median / ρ)^(1/3): the spacing of particles relative to the
-        // typical spacing, like an SPH smoothing length.
-        let reference = match (adaptive, particles.density) {
-            (true, Some(d)) => median_positive(d),
-            _ => None,
-        };
-        self.staging.clear();
-        self.staging.reserve(n);
-        self.staging.extend((0..n).map(|i| {
-            let color = particles.quantity.map_or(0.0, |q| quantity.scaled(q[i]));
-            let size = match (reference, particles.density) {
-                (Some(r), Some(d)) if d[i] > 0.0 => {
-                    (r / d[i]).cbrt().clamp(1.0, MAX_ADAPTIVE_SCALE)
-                }
-                (Some(_), Some(_)) => MAX_ADAPTIVE_SCALE,
-                _ => 1.0,
-            };
-            Instance {
-                position: [particles.x[i], particles.y[i], particles.z[i]],
-                color,
-                size,
-            }
-        }));
+        let n = pack_instances(particles, &self.settings, &mut self.staging)?;
         self.auto_range = auto_range(&self.staging);
         self.instance_count = u32::try_from(n).map_err(|_| RenderError::ParticleLengths {
             x: n,
@@ -728,58 +643,4 @@ impl DomeRenderer {
         queue.submit([encoder.finish()]);
         check_gpu(scope)
     }
-}
-
-/// 1st and 99.5th percentile of the colour coordinate, from at most 65,536 evenly
-/// strided samples (deterministic). Widened when degenerate.
-fn auto_range(particles: &[Instance]) -> (f32, f32) {
-    if particles.is_empty() {
-        return (0.0, 1.0);
-    }
-    let stride = particles.len().div_ceil(65_536);
-    let mut v: Vec<f32> = particles
-        .iter()
-        .step_by(stride)
-        .map(|p| p.color)
-        .filter(|q| q.is_finite())
-        .collect();
-    if v.is_empty() {
-        return (0.0, 1.0);
-    }
-    v.sort_unstable_by(f32::total_cmp);
-    let at = |f: f32| v[((v.len() - 1) as f32 * f).round() as usize];
-    let (lo, hi) = (at(0.01), at(0.995));
-    if hi - lo > 1e-6 * lo.abs().max(1.0) {
-        (lo, hi)
-    } else {
-        (lo - 0.5, lo + 0.5)
-    }
-}
-
-/// Median of the positive values of `v` (strided sample of at most 65,536).
-fn median_positive(v: &[f32]) -> Option<f32> {
-    let stride = v.len().div_ceil(65_536).max(1);
-    let mut s: Vec<f32> = v
-        .iter()
-        .step_by(stride)
-        .copied()
-        .filter(|d| *d > 0.0 && d.is_finite())
-        .collect();
-    if s.is_empty() {
-        return None;
-    }
-    let mid = s.len() / 2;
-    let (_, m, _) = s.select_nth_unstable_by(mid, f32::total_cmp);
-    Some(*m)
-}
-
-/// World-space helper: the speed of each particle from SoA velocity slices.
-pub fn speeds(vx: &[f32], vy: &[f32], vz: &[f32], out: &mut Vec<f32>) {
-    out.clear();
-    out.extend(
-        vx.iter()
-            .zip(vy)
-            .zip(vz)
-            .map(|((&x, &y), &z)| Vec3::new(x, y, z).length()),
-    );
 }

@@ -8,6 +8,7 @@ use super::RenderError;
 
 /// Every file in `shaders/`, by name, embedded at compile time.
 pub const SOURCES: &[(&str, &str)] = &[
+    ("blit.wgsl", include_str!("../../shaders/blit.wgsl")),
     ("globals.wgsl", include_str!("../../shaders/globals.wgsl")),
     (
         "projection.wgsl",

@@ -126,59 +126,20 @@ impl OffscreenTarget {
         self.format
     }
 
+    /// The texture (for copies).
+    pub fn texture(&self) -> &wgpu::Texture {
+        &self.texture
+    }
+
     /// Copies the texture to the CPU: rows unpadded, top row first, raw texel bytes.
     fn read_raw(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<u8>, RenderError> {
-        let [width, height] = self.size_px;
-        let bpp = bytes_per_pixel(self.format)?;
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("readback"),
-        });
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &self.texture,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &self.readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(self.padded_bytes_per_row),
-                    rows_per_image: Some(height),
-                },
-            },
-            wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-        );
-        queue.submit([encoder.finish()]);
-        let (tx, rx) = crossbeam_channel::bounded(1);
-        self.readback.map_async(wgpu::MapMode::Read, .., move |r| {
-            // The receiver waits below; a send error means it is gone, nothing to do.
-            let _ = tx.send(r);
-        });
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| RenderError::Readback(e.to_string()))?
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        let row = (width * bpp) as usize;
-        let mut out = Vec::with_capacity(row * height as usize);
-        {
-            let mapped = self
-                .readback
-                .get_mapped_range(..)
-                .map_err(|e| RenderError::Readback(e.to_string()))?;
-            for chunk in mapped.chunks_exact(self.padded_bytes_per_row as usize) {
-                out.extend_from_slice(&chunk[..row]);
-            }
-        }
-        self.readback.unmap();
-        Ok(out)
+        copy_to_cpu(
+            device,
+            queue,
+            &self.texture,
+            &self.readback,
+            self.padded_bytes_per_row,
+        )
     }
 
     /// Reads an 8-bit target back as RGBA8 (sRGB-encoded), `width * height * 4` bytes.
@@ -187,18 +148,7 @@ impl OffscreenTarget {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
     ) -> Result<Vec<u8>, RenderError> {
-        use wgpu::TextureFormat as F;
-        let mut raw = self.read_raw(device, queue)?;
-        match self.format {
-            F::Rgba8UnormSrgb | F::Rgba8Unorm => Ok(raw),
-            F::Bgra8UnormSrgb | F::Bgra8Unorm => {
-                for px in raw.chunks_exact_mut(4) {
-                    px.swap(0, 2);
-                }
-                Ok(raw)
-            }
-            other => Err(RenderError::UnsupportedFormat(other)),
-        }
+        to_rgba8(self.format, self.read_raw(device, queue)?)
     }
 
     /// Reads a 16-bit target back as RGBA16 (sRGB-encoded), `width * height * 4` values.
@@ -223,6 +173,102 @@ impl OffscreenTarget {
             other => Err(RenderError::UnsupportedFormat(other)),
         }
     }
+}
+
+/// Reads any 8-bit colour texture (`Rgba8*` or `Bgra8*`, with `COPY_SRC` usage) back
+/// as RGBA8 rows, top first: for textures that are not an [`OffscreenTarget`] (the live
+/// show's dome image, which egui also samples).
+pub fn read_texture_rgba8(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+) -> Result<Vec<u8>, RenderError> {
+    let bpp = bytes_per_pixel(texture.format())?;
+    let padded = (texture.width() * bpp).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("texture readback"),
+        size: u64::from(padded) * u64::from(texture.height()),
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let raw = copy_to_cpu(device, queue, texture, &buffer, padded)?;
+    to_rgba8(texture.format(), raw)
+}
+
+/// 8-bit texels as RGBA8 (BGRA swizzled).
+fn to_rgba8(format: wgpu::TextureFormat, mut raw: Vec<u8>) -> Result<Vec<u8>, RenderError> {
+    use wgpu::TextureFormat as F;
+    match format {
+        F::Rgba8UnormSrgb | F::Rgba8Unorm => Ok(raw),
+        F::Bgra8UnormSrgb | F::Bgra8Unorm => {
+            for px in raw.chunks_exact_mut(4) {
+                px.swap(0, 2);
+            }
+            Ok(raw)
+        }
+        other => Err(RenderError::UnsupportedFormat(other)),
+    }
+}
+
+/// Copies `texture` into `buffer` (rows of `padded_bytes_per_row`), waits for the GPU
+/// and returns the texels: rows unpadded, top row first, raw bytes.
+fn copy_to_cpu(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+    buffer: &wgpu::Buffer,
+    padded_bytes_per_row: u32,
+) -> Result<Vec<u8>, RenderError> {
+    let (width, height) = (texture.width(), texture.height());
+    let bpp = bytes_per_pixel(texture.format())?;
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("readback"),
+    });
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded_bytes_per_row),
+                rows_per_image: Some(height),
+            },
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+    );
+    queue.submit([encoder.finish()]);
+    let (tx, rx) = crossbeam_channel::bounded(1);
+    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+        // The receiver waits below; a send error means it is gone, nothing to do.
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| RenderError::Readback(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| RenderError::Readback(e.to_string()))?
+        .map_err(|e| RenderError::Readback(e.to_string()))?;
+    let row = (width * bpp) as usize;
+    let mut out = Vec::with_capacity(row * height as usize);
+    {
+        let mapped = buffer
+            .get_mapped_range(..)
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        for chunk in mapped.chunks_exact(padded_bytes_per_row as usize) {
+            out.extend_from_slice(&chunk[..row]);
+        }
+    }
+    buffer.unmap();
+    Ok(out)
 }
 
 /// IEEE half -> f32 (no crate needed for this one conversion).

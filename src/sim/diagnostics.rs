@@ -7,6 +7,7 @@
 use rayon::prelude::*;
 
 use super::particles::Particles;
+use super::{Simulation, kernel};
 
 /// Particles per reduction chunk (fixed: results must not depend on the thread count).
 pub(crate) const CHUNK: usize = 16384;
@@ -180,4 +181,78 @@ pub(crate) fn fill_position_diagnostics(
         0.0
     };
     com
+}
+
+impl Simulation {
+    /// Diagnostics of the current state. Velocities are synchronized on the fly
+    /// (v = v_half + a dt/2 with the current forces); the stored state is not changed.
+    pub fn diagnostics(&mut self) -> Diagnostics {
+        let mut d = Diagnostics {
+            step: self.step,
+            time: self.time,
+            dt: self.last_time_step,
+            ..Default::default()
+        };
+        let com = fill_position_diagnostics(&self.particles, &mut d, &mut self.radii2);
+        let shape = self.shape;
+        let kernel = self.kernel;
+        let isolated = self.isolated;
+        let field = &self.field;
+        let half = 0.5 * self.last_time_step as f32;
+        let p = &self.particles;
+        let parts: Vec<[f64; 7]> = (0..p.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let r = c * CHUNK..((c + 1) * CHUNK).min(p.len());
+                let pos = [&p.x[r.clone()], &p.y[r.clone()], &p.z[r.clone()]];
+                let (vx, vy, vz) = (&p.vx[r.clone()], &p.vy[r.clone()], &p.vz[r.clone()]);
+                let mut s = [0.0f64; 7];
+                kernel::for_each_interpolated(&shape, kernel, isolated, field, pos, |i, f| {
+                    let ux = (vx[i] + half * f[0]) as f64;
+                    let uy = (vy[i] + half * f[1]) as f64;
+                    let uz = (vz[i] + half * f[2]) as f64;
+                    let u2 = ux * ux + uy * uy + uz * uz;
+                    s[0] += u2;
+                    s[1] += ux;
+                    s[2] += uy;
+                    s[3] += uz;
+                    s[4] += u2.sqrt();
+                    s[5] += (pos[0][i] as f64 - com[0]) * uy - (pos[1][i] as f64 - com[1]) * ux;
+                    s[6] += f[3] as f64;
+                });
+                s
+            })
+            .collect();
+        let mut s = [0.0f64; 7];
+        for q in parts {
+            for (a, b) in s.iter_mut().zip(q) {
+                *a += b;
+            }
+        }
+        let m = p.particle_mass as f64;
+        d.kinetic = 0.5 * m * s[0];
+        d.momentum = [m * s[1], m * s[2], m * s[3]];
+        d.momentum_scale = m * s[4];
+        d.angular_momentum_z = m * s[5];
+        d.potential = 0.5 * m * s[6];
+        d.thermal = self.stats.thermal;
+        d.total_energy = d.kinetic + d.potential + d.thermal;
+        if self.isolated {
+            let shape = self.shape;
+            let p = &self.particles;
+            d.off_grid = (0..p.len())
+                .into_par_iter()
+                .filter(|&i| !kernel::on_grid(&shape, p.x[i], p.y[i], p.z[i]))
+                .count() as u64;
+        }
+        d.max_density = if self.stats.max_density.is_nan() {
+            self.density
+                .par_chunks(CHUNK)
+                .map(|c| c.iter().fold(0.0f32, |m, &v| m.max(v)))
+                .reduce(|| 0.0, f32::max) as f64
+        } else {
+            self.stats.max_density
+        };
+        d
+    }
 }

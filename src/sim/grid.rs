@@ -70,3 +70,11 @@ pub(crate) fn wrap(i: isize, n: usize) -> usize {
         i
     }) as usize
 }
+
+/// The shortest periodic image of the separation `d` in a box of side `side`: `d`
+/// shifted by a whole number of sides into `[-side/2, side/2]`. Interpolating between
+/// two states along it moves a particle the short way across the periodic boundary
+/// (the live show's keyframes and snapshot playback both use it).
+pub fn minimum_image(d: f64, side: f64) -> f64 {
+    d - side * (d / side).round()
+}

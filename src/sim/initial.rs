@@ -56,17 +56,39 @@ pub fn wrap_position(v: f32, len: f32) -> f32 {
     w
 }
 
+/// Angular velocity of the sphere's rigid rotation: `sqrt(G M / R^3)` for Keplerian
+/// rotation (the Keplerian speed at the edge), 0 without rotation.
+pub fn rotation_omega(preset: &Preset) -> f64 {
+    let ic = &preset.initial;
+    let r = ic.radius;
+    match ic.rotation {
+        Rotation::Keplerian => (G * ic.mass / (r * r * r)).sqrt(),
+        Rotation::None => 0.0,
+    }
+}
+
+/// The velocity dispersion sigma at the sphere's edge (cylindrical radius R), both ways:
+/// in code velocity units, and relative to the rotation speed there (`Omega R`; `None`
+/// without rotation). The absolute reading is the same everywhere; the relative one
+/// (`sigma = delta Omega r`) is largest at the edge.
+pub fn edge_dispersion(preset: &Preset) -> (f64, Option<f64>) {
+    let ic = &preset.initial;
+    let v_edge = rotation_omega(preset) * ic.radius;
+    let absolute = match ic.dispersion_mode {
+        DispersionMode::Absolute => ic.dispersion,
+        DispersionMode::Relative => ic.dispersion * v_edge,
+    };
+    let relative = (v_edge > 0.0).then(|| absolute / v_edge);
+    (absolute, relative)
+}
+
 fn sphere(preset: &Preset, moving: bool) -> Particles {
     let ic = &preset.initial;
     let n = preset.simulation.particles as usize;
     let r = ic.radius;
     let centre = preset.box_lengths().map(|l| l / 2.0);
     let mut rng = Pcg64::seed_from_u64(preset.simulation.seed as u64);
-    let omega = if moving && ic.rotation == Rotation::Keplerian {
-        (G * ic.mass / (r * r * r)).sqrt()
-    } else {
-        0.0
-    };
+    let omega = if moving { rotation_omega(preset) } else { 0.0 };
     let delta = if moving { ic.dispersion } else { 0.0 };
     let mut pos = [
         Vec::with_capacity(n),

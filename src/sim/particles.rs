@@ -54,6 +54,28 @@ impl Particles {
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()
     }
+
+    /// |v| of particle `i` (its half-step velocity), code velocity units.
+    pub fn speed(&self, i: usize) -> f32 {
+        let (vx, vy, vz) = (self.vx[i], self.vy[i], self.vz[i]);
+        (vx * vx + vy * vy + vz * vz).sqrt()
+    }
+
+    /// Writes |v| of every particle, in storage order, into `out`.
+    pub fn speeds(&self, out: &mut Vec<f32>) {
+        speeds(&self.vx, &self.vy, &self.vz, out);
+    }
+}
+
+/// |v| from structure-of-arrays velocity slices into `out` (cleared first).
+pub fn speeds(vx: &[f32], vy: &[f32], vz: &[f32], out: &mut Vec<f32>) {
+    out.clear();
+    out.extend(
+        vx.iter()
+            .zip(vy)
+            .zip(vz)
+            .map(|((&x, &y), &z)| (x * x + y * y + z * z).sqrt()),
+    );
 }
 
 /// Reusable buffers of the counting sort.

@@ -253,39 +253,42 @@ impl Fft3 {
     }
 }
 
-/// Runs forward, multiply, inverse and records the timings.
-fn convolve(
-    fft: &mut Fft3,
-    table: &[f32],
-    input: &[f32],
+/// The convolution both solvers are: forward FFT, multiply by a Green's function table
+/// computed once (spectrum layout), inverse FFT; with the timings of the last run.
+struct GreenConvolution {
+    /// The simulation grid (the FFT grid may be larger: zero padding).
     extent: [usize; 3],
-    output: &mut [f32],
-) -> PoissonTimes {
-    let t0 = Instant::now();
-    fft.forward(input, extent);
-    let t1 = Instant::now();
-    fft.multiply(table);
-    let t2 = Instant::now();
-    fft.inverse(output, extent);
-    PoissonTimes {
-        fft: t1 - t0,
-        green: t2 - t1,
-        inverse_fft: t2.elapsed(),
+    fft: Fft3,
+    table: Vec<f32>,
+    times: PoissonTimes,
+}
+
+impl GreenConvolution {
+    /// Forward, multiply, inverse; records the timings.
+    fn run(&mut self, input: &[f32], output: &mut [f32]) {
+        let t0 = Instant::now();
+        self.fft.forward(input, self.extent);
+        let t1 = Instant::now();
+        self.fft.multiply(&self.table);
+        let t2 = Instant::now();
+        self.fft.inverse(output, self.extent);
+        self.times = PoissonTimes {
+            fft: t1 - t0,
+            green: t2 - t1,
+            inverse_fft: t2.elapsed(),
+        };
     }
 }
 
 /// Periodic FFT solver: Laplacian(Phi) = 4 pi G (rho - mean rho) on the periodic grid.
 pub struct PeriodicFftSolver {
-    shape: GridShape,
-    fft: Fft3,
     /// Per-axis factors of the Green's function (see `green_at`).
     axis: [Vec<f64>; 3],
     green: GreenKind,
     /// -(2/3) pi G h^2 / Ntot (paper27) or -4 pi G / Ntot (continuous).
     scale: f64,
-    /// The multiplier of every mode in the spectrum layout, computed once.
-    table: Vec<f32>,
-    times: PoissonTimes,
+    /// The transforms, with the multiplier of every mode (computed once).
+    convolution: GreenConvolution,
 }
 
 impl PeriodicFftSolver {
@@ -321,13 +324,15 @@ impl PeriodicFftSolver {
             GreenKind::Continuous => -4.0 * PI * g / ntot,
         };
         let mut solver = Self {
-            shape,
-            fft: Fft3::new(shape.cells),
             axis,
             green,
             scale,
-            table: Vec::new(),
-            times: PoissonTimes::default(),
+            convolution: GreenConvolution {
+                extent: shape.cells,
+                fft: Fft3::new(shape.cells),
+                table: Vec::new(),
+                times: PoissonTimes::default(),
+            },
         };
         let mut table = Vec::with_capacity(nzc * ny * nx);
         for kz in 0..nzc {
@@ -337,7 +342,7 @@ impl PeriodicFftSolver {
                 }
             }
         }
-        solver.table = table;
+        solver.convolution.table = table;
         solver
     }
 
@@ -356,17 +361,11 @@ impl PeriodicFftSolver {
 
 impl PoissonSolver for PeriodicFftSolver {
     fn solve(&mut self, density: &[f32], potential: &mut [f32]) {
-        self.times = convolve(
-            &mut self.fft,
-            &self.table,
-            density,
-            self.shape.cells,
-            potential,
-        );
+        self.convolution.run(density, potential);
     }
 
     fn times(&self) -> PoissonTimes {
-        self.times
+        self.convolution.times
     }
 
     fn name(&self) -> &'static str {
@@ -384,11 +383,9 @@ pub const CUBE_SELF_POTENTIAL: f64 = 2.380_077_3;
 /// far side of the box). At r = 0 the cell's own term is the potential at the centre of
 /// a uniform cube, -G m 2.3801 / h. The transform of G is computed once per grid.
 pub struct IsolatedFftSolver {
-    shape: GridShape,
-    fft: Fft3,
-    /// The transformed Green's function times h^3 / (8 Ntot), spectrum layout.
-    table: Vec<f32>,
-    times: PoissonTimes,
+    /// The doubled-grid transforms, with the transformed Green's function times
+    /// h^3 / (8 Ntot) as the table.
+    convolution: GreenConvolution,
 }
 
 impl IsolatedFftSolver {
@@ -429,27 +426,23 @@ impl IsolatedFftSolver {
             .map(|c| (c.re as f64 * scale) as f32)
             .collect();
         Self {
-            shape,
-            fft,
-            table,
-            times: PoissonTimes::default(),
+            convolution: GreenConvolution {
+                extent: shape.cells,
+                fft,
+                table,
+                times: PoissonTimes::default(),
+            },
         }
     }
 }
 
 impl PoissonSolver for IsolatedFftSolver {
     fn solve(&mut self, density: &[f32], potential: &mut [f32]) {
-        self.times = convolve(
-            &mut self.fft,
-            &self.table,
-            density,
-            self.shape.cells,
-            potential,
-        );
+        self.convolution.run(density, potential);
     }
 
     fn times(&self) -> PoissonTimes {
-        self.times
+        self.convolution.times
     }
 
     fn name(&self) -> &'static str {

@@ -7,6 +7,7 @@ use super::read::{ReadOptions, find_snapshots, read_header, read_snapshot};
 use super::{Header, SnapshotError, Subsample, TYPE_DARK_MATTER, TYPE_GAS, TYPE_STARS, Units};
 use crate::export::{ExportError, FrameData, FrameSource};
 use crate::render::ColorQuantity;
+use crate::sim::grid::minimum_image;
 
 /// Default particle budget of playback (the subsample kept from big snapshots).
 pub const DEFAULT_PARTICLE_BUDGET: u64 = 2_000_000;
@@ -367,7 +368,7 @@ impl Playback {
                 for k in 0..3 {
                     let mut d = pb[k] - pa[k];
                     if periodic {
-                        d -= l[k] * (d / l[k]).round();
+                        d = minimum_image(d, l[k]);
                     }
                     p[k] = pa[k] + s * d;
                 }

@@ -23,7 +23,7 @@ fn budget_label(b: usize) -> String {
 pub fn dome_ui(c: &mut Console, ui: &mut egui::Ui) {
     ui.heading("Dome");
     ui.separator();
-    let monitors = c.frame.monitors.clone();
+    let monitors = c.window.frame.monitors.clone();
     let snapshots = c.snapshot_mode;
     let d = &mut c.settings.dome;
     egui::Grid::new("dome params")
@@ -205,11 +205,13 @@ pub fn dome_ui(c: &mut Console, ui: &mut egui::Ui) {
             ui.label("Drawn");
             ui.monospace(format!(
                 "{} at {}×{}",
-                c.frame.drawn_particles, c.frame.dome_size_px[0], c.frame.dome_size_px[1]
+                c.window.frame.drawn_particles,
+                c.window.frame.dome_size_px[0],
+                c.window.frame.dome_size_px[1]
             ));
             ui.end_row();
         });
-    if c.frame.software {
+    if c.window.frame.software {
         ui.label(
             RichText::new(
                 "Software adapter: a particle budget keeps the show responsive \

@@ -1,60 +1,50 @@
 //! The export panel: record the live run from now (or re-simulate from t = 0) into a
 //! numbered PNG sequence with the engine of `vplanet export`.
 
-use crossbeam_channel::bounded;
 use egui::{Color32, RichText};
 
-use super::Console;
-use crate::app::export_job::{ExportJob, ExportStart};
-use crate::app::sim_thread::SimCommand;
+use super::{Console, WindowAction};
 use crate::export::ExportOptions;
+use crate::sim::Preset;
 
-/// State of the export panel.
-#[derive(Default)]
-pub struct ExportPanel {
-    /// The running or last export.
-    pub job: Option<ExportJob>,
-    /// Last message (error or summary).
-    pub message: Option<String>,
-    progress: (u64, u64),
+/// Where a console export starts.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExportFrom {
+    /// Re-simulate this preset from t = 0.
+    Start(Box<Preset>),
+    /// Continue from a copy of the live run (the window asks the simulation for it).
+    Now,
 }
 
-impl ExportPanel {
-    /// Whether an export is running.
-    pub fn is_running(&self) -> bool {
-        self.job.as_ref().is_some_and(|j| !j.is_finished())
-    }
+/// What the Record button asks the window to run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExportRequest {
+    /// The export, as `vplanet export` would run it.
+    pub options: ExportOptions,
+    /// Where it starts.
+    pub from: ExportFrom,
+}
 
-    /// Polls the job (progress, completion).
-    pub fn poll(&mut self) {
-        if let Some(job) = &mut self.job {
-            let was_running = !job.is_finished();
-            self.progress = job.poll();
-            if was_running && let Some(outcome) = &job.outcome {
-                self.message = Some(match outcome {
-                    Ok(s) if s.cancelled => format!(
-                        "cancelled after {} frames in {}",
-                        s.frames_written,
-                        job.out_dir().display()
-                    ),
-                    Ok(s) => format!(
-                        "{} frames in {} ({:.1} frames/s)",
-                        s.frames_written,
-                        job.out_dir().display(),
-                        s.frames_per_s
-                    ),
-                    Err(e) => format!("export failed: {e}"),
-                });
-            }
-        }
-    }
+/// The export as the window reports it each frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ExportStatus {
+    /// An export is running.
+    pub running: bool,
+    /// Frames finished.
+    pub frames_done: u64,
+    /// Frames in all.
+    pub frames_total: u64,
+    /// Last message (error or summary).
+    pub message: Option<String>,
 }
 
 /// Draws the export panel.
 pub fn export_ui(c: &mut Console, ui: &mut egui::Ui) {
     ui.heading("Export");
     ui.separator();
-    if c.snapshot_mode && !c.export.is_running() {
+    let status = c.window.export.clone();
+    let running = status.running;
+    if c.snapshot_mode && !running {
         ui.label(
             RichText::new(
                 "Playing snapshots: record them with\n  vplanet export --snapshots DIR --out frames",
@@ -64,7 +54,6 @@ pub fn export_ui(c: &mut Console, ui: &mut egui::Ui) {
         );
         return;
     }
-    let running = c.export.is_running();
     let s = &mut c.settings.console;
     ui.add_enabled_ui(!running, |ui| {
         egui::Grid::new("export params")
@@ -112,15 +101,12 @@ pub fn export_ui(c: &mut Console, ui: &mut egui::Ui) {
         if !running && ui.button("Record").clicked() {
             start_export(c);
         }
-        if running
-            && ui.button("Cancel export").clicked()
-            && let Some(j) = &c.export.job
-        {
-            j.cancel();
+        if running && ui.button("Cancel export").clicked() {
+            c.push_action(WindowAction::CancelExport);
         }
     });
     if running {
-        let (done, total) = c.export.progress;
+        let (done, total) = (status.frames_done, status.frames_total);
         let f = if total > 0 {
             done as f32 / total as f32
         } else {
@@ -130,11 +116,12 @@ pub fn export_ui(c: &mut Console, ui: &mut egui::Ui) {
         ui.ctx()
             .request_repaint_after(std::time::Duration::from_millis(250));
     }
-    if let Some(m) = &c.export.message {
+    if let Some(m) = &status.message {
         ui.label(RichText::new(m).small().color(Color32::LIGHT_GRAY));
     }
 }
 
+/// Asks the window to record with the panel's parameters.
 fn start_export(c: &mut Console) {
     let s = &c.settings.console;
     let preset = c.status.running.clone().unwrap_or_else(|| c.draft.clone());
@@ -148,18 +135,13 @@ fn start_export(c: &mut Console) {
         settings: c.settings.dome.clone(),
         ..Default::default()
     };
-    let start = if s.export_from_start {
-        ExportStart::FromStart(Box::new(preset))
+    let from = if s.export_from_start {
+        ExportFrom::Start(Box::new(preset))
     } else {
-        let (tx, rx) = bounded(1);
-        c.control.send(SimCommand::Snapshot(tx));
-        ExportStart::FromNow(rx)
+        ExportFrom::Now
     };
-    match ExportJob::start(options, start) {
-        Ok(job) => {
-            c.export.job = Some(job);
-            c.export.message = None;
-        }
-        Err(e) => c.export.message = Some(e),
-    }
+    c.push_action(WindowAction::StartExport(Box::new(ExportRequest {
+        options,
+        from,
+    })));
 }

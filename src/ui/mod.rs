@@ -1,25 +1,33 @@
 //! The operator console (egui): simulation, dome, plots, export and help panels, and
 //! the keyboard. It holds no window or GPU objects: it draws into any `egui::Ui` (the
-//! console window, the single-window overlay, or a test harness) and talks to the
-//! simulation only through [`SimControl`]; what the window must do is returned as
-//! [`WindowAction`]s.
+//! console window, the single-window overlay, or a test harness).
+//!
+//! State in, intents out: the window layer feeds it the simulation's events
+//! ([`Console::on_sim_event`], [`Console::on_state`]), its own measurements once per
+//! frame ([`Console::set_window_state`]) and messages ([`Console::notify`]); the console
+//! sends commands to the simulation through [`SimControl`] and returns what the window
+//! must do as [`WindowAction`]s (fullscreen, export, quit, …). It depends on
+//! [`crate::protocol`], never on the window layer (`src/app`).
 
 pub mod dome;
 pub mod export;
 pub mod help;
+pub mod keys;
 pub mod plots;
 pub mod simulation;
 
 use egui::{Color32, RichText};
 
-use crate::app::exchange::StepStats;
-use crate::app::settings::ShowSettings;
-use crate::app::sim_thread::{PlaybackInfo, SimCommand, SimControl, SimEvent};
+use crate::protocol::{PlaybackInfo, ShowSettings, SimCommand, SimControl, SimEvent, StepStats};
 use crate::sim::Preset;
 use crate::sim::config::builtin;
 
-pub use export::ExportPanel;
+pub use export::{ExportFrom, ExportRequest, ExportStatus};
+pub use keys::KeyAction;
 pub use plots::History;
+
+/// Budget applied the first time the show runs on a software adapter.
+pub const SOFTWARE_BUDGET: usize = 200_000;
 
 /// The four paper presets on keys 1-4.
 pub const PAPER_PRESETS: [&str; 4] = [
@@ -40,32 +48,12 @@ pub enum WindowAction {
     OpenDomeWindow,
     /// The rendered-particle budget changed: resample the current state.
     BudgetChanged,
+    /// Record a PNG sequence (the export panel's Record button).
+    StartExport(Box<ExportRequest>),
+    /// Stop the running export after the frames in flight.
+    CancelExport,
     /// Quit the show (confirmed).
     Quit,
-}
-
-/// A keyboard (or dome-window) command, shared by the console and the dome window.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum KeyAction {
-    /// Space.
-    TogglePause,
-    /// R.
-    Restart,
-    /// F.
-    ToggleFullscreen,
-    /// H.
-    TogglePanels,
-    /// 1-4: one of [`PAPER_PRESETS`].
-    PaperPreset(usize),
-    /// Arrows / drag: orbit by these angles, degrees.
-    Orbit {
-        /// Change of orbit yaw.
-        yaw_deg: f32,
-        /// Change of orbit pitch.
-        pitch_deg: f32,
-    },
-    /// Scroll: camera distance × this factor.
-    Zoom(f32),
 }
 
 /// What the simulation reported last.
@@ -95,7 +83,8 @@ pub struct SimStatus {
     pub paused: bool,
 }
 
-/// Measurements of the window layer, shown in the console.
+/// Measurements of the window layer, shown in the console (the window's own record,
+/// handed to the console every frame with [`Console::set_window_state`]).
 #[derive(Clone, Debug, Default)]
 pub struct FrameStats {
     /// Render loop frame time, ms (smoothed).
@@ -118,48 +107,55 @@ pub struct FrameStats {
     pub dome_open: bool,
 }
 
+/// What the window layer hands the console every frame.
+#[derive(Clone, Debug, Default)]
+pub struct WindowState {
+    /// Its measurements.
+    pub frame: FrameStats,
+    /// The dome image registered with the egui renderer (`None` in tests).
+    pub preview: Option<egui::TextureId>,
+    /// The running or last export.
+    pub export: ExportStatus,
+}
+
 /// The operator console's state.
 pub struct Console {
     /// Persistent settings (dome look, console choices).
-    pub settings: ShowSettings,
+    settings: ShowSettings,
     /// Commands to the simulation.
-    pub control: SimControl,
+    control: SimControl,
     /// Parameters of the next run (edited by the simulation panel).
     pub draft: Preset,
     /// Apply temperature changes live (no restart).
-    pub temperature_live: bool,
+    temperature_live: bool,
     /// What the simulation reported.
     pub status: SimStatus,
     /// Diagnostics of this run and the previous one.
-    pub history: History,
-    /// Export panel.
-    pub export: ExportPanel,
-    /// The dome image registered with the egui renderer (`None` in tests).
-    pub preview: Option<egui::TextureId>,
-    /// Measurements from the window layer.
-    pub frame: FrameStats,
+    history: History,
+    /// What the window reported this frame.
+    window: WindowState,
     /// Paused by the operator.
     pub paused: bool,
     /// Messages for the operator (bad settings file, errors), newest last.
-    pub messages: Vec<String>,
+    messages: Vec<String>,
     /// Presets the picker offers.
-    pub preset_names: Vec<String>,
+    preset_names: Vec<String>,
     /// Single-window mode: panels over the dome view.
-    pub single_window: bool,
+    single_window: bool,
     /// The quit confirmation is open.
     pub confirm_quit: bool,
     /// The help window is open.
-    pub help_open: bool,
+    help_open: bool,
     /// The plots window is open (single-window mode).
-    pub plots_open: bool,
+    plots_open: bool,
     /// A fade in progress towards this brightness (0 black, 1 full).
-    pub fade_target: Option<f32>,
+    fade_target: Option<f32>,
     /// Playing a snapshot sequence (`vplanet show --snapshots`) instead of simulating:
     /// the simulation's parameters do not apply (their controls are disabled), Restart
     /// goes back to the first snapshot, Step to the next snapshot.
     pub snapshot_mode: bool,
     /// The sequence being played, once the playback thread has opened it.
-    pub playback: Option<PlaybackInfo>,
+    playback: Option<PlaybackInfo>,
     actions: Vec<WindowAction>,
 }
 
@@ -189,9 +185,7 @@ impl Console {
             temperature_live: true,
             status: SimStatus::default(),
             history: History::default(),
-            export: ExportPanel::default(),
-            preview: None,
-            frame: FrameStats::default(),
+            window: WindowState::default(),
             paused: false,
             messages: Vec::new(),
             preset_names,
@@ -204,6 +198,46 @@ impl Console {
             playback: None,
             actions: Vec::new(),
         }
+    }
+
+    /// Sets up the console of a show that is starting: one window or two, simulating or
+    /// playing snapshots; the first run is being built.
+    pub fn for_show(mut self, single_window: bool, snapshot_mode: bool) -> Self {
+        self.single_window = single_window;
+        self.snapshot_mode = snapshot_mode;
+        self.status.generating = true;
+        self
+    }
+
+    /// The settings as the operator has them now (the window renders with them and
+    /// saves them).
+    pub fn settings(&self) -> &ShowSettings {
+        &self.settings
+    }
+
+    /// Shows a message to the operator (newest on top).
+    pub fn notify(&mut self, message: impl Into<String>) {
+        self.messages.push(message.into());
+    }
+
+    /// The window's measurements, preview image and export status for this frame.
+    pub fn set_window_state(&mut self, state: WindowState) {
+        self.window = state;
+    }
+
+    /// The adapter is known: on a software rasteriser the rendered-particle budget is
+    /// lowered to [`SOFTWARE_BUDGET`], once (an operator's later choice is kept).
+    pub fn on_adapter(&mut self, software: bool) {
+        let c = &mut self.settings.console;
+        if software && !c.budget_set_for_software {
+            c.particle_budget = SOFTWARE_BUDGET;
+            c.budget_set_for_software = true;
+        }
+    }
+
+    /// The operator closed the console window: ask before quitting.
+    pub fn ask_quit(&mut self) {
+        self.confirm_quit = true;
     }
 
     /// Takes the window actions requested since the last call.
@@ -298,9 +332,13 @@ impl Console {
                 generation,
                 diagnostics,
             } => self.history.push(generation, diagnostics),
-            SimEvent::TemperatureSet(t) => {
+            SimEvent::TemperatureSet(value) => {
+                // The value is read by the running model: T, or S for adiabatic runs.
                 if let Some(p) = &mut self.status.running {
-                    p.simulation.temperature = t;
+                    match p.simulation.model {
+                        crate::sim::Model::Adiabatic => p.simulation.entropy = value,
+                        _ => p.simulation.temperature = value,
+                    }
                 }
             }
             SimEvent::Playback { generation, info } => {
@@ -344,44 +382,35 @@ impl Console {
         self.status.stats = stats;
     }
 
-    /// Reads the console's keys (when no text field has focus).
+    /// Reads the console's keys (when no text field has focus), with the same table as
+    /// the dome window ([`keys::KEY_BINDINGS`]); held arrows orbit continuously.
     fn keys(&mut self, ctx: &egui::Context) {
         if ctx.egui_wants_keyboard_input() || self.confirm_quit {
             return;
         }
-        use egui::Key;
         let (pressed, held, dt) = ctx.input(|i| {
-            let keys = [
-                (Key::Space, KeyAction::TogglePause),
-                (Key::R, KeyAction::Restart),
-                (Key::F, KeyAction::ToggleFullscreen),
-                (Key::H, KeyAction::TogglePanels),
-                (Key::Num1, KeyAction::PaperPreset(0)),
-                (Key::Num2, KeyAction::PaperPreset(1)),
-                (Key::Num3, KeyAction::PaperPreset(2)),
-                (Key::Num4, KeyAction::PaperPreset(3)),
-            ];
-            let pressed: Vec<KeyAction> = keys
+            let down = |name: &str| egui::Key::from_name(name).is_some_and(|k| i.key_down(k));
+            let pressed: Vec<KeyAction> = keys::KEY_BINDINGS
                 .iter()
-                .filter(|(k, _)| i.key_pressed(*k))
+                .filter(|(name, _)| egui::Key::from_name(name).is_some_and(|k| i.key_pressed(k)))
                 .map(|(_, a)| *a)
                 .collect();
-            let axis =
-                |neg: Key, pos: Key| (i.key_down(pos) as i32 - i.key_down(neg) as i32) as f32;
-            let held = (
-                axis(Key::ArrowLeft, Key::ArrowRight),
-                axis(Key::ArrowDown, Key::ArrowUp),
-            );
+            let mut held = [0.0f32; 2];
+            for (name, dir) in keys::ORBIT_KEYS {
+                if down(name) {
+                    held[0] += dir[0];
+                    held[1] += dir[1];
+                }
+            }
             (pressed, held, i.stable_dt.min(0.1))
         });
         for a in pressed {
             self.apply_key(a);
         }
-        if held != (0.0, 0.0) {
-            const ORBIT_DEG_PER_S: f32 = 60.0;
+        if held != [0.0, 0.0] {
             self.apply_key(KeyAction::Orbit {
-                yaw_deg: held.0 * ORBIT_DEG_PER_S * dt,
-                pitch_deg: held.1 * ORBIT_DEG_PER_S * dt,
+                yaw_deg: held[0] * keys::ORBIT_DEG_PER_S * dt,
+                pitch_deg: held[1] * keys::ORBIT_DEG_PER_S * dt,
             });
             ctx.request_repaint();
         }
@@ -410,7 +439,6 @@ impl Console {
         let ctx = ui.ctx().clone();
         self.keys(&ctx);
         self.control.flush();
-        self.export.poll();
         self.fade(&ctx);
 
         self.top_bar_ui(ui);
@@ -488,12 +516,12 @@ impl Console {
                 ui.separator();
                 ui.monospace(format!(
                     "t = {:8.4}  shown {:8.4}",
-                    self.status.time, self.frame.display_time
+                    self.status.time, self.window.frame.display_time
                 ));
                 ui.separator();
                 ui.monospace(format!(
                     "frame {:6.1} ms  dome {:6.1} ms",
-                    self.frame.frame_ms, self.frame.dome_ms
+                    self.window.frame.frame_ms, self.window.frame.dome_ms
                 ));
                 ui.separator();
                 ui.label(format!("fade {:.0} %", self.settings.dome.fade * 100.0));
@@ -508,13 +536,13 @@ impl Console {
                         self.plots_open = !self.plots_open;
                     }
                     if !self.single_window
-                        && !self.frame.dome_open
+                        && !self.window.frame.dome_open
                         && ui.button("Open dome window").clicked()
                     {
                         self.actions.push(WindowAction::OpenDomeWindow);
                     }
                     ui.label(
-                        RichText::new(&self.frame.adapter)
+                        RichText::new(&self.window.frame.adapter)
                             .small()
                             .color(Color32::GRAY),
                     );
@@ -535,7 +563,7 @@ impl Console {
     /// to zoom.
     fn preview_ui(&mut self, ui: &mut egui::Ui) {
         let avail = ui.available_size();
-        let [w, h] = self.frame.dome_size_px;
+        let [w, h] = self.window.frame.dome_size_px;
         let aspect = if w > 0 && h > 0 {
             w as f32 / h as f32
         } else {
@@ -548,7 +576,7 @@ impl Console {
         ui.vertical_centered(|ui| {
             let (rect, _) = ui.allocate_exact_size(size, egui::Sense::hover());
             ui.painter().rect_filled(rect, 0.0, Color32::BLACK);
-            if let Some(id) = self.preview {
+            if let Some(id) = self.window.preview {
                 ui.painter().image(
                     id,
                     rect,
@@ -606,7 +634,7 @@ impl Console {
             ui.set_width(300.0);
             ui.heading("Quit the show?");
             ui.label("The dome output closes and the simulation stops.");
-            if self.export.is_running() {
+            if self.window.export.running {
                 ui.label(
                     RichText::new("An export is running and will be cancelled.")
                         .color(Color32::from_rgb(240, 190, 60)),

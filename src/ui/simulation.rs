@@ -3,9 +3,9 @@
 use egui::{Color32, RichText};
 
 use super::Console;
-use crate::app::exchange::PHASE_NAMES;
-use crate::app::sim_thread::SimCommand;
+use crate::protocol::SimCommand;
 use crate::sim::config::{DispersionMode, GridCells, InitialKind, Model};
+use crate::sim::initial::edge_dispersion;
 
 /// Particle counts offered by the picker.
 const PARTICLE_CHOICES: [i64; 7] = [
@@ -22,6 +22,17 @@ fn count_label(n: i64) -> String {
     } else {
         n.to_string()
     }
+}
+
+/// A row of selectable buttons for `value`; true when the operator changed it.
+fn choice<T: Copy + PartialEq>(ui: &mut egui::Ui, value: &mut T, options: &[(T, &str)]) -> bool {
+    let before = *value;
+    ui.horizontal(|ui| {
+        for &(v, label) in options {
+            ui.selectable_value(value, v, label);
+        }
+    });
+    *value != before
 }
 
 /// Draws the simulation panel.
@@ -81,15 +92,14 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 ui.end_row();
 
                 ui.label("δ reading");
-                ui.horizontal(|ui| {
-                    let m = &mut c.draft.initial.dispersion_mode;
-                    let before = *m;
-                    ui.selectable_value(m, DispersionMode::Absolute, "absolute");
-                    ui.selectable_value(m, DispersionMode::Relative, "relative");
-                    if *m != before {
-                        restart = true;
-                    }
-                });
+                restart |= choice(
+                    ui,
+                    &mut c.draft.initial.dispersion_mode,
+                    &[
+                        (DispersionMode::Absolute, "absolute"),
+                        (DispersionMode::Relative, "relative"),
+                    ],
+                );
                 ui.end_row();
 
                 let gas = c.draft.simulation.model != Model::Kinetic;
@@ -122,7 +132,7 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 });
                 ui.end_row();
                 ui.label("");
-                ui.checkbox(&mut c.temperature_live, "change T live (no restart)");
+                ui.checkbox(&mut c.temperature_live, "change T / S live (no restart)");
                 ui.end_row();
 
                 ui.label("Particles");
@@ -170,16 +180,15 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 ui.end_row();
 
                 ui.label("Model");
-                ui.horizontal(|ui| {
-                    let m = &mut c.draft.simulation.model;
-                    let before = *m;
-                    ui.selectable_value(m, Model::Kinetic, "kinetic");
-                    ui.selectable_value(m, Model::Isothermal, "isothermal");
-                    ui.selectable_value(m, Model::Adiabatic, "adiabatic");
-                    if *m != before {
-                        restart = true;
-                    }
-                });
+                restart |= choice(
+                    ui,
+                    &mut c.draft.simulation.model,
+                    &[
+                        (Model::Kinetic, "kinetic"),
+                        (Model::Isothermal, "isothermal"),
+                        (Model::Adiabatic, "adiabatic"),
+                    ],
+                );
                 ui.end_row();
 
                 ui.label("Seed");
@@ -299,24 +308,21 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                         }
                     ),
                 );
-                // Both readings: σ in code units and relative to the edge speed.
-                let r = p.initial.radius.max(1e-12);
-                let omega = (p.initial.mass / (r * r * r)).sqrt();
-                let v_edge = omega * r;
-                let (abs, rel) = match p.initial.dispersion_mode {
-                    DispersionMode::Absolute => {
-                        (p.initial.dispersion, p.initial.dispersion / v_edge)
+                // Both readings of σ at the edge, as the initial conditions use it.
+                let (abs, rel) = edge_dispersion(p);
+                let rel = rel.map_or_else(|| "–".to_string(), |r| format!("{r:.3}"));
+                row(ui, "σ(edge) abs / rel", format!("{abs:.3} / {rel}"));
+                match p.simulation.model {
+                    Model::Kinetic => {}
+                    Model::Isothermal => row(
+                        ui,
+                        "T (running)",
+                        format!("{:.3}", p.simulation.temperature),
+                    ),
+                    Model::Adiabatic => {
+                        row(ui, "S (running)", format!("{:.3}", p.simulation.entropy))
                     }
-                    DispersionMode::Relative => {
-                        (p.initial.dispersion * v_edge, p.initial.dispersion)
-                    }
-                };
-                row(ui, "σ abs / rel", format!("{abs:.3} / {rel:.3}"));
-                row(
-                    ui,
-                    "T (running)",
-                    format!("{:.3}", p.simulation.temperature),
-                );
+                }
             }
             row(ui, "generate", format!("{:.0} ms", s.generate_ms));
             row(ui, "publish", format!("{:.1} ms", s.stats.publish_ms));
@@ -326,9 +332,9 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
             .num_columns(2)
             .striped(true)
             .show(ui, |ui| {
-                for (name, ms) in PHASE_NAMES.iter().zip(c.status.stats.phase_ms) {
-                    ui.label(*name);
-                    ui.monospace(format!("{ms:8.2}"));
+                for (name, t) in c.status.stats.phases.named() {
+                    ui.label(name);
+                    ui.monospace(format!("{:8.2}", t.as_secs_f64() * 1e3));
                     ui.end_row();
                 }
             });
@@ -353,7 +359,7 @@ fn snapshot_info_ui(c: &Console, ui: &mut egui::Ui) {
         });
         return;
     };
-    let shown = c.frame.display_time;
+    let shown = c.window.frame.display_time;
     egui::Grid::new("snapshot readings")
         .num_columns(2)
         .striped(true)

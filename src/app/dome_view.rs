@@ -1,0 +1,174 @@
+//! The dome image of the live show: the renderer, the texture it draws into once per
+//! frame (shown in the dome window and the console preview), and the particle upload,
+//! redone only when what is drawn changed ([`UploadKey`]).
+
+use super::AppError;
+use super::gpu::{DOME_IMAGE_FORMAT, DomeImage};
+use super::playback::{DisplayFrame, Playback};
+use super::surface::Gpu;
+use crate::render::{ColorQuantity, ColorRange, DomeRenderer, DomeSettings, ParticleSet, Scene};
+
+/// The dome settings the renderer uses: the console's, except that snapshot playback
+/// colours by particle type (each type's colormap coordinate is in `speed`, on a
+/// manual range 0..1, as `vplanet export --snapshots` does) unless the colour is fixed.
+pub fn render_settings(dome: &DomeSettings, snapshot_mode: bool) -> DomeSettings {
+    let mut s = dome.clone();
+    if snapshot_mode && s.color_quantity != ColorQuantity::Fixed {
+        s.color_quantity = ColorQuantity::Speed;
+        s.color_range = ColorRange::Manual { min: 0.0, max: 1.0 };
+    }
+    s
+}
+
+/// What the uploaded particles were made of: a new upload is needed when any of it
+/// changes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UploadKey {
+    /// The run of the colouring keyframe.
+    pub generation: u64,
+    /// The displayed time the positions were interpolated at.
+    pub display_time: f64,
+    /// The time of the keyframe that gives the colour quantity.
+    pub colour_time: f64,
+    /// Particles in that keyframe.
+    pub particles: usize,
+    /// The colour quantity drawn.
+    pub quantity: ColorQuantity,
+    /// Whether sprite sizes follow the density.
+    pub adaptive_sprites: bool,
+}
+
+/// What [`DomeView::render`] did.
+#[derive(Clone, Debug, Default)]
+pub struct Rendered {
+    /// It drew the dome image.
+    pub drew: bool,
+    /// The dome image was (re)created: its texture changed (register it with egui).
+    pub new_image: bool,
+    /// Particles drawn, when it uploaded.
+    pub uploaded: Option<usize>,
+    /// Settings the renderer refused (it kept the last valid ones).
+    pub warning: Option<String>,
+}
+
+/// The renderer, its image and the upload state.
+pub struct DomeView {
+    renderer: DomeRenderer,
+    image: Option<DomeImage>,
+    uploaded: Option<UploadKey>,
+    rendered_settings: Option<DomeSettings>,
+    rendered_size: [u32; 2],
+    positions: DisplayFrame,
+}
+
+impl DomeView {
+    /// A renderer for the dome image format with `settings`.
+    pub fn new(gpu: &Gpu, settings: DomeSettings) -> Result<Self, AppError> {
+        let mut renderer = DomeRenderer::new(&gpu.device, &gpu.queue, DOME_IMAGE_FORMAT)?;
+        renderer.set_settings(settings)?;
+        Ok(Self {
+            renderer,
+            image: None,
+            uploaded: None,
+            rendered_settings: None,
+            rendered_size: [0, 0],
+            positions: DisplayFrame::default(),
+        })
+    }
+
+    /// The dome image (`None` before the first frame).
+    pub fn image(&self) -> Option<&DomeImage> {
+        self.image.as_ref()
+    }
+
+    /// Forces a new upload on the next frame (the particle budget changed).
+    pub fn invalidate_upload(&mut self) {
+        self.uploaded = None;
+    }
+
+    /// Interpolates, uploads and renders into the dome image of `size` when anything
+    /// changed: the image size, the settings, or the particles ([`UploadKey`]).
+    pub fn render(
+        &mut self,
+        gpu: &Gpu,
+        size: [u32; 2],
+        settings: DomeSettings,
+        playback: &Playback,
+    ) -> Result<Rendered, AppError> {
+        let mut out = Rendered::default();
+        if size[0] == 0 || size[1] == 0 {
+            return Ok(out);
+        }
+        if self.image.as_ref().is_none_or(|i| i.size_px != size) {
+            self.image = Some(DomeImage::new(&gpu.device, size));
+            out.new_image = true;
+        }
+        let settings_changed = self.rendered_settings.as_ref() != Some(&settings);
+        if settings_changed {
+            if let Err(e) = self.renderer.set_settings(settings.clone()) {
+                out.warning = Some(e.to_string());
+            }
+            self.rendered_settings = Some(settings);
+        }
+        let Some(colour) = playback.colour_keyframe() else {
+            // Nothing published yet: a black dome.
+            if out.new_image {
+                self.draw(gpu, size)?;
+                out.drew = true;
+            }
+            return Ok(out);
+        };
+        let key = UploadKey {
+            generation: colour.generation,
+            display_time: playback.clock.display_time,
+            colour_time: colour.time,
+            particles: colour.len(),
+            quantity: self.renderer.settings().color_quantity,
+            adaptive_sprites: self.renderer.settings().adaptive_sprites,
+        };
+        let needs_upload = self.uploaded != Some(key);
+        if !(needs_upload || settings_changed || out.new_image || self.rendered_size != size) {
+            return Ok(out);
+        }
+        if needs_upload {
+            if !playback.frame(&mut self.positions) {
+                return Ok(out);
+            }
+            let n = self.positions.x.len();
+            let fits = |v: &'_ [f32]| (v.len() == n).then_some(());
+            let density = fits(&colour.density).map(|()| colour.density.as_slice());
+            let quantity = match key.quantity {
+                ColorQuantity::Density => density,
+                ColorQuantity::Speed => fits(&colour.speed).map(|()| colour.speed.as_slice()),
+                ColorQuantity::Fixed => None,
+            };
+            self.renderer
+                .set_scene(Scene::from_box_size(colour.box_size));
+            self.renderer.upload_particles(
+                &gpu.device,
+                &gpu.queue,
+                &ParticleSet {
+                    x: &self.positions.x,
+                    y: &self.positions.y,
+                    z: &self.positions.z,
+                    quantity,
+                    density,
+                },
+            )?;
+            out.uploaded = Some(n);
+            self.uploaded = Some(key);
+        }
+        self.draw(gpu, size)?;
+        self.rendered_size = size;
+        out.drew = true;
+        Ok(out)
+    }
+
+    fn draw(&mut self, gpu: &Gpu, size: [u32; 2]) -> Result<(), AppError> {
+        if let Some(image) = &self.image {
+            self.renderer
+                .render(&gpu.device, &gpu.queue, &image.view, size)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,93 @@
+//! Checkpoint and restore: the state of a run between two steps, beyond the preset, so
+//! that a restored run continues bit-identically (restart files are written from it).
+
+use super::particles::Particles;
+use super::{ConfigError, Preset, SimError, Simulation};
+
+/// The state of a run between two steps, beyond what the preset says: with the preset,
+/// [`Simulation::restore`] continues the run bit-identically. Velocities are the
+/// leapfrog half-step velocities; the particle order is part of the state (it fixes the
+/// order of the sums in the deposit).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    /// The particles, in their current order.
+    pub particles: Particles,
+    /// Simulation time.
+    pub time: f64,
+    /// Completed steps.
+    pub step: u64,
+    /// The last time step (the next kick is `(last + next) / 2`).
+    pub last_time_step: f64,
+    /// Cells drifted since the last sort (infinite: never sorted).
+    pub drift_since_sort: f64,
+    /// First particle of each x-slab at the last sort (`nx + 1` entries).
+    pub slab_starts: Vec<usize>,
+    /// max |v| of the half-step velocities (for the next Courant step).
+    pub max_speed: f64,
+    /// max |a| of the last force interpolation (for the next Courant step).
+    pub max_accel: f64,
+}
+
+impl Simulation {
+    /// Everything needed, with the preset, to continue this run bit-identically.
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            particles: self.particles.clone(),
+            time: self.time,
+            step: self.step,
+            last_time_step: self.last_time_step,
+            drift_since_sort: self.drift_since_sort,
+            slab_starts: self.sorter.slab_starts().to_vec(),
+            max_speed: self.stats.max_speed,
+            max_accel: self.stats.max_accel,
+        }
+    }
+
+    /// Continues a run from a [`Checkpoint`] taken with the same preset: the following
+    /// steps are bit-identical to those of the uninterrupted run.
+    pub fn restore(preset: &Preset, checkpoint: Checkpoint) -> Result<Self, SimError> {
+        let nx = preset.grid_cells()[0];
+        let n = checkpoint.particles.len();
+        let bad = |why: String| {
+            SimError::Config(ConfigError::Schema {
+                source_name: preset.source_name.clone(),
+                message: format!("checkpoint does not match the preset: {why}"),
+            })
+        };
+        if checkpoint.particles.id.len() != n
+            || [
+                &checkpoint.particles.y,
+                &checkpoint.particles.z,
+                &checkpoint.particles.vx,
+            ]
+            .iter()
+            .any(|v| v.len() != n)
+            || [&checkpoint.particles.vy, &checkpoint.particles.vz]
+                .iter()
+                .any(|v| v.len() != n)
+        {
+            return Err(bad("particle arrays of different lengths".into()));
+        }
+        let sorted = checkpoint.drift_since_sort.is_finite();
+        if sorted
+            && (checkpoint.slab_starts.len() != nx + 1
+                || checkpoint.slab_starts.last() != Some(&n)
+                || checkpoint.slab_starts.windows(2).any(|w| w[0] > w[1]))
+        {
+            return Err(bad(format!(
+                "slab starts must be {} non-decreasing indices ending at {n}",
+                nx + 1
+            )));
+        }
+        let mut sim = Self::build(preset, checkpoint.particles, checkpoint.time)?;
+        sim.step = checkpoint.step;
+        sim.last_time_step = checkpoint.last_time_step;
+        sim.drift_since_sort = checkpoint.drift_since_sort;
+        sim.sorter.set_slab_starts(checkpoint.slab_starts);
+        sim.compute_forces()
+            .map_err(|quantity| sim.non_finite(quantity))?;
+        sim.stats.max_speed = checkpoint.max_speed;
+        sim.stats.max_accel = checkpoint.max_accel;
+        Ok(sim)
+    }
+}

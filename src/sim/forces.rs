@@ -1,0 +1,128 @@
+//! The force pipeline of one step: deposit (mass, and for gas momentum) -> equation of
+//! state (cell velocities, pressure, sound speed) -> Poisson solve -> grid
+//! accelerations (gravity gradient plus the pressure flux, `field.rs`).
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::{Simulation, field, kernel};
+
+impl Simulation {
+    /// Deposit, potential, grid accelerations.
+    pub(super) fn compute_forces(&mut self) -> Result<(), &'static str> {
+        let t = Instant::now();
+        let shape = self.shape;
+        let p = &self.particles;
+        let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
+        let to_density = p.particle_mass / shape.cell_volume();
+        let grouping = if self.drift_since_sort.is_finite() {
+            kernel::Grouping::Sorted {
+                slab_starts: self.sorter.slab_starts(),
+                drift_slabs: self.drift_slabs(),
+            }
+        } else {
+            kernel::Grouping::Unsorted
+        };
+        let cell_mass = p.particle_mass as f64;
+        let (max_density, thermal, max_c2) = if let Some(eos) = self.eos {
+            let (vx, vy, vz) = (&p.vx, &p.vy, &p.vz);
+            self.gas_depositor.deposit(
+                &shape,
+                self.kernel,
+                pos,
+                grouping,
+                self.isolated,
+                |i| [1.0, vx[i], vy[i], vz[i]],
+                &mut self.gas,
+            );
+            let gamma = eos.gamma();
+            let slab = shape.slab_len();
+            let parts: Vec<(f64, f64, f64)> = self
+                .gas
+                .par_chunks_mut(slab)
+                .zip(self.density.par_chunks_mut(slab))
+                .zip(self.pressure.par_chunks_mut(slab))
+                .map(|((g, d), pr)| {
+                    let (mut mx, mut th, mut c2) = (0.0f64, 0.0f64, 0.0f64);
+                    for c in 0..g.len() {
+                        let w = g[c][0];
+                        let rho = w * to_density;
+                        let inv = if w > 0.0 { 1.0 / w } else { 0.0 };
+                        g[c] = [rho, g[c][1] * inv, g[c][2] * inv, g[c][3] * inv];
+                        d[c] = rho;
+                        let pc = eos.pressure(rho);
+                        pr[c] = pc;
+                        if w > 0.0 {
+                            mx = mx.max(rho as f64);
+                            th += w as f64 * cell_mass * eos.specific_energy(rho);
+                            c2 = c2.max((gamma * pc / rho) as f64);
+                        } else if !rho.is_finite() {
+                            mx = f64::NAN;
+                        }
+                    }
+                    (mx, th, c2)
+                })
+                .collect();
+            fold_grid_stats(&parts)
+        } else {
+            // The kinetic model deposits straight into the density grid.
+            let density: &mut [[f32; 1]] = bytemuck::cast_slice_mut(&mut self.density);
+            self.mass_depositor.deposit(
+                &shape,
+                self.kernel,
+                pos,
+                grouping,
+                self.isolated,
+                |_| [to_density],
+                density,
+            );
+            // NaN positions are caught by the particle pass; the peak density is found
+            // when diagnostics ask for it.
+            (f64::NAN, 0.0, 0.0)
+        };
+        self.times.deposit = t.elapsed();
+        if max_density.is_infinite()
+            || (self.eos.is_some() && !max_density.is_finite())
+            || !thermal.is_finite()
+        {
+            return Err("density grid");
+        }
+        self.stats.max_density = max_density;
+        self.stats.thermal = thermal;
+        self.stats.max_sound_speed = max_c2.sqrt();
+
+        if self.preset.simulation.gravity {
+            self.solver.solve(&self.density, &mut self.potential);
+            let pt = self.solver.times();
+            self.times.fft = pt.fft;
+            self.times.green = pt.green;
+            self.times.inverse_fft = pt.inverse_fft;
+        } else {
+            self.potential.fill(0.0);
+        }
+        let t = Instant::now();
+        let gas = self.eos.map(|eos| field::GasGrid {
+            eos,
+            cells: &self.gas,
+            pressure: &self.pressure,
+        });
+        field::compute_field(&shape, &self.potential, &self.density, gas, &mut self.field);
+        self.times.field = t.elapsed();
+        Ok(())
+    }
+}
+
+fn fold_grid_stats(parts: &[(f64, f64, f64)]) -> (f64, f64, f64) {
+    let mut out = (0.0f64, 0.0f64, 0.0f64);
+    for &(m, t, c) in parts {
+        out.0 = if m.is_nan() || out.0.is_nan() {
+            f64::NAN
+        } else {
+            out.0.max(m)
+        };
+        out.1 += t;
+        out.2 = out.2.max(c);
+    }
+    out
+}

@@ -1,0 +1,261 @@
+//! Time integration: the Courant step, the fused interpolate-kick-drift-wrap pass of
+//! the leapfrog, the sort by cell, and the step loop (`step_until`, `advance_to`).
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::diagnostics::CHUNK;
+use super::grid::GridShape;
+use super::initial::wrap_position;
+use super::{KernelKind, PhaseTimes, SimError, Simulation, StepInfo, kernel};
+
+impl Simulation {
+    /// The time step the next step would take (before clipping to a target time):
+    /// `cfl h / (max|u| + c)`, limited by `cfl sqrt(h / max|a|)` and `max_time_step`.
+    pub fn courant_time_step(&self) -> f64 {
+        let s = &self.preset.simulation;
+        let h = self.shape.cell_size as f64;
+        let mut dt = f64::INFINITY;
+        let signal = self.stats.max_speed + self.stats.max_sound_speed;
+        if signal > 0.0 {
+            dt = s.cfl * h / signal;
+        }
+        if self.stats.max_accel > 0.0 {
+            dt = dt.min(s.cfl * (h / self.stats.max_accel).sqrt());
+        }
+        if s.max_time_step > 0.0 {
+            dt = dt.min(s.max_time_step);
+        }
+        if !dt.is_finite() {
+            // Nothing moves and nothing pushes: any step is exact; take one cell per unit
+            // velocity.
+            dt = s.cfl * h;
+        }
+        dt
+    }
+
+    /// Advances by one step, never past `t_limit` (landing on it exactly when the
+    /// Courant step would overshoot).
+    pub fn step_until(&mut self, t_limit: f64) -> Result<StepInfo, SimError> {
+        let start = Instant::now();
+        let mut dt = self.courant_time_step();
+        let remaining = t_limit - self.time;
+        let lands = remaining <= dt;
+        if lands {
+            dt = remaining;
+        }
+        if dt <= 0.0 || !dt.is_finite() {
+            return Err(SimError::TimeStep {
+                time_step: dt,
+                time: self.time,
+                reason: format!("target time {t_limit} is not after the current time"),
+            });
+        }
+        self.times = PhaseTimes::default();
+
+        let t = Instant::now();
+        let kick = 0.5 * (self.last_time_step + dt);
+        self.kick_drift(kick as f32, dt as f32)
+            .map_err(|q| self.non_finite(q))?;
+        self.times.kick_drift = t.elapsed();
+
+        self.drift_since_sort += self.stats.max_speed * dt / self.shape.cell_size as f64;
+        let every = self.preset.simulation.sort_every as u64;
+        let scheduled = every > 0 && (self.step + 1).is_multiple_of(every);
+        if scheduled || self.grouping_is_stale() {
+            let t = Instant::now();
+            self.sort();
+            self.times.sort = t.elapsed();
+        }
+
+        self.compute_forces().map_err(|q| self.non_finite(q))?;
+
+        self.step += 1;
+        self.time = if lands { t_limit } else { self.time + dt };
+        self.last_time_step = dt;
+        self.times.total = start.elapsed();
+        Ok(StepInfo {
+            time_step: dt,
+            time: self.time,
+        })
+    }
+
+    /// Advances by one Courant step (no target time).
+    pub fn step(&mut self) -> Result<StepInfo, SimError> {
+        self.step_until(f64::INFINITY)
+    }
+
+    /// Advances with Courant steps until the time is exactly `time` (no-op if it is
+    /// not in the future).
+    pub fn advance_to(&mut self, time: f64) -> Result<(), SimError> {
+        while self.time < time {
+            self.step_until(time)?;
+        }
+        Ok(())
+    }
+
+    /// max |v| and max |a| (forces interpolated from the current field).
+    pub(super) fn scan_speeds(&self) -> (f64, f64) {
+        let p = &self.particles;
+        let (shape, kernel, field) = (self.shape, self.kernel, &self.field);
+        let isolated = self.isolated;
+        let parts: Vec<(f32, f32, bool)> = (0..p.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let r = c * CHUNK..((c + 1) * CHUNK).min(p.len());
+                let pos = [&p.x[r.clone()], &p.y[r.clone()], &p.z[r.clone()]];
+                let (vx, vy, vz) = (&p.vx[r.clone()], &p.vy[r.clone()], &p.vz[r.clone()]);
+                let (mut v2, mut a2, mut finite) = (0.0f32, 0.0f32, true);
+                kernel::for_each_interpolated(&shape, kernel, isolated, field, pos, |i, f| {
+                    let pv = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
+                    let pa = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
+                    finite &= (pv + pa).is_finite();
+                    v2 = v2.max(pv);
+                    a2 = a2.max(pa);
+                });
+                (v2, a2, finite)
+            })
+            .collect();
+        let (v2, a2, finite) = parts
+            .iter()
+            .fold((0.0f32, 0.0f32, true), |(v, a, ok), &(pv, pa, pok)| {
+                (v.max(pv), a.max(pa), ok && pok)
+            });
+        if !finite {
+            return (f64::NAN, f64::NAN);
+        }
+        (v2.sqrt() as f64, a2.sqrt() as f64)
+    }
+
+    /// Sorts the particles by cell.
+    pub(super) fn sort(&mut self) {
+        self.sorter.sort(&self.shape, &mut self.particles);
+        self.drift_since_sort = 0.0;
+    }
+
+    /// Slabs any particle may have crossed since the last sort.
+    pub(super) fn drift_slabs(&self) -> usize {
+        if self.drift_since_sort.is_finite() {
+            self.drift_since_sort.ceil() as usize
+        } else {
+            usize::MAX
+        }
+    }
+
+    /// True when the sort is too old for the deposit to use its slab ranges (the
+    /// deposit then falls back to building index lists, which is slower than a sort).
+    fn grouping_is_stale(&self) -> bool {
+        let nx = self.shape.cells[0];
+        kernel::sorted_group_slabs(nx, 0).is_some()
+            && kernel::sorted_group_slabs(nx, self.drift_slabs()).is_none()
+    }
+
+    /// One fused pass: interpolate a(x), v += a kick, x += v drift, wrap; collects
+    /// max |v| and max |a| for the next Courant step.
+    fn kick_drift(&mut self, kick: f32, drift: f32) -> Result<(), &'static str> {
+        let [lx, ly, lz] = self.shape.box_lengths();
+        let shape = self.shape;
+        let kernel = self.kernel;
+        let isolated = self.isolated;
+        let field = &self.field;
+        let p = &mut self.particles;
+        let parts: Vec<(f32, f32, bool)> =
+            p.x.par_chunks_mut(CHUNK)
+                .zip(p.y.par_chunks_mut(CHUNK))
+                .zip(p.z.par_chunks_mut(CHUNK))
+                .zip(p.vx.par_chunks_mut(CHUNK))
+                .zip(p.vy.par_chunks_mut(CHUNK))
+                .zip(p.vz.par_chunks_mut(CHUNK))
+                .map(|(((((x, y), z), vx), vy), vz)| {
+                    let chunk = KickDriftChunk {
+                        x,
+                        y,
+                        z,
+                        vx,
+                        vy,
+                        vz,
+                    };
+                    let l = [lx, ly, lz];
+                    let (f, k, d) = (field, kick, drift);
+                    match (kernel, isolated) {
+                        (KernelKind::Ngp, false) => chunk.run::<1, false>(&shape, f, k, d, l),
+                        (KernelKind::Cic, false) => chunk.run::<2, false>(&shape, f, k, d, l),
+                        (KernelKind::Tsc, false) => chunk.run::<3, false>(&shape, f, k, d, l),
+                        (KernelKind::Ngp, true) => chunk.run::<1, true>(&shape, f, k, d, l),
+                        (KernelKind::Cic, true) => chunk.run::<2, true>(&shape, f, k, d, l),
+                        (KernelKind::Tsc, true) => chunk.run::<3, true>(&shape, f, k, d, l),
+                    }
+                })
+                .collect();
+        let mut finite = true;
+        let (mut v2, mut a2) = (0.0f32, 0.0f32);
+        for &(pv, pa, ok) in &parts {
+            v2 = v2.max(pv);
+            a2 = a2.max(pa);
+            finite &= ok;
+        }
+        if !finite {
+            return Err("particle velocity or acceleration");
+        }
+        self.stats.max_speed = v2.sqrt() as f64;
+        self.stats.max_accel = a2.sqrt() as f64;
+        Ok(())
+    }
+}
+
+/// One chunk of particles for the fused interpolate-kick-drift pass.
+struct KickDriftChunk<'a> {
+    x: &'a mut [f32],
+    y: &'a mut [f32],
+    z: &'a mut [f32],
+    vx: &'a mut [f32],
+    vy: &'a mut [f32],
+    vz: &'a mut [f32],
+}
+
+impl KickDriftChunk<'_> {
+    /// Returns (max v^2, max a^2, all finite), monomorphised on the kernel width and the
+    /// boundary (isolated: no wrap, no grid force off the grid).
+    #[inline(never)]
+    fn run<const W: usize, const ISOLATED: bool>(
+        self,
+        shape: &GridShape,
+        field: &[[f32; 4]],
+        kick: f32,
+        drift: f32,
+        l: [f32; 3],
+    ) -> (f32, f32, bool) {
+        let (mut v2max, mut a2max) = (0.0f32, 0.0f32);
+        let mut finite = true;
+        for i in 0..self.x.len() {
+            let (px, py, pz) = (self.x[i], self.y[i], self.z[i]);
+            let f = if ISOLATED && !kernel::on_grid(shape, px, py, pz) {
+                [0.0; 4]
+            } else {
+                kernel::interpolate_w::<W>(shape, field, px, py, pz)
+            };
+            let ux = self.vx[i] + kick * f[0];
+            let uy = self.vy[i] + kick * f[1];
+            let uz = self.vz[i] + kick * f[2];
+            self.vx[i] = ux;
+            self.vy[i] = uy;
+            self.vz[i] = uz;
+            if ISOLATED {
+                self.x[i] = px + drift * ux;
+                self.y[i] = py + drift * uy;
+                self.z[i] = pz + drift * uz;
+            } else {
+                self.x[i] = wrap_position(px + drift * ux, l[0]);
+                self.y[i] = wrap_position(py + drift * uy, l[1]);
+                self.z[i] = wrap_position(pz + drift * uz, l[2]);
+            }
+            let v2 = ux * ux + uy * uy + uz * uz;
+            let a2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
+            finite &= (v2 + a2).is_finite();
+            v2max = v2max.max(v2);
+            a2max = a2max.max(a2);
+        }
+        (v2max, a2max, finite)
+    }
+}

@@ -1,0 +1,73 @@
+//! The show's keyboard: one table for the console (egui) and the dome window (winit).
+//! Keys are named as `egui::Key::name` spells them ("Space", "R", "1", "ArrowLeft");
+//! the dome window translates winit's keys to these names.
+
+/// A keyboard (or dome-window) command, shared by the console and the dome window.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum KeyAction {
+    /// Space.
+    TogglePause,
+    /// R.
+    Restart,
+    /// F.
+    ToggleFullscreen,
+    /// H.
+    TogglePanels,
+    /// 1-4: one of [`super::PAPER_PRESETS`].
+    PaperPreset(usize),
+    /// Arrows / drag: orbit by these angles, degrees.
+    Orbit {
+        /// Change of orbit yaw.
+        yaw_deg: f32,
+        /// Change of orbit pitch.
+        pitch_deg: f32,
+    },
+    /// Scroll: camera distance × this factor.
+    Zoom(f32),
+}
+
+/// Keys that trigger an action once per press.
+pub const KEY_BINDINGS: [(&str, KeyAction); 8] = [
+    ("Space", KeyAction::TogglePause),
+    ("R", KeyAction::Restart),
+    ("F", KeyAction::ToggleFullscreen),
+    ("H", KeyAction::TogglePanels),
+    ("1", KeyAction::PaperPreset(0)),
+    ("2", KeyAction::PaperPreset(1)),
+    ("3", KeyAction::PaperPreset(2)),
+    ("4", KeyAction::PaperPreset(3)),
+];
+
+/// Orbit keys and their direction (yaw, pitch): held in the console they orbit at
+/// [`ORBIT_DEG_PER_S`]; each press (or key repeat) in the dome window orbits by
+/// [`ORBIT_STEP_DEG`].
+pub const ORBIT_KEYS: [(&str, [f32; 2]); 4] = [
+    ("ArrowLeft", [-1.0, 0.0]),
+    ("ArrowRight", [1.0, 0.0]),
+    ("ArrowUp", [0.0, 1.0]),
+    ("ArrowDown", [0.0, -1.0]),
+];
+
+/// Orbit rate of a held arrow key in the console, degrees per second.
+pub const ORBIT_DEG_PER_S: f32 = 60.0;
+/// Orbit step of one arrow key press in the dome window, degrees.
+pub const ORBIT_STEP_DEG: f32 = 3.0;
+
+/// The action of one key press named `name` (letters in either case), as the dome
+/// window applies it.
+pub fn action_for(name: &str) -> Option<KeyAction> {
+    let upper = name.to_ascii_uppercase();
+    if let Some((_, a)) = KEY_BINDINGS
+        .iter()
+        .find(|(k, _)| k.eq_ignore_ascii_case(&upper))
+    {
+        return Some(*a);
+    }
+    ORBIT_KEYS
+        .iter()
+        .find(|(k, _)| *k == name)
+        .map(|(_, [yaw, pitch])| KeyAction::Orbit {
+            yaw_deg: yaw * ORBIT_STEP_DEG,
+            pitch_deg: pitch * ORBIT_STEP_DEG,
+        })
+}
