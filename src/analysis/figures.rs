@@ -492,14 +492,7 @@ pub fn write_all(
                 let mut series: Vec<Series> = (0..MODES)
                     .map(|m| Series {
                         label: format!("m = {}", m + 1),
-                        points: r
-                            .spectra
-                            .iter()
-                            .map(|sp| {
-                                let z = sp.summary(MIN_BIN_COUNT).power_excess[m];
-                                (sp.time, z.max(0.1))
-                            })
-                            .collect(),
+                        points: excess_points(r, m),
                         colour: palette(m),
                         dashed: false,
                     })
@@ -567,37 +560,26 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
             )
         };
         let colour = |i: usize| palette(i);
+        // One line per run: dashed for the absolute reading of δ.
+        let run_series = |i: usize, r: &RunRecord, points: Vec<(f64, f64)>| Series {
+            label: label(r),
+            points,
+            colour: colour(i),
+            dashed: r.spec.reading == DispersionMode::Absolute,
+        };
         let a2: Vec<Series> = runs
             .iter()
             .enumerate()
             .map(|(i, r)| {
                 let f = mode_noise_floor(0.9 * r.spec.particles as f64);
-                Series {
-                    label: label(r),
-                    points: r
-                        .column("time")
-                        .into_iter()
-                        .zip(r.column("a2"))
-                        .map(|(t, a)| (t, a / f))
-                        .collect(),
-                    colour: colour(i),
-                    dashed: r.spec.reading == DispersionMode::Absolute,
-                }
+                let points = column_vs_time(r, "a2");
+                run_series(i, r, points.into_iter().map(|(t, a)| (t, a / f)).collect())
             })
             .collect();
         let sz: Vec<Series> = runs
             .iter()
             .enumerate()
-            .map(|(i, r)| Series {
-                label: label(r),
-                points: r
-                    .column("time")
-                    .into_iter()
-                    .zip(r.column("sigma_z"))
-                    .collect(),
-                colour: colour(i),
-                dashed: r.spec.reading == DispersionMode::Absolute,
-            })
+            .map(|(i, r)| run_series(i, r, column_vs_time(r, "sigma_z")))
             .collect();
         let z4: Vec<Series> = runs
             .iter()
@@ -605,14 +587,7 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
             .flat_map(|(i, r)| {
                 [1usize, 3].map(|m| Series {
                     label: format!("m = {} {}", m + 1, label(r)),
-                    points: r
-                        .spectra
-                        .iter()
-                        .map(|sp| {
-                            let z = sp.summary(MIN_BIN_COUNT).power_excess[m];
-                            (sp.time, z.max(0.1))
-                        })
-                        .collect(),
+                    points: excess_points(r, m),
                     colour: colour(i),
                     dashed: m == 1,
                 })
@@ -658,6 +633,22 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
         }
     }
     Ok(written)
+}
+
+/// (time, value) of the diagnostics column `name` of `r`.
+fn column_vs_time(r: &RunRecord, name: &str) -> Vec<(f64, f64)> {
+    r.column("time").into_iter().zip(r.column(name)).collect()
+}
+
+/// (time, Z_m) of every stored spectrum of `r`, Z floored at 0.1 for the log axis.
+fn excess_points(r: &RunRecord, m: usize) -> Vec<(f64, f64)> {
+    r.spectra
+        .iter()
+        .map(|sp| {
+            let z = sp.summary(MIN_BIN_COUNT).power_excess[m];
+            (sp.time, z.max(0.1))
+        })
+        .collect()
 }
 
 /// The per-m CSV columns of a spectrum summary: power excess z_m (2 decimals), phase

@@ -24,6 +24,34 @@ fn count_label(n: i64) -> String {
     }
 }
 
+/// A striped two-column grid of readings; `rows` adds them with [`row`].
+fn readings_grid(ui: &mut egui::Ui, id: &str, rows: impl FnOnce(&mut egui::Ui)) {
+    egui::Grid::new(id)
+        .num_columns(2)
+        .striped(true)
+        .spacing([10.0, 2.0])
+        .show(ui, rows);
+}
+
+/// One reading: its name and its value (monospace).
+fn row(ui: &mut egui::Ui, name: &str, value: String) {
+    ui.label(name);
+    ui.monospace(value);
+    ui.end_row();
+}
+
+/// Readings of δ offered.
+const READINGS: [(DispersionMode, &str); 2] = [
+    (DispersionMode::Absolute, "absolute"),
+    (DispersionMode::Relative, "relative"),
+];
+/// Models offered.
+const MODELS: [(Model, &str); 3] = [
+    (Model::Kinetic, "kinetic"),
+    (Model::Isothermal, "isothermal"),
+    (Model::Adiabatic, "adiabatic"),
+];
+
 /// A row of selectable buttons for `value`; true when the operator changed it.
 fn choice<T: Copy + PartialEq>(ui: &mut egui::Ui, value: &mut T, options: &[(T, &str)]) -> bool {
     let before = *value;
@@ -92,14 +120,7 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 ui.end_row();
 
                 ui.label("δ reading");
-                restart |= choice(
-                    ui,
-                    &mut c.draft.initial.dispersion_mode,
-                    &[
-                        (DispersionMode::Absolute, "absolute"),
-                        (DispersionMode::Relative, "relative"),
-                    ],
-                );
+                restart |= choice(ui, &mut c.draft.initial.dispersion_mode, &READINGS);
                 ui.end_row();
 
                 let gas = c.draft.simulation.model != Model::Kinetic;
@@ -180,15 +201,7 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 ui.end_row();
 
                 ui.label("Model");
-                restart |= choice(
-                    ui,
-                    &mut c.draft.simulation.model,
-                    &[
-                        (Model::Kinetic, "kinetic"),
-                        (Model::Isothermal, "isothermal"),
-                        (Model::Adiabatic, "adiabatic"),
-                    ],
-                );
+                restart |= choice(ui, &mut c.draft.simulation.model, &MODELS);
                 ui.end_row();
 
                 ui.label("Seed");
@@ -275,58 +288,47 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
     ui.label(RichText::new("Readings").strong());
     let s = &c.status;
     let running = s.running.as_ref();
-    egui::Grid::new("sim readings")
-        .num_columns(2)
-        .striped(true)
-        .spacing([10.0, 2.0])
-        .show(ui, |ui| {
-            let row = |ui: &mut egui::Ui, k: &str, v: String| {
-                ui.label(k);
-                ui.monospace(v);
-                ui.end_row();
-            };
-            row(ui, "sim time", format!("{:.4}", s.time));
-            row(ui, "steps", s.step.to_string());
-            row(ui, "steps/s", format!("{:.2}", s.stats.steps_per_s));
-            row(ui, "dt", format!("{:.3e}", s.stats.time_step));
-            row(ui, "particles", count_label(s.particles as i64));
+    readings_grid(ui, "sim readings", |ui| {
+        row(ui, "sim time", format!("{:.4}", s.time));
+        row(ui, "steps", s.step.to_string());
+        row(ui, "steps/s", format!("{:.2}", s.stats.steps_per_s));
+        row(ui, "dt", format!("{:.3e}", s.stats.time_step));
+        row(ui, "particles", count_label(s.particles as i64));
+        row(
+            ui,
+            "grid",
+            format!("{}×{}×{}", s.grid[0], s.grid[1], s.grid[2]),
+        );
+        if let Some(p) = running {
             row(
                 ui,
-                "grid",
-                format!("{}×{}×{}", s.grid[0], s.grid[1], s.grid[2]),
-            );
-            if let Some(p) = running {
-                row(
-                    ui,
-                    "δ (running)",
-                    format!(
-                        "{:.3} {}",
-                        p.initial.dispersion,
-                        match p.initial.dispersion_mode {
-                            DispersionMode::Absolute => "abs",
-                            DispersionMode::Relative => "rel",
-                        }
-                    ),
-                );
-                // Both readings of σ at the edge, as the initial conditions use it.
-                let (abs, rel) = edge_dispersion(p);
-                let rel = rel.map_or_else(|| "–".to_string(), |r| format!("{r:.3}"));
-                row(ui, "σ(edge) abs / rel", format!("{abs:.3} / {rel}"));
-                match p.simulation.model {
-                    Model::Kinetic => {}
-                    Model::Isothermal => row(
-                        ui,
-                        "T (running)",
-                        format!("{:.3}", p.simulation.temperature),
-                    ),
-                    Model::Adiabatic => {
-                        row(ui, "S (running)", format!("{:.3}", p.simulation.entropy))
+                "δ (running)",
+                format!(
+                    "{:.3} {}",
+                    p.initial.dispersion,
+                    match p.initial.dispersion_mode {
+                        DispersionMode::Absolute => "abs",
+                        DispersionMode::Relative => "rel",
                     }
-                }
+                ),
+            );
+            // Both readings of σ at the edge, as the initial conditions use it.
+            let (abs, rel) = edge_dispersion(p);
+            let rel = rel.map_or_else(|| "–".to_string(), |r| format!("{r:.3}"));
+            row(ui, "σ(edge) abs / rel", format!("{abs:.3} / {rel}"));
+            match p.simulation.model {
+                Model::Kinetic => {}
+                Model::Isothermal => row(
+                    ui,
+                    "T (running)",
+                    format!("{:.3}", p.simulation.temperature),
+                ),
+                Model::Adiabatic => row(ui, "S (running)", format!("{:.3}", p.simulation.entropy)),
             }
-            row(ui, "generate", format!("{:.0} ms", s.generate_ms));
-            row(ui, "publish", format!("{:.1} ms", s.stats.publish_ms));
-        });
+        }
+        row(ui, "generate", format!("{:.0} ms", s.generate_ms));
+        row(ui, "publish", format!("{:.1} ms", s.stats.publish_ms));
+    });
     ui.collapsing("ms per phase", |ui| {
         egui::Grid::new("phases")
             .num_columns(2)
@@ -360,79 +362,70 @@ fn snapshot_info_ui(c: &Console, ui: &mut egui::Ui) {
         return;
     };
     let shown = c.window.frame.display_time;
-    egui::Grid::new("snapshot readings")
-        .num_columns(2)
-        .striped(true)
-        .spacing([10.0, 2.0])
-        .show(ui, |ui| {
-            let row = |ui: &mut egui::Ui, k: &str, v: String| {
-                ui.label(k);
-                ui.monospace(v);
-                ui.end_row();
-            };
-            row(ui, "snapshots", p.times.len().to_string());
-            let first = p.files.first().map_or("", String::as_str);
-            let last = p.files.last().map_or("", String::as_str);
-            let name = |f: &str| {
-                std::path::Path::new(f)
-                    .file_name()
-                    .map_or_else(|| f.to_string(), |n| n.to_string_lossy().into_owned())
-            };
+    readings_grid(ui, "snapshot readings", |ui| {
+        row(ui, "snapshots", p.times.len().to_string());
+        let first = p.files.first().map_or("", String::as_str);
+        let last = p.files.last().map_or("", String::as_str);
+        let name = |f: &str| {
+            std::path::Path::new(f)
+                .file_name()
+                .map_or_else(|| f.to_string(), |n| n.to_string_lossy().into_owned())
+        };
+        row(
+            ui,
+            "files",
+            if p.files.len() > 1 {
+                format!("{} … {}", name(first), name(last))
+            } else {
+                name(first)
+            },
+        );
+        if let Some(dir) = std::path::Path::new(first).parent() {
+            row(ui, "folder", dir.display().to_string());
+        }
+        row(
+            ui,
+            "time range",
+            format!("{:.4} … {:.4}", p.start_time(), p.end_time()),
+        );
+        row(
+            ui,
+            "shown",
+            format!(
+                "{:.4} (snapshot {} of {})",
+                shown,
+                p.snapshot_index(shown).max(1),
+                p.times.len()
+            ),
+        );
+        let [g, d, s, o] = p.counts;
+        row(ui, "gas (0)", count_label(g as i64));
+        row(ui, "dark matter (1)", count_label(d as i64));
+        row(ui, "stars (4)", count_label(s as i64));
+        if o > 0 {
+            row(ui, "other types", count_label(o as i64));
+        }
+        if p.subsampled {
             row(
                 ui,
-                "files",
-                if p.files.len() > 1 {
-                    format!("{} … {}", name(first), name(last))
-                } else {
-                    name(first)
-                },
+                "subsample",
+                format!("≈ {} (--max-particles)", count_label(p.budget as i64)),
             );
-            if let Some(dir) = std::path::Path::new(first).parent() {
-                row(ui, "folder", dir.display().to_string());
-            }
-            row(
-                ui,
-                "time range",
-                format!("{:.4} … {:.4}", p.start_time(), p.end_time()),
-            );
-            row(
-                ui,
-                "shown",
-                format!(
-                    "{:.4} (snapshot {} of {})",
-                    shown,
-                    p.snapshot_index(shown).max(1),
-                    p.times.len()
-                ),
-            );
-            let [g, d, s, o] = p.counts;
-            row(ui, "gas (0)", count_label(g as i64));
-            row(ui, "dark matter (1)", count_label(d as i64));
-            row(ui, "stars (4)", count_label(s as i64));
-            if o > 0 {
-                row(ui, "other types", count_label(o as i64));
-            }
-            if p.subsampled {
-                row(
-                    ui,
-                    "subsample",
-                    format!("≈ {} (--max-particles)", count_label(p.budget as i64)),
-                );
-            }
-            row(
-                ui,
-                "box",
-                format!(
-                    "{:.3} × {:.3} × {:.3}{}",
-                    p.box_size[0],
-                    p.box_size[1],
-                    p.box_size[2],
-                    if p.periodic { "" } else { " (fitted)" }
-                ),
-            );
-            row(ui, "units", p.units.clone());
-            row(ui, "skipped", p.skipped.len().to_string());
-        });
+        }
+        row(
+            ui,
+            "box",
+            format!(
+                "{:.3} × {:.3} × {:.3}{}",
+                p.box_size[0],
+                p.box_size[1],
+                p.box_size[2],
+                if p.periodic { "" } else { " (fitted)" }
+            ),
+        );
+        row(ui, "units", p.units.clone());
+        row(ui, "skipped", p.skipped.len().to_string());
+    });
     if !p.skipped.is_empty() {
         ui.collapsing(
             format!("{} damaged snapshot(s) skipped", p.skipped.len()),
