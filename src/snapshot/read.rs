@@ -8,8 +8,13 @@ use std::collections::HashMap;
 
 use hdf5_pure::{AttrValue, Dataset, File, Group};
 
-use super::{Header, NUM_TYPES, SnapshotError, Subsample, Units, VPLANET_GROUP};
-use crate::sim::{Checkpoint, Particles, Preset, Simulation};
+use super::{Header, NUM_TYPES, SnapshotError, Subsample, Units};
+
+mod files;
+mod restart;
+
+pub use files::{find_snapshots, snapshot_files};
+pub use restart::{RestartState, read_restart};
 
 /// Rows read at once from a big dataset (bounds memory while subsampling).
 const BLOCK_ROWS: usize = 1 << 20;
@@ -341,83 +346,6 @@ pub fn read_header(path: &Path) -> Result<Header, SnapshotError> {
     header_of(&open(path)?, path)
 }
 
-/// Splits `snap_000.3.hdf5` into (`snap_000`, 3, `hdf5`).
-fn multi_file_parts(path: &Path) -> Option<(String, u32, String)> {
-    let name = path.file_name()?.to_str()?;
-    let (rest, ext) = name.rsplit_once('.')?;
-    let (stem, index) = rest.rsplit_once('.')?;
-    if stem.is_empty() || index.is_empty() || !index.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    Some((stem.to_string(), index.parse().ok()?, ext.to_string()))
-}
-
-/// The files of the snapshot that `path` belongs to: `[path]` for a single file, or
-/// `STEM.0.EXT ..= STEM.(N-1).EXT` for a multi-file snapshot (N =
-/// `NumFilesPerSnapshot` of part 0).
-pub fn snapshot_files(path: &Path) -> Result<Vec<PathBuf>, SnapshotError> {
-    let Some((stem, _, ext)) = multi_file_parts(path) else {
-        return Ok(vec![path.to_path_buf()]);
-    };
-    let dir = path.parent().unwrap_or(Path::new(""));
-    let part = |i: u32| dir.join(format!("{stem}.{i}.{ext}"));
-    let first = part(0);
-    let header = read_header(&first)?;
-    Ok((0..header.num_files_per_snapshot).map(part).collect())
-}
-
-fn is_snapshot_name(p: &Path) -> bool {
-    let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-    !name.starts_with('.') && (name.ends_with(".hdf5") || name.ends_with(".h5"))
-}
-
-/// Expands directories and files into one path per snapshot (part 0 for multi-file
-/// snapshots), sorted by name within each directory, in the order given, without
-/// duplicates. Files need not exist yet (they are reported when read).
-pub fn find_snapshots(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, SnapshotError> {
-    let mut out: Vec<PathBuf> = Vec::new();
-    let mut push = |p: PathBuf| {
-        let p = match multi_file_parts(&p) {
-            Some((stem, _, ext)) => p
-                .parent()
-                .unwrap_or(Path::new(""))
-                .join(format!("{stem}.0.{ext}")),
-            None => p,
-        };
-        if !out.contains(&p) {
-            out.push(p);
-        }
-    };
-    for input in inputs {
-        if input.is_dir() {
-            let entries = std::fs::read_dir(input).map_err(|source| SnapshotError::Io {
-                file: input.clone(),
-                what: "listing the snapshot directory",
-                source,
-            })?;
-            let mut files: Vec<PathBuf> = entries
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.is_file() && is_snapshot_name(p))
-                .collect();
-            if files.is_empty() {
-                return Err(SnapshotError::NoSnapshots {
-                    path: input.clone(),
-                });
-            }
-            files.sort();
-            files.into_iter().for_each(&mut push);
-        } else {
-            push(input.clone());
-        }
-    }
-    if out.is_empty() {
-        return Err(SnapshotError::NoSnapshots {
-            path: PathBuf::from("(no --snapshots given)"),
-        });
-    }
-    Ok(out)
-}
-
 /// Opens a dataset and checks its shape: `[rows]` (`cols == 0`) or `[rows, cols]`.
 fn dataset(
     g: &Group,
@@ -699,132 +627,5 @@ pub fn read_snapshot(path: &Path, opts: &ReadOptions) -> Result<Snapshot, Snapsh
         files,
         header,
         parts,
-    })
-}
-
-/// A restart file read back: the preset and the state to restore.
-#[derive(Clone, Debug)]
-pub struct RestartState {
-    /// The file.
-    pub file: PathBuf,
-    /// The preset stored in the file.
-    pub preset: Preset,
-    /// The simulation state.
-    pub checkpoint: Checkpoint,
-    /// The file's header.
-    pub header: Header,
-}
-
-impl RestartState {
-    /// Builds the simulation; it continues bit-identically to the run that wrote the
-    /// file.
-    pub fn into_simulation(self) -> Result<Simulation, SnapshotError> {
-        Simulation::restore(&self.preset, self.checkpoint).map_err(|source| {
-            SnapshotError::Restore {
-                file: self.file,
-                source,
-            }
-        })
-    }
-}
-
-/// Reads a snapshot written by [`super::write_snapshot`] as a restart file.
-pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
-    let file = open(path)?;
-    if !has_group(&file, path, VPLANET_GROUP)? {
-        return Err(SnapshotError::Invalid {
-            file: path.to_path_buf(),
-            object: VPLANET_GROUP.into(),
-            reason: "missing: not a restart file written by vplanet (snapshots of other \
-                     codes can be played with `vplanet export --snapshots`, not restarted)"
-                .into(),
-        });
-    }
-    let g = group(&file, path, VPLANET_GROUP)?;
-    let a = Attrs::of(&g, path, VPLANET_GROUP)?;
-    let text = a.required_text("Preset")?;
-    let name = format!("{} ({VPLANET_GROUP}/Preset)", path.display());
-    let preset = Preset::from_toml(&text, &name, &[]).map_err(|source| SnapshotError::Preset {
-        file: path.to_path_buf(),
-        source,
-    })?;
-    let slab_object = format!("{VPLANET_GROUP}/SlabStarts");
-    let names = g.datasets().map_err(|source| SnapshotError::Read {
-        file: path.to_path_buf(),
-        object: VPLANET_GROUP.into(),
-        source,
-    })?;
-    if !names.iter().any(|n| n == "SlabStarts") {
-        return Err(SnapshotError::Missing {
-            file: path.to_path_buf(),
-            object: slab_object,
-        });
-    }
-    let slab_starts: Vec<usize> = g
-        .dataset("SlabStarts")
-        .and_then(|d| d.read_u64())
-        .map_err(|source| SnapshotError::Read {
-            file: path.to_path_buf(),
-            object: slab_object.clone(),
-            source,
-        })?
-        .into_iter()
-        .map(|s| s as usize)
-        .collect();
-    // Exact: the attributes hold the values at their written widths (f64, u64, f32).
-    let time = a.required_float("Time")?;
-    let step = a.required_count("Step")?;
-    let last_time_step = a.required_float("LastTimeStep")?;
-    let drift_since_sort = a.required_float("DriftSinceSort")?;
-    let max_speed = a.required_float("MaxSpeed")?;
-    let max_accel = a.required_float("MaxAccel")?;
-    let particle_mass = a.required_float("ParticleMass")? as f32;
-    drop(g);
-    drop(file);
-
-    let snap = read_snapshot(
-        path,
-        &ReadOptions {
-            types: vec![0],
-            subsample: Subsample::ALL,
-            velocities: true,
-            extras: false,
-        },
-    )?;
-    let gas = snap.part(0).cloned().unwrap_or_default();
-    let n = gas.len();
-    let mut ids = Vec::with_capacity(n);
-    for &id in &gas.ids {
-        ids.push(u32::try_from(id).map_err(|_| SnapshotError::Invalid {
-            file: path.to_path_buf(),
-            object: "PartType0/ParticleIDs".into(),
-            reason: format!("{id} does not fit this simulation's 32-bit IDs"),
-        })?);
-    }
-    let axis = |v: &[f64], k: usize| -> Vec<f32> { (0..n).map(|i| v[3 * i + k] as f32).collect() };
-    let particles = Particles {
-        x: axis(&gas.coordinates, 0),
-        y: axis(&gas.coordinates, 1),
-        z: axis(&gas.coordinates, 2),
-        vx: axis(&gas.velocities, 0),
-        vy: axis(&gas.velocities, 1),
-        vz: axis(&gas.velocities, 2),
-        id: ids,
-        particle_mass,
-    };
-    Ok(RestartState {
-        file: path.to_path_buf(),
-        preset,
-        checkpoint: Checkpoint {
-            particles,
-            time,
-            step,
-            last_time_step,
-            drift_since_sort,
-            slab_starts,
-            max_speed,
-            max_accel,
-        },
-        header: snap.header,
     })
 }

@@ -1,0 +1,135 @@
+//! Restart files: a snapshot written by vplanet read back into the preset and the
+//! [`Checkpoint`] that continue the run bit-identically.
+
+use std::path::{Path, PathBuf};
+
+use super::{Attrs, ReadOptions, group, has_group, open, read_snapshot};
+use crate::sim::{Checkpoint, Particles, Preset, Simulation};
+use crate::snapshot::{Header, SnapshotError, Subsample, VPLANET_GROUP};
+
+/// A restart file read back: the preset and the state to restore.
+#[derive(Clone, Debug)]
+pub struct RestartState {
+    /// The file.
+    pub file: PathBuf,
+    /// The preset stored in the file.
+    pub preset: Preset,
+    /// The simulation state.
+    pub checkpoint: Checkpoint,
+    /// The file's header.
+    pub header: Header,
+}
+
+impl RestartState {
+    /// Builds the simulation; it continues bit-identically to the run that wrote the
+    /// file.
+    pub fn into_simulation(self) -> Result<Simulation, SnapshotError> {
+        Simulation::restore(&self.preset, self.checkpoint).map_err(|source| {
+            SnapshotError::Restore {
+                file: self.file,
+                source,
+            }
+        })
+    }
+}
+
+/// Reads a snapshot written by [`super::write_snapshot`] as a restart file.
+pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
+    let file = open(path)?;
+    if !has_group(&file, path, VPLANET_GROUP)? {
+        return Err(SnapshotError::Invalid {
+            file: path.to_path_buf(),
+            object: VPLANET_GROUP.into(),
+            reason: "missing: not a restart file written by vplanet (snapshots of other \
+                     codes can be played with `vplanet export --snapshots`, not restarted)"
+                .into(),
+        });
+    }
+    let g = group(&file, path, VPLANET_GROUP)?;
+    let a = Attrs::of(&g, path, VPLANET_GROUP)?;
+    let text = a.required_text("Preset")?;
+    let name = format!("{} ({VPLANET_GROUP}/Preset)", path.display());
+    let preset = Preset::from_toml(&text, &name, &[]).map_err(|source| SnapshotError::Preset {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let slab_object = format!("{VPLANET_GROUP}/SlabStarts");
+    let names = g.datasets().map_err(|source| SnapshotError::Read {
+        file: path.to_path_buf(),
+        object: VPLANET_GROUP.into(),
+        source,
+    })?;
+    if !names.iter().any(|n| n == "SlabStarts") {
+        return Err(SnapshotError::Missing {
+            file: path.to_path_buf(),
+            object: slab_object,
+        });
+    }
+    let slab_starts: Vec<usize> = g
+        .dataset("SlabStarts")
+        .and_then(|d| d.read_u64())
+        .map_err(|source| SnapshotError::Read {
+            file: path.to_path_buf(),
+            object: slab_object.clone(),
+            source,
+        })?
+        .into_iter()
+        .map(|s| s as usize)
+        .collect();
+    // Exact: the attributes hold the values at their written widths (f64, u64, f32).
+    let time = a.required_float("Time")?;
+    let step = a.required_count("Step")?;
+    let last_time_step = a.required_float("LastTimeStep")?;
+    let drift_since_sort = a.required_float("DriftSinceSort")?;
+    let max_speed = a.required_float("MaxSpeed")?;
+    let max_accel = a.required_float("MaxAccel")?;
+    let particle_mass = a.required_float("ParticleMass")? as f32;
+    drop(g);
+    drop(file);
+
+    let snap = read_snapshot(
+        path,
+        &ReadOptions {
+            types: vec![0],
+            subsample: Subsample::ALL,
+            velocities: true,
+            extras: false,
+        },
+    )?;
+    let gas = snap.part(0).cloned().unwrap_or_default();
+    let n = gas.len();
+    let mut ids = Vec::with_capacity(n);
+    for &id in &gas.ids {
+        ids.push(u32::try_from(id).map_err(|_| SnapshotError::Invalid {
+            file: path.to_path_buf(),
+            object: "PartType0/ParticleIDs".into(),
+            reason: format!("{id} does not fit this simulation's 32-bit IDs"),
+        })?);
+    }
+    let axis = |v: &[f64], k: usize| -> Vec<f32> { (0..n).map(|i| v[3 * i + k] as f32).collect() };
+    let particles = Particles {
+        x: axis(&gas.coordinates, 0),
+        y: axis(&gas.coordinates, 1),
+        z: axis(&gas.coordinates, 2),
+        vx: axis(&gas.velocities, 0),
+        vy: axis(&gas.velocities, 1),
+        vz: axis(&gas.velocities, 2),
+        id: ids,
+        particle_mass,
+    };
+    Ok(RestartState {
+        file: path.to_path_buf(),
+        preset,
+        checkpoint: Checkpoint {
+            particles,
+            time,
+            step,
+            last_time_step,
+            drift_since_sort,
+            slab_starts,
+            max_speed,
+            max_accel,
+        },
+        header: snap.header,
+    })
+}
