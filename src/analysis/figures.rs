@@ -334,14 +334,8 @@ pub fn write_all(
             .collect();
         let t_fig = maps.first().map(|(_, m)| m.time).unwrap_or(opt.figure_time);
         let path = fig_dir.join(format!("density_{reading}_t{t_fig:.1}.png"));
-        density_figure(
-            &panels,
-            &format!("Face-on projected density, {reading} δ, t = {t_fig:.2} ({setup})"),
-            SHOW_HALF_WIDTH,
-            lo,
-            hi,
-            &path,
-        )?;
+        let title = face_on_title(reading, t_fig, &setup);
+        density_figure(&panels, &title, SHOW_HALF_WIDTH, lo, hi, &path)?;
         written.push(path);
 
         // Sequence: one colour scale over the whole sequence.
@@ -360,14 +354,8 @@ pub fn write_all(
             let path = fig_dir
                 .join("sequence")
                 .join(format!("density_{reading}_{i:03}.png"));
-            density_figure(
-                &panels,
-                &format!("Face-on projected density, {reading} δ, t = {t:.2} ({setup})"),
-                SHOW_HALF_WIDTH,
-                lo,
-                hi,
-                &path,
-            )?;
+            let title = face_on_title(reading, t, &setup);
+            density_figure(&panels, &title, SHOW_HALF_WIDTH, lo, hi, &path)?;
             written.push(path);
         }
 
@@ -633,6 +621,11 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
         }
     }
     Ok(written)
+}
+
+/// Title of a face-on density figure of the `reading` runs at time `t`.
+fn face_on_title(reading: &str, t: f64, setup: &str) -> String {
+    format!("Face-on projected density, {reading} δ, t = {t:.2} ({setup})")
 }
 
 /// (time, value) of the diagnostics column `name` of `r`.
