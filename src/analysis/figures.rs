@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 use super::plot::{
     DensityPanel, LinePlot, Series, density_figure, line_plot, line_plot_grid, palette,
 };
-use super::spectrum::{MODES, a2_noise_floor};
+use super::spectrum::{MODES, mode_noise_floor};
 use super::study::{MIN_BIN_COUNT, PANEL_LETTERS, PAPER_DELTAS, RunRecord, StudyError};
+use crate::sim::config::DispersionMode;
 
 /// What to draw.
 #[derive(Clone, Debug)]
@@ -106,15 +107,7 @@ impl RunSummary {
             self.t_a2_max,
             self.t_a2_5floor
         );
-        for v in self.z {
-            let _ = write!(s, ",{v:.2}");
-        }
-        for v in self.coherence {
-            let _ = write!(s, ",{v:.3}");
-        }
-        for v in self.significant {
-            let _ = write!(s, ",{v}");
-        }
+        write_mode_columns(&mut s, &self.z, &self.coherence, &self.significant);
         let _ = write!(
             s,
             ",{},{},{:.4},{:.4},{:.4},{:.4},{:.4e},{:.4e},{:.4e},{:.4},{:.3}",
@@ -138,12 +131,12 @@ impl RunSummary {
 pub fn summarise(r: &RunRecord, figure_time: f64) -> RunSummary {
     let t = r.column("time");
     let a2 = r.column("a2");
-    let floor = a2_noise_floor(0.9 * r.spec.particles as f64);
+    let floor = mode_noise_floor(0.9 * r.spec.particles as f64);
     let mut s = RunSummary {
-        reading: r.spec.reading.clone(),
+        reading: r.spec.reading_name().to_string(),
         delta: r.spec.delta,
         particles: r.spec.particles,
-        kernel: r.spec.kernel.clone(),
+        kernel: r.spec.kernel_name().to_string(),
         grid: r.spec.grid,
         box_size: r.spec.box_size,
         until: r.spec.until,
@@ -229,10 +222,10 @@ pub fn write_all(
     let prefix = |r: &RunRecord| {
         format!(
             "{},{},{},{},{},{}",
-            r.spec.reading,
+            r.spec.reading_name(),
             r.spec.delta,
             r.spec.particles,
-            r.spec.kernel,
+            r.spec.kernel_name(),
             r.spec.grid,
             r.spec.box_size
         )
@@ -282,21 +275,18 @@ pub fn write_all(
             }
             let s = sp.summary(MIN_BIN_COUNT);
             let _ = write!(modes, "{p},{:.4},{}", sp.time, s.bins_used);
-            for v in s.power_excess {
-                let _ = write!(modes, ",{v:.2}");
-            }
-            for v in s.coherence {
-                let _ = write!(modes, ",{v:.3}");
-            }
-            for v in s.significant_bins {
-                let _ = write!(modes, ",{v}");
-            }
+            write_mode_columns(
+                &mut modes,
+                &s.power_excess,
+                &s.coherence,
+                &s.significant_bins,
+            );
             let _ = writeln!(
                 modes,
                 ",{},{:.4e},{:.4e},{:.4}",
                 s.dominant_m(),
                 r.at("a2", sp.time),
-                a2_noise_floor(0.9 * r.spec.particles as f64),
+                mode_noise_floor(0.9 * r.spec.particles as f64),
                 r.at("r50", sp.time)
             );
         }
@@ -316,7 +306,7 @@ pub fn write_all(
     for reading in &opt.readings {
         let runs: Vec<&RunRecord> = records
             .iter()
-            .filter(|r| &r.spec.reading == reading)
+            .filter(|r| r.spec.reading_name() == reading)
             .collect();
         if runs.is_empty() {
             continue;
@@ -327,7 +317,7 @@ pub fn write_all(
             s0.particles,
             s0.grid,
             s0.box_size,
-            s0.kernel.to_uppercase()
+            s0.kernel_name().to_uppercase()
         );
         // 2x2 at the figure time, one colour scale.
         let maps: Vec<_> = runs
@@ -344,14 +334,8 @@ pub fn write_all(
             .collect();
         let t_fig = maps.first().map(|(_, m)| m.time).unwrap_or(opt.figure_time);
         let path = fig_dir.join(format!("density_{reading}_t{t_fig:.1}.png"));
-        density_figure(
-            &panels,
-            &format!("Face-on projected density, {reading} δ, t = {t_fig:.2} ({setup})"),
-            SHOW_HALF_WIDTH,
-            lo,
-            hi,
-            &path,
-        )?;
+        let title = face_on_title(reading, t_fig, &setup);
+        density_figure(&panels, &title, SHOW_HALF_WIDTH, lo, hi, &path)?;
         written.push(path);
 
         // Sequence: one colour scale over the whole sequence.
@@ -370,19 +354,13 @@ pub fn write_all(
             let path = fig_dir
                 .join("sequence")
                 .join(format!("density_{reading}_{i:03}.png"));
-            density_figure(
-                &panels,
-                &format!("Face-on projected density, {reading} δ, t = {t:.2} ({setup})"),
-                SHOW_HALF_WIDTH,
-                lo,
-                hi,
-                &path,
-            )?;
+            let title = face_on_title(reading, t, &setup);
+            density_figure(&panels, &title, SHOW_HALF_WIDTH, lo, hi, &path)?;
             written.push(path);
         }
 
         // A2(t) with its noise floor.
-        let floor = a2_noise_floor(0.9 * s0.particles as f64);
+        let floor = mode_noise_floor(0.9 * s0.particles as f64);
         let mut series: Vec<Series> = runs
             .iter()
             .enumerate()
@@ -502,14 +480,7 @@ pub fn write_all(
                 let mut series: Vec<Series> = (0..MODES)
                     .map(|m| Series {
                         label: format!("m = {}", m + 1),
-                        points: r
-                            .spectra
-                            .iter()
-                            .map(|sp| {
-                                let z = sp.summary(MIN_BIN_COUNT).power_excess[m];
-                                (sp.time, z.max(0.1))
-                            })
-                            .collect(),
+                        points: excess_points(r, m),
                         colour: palette(m),
                         dashed: false,
                     })
@@ -569,45 +540,34 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
         let label = |r: &RunRecord| {
             format!(
                 "{} N={} {} {}^3 L={}",
-                r.spec.reading,
+                r.spec.reading_name(),
                 r.spec.particles,
-                r.spec.kernel.to_uppercase(),
+                r.spec.kernel_name().to_uppercase(),
                 r.spec.grid,
                 r.spec.box_size
             )
         };
         let colour = |i: usize| palette(i);
+        // One line per run: dashed for the absolute reading of δ.
+        let run_series = |i: usize, r: &RunRecord, points: Vec<(f64, f64)>| Series {
+            label: label(r),
+            points,
+            colour: colour(i),
+            dashed: r.spec.reading == DispersionMode::Absolute,
+        };
         let a2: Vec<Series> = runs
             .iter()
             .enumerate()
             .map(|(i, r)| {
-                let f = a2_noise_floor(0.9 * r.spec.particles as f64);
-                Series {
-                    label: label(r),
-                    points: r
-                        .column("time")
-                        .into_iter()
-                        .zip(r.column("a2"))
-                        .map(|(t, a)| (t, a / f))
-                        .collect(),
-                    colour: colour(i),
-                    dashed: r.spec.reading == "absolute",
-                }
+                let f = mode_noise_floor(0.9 * r.spec.particles as f64);
+                let points = column_vs_time(r, "a2");
+                run_series(i, r, points.into_iter().map(|(t, a)| (t, a / f)).collect())
             })
             .collect();
         let sz: Vec<Series> = runs
             .iter()
             .enumerate()
-            .map(|(i, r)| Series {
-                label: label(r),
-                points: r
-                    .column("time")
-                    .into_iter()
-                    .zip(r.column("sigma_z"))
-                    .collect(),
-                colour: colour(i),
-                dashed: r.spec.reading == "absolute",
-            })
+            .map(|(i, r)| run_series(i, r, column_vs_time(r, "sigma_z")))
             .collect();
         let z4: Vec<Series> = runs
             .iter()
@@ -615,14 +575,7 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
             .flat_map(|(i, r)| {
                 [1usize, 3].map(|m| Series {
                     label: format!("m = {} {}", m + 1, label(r)),
-                    points: r
-                        .spectra
-                        .iter()
-                        .map(|sp| {
-                            let z = sp.summary(MIN_BIN_COUNT).power_excess[m];
-                            (sp.time, z.max(0.1))
-                        })
-                        .collect(),
+                    points: excess_points(r, m),
                     colour: colour(i),
                     dashed: m == 1,
                 })
@@ -668,4 +621,44 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
         }
     }
     Ok(written)
+}
+
+/// Title of a face-on density figure of the `reading` runs at time `t`.
+fn face_on_title(reading: &str, t: f64, setup: &str) -> String {
+    format!("Face-on projected density, {reading} δ, t = {t:.2} ({setup})")
+}
+
+/// (time, value) of the diagnostics column `name` of `r`.
+fn column_vs_time(r: &RunRecord, name: &str) -> Vec<(f64, f64)> {
+    r.column("time").into_iter().zip(r.column(name)).collect()
+}
+
+/// (time, Z_m) of every stored spectrum of `r`, Z floored at 0.1 for the log axis.
+fn excess_points(r: &RunRecord, m: usize) -> Vec<(f64, f64)> {
+    r.spectra
+        .iter()
+        .map(|sp| {
+            let z = sp.summary(MIN_BIN_COUNT).power_excess[m];
+            (sp.time, z.max(0.1))
+        })
+        .collect()
+}
+
+/// The per-m CSV columns of a spectrum summary: power excess z_m (2 decimals), phase
+/// coherence (3 decimals) and significant bins, each for m = 1..=MODES.
+fn write_mode_columns(
+    out: &mut String,
+    power_excess: &[f64; MODES],
+    coherence: &[f64; MODES],
+    significant: &[usize; MODES],
+) {
+    for v in power_excess {
+        let _ = write!(out, ",{v:.2}");
+    }
+    for v in coherence {
+        let _ = write!(out, ",{v:.3}");
+    }
+    for v in significant {
+        let _ = write!(out, ",{v}");
+    }
 }
