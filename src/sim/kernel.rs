@@ -297,11 +297,30 @@ impl DepositRun<'_> {
         let len = grid.len();
         let ptr = GridPtr(grid.as_mut_ptr());
         let shape = self.shape;
-        let add = |p: usize| {
+        let b = self.b;
+        let add = |p: usize, g: usize| {
             if ISOLATED && !on_grid(shape, pos[0][p], pos[1][p], pos[2][p]) {
                 return;
             }
             let (ix, wx) = axis::<W>(pos[0][p] * inv_h, nx);
+            // The group's window: its own b slabs and b/2 on either side (periodically).
+            // Same-parity groups are b slabs apart, so their windows are disjoint; this
+            // check is what makes the unchecked writes below sound whatever the caller's
+            // `Grouping` claims (a sort state from a damaged restart file included).
+            if groups > 1 {
+                for &i in &ix {
+                    let mut r = i + nx + b / 2 - g * b;
+                    while r >= nx {
+                        r -= nx;
+                    }
+                    assert!(
+                        r < 2 * b,
+                        "deposit: particle {p} reaches slab {i}, outside the slabs of its \
+                         group {g} ({b} slabs wide): the particle order does not match the \
+                         sort state"
+                    );
+                }
+            }
             let (iy, wy) = axis::<W>(pos[1][p] * inv_h, ny);
             let (iz, wz) = axis::<W>(pos[2][p] * inv_h, nz);
             let q = payload(p);
@@ -314,8 +333,10 @@ impl DepositRun<'_> {
                         assert!(cell < len);
                         let wt = wab * wz[c];
                         // SAFETY: `cell < len`; groups running concurrently (same parity)
-                        // touch disjoint sets of slabs (module docs), so no other thread
-                        // reads or writes this cell during this phase.
+                        // touch disjoint sets of slabs: the window check above asserts
+                        // that this particle's slabs lie in its group's window (module
+                        // docs), so no other thread reads or writes this cell during this
+                        // phase.
                         let v = unsafe { &mut *ptr.get().add(cell) };
                         for (vv, qv) in v.iter_mut().zip(q) {
                             *vv += wt * qv;
@@ -331,8 +352,8 @@ impl DepositRun<'_> {
                 .for_each(|g| {
                     let range = self.starts[g]..self.starts[g + 1];
                     match self.order {
-                        Some(order) => order[range].iter().for_each(|&p| add(p as usize)),
-                        None => range.for_each(add),
+                        Some(order) => order[range].iter().for_each(|&p| add(p as usize, g)),
+                        None => range.for_each(|p| add(p, g)),
                     }
                 });
             if groups == 1 {

@@ -28,6 +28,7 @@ pub mod initial;
 pub mod kernel;
 pub mod particles;
 pub mod poisson;
+mod restart_check;
 
 use std::time::{Duration, Instant};
 
@@ -188,39 +189,20 @@ impl Simulation {
     /// Continues a run from a [`Checkpoint`] taken with the same preset: the following
     /// steps are bit-identical to those of the uninterrupted run.
     pub fn restore(preset: &Preset, checkpoint: Checkpoint) -> Result<Self, SimError> {
-        let nx = preset.grid_cells()[0];
-        let n = checkpoint.particles.len();
-        let bad = |why: String| {
+        preset.validate()?;
+        // A checkpoint may come from a file: check every invariant the step relies on
+        // (restart_check.rs) before building anything.
+        let shape = GridShape {
+            cells: preset.grid_cells(),
+            cell_size: preset.cell_size() as f32,
+        };
+        let isolated = preset.simulation.boundary == config::Boundary::Isolated;
+        restart_check::check_checkpoint(&checkpoint, &shape, isolated).map_err(|why| {
             SimError::Config(ConfigError::Schema {
                 source_name: preset.source_name.clone(),
                 message: format!("checkpoint does not match the preset: {why}"),
             })
-        };
-        if checkpoint.particles.id.len() != n
-            || [
-                &checkpoint.particles.y,
-                &checkpoint.particles.z,
-                &checkpoint.particles.vx,
-            ]
-            .iter()
-            .any(|v| v.len() != n)
-            || [&checkpoint.particles.vy, &checkpoint.particles.vz]
-                .iter()
-                .any(|v| v.len() != n)
-        {
-            return Err(bad("particle arrays of different lengths".into()));
-        }
-        let sorted = checkpoint.drift_since_sort.is_finite();
-        if sorted
-            && (checkpoint.slab_starts.len() != nx + 1
-                || checkpoint.slab_starts.last() != Some(&n)
-                || checkpoint.slab_starts.windows(2).any(|w| w[0] > w[1]))
-        {
-            return Err(bad(format!(
-                "slab starts must be {} non-decreasing indices ending at {n}",
-                nx + 1
-            )));
-        }
+        })?;
         let mut sim = Self::build(preset, checkpoint.particles, checkpoint.time)?;
         sim.step = checkpoint.step;
         sim.last_time_step = checkpoint.last_time_step;

@@ -1,0 +1,130 @@
+//! The invariants a restored run relies on, checked against a [`Checkpoint`] before the
+//! first step (issue 13): a restart file is untrusted input.
+//!
+//! The step trusts, beyond the preset: equal-length finite particle arrays; positions
+//! inside the box when the boundary is periodic; a finite, non-negative clock; and, when
+//! the checkpoint says the particles are sorted, slab starts that describe the particles'
+//! actual order (each particle within the drift allowance of the slab it is listed in).
+//! The deposit asserts its own window as well (`kernel.rs`), so a contradiction can never
+//! reach undefined behaviour; checking here turns it into an error that names the field.
+
+use super::Checkpoint;
+use super::grid::GridShape;
+use super::kernel::on_grid;
+
+/// Checks `c` against the grid `shape` (periodic or `isolated`). The error names the
+/// checkpoint field (and particle index) and the value, and says what was allowed.
+pub(crate) fn check_checkpoint(
+    c: &Checkpoint,
+    shape: &GridShape,
+    isolated: bool,
+) -> Result<(), String> {
+    let p = &c.particles;
+    let n = p.x.len();
+    for (name, len) in [
+        ("y", p.y.len()),
+        ("z", p.z.len()),
+        ("vx", p.vx.len()),
+        ("vy", p.vy.len()),
+        ("vz", p.vz.len()),
+        ("id", p.id.len()),
+    ] {
+        if len != n {
+            return Err(format!(
+                "particles.{name} has {len} entries, particles.x has {n}: \
+                 particle arrays of different lengths"
+            ));
+        }
+    }
+    if !(p.particle_mass.is_finite() && p.particle_mass > 0.0) {
+        return Err(format!(
+            "particle_mass = {}: allowed a finite value > 0",
+            p.particle_mass
+        ));
+    }
+    let lengths = shape.box_lengths();
+    for (axis, (name, v)) in [("x", &p.x), ("y", &p.y), ("z", &p.z)]
+        .into_iter()
+        .enumerate()
+    {
+        let len = lengths[axis];
+        if let Some(i) = v
+            .iter()
+            .position(|&x| !x.is_finite() || (!isolated && !(0.0..len).contains(&x)))
+        {
+            let allowed = if isolated {
+                "allowed a finite value".to_owned()
+            } else {
+                format!("allowed 0 <= {name} < {len} (periodic box)")
+            };
+            return Err(format!("particles.{name}[{i}] = {}: {allowed}", v[i]));
+        }
+    }
+    for (name, v) in [("vx", &p.vx), ("vy", &p.vy), ("vz", &p.vz)] {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(format!(
+                "particles.{name}[{i}] = {}: allowed a finite value",
+                v[i]
+            ));
+        }
+    }
+    for (name, v) in [
+        ("time", c.time),
+        ("last_time_step", c.last_time_step),
+        ("max_speed", c.max_speed),
+        ("max_accel", c.max_accel),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(format!("{name} = {v}: allowed a finite value >= 0"));
+        }
+    }
+    let drift = c.drift_since_sort;
+    if drift.is_nan() || drift < 0.0 {
+        return Err(format!(
+            "drift_since_sort = {drift}: allowed >= 0 (infinite: never sorted)"
+        ));
+    }
+    if drift.is_infinite() {
+        return Ok(());
+    }
+    let nx = shape.cells[0];
+    let starts = &c.slab_starts;
+    if starts.len() != nx + 1
+        || starts.first() != Some(&0)
+        || starts.last() != Some(&n)
+        || starts.windows(2).any(|w| w[0] > w[1])
+    {
+        return Err(format!(
+            "slab_starts ({} entries) must be {} non-decreasing particle indices from 0 to {n}",
+            starts.len(),
+            nx + 1
+        ));
+    }
+    // Every particle within the drift allowance of the slab it is listed in: what the
+    // deposit's slab groups are built on.
+    let allowance = drift.ceil();
+    if allowance >= nx as f64 {
+        return Ok(()); // no slab group can use so old a sort: the deposit re-groups
+    }
+    let allowance = allowance as usize;
+    let slab_len = shape.slab_len();
+    for s in 0..nx {
+        for i in starts[s]..starts[s + 1] {
+            if isolated && !on_grid(shape, p.x[i], p.y[i], p.z[i]) {
+                continue; // not deposited
+            }
+            let now = shape.cell_of(p.x[i], p.y[i], p.z[i]) / slab_len;
+            let d = now.abs_diff(s);
+            let d = if isolated { d } else { d.min(nx - d) };
+            if d > allowance {
+                return Err(format!(
+                    "slab_starts: particle {i} is listed in x-slab {s} but is in slab {now} \
+                     (x = {}), more than the {allowance} slab(s) drift_since_sort = {drift} \
+                     allows: the particle order does not match the sort state",
+                    p.x[i]
+                ));
+            }
+        }
+    }
+    Ok(())
+}
