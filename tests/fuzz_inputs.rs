@@ -1,0 +1,331 @@
+//! Property tests of every file the program reads (issue 13): presets, `--set` overrides,
+//! show settings files, and HDF5 snapshots and restart files (byte flips and truncations of
+//! real files). The properties: never a panic, never a hang (each case has a deadline),
+//! and a refusal is an error that names what it refused (the file, or the flag).
+//!
+//! Case counts are sized for CI (a few seconds in all). A longer run:
+//! `VPLANET_FUZZ_CASES=5000 cargo test --release --test fuzz_inputs` (see
+//! docs/reliability.md).
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use proptest::prelude::*;
+use proptest::test_runner::{Config, TestRunner};
+
+use vplanet::app::settings::ShowSettings;
+use vplanet::sim::config::builtin;
+use vplanet::sim::{Preset, Simulation};
+use vplanet::snapshot::{ReadOptions, WriteOptions, read_restart, read_snapshot, write_snapshot};
+
+/// Cases per property: `VPLANET_FUZZ_CASES` or `default`.
+fn cases(default: u32) -> u32 {
+    std::env::var("VPLANET_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn runner(default: u32) -> TestRunner {
+    TestRunner::new(Config {
+        cases: cases(default),
+        failure_persistence: None,
+        ..Config::default()
+    })
+}
+
+/// Runs `f` on its own thread with a deadline: a hang fails the case (a panic too).
+fn within<T: Send + 'static>(what: &str, f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (tx, rx) = mpsc::channel();
+    std::thread::Builder::new()
+        .name("fuzz-case".into())
+        .spawn(move || {
+            let _ = tx.send(std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)));
+        })
+        .expect("spawn");
+    match rx.recv_timeout(Duration::from_secs(20)) {
+        Ok(Ok(v)) => v,
+        Ok(Err(_)) => panic!("{what}: panicked"),
+        Err(_) => panic!("{what}: no answer within 20 s (a hang)"),
+    }
+}
+
+/// One edit of a text or byte string.
+#[derive(Clone, Debug)]
+enum Edit {
+    /// XOR the byte at (position mod length) with a non-zero mask.
+    Flip(usize, u8),
+    /// Cut the input at (position mod length).
+    Truncate(usize),
+    /// Insert a snippet at (position mod length).
+    Insert(usize, String),
+}
+
+fn snippet() -> impl Strategy<Value = String> {
+    prop_oneof![
+        Just("=".to_string()),
+        Just("\n[simulation]\n".to_string()),
+        Just("nan".to_string()),
+        Just("-1e308".to_string()),
+        Just("1e400".to_string()),
+        Just("\"".to_string()),
+        Just("[[".to_string()),
+        Just("particles = 0\n".to_string()),
+        Just("grid = 3\n".to_string()),
+        Just("boundary = \"moebius\"\n".to_string()),
+        "[ -~]{0,12}",
+    ]
+}
+
+fn edits() -> impl Strategy<Value = Vec<Edit>> {
+    prop::collection::vec(
+        prop_oneof![
+            (any::<usize>(), 1u8..=255).prop_map(|(p, m)| Edit::Flip(p, m)),
+            any::<usize>().prop_map(Edit::Truncate),
+            (any::<usize>(), snippet()).prop_map(|(p, s)| Edit::Insert(p, s)),
+        ],
+        1..6,
+    )
+}
+
+fn apply(mut bytes: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
+    for e in edits {
+        if bytes.is_empty() {
+            break;
+        }
+        match e {
+            Edit::Flip(p, m) => {
+                let i = p % bytes.len();
+                bytes[i] ^= m;
+            }
+            Edit::Truncate(p) => bytes.truncate(p % bytes.len()),
+            Edit::Insert(p, s) => {
+                let i = p % bytes.len();
+                bytes.splice(i..i, s.bytes());
+            }
+        }
+    }
+    bytes
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vplanet-fuzz-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+#[test]
+fn mutated_presets_are_accepted_or_refused_with_the_file_named() {
+    let presets: Vec<(&str, &str)> = builtin().iter().map(|b| (b.name, b.text)).collect();
+    let dir = scratch("preset");
+    let counter = std::sync::atomic::AtomicU64::new(0);
+    let refused = std::sync::atomic::AtomicU64::new(0);
+    runner(1000)
+        .run(&(0..presets.len(), edits()), |(k, edits)| {
+            let case = counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let (name, text) = presets[k];
+            let bytes = apply(text.as_bytes().to_vec(), &edits);
+            let path = dir.join(format!("case{case}-{name}.toml"));
+            std::fs::write(&path, &bytes).expect("write");
+            let shown = path.display().to_string();
+            let arg = shown.clone();
+            let result = within("Preset::load", move || {
+                Preset::load(&arg, &[]).map_err(|e| e.to_string())
+            });
+            if let Err(message) = result {
+                refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                prop_assert!(
+                    message.contains(&shown),
+                    "the error must name the file {shown}: {message}"
+                );
+            }
+            let _ = std::fs::remove_file(&path);
+            Ok(())
+        })
+        .unwrap();
+    report("presets", &counter, &refused);
+}
+
+/// Prints how many cases ran and were refused, and checks that the property was
+/// exercised (a run in which no mutation was ever refused would test little).
+fn report(
+    what: &str,
+    cases: &std::sync::atomic::AtomicU64,
+    refused: &std::sync::atomic::AtomicU64,
+) {
+    let n = cases.load(std::sync::atomic::Ordering::Relaxed);
+    let r = refused.load(std::sync::atomic::Ordering::Relaxed);
+    eprintln!("{what}: {n} cases, {r} refused, {} accepted", n - r);
+    assert!(n > 0 && r > 0, "{what}: no case was refused ({n} cases)");
+}
+
+#[test]
+fn arbitrary_overrides_are_refused_with_the_flag_or_key_named() {
+    let keys = prop_oneof![
+        Just("simulation.grid"),
+        Just("simulation.particles"),
+        Just("simulation.kernel"),
+        Just("simulation.boundary"),
+        Just("simulation.temperature"),
+        Just("simulation.cfl"),
+        Just("initial.delta"),
+        Just("initial.radius"),
+        Just("simulation"),
+        Just("nosuch.key"),
+        Just(""),
+    ];
+    let values = prop_oneof![
+        Just("nan".to_string()),
+        Just("inf".to_string()),
+        Just("-1".to_string()),
+        Just("0".to_string()),
+        Just("1e300".to_string()),
+        Just("\"cic\"".to_string()),
+        Just("[1, 2]".to_string()),
+        "[ -~]{0,10}",
+    ];
+    runner(1000)
+        .run(
+            &(keys, values, any::<bool>()),
+            |(key, value, with_equals)| {
+                let set = if with_equals {
+                    format!("{key}={value}")
+                } else {
+                    format!("{key}{value}")
+                };
+                let arg = set.clone();
+                let result = within("Preset::load --set", move || {
+                    Preset::load("cold-collapse", &[arg]).map_err(|e| e.to_string())
+                });
+                if let Err(message) = result {
+                    let leaf = key.rsplit('.').next().unwrap_or(key);
+                    prop_assert!(
+                        message.contains("--set") || (!leaf.is_empty() && message.contains(leaf)),
+                        "the error must name the override or the key ({set}): {message}"
+                    );
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
+}
+
+#[test]
+fn mutated_settings_files_fall_back_to_defaults_with_the_file_named() {
+    let dir = scratch("settings");
+    let good = dir.join("good.toml");
+    ShowSettings::default().save(&good).expect("save defaults");
+    let text = std::fs::read(&good).expect("read");
+    let counter = std::sync::atomic::AtomicU64::new(0);
+    let refused = std::sync::atomic::AtomicU64::new(0);
+    runner(1000)
+        .run(&edits(), |edits| {
+            let case = counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let path = dir.join(format!("case{case}.toml"));
+            std::fs::write(&path, apply(text.clone(), &edits)).expect("write");
+            let p = path.clone();
+            let (settings, error) = within("ShowSettings::load", move || ShowSettings::load(&p));
+            // Whatever was read, the dome settings handed to the renderer are in range.
+            prop_assert!(settings.dome.validate().is_ok());
+            if let Some(e) = error {
+                refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let message = e.to_string();
+                prop_assert!(
+                    message.contains(&path.display().to_string()),
+                    "the error must name the file: {message}"
+                );
+            }
+            let _ = std::fs::remove_file(&path);
+            let _ = std::fs::remove_file(path.with_extension("toml.bad"));
+            Ok(())
+        })
+        .unwrap();
+    report("settings files", &counter, &refused);
+}
+
+fn fixture_files() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    vec![
+        root.join("gadget4/snap_000.0.hdf5"),
+        root.join("swift/swift_ics.hdf5"),
+    ]
+}
+
+/// A restart file written by this code, from a small run that has sorted its particles.
+fn restart_file(dir: &Path) -> PathBuf {
+    let sets = [
+        "simulation.grid=16".to_string(),
+        "simulation.particles=2000".to_string(),
+    ];
+    let preset = Preset::load("paper-delta-0.5", &sets).expect("preset");
+    let mut sim = Simulation::new(&preset).expect("sim");
+    sim.step().expect("step");
+    sim.step().expect("step");
+    let path = dir.join("restart.hdf5");
+    write_snapshot(&path, &sim, &WriteOptions::default()).expect("write restart");
+    path
+}
+
+#[test]
+fn damaged_snapshots_are_refused_with_the_file_named_never_a_panic_or_hang() {
+    let dir = scratch("hdf5");
+    let mut originals: Vec<(String, Vec<u8>)> = fixture_files()
+        .into_iter()
+        .map(|p| {
+            let bytes = std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            (p.file_name().unwrap().to_string_lossy().into_owned(), bytes)
+        })
+        .collect();
+    let restart = restart_file(&dir);
+    originals.push((
+        "restart.hdf5".into(),
+        std::fs::read(&restart).expect("read restart"),
+    ));
+    let counter = std::sync::atomic::AtomicU64::new(0);
+    let refused = std::sync::atomic::AtomicU64::new(0);
+    runner(500)
+        .run(&(0..originals.len(), edits()), |(k, edits)| {
+            let case = counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let (name, bytes) = &originals[k];
+            // Single-file names, so the reader does not look for the other parts.
+            let path = dir.join(format!("case{case}_{}", name.replace(".0.", ".")));
+            std::fs::write(&path, apply(bytes.clone(), &edits)).expect("write");
+            let shown = path.display().to_string();
+            let p = path.clone();
+            let snapshot = within("read_snapshot", move || {
+                read_snapshot(&p, &ReadOptions::default())
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            });
+            if let Err(message) = snapshot {
+                refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                prop_assert!(
+                    message.contains(&shown),
+                    "the error must name the file: {message}"
+                );
+            }
+            let p = path.clone();
+            let restart = within("read_restart + restore", move || {
+                read_restart(&p)
+                    .and_then(|r| r.into_simulation())
+                    .map(|mut sim| {
+                        // A restored run must be able to step without panicking.
+                        let _ = sim.step();
+                    })
+                    .map_err(|e| e.to_string())
+            });
+            if let Err(message) = restart {
+                prop_assert!(
+                    message.contains(&shown),
+                    "the error must name the file: {message}"
+                );
+            }
+            let _ = std::fs::remove_file(&path);
+            Ok(())
+        })
+        .unwrap();
+    report("snapshot files", &counter, &refused);
+    let _ = std::fs::remove_dir_all(&dir);
+}
