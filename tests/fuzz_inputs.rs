@@ -309,12 +309,12 @@ fn damaged_snapshots_are_refused_with_the_file_named_never_a_panic_or_hang() {
             let p = path.clone();
             let restart = within("read_restart + restore", move || {
                 read_restart(&p)
-                    .and_then(|r| r.into_simulation())
+                    .map_err(|e| e.to_string())
+                    .and_then(|r| r.into_simulation().map_err(|e| e.to_string()))
                     .map(|mut sim| {
                         // A restored run must be able to step without panicking.
                         let _ = sim.step();
                     })
-                    .map_err(|e| e.to_string())
             });
             if let Err(message) = restart {
                 prop_assert!(
