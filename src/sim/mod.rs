@@ -36,6 +36,7 @@ mod integrator;
 pub mod kernel;
 pub mod particles;
 pub mod poisson;
+mod restart_check;
 
 use std::time::Duration;
 
