@@ -14,7 +14,7 @@ use std::time::Duration;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 
-use vplanet::app::settings::ShowSettings;
+use vplanet::protocol::ShowSettings;
 use vplanet::sim::config::builtin;
 use vplanet::sim::{Preset, Simulation};
 use vplanet::snapshot::{ReadOptions, WriteOptions, read_restart, read_snapshot, write_snapshot};
