@@ -4,8 +4,9 @@
 //! (`double free or corruption`, status 134, or a segmentation fault, 139): the simulation
 //! pool's workers, one of which had opened the GPU and so held Mesa's thread-specific data,
 //! were still tearing down while `main`'s exit handlers unloaded Mesa. Measured on this
-//! machine with the old binary: 2 failures in 93 runs of the export below. The loop here
-//! runs it 60 times: with that failure rate (about 2 %) a regression survives all 60 runs
+//! machine with the old binary: 4 failures in 900 runs of the export below, 3 of them in 150
+//! runs under heavy load (the race depends on scheduling). The loop here runs it 60
+//! times: at 2 % a regression survives all 60 runs
 //! with probability (1 - 0.02)^60 ≈ 0.3, so one CI run is not proof, but any failure is a
 //! real one: a non-zero status is never expected.
 //!
