@@ -4,6 +4,7 @@
 // Particles as camera-facing gaussian billboards whose centres go through the projection
 // and whose size is an angle. Additive into the HDR target: each particle adds its flux,
 // spread over its footprint in pixels (the tone-map pass divides by the pixel solid angle).
+// In the column-density look the flux is the particle's mass and every channel carries it.
 
 @group(0) @binding(0) var<uniform> g: Globals;
 @group(0) @binding(1) var colormap_lut: texture_2d<f32>;
@@ -93,13 +94,21 @@ fn vs_sprite(
     let corner = corners[vertex % 6u] * EXTENT;
     let at = pixel + e_r * (corner.x * s_r) + e_t * (corner.y * s_t);
 
-    // Inverse-square flux, relative to a particle at the orbit centre.
-    let rel = g.sprite.w / max(dist, g.fixed_color.w);
+    // Emission: inverse-square flux, relative to a particle at the orbit centre.
+    // Column density: the particle's mass spread over its footprint (mass per steradian),
+    // whatever its distance; the colour comes later, in the tone-map pass.
+    let column = g.look.x > 0.5;
+    var rel = g.sprite.w / max(dist, g.fixed_color.w);
+    if (column) {
+        rel = 1.0;
+    }
     let flux = g.sprite.z * rel * rel;
     let peak = flux / (GAUSS_NORM * s_r * s_t);
 
     var colour = g.fixed_color.rgb;
-    if (g.color.x < 0.5) {
+    if (column) {
+        colour = vec3<f32>(1.0);
+    } else if (g.color.x < 0.5) {
         let t = clamp((particle.w - g.color.y) / max(g.color.z - g.color.y, 1e-20), 0.0, 1.0);
         colour = textureSampleLevel(colormap_lut, colormap_sampler, vec2<f32>(t, 0.5), 0.0).rgb;
     }

@@ -6,6 +6,14 @@
 
 @group(0) @binding(0) var<uniform> g: Globals;
 @group(0) @binding(1) var hdr: texture_2d<f32>;
+@group(0) @binding(2) var colormap_lut: texture_2d<f32>;
+@group(0) @binding(3) var colormap_sampler: sampler;
+// (lo, hi, valid, lit samples) from exposure.wgsl: the column-density range, log10.
+@group(0) @binding(4) var<storage, read> range: array<f32, 4>;
+
+// Column-density look: the lowest FADE_IN of the colormap also fades in from black, so
+// gas near the floor melts into the background (for maps that do not start at black).
+const FADE_IN: f32 = 0.12;
 
 // Dynamic range of the logarithmic curve: 1 maps to 1/ln(1+LOG_RANGE) ... LOG_RANGE to 1.
 const LOG_RANGE: f32 = 1000.0;
@@ -58,14 +66,28 @@ fn fs_tonemap(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         omega = perspective_relative_pixel_solid_angle(f / sqrt(f * f + d * d));
     }
 
-    let x = max(sum / omega, vec3<f32>(0.0)) * g.tone.x;
     var y: vec3<f32>;
-    if (g.tone.z > 0.5) {
-        y = log(vec3<f32>(1.0) + x) / log(1.0 + LOG_RANGE);
+    if (g.look.x > 0.5) {
+        // Column density: log10 Sigma through the colormap over the automatic range.
+        let sigma = sum.r / omega;
+        let lo = range[0];
+        let hi = range[1];
+        var t = -1.0;
+        if (sigma > 0.0) {
+            t = (log2(sigma) * 0.30103 + g.auto_range.z - lo) / max(hi - lo, 1e-3);
+        }
+        let tc = clamp(t, 0.0, 1.0);
+        let c = textureSampleLevel(colormap_lut, colormap_sampler, vec2<f32>(tc, 0.5), 0.0).rgb;
+        y = c * smoothstep(0.0, FADE_IN, t);
     } else {
-        y = vec3<f32>(1.0) - exp(-x);
+        let x = max(sum / omega, vec3<f32>(0.0)) * g.tone.x;
+        if (g.tone.z > 0.5) {
+            y = log(vec3<f32>(1.0) + x) / log(1.0 + LOG_RANGE);
+        } else {
+            y = vec3<f32>(1.0) - exp(-x);
+        }
+        y = pow(clamp(y, vec3<f32>(0.0), vec3<f32>(1.0)), vec3<f32>(1.0 / g.tone.y));
     }
-    y = pow(clamp(y, vec3<f32>(0.0), vec3<f32>(1.0)), vec3<f32>(1.0 / g.tone.y));
     y = y * (g.tone.w * coverage);
 
     // Dither in the encoded domain (where quantisation happens), never on black.

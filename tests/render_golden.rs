@@ -12,7 +12,7 @@
 mod support;
 
 use vplanet::render::synthetic::SyntheticCloud;
-use vplanet::render::{Colormap, DomeRenderer, DomeSettings, ParticleSet, Projection, Scene};
+use vplanet::render::{CameraMode, Colormap, DomeRenderer, Look, DomeSettings, ParticleSet, Projection, Scene};
 
 fn golden(name: &str, settings: DomeSettings) {
     let gpu = support::gpu();
@@ -60,6 +60,8 @@ fn golden_perspective() {
             sprite_size_deg: 0.4,
             colormap: Colormap::Magma,
             log_scaling: true,
+            look: Look::Emission,
+            camera: CameraMode::Box,
             ..DomeSettings::default()
         },
     );

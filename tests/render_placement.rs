@@ -5,8 +5,18 @@ mod support;
 
 use glam::{Vec2, Vec3};
 use vplanet::render::{
-    ColorQuantity, DomeRenderer, DomeSettings, ParticleSet, Scene, ViewGeometry,
+    CameraMode, ColorQuantity, DomeRenderer, DomeSettings, Look, ParticleSet, Scene, ViewGeometry,
 };
+
+/// The emission look with the fixed box camera: these tests place particles at known
+/// directions and check the emission brightness, so the camera must not move with them.
+fn emission() -> DomeSettings {
+    DomeSettings {
+        look: Look::Emission,
+        camera: CameraMode::Box,
+        ..DomeSettings::default()
+    }
+}
 
 const SIZE: [u32; 2] = [512, 512];
 
@@ -57,7 +67,7 @@ fn particles_land_on_predicted_pixels() {
         fixed_color: [1.0, 1.0, 1.0],
         exposure: 1e-3,
         gamma: 1.0,
-        ..DomeSettings::default()
+        ..emission()
     };
     let mut r = renderer(&gpu, settings);
     let geo = r.geometry(SIZE);
@@ -158,7 +168,7 @@ fn uniform_sky_is_flat_to_the_rim() {
         exposure,
         gamma: 1.0,
         adaptive_sprites: false,
-        ..DomeSettings::default()
+        ..emission()
     };
     let mut r = renderer(&gpu, settings);
     let geo = r.geometry(SIZE);

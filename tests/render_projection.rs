@@ -216,6 +216,7 @@ fn domemaster_orientation() {
     let base = DomeSettings {
         orbit_pitch_deg: 0.0,
         orbit_yaw_deg: 0.0,
+        tilt_deg: 0.0,
         ..DomeSettings::default()
     };
     let g = ViewGeometry::new(&base, &scene, size);

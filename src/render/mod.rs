@@ -7,8 +7,10 @@
 //! [`DomeRenderer::render`] with any texture view. Conventions are in
 //! `docs/rendering.md`.
 
+pub mod camera;
 pub mod colormap;
 pub mod error;
+pub mod exposure;
 pub mod gpu;
 pub mod projection;
 pub mod renderer;
@@ -17,11 +19,16 @@ pub mod shaders;
 pub mod synthetic;
 pub mod target;
 
+pub use camera::{CameraPose, CloudFrame};
 pub use error::RenderError;
+pub use exposure::{ColumnRange, LiveSmoothing};
 pub use gpu::GpuContext;
 pub use projection::{Scene, ViewGeometry};
 pub use renderer::{DomeRenderer, ParticleSet, preferred_hdr_format};
-pub use settings::{ColorQuantity, ColorRange, Colormap, DomeSettings, Projection, SettingError};
+pub use settings::{
+    CameraMode, ColorQuantity, ColorRange, Colormap, DomeSettings, Look, Projection, SettingError,
+    ViewAxis,
+};
 pub use target::{OffscreenTarget, format_for_bit_depth};
 
 use crate::sim::Simulation;

@@ -15,6 +15,7 @@
 
 use glam::{Mat4, Vec2, Vec3};
 
+use super::camera::{CameraPose, CloudFrame, camera_pose};
 use super::settings::{DomeSettings, Projection};
 
 /// Angular fisheye (equidistant): `r = radius_px · θ / θ_max`, with the azimuth taken
@@ -135,19 +136,29 @@ pub struct ViewGeometry {
 }
 
 impl ViewGeometry {
-    /// Resolves `settings` for a target of `size_px` looking at `scene`.
+    /// Resolves `settings` for a target of `size_px` looking at `scene` (no cloud
+    /// frame: the camera orbits the box centre, see [`Self::framed`]).
     pub fn new(settings: &DomeSettings, scene: &Scene, size_px: [u32; 2]) -> Self {
-        let yaw = settings.orbit_yaw_deg.to_radians();
-        let pitch = settings.orbit_pitch_deg.clamp(-89.0, 89.0).to_radians();
-        let camera_distance = (settings.distance_box_sides * scene.box_side).max(1e-6);
-        let offset = Vec3::new(
-            pitch.cos() * yaw.cos(),
-            pitch.cos() * yaw.sin(),
-            pitch.sin(),
-        );
-        let camera_world = scene.centre + offset * camera_distance;
-        let view_from_world =
-            glam::camera::rh::view::look_at_mat4(camera_world, scene.centre, Vec3::Z);
+        Self::framed(settings, scene, None, size_px)
+    }
+
+    /// As [`Self::new`], with the camera framing `cloud` where the settings ask for it
+    /// (follow camera, face-on and edge-on views; [`super::camera::camera_pose`]).
+    pub fn framed(
+        settings: &DomeSettings,
+        scene: &Scene,
+        cloud: Option<&CloudFrame>,
+        size_px: [u32; 2],
+    ) -> Self {
+        Self::from_pose(settings, &camera_pose(settings, scene, cloud), size_px)
+    }
+
+    /// The geometry of an explicit camera pose (projection, tilt and heading from
+    /// `settings`).
+    pub fn from_pose(settings: &DomeSettings, pose: &CameraPose, size_px: [u32; 2]) -> Self {
+        let camera_world = pose.eye;
+        let camera_distance = pose.distance().max(1e-6);
+        let view_from_world = glam::camera::rh::view::look_at_mat4(pose.eye, pose.target, pose.up);
         // view (x right, y up, z back) -> dome at zero tilt (x right, y front = down,
         // z zenith = forward): a half turn about x.
         let flip = Mat4::from_rotation_x(std::f32::consts::PI);

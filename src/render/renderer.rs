@@ -3,9 +3,11 @@
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 
+use super::camera::CloudFrame;
 use super::colormap::{LUT_SIZE, lut_rgba8};
+use super::exposure::{ColumnRange, LiveSmoothing};
 use super::projection::{Scene, ViewGeometry};
-use super::settings::{ColorQuantity, ColorRange, Colormap, DomeSettings, Projection};
+use super::settings::{ColorQuantity, ColorRange, Colormap, DomeSettings, Look, Projection};
 use super::{RenderError, shaders};
 
 /// The HDR accumulation format for `device`: `Rgba32Float` where the device can blend
@@ -52,7 +54,17 @@ struct Globals {
     fixed_color: [f32; 4],
     tone: [f32; 4],
     encode: [f32; 4],
+    look: [f32; 4],
+    auto_range: [f32; 4],
 }
+
+/// Bins of the column-density histogram (keep in sync with `HIST_BINS` in
+/// `shaders/globals.wgsl`).
+const HIST_BINS: u64 = 512;
+/// About this many pixels per side are sampled for the histogram (every
+/// `max(1, side / HISTOGRAM_SIDE)`-th pixel in x and y): 262,144 samples set a
+/// percentile to well under one bin (1/32 decade).
+const HISTOGRAM_SIDE: u32 = 512;
 
 /// One particle as the vertex shader sees it.
 #[repr(C)]
@@ -124,12 +136,25 @@ pub struct DomeRenderer {
     instance_count: u32,
     staging: Vec<Instance>,
     auto_range: (f32, f32),
+    exposure_pipeline: wgpu::ComputePipeline,
+    range_pipeline: wgpu::ComputePipeline,
+    exposure_layout: wgpu::BindGroupLayout,
+    histogram: wgpu::Buffer,
+    column_range: wgpu::Buffer,
+    range_readback: wgpu::Buffer,
+    lut_view: wgpu::TextureView,
+    sampler: wgpu::Sampler,
+    cloud: Option<CloudFrame>,
+    view_cloud: Option<CloudFrame>,
+    smoothing: Option<LiveSmoothing>,
+    last_render: Option<std::time::Instant>,
 }
 
 struct HdrTarget {
     size_px: [u32; 2],
     view: wgpu::TextureView,
     bind_group: wgpu::BindGroup,
+    exposure_bind_group: wgpu::BindGroup,
 }
 
 fn check_gpu(scope: wgpu::ErrorScopeGuard) -> Result<(), RenderError> {
@@ -244,7 +269,84 @@ impl DomeRenderer {
                     },
                     count: None,
                 },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 3,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 4,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only: true },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
             ],
+        });
+        let storage_entry = |binding: u32| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only: false },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let exposure_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("exposure layout"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ..globals_entry
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                storage_entry(2),
+                storage_entry(3),
+            ],
+        });
+        let histogram = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("column-density histogram"),
+            size: HIST_BINS * 4,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let column_range = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("column-density range"),
+            size: 16,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let range_readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("column-density range readback"),
+            size: 16,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
         });
 
         let lut = device.create_texture(&wgpu::TextureDescriptor {
@@ -361,6 +463,24 @@ impl DomeRenderer {
             multiview_mask: None,
             cache: None,
         });
+        let exposure_module = shader(device, "exposure.wgsl")?;
+        let exposure_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("exposure pipeline layout"),
+            bind_group_layouts: &[Some(&exposure_layout)],
+            immediate_size: 0,
+        });
+        let compute = |entry: &str| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&exposure_pl),
+                module: &exposure_module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let exposure_pipeline = compute("cs_histogram");
+        let range_pipeline = compute("cs_range");
         check_gpu(scope)?;
 
         let mut renderer = Self {
@@ -380,6 +500,18 @@ impl DomeRenderer {
             instance_count: 0,
             staging: Vec::new(),
             auto_range: (0.0, 1.0),
+            exposure_pipeline,
+            range_pipeline,
+            exposure_layout,
+            histogram,
+            column_range,
+            range_readback,
+            lut_view,
+            sampler,
+            cloud: None,
+            view_cloud: None,
+            smoothing: None,
+            last_render: None,
         };
         renderer.write_lut(queue);
         Ok(renderer)
@@ -422,7 +554,60 @@ impl DomeRenderer {
     /// The geometry a render into a target of `size_px` will use (for previews and
     /// tests that predict where a particle lands).
     pub fn geometry(&self, size_px: [u32; 2]) -> ViewGeometry {
-        ViewGeometry::new(&self.settings, &self.scene, size_px)
+        ViewGeometry::framed(&self.settings, &self.scene, self.view_cloud.as_ref(), size_px)
+    }
+
+    /// The cloud frame (centre, r90, disk axis) of the last upload.
+    pub fn cloud_frame(&self) -> Option<CloudFrame> {
+        self.cloud
+    }
+
+    /// Live show: smooth the column-density range and the follow camera in time
+    /// (`Some`, e.g. [`LiveSmoothing::default`], a 1 s time constant, measured between
+    /// [`Self::render`] calls), or use each frame's own range and framing (`None`, the
+    /// default: export and tests, deterministic).
+    pub fn set_live_smoothing(&mut self, smoothing: Option<LiveSmoothing>) {
+        self.smoothing = smoothing;
+        self.last_render = None;
+    }
+
+    /// Reads back the column-density range the last [`Self::render`] used (waits for
+    /// the GPU).
+    pub fn read_column_range(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> Result<ColumnRange, RenderError> {
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("range readback"),
+        });
+        encoder.copy_buffer_to_buffer(&self.column_range, 0, &self.range_readback, 0, 16);
+        queue.submit([encoder.finish()]);
+        let slice = self.range_readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::sync_channel(1);
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        let _ = device.poll(wgpu::PollType::wait_indefinitely());
+        rx.recv()
+            .map_err(|e| RenderError::Gpu(e.to_string()))?
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        let v: [f32; 4] = {
+            let data = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Gpu(e.to_string()))?;
+            let mut v = [0.0f32; 4];
+            for (o, c) in v.iter_mut().zip(data.chunks_exact(4)) {
+                *o = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+            }
+            v
+        };
+        self.range_readback.unmap();
+        Ok(ColumnRange {
+            log10_min: v[0],
+            log10_max: v[1],
+            lit_samples: v[3] as u64,
+        })
     }
 
     /// The colour range (in the scaled unit: log10 density or speed) the next render
@@ -486,6 +671,10 @@ impl DomeRenderer {
             }
         }));
         self.auto_range = auto_range(&self.staging);
+        self.cloud = CloudFrame::from_positions(particles.x, particles.y, particles.z);
+        if self.smoothing.is_none() || self.view_cloud.is_none() {
+            self.view_cloud = self.cloud;
+        }
         self.instance_count = u32::try_from(n).map_err(|_| RenderError::ParticleLengths {
             x: n,
             y: n,
@@ -580,17 +769,52 @@ impl DomeRenderer {
                     binding: 1,
                     resource: wgpu::BindingResource::TextureView(&view),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&self.lut_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::Sampler(&self.sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: self.column_range.as_entire_binding(),
+                },
+            ],
+        });
+        let exposure_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("exposure bind group"),
+            layout: &self.exposure_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.globals.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: self.histogram.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: self.column_range.as_entire_binding(),
+                },
             ],
         });
         self.hdr = Some(HdrTarget {
             size_px,
             view,
             bind_group,
+            exposure_bind_group,
         });
         Ok(())
     }
 
-    fn globals(&self, size_px: [u32; 2]) -> Result<Globals, RenderError> {
+    fn globals(&self, size_px: [u32; 2], range_weight: f32) -> Result<Globals, RenderError> {
         let s = &self.settings;
         let geo = self.geometry(size_px);
         let (encode_srgb, dither) = output_params(self.output_format)?;
@@ -602,7 +826,16 @@ impl DomeRenderer {
             Projection::Fisheye => geo.radius_px / geo.theta_max_rad,
             Projection::Perspective => geo.focal_px,
         };
-        let flux = 4.0 * std::f32::consts::PI / n * BRIGHTNESS * px_per_rad * px_per_rad;
+        let column = s.look == Look::ColumnDensity;
+        // Emission: the flux of an isotropic sky of surface brightness BRIGHTNESS.
+        // Column density: mass 1/n per particle, so the accumulated value divided by the
+        // pixel solid angle is the mass per steradian (total mass 1).
+        let flux = if column {
+            px_per_rad * px_per_rad / n
+        } else {
+            4.0 * std::f32::consts::PI / n * BRIGHTNESS * px_per_rad * px_per_rad
+        };
+        let stride = (size_px[0].min(size_px[1]) / HISTOGRAM_SIDE).max(1);
         let box_side = self.scene.box_side;
         let fixed = s.fixed_color;
         Ok(Globals {
@@ -651,6 +884,13 @@ impl DomeRenderer {
                 s.fade.clamp(0.0, 1.0),
             ],
             encode: [if encode_srgb { 1.0 } else { 0.0 }, dither, 0.0, 0.0],
+            look: [
+                if column { 1.0 } else { 0.0 },
+                s.range_low_percentile / 100.0,
+                s.range_high_percentile / 100.0,
+                s.range_decades,
+            ],
+            auto_range: [stride as f32, range_weight, s.exposure.log10(), 0.0],
         })
     }
 
@@ -668,7 +908,27 @@ impl DomeRenderer {
     ) -> Result<(), RenderError> {
         self.ensure_hdr(device, size_px)?;
         self.write_lut(queue);
-        let globals = self.globals(size_px)?;
+        // Live smoothing: the weight of this frame's range and framing, from the time
+        // since the last render; without smoothing (export) this frame alone.
+        let now = std::time::Instant::now();
+        let weight = match (self.smoothing, self.last_render) {
+            (Some(sm), Some(last)) => sm.weight((now - last).as_secs_f32()),
+            _ => 1.0,
+        };
+        if self.smoothing.is_some() {
+            self.last_render = Some(now);
+        }
+        self.view_cloud = match (self.view_cloud, self.cloud) {
+            (Some(v), Some(c)) if weight < 1.0 => Some(super::exposure::blend_frames(&v, &c, weight)),
+            (_, c) => c,
+        };
+        let range_weight = if self.settings.freeze_range {
+            0.0
+        } else {
+            weight
+        };
+        let column = self.settings.look == Look::ColumnDensity;
+        let globals = self.globals(size_px, range_weight)?;
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
         let Some(hdr) = &self.hdr else {
             return Err(RenderError::Gpu("HDR target missing".into()));
@@ -703,6 +963,23 @@ impl DomeRenderer {
                 );
                 pass.draw(0..6, 0..self.instance_count);
             }
+        }
+        if column {
+            encoder.clear_buffer(&self.histogram, 0, None);
+            let stride = (size_px[0].min(size_px[1]) / HISTOGRAM_SIDE).max(1);
+            let (gx, gy) = (
+                size_px[0].div_ceil(stride).div_ceil(16),
+                size_px[1].div_ceil(stride).div_ceil(16),
+            );
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("column-density range"),
+                timestamp_writes: None,
+            });
+            pass.set_bind_group(0, &hdr.exposure_bind_group, &[]);
+            pass.set_pipeline(&self.exposure_pipeline);
+            pass.dispatch_workgroups(gx, gy, 1);
+            pass.set_pipeline(&self.range_pipeline);
+            pass.dispatch_workgroups(1, 1, 1);
         }
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {

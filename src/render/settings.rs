@@ -43,6 +43,61 @@ impl ColorQuantity {
     }
 }
 
+/// What the dome shows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Look {
+    /// Column density (default): mass per solid angle accumulated in the HDR target;
+    /// the tone-map pass maps log10 Σ through the colormap over a range taken from the
+    /// frame's own histogram (as SPLASH and the reproduction figures do). `gamma`,
+    /// `log_scaling`, `color_quantity` and the inverse-square brightening do not apply.
+    #[default]
+    ColumnDensity,
+    /// The additive emission look: each sprite coloured by its colour quantity, summed,
+    /// exposure and tone curve.
+    Emission,
+}
+
+/// Where the camera points and how far it stands.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CameraMode {
+    /// Frames the cloud (default): orbits the cloud's centre at the distance where its
+    /// r90 (radius holding 90 % of the particles) subtends `framing_radius_deg`,
+    /// following the cloud as it contracts or spreads.
+    #[default]
+    Follow,
+    /// Orbits the box centre at `distance_box_sides` (the fixed camera of earlier
+    /// versions).
+    Box,
+}
+
+/// Which axis the orbit angles are measured from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ViewAxis {
+    /// `orbit_yaw_deg` / `orbit_pitch_deg` about the world +z axis (default).
+    #[default]
+    Orbit,
+    /// Looking down the disk axis (the cloud's flattening axis, which for these
+    /// rotating clouds is the angular-momentum axis; world +z while the cloud is still
+    /// round). `orbit_yaw_deg` turns the picture.
+    FaceOn,
+    /// In the disk plane, at azimuth `orbit_yaw_deg` about the disk axis.
+    EdgeOn,
+}
+
+impl ViewAxis {
+    /// The next view of the cycle orbit -> face-on -> edge-on -> orbit (the `V` key).
+    pub fn next(self) -> Self {
+        match self {
+            ViewAxis::Orbit => ViewAxis::FaceOn,
+            ViewAxis::FaceOn => ViewAxis::EdgeOn,
+            ViewAxis::EdgeOn => ViewAxis::Orbit,
+        }
+    }
+}
+
 /// Colormaps baked into the renderer's lookup texture (from the `colorous` crate).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -89,7 +144,8 @@ pub struct DomeSettings {
     /// Angle between the dome axis (zenith) and the camera's forward direction, degrees,
     /// -90..=90. Positive moves what the camera looks at towards the front of the dome
     /// (the bottom of the frame): 0 puts it at the zenith, 60 at 30° elevation in front
-    /// (default: 0).
+    /// (default: 55, the cloud centre at 35° elevation in front: the middle of the
+    /// fulldome safe-action area of 10°-60°).
     pub tilt_deg: f32,
     /// Azimuth on the dome of the camera's forward direction, degrees, measured from the
     /// front towards the audience's right (default: 0).
@@ -102,8 +158,34 @@ pub struct DomeSettings {
     /// Camera distance from the cloud centre, in units of the box side (largest side of
     /// the simulation box), > 0 (default: 0.4).
     pub distance_box_sides: f32,
-    /// Brightness multiplier before the tone curve, > 0 (default: 1.2).
+    /// Brightness multiplier before the tone curve, > 0 (default: 1.2). In the
+    /// column-density look it scales Σ before the log: 1 is the automatic range, 2
+    /// shows everything 0.3 decades brighter.
     pub exposure: f32,
+    /// Column density (default) or additive emission.
+    pub look: Look,
+    /// Column-density look: the top of the colormap sits at this percentile of log Σ
+    /// over the lit pixels of the frame, 50..=100 (default: 99.5; at most 0.5 % of lit
+    /// pixels clip).
+    pub range_high_percentile: f32,
+    /// Column-density look: the bottom of the colormap sits at this percentile of the
+    /// lit pixels, 0..high (default: 5) ...
+    pub range_low_percentile: f32,
+    /// ... but never more than this many decades below the top, 0.5..=8 (default: 2.5):
+    /// the Σ floor below which sparse gas fades to black.
+    pub range_decades: f32,
+    /// Follow the cloud (default) or the fixed box camera.
+    pub camera: CameraMode,
+    /// Follow camera: angular radius of the cloud's r90 sphere on the sky, degrees,
+    /// 2..=80 (default: 20, so with tilt 55 the cloud spans about 15°-55° altitude, inside
+    /// the fulldome safe-action area of 10°-60°).
+    pub framing_radius_deg: f32,
+    /// Orbit, face-on or edge-on (default: orbit).
+    pub view_axis: ViewAxis,
+    /// Column-density look: hold the automatic range where it is (the operator's
+    /// freeze; not saved in settings files, default: false).
+    #[serde(skip)]
+    pub freeze_range: bool,
     /// Display gamma applied after the tone curve: output = tone^(1/gamma), on top of
     /// the sRGB encoding, > 0 (default: 1.2).
     pub gamma: f32,
@@ -135,12 +217,20 @@ impl Default for DomeSettings {
             projection: Projection::Fisheye,
             aperture_deg: 180.0,
             perspective_fov_deg: 60.0,
-            tilt_deg: 0.0,
+            tilt_deg: 55.0,
             heading_deg: 0.0,
             orbit_yaw_deg: 30.0,
             orbit_pitch_deg: 40.0,
             distance_box_sides: 0.4,
             exposure: 1.2,
+            look: Look::ColumnDensity,
+            range_high_percentile: 99.5,
+            range_low_percentile: 5.0,
+            range_decades: 2.5,
+            camera: CameraMode::Follow,
+            framing_radius_deg: 20.0,
+            view_axis: ViewAxis::Orbit,
+            freeze_range: false,
             gamma: 1.2,
             log_scaling: false,
             sprite_size_deg: 0.12,
@@ -214,6 +304,24 @@ impl DomeSettings {
         check("distance_box_sides", d, d > 0.0, "> 0")?;
         check("exposure", self.exposure, self.exposure > 0.0, "> 0")?;
         check("gamma", self.gamma, self.gamma > 0.0, "> 0")?;
+        let hi = self.range_high_percentile;
+        check(
+            "range_high_percentile",
+            hi,
+            (50.0..=100.0).contains(&hi),
+            "50..=100",
+        )?;
+        let lo = self.range_low_percentile;
+        check(
+            "range_low_percentile",
+            lo,
+            (0.0..hi).contains(&lo),
+            "0 ..< range_high_percentile",
+        )?;
+        let dex = self.range_decades;
+        check("range_decades", dex, (0.5..=8.0).contains(&dex), "0.5..=8")?;
+        let fr = self.framing_radius_deg;
+        check("framing_radius_deg", fr, (2.0..=80.0).contains(&fr), "2..=80")?;
         let s = self.sprite_size_deg;
         check("sprite_size_deg", s, s > 0.0 && s <= 10.0, "(0, 10]")?;
         check("fade", self.fade, (0.0..=1.0).contains(&self.fade), "0..=1")?;

@@ -15,6 +15,7 @@ pub const SOURCES: &[(&str, &str)] = &[
     ),
     ("sprites.wgsl", include_str!("../../shaders/sprites.wgsl")),
     ("tonemap.wgsl", include_str!("../../shaders/tonemap.wgsl")),
+    ("exposure.wgsl", include_str!("../../shaders/exposure.wgsl")),
 ];
 
 /// The embedded source named `name`.

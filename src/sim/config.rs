@@ -282,6 +282,11 @@ macro_rules! builtin_presets {
 /// The presets embedded in the binary, in display order.
 pub fn builtin() -> &'static [BuiltinPreset] {
     builtin_presets!(
+        "two-arms",
+        "two-arms-delta-0.1",
+        "two-arms-delta-0.3",
+        "two-arms-delta-0.5",
+        "two-arms-delta-0.8",
         "paper-delta-0.1",
         "paper-delta-0.3",
         "paper-delta-0.5",
@@ -293,8 +298,10 @@ pub fn builtin() -> &'static [BuiltinPreset] {
     )
 }
 
-/// The default preset of the live show.
-pub const DEFAULT_PRESET: &str = "paper-delta-0.5";
+/// The default preset of the live show and of `vplanet`, `vplanet show` and
+/// `vplanet export`: the flagship (relative delta = 0.5, isolated gravity; the two-armed
+/// spiral of docs/reproduction.md section 7).
+pub const DEFAULT_PRESET: &str = "two-arms";
 
 impl Preset {
     /// Loads a preset by built-in name or file path, applying `section.key=value`
