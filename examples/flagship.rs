@@ -6,10 +6,16 @@
 //! subsample (every 10th particle by id, 100k) of t = 6 to
 //! `tests/fixtures/two_arms_t6.bin`, the fixture of `tests/render_flagship.rs`.
 //!
+//! `cargo run --release --example flagship -- render [OUT_DIR] [SIZE]` renders those
+//! states as dome frames (default framing and face-on, SIZE² pixels, default 1024) into
+//! `docs/img/flagship_<view>_t<T>.png` and a 4 × 2 montage `docs/img/flagship_montage.png`.
+//!
 //! Particles are sorted by cell during the run, so the subsample picks by the stable id.
 
 #[path = "../tests/common/flagship_fixture.rs"]
 mod flagship_fixture;
+#[path = "../tests/golden/support.rs"]
+mod support;
 
 use std::path::{Path, PathBuf};
 
@@ -62,11 +68,96 @@ fn simulate(out: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Renders `state` with `settings` into SIZE² RGBA8 pixels.
+fn render_state(
+    gpu: &vplanet::render::GpuContext,
+    state: &State,
+    settings: vplanet::render::DomeSettings,
+    size: u32,
+) -> anyhow::Result<Vec<u8>> {
+    use vplanet::render::{DomeRenderer, ParticleSet, Scene};
+    let mut r = DomeRenderer::new(&gpu.device, &gpu.queue, wgpu::TextureFormat::Rgba8UnormSrgb)?;
+    r.set_scene(Scene::from_box_size([state.box_side; 3]));
+    r.set_settings(settings)?;
+    r.upload_particles(
+        &gpu.device,
+        &gpu.queue,
+        &ParticleSet {
+            x: &state.x,
+            y: &state.y,
+            z: &state.z,
+            quantity: Some(&state.density),
+            density: Some(&state.density),
+        },
+    )?;
+    let px = support::render_rgba8(gpu, &mut r, [size, size]);
+    let range = r.read_column_range(&gpu.device, &gpu.queue)?;
+    println!(
+        "  t = {}: r90 = {:.3}, flattening {:.2}, axis {:.3}, log10 Sigma {:.2} .. {:.2}",
+        state.time,
+        r.cloud_frame().map_or(0.0, |c| c.r90),
+        r.cloud_frame().map_or(0.0, |c| c.flattening),
+        r.cloud_frame().map_or(glam::Vec3::ZERO, |c| c.axis),
+        range.log10_min,
+        range.log10_max
+    );
+    Ok(px)
+}
+
+fn render(states: &Path, size: u32) -> anyhow::Result<()> {
+    use vplanet::render::{DomeSettings, ViewAxis};
+    let gpu = support::gpu();
+    let img = PathBuf::from("docs/img");
+    let times = [0.0, 2.0, 4.0, 6.0];
+    let views = [("default", ViewAxis::Orbit), ("face-on", ViewAxis::FaceOn)];
+    let half = size / 2;
+    let mut montage = vec![0u8; (4 * half * 2 * half * 4) as usize];
+    for (col, t) in times.iter().enumerate() {
+        let file = states.join(format!("state_t{t}.bin"));
+        if !file.exists() {
+            println!("skipped t = {t}: {} not written yet", file.display());
+            continue;
+        }
+        let state = State::read(&file).map_err(anyhow::Error::msg)?;
+        for (row, (name, axis)) in views.iter().enumerate() {
+            let settings = DomeSettings {
+                view_axis: *axis,
+                ..DomeSettings::default()
+            };
+            let px = render_state(&gpu, &state, settings, size)?;
+            let path = img.join(format!("flagship_{name}_t{t}.png"));
+            support::save_rgba8(&path, [size, size], &px);
+            println!("wrote {}", path.display());
+            // 2×2 box-filtered into the montage (linear average of sRGB codes is fine
+            // for a thumbnail).
+            for j in 0..half {
+                for i in 0..half {
+                    let o = ((row as u32 * half + j) * 4 * half + col as u32 * half + i) as usize * 4;
+                    for c in 0..4 {
+                        let at = |di: u32, dj: u32| {
+                            u32::from(px[(((2 * j + dj) * size + 2 * i + di) * 4) as usize + c])
+                        };
+                        montage[o + c] = ((at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1) + 2) / 4) as u8;
+                    }
+                }
+            }
+        }
+    }
+    let path = img.join("flagship_montage.png");
+    support::save_rgba8(&path, [4 * half, 2 * half], &montage);
+    println!("wrote {}", path.display());
+    Ok(())
+}
+
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let out = PathBuf::from(args.get(1).map_or("target/flagship", String::as_str));
     match args.first().map(String::as_str) {
         Some("simulate") => simulate(&out),
-        _ => anyhow::bail!("usage: flagship simulate [OUT_DIR]"),
+        Some("render") => {
+            let size = args.get(2).map_or(Ok(1024), |s| s.parse())?;
+            render(&out, size)
+        }
+        _ => anyhow::bail!("usage: flagship simulate|render [OUT_DIR] [SIZE]"),
     }
 }

@@ -47,9 +47,15 @@ fn vs_sprite(
     if (dist < near) {
         return culled();
     }
+    // Negative size: the particle's cell is empty (off the grid of an isolated run).
+    // Column density leaves such gas out (it would pile up as sheets and specks far
+    // from the cloud); emission draws it at |size|.
+    if (size < 0.0 && g.look.x > 0.5) {
+        return culled();
+    }
     let dir = p / dist;
     let centre = g.frame.zw;
-    let sigma = g.sprite.x * size;
+    let sigma = g.sprite.x * abs(size);
 
     var pixel: vec2<f32>;
     var k_radial: f32;     // pixels per radian along the radial direction

@@ -1,7 +1,8 @@
 //! The rendering and export benchmark (`vplanet bench-render`).
 //!
 //! Measures, on whatever adapter `GpuContext::new_headless` opens (lavapipe here):
-//! median ms per frame (render + readback) for N particles at each size, PNG encode ms
+//! median ms per frame (render + readback) for N particles at each size, in the default
+//! column-density look and in the earlier default (emission look, box camera), PNG encode ms
 //! per frame at the largest size, and the export pipeline's frames/s end to end against
 //! the slowest stage.
 
@@ -10,7 +11,9 @@ use std::time::Instant;
 use super::png_out::{Pixels, encode_png};
 use super::{ExportControl, ExportError, ExportOptions, SyntheticSource, run_export_with_source};
 use crate::render::synthetic::SyntheticCloud;
-use crate::render::{DomeRenderer, DomeSettings, GpuContext, OffscreenTarget, ParticleSet, Scene};
+use crate::render::{
+    CameraMode, DomeRenderer, DomeSettings, GpuContext, Look, OffscreenTarget, ParticleSet, Scene,
+};
 
 /// What to measure.
 #[derive(Clone, Debug)]
@@ -51,6 +54,9 @@ pub struct SizeTiming {
     pub median_ms: f64,
     /// Median readback share, milliseconds.
     pub readback_median_ms: f64,
+    /// Median render + readback time of the earlier default view (emission look, box
+    /// camera, tilt 0), timed interleaved with the default, milliseconds.
+    pub emission_median_ms: f64,
 }
 
 /// Benchmark results.
@@ -81,8 +87,13 @@ impl std::fmt::Display for BenchReport {
         for s in &self.sizes {
             writeln!(
                 f,
-                "render {0}x{0}: median {1:.1} ms/frame (of which readback {2:.1} ms)",
-                s.size_px, s.median_ms, s.readback_median_ms
+                "render {0}x{0}: median {1:.1} ms/frame (of which readback {2:.1} ms); \
+                 emission look (earlier default) {3:.1} ms: column density costs {4:.2}x",
+                s.size_px,
+                s.median_ms,
+                s.readback_median_ms,
+                s.emission_median_ms,
+                s.median_ms / s.emission_median_ms.max(1e-9)
             )?;
         }
         writeln!(
@@ -138,13 +149,29 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
             density: Some(&cloud.density),
         },
     )?;
+    let emission_settings = DomeSettings {
+        look: Look::Emission,
+        camera: CameraMode::Box,
+        tilt_deg: 0.0,
+        ..DomeSettings::default()
+    };
     let mut sizes = Vec::new();
     let mut last_pixels = None;
     for &size in &opts.sizes_px {
         let target = OffscreenTarget::new(&gpu.device, [size, size], format)?;
         let mut total = Vec::new();
         let mut readback = Vec::new();
+        let mut emission = Vec::new();
         for rep in 0..=opts.repeats.max(1) {
+            // The earlier default, interleaved so both see the same machine load.
+            renderer.set_settings(emission_settings.clone())?;
+            let t0 = Instant::now();
+            renderer.render(&gpu.device, &gpu.queue, target.view(), [size, size])?;
+            let _ = target.read_rgba8(&gpu.device, &gpu.queue)?;
+            if rep > 0 {
+                emission.push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+            renderer.set_settings(DomeSettings::default())?;
             let t0 = Instant::now();
             renderer.render(&gpu.device, &gpu.queue, target.view(), [size, size])?;
             // Wait for the GPU so the readback is timed on its own.
@@ -162,6 +189,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
             size_px: size,
             median_ms: median(total),
             readback_median_ms: median(readback),
+            emission_median_ms: median(emission),
         });
     }
     let (png_size_px, png_encode_median_ms, png_bytes) = match last_pixels {

@@ -39,6 +39,18 @@ pub struct CloudFrame {
 impl CloudFrame {
     /// The frame of the particles `x`, `y`, `z`; `None` when there are none.
     pub fn from_positions(x: &[f32], y: &[f32], z: &[f32]) -> Option<Self> {
+        Self::from_particles(x, y, z, None)
+    }
+
+    /// As [`Self::from_positions`], leaving out particles whose cell `density` is not
+    /// positive (off the grid of an isolated run: they coast away ballistically and
+    /// would inflate r90; at t = 2 of the flagship they are 11 % of the particles).
+    pub fn from_particles(
+        x: &[f32],
+        y: &[f32],
+        z: &[f32],
+        density: Option<&[f32]>,
+    ) -> Option<Self> {
         let n = x.len().min(y.len()).min(z.len());
         if n == 0 {
             return None;
@@ -46,6 +58,7 @@ impl CloudFrame {
         let stride = n.div_ceil(SAMPLE).max(1);
         let pts: Vec<DVec3> = (0..n)
             .step_by(stride)
+            .filter(|&i| density.is_none_or(|d| d.get(i).is_some_and(|&v| v > 0.0)))
             .map(|i| DVec3::new(x[i].into(), y[i].into(), z[i].into()))
             .filter(|p| p.is_finite())
             .collect();

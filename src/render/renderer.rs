@@ -74,7 +74,9 @@ struct Instance {
     position: [f32; 3],
     /// Colour coordinate (scaled quantity).
     color: f32,
-    /// Sprite size relative to the base size.
+    /// Sprite size relative to the base size; negative for a particle in an empty cell
+    /// (off the grid of an isolated run): the emission look draws it at |size|, the
+    /// column-density look leaves it out.
     size: f32,
 }
 
@@ -661,7 +663,8 @@ impl DomeRenderer {
                 (Some(r), Some(d)) if d[i] > 0.0 => {
                     (r / d[i]).cbrt().clamp(1.0, MAX_ADAPTIVE_SCALE)
                 }
-                (Some(_), Some(_)) => MAX_ADAPTIVE_SCALE,
+                (Some(_), Some(_)) => -MAX_ADAPTIVE_SCALE,
+                (None, Some(d)) if d[i] <= 0.0 => -1.0,
                 _ => 1.0,
             };
             Instance {
@@ -671,7 +674,8 @@ impl DomeRenderer {
             }
         }));
         self.auto_range = auto_range(&self.staging);
-        self.cloud = CloudFrame::from_positions(particles.x, particles.y, particles.z);
+        self.cloud =
+            CloudFrame::from_particles(particles.x, particles.y, particles.z, particles.density);
         if self.smoothing.is_none() || self.view_cloud.is_none() {
             self.view_cloud = self.cloud;
         }
