@@ -3,12 +3,13 @@
 //
 // Automatic range of the column-density look, from the frame's own histogram.
 //
-// cs_histogram: every `auto_range.x`-th pixel in x and y inside the picture adds one
+// cs_histogram: every `auto_range.x`-th pixel in x and y inside the picture and inside
+// the cone of the framed cloud (its r90 sphere, `cloud_cone`) adds one
 // count to the bin of log10(Sigma), Sigma = accumulated mass / pixel solid angle (lit
 // pixels only: Sigma above 10^LOG_SIGMA_LO). Integer counts, so the result does not
 // depend on the order the GPU runs the invocations in: deterministic.
 // cs_range: one invocation turns the histogram into (lo, hi) in log10 Sigma:
-// hi = the high percentile, lo = max(low percentile, hi - decades), then blends them into
+// hi = the high percentile, lo = hi - decades, then blends them into
 // the stored range with weight auto_range.y (1: this frame alone, as in export; 0:
 // frozen). range = (lo, hi, valid 0|1, lit samples).
 
@@ -33,9 +34,16 @@ fn cs_histogram(
     if (texel.x < u32(g.frame.x) && texel.y < u32(g.frame.y)) {
         let pixel = vec2<f32>(texel) + vec2<f32>(0.5);
         var inside = true;
+        var dir: vec3<f32>;
         if (g.proj.x < 0.5) {
             inside = length(pixel - g.frame.zw) < g.proj.y;
+            dir = fisheye_direction_from_pixel(pixel, g.frame.zw, g.proj.y, g.proj.z).xyz;
+        } else {
+            dir = perspective_direction_from_pixel(pixel, g.frame.zw, g.proj.w);
         }
+        // Only the framed cloud sets the range: the envelope and ejecta around it may
+        // cover more of the dome than the cloud does.
+        inside = inside && dot(dir, g.cloud_cone.xyz) >= g.cloud_cone.w;
         let sigma = textureLoad(hdr, vec2<i32>(texel), 0).r / pixel_solid_angle(pixel, g.frame, g.proj);
         let lsig = log2(max(sigma, 1e-30)) * 0.30103;
         if (inside && lsig > LOG_SIGMA_LO) {
@@ -83,8 +91,7 @@ fn cs_range() {
         return;
     }
     let hi = percentile(g.look.z, total);
-    let lo = max(percentile(g.look.y, total), hi - g.look.w);
-    let lo_safe = min(lo, hi - 0.05);
+    let lo_safe = hi - max(g.look.w, 0.05);
     var w = g.auto_range.y;
     if (range[2] < 0.5) {
         w = 1.0;

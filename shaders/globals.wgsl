@@ -17,12 +17,15 @@ struct Globals {
     tone: vec4<f32>,
     // encode sRGB in the shader (0|1), dither amplitude (output units), unused, unused
     encode: vec4<f32>,
-    // look (0 emission, 1 column density), low percentile (fraction), high percentile
-    // (fraction), decades shown below the top
+    // look (0 emission, 1 column density), unused, high percentile (fraction), decades
+    // shown below the top
     look: vec4<f32>,
     // histogram sample stride (px), smoothing weight of the new range (1: this frame
     // only, 0: frozen), log10 exposure, unused
     auto_range: vec4<f32>,
+    // direction (dome frame) of the framed cloud's centre, cosine of its angular radius
+    // (-2: no cloud, every pixel counts in the histogram)
+    cloud_cone: vec4<f32>,
 }
 
 // Column-density histogram: log10 of the mass per steradian in bins of 1/BINS_PER_DEX

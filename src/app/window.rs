@@ -347,6 +347,8 @@ fn key_action(event: &KeyEvent) -> Option<KeyAction> {
             "r" | "R" => Some(KeyAction::Restart),
             "f" | "F" => Some(KeyAction::ToggleFullscreen),
             "h" | "H" => Some(KeyAction::TogglePanels),
+            "v" | "V" => Some(KeyAction::CycleView),
+            "e" | "E" => Some(KeyAction::ToggleRangeFreeze),
             "1" => Some(KeyAction::PaperPreset(0)),
             "2" => Some(KeyAction::PaperPreset(1)),
             "3" => Some(KeyAction::PaperPreset(2)),
@@ -515,6 +517,7 @@ impl Show {
             &self.console.settings.dome,
             self.console.snapshot_mode,
         ))?;
+        dome.set_live_smoothing(Some(crate::render::LiveSmoothing::default()));
         self.renderer = Some(dome);
         self.blitter = Some(Blitter::new(&gpu.device));
         self.gpu = Some(gpu);

@@ -26,7 +26,8 @@ const FLAT_FLATTENING: f64 = 0.2;
 pub struct CloudFrame {
     /// Centre: mean position of the particles within r90 of the per-axis median.
     pub centre: Vec3,
-    /// Radius about `centre` holding 90 % of the sampled particles.
+    /// Radius about `centre` holding 90 % of the sampled particles (of the denser half
+    /// where densities are given).
     pub r90: f32,
     /// Disk axis (unit; z component ≥ 0): the axis of least second moment of the
     /// particles within r90, blended towards +z while the cloud is round.
@@ -42,9 +43,10 @@ impl CloudFrame {
         Self::from_particles(x, y, z, None)
     }
 
-    /// As [`Self::from_positions`], leaving out particles whose cell `density` is not
-    /// positive (off the grid of an isolated run: they coast away ballistically and
-    /// would inflate r90; at t = 2 of the flagship they are 11 % of the particles).
+    /// As [`Self::from_positions`], from the denser half of the particles by cell
+    /// `density` (at or above the median of the positive densities). Particles in empty
+    /// cells (off the grid of an isolated run, 11 % of the flagship's at t = 2) coast
+    /// away ballistically and never count.
     pub fn from_particles(
         x: &[f32],
         y: &[f32],
@@ -56,9 +58,31 @@ impl CloudFrame {
             return None;
         }
         let stride = n.div_ceil(SAMPLE).max(1);
-        let pts: Vec<DVec3> = (0..n)
-            .step_by(stride)
-            .filter(|&i| density.is_none_or(|d| d.get(i).is_some_and(|&v| v > 0.0)))
+        let sampled: Vec<usize> = (0..n).step_by(stride).collect();
+        // With densities: the denser half of the on-grid particles (cell density at or
+        // above their median) is "the cloud"; the expanding envelope that fills the box
+        // by t = 4 would otherwise set r90 (measured on the flagship at t = 4: r90 of all
+        // on-grid particles 1.19, of the denser half 0.6).
+        let threshold = density.and_then(|d| {
+            let mut v: Vec<f32> = sampled
+                .iter()
+                .filter_map(|&i| d.get(i).copied())
+                .filter(|v| *v > 0.0 && v.is_finite())
+                .collect();
+            if v.is_empty() {
+                return None;
+            }
+            let mid = v.len() / 2;
+            Some(*v.select_nth_unstable_by(mid, f32::total_cmp).1)
+        });
+        let pts: Vec<DVec3> = sampled
+            .iter()
+            .copied()
+            .filter(|&i| match (density, threshold) {
+                (Some(d), Some(t)) => d.get(i).is_some_and(|&v| v >= t),
+                (Some(_), None) => false,
+                (None, _) => true,
+            })
             .map(|i| DVec3::new(x[i].into(), y[i].into(), z[i].into()))
             .filter(|p| p.is_finite())
             .collect();

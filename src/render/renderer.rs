@@ -56,6 +56,7 @@ struct Globals {
     encode: [f32; 4],
     look: [f32; 4],
     auto_range: [f32; 4],
+    cloud_cone: [f32; 4],
 }
 
 /// Bins of the column-density histogram (keep in sync with `HIST_BINS` in
@@ -890,12 +891,32 @@ impl DomeRenderer {
             encode: [if encode_srgb { 1.0 } else { 0.0 }, dither, 0.0, 0.0],
             look: [
                 if column { 1.0 } else { 0.0 },
-                s.range_low_percentile / 100.0,
+                0.0,
                 s.range_high_percentile / 100.0,
                 s.range_decades,
             ],
             auto_range: [stride as f32, range_weight, s.exposure.log10(), 0.0],
+            cloud_cone: self.cloud_cone(&geo),
         })
+    }
+
+    /// The cone of the framed cloud's r90 sphere as seen from the camera: (dome-frame
+    /// direction of its centre, cosine of its angular radius); everything when there is
+    /// no cloud frame or the camera is inside the sphere.
+    fn cloud_cone(&self, geo: &ViewGeometry) -> [f32; 4] {
+        let all = [0.0, 0.0, 1.0, -2.0];
+        let Some(c) = self.view_cloud else {
+            return all;
+        };
+        let Some(dir) = geo.direction_from_world(c.centre) else {
+            return all;
+        };
+        let d = (c.centre - geo.camera_world).length();
+        if d <= c.r90 {
+            return all;
+        }
+        let cos = (1.0 - (c.r90 / d).powi(2)).max(0.0).sqrt();
+        [dir.x, dir.y, dir.z, cos]
     }
 
     /// Draws the uploaded particles with the current settings into `view`, a

@@ -165,19 +165,17 @@ pub struct DomeSettings {
     /// Column density (default) or additive emission.
     pub look: Look,
     /// Column-density look: the top of the colormap sits at this percentile of log Σ
-    /// over the lit pixels of the frame, 50..=100 (default: 99.5; at most 0.5 % of lit
-    /// pixels clip).
+    /// over the lit pixels of the framed cloud (the cone of its r90 sphere), 50..=100
+    /// (default: 99.5; 0.5 % of those pixels clip).
     pub range_high_percentile: f32,
-    /// Column-density look: the bottom of the colormap sits at this percentile of the
-    /// lit pixels, 0..high (default: 5) ...
-    pub range_low_percentile: f32,
-    /// ... but never more than this many decades below the top, 0.5..=8 (default: 2.5):
-    /// the Σ floor below which sparse gas fades to black.
+    /// Column-density look: the colormap spans this many decades below its top,
+    /// 0.5..=8 (default: 2): the Σ floor below which sparse gas fades to black.
     pub range_decades: f32,
     /// Follow the cloud (default) or the fixed box camera.
     pub camera: CameraMode,
     /// Follow camera: angular radius of the cloud's r90 sphere on the sky, degrees,
-    /// 2..=80 (default: 20, so with tilt 55 the cloud spans about 15°-55° altitude, inside
+    /// 2..=80 (default: 12; the flagship's disk at t = 6 reaches about 1.8 r90, so with tilt
+    /// 55 it spans about 13°-57° altitude, inside
     /// the fulldome safe-action area of 10°-60°).
     pub framing_radius_deg: f32,
     /// Orbit, face-on or edge-on (default: orbit).
@@ -225,10 +223,9 @@ impl Default for DomeSettings {
             exposure: 1.2,
             look: Look::ColumnDensity,
             range_high_percentile: 99.5,
-            range_low_percentile: 5.0,
-            range_decades: 2.5,
+            range_decades: 2.0,
             camera: CameraMode::Follow,
-            framing_radius_deg: 20.0,
+            framing_radius_deg: 12.0,
             view_axis: ViewAxis::Orbit,
             freeze_range: false,
             gamma: 1.2,
@@ -310,13 +307,6 @@ impl DomeSettings {
             hi,
             (50.0..=100.0).contains(&hi),
             "50..=100",
-        )?;
-        let lo = self.range_low_percentile;
-        check(
-            "range_low_percentile",
-            lo,
-            (0.0..hi).contains(&lo),
-            "0 ..< range_high_percentile",
         )?;
         let dex = self.range_decades;
         check("range_decades", dex, (0.5..=8.0).contains(&dex), "0.5..=8")?;

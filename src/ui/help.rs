@@ -1,16 +1,18 @@
 //! The keyboard help panel.
 
 /// Keys of the show, as (key, what it does); the console and the dome window obey them.
-pub const KEYS: [(&str, &str); 10] = [
+pub const KEYS: [(&str, &str); 12] = [
     ("Space", "pause / resume"),
     ("R", "restart from the current parameters"),
     ("F", "dome fullscreen on / off"),
     ("H", "hide / show panels (single-window mode)"),
     ("1 – 4", "paper presets δ = 0.1, 0.3, 0.5, 0.8"),
+    ("V", "view: orbit / face-on / edge-on (disk axis)"),
+    ("E", "freeze / release the automatic exposure"),
     ("← →", "orbit yaw"),
     ("↑ ↓", "orbit pitch"),
     ("drag", "orbit (on the preview)"),
-    ("scroll", "zoom (camera distance)"),
+    ("scroll", "zoom (camera distance; framed size when following)"),
     ("close", "asks before quitting"),
 ];
 

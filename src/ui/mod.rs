@@ -66,6 +66,10 @@ pub enum KeyAction {
     },
     /// Scroll: camera distance × this factor.
     Zoom(f32),
+    /// V: orbit -> face-on -> edge-on view of the disk.
+    CycleView,
+    /// E: freeze / release the automatic column-density range.
+    ToggleRangeFreeze,
 }
 
 /// What the simulation reported last.
@@ -267,6 +271,15 @@ impl Console {
             KeyAction::Zoom(f) => {
                 let d = &mut self.settings.dome;
                 d.distance_box_sides = (d.distance_box_sides * f).clamp(0.05, 20.0);
+                d.framing_radius_deg = (d.framing_radius_deg / f).clamp(2.0, 80.0);
+            }
+            KeyAction::CycleView => {
+                let d = &mut self.settings.dome;
+                d.view_axis = d.view_axis.next();
+            }
+            KeyAction::ToggleRangeFreeze => {
+                let d = &mut self.settings.dome;
+                d.freeze_range = !d.freeze_range;
             }
         }
     }
@@ -356,6 +369,8 @@ impl Console {
                 (Key::R, KeyAction::Restart),
                 (Key::F, KeyAction::ToggleFullscreen),
                 (Key::H, KeyAction::TogglePanels),
+                (Key::V, KeyAction::CycleView),
+                (Key::E, KeyAction::ToggleRangeFreeze),
                 (Key::Num1, KeyAction::PaperPreset(0)),
                 (Key::Num2, KeyAction::PaperPreset(1)),
                 (Key::Num3, KeyAction::PaperPreset(2)),
