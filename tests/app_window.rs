@@ -90,7 +90,7 @@ fn show_without_a_display_says_how_to_export_and_fails() {
     let (ok, text) = run_with_deadline("nodisplay-show", cmd, Duration::from_secs(60));
     assert!(!ok, "must exit non-zero without a display:\n{text}");
     assert!(
-        text.contains("vplanet export --preset paper-delta-0.5 --out frames"),
+        text.contains("vplanet export --preset two-arms --out frames"),
         "must say how to export instead:\n{text}"
     );
     assert!(!text.contains("panicked"), "no panic:\n{text}");

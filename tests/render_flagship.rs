@@ -89,7 +89,10 @@ fn disk_axis_is_the_angular_momentum_axis() {
     let l = angular_momentum_axis(c.centre, [&s.x, &s.y, &s.z], [&s.vx, &s.vy, &s.vz])
         .expect("angular momentum");
     let angle = c.axis.dot(l).clamp(-1.0, 1.0).acos().to_degrees();
-    eprintln!("disk axis {} vs L {l}: {angle:.2}°, flattening {}", c.axis, c.flattening);
+    eprintln!(
+        "disk axis {} vs L {l}: {angle:.2}°, flattening {}",
+        c.axis, c.flattening
+    );
     assert!(angle < 2.0, "disk axis {} vs L {l}: {angle}°", c.axis);
     assert!(c.flattening > 0.8, "flattening {}", c.flattening);
 }
@@ -107,7 +110,11 @@ fn face_on_image_shows_the_arms_of_the_projected_map() {
     let gpu = support::gpu();
     let mut r = renderer(&gpu, &s, face_on());
     let px = support::render_rgba8(&gpu, &mut r, SIZE);
-    support::save_rgba8(&support::out_dir().join("flagship-face-on-t6.png"), SIZE, &px);
+    support::save_rgba8(
+        &support::out_dir().join("flagship-face-on-t6.png"),
+        SIZE,
+        &px,
+    );
     let cloud = r.cloud_frame().unwrap();
     let geo = r.geometry(SIZE);
     let axis = cloud.axis;
@@ -134,7 +141,11 @@ fn face_on_image_shows_the_arms_of_the_projected_map() {
             let p = geo.camera_world + ray * t - cloud.centre;
             let (u, v) = (p.dot(e1) as f64, p.dot(e2) as f64);
             let k = ((j * SIZE[0] + i) * 4) as usize;
-            img.push((u.hypot(v), v.atan2(u), f64::from(support::luminance(&px[k..k + 3]))));
+            img.push((
+                u.hypot(v),
+                v.atan2(u),
+                f64::from(support::luminance(&px[k..k + 3])),
+            ));
         }
     }
 
@@ -158,11 +169,10 @@ fn face_on_image_shows_the_arms_of_the_projected_map() {
             let rr = x.hypot(y);
             (rr >= r_in && rr < r_out).then(|| (y.atan2(x), f64::from(map.data[k])))
         }));
-        let a_img = m2(
-            img.iter()
-                .filter(|(rr, _, _)| *rr >= r_in && *rr < r_out)
-                .map(|&(_, phi, l)| (phi, l)),
-        );
+        let a_img = m2(img
+            .iter()
+            .filter(|(rr, _, _)| *rr >= r_in && *rr < r_out)
+            .map(|&(_, phi, l)| (phi, l)));
         eprintln!("R {r_in:.2}-{r_out:.2}: A2 map {a_map:.3}, image {a_img:.3}");
         if a_map > best.1 {
             best = (r_in, a_map, a_img);
@@ -181,15 +191,25 @@ fn face_on_image_shows_the_arms_of_the_projected_map() {
     // (inferno's last entry, (252, 255, 164), within the ±1 dither and rounding).
     let top = vplanet::render::colormap::lut_rgba8(vplanet::render::Colormap::Inferno);
     let top = &top[top.len() - 4..top.len() - 1];
-    let lit = px.chunks_exact(4).filter(|p| p[..3].iter().any(|&c| c > 2)).count();
+    let lit = px
+        .chunks_exact(4)
+        .filter(|p| p[..3].iter().any(|&c| c > 2))
+        .count();
     let clipped = px
         .chunks_exact(4)
         .filter(|p| (0..3).all(|c| (i32::from(p[c]) - i32::from(top[c])).abs() <= 2))
         .count();
     let fraction = clipped as f64 / lit.max(1) as f64;
-    eprintln!("clipped {clipped} of {lit} lit pixels ({:.2} %)", 100.0 * fraction);
+    eprintln!(
+        "clipped {clipped} of {lit} lit pixels ({:.2} %)",
+        100.0 * fraction
+    );
     assert!(lit > 20_000, "almost nothing lit: {lit}");
-    assert!(fraction <= 0.05, "{:.1} % of the lit pixels clip", 100.0 * fraction);
+    assert!(
+        fraction <= 0.05,
+        "{:.1} % of the lit pixels clip",
+        100.0 * fraction
+    );
 }
 
 /// The automatic exposure depends only on the frame: the same state rendered by a fresh

@@ -12,7 +12,9 @@
 mod support;
 
 use vplanet::render::synthetic::SyntheticCloud;
-use vplanet::render::{CameraMode, Colormap, DomeRenderer, Look, DomeSettings, ParticleSet, Projection, Scene};
+use vplanet::render::{
+    CameraMode, Colormap, DomeRenderer, DomeSettings, Look, ParticleSet, Projection, Scene,
+};
 
 fn golden(name: &str, settings: DomeSettings) {
     let gpu = support::gpu();

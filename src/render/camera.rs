@@ -155,16 +155,12 @@ impl CloudFrame {
 
 /// The angular-momentum axis Σ r × v about `centre` (unit; for callers that have
 /// velocities, and to check [`CloudFrame::axis`]).
-pub fn angular_momentum_axis(
-    centre: Vec3,
-    pos: [&[f32]; 3],
-    vel: [&[f32]; 3],
-) -> Option<Vec3> {
+pub fn angular_momentum_axis(centre: Vec3, pos: [&[f32]; 3], vel: [&[f32]; 3]) -> Option<Vec3> {
     let n = pos.iter().chain(&vel).map(|s| s.len()).min()?;
     let mut l = DVec3::ZERO;
     for i in 0..n {
-        let r = DVec3::new(pos[0][i].into(), pos[1][i].into(), pos[2][i].into())
-            - centre.as_dvec3();
+        let r =
+            DVec3::new(pos[0][i].into(), pos[1][i].into(), pos[2][i].into()) - centre.as_dvec3();
         let v = DVec3::new(vel[0][i].into(), vel[1][i].into(), vel[2][i].into());
         l += r.cross(v);
     }
@@ -195,11 +191,13 @@ fn symmetric_eigen(mut a: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
             let c = 1.0 / (t * t + 1.0).sqrt();
             let s = t * c;
             // A' = Jᵀ A J with the rotation J in the (p, q) plane.
-            for k in 0..3 {
-                let (akp, akq) = (a[k][p], a[k][q]);
-                a[k][p] = c * akp - s * akq;
-                a[k][q] = s * akp + c * akq;
+            for row in a.iter_mut() {
+                let (akp, akq) = (row[p], row[q]);
+                row[p] = c * akp - s * akq;
+                row[q] = s * akp + c * akq;
             }
+            // Rows p and q change together: indexing is clearer than splitting borrows.
+            #[allow(clippy::needless_range_loop)]
             for k in 0..3 {
                 let (apk, aqk) = (a[p][k], a[q][k]);
                 a[p][k] = c * apk - s * aqk;
@@ -245,9 +243,16 @@ pub fn framing_distance(r90: f32, framing_radius_deg: f32) -> f32 {
 /// The camera pose of `settings` for `scene`, framing `cloud` where the settings ask
 /// for it (follow camera; face-on and edge-on views). Without a cloud frame the camera
 /// orbits the box centre at `distance_box_sides` about world +z.
-pub fn camera_pose(settings: &DomeSettings, scene: &Scene, cloud: Option<&CloudFrame>) -> CameraPose {
+pub fn camera_pose(
+    settings: &DomeSettings,
+    scene: &Scene,
+    cloud: Option<&CloudFrame>,
+) -> CameraPose {
     let (target, distance) = match (settings.camera, cloud) {
-        (CameraMode::Follow, Some(c)) => (c.centre, framing_distance(c.r90, settings.framing_radius_deg)),
+        (CameraMode::Follow, Some(c)) => (
+            c.centre,
+            framing_distance(c.r90, settings.framing_radius_deg),
+        ),
         _ => (scene.centre, settings.distance_box_sides * scene.box_side),
     };
     let distance = distance.max(1e-6);
@@ -267,7 +272,11 @@ pub fn camera_pose(settings: &DomeSettings, scene: &Scene, cloud: Option<&CloudF
     // Face-on looks straight down the axis: "up" on the picture is then the in-plane
     // direction away from the camera's azimuth (the limit of the orbit's up as the
     // pitch goes to 90°).
-    let up = if pitch_deg.abs() > 89.5 { -radial } else { axis };
+    let up = if pitch_deg.abs() > 89.5 {
+        -radial
+    } else {
+        axis
+    };
     CameraPose {
         eye: target + offset * distance,
         target,
@@ -308,7 +317,10 @@ mod tests {
             for j in 0..200 {
                 let (u, v) = (i as f32 / 100.0 - 1.0, j as f32 / 100.0 - 1.0);
                 if u * u + v * v <= 1.0 {
-                    let p = Vec3::new(1.0, 2.0, 3.0) + e1 * u + e2 * v + n * (0.01 * ((i + j) % 3) as f32);
+                    let p = Vec3::new(1.0, 2.0, 3.0)
+                        + e1 * u
+                        + e2 * v
+                        + n * (0.01 * ((i + j) % 3) as f32);
                     x.push(p.x);
                     y.push(p.y);
                     z.push(p.z);
@@ -317,7 +329,9 @@ mod tests {
         }
         let f = CloudFrame::from_positions(&x, &y, &z).unwrap();
         assert!(f.axis.dot(n) > 0.9999, "axis {} vs {n}", f.axis);
-        assert!((f.centre - Vec3::new(1.0, 2.0, 3.0)).length() < 0.01);
+        // The layers 0, 0.01, 0.02 along n put the mean 0.01 n above (1, 2, 3).
+        let want = Vec3::new(1.0, 2.0, 3.0) + n * 0.01;
+        assert!((f.centre - want).length() < 1e-3, "centre {}", f.centre);
         // r90 of a uniform disk: sqrt(0.9).
         assert!((f.r90 - 0.9f32.sqrt()).abs() < 0.01, "r90 {}", f.r90);
         // A cube lattice is round in its second moments: the axis falls back to +z.

@@ -54,7 +54,11 @@ pub fn blend_frames(old: &CloudFrame, new: &CloudFrame, weight: f32) -> CloudFra
     CloudFrame {
         centre: old.centre.lerp(new.centre, w),
         r90: old.r90 + (new.r90 - old.r90) * w,
-        axis: old.axis.lerp(new.axis, w).try_normalize().unwrap_or(new.axis),
+        axis: old
+            .axis
+            .lerp(new.axis, w)
+            .try_normalize()
+            .unwrap_or(new.axis),
         flattening: old.flattening + (new.flattening - old.flattening) * w,
     }
 }

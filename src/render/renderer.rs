@@ -557,7 +557,12 @@ impl DomeRenderer {
     /// The geometry a render into a target of `size_px` will use (for previews and
     /// tests that predict where a particle lands).
     pub fn geometry(&self, size_px: [u32; 2]) -> ViewGeometry {
-        ViewGeometry::framed(&self.settings, &self.scene, self.view_cloud.as_ref(), size_px)
+        ViewGeometry::framed(
+            &self.settings,
+            &self.scene,
+            self.view_cloud.as_ref(),
+            size_px,
+        )
     }
 
     /// The cloud frame (centre, r90, disk axis) of the last upload.
@@ -944,7 +949,9 @@ impl DomeRenderer {
             self.last_render = Some(now);
         }
         self.view_cloud = match (self.view_cloud, self.cloud) {
-            (Some(v), Some(c)) if weight < 1.0 => Some(super::exposure::blend_frames(&v, &c, weight)),
+            (Some(v), Some(c)) if weight < 1.0 => {
+                Some(super::exposure::blend_frames(&v, &c, weight))
+            }
             (_, c) => c,
         };
         let range_weight = if self.settings.freeze_range {

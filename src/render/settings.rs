@@ -311,7 +311,12 @@ impl DomeSettings {
         let dex = self.range_decades;
         check("range_decades", dex, (0.5..=8.0).contains(&dex), "0.5..=8")?;
         let fr = self.framing_radius_deg;
-        check("framing_radius_deg", fr, (2.0..=80.0).contains(&fr), "2..=80")?;
+        check(
+            "framing_radius_deg",
+            fr,
+            (2.0..=80.0).contains(&fr),
+            "2..=80",
+        )?;
         let s = self.sprite_size_deg;
         check("sprite_size_deg", s, s > 0.0 && s <= 10.0, "(0, 10]")?;
         check("fade", self.fade, (0.0..=1.0).contains(&self.fade), "0..=1")?;

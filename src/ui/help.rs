@@ -12,7 +12,10 @@ pub const KEYS: [(&str, &str); 12] = [
     ("← →", "orbit yaw"),
     ("↑ ↓", "orbit pitch"),
     ("drag", "orbit (on the preview)"),
-    ("scroll", "zoom (camera distance; framed size when following)"),
+    (
+        "scroll",
+        "zoom (camera distance; framed size when following)",
+    ),
     ("close", "asks before quitting"),
 ];
 
