@@ -132,12 +132,14 @@ fn render(states: &Path, size: u32) -> anyhow::Result<()> {
             // for a thumbnail).
             for j in 0..half {
                 for i in 0..half {
-                    let o = ((row as u32 * half + j) * 4 * half + col as u32 * half + i) as usize * 4;
+                    let o =
+                        ((row as u32 * half + j) * 4 * half + col as u32 * half + i) as usize * 4;
                     for c in 0..4 {
                         let at = |di: u32, dj: u32| {
                             u32::from(px[(((2 * j + dj) * size + 2 * i + di) * 4) as usize + c])
                         };
-                        montage[o + c] = ((at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1) + 2) / 4) as u8;
+                        montage[o + c] =
+                            ((at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1) + 2) / 4) as u8;
                     }
                 }
             }
