@@ -66,6 +66,8 @@ impl DomeView {
     pub fn new(gpu: &Gpu, settings: DomeSettings) -> Result<Self, AppError> {
         let mut renderer = DomeRenderer::new(&gpu.device, &gpu.queue, DOME_IMAGE_FORMAT)?;
         renderer.set_settings(settings)?;
+        // The live show smooths the automatic column-density range in time (about 1 s).
+        renderer.set_live_smoothing(Some(crate::render::LiveSmoothing::default()));
         Ok(Self {
             renderer,
             image: None,

@@ -15,7 +15,9 @@ pub(super) struct Instance {
     pub(super) position: [f32; 3],
     /// Colour coordinate (scaled quantity).
     pub(super) color: f32,
-    /// Sprite size relative to the base size.
+    /// Sprite size relative to the base size; negative for a particle in an empty cell
+    /// (off the grid of an isolated run): the emission look draws it at |size|, the
+    /// column-density look leaves it out.
     pub(super) size: f32,
 }
 
@@ -89,7 +91,8 @@ pub(super) fn pack_instances(
         let color = particles.quantity.map_or(0.0, |q| quantity.scaled(q[i]));
         let size = match (reference, particles.density) {
             (Some(r), Some(d)) if d[i] > 0.0 => (r / d[i]).cbrt().clamp(1.0, MAX_ADAPTIVE_SCALE),
-            (Some(_), Some(_)) => MAX_ADAPTIVE_SCALE,
+            (Some(_), Some(_)) => -MAX_ADAPTIVE_SCALE,
+            (None, Some(d)) if d[i] <= 0.0 => -1.0,
             _ => 1.0,
         };
         Instance {

@@ -24,14 +24,20 @@ pub enum KeyAction {
     },
     /// Scroll: camera distance × this factor.
     Zoom(f32),
+    /// V: orbit -> face-on -> edge-on view of the disk.
+    CycleView,
+    /// E: freeze / release the automatic column-density range.
+    ToggleRangeFreeze,
 }
 
 /// Keys that trigger an action once per press.
-pub const KEY_BINDINGS: [(&str, KeyAction); 8] = [
+pub const KEY_BINDINGS: [(&str, KeyAction); 10] = [
     ("Space", KeyAction::TogglePause),
     ("R", KeyAction::Restart),
     ("F", KeyAction::ToggleFullscreen),
     ("H", KeyAction::TogglePanels),
+    ("V", KeyAction::CycleView),
+    ("E", KeyAction::ToggleRangeFreeze),
     ("1", KeyAction::PaperPreset(0)),
     ("2", KeyAction::PaperPreset(1)),
     ("3", KeyAction::PaperPreset(2)),

@@ -301,6 +301,15 @@ impl Console {
             KeyAction::Zoom(f) => {
                 let d = &mut self.settings.dome;
                 d.distance_box_sides = (d.distance_box_sides * f).clamp(0.05, 20.0);
+                d.framing_radius_deg = (d.framing_radius_deg / f).clamp(2.0, 80.0);
+            }
+            KeyAction::CycleView => {
+                let d = &mut self.settings.dome;
+                d.view_axis = d.view_axis.next();
+            }
+            KeyAction::ToggleRangeFreeze => {
+                let d = &mut self.settings.dome;
+                d.freeze_range = !d.freeze_range;
             }
         }
     }
