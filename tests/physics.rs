@@ -403,3 +403,72 @@ fn a_run_restored_from_a_checkpoint_continues_bit_identically() {
         );
     }
 }
+
+/// Largest |P| / sum m|v| over `steps` steps.
+fn worst_momentum(p: &vplanet::sim::Preset, steps: usize) -> f64 {
+    let mut sim = Simulation::new(p).unwrap();
+    let mut worst = 0.0f64;
+    for _ in 0..steps {
+        sim.step().unwrap();
+        let d = sim.diagnostics();
+        let m = (d.momentum[0].powi(2) + d.momentum[1].powi(2) + d.momentum[2].powi(2)).sqrt();
+        worst = worst.max(m / d.momentum_scale);
+    }
+    worst
+}
+
+#[test]
+fn literal_surface_leaks_momentum_at_a_bounded_rate() {
+    // `surface = "literal"`: eq. (14) with the empty side at rho = u = p = 0. A surface
+    // face pushes only its massive cell (p_L / 2 plus the drag term), with no partner to
+    // push back, so the face forces no longer telescope: the net force on the gas is the
+    // sum of the surface-face pressures, which cancels only as far as the (noisy, jagged)
+    // surface is symmetric. This is a property of the rule, not a bug; it is measured here.
+    for (model, kernel, boundary) in [
+        ("isothermal", "ngp", "periodic"),
+        ("isothermal", "cic", "periodic"),
+        ("isothermal", "tsc", "periodic"),
+        ("adiabatic", "ngp", "periodic"),
+        ("adiabatic", "cic", "periodic"),
+        ("isothermal", "ngp", "isolated"),
+        ("isothermal", "cic", "isolated"),
+    ] {
+        let sets = |surface: &str| {
+            preset(
+                "paper-delta-0.5",
+                &[
+                    &format!("simulation.model={model}"),
+                    &format!("simulation.kernel={kernel}"),
+                    &format!("simulation.boundary={boundary}"),
+                    &format!("simulation.surface={surface}"),
+                    "simulation.grid=32",
+                    "simulation.particles=20000",
+                    "simulation.sort_every=3",
+                ],
+            )
+        };
+        let literal = worst_momentum(&sets("literal"), 100);
+        let vacuum = worst_momentum(&sets("vacuum"), 100);
+        println!(
+            "{model} {kernel} {boundary}: max |P| / sum m|v| over 100 steps: literal {literal:.2e}, vacuum {vacuum:.2e}"
+        );
+        // The same run with the vacuum rule is at f32 round-off (~1e-8, the momentum test);
+        // the literal rule's leak must be far above that (it is real, and the option is
+        // wired) ...
+        assert!(vacuum < 1e-5, "{model} {kernel} {boundary}: vacuum {vacuum:e}");
+        assert!(
+            literal > 100.0 * vacuum.max(1e-8),
+            "{model} {kernel} {boundary}: literal {literal:e} is not above round-off"
+        );
+        // ... and bounded. Estimate: a surface face carries ~ T rho_edge h^2 / 2 and the
+        // ~2000 faces of a 10-cell-radius sphere cancel up to their shot noise, ~ sqrt(2000)
+        // face forces; over the ~3 time units of 100 steps that is ~1e-3 of sum m|v|. The
+        // reference implementation measured 7e-4 (METHOD.md); 1e-2 allows the kernels'
+        // and the adiabatic model's spread while rejecting a flux that is not
+        // antisymmetric in the interior (O(1)).
+        assert!(
+            literal < 1e-2,
+            "{model} {kernel} {boundary}: literal {literal:e}"
+        );
+    }
+}

@@ -36,6 +36,12 @@ pub struct RunSummary {
     pub grid: usize,
     /// Box side.
     pub box_size: f64,
+    /// Surface rule of the pressure flux (`vacuum` or `literal`).
+    pub surface: String,
+    /// Reconstruction of the pressure flux (`constant` or `linear`).
+    pub reconstruction: String,
+    /// Isolated gravity boundaries.
+    pub isolated: bool,
     /// End time.
     pub until: f64,
     /// Steps.
@@ -84,19 +90,22 @@ pub struct RunSummary {
 }
 
 /// Header of `summary.csv`.
-pub const SUMMARY_HEADER: &str = "reading,delta,particles,kernel,grid,box_size,until,steps,wall_s,a2_floor,a2_fig,a2_max,t_a2_max,t_a2_5floor,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,bins_used,dominant_m,sigma_z0,sigma_z05,r50_0,r50_end,dE,dE_over_W0,dLz_over_Lz0,max_density,t_max_density";
+pub const SUMMARY_HEADER: &str = "reading,delta,particles,kernel,grid,box_size,boundary,surface,reconstruction,until,steps,wall_s,a2_floor,a2_fig,a2_max,t_a2_max,t_a2_5floor,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,bins_used,dominant_m,sigma_z0,sigma_z05,r50_0,r50_end,dE,dE_over_W0,dLz_over_Lz0,max_density,t_max_density";
 
 impl RunSummary {
     /// The CSV row of [`SUMMARY_HEADER`].
     pub fn csv_row(&self) -> String {
         let mut s = format!(
-            "{},{},{},{},{},{},{},{},{:.1},{:.4e},{:.4e},{:.4e},{:.3},{:.3}",
+            "{},{},{},{},{},{},{},{},{},{},{},{:.1},{:.4e},{:.4e},{:.4e},{:.3},{:.3}",
             self.reading,
             self.delta,
             self.particles,
             self.kernel,
             self.grid,
             self.box_size,
+            if self.isolated { "isolated" } else { "periodic" },
+            self.surface,
+            self.reconstruction,
             self.until,
             self.steps,
             self.wall_s,
@@ -146,6 +155,9 @@ pub fn summarise(r: &RunRecord, figure_time: f64) -> RunSummary {
         kernel: r.spec.kernel.clone(),
         grid: r.spec.grid,
         box_size: r.spec.box_size,
+        surface: r.spec.surface.clone(),
+        reconstruction: r.spec.reconstruction.clone(),
+        isolated: r.spec.isolated,
         until: r.spec.until,
         steps: r.cost.steps,
         wall_s: r.cost.wall_s,
@@ -196,6 +208,21 @@ fn write(path: &Path, text: &str) -> Result<(), StudyError> {
     })
 }
 
+/// The non-default choices of a run, for figure titles and legends.
+fn flux_label(s: &super::study::RunSpec) -> String {
+    let mut t = String::new();
+    if s.isolated {
+        t.push_str(", isolated");
+    }
+    if s.surface == "literal" {
+        t.push_str(", literal surface");
+    }
+    if s.reconstruction == "linear" {
+        t.push_str(", linear");
+    }
+    t
+}
+
 fn delta_label(d: f64) -> String {
     let i = PAPER_DELTAS.iter().position(|&p| p == d).unwrap_or(0);
     format!("δ = {d} ({})", PANEL_LETTERS[i])
@@ -228,31 +255,38 @@ pub fn write_all(
     // Combined CSVs.
     let prefix = |r: &RunRecord| {
         format!(
-            "{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{}",
             r.spec.reading,
             r.spec.delta,
             r.spec.particles,
             r.spec.kernel,
             r.spec.grid,
-            r.spec.box_size
+            r.spec.box_size,
+            if r.spec.isolated {
+                "isolated"
+            } else {
+                "periodic"
+            },
+            r.spec.surface,
+            r.spec.reconstruction
         )
     };
     let mut diag = String::new();
     let mut spec = String::new();
     let mut modes = String::from(
-        "reading,delta,particles,kernel,grid,box_size,time,bins_used,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,dominant_m,a2,a2_floor,r50\n",
+        "reading,delta,particles,kernel,grid,box_size,boundary,surface,reconstruction,time,bins_used,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,dominant_m,a2,a2_floor,r50\n",
     );
     let mut summary = format!("{SUMMARY_HEADER}\n");
     for (k, r) in records.iter().enumerate() {
         if k == 0 {
             let _ = writeln!(
                 diag,
-                "reading,delta,particles,kernel,grid,box_size,{}",
+                "reading,delta,particles,kernel,grid,box_size,boundary,surface,reconstruction,{}",
                 r.columns.join(",")
             );
             let _ = writeln!(
                 spec,
-                "reading,delta,particles,kernel,grid,box_size,{}",
+                "reading,delta,particles,kernel,grid,box_size,boundary,surface,reconstruction,{}",
                 super::study::SPECTRUM_HEADER
             );
         }
@@ -323,11 +357,12 @@ pub fn write_all(
         }
         let s0 = &runs[0].spec;
         let setup = format!(
-            "{} particles, {}^3, L = {}, {}",
+            "{} particles, {}^3, L = {}, {}{}",
             s0.particles,
             s0.grid,
             s0.box_size,
-            s0.kernel.to_uppercase()
+            s0.kernel.to_uppercase(),
+            flux_label(s0)
         );
         // 2x2 at the figure time, one colour scale.
         let maps: Vec<_> = runs
@@ -568,12 +603,13 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
         let runs: Vec<&RunRecord> = records.iter().filter(|r| r.spec.delta == d).collect();
         let label = |r: &RunRecord| {
             format!(
-                "{} N={} {} {}^3 L={}",
+                "{} N={} {} {}^3 L={}{}",
                 r.spec.reading,
                 r.spec.particles,
                 r.spec.kernel.to_uppercase(),
                 r.spec.grid,
-                r.spec.box_size
+                r.spec.box_size,
+                flux_label(&r.spec)
             )
         };
         let colour = |i: usize| palette(i);

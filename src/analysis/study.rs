@@ -60,6 +60,10 @@ pub struct RunSpec {
     pub box_size: f64,
     /// Isolated (vacuum) gravity boundaries instead of the paper's periodic box.
     pub isolated: bool,
+    /// `simulation.surface`: `"vacuum"` (the default) or `"literal"`.
+    pub surface: String,
+    /// `simulation.reconstruction`: `"constant"` (the paper's) or `"linear"`.
+    pub reconstruction: String,
     /// End time.
     pub until: f64,
     /// Time between snapshots (maps and spectra).
@@ -74,7 +78,9 @@ impl RunSpec {
         format!("paper-delta-{}", self.delta)
     }
 
-    /// Directory name of the run (`-L<box>` is appended when the box is not the paper's).
+    /// Directory name of the run (`-L<box>` is appended when the box is not the paper's,
+    /// `-iso` for isolated boundaries, `-lit` for the literal surface flux and `-lin` for
+    /// the linear reconstruction; the defaults add nothing, so older runs keep their names).
     pub fn tag(&self) -> String {
         let mut t = format!(
             "{}-d{}-n{}-{}-g{}",
@@ -85,6 +91,12 @@ impl RunSpec {
         }
         if self.isolated {
             t.push_str("-iso");
+        }
+        if self.surface == "literal" {
+            t.push_str("-lit");
+        }
+        if self.reconstruction == "linear" {
+            t.push_str("-lin");
         }
         t
     }
@@ -105,6 +117,8 @@ impl RunSpec {
                 format!("simulation.box_size={}", self.box_size),
                 format!("simulation.t_end={}", self.until.max(1e-6)),
                 format!("simulation.boundary={boundary}"),
+                format!("simulation.surface={}", self.surface),
+                format!("simulation.reconstruction={}", self.reconstruction),
                 format!("initial.dispersion_mode={}", self.reading),
             ],
         )
@@ -427,10 +441,16 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
     let kernel = it.next()?.to_string();
     let grid = it.next()?.strip_prefix('g')?.parse().ok()?;
     let mut rest: Vec<&str> = it.collect();
-    let isolated = rest.last() == Some(&"iso");
-    if isolated {
-        rest.pop();
-    }
+    let mut take = |suffix: &str| {
+        let found = rest.last() == Some(&suffix);
+        if found {
+            rest.pop();
+        }
+        found
+    };
+    let linear = take("lin");
+    let literal = take("lit");
+    let isolated = take("iso");
     let box_size = match rest.as_slice() {
         [l] => l.strip_prefix('L')?.parse().ok()?,
         [] => PAPER_BOX,
@@ -444,6 +464,8 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
         grid,
         box_size,
         isolated,
+        surface: if literal { "literal" } else { "vacuum" }.into(),
+        reconstruction: if linear { "linear" } else { "constant" }.into(),
         until: 0.0,
         snapshot_every: 0.0,
         diag_every: 10,

@@ -45,6 +45,14 @@ pub struct ReproduceArgs {
     /// Gravity boundary: periodic (the paper) or isolated (a cloud alone in vacuum).
     #[arg(long, value_name = "BOUNDARY", default_value = "periodic")]
     boundary: String,
+    /// Pressure at a face touching an empty cell: vacuum (zero; momentum conserved) or
+    /// literal (the paper's eq. 14 with the empty side at rho = u = 0).
+    #[arg(long, value_name = "RULE", default_value = "vacuum")]
+    surface: String,
+    /// Face states of the pressure flux: constant (the paper's first order) or linear
+    /// (limited piecewise-linear, second order).
+    #[arg(long, value_name = "KIND", default_value = "constant")]
+    reconstruction: String,
     /// Comma-separated subset of the paper's deltas 0.1,0.3,0.5,0.8.
     #[arg(long, value_name = "LIST", default_value = "0.1,0.3,0.5,0.8")]
     deltas: String,
@@ -118,6 +126,17 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
         "isolated" => true,
         _ => bail!("--boundary {}: allowed periodic or isolated", a.boundary),
     };
+    let surface = a.surface.trim().to_ascii_lowercase();
+    if !["vacuum", "literal"].contains(&surface.as_str()) {
+        bail!("--surface {}: allowed vacuum or literal", a.surface);
+    }
+    let reconstruction = a.reconstruction.trim().to_ascii_lowercase();
+    if !["constant", "linear"].contains(&reconstruction.as_str()) {
+        bail!(
+            "--reconstruction {}: allowed constant or linear",
+            a.reconstruction
+        );
+    }
     let snapshot_every = parse_f64("--snapshot-every", &a.snapshot_every, 0.0, until, true)
         .with_context(|| format!("the snapshot interval must not exceed --until {until}"))?;
     if until / snapshot_every > 200.0 {
@@ -175,6 +194,8 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
                 grid,
                 box_size,
                 isolated,
+                surface: surface.clone(),
+                reconstruction: reconstruction.clone(),
                 until,
                 snapshot_every,
                 diag_every: 10,

@@ -62,6 +62,41 @@ pub enum Boundary {
     Isolated,
 }
 
+/// Pressure at a face with an empty cell on one side (the cloud's surface).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Surface {
+    /// No pressure through a face touching an empty cell: the face forces telescope and
+    /// momentum is conserved to round-off.
+    Vacuum,
+    /// The paper's eq. (14) as printed, with the empty cell entering as rho = 0, u = 0,
+    /// p = 0: the face carries p_L / 2 plus a velocity term that drags the edge gas.
+    /// Momentum is not conserved (`docs/method.md`).
+    Literal,
+}
+
+/// How the gas state is carried from cell centres to faces for the pressure flux.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reconstruction {
+    /// Piecewise constant: the cell values themselves (the paper's first-order flux).
+    Constant,
+    /// Piecewise linear with a slope limiter (`limiter`), second order in smooth flow.
+    Linear,
+}
+
+/// Slope limiter of the linear reconstruction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Limiter {
+    /// minmod(a, b): the most diffusive TVD limiter.
+    Minmod,
+    /// van Leer's harmonic mean 2ab / (a + b) (ab > 0).
+    VanLeer,
+    /// Monotonized central: minmod((a + b)/2, 2a, 2b), the least diffusive.
+    Mc,
+}
+
 /// Which initial conditions.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -150,6 +185,14 @@ pub struct SimulationConfig {
     pub boundary: Boundary,
     /// Gravity on or off (default: true; off for pure sound waves).
     pub gravity: bool,
+    /// Pressure at a face touching an empty cell (default: `vacuum`, zero; `literal`: the
+    /// paper's eq. (14) with the empty side at rho = u = p = 0).
+    pub surface: Surface,
+    /// Face states of the pressure flux (default: `constant`, the paper's first-order
+    /// flux; `linear`: limited piecewise-linear, second order).
+    pub reconstruction: Reconstruction,
+    /// Slope limiter of `reconstruction = "linear"` (default: `van_leer`).
+    pub limiter: Limiter,
     /// Courant number (default: 0.5; allowed 0 < cfl < 1).
     pub cfl: f64,
     /// Largest allowed time step (default: 0 = no limit beyond Courant).
@@ -181,6 +224,9 @@ impl Default for SimulationConfig {
             green: GreenKind::Paper27,
             boundary: Boundary::Periodic,
             gravity: true,
+            surface: Surface::Vacuum,
+            reconstruction: Reconstruction::Constant,
+            limiter: Limiter::VanLeer,
             cfl: 0.5,
             max_time_step: 0.0,
             temperature: 0.1,

@@ -6,6 +6,7 @@
 
 use rayon::prelude::*;
 
+use super::config::{Limiter, Reconstruction, Surface};
 use super::grid::{GridShape, wrap};
 
 /// Equation of state of the gas.
@@ -67,18 +68,114 @@ pub struct GasGrid<'a> {
     pub cells: &'a [[f32; 4]],
     /// Pressure per cell.
     pub pressure: &'a [f32],
+    /// Pressure at a face touching an empty cell.
+    pub surface: Surface,
+    /// Face states: the cell values (first order) or limited linear extrapolations.
+    pub reconstruction: Reconstruction,
+    /// Slope limiter of the linear reconstruction.
+    pub limiter: Limiter,
+}
+
+/// The limited slope of a cell from its backward difference `a` and forward difference
+/// `b` (zero at an extremum, `a b <= 0`). Each keeps `|slope| <= 2 min(|a|, |b|)`, so the
+/// face values `q +- slope/2` stay between the neighbouring cell values.
+#[inline(always)]
+pub fn limited_slope(limiter: Limiter, a: f32, b: f32) -> f32 {
+    let ab = a * b;
+    if ab <= 0.0 {
+        return 0.0;
+    }
+    match limiter {
+        Limiter::Minmod => {
+            if a.abs() < b.abs() {
+                a
+            } else {
+                b
+            }
+        }
+        Limiter::VanLeer => 2.0 * ab / (a + b),
+        Limiter::Mc => {
+            let m = (0.5 * (a + b).abs()).min(2.0 * a.abs()).min(2.0 * b.abs());
+            m.copysign(a)
+        }
+    }
 }
 
 /// Pressure at the face between a left and a right cell (eq. 14 corrected):
-/// `(p_L + p_R)/2 + (u_L - u_R)/2 * rho_face * c_face`, zero when either cell is empty.
+/// `(p_L + p_R)/2 + (u_L - u_R)/2 * rho_face * c_face`.
+///
+/// A face touching an empty cell: `LITERAL = false` ("vacuum") gives zero;
+/// `LITERAL = true` evaluates the same formula with the empty side at rho = u = p = 0,
+/// i.e. `p_L/2 + u_L/2 * (rho_L/2) * c_L` (left massive; c_face = sqrt(gamma p_L / rho_L) is
+/// what the formula gives, the edge cell's own sound speed), mirrored when the right cell
+/// is the massive one.
 #[inline(always)]
-fn face_pressure(gamma: f32, rl: f32, pl: f32, ul: f32, rr: f32, pr: f32, ur: f32) -> f32 {
+fn face_pressure<const LITERAL: bool>(
+    gamma: f32,
+    rl: f32,
+    pl: f32,
+    ul: f32,
+    rr: f32,
+    pr: f32,
+    ur: f32,
+) -> f32 {
     if rl <= 0.0 || rr <= 0.0 {
-        return 0.0;
+        if !LITERAL {
+            return 0.0;
+        }
+        return if rl > 0.0 {
+            0.5 * pl + 0.5 * ul * (0.5 * rl) * (gamma * pl / rl).sqrt()
+        } else if rr > 0.0 {
+            0.5 * pr - 0.5 * ur * (0.5 * rr) * (gamma * pr / rr).sqrt()
+        } else {
+            0.0
+        };
     }
     let rho_face = 0.5 * (rl + rr);
     let c_face = (gamma * (pl + pr) / (rl + rr)).sqrt();
     0.5 * (pl + pr) + 0.5 * (ul - ur) * rho_face * c_face
+}
+
+/// Pressure at the face between cells `b` and `c` along axis `d` (1..=3 in `cells`) with
+/// piecewise-linear face states: `a, b, c, d` are four consecutive cells. A cell whose
+/// outer neighbour (`a` for `b`, `d` for `c`) is empty keeps its cell value (zero slope);
+/// a face touching an empty cell is the surface rule of [`face_pressure`], unchanged.
+/// Isothermal: the face pressure is `T rho_face-state`; adiabatic: p is reconstructed
+/// like rho and u (no `powf` per face).
+#[inline(always)]
+fn linear_face<const LITERAL: bool>(
+    gas: &GasGrid<'_>,
+    gamma: f32,
+    [a, b, c, d]: [usize; 4],
+    dim: usize,
+) -> f32 {
+    let (qb, qc) = (gas.cells[b], gas.cells[c]);
+    let (pb, pc) = (gas.pressure[b], gas.pressure[c]);
+    if qb[0] <= 0.0 || qc[0] <= 0.0 {
+        return face_pressure::<LITERAL>(gamma, qb[0], pb, qb[dim], qc[0], pc, qc[dim]);
+    }
+    let lim = gas.limiter;
+    let state = |q: [f32; 4], p: f32, qo: [f32; 4], po: f32, qn: [f32; 4], pn: f32, sign: f32| {
+        // q: this cell; qo: the outer neighbour; qn: the neighbour across the face.
+        if qo[0] <= 0.0 {
+            return (q[0], q[dim], p);
+        }
+        let half = 0.5 * sign;
+        let r = q[0] + half * limited_slope(lim, sign * (q[0] - qo[0]), sign * (qn[0] - q[0]));
+        let u = q[dim] + half * limited_slope(lim, sign * (q[dim] - qo[dim]), sign * (qn[dim] - q[dim]));
+        let pf = match gas.eos {
+            Eos::Isothermal { temperature } => temperature * r,
+            Eos::Adiabatic { .. } => {
+                p + half * limited_slope(lim, sign * (p - po), sign * (pn - p))
+            }
+        };
+        (r, u, pf)
+    };
+    let (qa, qd) = (gas.cells[a], gas.cells[d]);
+    let (pa, pd) = (gas.pressure[a], gas.pressure[d]);
+    let (rl, ul, pl) = state(qb, pb, qa, pa, qc, pc, 1.0);
+    let (rr, ur, pr) = state(qc, pc, qd, pd, qb, pb, -1.0);
+    face_pressure::<false>(gamma, rl, pl, ul, rr, pr, ur)
 }
 
 /// Writes the grid acceleration and potential `[a_x, a_y, a_z, Phi]` into `field`, in one
@@ -131,19 +228,65 @@ pub fn compute_field(
                     let rho = g[0];
                     if rho > 0.0 {
                         let gamma = gas.eos.gamma();
-                        let p = gas.pressure[i0 + c];
-                        let face = |o: usize, d: usize, upper: bool| {
-                            let n = gas.cells[o];
-                            let pn = gas.pressure[o];
-                            if upper {
-                                face_pressure(gamma, rho, p, g[d], n[0], pn, n[d])
-                            } else {
-                                face_pressure(gamma, n[0], pn, n[d], rho, p, g[d])
+                        let literal = gas.surface == Surface::Literal;
+                        let [fx, fy, fz] = match gas.reconstruction {
+                            Reconstruction::Constant => {
+                                let p = gas.pressure[i0 + c];
+                                let face = |o: usize, d: usize, upper: bool| {
+                                    let n = gas.cells[o];
+                                    let pn = gas.pressure[o];
+                                    match (upper, literal) {
+                                        (true, false) => face_pressure::<false>(
+                                            gamma, rho, p, g[d], n[0], pn, n[d],
+                                        ),
+                                        (false, false) => face_pressure::<false>(
+                                            gamma, n[0], pn, n[d], rho, p, g[d],
+                                        ),
+                                        (true, true) => face_pressure::<true>(
+                                            gamma, rho, p, g[d], n[0], pn, n[d],
+                                        ),
+                                        (false, true) => face_pressure::<true>(
+                                            gamma, n[0], pn, n[d], rho, p, g[d],
+                                        ),
+                                    }
+                                };
+                                [
+                                    face(ip + c, 1, true) - face(im + c, 1, false),
+                                    face(i0 + jp + k, 2, true) - face(i0 + jm + k, 2, false),
+                                    face(i0 + r + kp, 3, true) - face(i0 + r + km, 3, false),
+                                ]
+                            }
+                            Reconstruction::Linear => {
+                                // Four consecutive cells per face; both cells of a face
+                                // pass the same four, so they compute the same bits and
+                                // the face forces telescope.
+                                let ip2 = wrap(i as isize + 2, nx) * slab;
+                                let im2 = wrap(i as isize - 2, nx) * slab;
+                                let jp2 = wrap(j as isize + 2, ny) * nz;
+                                let jm2 = wrap(j as isize - 2, ny) * nz;
+                                let kp2 = wrap(k as isize + 2, nz);
+                                let km2 = wrap(k as isize - 2, nz);
+                                let x = |a: usize, b: usize, cc: usize, d: usize| [a + c, b + c, cc + c, d + c];
+                                let y = |a: usize, b: usize, cc: usize, d: usize| {
+                                    [i0 + a + k, i0 + b + k, i0 + cc + k, i0 + d + k]
+                                };
+                                let z = |a: usize, b: usize, cc: usize, d: usize| {
+                                    [i0 + r + a, i0 + r + b, i0 + r + cc, i0 + r + d]
+                                };
+                                let face = |cells: [usize; 4], d: usize| {
+                                    if literal {
+                                        linear_face::<true>(gas, gamma, cells, d)
+                                    } else {
+                                        linear_face::<false>(gas, gamma, cells, d)
+                                    }
+                                };
+                                [
+                                    face(x(im, i0, ip, ip2), 1) - face(x(im2, im, i0, ip), 1),
+                                    face(y(jm, r, jp, jp2), 2) - face(y(jm2, jm, r, jp), 2),
+                                    face(z(km, k, kp, kp2), 3) - face(z(km2, km, k, kp), 3),
+                                ]
                             }
                         };
-                        let fx = face(ip + c, 1, true) - face(im + c, 1, false);
-                        let fy = face(i0 + jp + k, 2, true) - face(i0 + jm + k, 2, false);
-                        let fz = face(i0 + r + kp, 3, true) - face(i0 + r + km, 3, false);
                         let s = -inv_h / rho;
                         a[0] += s * fx;
                         a[1] += s * fy;

@@ -751,6 +751,9 @@ impl Simulation {
             eos,
             cells: &self.gas,
             pressure: &self.pressure,
+            surface: self.preset.simulation.surface,
+            reconstruction: self.preset.simulation.reconstruction,
+            limiter: self.preset.simulation.limiter,
         });
         field::compute_field(&shape, &self.potential, &self.density, gas, &mut self.field);
         self.times.field = t.elapsed();
