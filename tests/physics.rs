@@ -404,17 +404,19 @@ fn a_run_restored_from_a_checkpoint_continues_bit_identically() {
     }
 }
 
-/// Largest |P| / sum m|v| over `steps` steps.
-fn worst_momentum(p: &vplanet::sim::Preset, steps: usize) -> f64 {
+/// Largest |P| / sum m|v| over `steps` steps, the time reached and the last sum m|v|.
+fn worst_momentum(p: &vplanet::sim::Preset, steps: usize) -> (f64, f64, f64) {
     let mut sim = Simulation::new(p).unwrap();
     let mut worst = 0.0f64;
+    let mut scale = 0.0;
     for _ in 0..steps {
         sim.step().unwrap();
         let d = sim.diagnostics();
         let m = (d.momentum[0].powi(2) + d.momentum[1].powi(2) + d.momentum[2].powi(2)).sqrt();
         worst = worst.max(m / d.momentum_scale);
+        scale = d.momentum_scale;
     }
-    worst
+    (worst, sim.time(), scale)
 }
 
 #[test]
@@ -422,16 +424,18 @@ fn literal_surface_leaks_momentum_at_a_bounded_rate() {
     // `surface = "literal"`: eq. (14) with the empty side at rho = u = p = 0. A surface
     // face pushes only its massive cell (p_L / 2 plus the drag term), with no partner to
     // push back, so the face forces no longer telescope: the net force on the gas is the
-    // sum of the surface-face pressures, which cancels only as far as the (noisy, jagged)
-    // surface is symmetric. This is a property of the rule, not a bug; it is measured here.
-    for (model, kernel, boundary) in [
-        ("isothermal", "ngp", "periodic"),
-        ("isothermal", "cic", "periodic"),
-        ("isothermal", "tsc", "periodic"),
-        ("adiabatic", "ngp", "periodic"),
-        ("adiabatic", "cic", "periodic"),
-        ("isothermal", "ngp", "isolated"),
-        ("isothermal", "cic", "isolated"),
+    // sum of the surface-face forces, which cancels only as far as the noisy, jagged
+    // surface is symmetric. This is a property of the rule, not a bug; it is measured here
+    // against that estimate.
+    for (model, kernel, boundary, reading) in [
+        ("isothermal", "ngp", "periodic", "absolute"),
+        ("isothermal", "ngp", "periodic", "relative"),
+        ("isothermal", "cic", "periodic", "absolute"),
+        ("isothermal", "tsc", "periodic", "absolute"),
+        ("adiabatic", "ngp", "periodic", "absolute"),
+        ("adiabatic", "cic", "periodic", "absolute"),
+        ("isothermal", "ngp", "isolated", "relative"),
+        ("isothermal", "cic", "isolated", "relative"),
     ] {
         let sets = |surface: &str| {
             preset(
@@ -441,34 +445,52 @@ fn literal_surface_leaks_momentum_at_a_bounded_rate() {
                     &format!("simulation.kernel={kernel}"),
                     &format!("simulation.boundary={boundary}"),
                     &format!("simulation.surface={surface}"),
+                    &format!("initial.dispersion_mode={reading}"),
                     "simulation.grid=32",
                     "simulation.particles=20000",
                     "simulation.sort_every=3",
                 ],
             )
         };
-        let literal = worst_momentum(&sets("literal"), 100);
-        let vacuum = worst_momentum(&sets("vacuum"), 100);
+        let p = sets("literal");
+        let (literal, time, scale) = worst_momentum(&p, 100);
+        let (vacuum, _, _) = worst_momentum(&sets("vacuum"), 100);
+        // Estimate of the leak: a surface face carries about half the edge pressure,
+        // p0 h^2 / 2 with p0 the initial pressure (T rho0, or S rho0^gamma), and a sphere
+        // of radius R on the grid exposes 6 pi R^2 / h^2 faces; their forces cancel up to
+        // shot noise, sqrt(faces) face forces, applied for the time of the run.
+        let h = p.cell_size();
+        let rho0 = 3.0 / (4.0 * PI * p.initial.radius.powi(3));
+        let p0 = match model {
+            "isothermal" => p.simulation.temperature * rho0,
+            _ => p.simulation.entropy * rho0.powf(p.simulation.gamma),
+        };
+        let faces = 6.0 * PI * (p.initial.radius / h).powi(2);
+        let estimate = faces.sqrt() * 0.5 * p0 * h * h * time / scale;
         println!(
-            "{model} {kernel} {boundary}: max |P| / sum m|v| over 100 steps: literal {literal:.2e}, vacuum {vacuum:.2e}"
+            "{model} {kernel} {boundary} {reading}: max |P| / sum m|v| over 100 steps (t = {time:.2}): literal {literal:.2e} (estimate {estimate:.2e}, ratio {:.2}), vacuum {vacuum:.2e}",
+            literal / estimate
         );
-        // The same run with the vacuum rule is at f32 round-off (~1e-8, the momentum test);
-        // the literal rule's leak must be far above that (it is real, and the option is
-        // wired) ...
-        assert!(vacuum < 1e-5, "{model} {kernel} {boundary}: vacuum {vacuum:e}");
+        // The same run with the vacuum rule stays at f32 round-off (~1e-8, the momentum
+        // test); the literal leak must be far above that: it is real, and the option is
+        // wired through.
+        assert!(
+            vacuum < 1e-5,
+            "{model} {kernel} {boundary}: vacuum {vacuum:e}"
+        );
         assert!(
             literal > 100.0 * vacuum.max(1e-8),
             "{model} {kernel} {boundary}: literal {literal:e} is not above round-off"
         );
-        // ... and bounded. Estimate: a surface face carries ~ T rho_edge h^2 / 2 and the
-        // ~2000 faces of a 10-cell-radius sphere cancel up to their shot noise, ~ sqrt(2000)
-        // face forces; over the ~3 time units of 100 steps that is ~1e-3 of sum m|v|. The
-        // reference implementation measured 7e-4 (METHOD.md); 1e-2 allows the kernels'
-        // and the adiabatic model's spread while rejecting a flux that is not
-        // antisymmetric in the interior (O(1)).
+        // The estimate is an upper bound: it takes the full initial pressure at every
+        // surface face and a force pattern that stays the same for the whole run. Measured
+        // (32^3, 20k particles, 100 steps): NGP 0.11-0.41 of it (|P| / sum m|v| = 3.5e-3 to
+        // 2.1e-2), CIC 0.01-0.06 and TSC 0.002 (their density tapers over one or two cells,
+        // so the surface cells carry a fraction of p0 and the surface is smoother). A leak
+        // above the estimate means an interior face that is not antisymmetric.
         assert!(
-            literal < 1e-2,
-            "{model} {kernel} {boundary}: literal {literal:e}"
+            literal < estimate,
+            "{model} {kernel} {boundary} {reading}: literal {literal:e} above the estimate {estimate:e}"
         );
     }
 }

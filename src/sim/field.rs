@@ -81,11 +81,10 @@ pub struct GasGrid<'a> {
 /// face values `q +- slope/2` stay between the neighbouring cell values.
 #[inline(always)]
 pub fn limited_slope(limiter: Limiter, a: f32, b: f32) -> f32 {
+    // Branch-free (the sign test is a select): on particle noise the sign of a b is
+    // unpredictable.
     let ab = a * b;
-    if ab <= 0.0 {
-        return 0.0;
-    }
-    match limiter {
+    let s = match limiter {
         Limiter::Minmod => {
             if a.abs() < b.abs() {
                 a
@@ -94,11 +93,12 @@ pub fn limited_slope(limiter: Limiter, a: f32, b: f32) -> f32 {
             }
         }
         Limiter::VanLeer => 2.0 * ab / (a + b),
-        Limiter::Mc => {
-            let m = (0.5 * (a + b).abs()).min(2.0 * a.abs()).min(2.0 * b.abs());
-            m.copysign(a)
-        }
-    }
+        Limiter::Mc => (0.5 * (a + b).abs())
+            .min(2.0 * a.abs())
+            .min(2.0 * b.abs())
+            .copysign(a),
+    };
+    if ab > 0.0 { s } else { 0.0 }
 }
 
 /// Pressure at the face between a left and a right cell (eq. 14 corrected):
@@ -136,6 +136,32 @@ fn face_pressure<const LITERAL: bool>(
     0.5 * (pl + pr) + 0.5 * (ul - ur) * rho_face * c_face
 }
 
+/// The state `(rho, u_dim, p)` of the middle cell `q` extrapolated half a cell towards `qn`
+/// (the cell across the face) with the limited slope of `qo, q, qn`; zero slope when the
+/// outer neighbour `qo` is empty. For the right cell of a face the three cells come in
+/// reverse order: the differences and the (odd, symmetric) limited slope change sign,
+/// which is the extrapolation towards the lower face.
+#[inline(always)]
+fn face_state(
+    gas: &GasGrid<'_>,
+    dim: usize,
+    [qo, q, qn]: [[f32; 4]; 3],
+    [po, p, pn]: [f32; 3],
+) -> (f32, f32, f32) {
+    if qo[0] <= 0.0 {
+        return (q[0], q[dim], p);
+    }
+    let lim = gas.limiter;
+    let half = 0.5;
+    let r = q[0] + half * limited_slope(lim, q[0] - qo[0], qn[0] - q[0]);
+    let u = q[dim] + half * limited_slope(lim, q[dim] - qo[dim], qn[dim] - q[dim]);
+    let pf = match gas.eos {
+        Eos::Isothermal { temperature } => temperature * r,
+        Eos::Adiabatic { .. } => p + half * limited_slope(lim, p - po, pn - p),
+    };
+    (r, u, pf)
+}
+
 /// Pressure at the face between cells `b` and `c` along axis `d` (1..=3 in `cells`) with
 /// piecewise-linear face states: `a, b, c, d` are four consecutive cells. A cell whose
 /// outer neighbour (`a` for `b`, `d` for `c`) is empty keeps its cell value (zero slope);
@@ -154,27 +180,10 @@ fn linear_face<const LITERAL: bool>(
     if qb[0] <= 0.0 || qc[0] <= 0.0 {
         return face_pressure::<LITERAL>(gamma, qb[0], pb, qb[dim], qc[0], pc, qc[dim]);
     }
-    let lim = gas.limiter;
-    let state = |q: [f32; 4], p: f32, qo: [f32; 4], po: f32, qn: [f32; 4], pn: f32, sign: f32| {
-        // q: this cell; qo: the outer neighbour; qn: the neighbour across the face.
-        if qo[0] <= 0.0 {
-            return (q[0], q[dim], p);
-        }
-        let half = 0.5 * sign;
-        let r = q[0] + half * limited_slope(lim, sign * (q[0] - qo[0]), sign * (qn[0] - q[0]));
-        let u = q[dim] + half * limited_slope(lim, sign * (q[dim] - qo[dim]), sign * (qn[dim] - q[dim]));
-        let pf = match gas.eos {
-            Eos::Isothermal { temperature } => temperature * r,
-            Eos::Adiabatic { .. } => {
-                p + half * limited_slope(lim, sign * (p - po), sign * (pn - p))
-            }
-        };
-        (r, u, pf)
-    };
     let (qa, qd) = (gas.cells[a], gas.cells[d]);
     let (pa, pd) = (gas.pressure[a], gas.pressure[d]);
-    let (rl, ul, pl) = state(qb, pb, qa, pa, qc, pc, 1.0);
-    let (rr, ur, pr) = state(qc, pc, qd, pd, qb, pb, -1.0);
+    let (rl, ul, pl) = face_state(gas, dim, [qa, qb, qc], [pa, pb, pc]);
+    let (rr, ur, pr) = face_state(gas, dim, [qd, qc, qb], [pd, pc, pb]);
     face_pressure::<false>(gamma, rl, pl, ul, rr, pr, ur)
 }
 
@@ -206,12 +215,22 @@ pub fn compute_field(
         let xp = &potential[ip..ip + slab];
         let xm = &potential[im..im + slab];
         let mass = &density[i0..i0 + slab];
+        // Linear reconstruction: each y and z face is evaluated once and reused by the
+        // next cell (NaN: not evaluated, the cell before was empty). The reused value is
+        // the same bits the next cell would compute (same function, same four cells).
+        let linear = matches!(&gas, Some(g) if g.reconstruction == Reconstruction::Linear);
+        let mut upper_y = if linear { vec![f32::NAN; nz] } else { Vec::new() };
         for j in 0..ny {
             let jp = wrap(j as isize + 1, ny) * nz;
             let jm = wrap(j as isize - 1, ny) * nz;
             let r = j * nz;
+            let mut upper_z = f32::NAN;
             for k in 0..nz {
                 if mass[r + k] <= 0.0 {
+                    if linear {
+                        upper_y[k] = f32::NAN;
+                        upper_z = f32::NAN;
+                    }
                     continue;
                 }
                 let kp = wrap(k as isize + 1, nz);
@@ -266,13 +285,6 @@ pub fn compute_field(
                                 let jm2 = wrap(j as isize - 2, ny) * nz;
                                 let kp2 = wrap(k as isize + 2, nz);
                                 let km2 = wrap(k as isize - 2, nz);
-                                let x = |a: usize, b: usize, cc: usize, d: usize| [a + c, b + c, cc + c, d + c];
-                                let y = |a: usize, b: usize, cc: usize, d: usize| {
-                                    [i0 + a + k, i0 + b + k, i0 + cc + k, i0 + d + k]
-                                };
-                                let z = |a: usize, b: usize, cc: usize, d: usize| {
-                                    [i0 + r + a, i0 + r + b, i0 + r + cc, i0 + r + d]
-                                };
                                 let face = |cells: [usize; 4], d: usize| {
                                     if literal {
                                         linear_face::<true>(gas, gamma, cells, d)
@@ -280,10 +292,25 @@ pub fn compute_field(
                                         linear_face::<false>(gas, gamma, cells, d)
                                     }
                                 };
+                                let lower_y = if j > 0 && !upper_y[k].is_nan() {
+                                    upper_y[k]
+                                } else {
+                                    face([i0 + jm2 + k, i0 + jm + k, i0 + r + k, i0 + jp + k], 2)
+                                };
+                                let lower_z = if k > 0 && !upper_z.is_nan() {
+                                    upper_z
+                                } else {
+                                    face([i0 + r + km2, i0 + r + km, i0 + r + k, i0 + r + kp], 3)
+                                };
+                                upper_y[k] =
+                                    face([i0 + jm + k, i0 + r + k, i0 + jp + k, i0 + jp2 + k], 2);
+                                upper_z =
+                                    face([i0 + r + km, i0 + r + k, i0 + r + kp, i0 + r + kp2], 3);
                                 [
-                                    face(x(im, i0, ip, ip2), 1) - face(x(im2, im, i0, ip), 1),
-                                    face(y(jm, r, jp, jp2), 2) - face(y(jm2, jm, r, jp), 2),
-                                    face(z(km, k, kp, kp2), 3) - face(z(km2, km, k, kp), 3),
+                                    face([im + c, i0 + c, ip + c, ip2 + c], 1)
+                                        - face([im2 + c, im + c, i0 + c, ip + c], 1),
+                                    upper_y[k] - lower_y,
+                                    upper_z - lower_z,
                                 ]
                             }
                         };
