@@ -152,8 +152,14 @@ fn linear_reconstruction_jeans_growth_is_within_half_a_percent() {
         // The tolerance: >= 0.995 of linear theory (first order: 0.9855); the
         // fit of ln A over t in [0.05, 0.4] (4 e-foldings) is good to ~1e-3.
         assert!(second >= 0.995, "linear {limiter}: {second}");
-        assert!(second < 1.005, "linear {limiter}: {second} faster than theory");
-        assert!(first < second, "constant {first} vs linear {limiter} {second}");
+        assert!(
+            second < 1.005,
+            "linear {limiter}: {second} faster than theory"
+        );
+        assert!(
+            first < second,
+            "constant {first} vs linear {limiter} {second}"
+        );
     }
 }
 
@@ -219,7 +225,10 @@ fn gravity_only_runs_do_not_depend_on_the_flux_options() {
         for extra in [
             &["simulation.reconstruction=linear"][..],
             &["simulation.surface=literal"][..],
-            &["simulation.reconstruction=linear", "simulation.surface=literal"][..],
+            &[
+                "simulation.reconstruction=linear",
+                "simulation.surface=literal",
+            ][..],
         ] {
             let other = run(extra);
             assert!(base.0 == other.0, "{model} {extra:?}: diagnostics differ");

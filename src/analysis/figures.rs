@@ -103,7 +103,11 @@ impl RunSummary {
             self.kernel,
             self.grid,
             self.box_size,
-            if self.isolated { "isolated" } else { "periodic" },
+            if self.isolated {
+                "isolated"
+            } else {
+                "periodic"
+            },
             self.surface,
             self.reconstruction,
             self.until,

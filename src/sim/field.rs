@@ -219,7 +219,11 @@ pub fn compute_field(
         // next cell (NaN: not evaluated, the cell before was empty). The reused value is
         // the same bits the next cell would compute (same function, same four cells).
         let linear = matches!(&gas, Some(g) if g.reconstruction == Reconstruction::Linear);
-        let mut upper_y = if linear { vec![f32::NAN; nz] } else { Vec::new() };
+        let mut upper_y = if linear {
+            vec![f32::NAN; nz]
+        } else {
+            Vec::new()
+        };
         for j in 0..ny {
             let jp = wrap(j as isize + 1, ny) * nz;
             let jm = wrap(j as isize - 1, ny) * nz;
