@@ -236,3 +236,37 @@ fn gravity_only_runs_do_not_depend_on_the_flux_options() {
         }
     }
 }
+
+#[test]
+fn bad_flux_options_are_refused_naming_the_key_and_the_allowed_values() {
+    for (set, key, allowed) in [
+        (
+            "simulation.surface=soft",
+            "simulation.surface",
+            "`vacuum` or `literal`",
+        ),
+        (
+            "simulation.reconstruction=cubic",
+            "simulation.reconstruction",
+            "`constant` or `linear`",
+        ),
+        (
+            "simulation.limiter=superbee",
+            "simulation.limiter",
+            "`minmod`, `van_leer`, `mc`",
+        ),
+    ] {
+        let err = vplanet::sim::Preset::load("paper-delta-0.5", &[set.to_string()])
+            .expect_err(set)
+            .to_string();
+        assert!(
+            err.contains(key) && err.contains(allowed) && err.contains("paper-delta-0.5"),
+            "{set}: {err}"
+        );
+    }
+    // The defaults are the paper's flux with the momentum-conserving surface.
+    let p = preset("paper-delta-0.5", &[]);
+    let s = &p.simulation;
+    assert_eq!(format!("{:?}", s.surface), "Vacuum");
+    assert_eq!(format!("{:?}", s.reconstruction), "Constant");
+}

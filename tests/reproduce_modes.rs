@@ -174,6 +174,8 @@ fn reproduce_rejects_bad_flags_before_any_work() {
         (vec!["--particles", "10"], "--particles 10"),
         (vec!["--until", "-1"], "--until -1"),
         (vec!["--kernel", "sph"], "--kernel sph"),
+        (vec!["--surface", "soft"], "--surface soft"),
+        (vec!["--reconstruction", "cubic"], "--reconstruction cubic"),
         (vec!["--deltas", "0.4"], "--deltas 0.4"),
         (vec!["--readings", "both"], "--readings both"),
         (vec!["--grid", "4"], "--grid 4"),
