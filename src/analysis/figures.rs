@@ -219,7 +219,7 @@ fn flux_label(s: &super::study::RunSpec) -> String {
         t.push_str(", isolated");
     }
     if s.surface == "literal" {
-        t.push_str(", literal surface");
+        t.push_str(", literal");
     }
     if s.reconstruction == "linear" {
         t.push_str(", linear");
