@@ -16,6 +16,7 @@ pub mod settings;
 pub mod shaders;
 pub mod synthetic;
 pub mod target;
+pub mod warp;
 
 pub use error::RenderError;
 pub use gpu::GpuContext;

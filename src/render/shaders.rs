@@ -15,6 +15,7 @@ pub const SOURCES: &[(&str, &str)] = &[
     ),
     ("sprites.wgsl", include_str!("../../shaders/sprites.wgsl")),
     ("tonemap.wgsl", include_str!("../../shaders/tonemap.wgsl")),
+    ("warp.wgsl", include_str!("../../shaders/warp.wgsl")),
 ];
 
 /// The embedded source named `name`.

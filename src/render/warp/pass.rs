@@ -1,0 +1,271 @@
+//! The GPU warp pass: a domemaster texture drawn through a [`WarpMesh`].
+
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+use super::mesh::WarpMesh;
+use crate::render::{RenderError, shaders};
+
+/// Uniforms of `shaders/warp.wgsl`.
+///
+/// NOTE: keep in sync with `WarpGlobals` in shaders/warp.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct WarpGlobals {
+    params: [f32; 4],
+}
+
+/// One mesh node as the vertex shader sees it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct WarpVertex {
+    xy: [f32; 2],
+    uvi: [f32; 3],
+}
+
+/// Draws a domemaster texture through a warp mesh into a projector-sized view.
+///
+/// Source formats: `Rgba8UnormSrgb` (hardware sRGB decoding) or `Rgba16Float` holding
+/// sRGB-encoded values (what [`crate::render::DomeRenderer`] writes into a
+/// `Rgba16Float` view; the shader decodes). The intensity multiplies linear RGB. Output
+/// formats: those of the dome renderer (sRGB formats are encoded by the hardware, the
+/// others by the shader).
+pub struct WarpPass {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    globals: wgpu::Buffer,
+    vertices: wgpu::Buffer,
+    indices: Option<wgpu::Buffer>,
+    index_count: u32,
+    decode_source: bool,
+    encode_output: bool,
+    output_format: wgpu::TextureFormat,
+}
+
+fn check_gpu(scope: wgpu::ErrorScopeGuard) -> Result<(), RenderError> {
+    match pollster::block_on(scope.pop()) {
+        None => Ok(()),
+        Some(e) => Err(RenderError::Gpu(e.to_string())),
+    }
+}
+
+impl WarpPass {
+    /// Uploads `mesh` and builds the pipeline for `source_format` -> `output_format`.
+    pub fn new(
+        device: &wgpu::Device,
+        mesh: &WarpMesh,
+        source_format: wgpu::TextureFormat,
+        output_format: wgpu::TextureFormat,
+    ) -> Result<Self, RenderError> {
+        use wgpu::TextureFormat as F;
+        let decode_source = match source_format {
+            F::Rgba8UnormSrgb | F::Bgra8UnormSrgb => false,
+            F::Rgba16Float => true,
+            other => return Err(RenderError::UnsupportedFormat(other)),
+        };
+        let encode_output = match output_format {
+            F::Rgba8UnormSrgb | F::Bgra8UnormSrgb => false,
+            F::Rgba8Unorm | F::Bgra8Unorm | F::Rgba16Unorm | F::Rgba16Float | F::Rgba32Float => {
+                true
+            }
+            other => return Err(RenderError::UnsupportedFormat(other)),
+        };
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let src = shaders::compose("warp.wgsl")?;
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("warp.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(src.into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("warp layout"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("warp pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("warp pipeline"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_warp"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<WarpVertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &wgpu::vertex_attr_array![0 => Float32x2, 1 => Float32x3],
+                })],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_warp"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: output_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("warp sampler"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let globals = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("warp globals"),
+            size: std::mem::size_of::<WarpGlobals>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let verts: Vec<WarpVertex> = mesh
+            .nodes
+            .iter()
+            .map(|n| WarpVertex {
+                xy: [n.x, n.y],
+                uvi: [n.u, n.v, n.intensity],
+            })
+            .collect();
+        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("warp vertices"),
+            contents: bytemuck::cast_slice(&verts),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let tris = mesh.triangle_indices();
+        let indices = (!tris.is_empty()).then(|| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("warp indices"),
+                contents: bytemuck::cast_slice(&tris),
+                usage: wgpu::BufferUsages::INDEX,
+            })
+        });
+        check_gpu(scope)?;
+        Ok(Self {
+            pipeline,
+            layout,
+            sampler,
+            globals,
+            vertices,
+            indices,
+            index_count: tris.len() as u32,
+            decode_source,
+            encode_output,
+            output_format,
+        })
+    }
+
+    /// The format of the views [`Self::render`] draws into.
+    pub fn output_format(&self) -> wgpu::TextureFormat {
+        self.output_format
+    }
+
+    /// Clears `target` (a `target_size` view of the output format) to black and draws
+    /// `source` (the domemaster) through the mesh; mesh x is divided by the target's
+    /// aspect (width / height).
+    pub fn render(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        source: &wgpu::TextureView,
+        target: &wgpu::TextureView,
+        target_size: [u32; 2],
+    ) -> Result<(), RenderError> {
+        let aspect = target_size[0].max(1) as f32 / target_size[1].max(1) as f32;
+        let g = WarpGlobals {
+            params: [
+                1.0 / aspect,
+                if self.decode_source { 1.0 } else { 0.0 },
+                if self.encode_output { 1.0 } else { 0.0 },
+                0.0,
+            ],
+        };
+        queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("warp bind group"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.globals.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(source),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.sampler),
+                },
+            ],
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("warp"),
+        });
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("warp"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: target,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            if let Some(indices) = &self.indices {
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &bind_group, &[]);
+                pass.set_vertex_buffer(0, self.vertices.slice(..));
+                pass.set_index_buffer(indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..self.index_count, 0, 0..1);
+            }
+        }
+        queue.submit([encoder.finish()]);
+        check_gpu(scope)
+    }
+}
