@@ -11,6 +11,7 @@ mod reproduce;
 mod run;
 mod show;
 mod snapshots;
+mod warp_mesh;
 
 /// Virtual Planetarium: a self-gravitating gas cloud (Kulikov & Protasov 2019) on a dome.
 #[derive(Debug, Parser)]
@@ -36,6 +37,8 @@ enum Command {
     Show(show::ShowArgs),
     /// Reproduce the paper's delta sweep: runs, 2x2 figures, A2(t) and r50(t), CSVs.
     Reproduce(reproduce::ReproduceArgs),
+    /// Write a spherical-mirror warp mesh (Paul Bourke's .data format) for a set-up.
+    WarpMesh(warp_mesh::WarpMeshArgs),
 }
 
 /// Options shared by every command that builds a simulation.
@@ -101,6 +104,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::BenchRender(a)) => export::bench_render(&a),
         Some(Command::Reproduce(a)) => reproduce::run(&a),
         Some(Command::Show(a)) => show::run(&a),
+        Some(Command::WarpMesh(a)) => warp_mesh::run(&a),
         // No subcommand: the live show with the default preset.
         None => show::run_default(),
     }

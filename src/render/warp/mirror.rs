@@ -34,10 +34,11 @@ pub struct MirrorSetup {
     /// Projector lens position (default: (0, -0.8, 0.2), in front of the mirror,
     /// pointing back at it).
     pub projector_m: [f64; 3],
-    /// Throw ratio: distance / image width (default: 1.6).
+    /// Throw ratio: distance / image width (default: 1.9).
     pub throw_ratio: f64,
     /// Vertical lens shift: the optical axis (aimed at the mirror centre) meets the
-    /// image at this normalised y (0 = image centre, -1 = bottom edge; default: 0).
+    /// image at this normalised y (0 = image centre, -1 = bottom edge; default: -0.6, so
+    /// the upper part of the mirror, which lights the dome, fills the frame).
     pub lens_shift_y: f64,
     /// Exponent of the area compensation `i = (A / A_max)^e` (default: 1, physical;
     /// 0 turns it off).
@@ -51,8 +52,8 @@ impl Default for MirrorSetup {
             mirror_radius_m: 0.3,
             mirror_centre_m: [0.0, -2.0, 0.3],
             projector_m: [0.0, -0.8, 0.2],
-            throw_ratio: 1.6,
-            lens_shift_y: 0.0,
+            throw_ratio: 1.9,
+            lens_shift_y: -0.6,
             intensity_exponent: 1.0,
         }
     }
