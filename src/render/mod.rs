@@ -10,7 +10,9 @@
 pub mod colormap;
 pub mod error;
 pub mod gpu;
+pub mod panorama;
 pub mod projection;
+pub mod projection360;
 pub mod renderer;
 pub mod settings;
 pub mod shaders;

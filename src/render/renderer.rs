@@ -124,6 +124,8 @@ pub struct DomeRenderer {
     instance_count: u32,
     staging: Vec<Instance>,
     auto_range: (f32, f32),
+    // issue 12 (360° outputs): an extra rotation after dome_from_world.
+    view_rotation: Option<glam::Mat4>,
 }
 
 struct HdrTarget {
@@ -380,6 +382,7 @@ impl DomeRenderer {
             instance_count: 0,
             staging: Vec::new(),
             auto_range: (0.0, 1.0),
+            view_rotation: None,
         };
         renderer.write_lut(queue);
         Ok(renderer)
@@ -393,6 +396,12 @@ impl DomeRenderer {
     /// The HDR accumulation format in use.
     pub fn hdr_format(&self) -> wgpu::TextureFormat {
         self.hdr_format
+    }
+
+    /// Turns the view by `rotation` after the settings' own transform (`None`: no turn).
+    /// The cube faces of the 360° outputs use it (`render::panorama`); issue 12.
+    pub fn set_view_rotation(&mut self, rotation: Option<glam::Mat4>) {
+        self.view_rotation = rotation;
     }
 
     /// The current view settings.
@@ -606,7 +615,9 @@ impl DomeRenderer {
         let box_side = self.scene.box_side;
         let fixed = s.fixed_color;
         Ok(Globals {
-            dome_from_world: geo.dome_from_world.to_cols_array_2d(),
+            dome_from_world: (self.view_rotation.unwrap_or(glam::Mat4::IDENTITY)
+                * geo.dome_from_world)
+                .to_cols_array_2d(),
             frame: [
                 size_px[0] as f32,
                 size_px[1] as f32,

@@ -9,9 +9,14 @@ use super::RenderError;
 /// Every file in `shaders/`, by name, embedded at compile time.
 pub const SOURCES: &[(&str, &str)] = &[
     ("globals.wgsl", include_str!("../../shaders/globals.wgsl")),
+    ("panorama.wgsl", include_str!("../../shaders/panorama.wgsl")),
     (
         "projection.wgsl",
         include_str!("../../shaders/projection.wgsl"),
+    ),
+    (
+        "projection360.wgsl",
+        include_str!("../../shaders/projection360.wgsl"),
     ),
     ("sprites.wgsl", include_str!("../../shaders/sprites.wgsl")),
     ("tonemap.wgsl", include_str!("../../shaders/tonemap.wgsl")),

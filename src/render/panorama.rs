@@ -1,0 +1,341 @@
+//! 360° outputs: six 90° perspective faces drawn by the dome renderer, resampled into an
+//! equirectangular (2:1) or a 3 × 2 cube-map frame. Geometry in
+//! [`crate::render::projection360`]; shader `shaders/panorama.wgsl`.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::projection360::CUBE_FACES;
+use super::settings::Projection;
+use super::{DomeRenderer, RenderError, shaders};
+
+/// Which 360° frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PanoramaKind {
+    /// Equirectangular, 2:1, the full sphere around the camera.
+    Equirect,
+    /// Six faces in one 3:2 image ([`crate::render::projection360::CUBE_LAYOUT`]).
+    Cubemap,
+}
+
+impl PanoramaKind {
+    /// Frame size for a frame height of `height_px`: equirect `2h × h`, cube map
+    /// `3f × 2f` with faces `f = h / 2` (so the height is `2f`, even).
+    pub fn frame_size(self, height_px: u32) -> [u32; 2] {
+        match self {
+            PanoramaKind::Equirect => [2 * height_px, height_px],
+            PanoramaKind::Cubemap => {
+                let f = (height_px / 2).max(1);
+                [3 * f, 2 * f]
+            }
+        }
+    }
+
+    /// Face side used for a frame of `size_px`: a quarter of the equirect width (one
+    /// face pixel per frame pixel at the equator), or the cube map's own faces.
+    pub fn face_side(self, size_px: [u32; 2]) -> u32 {
+        match self {
+            PanoramaKind::Equirect => size_px[0].div_ceil(4).max(1),
+            PanoramaKind::Cubemap => (size_px[1] / 2).max(1),
+        }
+    }
+}
+
+/// NOTE: keep in sync with `PanoramaGlobals` in shaders/panorama.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct PanoramaGlobals {
+    frame: [f32; 4],
+    codec: [f32; 4],
+}
+
+/// The format of the faces: what the dome renderer writes for the panorama (sRGB-encoded
+/// values in half floats; filterable everywhere). Create the [`DomeRenderer`] passed to
+/// [`PanoramaPass::render`] with this output format.
+pub const FACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
+struct Faces {
+    side_px: u32,
+    layers: Vec<wgpu::TextureView>,
+    array: wgpu::TextureView,
+}
+
+/// Renders 360° frames with a [`DomeRenderer`] (created with [`FACE_FORMAT`]).
+pub struct PanoramaPass {
+    kind: PanoramaKind,
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    globals: wgpu::Buffer,
+    encode_output: bool,
+    faces: Option<Faces>,
+}
+
+fn check_gpu(scope: wgpu::ErrorScopeGuard) -> Result<(), RenderError> {
+    match pollster::block_on(scope.pop()) {
+        None => Ok(()),
+        Some(e) => Err(RenderError::Gpu(e.to_string())),
+    }
+}
+
+impl PanoramaPass {
+    /// Builds the resampling pipeline for views of `output_format`.
+    pub fn new(
+        device: &wgpu::Device,
+        kind: PanoramaKind,
+        output_format: wgpu::TextureFormat,
+    ) -> Result<Self, RenderError> {
+        use wgpu::TextureFormat as F;
+        let encode_output = match output_format {
+            F::Rgba8UnormSrgb | F::Bgra8UnormSrgb => false,
+            F::Rgba8Unorm | F::Bgra8Unorm | F::Rgba16Unorm | F::Rgba16Float | F::Rgba32Float => {
+                true
+            }
+            other => return Err(RenderError::UnsupportedFormat(other)),
+        };
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let src = shaders::compose("panorama.wgsl")?;
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("panorama.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(src.into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("panorama layout"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2Array,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("panorama pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("panorama pipeline"),
+            layout: Some(&pl),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_fullscreen"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_panorama"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: output_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("panorama sampler"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let globals = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("panorama globals"),
+            size: std::mem::size_of::<PanoramaGlobals>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        check_gpu(scope)?;
+        Ok(Self {
+            kind,
+            pipeline,
+            layout,
+            sampler,
+            globals,
+            encode_output,
+            faces: None,
+        })
+    }
+
+    /// Which frame this pass makes.
+    pub fn kind(&self) -> PanoramaKind {
+        self.kind
+    }
+
+    fn ensure_faces(&mut self, device: &wgpu::Device, side_px: u32) -> Result<(), RenderError> {
+        if self.faces.as_ref().is_some_and(|f| f.side_px == side_px) {
+            return Ok(());
+        }
+        let max = device.limits().max_texture_dimension_2d;
+        if side_px > max {
+            return Err(RenderError::TargetTooLarge {
+                width: side_px,
+                height: side_px,
+                max,
+            });
+        }
+        let scope = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("panorama faces"),
+            size: wgpu::Extent3d {
+                width: side_px,
+                height: side_px,
+                depth_or_array_layers: 6,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FACE_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        check_gpu(scope)?;
+        let layers = (0..6)
+            .map(|k| {
+                texture.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some("panorama face"),
+                    dimension: Some(wgpu::TextureViewDimension::D2),
+                    base_array_layer: k,
+                    array_layer_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let array = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("panorama faces array"),
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+        self.faces = Some(Faces {
+            side_px,
+            layers,
+            array,
+        });
+        Ok(())
+    }
+
+    /// Draws the six faces with `renderer` (its settings are used with the perspective
+    /// projection at a 90° field of view; they are restored afterwards), then resamples
+    /// them into `target`, a `size_px` view of the output format.
+    pub fn render(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        renderer: &mut DomeRenderer,
+        target: &wgpu::TextureView,
+        size_px: [u32; 2],
+    ) -> Result<(), RenderError> {
+        if renderer.output_format() != FACE_FORMAT {
+            return Err(RenderError::UnsupportedFormat(renderer.output_format()));
+        }
+        let side = self.kind.face_side(size_px);
+        self.ensure_faces(device, side)?;
+        let Some(faces) = &self.faces else {
+            return Err(RenderError::Gpu("panorama faces missing".into()));
+        };
+        let saved = renderer.settings().clone();
+        let mut face_settings = saved.clone();
+        face_settings.projection = Projection::Perspective;
+        face_settings.perspective_fov_deg = 90.0;
+        renderer.set_settings(face_settings)?;
+        let mut result = Ok(());
+        for (k, face) in CUBE_FACES.iter().enumerate() {
+            renderer.set_view_rotation(Some(glam::Mat4::from_mat3(face.face_from_camera())));
+            result = renderer.render(device, queue, &faces.layers[k], [side, side]);
+            if result.is_err() {
+                break;
+            }
+        }
+        renderer.set_view_rotation(None);
+        renderer.set_settings(saved)?;
+        result?;
+
+        let g = PanoramaGlobals {
+            frame: [
+                size_px[0] as f32,
+                size_px[1] as f32,
+                match self.kind {
+                    PanoramaKind::Equirect => 0.0,
+                    PanoramaKind::Cubemap => 1.0,
+                },
+                side as f32,
+            ],
+            codec: [1.0, if self.encode_output { 1.0 } else { 0.0 }, 0.0, 0.0],
+        };
+        queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("panorama bind group"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.globals.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&faces.array),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.sampler),
+                },
+            ],
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("panorama"),
+        });
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("panorama"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: target,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        queue.submit([encoder.finish()]);
+        check_gpu(scope)
+    }
+}
