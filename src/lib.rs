@@ -25,6 +25,7 @@
 pub mod analysis;
 pub mod app;
 pub mod export;
+pub mod osc;
 pub mod render;
 pub mod sim;
 #[cfg(feature = "snapshots")]

@@ -1,0 +1,750 @@
+//! OSC show control (UDP, the `rosc` crate): a listener thread that parses packets into
+//! typed [`OscCommand`]s, range-checks them like the console, counts what it refuses and
+//! answers `/vplanet/status` to the sender. The address space is in `docs/osc.md`.
+//!
+//! Depends on the simulation's and the renderer's settings types only (no window, no
+//! UI): the app owns a [`OscListener`], drains its bounded command channel in its frame
+//! loop, and keeps the [`StatusBoard`] up to date.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use rosc::{OscMessage, OscPacket, OscType};
+
+use crate::render::DomeSettings;
+use crate::sim::Preset;
+
+/// The address prefix of every command.
+pub const PREFIX: &str = "/vplanet";
+/// Default bind address when `--osc PORT` names only a port.
+pub const DEFAULT_ADDRESS: &str = "127.0.0.1";
+/// Depth of the command channel; a full channel drops (and counts) the command rather
+/// than stall the listener.
+pub const CHANNEL_DEPTH: usize = 64;
+/// Simulation speed range, simulation time per second of show: the console's speed
+/// slider range (src/ui/simulation.rs, `0.01..=5.0`).
+pub const SPEED_RANGE: std::ops::RangeInclusive<f32> = 0.01..=5.0;
+/// Longest fade, seconds.
+pub const FADE_SECONDS_RANGE: std::ops::RangeInclusive<f32> = 0.0..=600.0;
+/// How often the listener looks at its stop flag while no packet comes, milliseconds.
+const POLL_MS: u64 = 100;
+
+/// A numeric dome setting addressable as `/vplanet/dome/<field>`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DomeField {
+    /// `aperture_deg`.
+    ApertureDeg,
+    /// `perspective_fov_deg`.
+    PerspectiveFovDeg,
+    /// `tilt_deg`.
+    TiltDeg,
+    /// `heading_deg`.
+    HeadingDeg,
+    /// `orbit_yaw_deg`.
+    OrbitYawDeg,
+    /// `orbit_pitch_deg`.
+    OrbitPitchDeg,
+    /// `distance_box_sides`.
+    DistanceBoxSides,
+    /// `exposure`.
+    Exposure,
+    /// `gamma`.
+    Gamma,
+    /// `sprite_size_deg`.
+    SpriteSizeDeg,
+    /// `fade`.
+    Fade,
+}
+
+impl DomeField {
+    /// Every field with its name in [`DomeSettings`] (and in the OSC address).
+    pub const ALL: [(&'static str, DomeField); 11] = [
+        ("aperture_deg", DomeField::ApertureDeg),
+        ("perspective_fov_deg", DomeField::PerspectiveFovDeg),
+        ("tilt_deg", DomeField::TiltDeg),
+        ("heading_deg", DomeField::HeadingDeg),
+        ("orbit_yaw_deg", DomeField::OrbitYawDeg),
+        ("orbit_pitch_deg", DomeField::OrbitPitchDeg),
+        ("distance_box_sides", DomeField::DistanceBoxSides),
+        ("exposure", DomeField::Exposure),
+        ("gamma", DomeField::Gamma),
+        ("sprite_size_deg", DomeField::SpriteSizeDeg),
+        ("fade", DomeField::Fade),
+    ];
+
+    /// The field called `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().find(|(n, _)| *n == name).map(|(_, f)| *f)
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        Self::ALL
+            .iter()
+            .find(|(_, f)| *f == self)
+            .map_or("?", |(n, _)| n)
+    }
+
+    /// Sets the field of `settings`.
+    pub fn set(self, settings: &mut DomeSettings, value: f32) {
+        let slot = match self {
+            DomeField::ApertureDeg => &mut settings.aperture_deg,
+            DomeField::PerspectiveFovDeg => &mut settings.perspective_fov_deg,
+            DomeField::TiltDeg => &mut settings.tilt_deg,
+            DomeField::HeadingDeg => &mut settings.heading_deg,
+            DomeField::OrbitYawDeg => &mut settings.orbit_yaw_deg,
+            DomeField::OrbitPitchDeg => &mut settings.orbit_pitch_deg,
+            DomeField::DistanceBoxSides => &mut settings.distance_box_sides,
+            DomeField::Exposure => &mut settings.exposure,
+            DomeField::Gamma => &mut settings.gamma,
+            DomeField::SpriteSizeDeg => &mut settings.sprite_size_deg,
+            DomeField::Fade => &mut settings.fade,
+        };
+        *slot = value;
+    }
+}
+
+/// One command, parsed and range-checked.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OscCommand {
+    /// `/vplanet/pause`.
+    Pause,
+    /// `/vplanet/resume`.
+    Resume,
+    /// `/vplanet/restart`: the current preset from its initial conditions.
+    Restart,
+    /// `/vplanet/preset s`: restart with a built-in preset.
+    Preset(String),
+    /// `/vplanet/delta f`: velocity dispersion (`initial.dispersion`); restarts.
+    Delta(f64),
+    /// `/vplanet/temperature f`: isothermal temperature, applied live.
+    Temperature(f64),
+    /// `/vplanet/speed f`: simulation time per second of show.
+    Speed(f32),
+    /// `/vplanet/fade f [seconds f]`: fade to `level` over `seconds` (0 = at once).
+    Fade {
+        /// Target level, 0..=1.
+        level: f32,
+        /// Duration, seconds.
+        seconds: f32,
+    },
+    /// `/vplanet/blackout`: fade 0 at once.
+    Blackout,
+    /// `/vplanet/show/go`.
+    ShowGo,
+    /// `/vplanet/show/pause`.
+    ShowPause,
+    /// `/vplanet/show/cue i`: jump to cue `i` (0-based).
+    ShowCue(u32),
+    /// `/vplanet/dome/<field> f`.
+    Dome(DomeField, f32),
+    /// `/vplanet/quit`: a clean exit, settings saved.
+    Quit,
+}
+
+/// Why a packet or message was refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum OscRejection {
+    /// Not an OSC packet at all.
+    #[error("not OSC: {0}")]
+    NotOsc(String),
+    /// An address outside the address space.
+    #[error("unknown address {0}")]
+    UnknownAddress(String),
+    /// An argument of the wrong type.
+    #[error("{address}: argument {index} has type tag {found}, expected {expected}")]
+    WrongType {
+        /// The address.
+        address: String,
+        /// 1-based argument number.
+        index: usize,
+        /// The tag found.
+        found: String,
+        /// The tag(s) allowed.
+        expected: &'static str,
+    },
+    /// Too few or too many arguments.
+    #[error("{address}: {found} argument(s), expected {expected}")]
+    Arguments {
+        /// The address.
+        address: String,
+        /// How many came.
+        found: usize,
+        /// How many are allowed.
+        expected: &'static str,
+    },
+    /// A value outside its range.
+    #[error("{address}: {reason}")]
+    OutOfRange {
+        /// The address.
+        address: String,
+        /// The value and the allowed range, in words.
+        reason: String,
+    },
+}
+
+/// Counts of what the listener received. Read with [`OscCounters::snapshot`].
+#[derive(Debug, Default)]
+pub struct OscCounters {
+    accepted: AtomicU64,
+    status_replies: AtomicU64,
+    not_osc: AtomicU64,
+    unknown_address: AtomicU64,
+    wrong_type: AtomicU64,
+    arguments: AtomicU64,
+    out_of_range: AtomicU64,
+    dropped_full: AtomicU64,
+    last_error: Mutex<Option<String>>,
+}
+
+/// A copy of the counters.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OscCounts {
+    /// Commands delivered.
+    pub accepted: u64,
+    /// `/vplanet/status` answered.
+    pub status_replies: u64,
+    /// Packets that were not OSC.
+    pub not_osc: u64,
+    /// Messages to unknown addresses.
+    pub unknown_address: u64,
+    /// Messages with wrong type tags.
+    pub wrong_type: u64,
+    /// Messages with missing or extra arguments.
+    pub arguments: u64,
+    /// Messages with values out of range.
+    pub out_of_range: u64,
+    /// Commands dropped because the channel was full.
+    pub dropped_full: u64,
+    /// The last refusal, in words.
+    pub last_error: Option<String>,
+}
+
+impl OscCounts {
+    /// Everything refused (malformed input of any kind).
+    pub fn malformed(&self) -> u64 {
+        self.not_osc + self.unknown_address + self.wrong_type + self.arguments + self.out_of_range
+    }
+}
+
+impl OscCounters {
+    /// A copy of the counts.
+    pub fn snapshot(&self) -> OscCounts {
+        let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        OscCounts {
+            accepted: g(&self.accepted),
+            status_replies: g(&self.status_replies),
+            not_osc: g(&self.not_osc),
+            unknown_address: g(&self.unknown_address),
+            wrong_type: g(&self.wrong_type),
+            arguments: g(&self.arguments),
+            out_of_range: g(&self.out_of_range),
+            dropped_full: g(&self.dropped_full),
+            last_error: self.last_error.lock().ok().and_then(|e| e.clone()),
+        }
+    }
+
+    fn refuse(&self, r: &OscRejection) {
+        let c = match r {
+            OscRejection::NotOsc(_) => &self.not_osc,
+            OscRejection::UnknownAddress(_) => &self.unknown_address,
+            OscRejection::WrongType { .. } => &self.wrong_type,
+            OscRejection::Arguments { .. } => &self.arguments,
+            OscRejection::OutOfRange { .. } => &self.out_of_range,
+        };
+        c.fetch_add(1, Ordering::Relaxed);
+        if let Ok(mut e) = self.last_error.lock() {
+            *e = Some(r.to_string());
+        }
+    }
+}
+
+/// What `/vplanet/status` answers, kept current by the app.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OscStatus {
+    /// Simulation time shown.
+    pub sim_time: f32,
+    /// Whether the simulation is paused.
+    pub paused: bool,
+    /// Preset name.
+    pub preset: String,
+    /// Current fade level, 0..=1.
+    pub fade: f32,
+    /// Show time, seconds, or `None` without a show.
+    pub show_time_s: Option<f32>,
+}
+
+impl Default for OscStatus {
+    fn default() -> Self {
+        Self {
+            sim_time: 0.0,
+            paused: false,
+            preset: String::new(),
+            fade: 1.0,
+            show_time_s: None,
+        }
+    }
+}
+
+/// The status snapshot shared between the app (writer) and the listener (reader).
+pub type StatusBoard = Arc<Mutex<OscStatus>>;
+
+/// Parses `[ADDR:]PORT`: a bare port binds [`DEFAULT_ADDRESS`].
+pub fn parse_bind_address(s: &str) -> Result<SocketAddr, String> {
+    let s = s.trim();
+    let full = if s.parse::<u16>().is_ok() {
+        format!("{DEFAULT_ADDRESS}:{s}")
+    } else {
+        s.to_owned()
+    };
+    full.parse::<SocketAddr>().map_err(|_| {
+        format!("--osc {s}: expected PORT or ADDR:PORT (e.g. 9000 or 0.0.0.0:9000, [::1]:9000)")
+    })
+}
+
+fn float_arg(address: &str, args: &[OscType], index: usize) -> Result<f64, OscRejection> {
+    match args.get(index) {
+        Some(OscType::Float(v)) => Ok(f64::from(*v)),
+        Some(OscType::Double(v)) => Ok(*v),
+        Some(OscType::Int(v)) => Ok(f64::from(*v)),
+        Some(other) => Err(OscRejection::WrongType {
+            address: address.into(),
+            index: index + 1,
+            found: type_tag(other),
+            expected: "f (or i, d)",
+        }),
+        None => Err(OscRejection::Arguments {
+            address: address.into(),
+            found: args.len(),
+            expected: "a float",
+        }),
+    }
+}
+
+fn type_tag(t: &OscType) -> String {
+    match t {
+        OscType::Int(_) => "i",
+        OscType::Float(_) => "f",
+        OscType::String(_) => "s",
+        OscType::Blob(_) => "b",
+        OscType::Time(_) => "t",
+        OscType::Long(_) => "h",
+        OscType::Double(_) => "d",
+        OscType::Char(_) => "c",
+        OscType::Color(_) => "r",
+        OscType::Midi(_) => "m",
+        OscType::Bool(true) => "T",
+        OscType::Bool(false) => "F",
+        OscType::Array(_) => "[",
+        OscType::Nil => "N",
+        OscType::Inf => "I",
+    }
+    .into()
+}
+
+fn count(address: &str, args: &[OscType], allowed: std::ops::RangeInclusive<usize>, expected: &'static str) -> Result<(), OscRejection> {
+    if allowed.contains(&args.len()) {
+        Ok(())
+    } else {
+        Err(OscRejection::Arguments {
+            address: address.into(),
+            found: args.len(),
+            expected,
+        })
+    }
+}
+
+fn out_of_range(address: &str, reason: impl Into<String>) -> OscRejection {
+    OscRejection::OutOfRange {
+        address: address.into(),
+        reason: reason.into(),
+    }
+}
+
+/// Checks a preset value with the preset's own validation (the ranges of
+/// `--set` and the console).
+fn check_preset(address: &str, edit: impl FnOnce(&mut Preset)) -> Result<(), OscRejection> {
+    let mut p = Preset::default();
+    edit(&mut p);
+    p.validate().map_err(|e| out_of_range(address, e.to_string()))
+}
+
+/// Parses one message. `/vplanet/status` is not a command: see [`is_status_request`].
+pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
+    let a = msg.addr.as_str();
+    let args = &msg.args;
+    let rest = a
+        .strip_prefix(PREFIX)
+        .and_then(|r| r.strip_prefix('/'))
+        .ok_or_else(|| OscRejection::UnknownAddress(a.into()))?;
+    let none = |cmd: OscCommand| count(a, args, 0..=0, "none").map(|_| cmd);
+    match rest {
+        "pause" => none(OscCommand::Pause),
+        "resume" => none(OscCommand::Resume),
+        "restart" => none(OscCommand::Restart),
+        "blackout" => none(OscCommand::Blackout),
+        "quit" => none(OscCommand::Quit),
+        "show/go" => none(OscCommand::ShowGo),
+        "show/pause" => none(OscCommand::ShowPause),
+        "preset" => {
+            count(a, args, 1..=1, "one string")?;
+            match &args[0] {
+                OscType::String(name) => {
+                    if crate::sim::config::builtin().iter().any(|b| b.name == name) {
+                        Ok(OscCommand::Preset(name.clone()))
+                    } else {
+                        let names: Vec<&str> =
+                            crate::sim::config::builtin().iter().map(|b| b.name).collect();
+                        Err(out_of_range(
+                            a,
+                            format!("no built-in preset {name:?}; allowed: {}", names.join(", ")),
+                        ))
+                    }
+                }
+                other => Err(OscRejection::WrongType {
+                    address: a.into(),
+                    index: 1,
+                    found: type_tag(other),
+                    expected: "s",
+                }),
+            }
+        }
+        "delta" => {
+            count(a, args, 1..=1, "one float")?;
+            let v = float_arg(a, args, 0)?;
+            check_preset(a, |p| p.initial.dispersion = v)?;
+            Ok(OscCommand::Delta(v))
+        }
+        "temperature" => {
+            count(a, args, 1..=1, "one float")?;
+            let v = float_arg(a, args, 0)?;
+            check_preset(a, |p| p.simulation.temperature = v)?;
+            Ok(OscCommand::Temperature(v))
+        }
+        "speed" => {
+            count(a, args, 1..=1, "one float")?;
+            let v = float_arg(a, args, 0)? as f32;
+            if v.is_finite() && SPEED_RANGE.contains(&v) {
+                Ok(OscCommand::Speed(v))
+            } else {
+                Err(out_of_range(
+                    a,
+                    format!("speed {v} outside {}..={}", SPEED_RANGE.start(), SPEED_RANGE.end()),
+                ))
+            }
+        }
+        "fade" => {
+            count(a, args, 1..=2, "a level and optionally seconds")?;
+            let level = float_arg(a, args, 0)? as f32;
+            let seconds = if args.len() == 2 {
+                float_arg(a, args, 1)? as f32
+            } else {
+                0.0
+            };
+            let mut s = DomeSettings::default();
+            s.fade = level;
+            s.validate().map_err(|e| out_of_range(a, e.to_string()))?;
+            if !(seconds.is_finite() && FADE_SECONDS_RANGE.contains(&seconds)) {
+                return Err(out_of_range(
+                    a,
+                    format!(
+                        "fade seconds {seconds} outside {}..={}",
+                        FADE_SECONDS_RANGE.start(),
+                        FADE_SECONDS_RANGE.end()
+                    ),
+                ));
+            }
+            Ok(OscCommand::Fade { level, seconds })
+        }
+        "show/cue" => {
+            count(a, args, 1..=1, "one int")?;
+            let cue = match &args[0] {
+                OscType::Int(i) => i64::from(*i),
+                OscType::Float(f) if f.fract() == 0.0 && f.is_finite() => *f as i64,
+                other => {
+                    return Err(OscRejection::WrongType {
+                        address: a.into(),
+                        index: 1,
+                        found: type_tag(other),
+                        expected: "i (or a whole f)",
+                    });
+                }
+            };
+            u32::try_from(cue)
+                .map(OscCommand::ShowCue)
+                .map_err(|_| out_of_range(a, format!("cue {cue} must be >= 0")))
+        }
+        _ => {
+            if let Some(field) = rest.strip_prefix("dome/") {
+                let f = DomeField::from_name(field)
+                    .ok_or_else(|| OscRejection::UnknownAddress(a.into()))?;
+                count(a, args, 1..=1, "one float")?;
+                let v = float_arg(a, args, 0)? as f32;
+                let mut s = DomeSettings::default();
+                f.set(&mut s, v);
+                s.validate().map_err(|e| out_of_range(a, e.to_string()))?;
+                Ok(OscCommand::Dome(f, v))
+            } else {
+                Err(OscRejection::UnknownAddress(a.into()))
+            }
+        }
+    }
+}
+
+/// Whether `msg` asks for the status (`/vplanet/status`, no arguments).
+pub fn is_status_request(msg: &OscMessage) -> bool {
+    msg.addr == "/vplanet/status"
+}
+
+/// The status reply message.
+pub fn status_message(s: &OscStatus) -> OscMessage {
+    OscMessage {
+        addr: "/vplanet/status".into(),
+        args: vec![
+            OscType::Float(s.sim_time),
+            OscType::Int(i32::from(s.paused)),
+            OscType::String(s.preset.clone()),
+            OscType::Float(s.fade),
+            OscType::Float(s.show_time_s.unwrap_or(-1.0)),
+        ],
+    }
+}
+
+/// The listener: a named thread bound to a UDP socket. Dropping it stops and joins the
+/// thread (within [`POLL_MS`] ms).
+pub struct OscListener {
+    local: SocketAddr,
+    counters: Arc<OscCounters>,
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+/// Errors starting the listener.
+#[derive(Debug, thiserror::Error)]
+pub enum OscError {
+    /// The address could not be bound.
+    #[error("OSC: cannot listen on {address}: {source}")]
+    Bind {
+        /// The address.
+        address: SocketAddr,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl OscListener {
+    /// Binds `address` and starts the thread `vplanet-osc`. Commands go to `commands`
+    /// (`try_send`: a full channel drops and counts); status requests are answered from
+    /// `status`.
+    pub fn spawn(
+        address: SocketAddr,
+        commands: crossbeam_channel::Sender<OscCommand>,
+        status: StatusBoard,
+    ) -> Result<Self, OscError> {
+        let bind_err = |source| OscError::Bind { address, source };
+        let socket = UdpSocket::bind(address).map_err(bind_err)?;
+        socket
+            .set_read_timeout(Some(Duration::from_millis(POLL_MS)))
+            .map_err(bind_err)?;
+        let local = socket.local_addr().map_err(bind_err)?;
+        let counters = Arc::new(OscCounters::default());
+        let stop = Arc::new(AtomicBool::new(false));
+        let (c, s) = (counters.clone(), stop.clone());
+        let thread = std::thread::Builder::new()
+            .name("vplanet-osc".into())
+            .spawn(move || listen(&socket, &commands, &status, &c, &s))
+            .map_err(bind_err)?;
+        Ok(Self {
+            local,
+            counters,
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    /// The address actually bound (port 0 picks a free one).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.local
+    }
+
+    /// The counters (shared with the thread).
+    pub fn counts(&self) -> OscCounts {
+        self.counters.snapshot()
+    }
+}
+
+impl Drop for OscListener {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn listen(
+    socket: &UdpSocket,
+    commands: &crossbeam_channel::Sender<OscCommand>,
+    status: &StatusBoard,
+    counters: &OscCounters,
+    stop: &AtomicBool,
+) {
+    let mut buf = vec![0u8; rosc::decoder::MTU];
+    while !stop.load(Ordering::Relaxed) {
+        let (len, from) = match socket.recv_from(&mut buf) {
+            Ok(r) => r,
+            // Timeouts (WouldBlock/TimedOut) and transient errors: look at the stop flag.
+            Err(_) => continue,
+        };
+        let packet = match rosc::decoder::decode_udp(&buf[..len]) {
+            Ok((_, p)) => p,
+            Err(e) => {
+                counters.refuse(&OscRejection::NotOsc(format!("{e:?}")));
+                continue;
+            }
+        };
+        let mut messages = Vec::new();
+        flatten(packet, &mut messages);
+        for msg in messages {
+            if is_status_request(&msg) {
+                if !msg.args.is_empty() {
+                    counters.refuse(&OscRejection::Arguments {
+                        address: msg.addr.clone(),
+                        found: msg.args.len(),
+                        expected: "none",
+                    });
+                    continue;
+                }
+                let snapshot = status.lock().map(|s| s.clone()).unwrap_or_default();
+                if let Ok(bytes) = rosc::encoder::encode(&OscPacket::Message(status_message(&snapshot)))
+                    && socket.send_to(&bytes, from).is_ok()
+                {
+                    counters.status_replies.fetch_add(1, Ordering::Relaxed);
+                }
+                continue;
+            }
+            match parse_message(&msg) {
+                Ok(cmd) => match commands.try_send(cmd) {
+                    Ok(()) => {
+                        counters.accepted.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Err(crossbeam_channel::TrySendError::Full(_)) => {
+                        counters.dropped_full.fetch_add(1, Ordering::Relaxed);
+                    }
+                    // The app is gone: stop listening.
+                    Err(crossbeam_channel::TrySendError::Disconnected(_)) => return,
+                },
+                Err(r) => counters.refuse(&r),
+            }
+        }
+    }
+}
+
+/// Messages of a packet, bundles opened (nested bundles too, in order; time tags are
+/// ignored: every command applies on arrival).
+fn flatten(p: OscPacket, out: &mut Vec<OscMessage>) {
+    match p {
+        OscPacket::Message(m) => out.push(m),
+        OscPacket::Bundle(b) => {
+            for q in b.content {
+                flatten(q, out);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn msg(addr: &str, args: Vec<OscType>) -> OscMessage {
+        OscMessage {
+            addr: addr.into(),
+            args,
+        }
+    }
+
+    #[test]
+    fn the_address_space_parses_typed() {
+        use OscType::*;
+        let ok = |a: &str, args: Vec<OscType>| parse_message(&msg(a, args)).unwrap();
+        assert_eq!(ok("/vplanet/pause", vec![]), OscCommand::Pause);
+        assert_eq!(ok("/vplanet/resume", vec![]), OscCommand::Resume);
+        assert_eq!(ok("/vplanet/restart", vec![]), OscCommand::Restart);
+        assert_eq!(
+            ok("/vplanet/preset", vec![String("paper-delta-0.8".into())]),
+            OscCommand::Preset("paper-delta-0.8".into())
+        );
+        assert_eq!(ok("/vplanet/delta", vec![Float(0.3)]), OscCommand::Delta(f64::from(0.3f32)));
+        assert_eq!(ok("/vplanet/temperature", vec![Int(2)]), OscCommand::Temperature(2.0));
+        assert_eq!(ok("/vplanet/speed", vec![Float(0.5)]), OscCommand::Speed(0.5));
+        assert_eq!(
+            ok("/vplanet/fade", vec![Float(0.25), Float(3.0)]),
+            OscCommand::Fade { level: 0.25, seconds: 3.0 }
+        );
+        assert_eq!(
+            ok("/vplanet/fade", vec![Float(1.0)]),
+            OscCommand::Fade { level: 1.0, seconds: 0.0 }
+        );
+        assert_eq!(ok("/vplanet/blackout", vec![]), OscCommand::Blackout);
+        assert_eq!(ok("/vplanet/show/go", vec![]), OscCommand::ShowGo);
+        assert_eq!(ok("/vplanet/show/pause", vec![]), OscCommand::ShowPause);
+        assert_eq!(ok("/vplanet/show/cue", vec![Int(3)]), OscCommand::ShowCue(3));
+        assert_eq!(
+            ok("/vplanet/dome/tilt_deg", vec![Float(30.0)]),
+            OscCommand::Dome(DomeField::TiltDeg, 30.0)
+        );
+        assert_eq!(ok("/vplanet/quit", vec![]), OscCommand::Quit);
+        for (name, f) in DomeField::ALL {
+            assert_eq!(DomeField::from_name(name), Some(f));
+            assert_eq!(f.name(), name);
+        }
+    }
+
+    #[test]
+    fn refusals_are_typed_and_ranges_are_the_consoles() {
+        use OscType::*;
+        let err = |a: &str, args: Vec<OscType>| parse_message(&msg(a, args)).unwrap_err();
+        assert!(matches!(err("/other/pause", vec![]), OscRejection::UnknownAddress(_)));
+        assert!(matches!(err("/vplanet/jump", vec![]), OscRejection::UnknownAddress(_)));
+        assert!(matches!(err("/vplanet/dome/colour", vec![Float(1.0)]), OscRejection::UnknownAddress(_)));
+        assert!(matches!(err("/vplanet/speed", vec![]), OscRejection::Arguments { .. }));
+        assert!(matches!(err("/vplanet/pause", vec![Int(1)]), OscRejection::Arguments { .. }));
+        assert!(matches!(err("/vplanet/speed", vec![String("x".into())]), OscRejection::WrongType { .. }));
+        assert!(matches!(err("/vplanet/preset", vec![Float(1.0)]), OscRejection::WrongType { .. }));
+        assert!(matches!(err("/vplanet/show/cue", vec![Float(1.5)]), OscRejection::WrongType { .. }));
+        // Ranges: the preset's validation (temperature 0..=1e6, dispersion 0..=10), the
+        // dome settings' validation (fade 0..=1, tilt -90..=90), the console's speed.
+        for (a, v) in [
+            ("/vplanet/temperature", -1.0),
+            ("/vplanet/delta", 11.0),
+            ("/vplanet/speed", 6.0),
+            ("/vplanet/speed", f32::NAN),
+            ("/vplanet/fade", 1.5),
+            ("/vplanet/dome/tilt_deg", 95.0),
+            ("/vplanet/dome/exposure", 0.0),
+        ] {
+            let e = err(a, vec![Float(v)]);
+            assert!(matches!(e, OscRejection::OutOfRange { .. }), "{a} {v}: {e}");
+        }
+        let e = err("/vplanet/dome/tilt_deg", vec![Float(95.0)]).to_string();
+        assert!(e.contains("tilt_deg") && e.contains("-90..=90"), "{e}");
+        let e = err("/vplanet/temperature", vec![Float(-1.0)]).to_string();
+        assert!(e.contains("simulation.temperature"), "{e}");
+        assert!(matches!(err("/vplanet/fade", vec![Float(0.5), Float(-2.0)]), OscRejection::OutOfRange { .. }));
+        assert!(matches!(err("/vplanet/show/cue", vec![Int(-1)]), OscRejection::OutOfRange { .. }));
+        assert!(matches!(err("/vplanet/preset", vec![String("/etc/passwd".into())]), OscRejection::OutOfRange { .. }));
+    }
+
+    #[test]
+    fn bind_addresses() {
+        assert_eq!(parse_bind_address("9000").unwrap(), "127.0.0.1:9000".parse().unwrap());
+        assert_eq!(parse_bind_address("0.0.0.0:9001").unwrap(), "0.0.0.0:9001".parse().unwrap());
+        assert_eq!(parse_bind_address("[::1]:9002").unwrap(), "[::1]:9002".parse().unwrap());
+        assert!(parse_bind_address("nine").is_err());
+        assert!(parse_bind_address("70000").is_err());
+    }
+}
