@@ -61,6 +61,18 @@ pub struct ExportArgs {
     /// see docs/rendering.md). Missing keys take their defaults.
     #[arg(long, value_name = "FILE.toml")]
     dome: Option<PathBuf>,
+    /// Projection: fisheye (domemaster), perspective, equirect (2:1 full sphere, --size
+    /// is the height) or cubemap (3x2 faces: left front right / back up down, --size is
+    /// the height). Default: the --dome file's, else fisheye.
+    #[arg(long, value_name = "NAME")]
+    projection: Option<ProjectionArg>,
+    /// Spherical-mirror warp: a Paul Bourke .data mesh, or `mirror-16x9` (built in). The
+    /// --size domemaster is drawn through it onto --projector-size frames.
+    #[arg(long, value_name = "FILE.data")]
+    warp: Option<String>,
+    /// Projector frame size with --warp, WxH (e.g. 1920x1080).
+    #[arg(long, value_name = "WxH")]
+    projector_size: Option<String>,
     /// Play a snapshot sequence instead of simulating: directories and/or HDF5 files in
     /// the GADGET-4/SWIFT/AREPO layout (multi-file snapshots by any part). Types 0 (gas),
     /// 1 (dark matter) and 4 (stars), each in its own colour, positions interpolated
@@ -89,6 +101,22 @@ pub struct ExportArgs {
     unit_velocity_cm_per_s: Option<f64>,
 }
 
+/// `--projection` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum ProjectionArg {
+    Fisheye,
+    Perspective,
+    Equirect,
+    Cubemap,
+}
+
+/// `WxH` in pixels.
+fn parse_size(flag: &str, s: &str) -> Result<[u32; 2]> {
+    s.split_once(['x', 'X'])
+        .and_then(|(w, h)| Some([w.trim().parse().ok()?, h.trim().parse().ok()?]))
+        .ok_or_else(|| anyhow::anyhow!("{flag} {s}: expected WxH in pixels, e.g. 1920x1080"))
+}
+
 fn to_u32(flag: &str, v: i64, allowed: &str) -> Result<u32> {
     u32::try_from(v).map_err(|_| anyhow::anyhow!("{flag} {v}: allowed {allowed}"))
 }
@@ -103,6 +131,24 @@ pub fn run(a: &ExportArgs) -> Result<()> {
                 anyhow::anyhow!("--dome {}: {}", path.display(), e.to_string().trim_end())
             })?
         }
+    };
+    let mut settings = settings;
+    let panorama = match a.projection {
+        None => None,
+        Some(ProjectionArg::Fisheye) => {
+            settings.projection = vplanet::render::Projection::Fisheye;
+            None
+        }
+        Some(ProjectionArg::Perspective) => {
+            settings.projection = vplanet::render::Projection::Perspective;
+            None
+        }
+        Some(ProjectionArg::Equirect) => Some(vplanet::render::panorama::PanoramaKind::Equirect),
+        Some(ProjectionArg::Cubemap) => Some(vplanet::render::panorama::PanoramaKind::Cubemap),
+    };
+    let projector_size_px = match &a.projector_size {
+        Some(s) => Some(parse_size("--projector-size", s)?),
+        None => None,
     };
     let mut overrides = a.sim.set.clone();
     if let Some(n) = &a.sim.particles {
@@ -122,6 +168,9 @@ pub fn run(a: &ExportArgs) -> Result<()> {
         resume: a.resume,
         orbit_deg_per_s: a.orbit,
         settings,
+        panorama,
+        warp: a.warp.clone(),
+        projector_size_px,
         ..ExportOptions::default()
     };
     let summary = if a.snapshots.is_empty() {

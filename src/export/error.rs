@@ -20,6 +20,9 @@ pub enum ExportError {
         /// The allowed range, in words.
         allowed: String,
     },
+    /// The `--warp` mesh is malformed or unreadable (file:line and what is wrong).
+    #[error("--warp: {0}")]
+    Warp(#[from] crate::render::warp::MeshError),
     /// The output directory cannot be created or written.
     #[error("--out {}: cannot write there", path.display())]
     OutputNotWritable {

@@ -7,6 +7,7 @@
 //! missing frame and continues, producing byte-identical files.
 
 pub mod bench;
+pub mod dome_output;
 pub mod error;
 pub mod options;
 pub mod pipeline;

@@ -6,9 +6,15 @@ use serde::{Deserialize, Serialize};
 
 use super::ExportError;
 use crate::render::DomeSettings;
+use crate::render::panorama::PanoramaKind;
 
 /// Smallest and largest frame side, pixels.
 pub const SIZE_RANGE: std::ops::RangeInclusive<u32> = 512..=8192;
+/// Projector frame sides accepted with `--warp`, pixels.
+pub const PROJECTOR_SIDE_RANGE: std::ops::RangeInclusive<u32> = 256..=8192;
+/// How far the mesh's aspect (its largest |x|) may differ from the projector's: 2 %,
+/// the rounding of a mesh with a few dozen columns whose edge nodes stop short of ±aspect.
+pub const MESH_ASPECT_TOLERANCE: f32 = 0.02;
 /// Frame rates accepted, frames per second.
 pub const FPS_RANGE: std::ops::RangeInclusive<f64> = 1.0..=240.0;
 /// Frame numbers have five digits (fulldome convention `NAME_00001.png`).
@@ -52,6 +58,14 @@ pub struct ExportOptions {
     pub sim_threads: usize,
     /// How the frames look.
     pub settings: DomeSettings,
+    /// 360° frames instead of the dome view (`--projection equirect|cubemap`): `--size`
+    /// is then the frame height (equirect `2S × S`, cube map `3S/2 × S`).
+    pub panorama: Option<PanoramaKind>,
+    /// Spherical-mirror warp mesh (`--warp`): a `.data` file or the built-in
+    /// `mirror-16x9`; the `--size` domemaster is drawn through it.
+    pub warp: Option<String>,
+    /// Projector frame size with `--warp` (`--projector-size WxH`).
+    pub projector_size_px: Option<[u32; 2]>,
 }
 
 impl Default for ExportOptions {
@@ -71,6 +85,9 @@ impl Default for ExportOptions {
             encoder_threads: 2,
             sim_threads: 0,
             settings: DomeSettings::default(),
+            panorama: None,
+            warp: None,
+            projector_size_px: None,
         }
     }
 }
@@ -117,9 +134,20 @@ impl ExportOptions {
             .join(format!(".{}.tmp", self.frame_name(index)))
     }
 
+    /// Size of the written frames, pixels: the `--size` square, the projector size with
+    /// `--warp`, or the 360° frame for `--size` as its height.
+    pub fn frame_size_px(&self) -> [u32; 2] {
+        match (self.panorama, self.projector_size_px) {
+            (Some(kind), _) => kind.frame_size(self.size_px),
+            (None, Some(p)) if self.warp.is_some() => p,
+            _ => [self.size_px, self.size_px],
+        }
+    }
+
     /// Estimated bytes of one PNG frame.
     pub fn estimated_frame_bytes(&self) -> u64 {
-        let raw = f64::from(self.size_px).powi(2) * 3.0 * f64::from(self.bit_depth) / 8.0;
+        let [w, h] = self.frame_size_px();
+        let raw = f64::from(w) * f64::from(h) * 3.0 * f64::from(self.bit_depth) / 8.0;
         (raw * PNG_SIZE_ESTIMATE) as u64
     }
 
@@ -204,6 +232,7 @@ impl ExportOptions {
                 "degrees per second",
             ));
         }
+        self.validate_dome_output()?;
         self.settings
             .validate()
             .map_err(|e| ExportError::InvalidOption {
@@ -213,6 +242,56 @@ impl ExportOptions {
                 allowed: e.allowed.into(),
             })?;
         Ok(())
+    }
+
+    /// The 360° and warp options (issue 12): exclusive, a projector size with a warp
+    /// only, and a mesh that reads and fits the projector's aspect.
+    fn validate_dome_output(&self) -> Result<(), ExportError> {
+        if self.panorama.is_some() && self.warp.is_some() {
+            return Err(invalid(
+                "--warp",
+                self.warp.as_deref().unwrap_or_default(),
+                "a warp needs the dome projection",
+                "--projection fisheye with --warp",
+            ));
+        }
+        match (&self.warp, self.projector_size_px) {
+            (None, Some([w, h])) => Err(invalid(
+                "--projector-size",
+                format!("{w}x{h}"),
+                "only used with --warp",
+                "--warp FILE --projector-size WxH",
+            )),
+            (Some(name), None) => Err(invalid(
+                "--warp",
+                name,
+                "needs the projector's frame size",
+                "--projector-size WxH, e.g. 1920x1080",
+            )),
+            (Some(name), Some([w, h])) => {
+                if !PROJECTOR_SIDE_RANGE.contains(&w) || !PROJECTOR_SIDE_RANGE.contains(&h) {
+                    return Err(invalid(
+                        "--projector-size",
+                        format!("{w}x{h}"),
+                        "projector side out of range",
+                        "256..=8192 pixels per side",
+                    ));
+                }
+                let mesh = crate::render::warp::load_mesh(name)?;
+                let mesh_aspect = mesh.aspect();
+                let aspect = w as f32 / h as f32;
+                if (mesh_aspect / aspect - 1.0).abs() > MESH_ASPECT_TOLERANCE {
+                    return Err(invalid(
+                        "--projector-size",
+                        format!("{w}x{h}"),
+                        "aspect differs from the mesh's (its largest |x|)",
+                        format!("an aspect of {mesh_aspect:.4} within 2 %, as in the mesh {name}"),
+                    ));
+                }
+                Ok(())
+            }
+            (None, None) => Ok(()),
+        }
     }
 
     /// [`Self::validate_values`], then the output directory: created if missing,

@@ -10,6 +10,7 @@ use crossbeam_channel::{Receiver, Sender, bounded};
 use super::png_out::{Pixels, encode_png, write_atomically};
 use super::source::{FrameData, FrameSource, SimSource};
 use super::{ExportError, ExportOptions};
+use super::dome_output::DomeOutput;
 use crate::render::{
     DomeRenderer, GpuContext, OffscreenTarget, ParticleSet, Scene, format_for_bit_depth,
 };
@@ -139,9 +140,10 @@ where
     let gpu = GpuContext::new_headless()?;
     let adapter = gpu.adapter_summary();
     let format = format_for_bit_depth(&gpu.adapter, &gpu.device, opts.bit_depth);
-    let size = [opts.size_px, opts.size_px];
+    let size = opts.frame_size_px();
     let target = OffscreenTarget::new(&gpu.device, size, format)?;
-    let mut renderer = DomeRenderer::new(&gpu.device, &gpu.queue, format)?;
+    // The dome renderer and what draws after it (warp, 360° resampling; issue 12).
+    let (mut renderer, mut output) = DomeOutput::new(&gpu, opts, format)?;
     renderer.set_settings(opts.settings.clone())?;
 
     let bar = if progress {
@@ -240,7 +242,14 @@ where
                     break;
                 }
                 let t0 = Instant::now();
-                let result = render_frame(&gpu, &mut renderer, &target, &render_opts, &frame);
+                let result = render_frame(
+                    &gpu,
+                    &mut renderer,
+                    &mut output,
+                    &target,
+                    &render_opts,
+                    &frame,
+                );
                 busy += t0.elapsed();
                 match result {
                     Ok(pixels) => {
@@ -256,6 +265,7 @@ where
             }
             // GPU teardown on this thread, in dependency order, before it is joined:
             // resources first, then the context (device, adapter, instance).
+            drop(output);
             drop(renderer);
             drop(target);
             drop(gpu);
@@ -353,6 +363,7 @@ where
 fn render_frame(
     gpu: &GpuContext,
     renderer: &mut DomeRenderer,
+    output: &mut DomeOutput,
     target: &OffscreenTarget,
     opts: &ExportOptions,
     frame: &FrameData,
@@ -375,7 +386,7 @@ fn render_frame(
             density: nonempty(&frame.density).then_some(frame.density.as_slice()),
         },
     )?;
-    renderer.render(&gpu.device, &gpu.queue, target.view(), target.size_px())?;
+    output.render(gpu, renderer, target)?;
     Ok(if opts.bit_depth == 8 {
         Pixels::Rgba8(target.read_rgba8(&gpu.device, &gpu.queue)?)
     } else {

@@ -191,6 +191,12 @@ impl WarpMesh {
         Ok(Self { nx, ny, nodes })
     }
 
+    /// The projector aspect the mesh was made for: its largest |x| (x ∈ [−aspect,
+    /// aspect]).
+    pub fn aspect(&self) -> f32 {
+        self.nodes.iter().map(|n| n.x.abs()).fold(0.0, f32::max)
+    }
+
     /// The node at column `ix`, row `iy` (row 0 at the bottom).
     pub fn node(&self, ix: usize, iy: usize) -> &WarpNode {
         &self.nodes[iy * self.nx + ix]
