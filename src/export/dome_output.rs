@@ -104,3 +104,64 @@ impl DomeOutput {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::export::ExportOptions;
+    use crate::render::panorama::PanoramaKind;
+
+    fn opts() -> ExportOptions {
+        ExportOptions {
+            preset: "paper-delta-0.5".into(),
+            size_px: 1024,
+            ..ExportOptions::default()
+        }
+    }
+
+    #[test]
+    fn warp_and_360_options_are_checked_before_work() {
+        let ok = ExportOptions {
+            warp: Some("mirror-16x9".into()),
+            projector_size_px: Some([1920, 1080]),
+            ..opts()
+        };
+        ok.validate_values().unwrap();
+        assert_eq!(ok.frame_size_px(), [1920, 1080]);
+        let e = |o: ExportOptions| o.validate_values().unwrap_err().to_string();
+        let msg = e(ExportOptions {
+            projector_size_px: None,
+            ..ok.clone()
+        });
+        assert!(msg.contains("--warp") && msg.contains("--projector-size"), "{msg}");
+        let msg = e(ExportOptions {
+            projector_size_px: Some([1024, 1024]),
+            ..ok.clone()
+        });
+        assert!(msg.contains("aspect") && msg.contains("1.7778"), "{msg}");
+        let msg = e(ExportOptions {
+            panorama: Some(PanoramaKind::Equirect),
+            ..ok.clone()
+        });
+        assert!(msg.contains("--warp"), "{msg}");
+        let dir = std::env::temp_dir().join(format!("vplanet-warp-opt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bad = dir.join("bad.data");
+        std::fs::write(&bad, "2\n2 2\n0 0 0 0 1\n0 0 0 0 x\n").unwrap();
+        let msg = e(ExportOptions {
+            warp: Some(bad.to_string_lossy().into_owned()),
+            ..ok.clone()
+        });
+        assert!(msg.contains("bad.data:4") && msg.contains("not a number"), "{msg}");
+        let _ = std::fs::remove_dir_all(&dir);
+        let eq = ExportOptions {
+            panorama: Some(PanoramaKind::Equirect),
+            ..opts()
+        };
+        assert_eq!(eq.frame_size_px(), [2048, 1024]);
+        let cm = ExportOptions {
+            panorama: Some(PanoramaKind::Cubemap),
+            ..opts()
+        };
+        assert_eq!(cm.frame_size_px(), [1536, 1024]);
+    }
+}
