@@ -18,7 +18,13 @@ fn send(client: &UdpSocket, to: std::net::SocketAddr, addr: &str, args: Vec<OscT
     client.send_to(&bytes, to).unwrap();
 }
 
-fn listener(depth: usize) -> (OscListener, crossbeam_channel::Receiver<OscCommand>, Arc<Mutex<OscStatus>>) {
+fn listener(
+    depth: usize,
+) -> (
+    OscListener,
+    crossbeam_channel::Receiver<OscCommand>,
+    Arc<Mutex<OscStatus>>,
+) {
     let (tx, rx) = crossbeam_channel::bounded(depth);
     let status = Arc::new(Mutex::new(OscStatus {
         sim_time: 1.25,
@@ -71,7 +77,8 @@ fn commands_arrive_typed_and_status_is_answered() {
             }),
         ],
     });
-    c.send_to(&rosc::encoder::encode(&bundle).unwrap(), to).unwrap();
+    c.send_to(&rosc::encoder::encode(&bundle).unwrap(), to)
+        .unwrap();
     let got: Vec<OscCommand> = (0..4)
         .map(|_| rx.recv_timeout(Duration::from_secs(5)).expect("command"))
         .collect();
@@ -80,7 +87,10 @@ fn commands_arrive_typed_and_status_is_answered() {
         vec![
             OscCommand::Pause,
             OscCommand::Dome(DomeField::Exposure, 2.0),
-            OscCommand::Fade { level: 0.0, seconds: 2.5 },
+            OscCommand::Fade {
+                level: 0.0,
+                seconds: 2.5
+            },
             OscCommand::Quit,
         ]
     );
@@ -122,13 +132,26 @@ fn a_burst_of_malformed_packets_is_counted_and_survived() {
     for k in 0..50u8 {
         c.send_to(&[0xff, k, 0x00, 0x13, 0x37], to).unwrap();
         send(&c, to, "/vplanet/warp/speed", vec![OscType::Float(1.0)]);
-        send(&c, to, "/vplanet/speed", vec![OscType::String("fast".into())]);
+        send(
+            &c,
+            to,
+            "/vplanet/speed",
+            vec![OscType::String("fast".into())],
+        );
         send(&c, to, "/vplanet/temperature", vec![]);
-        send(&c, to, "/vplanet/dome/fade", vec![OscType::Float(2.0 + f32::from(k))]);
+        send(
+            &c,
+            to,
+            "/vplanet/dome/fade",
+            vec![OscType::Float(2.0 + f32::from(k))],
+        );
     }
     // The listener still works afterwards.
     send(&c, to, "/vplanet/resume", vec![]);
-    assert_eq!(rx.recv_timeout(Duration::from_secs(5)).unwrap(), OscCommand::Resume);
+    assert_eq!(
+        rx.recv_timeout(Duration::from_secs(5)).unwrap(),
+        OscCommand::Resume
+    );
     assert!(
         eventually(|| l.counts().malformed() == 250),
         "counts {:?}",

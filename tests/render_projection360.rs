@@ -41,7 +41,12 @@ fn wgsl_projection360_matches_cpu() {
     let pts: Vec<[f32; 4]> = (0..997)
         .map(|k| {
             let k = k as f32;
-            [(k * 37.7) % 2048.0, (k * 61.3) % 1024.0, (k * 13.1) % 1200.0, (k * 7.9) % 1200.0]
+            [
+                (k * 37.7) % 2048.0,
+                (k * 61.3) % 1024.0,
+                (k * 13.1) % 1200.0,
+                (k * 7.9) % 1200.0,
+            ]
         })
         .collect();
     let src = vplanet::render::shaders::compose("projection360.wgsl").unwrap() + KERNEL;
@@ -51,14 +56,18 @@ fn wgsl_projection360_matches_cpu() {
         let e = equirect_direction_from_pixel(pixel, Vec2::new(2048.0, 1024.0));
         let g = Vec3::from_slice(&out[3 * k][..3]);
         assert!((e - g).length() < 1e-5, "equirect {pixel}: cpu {e} gpu {g}");
-        let c = cubemap_direction_from_pixel(pixel * Vec2::new(0.75, 1.0), Vec2::new(1536.0, 1024.0));
+        let c =
+            cubemap_direction_from_pixel(pixel * Vec2::new(0.75, 1.0), Vec2::new(1536.0, 1024.0));
         let g = Vec3::from_slice(&out[3 * k + 1][..3]);
         assert!((c - g).length() < 1e-5, "cubemap {pixel}: cpu {c} gpu {g}");
         let dir = (Vec3::new(p[1], p[2], p[3]) - Vec3::splat(600.0)).normalize();
         let (face, uv) = cube_face_from_direction(dir);
         let g = out[3 * k + 2];
         assert_eq!(face as u32, g[2] as u32, "face of {dir}");
-        assert!((uv - Vec2::new(g[0], g[1])).length() < 1e-5, "face uv of {dir}");
+        assert!(
+            (uv - Vec2::new(g[0], g[1])).length() < 1e-5,
+            "face uv of {dir}"
+        );
     }
 }
 
@@ -165,17 +174,29 @@ fn renderer(gpu: &GpuContext, dirs: &[Vec3]) -> (DomeRenderer, ViewGeometry) {
 }
 
 /// Renders a 360° frame and returns linear luminance per pixel.
-fn render360(gpu: &GpuContext, r: &mut DomeRenderer, kind: PanoramaKind, height: u32) -> ([u32; 2], Vec<f32>) {
+fn render360(
+    gpu: &GpuContext,
+    r: &mut DomeRenderer,
+    kind: PanoramaKind,
+    height: u32,
+) -> ([u32; 2], Vec<f32>) {
     let size = kind.frame_size(height);
-    let mut pass = PanoramaPass::new(&gpu.device, kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
-    let target = OffscreenTarget::new(&gpu.device, size, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
-    pass.render(&gpu.device, &gpu.queue, r, target.view(), size).unwrap();
+    let mut pass =
+        PanoramaPass::new(&gpu.device, kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+    let target =
+        OffscreenTarget::new(&gpu.device, size, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+    pass.render(&gpu.device, &gpu.queue, r, target.view(), size)
+        .unwrap();
     let px = target.read_rgba8(&gpu.device, &gpu.queue).unwrap();
     let name = match kind {
         PanoramaKind::Equirect => "equirect",
         PanoramaKind::Cubemap => "cubemap",
     };
-    support::save_rgba8(&support::out_dir().join(format!("360-{name}-{height}.png")), size, &px);
+    support::save_rgba8(
+        &support::out_dir().join(format!("360-{name}-{height}.png")),
+        size,
+        &px,
+    );
     (size, px.chunks_exact(4).map(support::luminance).collect())
 }
 
@@ -254,7 +275,8 @@ fn uniform_sky_is_as_bright_as_the_fisheye() {
         .collect();
     let (mut r, geo) = renderer(&gpu, &dirs);
     // The fisheye reference, 8-bit like the 360 outputs.
-    let mut fr = DomeRenderer::new(&gpu.device, &gpu.queue, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+    let mut fr =
+        DomeRenderer::new(&gpu.device, &gpu.queue, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
     fr.set_scene(Scene::from_box_size([2.0; 3]));
     fr.set_settings(settings()).unwrap();
     let (x, y, z) = {
@@ -267,15 +289,27 @@ fn uniform_sky_is_as_bright_as_the_fisheye() {
         }
         (x, y, z)
     };
-    fr.upload_particles(&gpu.device, &gpu.queue, &ParticleSet { x: &x, y: &y, z: &z, quantity: None, density: None })
-        .unwrap();
+    fr.upload_particles(
+        &gpu.device,
+        &gpu.queue,
+        &ParticleSet {
+            x: &x,
+            y: &y,
+            z: &z,
+            quantity: None,
+            density: None,
+        },
+    )
+    .unwrap();
     let fish = support::render_rgba8(&gpu, &mut fr, [512, 512]);
     let (mut sum, mut count) = (0.0f64, 0usize);
     for j in 0..512u32 {
         for i in 0..512u32 {
             let p = Vec2::new(i as f32 + 0.5, j as f32 + 0.5);
             if p.distance(geo.centre_px) / geo.radius_px * 90.0 < 10.0 {
-                sum += f64::from(support::luminance(&fish[((j * 512 + i) * 4) as usize..][..4]));
+                sum += f64::from(support::luminance(
+                    &fish[((j * 512 + i) * 4) as usize..][..4],
+                ));
                 count += 1;
             }
         }
@@ -295,7 +329,10 @@ fn uniform_sky_is_as_bright_as_the_fisheye() {
             }
         }
         let rel = s / c as f64 / zenith;
-        assert!((rel - 1.0).abs() < 0.03, "equirect latitude band {band}: {rel:.4} of the fisheye");
+        assert!(
+            (rel - 1.0).abs() < 0.03,
+            "equirect latitude band {band}: {rel:.4} of the fisheye"
+        );
     }
     let (size, lum) = render360(&gpu, &mut r, PanoramaKind::Cubemap, 256);
     let f = size[1] / 2;
@@ -308,7 +345,10 @@ fn uniform_sky_is_as_bright_as_the_fisheye() {
                 }
             }
             let rel = s / f64::from(f * f) / zenith;
-            assert!((rel - 1.0).abs() < 0.03, "cube face ({col}, {row}): {rel:.4} of the fisheye");
+            assert!(
+                (rel - 1.0).abs() < 0.03,
+                "cube face ({col}, {row}): {rel:.4} of the fisheye"
+            );
         }
     }
 }

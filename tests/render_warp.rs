@@ -7,7 +7,9 @@ mod support;
 
 use vplanet::render::synthetic::SyntheticCloud;
 use vplanet::render::warp::{self, WarpMesh, WarpPass};
-use vplanet::render::{DomeRenderer, DomeSettings, GpuContext, OffscreenTarget, ParticleSet, Scene};
+use vplanet::render::{
+    DomeRenderer, DomeSettings, GpuContext, OffscreenTarget, ParticleSet, Scene,
+};
 
 const SIDE: u32 = 256;
 const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -57,7 +59,8 @@ fn domemaster(gpu: &GpuContext) -> (Vec<u8>, wgpu::Texture) {
         view_formats: &[],
     });
     let view = tex.create_view(&Default::default());
-    r.render(&gpu.device, &gpu.queue, &view, [SIDE, SIDE]).unwrap();
+    r.render(&gpu.device, &gpu.queue, &view, [SIDE, SIDE])
+        .unwrap();
     (reference, tex)
 }
 
@@ -118,10 +121,22 @@ fn compare(actual: &[u8], expect: impl Fn(u32, u32, usize) -> u8) -> (u8, f64, u
 fn identity_mesh_reproduces_the_domemaster() {
     let gpu = support::gpu();
     let (reference, source) = domemaster(&gpu);
-    let out = warp(&gpu, &WarpMesh::identity(17, 17, 1.0), &source, [SIDE, SIDE]);
-    support::save_rgba8(&support::out_dir().join("warp-identity.png"), [SIDE, SIDE], &out);
+    let out = warp(
+        &gpu,
+        &WarpMesh::identity(17, 17, 1.0),
+        &source,
+        [SIDE, SIDE],
+    );
+    support::save_rgba8(
+        &support::out_dir().join("warp-identity.png"),
+        [SIDE, SIDE],
+        &out,
+    );
     let (worst, mean, lit) = compare(&out, |x, y, c| reference[((y * SIDE + x) * 4) as usize + c]);
-    assert!(lit > 2000, "the render shows the cloud ({lit} lit channels)");
+    assert!(
+        lit > 2000,
+        "the render shows the cloud ({lit} lit channels)"
+    );
     assert!(worst <= 1 && mean < 0.05, "worst {worst}, mean {mean}");
 }
 
@@ -161,8 +176,12 @@ fn flipped_u_mirrors_the_domemaster() {
     });
     assert!(worst <= 1 && mean < 0.05, "worst {worst}, mean {mean}");
     // The cloud is not left-right symmetric, so the mirror is not the original.
-    let (_, mean_unflipped, _) = compare(&out, |x, y, c| reference[((y * SIDE + x) * 4) as usize + c]);
-    assert!(mean_unflipped > 1.0, "mirrored image differs from the original: {mean_unflipped}");
+    let (_, mean_unflipped, _) =
+        compare(&out, |x, y, c| reference[((y * SIDE + x) * 4) as usize + c]);
+    assert!(
+        mean_unflipped > 1.0,
+        "mirrored image differs from the original: {mean_unflipped}"
+    );
 }
 
 /// Undrawn nodes (i < 0, u or v outside [0, 1]) leave their triangles black.
@@ -193,21 +212,33 @@ fn malformed_mesh_files_are_refused() {
     let cases = [
         ("type.data", "1\n2 2\n", ":1:", "polar"),
         ("nx.data", "2\n1 4\n", ":2:", "nx = 1"),
-        ("count.data", "2\n2 2\n0 0 0 0 1\n", ":4:", "wrong node count"),
+        (
+            "count.data",
+            "2\n2 2\n0 0 0 0 1\n",
+            ":4:",
+            "wrong node count",
+        ),
         ("text.data", "2\n2 2\n0 0 a 0 1\n", ":3:", "not a number"),
         ("range.data", "2\n2 2\n0 3 0 0 1\n", ":3:", "y = 3"),
     ];
     for (name, text, line, what) in cases {
         let path = dir.join(name);
         std::fs::write(&path, text).unwrap();
-        let e = warp::load_mesh(path.to_str().unwrap()).unwrap_err().to_string();
+        let e = warp::load_mesh(path.to_str().unwrap())
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains(&format!("{name}{line}")) && e.contains(what),
             "{name}: {e}"
         );
     }
-    let e = warp::load_mesh("/nonexistent/m.data").unwrap_err().to_string();
-    assert!(e.contains("/nonexistent/m.data") && e.contains("cannot read"), "{e}");
+    let e = warp::load_mesh("/nonexistent/m.data")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("/nonexistent/m.data") && e.contains("cannot read"),
+        "{e}"
+    );
 }
 
 /// The shipped mirror mesh: parses, and drawn at 16:9 its corners (outside the mirror)
@@ -258,9 +289,17 @@ fn shipped_mirror_mesh_draws_the_zenith_where_it_says() {
     // For looking at: the cloud's domemaster through the mirror mesh.
     let (_, cloud) = domemaster(&gpu);
     let look = warp(&gpu, &mesh, &cloud, size);
-    support::save_rgba8(&support::out_dir().join("warp-mirror-cloud.png"), size, &look);
+    support::save_rgba8(
+        &support::out_dir().join("warp-mirror-cloud.png"),
+        size,
+        &look,
+    );
     let out = warp(&gpu, &mesh, &tex, size);
-    support::save_rgba8(&support::out_dir().join("warp-mirror-zenith.png"), size, &out);
+    support::save_rgba8(
+        &support::out_dir().join("warp-mirror-zenith.png"),
+        size,
+        &out,
+    );
     let at = |x: u32, y: u32| out[((y * size[0] + x) * 4) as usize];
     for (x, y) in [(0, 0), (479, 0), (0, 269), (479, 269)] {
         assert_eq!(at(x, y), 0, "corner ({x}, {y}) is outside the mirror");

@@ -92,8 +92,7 @@ pub fn run(a: &WarpMeshArgs) -> Result<()> {
         .split_once('x')
         .and_then(|(x, y)| Some((x.parse::<usize>().ok()?, y.parse::<usize>().ok()?)))
         .with_context(|| format!("--nodes {}: expected COLUMNSxROWS, e.g. 64x36", a.nodes))?;
-    let aspect =
-        parse_aspect(&a.aspect).with_context(|| format!("--aspect {}", a.aspect))?;
+    let aspect = parse_aspect(&a.aspect).with_context(|| format!("--aspect {}", a.aspect))?;
     let mesh = setup.mesh(nx, ny, aspect)?;
     let drawn = mesh.nodes.iter().filter(|n| n.is_drawn()).count();
     let tmp = a.out.with_extension("data.tmp");

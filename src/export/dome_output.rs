@@ -92,7 +92,13 @@ impl DomeOutput {
                 ..
             } => {
                 renderer.render(&gpu.device, &gpu.queue, view, *size_px)?;
-                pass.render(&gpu.device, &gpu.queue, view, target.view(), target.size_px())
+                pass.render(
+                    &gpu.device,
+                    &gpu.queue,
+                    view,
+                    target.view(),
+                    target.size_px(),
+                )
             }
             DomeOutput::Panorama(pass) => pass.render(
                 &gpu.device,
@@ -132,7 +138,10 @@ mod tests {
             projector_size_px: None,
             ..ok.clone()
         });
-        assert!(msg.contains("--warp") && msg.contains("--projector-size"), "{msg}");
+        assert!(
+            msg.contains("--warp") && msg.contains("--projector-size"),
+            "{msg}"
+        );
         let msg = e(ExportOptions {
             projector_size_px: Some([1024, 1024]),
             ..ok.clone()
@@ -151,7 +160,10 @@ mod tests {
             warp: Some(bad.to_string_lossy().into_owned()),
             ..ok.clone()
         });
-        assert!(msg.contains("bad.data:4") && msg.contains("not a number"), "{msg}");
+        assert!(
+            msg.contains("bad.data:4") && msg.contains("not a number"),
+            "{msg}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
         let eq = ExportOptions {
             panorama: Some(PanoramaKind::Equirect),

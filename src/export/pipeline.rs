@@ -7,10 +7,10 @@ use std::time::{Duration, Instant};
 
 use crossbeam_channel::{Receiver, Sender, bounded};
 
+use super::dome_output::DomeOutput;
 use super::png_out::{Pixels, encode_png, write_atomically};
 use super::source::{FrameData, FrameSource, SimSource};
 use super::{ExportError, ExportOptions};
-use super::dome_output::DomeOutput;
 use crate::render::{
     DomeRenderer, GpuContext, OffscreenTarget, ParticleSet, Scene, format_for_bit_depth,
 };

@@ -344,7 +344,12 @@ fn type_tag(t: &OscType) -> String {
     .into()
 }
 
-fn count(address: &str, args: &[OscType], allowed: std::ops::RangeInclusive<usize>, expected: &'static str) -> Result<(), OscRejection> {
+fn count(
+    address: &str,
+    args: &[OscType],
+    allowed: std::ops::RangeInclusive<usize>,
+    expected: &'static str,
+) -> Result<(), OscRejection> {
     if allowed.contains(&args.len()) {
         Ok(())
     } else {
@@ -368,7 +373,8 @@ fn out_of_range(address: &str, reason: impl Into<String>) -> OscRejection {
 fn check_preset(address: &str, edit: impl FnOnce(&mut Preset)) -> Result<(), OscRejection> {
     let mut p = Preset::default();
     edit(&mut p);
-    p.validate().map_err(|e| out_of_range(address, e.to_string()))
+    p.validate()
+        .map_err(|e| out_of_range(address, e.to_string()))
 }
 
 /// Parses one message. `/vplanet/status` is not a command: see [`is_status_request`].
@@ -395,8 +401,10 @@ pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
                     if crate::sim::config::builtin().iter().any(|b| b.name == name) {
                         Ok(OscCommand::Preset(name.clone()))
                     } else {
-                        let names: Vec<&str> =
-                            crate::sim::config::builtin().iter().map(|b| b.name).collect();
+                        let names: Vec<&str> = crate::sim::config::builtin()
+                            .iter()
+                            .map(|b| b.name)
+                            .collect();
                         Err(out_of_range(
                             a,
                             format!("no built-in preset {name:?}; allowed: {}", names.join(", ")),
@@ -431,7 +439,11 @@ pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
             } else {
                 Err(out_of_range(
                     a,
-                    format!("speed {v} outside {}..={}", SPEED_RANGE.start(), SPEED_RANGE.end()),
+                    format!(
+                        "speed {v} outside {}..={}",
+                        SPEED_RANGE.start(),
+                        SPEED_RANGE.end()
+                    ),
                 ))
             }
         }
@@ -443,8 +455,10 @@ pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
             } else {
                 0.0
             };
-            let mut s = DomeSettings::default();
-            s.fade = level;
+            let s = DomeSettings {
+                fade: level,
+                ..DomeSettings::default()
+            };
             s.validate().map_err(|e| out_of_range(a, e.to_string()))?;
             if !(seconds.is_finite() && FADE_SECONDS_RANGE.contains(&seconds)) {
                 return Err(out_of_range(
@@ -619,7 +633,8 @@ fn listen(
                     continue;
                 }
                 let snapshot = status.lock().map(|s| s.clone()).unwrap_or_default();
-                if let Ok(bytes) = rosc::encoder::encode(&OscPacket::Message(status_message(&snapshot)))
+                if let Ok(bytes) =
+                    rosc::encoder::encode(&OscPacket::Message(status_message(&snapshot)))
                     && socket.send_to(&bytes, from).is_ok()
                 {
                     counters.status_replies.fetch_add(1, Ordering::Relaxed);
@@ -678,21 +693,39 @@ mod tests {
             ok("/vplanet/preset", vec![String("paper-delta-0.8".into())]),
             OscCommand::Preset("paper-delta-0.8".into())
         );
-        assert_eq!(ok("/vplanet/delta", vec![Float(0.3)]), OscCommand::Delta(f64::from(0.3f32)));
-        assert_eq!(ok("/vplanet/temperature", vec![Int(2)]), OscCommand::Temperature(2.0));
-        assert_eq!(ok("/vplanet/speed", vec![Float(0.5)]), OscCommand::Speed(0.5));
+        assert_eq!(
+            ok("/vplanet/delta", vec![Float(0.3)]),
+            OscCommand::Delta(f64::from(0.3f32))
+        );
+        assert_eq!(
+            ok("/vplanet/temperature", vec![Int(2)]),
+            OscCommand::Temperature(2.0)
+        );
+        assert_eq!(
+            ok("/vplanet/speed", vec![Float(0.5)]),
+            OscCommand::Speed(0.5)
+        );
         assert_eq!(
             ok("/vplanet/fade", vec![Float(0.25), Float(3.0)]),
-            OscCommand::Fade { level: 0.25, seconds: 3.0 }
+            OscCommand::Fade {
+                level: 0.25,
+                seconds: 3.0
+            }
         );
         assert_eq!(
             ok("/vplanet/fade", vec![Float(1.0)]),
-            OscCommand::Fade { level: 1.0, seconds: 0.0 }
+            OscCommand::Fade {
+                level: 1.0,
+                seconds: 0.0
+            }
         );
         assert_eq!(ok("/vplanet/blackout", vec![]), OscCommand::Blackout);
         assert_eq!(ok("/vplanet/show/go", vec![]), OscCommand::ShowGo);
         assert_eq!(ok("/vplanet/show/pause", vec![]), OscCommand::ShowPause);
-        assert_eq!(ok("/vplanet/show/cue", vec![Int(3)]), OscCommand::ShowCue(3));
+        assert_eq!(
+            ok("/vplanet/show/cue", vec![Int(3)]),
+            OscCommand::ShowCue(3)
+        );
         assert_eq!(
             ok("/vplanet/dome/tilt_deg", vec![Float(30.0)]),
             OscCommand::Dome(DomeField::TiltDeg, 30.0)
@@ -708,14 +741,38 @@ mod tests {
     fn refusals_are_typed_and_ranges_are_the_consoles() {
         use OscType::*;
         let err = |a: &str, args: Vec<OscType>| parse_message(&msg(a, args)).unwrap_err();
-        assert!(matches!(err("/other/pause", vec![]), OscRejection::UnknownAddress(_)));
-        assert!(matches!(err("/vplanet/jump", vec![]), OscRejection::UnknownAddress(_)));
-        assert!(matches!(err("/vplanet/dome/colour", vec![Float(1.0)]), OscRejection::UnknownAddress(_)));
-        assert!(matches!(err("/vplanet/speed", vec![]), OscRejection::Arguments { .. }));
-        assert!(matches!(err("/vplanet/pause", vec![Int(1)]), OscRejection::Arguments { .. }));
-        assert!(matches!(err("/vplanet/speed", vec![String("x".into())]), OscRejection::WrongType { .. }));
-        assert!(matches!(err("/vplanet/preset", vec![Float(1.0)]), OscRejection::WrongType { .. }));
-        assert!(matches!(err("/vplanet/show/cue", vec![Float(1.5)]), OscRejection::WrongType { .. }));
+        assert!(matches!(
+            err("/other/pause", vec![]),
+            OscRejection::UnknownAddress(_)
+        ));
+        assert!(matches!(
+            err("/vplanet/jump", vec![]),
+            OscRejection::UnknownAddress(_)
+        ));
+        assert!(matches!(
+            err("/vplanet/dome/colour", vec![Float(1.0)]),
+            OscRejection::UnknownAddress(_)
+        ));
+        assert!(matches!(
+            err("/vplanet/speed", vec![]),
+            OscRejection::Arguments { .. }
+        ));
+        assert!(matches!(
+            err("/vplanet/pause", vec![Int(1)]),
+            OscRejection::Arguments { .. }
+        ));
+        assert!(matches!(
+            err("/vplanet/speed", vec![String("x".into())]),
+            OscRejection::WrongType { .. }
+        ));
+        assert!(matches!(
+            err("/vplanet/preset", vec![Float(1.0)]),
+            OscRejection::WrongType { .. }
+        ));
+        assert!(matches!(
+            err("/vplanet/show/cue", vec![Float(1.5)]),
+            OscRejection::WrongType { .. }
+        ));
         // Ranges: the preset's validation (temperature 0..=1e6, dispersion 0..=10), the
         // dome settings' validation (fade 0..=1, tilt -90..=90), the console's speed.
         for (a, v) in [
@@ -734,16 +791,34 @@ mod tests {
         assert!(e.contains("tilt_deg") && e.contains("-90..=90"), "{e}");
         let e = err("/vplanet/temperature", vec![Float(-1.0)]).to_string();
         assert!(e.contains("simulation.temperature"), "{e}");
-        assert!(matches!(err("/vplanet/fade", vec![Float(0.5), Float(-2.0)]), OscRejection::OutOfRange { .. }));
-        assert!(matches!(err("/vplanet/show/cue", vec![Int(-1)]), OscRejection::OutOfRange { .. }));
-        assert!(matches!(err("/vplanet/preset", vec![String("/etc/passwd".into())]), OscRejection::OutOfRange { .. }));
+        assert!(matches!(
+            err("/vplanet/fade", vec![Float(0.5), Float(-2.0)]),
+            OscRejection::OutOfRange { .. }
+        ));
+        assert!(matches!(
+            err("/vplanet/show/cue", vec![Int(-1)]),
+            OscRejection::OutOfRange { .. }
+        ));
+        assert!(matches!(
+            err("/vplanet/preset", vec![String("/etc/passwd".into())]),
+            OscRejection::OutOfRange { .. }
+        ));
     }
 
     #[test]
     fn bind_addresses() {
-        assert_eq!(parse_bind_address("9000").unwrap(), "127.0.0.1:9000".parse().unwrap());
-        assert_eq!(parse_bind_address("0.0.0.0:9001").unwrap(), "0.0.0.0:9001".parse().unwrap());
-        assert_eq!(parse_bind_address("[::1]:9002").unwrap(), "[::1]:9002".parse().unwrap());
+        assert_eq!(
+            parse_bind_address("9000").unwrap(),
+            "127.0.0.1:9000".parse().unwrap()
+        );
+        assert_eq!(
+            parse_bind_address("0.0.0.0:9001").unwrap(),
+            "0.0.0.0:9001".parse().unwrap()
+        );
+        assert_eq!(
+            parse_bind_address("[::1]:9002").unwrap(),
+            "[::1]:9002".parse().unwrap()
+        );
         assert!(parse_bind_address("nine").is_err());
         assert!(parse_bind_address("70000").is_err());
     }

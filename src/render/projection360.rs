@@ -146,10 +146,7 @@ pub fn cubemap_pixel_from_direction(dir: Vec3, size_px: Vec2) -> Vec2 {
     let face_px = size_px.y * 0.5;
     let (face, uv) = cube_face_from_direction(dir);
     let (col, row) = face.layout_cell();
-    Vec2::new(
-        (col as f32 + uv.x) * face_px,
-        (row as f32 + uv.y) * face_px,
-    )
+    Vec2::new((col as f32 + uv.x) * face_px, (row as f32 + uv.y) * face_px)
 }
 
 #[cfg(test)]
@@ -175,7 +172,10 @@ mod tests {
     fn cube_faces_are_rotations_and_round_trip() {
         for face in CUBE_FACES {
             let m = face.face_from_camera();
-            assert!((m.determinant() - 1.0).abs() < 1e-6, "{face:?} is a proper rotation");
+            assert!(
+                (m.determinant() - 1.0).abs() < 1e-6,
+                "{face:?} is a proper rotation"
+            );
             assert!((m * face.axes().2 - Vec3::Z).length() < 1e-6);
         }
         let size = Vec2::new(1536.0, 1024.0);

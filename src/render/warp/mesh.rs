@@ -163,9 +163,7 @@ impl WarpMesh {
             if nodes.len() == count {
                 return Err(err(
                     n,
-                    format!(
-                        "wrong node count: more node lines than nx·ny = {nx}·{ny} = {count}"
-                    ),
+                    format!("wrong node count: more node lines than nx·ny = {nx}·{ny} = {count}"),
                 ));
             }
             let f = parse_fields::<f32>(l, 5, "`x y u v i`").map_err(|w| err(n, w))?;
@@ -223,7 +221,12 @@ impl WarpMesh {
         let at = |ix: usize, iy: usize| (iy * self.nx + ix) as u32;
         for iy in 0..self.ny - 1 {
             for ix in 0..self.nx - 1 {
-                let (a, b, c, d) = (at(ix, iy), at(ix + 1, iy), at(ix, iy + 1), at(ix + 1, iy + 1));
+                let (a, b, c, d) = (
+                    at(ix, iy),
+                    at(ix + 1, iy),
+                    at(ix, iy + 1),
+                    at(ix + 1, iy + 1),
+                );
                 for tri in [[a, b, c], [c, b, d]] {
                     if tri.iter().all(|&k| self.nodes[k as usize].is_drawn()) {
                         out.extend_from_slice(&tri);
@@ -256,7 +259,11 @@ impl WarpMesh {
 }
 
 /// Splits `line` into exactly `want` numbers, or says what is wrong.
-fn parse_fields<T: std::str::FromStr>(line: &str, want: usize, what: &str) -> Result<Vec<T>, String> {
+fn parse_fields<T: std::str::FromStr>(
+    line: &str,
+    want: usize,
+    what: &str,
+) -> Result<Vec<T>, String> {
     let words: Vec<&str> = line.split_whitespace().collect();
     if words.len() != want {
         return Err(format!(
@@ -268,15 +275,20 @@ fn parse_fields<T: std::str::FromStr>(line: &str, want: usize, what: &str) -> Re
         .iter()
         .enumerate()
         .map(|(k, w)| {
-            w.parse::<T>().map_err(|_| {
-                format!("field {} of {what} is not a number: {w:?}", k + 1)
-            })
+            w.parse::<T>()
+                .map_err(|_| format!("field {} of {what} is not a number: {w:?}", k + 1))
         })
         .collect()
 }
 
 fn check_node(p: &WarpNode) -> Result<(), String> {
-    for (name, v) in [("x", p.x), ("y", p.y), ("u", p.u), ("v", p.v), ("i", p.intensity)] {
+    for (name, v) in [
+        ("x", p.x),
+        ("y", p.y),
+        ("u", p.u),
+        ("v", p.v),
+        ("i", p.intensity),
+    ] {
         if !v.is_finite() {
             return Err(format!("{name} = {v} is not a finite number"));
         }
@@ -348,22 +360,37 @@ mod tests {
         let e = refusal("1\n2 2\n");
         assert!(e.contains("m.data:1") && e.contains("polar"), "{e}");
         let e = refusal("3\n2 2\n");
-        assert!(e.contains("m.data:1") && e.contains("unsupported mesh type 3"), "{e}");
+        assert!(
+            e.contains("m.data:1") && e.contains("unsupported mesh type 3"),
+            "{e}"
+        );
         let e = refusal("2\n1 5\n");
-        assert!(e.contains("m.data:2") && e.contains("nx = 1") && e.contains("2..=4096"), "{e}");
+        assert!(
+            e.contains("m.data:2") && e.contains("nx = 1") && e.contains("2..=4096"),
+            "{e}"
+        );
         let e = refusal("2\n2 x\n");
         assert!(e.contains("m.data:2") && e.contains("not a number"), "{e}");
         let good = "-1 -1 0 0 1\n1 -1 1 0 1\n-1 1 0 1 1\n1 1 1 1 1\n";
         assert!(parse(&format!("2\n2 2\n{good}")).is_ok());
         // Too few nodes: reported after the last line.
         let e = refusal("2\n2 2\n-1 -1 0 0 1\n1 -1 1 0 1\n-1 1 0 1 1\n");
-        assert!(e.contains("m.data:6") && e.contains("wrong node count: 3"), "{e}");
+        assert!(
+            e.contains("m.data:6") && e.contains("wrong node count: 3"),
+            "{e}"
+        );
         // Too many.
         let e = refusal(&format!("2\n2 2\n{good}0 0 0 0 1\n"));
-        assert!(e.contains("m.data:7") && e.contains("more node lines"), "{e}");
+        assert!(
+            e.contains("m.data:7") && e.contains("more node lines"),
+            "{e}"
+        );
         // Non-numeric, missing fields, NaN, out of range.
         let e = refusal("2\n2 2\n-1 -1 0 zero 1\n");
-        assert!(e.contains("m.data:3") && e.contains("field 4") && e.contains("\"zero\""), "{e}");
+        assert!(
+            e.contains("m.data:3") && e.contains("field 4") && e.contains("\"zero\""),
+            "{e}"
+        );
         let e = refusal("2\n2 2\n-1 -1 0 0\n");
         assert!(e.contains("m.data:3") && e.contains("expected 5"), "{e}");
         let e = refusal("2\n2 2\n-1 -1 0 NaN 1\n");

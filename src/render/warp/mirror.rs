@@ -88,7 +88,11 @@ impl MirrorSetup {
         }
         let m = self.mirror_radius_m;
         if !(m.is_finite() && m > 0.0 && m < 0.5 * r) {
-            return bad("mirror_radius_m", m.to_string(), format!("(0, {}) m (half the dome radius)", 0.5 * r));
+            return bad(
+                "mirror_radius_m",
+                m.to_string(),
+                format!("(0, {}) m (half the dome radius)", 0.5 * r),
+            );
         }
         let c = DVec3::from_array(self.mirror_centre_m);
         if !c.is_finite() || c.length() + m >= r {
@@ -155,7 +159,8 @@ impl MirrorSetup {
                 allowed: "0.25..=4 (projector width / height)".into(),
             });
         }
-        if !super::mesh::NODES_PER_SIDE.contains(&nx) || !super::mesh::NODES_PER_SIDE.contains(&ny) {
+        if !super::mesh::NODES_PER_SIDE.contains(&nx) || !super::mesh::NODES_PER_SIDE.contains(&ny)
+        {
             return Err(MirrorSetupError {
                 field: "nodes",
                 value: format!("{nx}x{ny}"),
@@ -331,7 +336,10 @@ mod tests {
             let cos_in = -incoming.dot(n);
             let cos_out = outgoing.dot(n);
             assert!(cos_in > 0.0, "front side of the mirror");
-            assert!((cos_in - cos_out).abs() < 1e-4, "equal angles: {cos_in} vs {cos_out}");
+            assert!(
+                (cos_in - cos_out).abs() < 1e-4,
+                "equal angles: {cos_in} vs {cos_out}"
+            );
             let coplanar = incoming.cross(n).dot(outgoing);
             assert!(coplanar.abs() < 1e-4, "coplanar: {coplanar}");
             assert!(node.intensity > 0.0 && node.intensity <= 1.0);
@@ -340,7 +348,10 @@ mod tests {
         // not all.
         let share = drawn as f64 / mesh.nodes.len() as f64;
         assert!((0.2..0.95).contains(&share), "drawn share {share}");
-        assert!(mesh.nodes.iter().any(|n| n.intensity == 1.0), "normalised to a maximum of 1");
+        assert!(
+            mesh.nodes.iter().any(|n| n.intensity == 1.0),
+            "normalised to a maximum of 1"
+        );
     }
 
     #[test]
@@ -372,17 +383,30 @@ mod tests {
             ..Default::default()
         };
         let e = s.validate().unwrap_err().to_string();
-        assert!(e.contains("mirror_centre_m") && e.contains("inside the dome"), "{e}");
+        assert!(
+            e.contains("mirror_centre_m") && e.contains("inside the dome"),
+            "{e}"
+        );
         s = MirrorSetup {
             projector_m: [0.0, -2.0, 0.35],
             ..Default::default()
         };
-        assert!(s.validate().unwrap_err().to_string().contains("projector_m"));
+        assert!(
+            s.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("projector_m")
+        );
         s = MirrorSetup {
             throw_ratio: 0.0,
             ..Default::default()
         };
-        assert!(s.validate().unwrap_err().to_string().contains("throw_ratio"));
+        assert!(
+            s.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("throw_ratio")
+        );
         assert!(MirrorSetup::default().mesh(1, 10, 1.0).is_err());
         assert!(MirrorSetup::default().mesh(10, 10, 0.0).is_err());
     }

@@ -26,7 +26,10 @@ pub const STANDARD_16X9_NAME: &str = "mirror-16x9";
 /// Loads `--warp NAME_OR_FILE`: the built-in [`STANDARD_16X9_NAME`] or a `.data` file.
 pub fn load_mesh(name_or_path: &str) -> Result<WarpMesh, MeshError> {
     if name_or_path == STANDARD_16X9_NAME {
-        WarpMesh::parse(STANDARD_16X9, std::path::Path::new("assets/warp/mirror-16x9.data"))
+        WarpMesh::parse(
+            STANDARD_16X9,
+            std::path::Path::new("assets/warp/mirror-16x9.data"),
+        )
     } else {
         WarpMesh::load(std::path::Path::new(name_or_path))
     }
