@@ -27,6 +27,7 @@ pub mod analysis;
 pub mod app;
 pub mod export;
 pub mod protocol;
+pub mod osc;
 pub mod render;
 pub mod sim;
 #[cfg(feature = "snapshots")]

@@ -12,6 +12,7 @@ mod reproduce;
 mod run;
 mod show;
 mod snapshots;
+mod warp_mesh;
 
 /// Virtual Planetarium: a self-gravitating gas cloud (Kulikov & Protasov 2019) on a dome.
 #[derive(Debug, Parser)]
@@ -42,6 +43,8 @@ enum Command {
     Ics(ics::IcsArgs),
     /// Time writing and reading one snapshot (median wall times).
     BenchSnapshots(snapshots::BenchSnapshotsArgs),
+    /// Write a spherical-mirror warp mesh (Paul Bourke's .data format) for a set-up.
+    WarpMesh(warp_mesh::WarpMeshArgs),
 }
 
 /// Options shared by every command that builds a simulation.
@@ -109,6 +112,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Ics(a)) => ics::run(&a),
         Some(Command::BenchSnapshots(a)) => snapshots::bench(&a),
         Some(Command::Show(a)) => show::run(&a),
+        Some(Command::WarpMesh(a)) => warp_mesh::run(&a),
         // No subcommand: the live show with the default preset.
         None => show::run_default(),
     }

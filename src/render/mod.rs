@@ -13,12 +13,15 @@ pub mod error;
 pub mod exposure;
 pub mod gpu;
 pub mod particles;
+pub mod panorama;
 pub mod projection;
+pub mod projection360;
 pub mod renderer;
 pub mod settings;
 pub mod shaders;
 pub mod synthetic;
 pub mod target;
+pub mod warp;
 
 pub use camera::{CameraPose, CloudFrame};
 pub use error::RenderError;

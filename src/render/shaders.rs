@@ -10,13 +10,19 @@ use super::RenderError;
 pub const SOURCES: &[(&str, &str)] = &[
     ("blit.wgsl", include_str!("../../shaders/blit.wgsl")),
     ("globals.wgsl", include_str!("../../shaders/globals.wgsl")),
+    ("panorama.wgsl", include_str!("../../shaders/panorama.wgsl")),
     (
         "projection.wgsl",
         include_str!("../../shaders/projection.wgsl"),
     ),
+    (
+        "projection360.wgsl",
+        include_str!("../../shaders/projection360.wgsl"),
+    ),
     ("sprites.wgsl", include_str!("../../shaders/sprites.wgsl")),
     ("tonemap.wgsl", include_str!("../../shaders/tonemap.wgsl")),
     ("exposure.wgsl", include_str!("../../shaders/exposure.wgsl")),
+    ("warp.wgsl", include_str!("../../shaders/warp.wgsl")),
 ];
 
 /// The embedded source named `name`.
