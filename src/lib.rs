@@ -26,8 +26,8 @@
 pub mod analysis;
 pub mod app;
 pub mod export;
-pub mod protocol;
 pub mod osc;
+pub mod protocol;
 pub mod render;
 pub mod sim;
 #[cfg(feature = "snapshots")]

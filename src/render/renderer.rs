@@ -4,8 +4,8 @@ use bytemuck::{Pod, Zeroable};
 
 use super::camera::CloudFrame;
 use super::colormap::{LUT_SIZE, lut_rgba8};
-use super::particles::{INSTANCE_STRIDE, Instance, ParticleSet, auto_range, pack_instances};
 use super::exposure::{ColumnRange, LiveSmoothing};
+use super::particles::{INSTANCE_STRIDE, Instance, ParticleSet, auto_range, pack_instances};
 use super::projection::{Scene, ViewGeometry};
 use super::settings::{ColorQuantity, ColorRange, Colormap, DomeSettings, Look, Projection};
 use super::{RenderError, shaders};

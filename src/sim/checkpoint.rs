@@ -1,9 +1,9 @@
 //! Checkpoint and restore: the state of a run between two steps, beyond the preset, so
 //! that a restored run continues bit-identically (restart files are written from it).
 
-use super::particles::Particles;
 use super::config::Boundary;
 use super::grid::GridShape;
+use super::particles::Particles;
 use super::{ConfigError, Preset, SimError, Simulation};
 
 /// The state of a run between two steps, beyond what the preset says: with the preset,
