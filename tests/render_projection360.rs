@@ -12,8 +12,8 @@ use vplanet::render::projection360::{
     equirect_direction_from_pixel, equirect_pixel_from_direction,
 };
 use vplanet::render::{
-    ColorQuantity, DomeRenderer, DomeSettings, GpuContext, OffscreenTarget, ParticleSet, Scene,
-    ViewGeometry,
+    CameraMode, ColorQuantity, DomeRenderer, DomeSettings, GpuContext, Look, OffscreenTarget,
+    ParticleSet, Scene, ViewGeometry,
 };
 use wgpu::util::DeviceExt;
 
@@ -140,6 +140,11 @@ fn settings() -> DomeSettings {
         exposure: 0.5,
         gamma: 1.0,
         adaptive_sprites: false,
+        // The geometry under test is the projection's: a fixed camera at the box centre
+        // (not the cloud-following default) and the emission look the 360° outputs use.
+        camera: CameraMode::Box,
+        look: Look::Emission,
+        tilt_deg: 0.0,
         ..DomeSettings::default()
     }
 }

@@ -215,3 +215,35 @@ fn playing_snapshots_shows_the_sequence_and_disables_simulation_controls() {
         .collect();
     assert_eq!(got, ["restart", "pause true", "step"]);
 }
+
+/// Keys 1-4 stay in the running preset's family: the isolated two-arm flagship family
+/// while a `two-arms*` preset runs (the default), the periodic paper presets otherwise.
+#[test]
+fn keys_1_to_4_restart_within_the_running_family() {
+    use vplanet::sim::config::Boundary;
+    for (running, boundary) in [
+        ("two-arms", Boundary::Isolated),
+        ("paper-delta-0.5", Boundary::Periodic),
+    ] {
+        let (control, rx) = SimControl::channel(64);
+        let mut settings = ShowSettings::default();
+        settings.console.preset = running.into();
+        let preset = Preset::load(running, &[]).expect("preset");
+        let mut h = harness(Console::new(settings, control, preset));
+        h.run();
+        h.key_press(egui::Key::Num4);
+        h.run();
+        let restarts: Vec<(f64, Boundary)> = rx
+            .try_iter()
+            .filter_map(|c| match c {
+                SimCommand::Restart(p) => Some((p.initial.dispersion, p.simulation.boundary)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(
+            restarts,
+            [(0.8, boundary)],
+            "key 4 while {running} runs must restart its family's δ = 0.8 preset"
+        );
+    }
+}

@@ -5,7 +5,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::projection360::CUBE_FACES;
-use super::settings::Projection;
+use super::settings::{Look, Projection};
 use super::{DomeRenderer, RenderError, shaders};
 
 /// Which 360° frame.
@@ -266,6 +266,11 @@ impl PanoramaPass {
         let mut face_settings = saved.clone();
         face_settings.projection = Projection::Perspective;
         face_settings.perspective_fov_deg = 90.0;
+        // The column-density look takes its range from each frame's own histogram: six
+        // faces would get six ranges (seams, and black faces that miss the cloud). Until
+        // the range is shared across the faces, 360° frames use the emission look, whose
+        // brightness is the same on every face (docs/rendering.md).
+        face_settings.look = Look::Emission;
         renderer.set_settings(face_settings)?;
         let mut result = Ok(());
         for (k, face) in CUBE_FACES.iter().enumerate() {

@@ -6,7 +6,10 @@ pub const KEYS: [(&str, &str); 12] = [
     ("R", "restart from the current parameters"),
     ("F", "dome fullscreen on / off"),
     ("H", "hide / show panels (single-window mode)"),
-    ("1 – 4", "paper presets δ = 0.1, 0.3, 0.5, 0.8"),
+    (
+        "1 – 4",
+        "δ = 0.1, 0.3, 0.5, 0.8 in the running family (two-arms or paper)",
+    ),
     ("V", "view: orbit / face-on / edge-on (disk axis)"),
     ("E", "freeze / release the automatic exposure"),
     ("← →", "orbit yaw"),

@@ -13,7 +13,7 @@ pub enum KeyAction {
     ToggleFullscreen,
     /// H.
     TogglePanels,
-    /// 1-4: one of [`super::PAPER_PRESETS`].
+    /// 1-4: δ = 0.1 ... 0.8 in the running preset's family ([`super::family_presets`]).
     PaperPreset(usize),
     /// Arrows / drag: orbit by these angles, degrees.
     Orbit {

@@ -29,13 +29,32 @@ pub use plots::History;
 /// Budget applied the first time the show runs on a software adapter.
 pub const SOFTWARE_BUDGET: usize = 200_000;
 
-/// The four paper presets on keys 1-4.
+/// The four paper presets on keys 1-4 (while a preset outside the two-arm family runs).
 pub const PAPER_PRESETS: [&str; 4] = [
     "paper-delta-0.1",
     "paper-delta-0.3",
     "paper-delta-0.5",
     "paper-delta-0.8",
 ];
+
+/// The two-arm family (the flagship's set-up at four δ) on keys 1-4 while one of it runs.
+pub const TWO_ARMS_PRESETS: [&str; 4] = [
+    "two-arms-delta-0.1",
+    "two-arms-delta-0.3",
+    "two-arms-delta-0.5",
+    "two-arms-delta-0.8",
+];
+
+/// The presets on keys 1-4: δ = 0.1, 0.3, 0.5, 0.8 within the family of the running
+/// preset (the two-arm flagship family, otherwise the paper's literal set-up). Like the δ
+/// slider, which restarts the running preset with a new δ, the keys stay in the family.
+pub fn family_presets(running: &str) -> &'static [&'static str; 4] {
+    if running.trim_end_matches(".toml").starts_with("two-arms") {
+        &TWO_ARMS_PRESETS
+    } else {
+        &PAPER_PRESETS
+    }
+}
 
 /// What the console asks of the window layer.
 #[derive(Clone, Debug, PartialEq)]
@@ -289,7 +308,8 @@ impl Console {
                 .messages
                 .push("playing snapshots: presets do not apply (keys 1-4)".into()),
             KeyAction::PaperPreset(i) => {
-                if let Some(name) = PAPER_PRESETS.get(i) {
+                let running = self.settings.console.preset.clone();
+                if let Some(name) = family_presets(&running).get(i) {
                     self.load_preset(name);
                 }
             }
