@@ -47,42 +47,49 @@ fn reader_never_waits_for_a_writer_in_the_middle_of_publishing() {
         .publish_with(|s| *s = state(1, 0.0, vec![0.1]))
         .expect("publish");
     assert!(reader.fetch(), "the first state must be fetched");
+    // The writer stops inside its publish (slot taken, not yet released) until the test
+    // lets it go: logical time, no sleeps. Every read made meanwhile must return.
+    let (inside_tx, inside_rx) = std::sync::mpsc::channel::<()>();
+    let (release_tx, release_rx) = std::sync::mpsc::channel::<()>();
     let writer = std::thread::Builder::new()
-        .name("slow-writer".into())
+        .name("blocked-writer".into())
         .spawn(move || {
-            // A publish that takes 600 ms to fill its slot.
             publisher
                 .publish_with(|s| {
-                    std::thread::sleep(Duration::from_millis(600));
+                    inside_tx.send(()).expect("signal");
+                    release_rx.recv().expect("release");
                     *s = state(1, 1.0, vec![0.2]);
                 })
                 .expect("publish");
             publisher
         })
         .expect("spawn");
-    std::thread::sleep(Duration::from_millis(50));
-    // While the writer is inside its publish, every read returns at once with the
-    // state the reader already has.
-    let mut slowest = Duration::ZERO;
-    let until = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < until {
-        let t0 = Instant::now();
-        let fresh = reader.fetch();
-        let guard = reader.current().expect("slot").expect("state");
-        let x = guard.x[0];
-        drop(guard);
-        slowest = slowest.max(t0.elapsed());
-        assert!(!fresh, "nothing new was published yet");
-        assert_eq!(x, 0.1);
-    }
-    // A read that waited for the writer would take >= 550 ms; 100 ms leaves room for
-    // a loaded machine's scheduling.
+    inside_rx.recv().expect("the writer entered its publish");
+    // 1000 reads on another thread while the writer is provably mid-publish. A read that
+    // waited for the writer could never finish (the writer waits for us): the bound
+    // below only turns that deadlock into a failure, it times nothing.
+    let (done_tx, done_rx) = std::sync::mpsc::channel();
+    let reads = std::thread::Builder::new()
+        .name("reader".into())
+        .spawn(move || {
+            for _ in 0..1000 {
+                let fresh = reader.fetch();
+                let x = reader.current().expect("slot").expect("state").x[0];
+                assert!(!fresh, "nothing new was published yet");
+                assert_eq!(x, 0.1, "the reader keeps the state it has");
+            }
+            done_tx.send(()).expect("done");
+            reader
+        })
+        .expect("spawn");
     assert!(
-        slowest < Duration::from_millis(100),
-        "a read took {slowest:?} while the writer was busy (tolerance 100 ms; the writer holds its slot 600 ms)"
+        done_rx.recv_timeout(Duration::from_secs(120)).is_ok(),
+        "reads blocked while the writer was inside its publish"
     );
+    let mut reader = reads.join().expect("reader");
+    release_tx.send(()).expect("release the writer");
     let _publisher = writer.join().expect("writer");
-    assert!(reader.fetch(), "the slow publish must arrive");
+    assert!(reader.fetch(), "the held publish must arrive");
     let guard = reader.current().expect("slot").expect("state");
     assert_eq!((guard.time, guard.x[0]), (1.0, 0.2));
 }
