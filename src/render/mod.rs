@@ -7,6 +7,7 @@
 //! [`DomeRenderer::render`] with any texture view. Conventions are in
 //! `docs/rendering.md`.
 
+pub mod binding;
 pub mod camera;
 pub mod colormap;
 pub mod error;
