@@ -68,3 +68,16 @@ pub fn clear_pass<'e>(
         multiview_mask: None,
     })
 }
+
+/// A bilinear sampler that clamps at the edges (colormap lookups, resampling one
+/// rendered image into another).
+pub fn linear_clamp_sampler(device: &wgpu::Device, label: &str) -> wgpu::Sampler {
+    device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some(label),
+        address_mode_u: wgpu::AddressMode::ClampToEdge,
+        address_mode_v: wgpu::AddressMode::ClampToEdge,
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        ..Default::default()
+    })
+}

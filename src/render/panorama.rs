@@ -143,14 +143,7 @@ impl PanoramaPass {
             multiview_mask: None,
             cache: None,
         });
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("panorama sampler"),
-            address_mode_u: wgpu::AddressMode::ClampToEdge,
-            address_mode_v: wgpu::AddressMode::ClampToEdge,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            ..Default::default()
-        });
+        let sampler = binding::linear_clamp_sampler(device, "panorama sampler");
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("panorama globals"),
             size: std::mem::size_of::<PanoramaGlobals>() as u64,

@@ -128,14 +128,7 @@ impl WarpPass {
             multiview_mask: None,
             cache: None,
         });
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("warp sampler"),
-            address_mode_u: wgpu::AddressMode::ClampToEdge,
-            address_mode_v: wgpu::AddressMode::ClampToEdge,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            ..Default::default()
-        });
+        let sampler = binding::linear_clamp_sampler(device, "warp sampler");
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("warp globals"),
             size: std::mem::size_of::<WarpGlobals>() as u64,
