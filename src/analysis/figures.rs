@@ -205,21 +205,6 @@ fn write(path: &Path, text: &str) -> Result<(), StudyError> {
     })
 }
 
-/// The non-default choices of a run, for figure titles and legends.
-fn flux_label(s: &super::study::RunSpec) -> String {
-    let mut t = String::new();
-    if s.isolated {
-        t.push_str(", isolated");
-    }
-    if s.surface == "literal" {
-        t.push_str(", literal");
-    }
-    if s.reconstruction == "linear" {
-        t.push_str(", linear");
-    }
-    t
-}
-
 fn delta_label(d: f64) -> String {
     let i = PAPER_DELTAS.iter().position(|&p| p == d).unwrap_or(0);
     format!("δ = {d} ({})", PANEL_LETTERS[i])
@@ -356,7 +341,7 @@ pub fn write_all(
             s0.grid,
             s0.box_size,
             s0.kernel_name().to_uppercase(),
-            flux_label(s0)
+            s0.flux_label()
         );
         // 2x2 at the figure time, one colour scale.
         let maps: Vec<_> = runs
@@ -584,7 +569,7 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
                 r.spec.kernel_name().to_uppercase(),
                 r.spec.grid,
                 r.spec.box_size,
-                flux_label(&r.spec)
+                r.spec.flux_label()
             )
         };
         let colour = |i: usize| palette(i);

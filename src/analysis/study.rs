@@ -105,6 +105,21 @@ pub fn parse_kernel(name: &str) -> Option<KernelKind> {
 }
 
 impl RunSpec {
+    /// The non-default choices of the run, for figure titles and legends.
+    pub fn flux_label(&self) -> String {
+        let mut t = String::new();
+        if self.isolated {
+            t.push_str(", isolated");
+        }
+        if self.surface == "literal" {
+            t.push_str(", literal");
+        }
+        if self.reconstruction == "linear" {
+            t.push_str(", linear");
+        }
+        t
+    }
+
     /// The name of this run's reading of delta.
     pub fn reading_name(&self) -> &'static str {
         reading_name(self.reading)

@@ -16,6 +16,9 @@ use rosc::{OscMessage, OscPacket, OscType};
 use crate::render::DomeSettings;
 use crate::sim::Preset;
 
+mod listener;
+pub use listener::{OscError, OscListener};
+
 /// The address prefix of every command.
 pub const PREFIX: &str = "/vplanet";
 /// Default bind address when `--osc PORT` names only a port.
@@ -523,151 +526,6 @@ pub fn status_message(s: &OscStatus) -> OscMessage {
             OscType::Float(s.fade),
             OscType::Float(s.show_time_s.unwrap_or(-1.0)),
         ],
-    }
-}
-
-/// The listener: a named thread bound to a UDP socket. Dropping it stops and joins the
-/// thread (within [`POLL_MS`] ms).
-pub struct OscListener {
-    local: SocketAddr,
-    counters: Arc<OscCounters>,
-    stop: Arc<AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-/// Errors starting the listener.
-#[derive(Debug, thiserror::Error)]
-pub enum OscError {
-    /// The address could not be bound.
-    #[error("OSC: cannot listen on {address}: {source}")]
-    Bind {
-        /// The address.
-        address: SocketAddr,
-        /// Why.
-        #[source]
-        source: std::io::Error,
-    },
-}
-
-impl OscListener {
-    /// Binds `address` and starts the thread `vplanet-osc`. Commands go to `commands`
-    /// (`try_send`: a full channel drops and counts); status requests are answered from
-    /// `status`.
-    pub fn spawn(
-        address: SocketAddr,
-        commands: crossbeam_channel::Sender<OscCommand>,
-        status: StatusBoard,
-    ) -> Result<Self, OscError> {
-        let bind_err = |source| OscError::Bind { address, source };
-        let socket = UdpSocket::bind(address).map_err(bind_err)?;
-        socket
-            .set_read_timeout(Some(Duration::from_millis(POLL_MS)))
-            .map_err(bind_err)?;
-        let local = socket.local_addr().map_err(bind_err)?;
-        let counters = Arc::new(OscCounters::default());
-        let stop = Arc::new(AtomicBool::new(false));
-        let (c, s) = (counters.clone(), stop.clone());
-        let thread = std::thread::Builder::new()
-            .name("vplanet-osc".into())
-            .spawn(move || listen(&socket, &commands, &status, &c, &s))
-            .map_err(bind_err)?;
-        Ok(Self {
-            local,
-            counters,
-            stop,
-            thread: Some(thread),
-        })
-    }
-
-    /// The address actually bound (port 0 picks a free one).
-    pub fn local_addr(&self) -> SocketAddr {
-        self.local
-    }
-
-    /// The counters (shared with the thread).
-    pub fn counts(&self) -> OscCounts {
-        self.counters.snapshot()
-    }
-}
-
-impl Drop for OscListener {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
-
-fn listen(
-    socket: &UdpSocket,
-    commands: &crossbeam_channel::Sender<OscCommand>,
-    status: &StatusBoard,
-    counters: &OscCounters,
-    stop: &AtomicBool,
-) {
-    let mut buf = vec![0u8; rosc::decoder::MTU];
-    while !stop.load(Ordering::Relaxed) {
-        let (len, from) = match socket.recv_from(&mut buf) {
-            Ok(r) => r,
-            // Timeouts (WouldBlock/TimedOut) and transient errors: look at the stop flag.
-            Err(_) => continue,
-        };
-        let packet = match rosc::decoder::decode_udp(&buf[..len]) {
-            Ok((_, p)) => p,
-            Err(e) => {
-                counters.refuse(&OscRejection::NotOsc(format!("{e:?}")));
-                continue;
-            }
-        };
-        let mut messages = Vec::new();
-        flatten(packet, &mut messages);
-        for msg in messages {
-            if is_status_request(&msg) {
-                if !msg.args.is_empty() {
-                    counters.refuse(&OscRejection::Arguments {
-                        address: msg.addr.clone(),
-                        found: msg.args.len(),
-                        expected: "none",
-                    });
-                    continue;
-                }
-                let snapshot = status.lock().map(|s| s.clone()).unwrap_or_default();
-                if let Ok(bytes) =
-                    rosc::encoder::encode(&OscPacket::Message(status_message(&snapshot)))
-                    && socket.send_to(&bytes, from).is_ok()
-                {
-                    counters.status_replies.fetch_add(1, Ordering::Relaxed);
-                }
-                continue;
-            }
-            match parse_message(&msg) {
-                Ok(cmd) => match commands.try_send(cmd) {
-                    Ok(()) => {
-                        counters.accepted.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Err(crossbeam_channel::TrySendError::Full(_)) => {
-                        counters.dropped_full.fetch_add(1, Ordering::Relaxed);
-                    }
-                    // The app is gone: stop listening.
-                    Err(crossbeam_channel::TrySendError::Disconnected(_)) => return,
-                },
-                Err(r) => counters.refuse(&r),
-            }
-        }
-    }
-}
-
-/// Messages of a packet, bundles opened (nested bundles too, in order; time tags are
-/// ignored: every command applies on arrival).
-fn flatten(p: OscPacket, out: &mut Vec<OscMessage>) {
-    match p {
-        OscPacket::Message(m) => out.push(m),
-        OscPacket::Bundle(b) => {
-            for q in b.content {
-                flatten(q, out);
-            }
-        }
     }
 }
 
