@@ -29,6 +29,7 @@ pub mod export;
 pub mod osc;
 pub mod protocol;
 pub mod render;
+pub mod show;
 pub mod sim;
 #[cfg(feature = "snapshots")]
 pub mod snapshot;

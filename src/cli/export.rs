@@ -24,14 +24,16 @@ pub struct ExportArgs {
     /// Frames per second of the show (1 ..= 240).
     #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
     fps: f64,
-    /// Length of the show, seconds.
-    #[arg(
-        long,
-        value_name = "SECONDS",
-        default_value_t = 10.0,
-        allow_hyphen_values = true
-    )]
-    duration: f64,
+    /// Length of the show, seconds (default: 10, or with --show the last key's time).
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
+    duration: Option<f64>,
+    /// Render a show script (docs/shows.md): a TOML file or a built-in name (see
+    /// `vplanet shows`). Its keys drive the dome settings, the time scale and the
+    /// simulation (restarts, presets, temperature); --preset, --set and --particles
+    /// override the file's; --dome and --time-scale give the values before their first
+    /// key.
+    #[arg(long, value_name = "FILE|NAME", conflicts_with_all = ["orbit", "snapshots"])]
+    show: Option<String>,
     /// Simulation time per second of show.
     #[arg(
         long,
@@ -154,13 +156,32 @@ pub fn run(a: &ExportArgs) -> Result<()> {
     if let Some(n) = &a.sim.particles {
         overrides.push(format!("simulation.particles={n}"));
     }
+    let show = match &a.show {
+        None => None,
+        Some(name) => Some(
+            vplanet::show::Show::load(
+                name,
+                vplanet::show::Base {
+                    settings: settings.clone(),
+                    time_scale: a.time_scale,
+                    ..vplanet::show::Base::default()
+                },
+            )
+            .map_err(|e| anyhow::anyhow!("--show {e}"))?,
+        ),
+    };
+    let duration_s = match (&show, a.duration) {
+        (_, Some(d)) => d,
+        (Some(show), None) => show.duration_s(),
+        (None, None) => 10.0,
+    };
     let opts = ExportOptions {
         preset: a.sim.preset.clone(),
         overrides,
         out_dir: a.out.clone(),
         prefix: a.prefix.clone(),
         fps: a.fps,
-        duration_s: a.duration,
+        duration_s,
         time_scale: a.time_scale,
         size_px: to_u32("--size", a.size, "512 ..= 8192")?,
         bit_depth: u8::try_from(a.bit_depth)
@@ -173,7 +194,9 @@ pub fn run(a: &ExportArgs) -> Result<()> {
         projector_size_px,
         ..ExportOptions::default()
     };
-    let summary = if a.snapshots.is_empty() {
+    let summary = if let Some(show) = &show {
+        export_show(show, opts.clone(), a)?
+    } else if a.snapshots.is_empty() {
         // The export's simulation thread runs in its own pool of this many workers.
         let opts = ExportOptions {
             sim_threads: a.sim.thread_count()?,
@@ -211,6 +234,38 @@ pub fn run(a: &ExportArgs) -> Result<()> {
         summary.adapter
     );
     Ok(())
+}
+
+/// Whether `--preset` was on the command line (its default cannot tell "not given"
+/// from "the default given"; a show's own preset yields only to a given one).
+fn preset_flag_given() -> bool {
+    std::env::args_os().any(|a| {
+        let a = a.to_string_lossy();
+        a == "--preset" || a.starts_with("--preset=")
+    })
+}
+
+/// `vplanet export --show`: every preset of the show loaded and the frames planned
+/// before the output directory is touched; then the export of that plan.
+fn export_show(
+    show: &vplanet::show::Show,
+    mut opts: ExportOptions,
+    a: &ExportArgs,
+) -> Result<vplanet::export::ExportSummary> {
+    let cli_preset = preset_flag_given().then_some(a.sim.preset.as_str());
+    let presets = show
+        .load_presets(cli_preset, &opts.overrides)
+        .map_err(|e| anyhow::anyhow!("--show {e}"))?;
+    opts.validate_values()?;
+    let plan = show.plan(&presets, opts.fps, opts.frame_count());
+    opts.preset = presets.initial.source_name.clone();
+    opts.plan = Some(std::sync::Arc::new(plan));
+    opts.sim_threads = a.sim.thread_count()?;
+    Ok(vplanet::export::run_export_of(
+        &opts,
+        (*presets.initial).clone(),
+        true,
+    )?)
 }
 
 /// Arguments of `vplanet bench-render`.

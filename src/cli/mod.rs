@@ -28,6 +28,8 @@ enum Command {
     Run(run::RunArgs),
     /// List the built-in presets.
     Presets,
+    /// List the built-in show scripts (`vplanet export --show NAME`).
+    Shows,
     /// Time the simulation step and its phases (median of many steps).
     Bench(bench::BenchArgs),
     /// Render a recorded show: numbered domemaster PNG frames on show time.
@@ -105,6 +107,10 @@ pub fn run(cli: Cli) -> Result<()> {
             print_presets();
             Ok(())
         }
+        Some(Command::Shows) => {
+            print_shows();
+            Ok(())
+        }
         Some(Command::Bench(a)) => bench::run(&a),
         Some(Command::Export(a)) => export::run(&a),
         Some(Command::BenchRender(a)) => export::bench_render(&a),
@@ -125,5 +131,19 @@ fn print_presets() {
             .map(|p| p.description)
             .unwrap_or_else(|e| format!("(invalid: {e})"));
         println!("  {:<18} {}", b.name, description);
+    }
+}
+
+fn print_shows() {
+    println!("Built-in shows (copies in assets/shows/; pass a file path to --show):");
+    for b in vplanet::show::builtin::builtin() {
+        let line = match vplanet::show::parse::parse(b.text, b.name) {
+            Ok(f) => {
+                let length = f.keys.last().map_or(0.0, |k| k.t_s);
+                format!("{length:>5.0} s  {}", f.title.unwrap_or_default())
+            }
+            Err(e) => format!("(invalid: {e})"),
+        };
+        println!("  {:<12} {line}", b.name);
     }
 }

@@ -17,6 +17,7 @@ pub mod source;
 pub use error::ExportError;
 pub use options::ExportOptions;
 pub use pipeline::{
-    ExportControl, ExportSummary, first_missing_frame, run_export, run_export_with_source,
+    ExportControl, ExportSummary, first_missing_frame, run_export, run_export_of,
+    run_export_with_source,
 };
 pub use source::{FrameData, FrameSource, SimSource, SyntheticSource};

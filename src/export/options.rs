@@ -4,8 +4,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
 use super::ExportError;
 use crate::render::DomeSettings;
+use crate::show::{FramePlan, SimEvent};
 use crate::render::panorama::PanoramaKind;
 
 /// Smallest and largest frame side, pixels.
@@ -66,6 +69,11 @@ pub struct ExportOptions {
     pub warp: Option<String>,
     /// Projector frame size with `--warp` (`--projector-size WxH`).
     pub projector_size_px: Option<[u32; 2]>,
+    /// A show's frames (`--show`, issue 11): per frame the dome settings, the
+    /// simulation time and the simulation actions, instead of the fixed orbit and time
+    /// scale. One entry per frame. Not part of settings files.
+    #[serde(skip)]
+    pub plan: Option<Arc<Vec<FramePlan>>>,
 }
 
 impl Default for ExportOptions {
@@ -88,6 +96,7 @@ impl Default for ExportOptions {
             panorama: None,
             warp: None,
             projector_size_px: None,
+            plan: None,
         }
     }
 }
@@ -113,9 +122,35 @@ impl ExportOptions {
     }
 
     /// Simulation time shown by frame `index` (0-based; file number `index + 1`):
-    /// `index × time_scale / fps`, computed the same way on every run.
+    /// `index × time_scale / fps`, or the show's, computed the same way on every run.
     pub fn frame_time(&self, index: u64) -> f64 {
-        index as f64 * self.time_scale / self.fps
+        match self.plan_of(index) {
+            Some(p) => p.frame.sim_time,
+            None => index as f64 * self.time_scale / self.fps,
+        }
+    }
+
+    fn plan_of(&self, index: u64) -> Option<&FramePlan> {
+        self.plan.as_ref()?.get(usize::try_from(index).ok()?)
+    }
+
+    /// The show's simulation actions to apply before frame `index` (none without one).
+    pub fn frame_events(&self, index: u64) -> &[SimEvent] {
+        self.plan_of(index).map_or(&[], |p| &p.events)
+    }
+
+    /// How frame `index` looks: the show's settings, or `settings` turned by the
+    /// `--orbit` rate.
+    pub fn frame_settings(&self, index: u64) -> DomeSettings {
+        if let Some(p) = self.plan_of(index) {
+            return p.frame.settings.clone();
+        }
+        let mut settings = self.settings.clone();
+        let seconds = index as f64 / self.fps;
+        settings.orbit_yaw_deg = (f64::from(settings.orbit_yaw_deg)
+            + self.orbit_deg_per_s * seconds)
+            .rem_euclid(360.0) as f32;
+        settings
     }
 
     /// File name of frame `index` (0-based): `PREFIX_{index+1:05}.png`.
@@ -231,6 +266,26 @@ impl ExportOptions {
                 "must be finite",
                 "degrees per second",
             ));
+        }
+        if let Some(plan) = &self.plan {
+            if plan.len() as u64 != frames {
+                return Err(invalid(
+                    "--show",
+                    plan.len(),
+                    "planned frames differ from the frame count",
+                    frames,
+                ));
+            }
+            // Every frame's settings, before any work (the renderer would refuse
+            // them mid-export).
+            for p in plan.iter() {
+                p.frame.settings.validate().map_err(|e| ExportError::InvalidOption {
+                    flag: "--show",
+                    value: format!("{} = {} at show time {} s", e.name, e.value, p.frame.show_time_s),
+                    reason: "render setting out of range",
+                    allowed: e.allowed.into(),
+                })?;
+            }
         }
         self.validate_dome_output()?;
         self.settings

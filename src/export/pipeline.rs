@@ -101,6 +101,16 @@ pub fn first_missing_frame(opts: &ExportOptions) -> u64 {
 pub fn run_export(opts: &ExportOptions, progress: bool) -> Result<ExportSummary, ExportError> {
     opts.validate_values()?;
     let preset = Preset::load(&opts.preset, &opts.overrides)?;
+    run_export_of(opts, preset, progress)
+}
+
+/// [`run_export`] of an already loaded preset (a show's first preset, issue 11).
+pub fn run_export_of(
+    opts: &ExportOptions,
+    preset: Preset,
+    progress: bool,
+) -> Result<ExportSummary, ExportError> {
+    opts.validate_values()?;
     run_export_with_source(opts, progress, &ExportControl::new(), move || {
         SimSource::new(&preset)
     })
@@ -205,7 +215,9 @@ where
                         break;
                     }
                     let t0 = Instant::now();
-                    if let Err(e) = source.advance_to(sim_opts.frame_time(k)) {
+                    if let Err(e) = apply_show_events(&mut source, sim_opts.frame_events(k))
+                        .and_then(|()| source.advance_to(sim_opts.frame_time(k)))
+                    {
                         let _ = sim_done.send(Err(e));
                         break;
                     }
@@ -217,6 +229,10 @@ where
                         index: k,
                         time: source.time(),
                         ..FrameData::default()
+                    };
+                    let quantity = match sim_opts.plan {
+                        Some(_) => sim_opts.frame_settings(k).color_quantity,
+                        None => quantity,
                     };
                     source.fill(quantity, &mut frame);
                     busy += t0.elapsed();
@@ -359,6 +375,21 @@ where
     })
 }
 
+/// A show's simulation actions before a frame (issue 11): each at its own simulation
+/// time, in key order.
+fn apply_show_events<S: FrameSource>(
+    source: &mut S,
+    events: &[crate::show::SimEvent],
+) -> Result<(), ExportError> {
+    for event in events {
+        if let Some(time) = event.advance_to {
+            source.advance_to(time)?;
+        }
+        source.act(&event.action)?;
+    }
+    Ok(())
+}
+
 /// Uploads, renders and reads back one frame.
 fn render_frame(
     gpu: &GpuContext,
@@ -368,11 +399,7 @@ fn render_frame(
     opts: &ExportOptions,
     frame: &FrameData,
 ) -> Result<Pixels, ExportError> {
-    let mut settings = opts.settings.clone();
-    let seconds = frame.index as f64 / opts.fps;
-    settings.orbit_yaw_deg = (f64::from(settings.orbit_yaw_deg) + opts.orbit_deg_per_s * seconds)
-        .rem_euclid(360.0) as f32;
-    renderer.set_settings(settings)?;
+    renderer.set_settings(opts.frame_settings(frame.index))?;
     renderer.set_scene(Scene::from_box_size(frame.box_size));
     let nonempty = |v: &[f32]| v.len() == frame.x.len() && !v.is_empty();
     renderer.upload_particles(

@@ -3,6 +3,7 @@
 use super::ExportError;
 use crate::render::ColorQuantity;
 use crate::render::synthetic::SyntheticCloud;
+use crate::show::SimAction;
 use crate::sim::{Preset, Simulation};
 
 /// One frame's particles, copied out of the source so the source can step on.
@@ -35,6 +36,17 @@ pub trait FrameSource {
     /// Copies the current state into `frame` (positions, box, the colour `quantity`,
     /// densities).
     fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData);
+    /// Applies a show's simulation action at a key (issue 11): a restart (time goes
+    /// back to 0) or a temperature change. Sources that are not a simulation refuse.
+    fn act(&mut self, action: &SimAction) -> Result<(), ExportError> {
+        Err(ExportError::Source(format!(
+            "this frame source cannot {}",
+            match action {
+                SimAction::Restart(_) => "restart",
+                SimAction::Temperature(_) => "change the temperature",
+            }
+        )))
+    }
 }
 
 /// The simulation as a frame source.
@@ -62,6 +74,14 @@ impl FrameSource for SimSource {
 
     fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
         fill_from_simulation(&self.sim, quantity, frame);
+    }
+
+    fn act(&mut self, action: &SimAction) -> Result<(), ExportError> {
+        match action {
+            SimAction::Restart(preset) => self.sim = Simulation::new(preset)?,
+            SimAction::Temperature(t) => self.sim.set_temperature(*t)?,
+        }
+        Ok(())
     }
 }
 

@@ -1,0 +1,376 @@
+//! Reading a show file: TOML with every value's line kept, checked field by field before
+//! anything else happens (unknown field, wrong type, out of range, times that do not
+//! increase), each error naming file:line, the field, the value and what is allowed.
+
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
+
+use super::ShowError;
+use super::fields::{DISCRETE_FIELDS, TEMPERATURE_RANGE, Target, discrete_by_name, known_key_fields};
+use super::timeline::{Arc, Ease};
+
+/// One `[[key]]` of a show: what it sets at its time `t_s`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Key {
+    /// Show time, seconds (strictly increasing from key to key, >= 0).
+    pub t_s: f64,
+    /// Line of the key's `t` in the file (for messages).
+    pub line: usize,
+    /// Ease of the segments that start at this key.
+    pub ease: Ease,
+    /// Arc rule of the angle segments that start at this key.
+    pub arc: Arc,
+    /// Numeric fields set by this key.
+    pub numbers: Vec<(Target, f64)>,
+    /// Discrete fields set by this key (index into [`DISCRETE_FIELDS`], value;
+    /// booleans as `"true"`/`"false"`).
+    pub discrete: Vec<(usize, String)>,
+    /// `restart = true`: the simulation starts again (current preset).
+    pub restart: bool,
+    /// `preset = "..."`: restart with this preset (name or path), which stays current.
+    pub preset: Option<String>,
+    /// Line of `preset` (for messages).
+    pub preset_line: usize,
+    /// `temperature`: the simulation's temperature from this key on.
+    pub temperature: Option<f64>,
+    /// `caption = "..."`: the caption from this key on (`""` clears it).
+    pub caption: Option<String>,
+}
+
+/// A parsed show file (see docs/shows.md).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShowFile {
+    /// Where it came from (path or `show 'NAME'`), for messages.
+    pub source_name: String,
+    /// `title`.
+    pub title: Option<String>,
+    /// `preset`: name or path of the preset the show starts with.
+    pub preset: Option<String>,
+    /// Line of `preset` (for messages).
+    pub preset_line: usize,
+    /// The directory of the show file (relative preset paths are looked up there
+    /// first); `None` for a built-in show.
+    pub dir: Option<std::path::PathBuf>,
+    /// `set`: `section.key=value` overrides applied to every preset of the show.
+    pub sets: Vec<String>,
+    /// The keys, by increasing time.
+    pub keys: Vec<Key>,
+}
+
+/// 1-based line of byte offset `at` in `text`.
+pub fn line_of(text: &str, at: usize) -> usize {
+    text[..at.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+}
+
+struct Ctx<'a> {
+    text: &'a str,
+    file: &'a str,
+}
+
+impl Ctx<'_> {
+    fn line<T>(&self, s: &Spanned<T>) -> usize {
+        line_of(self.text, s.span().start)
+    }
+
+    fn field_error(
+        &self,
+        at: &Spanned<DeValue<'_>>,
+        field: &str,
+        reason: &str,
+        allowed: impl Into<String>,
+    ) -> ShowError {
+        ShowError::Field {
+            file: self.file.to_string(),
+            line: self.line(at),
+            field: field.to_string(),
+            value: self.text[at.span()].to_string(),
+            reason: reason.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+
+    fn string(&self, v: &Spanned<DeValue<'_>>, field: &str) -> Result<String, ShowError> {
+        v.get_ref()
+            .as_str()
+            .map(str::to_string)
+            .ok_or_else(|| self.field_error(v, field, "wrong type", "a string"))
+    }
+
+    fn number(&self, v: &Spanned<DeValue<'_>>, field: &str) -> Result<f64, ShowError> {
+        let n = match v.get_ref() {
+            DeValue::Float(f) => f.as_str().parse::<f64>().ok(),
+            DeValue::Integer(i) => i64::from_str_radix(i.as_str(), i.radix())
+                .ok()
+                .map(|i| i as f64),
+            _ => None,
+        };
+        n.ok_or_else(|| self.field_error(v, field, "wrong type", "a number"))
+    }
+}
+
+/// Parses and checks the text of a show file named `file` in messages.
+pub fn parse(text: &str, file: &str) -> Result<ShowFile, ShowError> {
+    let ctx = Ctx { text, file };
+    let root = DeTable::parse(text).map_err(|e| ShowError::Syntax {
+        file: file.to_string(),
+        line: e.span().map_or(1, |s| line_of(text, s.start)),
+        message: e.message().trim_end().to_string(),
+    })?;
+    let mut show = ShowFile {
+        source_name: file.to_string(),
+        title: None,
+        preset: None,
+        preset_line: 1,
+        dir: None,
+        sets: Vec::new(),
+        keys: Vec::new(),
+    };
+    let mut default_ease = Ease::Linear;
+    let mut key_tables = Vec::new();
+    // `ease` first: it is the default of every key, wherever it stands in the file.
+    if let Some(v) = root.get_ref().get("ease") {
+        default_ease = parse_ease(&ctx, v)?;
+    }
+    for (name, value) in root.get_ref().iter() {
+        match name.get_ref().as_ref() {
+            "title" => show.title = Some(ctx.string(value, "title")?),
+            "preset" => {
+                show.preset = Some(ctx.string(value, "preset")?);
+                show.preset_line = ctx.line(value);
+            }
+            "ease" => {}
+            "set" => {
+                let items = value.get_ref().as_array().ok_or_else(|| {
+                    ctx.field_error(value, "set", "wrong type", "an array of \"section.key=value\"")
+                })?;
+                for item in items.iter() {
+                    show.sets.push(ctx.string(item, "set")?);
+                }
+            }
+            "key" => {
+                let items = value.get_ref().as_array().ok_or_else(|| {
+                    ctx.field_error(value, "key", "wrong type", "[[key]] tables")
+                })?;
+                for item in items.iter() {
+                    let table = item.get_ref().as_table().ok_or_else(|| {
+                        ctx.field_error(item, "key", "wrong type", "[[key]] tables")
+                    })?;
+                    key_tables.push((ctx.line(item), table));
+                }
+            }
+            other => {
+                return Err(ShowError::Field {
+                    file: file.to_string(),
+                    line: ctx.line(name),
+                    field: other.to_string(),
+                    value: ctx.text[value.span()].to_string(),
+                    reason: "unknown field".into(),
+                    allowed: "title, preset, set, ease, [[key]]".into(),
+                });
+            }
+        }
+    }
+    if key_tables.is_empty() {
+        return Err(ShowError::Syntax {
+            file: file.to_string(),
+            line: 1,
+            message: "a show needs at least one [[key]] with a time `t`".into(),
+        });
+    }
+    let mut previous: Option<f64> = None;
+    for (line, table) in key_tables {
+        let key = parse_key(&ctx, line, table, default_ease)?;
+        if let Some(p) = previous
+            && key.t_s <= p
+        {
+            return Err(ShowError::Field {
+                file: file.to_string(),
+                line: key.line,
+                field: "t".into(),
+                value: key.t_s.to_string(),
+                reason: "times must increase strictly from key to key".into(),
+                allowed: format!("> {p} (the previous key's t)"),
+            });
+        }
+        previous = Some(key.t_s);
+        show.keys.push(key);
+    }
+    Ok(show)
+}
+
+fn parse_ease(ctx: &Ctx<'_>, v: &Spanned<DeValue<'_>>) -> Result<Ease, ShowError> {
+    let allowed = "\"linear\", \"smooth\" or \"step\"";
+    match ctx.string(v, "ease")?.as_str() {
+        "linear" => Ok(Ease::Linear),
+        "smooth" => Ok(Ease::Smooth),
+        "step" => Ok(Ease::Step),
+        _ => Err(ctx.field_error(v, "ease", "unknown ease", allowed)),
+    }
+}
+
+fn parse_key(
+    ctx: &Ctx<'_>,
+    line: usize,
+    table: &DeTable<'_>,
+    ease: Ease,
+) -> Result<Key, ShowError> {
+    let mut key = Key {
+        t_s: f64::NAN,
+        line,
+        ease,
+        arc: Arc::Auto,
+        numbers: Vec::new(),
+        discrete: Vec::new(),
+        restart: false,
+        preset: None,
+        preset_line: line,
+        temperature: None,
+        caption: None,
+    };
+    let mut has_t = false;
+    for (name, v) in table.iter() {
+        let field = name.get_ref().as_ref();
+        match field {
+            "t" => {
+                let t = ctx.number(v, "t")?;
+                if !(t.is_finite() && t >= 0.0) {
+                    return Err(ctx.field_error(v, "t", "out of range", ">= 0 seconds"));
+                }
+                key.t_s = t;
+                key.line = ctx.line(v);
+                has_t = true;
+            }
+            "ease" => key.ease = parse_ease(ctx, v)?,
+            "arc" => {
+                key.arc = match ctx.string(v, "arc")?.as_str() {
+                    "auto" => Arc::Auto,
+                    "shortest" => Arc::Shortest,
+                    "literal" => Arc::Literal,
+                    _ => {
+                        return Err(ctx.field_error(
+                            v,
+                            "arc",
+                            "unknown arc rule",
+                            "\"auto\", \"shortest\" or \"literal\"",
+                        ));
+                    }
+                }
+            }
+            "restart" => match v.get_ref().as_bool() {
+                Some(true) => key.restart = true,
+                Some(false) => {}
+                None => return Err(ctx.field_error(v, "restart", "wrong type", "true")),
+            },
+            "preset" => {
+                key.preset = Some(ctx.string(v, "preset")?);
+                key.preset_line = ctx.line(v);
+            }
+            "caption" => key.caption = Some(ctx.string(v, "caption")?),
+            "temperature" => {
+                let t = ctx.number(v, "temperature")?;
+                if !(t.is_finite() && TEMPERATURE_RANGE.contains(&t)) {
+                    return Err(ctx.field_error(v, "temperature", "out of range", "0..=1e6"));
+                }
+                key.temperature = Some(t);
+            }
+            _ => {
+                if let Some(target) = Target::by_name(field) {
+                    let x = ctx.number(v, field)?;
+                    if let Err(allowed) = target.check(x) {
+                        return Err(ctx.field_error(v, field, "out of range", allowed));
+                    }
+                    key.numbers.push((target, x));
+                } else if let Some((i, f)) = discrete_by_name(field) {
+                    let value = if f.boolean {
+                        v.get_ref()
+                            .as_bool()
+                            .map(|b| b.to_string())
+                            .ok_or_else(|| ctx.field_error(v, field, "wrong type", f.allowed))?
+                    } else {
+                        ctx.string(v, field)?
+                    };
+                    let mut probe = crate::render::DomeSettings::default();
+                    if !(DISCRETE_FIELDS[i].apply)(&mut probe, &value) {
+                        return Err(ctx.field_error(v, field, "unknown value", f.allowed));
+                    }
+                    key.discrete.push((i, value));
+                } else {
+                    return Err(ShowError::Field {
+                        file: ctx.file.to_string(),
+                        line: ctx.line(name),
+                        field: field.to_string(),
+                        value: ctx.text[v.span()].to_string(),
+                        reason: "unknown field in [[key]]".into(),
+                        allowed: known_key_fields(),
+                    });
+                }
+            }
+        }
+    }
+    if !has_t {
+        return Err(ShowError::Field {
+            file: ctx.file.to_string(),
+            line,
+            field: "t".into(),
+            value: "(missing)".into(),
+            reason: "every [[key]] needs its show time".into(),
+            allowed: ">= 0 seconds".into(),
+        });
+    }
+    Ok(key)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str) -> String {
+        parse(text, "test.toml").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn errors_name_file_line_field_value_and_range() {
+        let e = err("[[key]]\nt = 0\n\n[[key]]\nt = 2\ntilt_deg = 95\n");
+        assert_eq!(
+            e,
+            "test.toml:6: `tilt_deg` = 95: out of range (allowed: -90..=90)"
+        );
+        let e = err("[[key]]\nt = 1\n[[key]]\nt = 1\n");
+        assert!(e.starts_with("test.toml:4: `t` = 1: times must increase"), "{e}");
+        let e = err("[[key]]\nt = 0\nheadng_deg = 3\n");
+        assert!(e.starts_with("test.toml:3: `headng_deg` = 3: unknown field"), "{e}");
+        assert!(e.contains("heading_deg"), "lists the known fields: {e}");
+        let e = err("[[key]]\nt = 0\nexposure = \"bright\"\n");
+        assert!(e.starts_with("test.toml:3: `exposure` = \"bright\": wrong type"), "{e}");
+        let e = err("title = \"x\"\nspeed = 3\n[[key]]\nt = 0\n");
+        assert!(e.starts_with("test.toml:2: `speed` = 3: unknown field"), "{e}");
+        let e = err("[[key]]\nt = 0\ncolormap = \"jet\"\n");
+        assert!(e.contains("`colormap` = \"jet\": unknown value"), "{e}");
+        let e = err("[[key]]\nt = 0\n[[key]]\nfade = 0\n");
+        assert!(e.starts_with("test.toml:3: `t` = (missing)"), "{e}");
+        let e = err("[[key]]\nt = 0\ntime_scale = -1\n");
+        assert!(e.contains("(allowed: 0..=1000)"), "{e}");
+        let e = err("[[key]\nt = 0\n");
+        assert!(e.starts_with("test.toml:1:"), "{e}");
+    }
+
+    #[test]
+    fn a_full_key_parses() {
+        let s = parse(
+            "title = \"T\"\npreset = \"two-arms\"\nset = [\"simulation.grid=32\"]\nease = \"smooth\"\n\
+             [[key]]\nt = 0\nfade = 0\nview_axis = \"face-on\"\nlog_scaling = true\n\
+             [[key]]\nt = 2.5\nease = \"step\"\nrestart = true\ntemperature = 0.2\ncaption = \"hi\"\n",
+            "f",
+        )
+        .unwrap();
+        assert_eq!(s.title.as_deref(), Some("T"));
+        assert_eq!(s.sets, ["simulation.grid=32"]);
+        assert_eq!(s.keys.len(), 2);
+        assert_eq!(s.keys[0].ease, Ease::Smooth);
+        assert_eq!(s.keys[1].ease, Ease::Step);
+        assert_eq!(s.keys[1].line, 11);
+        assert!(s.keys[1].restart);
+        assert_eq!(s.keys[1].temperature, Some(0.2));
+        assert_eq!(s.keys[0].discrete.len(), 2);
+    }
+}
