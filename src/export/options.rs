@@ -8,8 +8,8 @@ use std::sync::Arc;
 
 use super::ExportError;
 use crate::render::DomeSettings;
-use crate::show::{FramePlan, SimEvent};
 use crate::render::panorama::PanoramaKind;
+use crate::show::{FramePlan, SimEvent};
 
 /// Smallest and largest frame side, pixels.
 pub const SIZE_RANGE: std::ops::RangeInclusive<u32> = 512..=8192;
@@ -279,12 +279,18 @@ impl ExportOptions {
             // Every frame's settings, before any work (the renderer would refuse
             // them mid-export).
             for p in plan.iter() {
-                p.frame.settings.validate().map_err(|e| ExportError::InvalidOption {
-                    flag: "--show",
-                    value: format!("{} = {} at show time {} s", e.name, e.value, p.frame.show_time_s),
-                    reason: "render setting out of range",
-                    allowed: e.allowed.into(),
-                })?;
+                p.frame
+                    .settings
+                    .validate()
+                    .map_err(|e| ExportError::InvalidOption {
+                        flag: "--show",
+                        value: format!(
+                            "{} = {} at show time {} s",
+                            e.name, e.value, p.frame.show_time_s
+                        ),
+                        reason: "render setting out of range",
+                        allowed: e.allowed.into(),
+                    })?;
             }
         }
         self.validate_dome_output()?;

@@ -6,7 +6,9 @@ use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
 use super::ShowError;
-use super::fields::{DISCRETE_FIELDS, TEMPERATURE_RANGE, Target, discrete_by_name, known_key_fields};
+use super::fields::{
+    DISCRETE_FIELDS, TEMPERATURE_RANGE, Target, discrete_by_name, known_key_fields,
+};
 use super::timeline::{Arc, Ease};
 
 /// One `[[key]]` of a show: what it sets at its time `t_s`.
@@ -59,7 +61,11 @@ pub struct ShowFile {
 
 /// 1-based line of byte offset `at` in `text`.
 pub fn line_of(text: &str, at: usize) -> usize {
-    text[..at.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+    text[..at.min(text.len())]
+        .bytes()
+        .filter(|&b| b == b'\n')
+        .count()
+        + 1
 }
 
 struct Ctx<'a> {
@@ -141,16 +147,22 @@ pub fn parse(text: &str, file: &str) -> Result<ShowFile, ShowError> {
             "ease" => {}
             "set" => {
                 let items = value.get_ref().as_array().ok_or_else(|| {
-                    ctx.field_error(value, "set", "wrong type", "an array of \"section.key=value\"")
+                    ctx.field_error(
+                        value,
+                        "set",
+                        "wrong type",
+                        "an array of \"section.key=value\"",
+                    )
                 })?;
                 for item in items.iter() {
                     show.sets.push(ctx.string(item, "set")?);
                 }
             }
             "key" => {
-                let items = value.get_ref().as_array().ok_or_else(|| {
-                    ctx.field_error(value, "key", "wrong type", "[[key]] tables")
-                })?;
+                let items = value
+                    .get_ref()
+                    .as_array()
+                    .ok_or_else(|| ctx.field_error(value, "key", "wrong type", "[[key]] tables"))?;
                 for item in items.iter() {
                     let table = item.get_ref().as_table().ok_or_else(|| {
                         ctx.field_error(item, "key", "wrong type", "[[key]] tables")
@@ -336,14 +348,26 @@ mod tests {
             "test.toml:6: `tilt_deg` = 95: out of range (allowed: -90..=90)"
         );
         let e = err("[[key]]\nt = 1\n[[key]]\nt = 1\n");
-        assert!(e.starts_with("test.toml:4: `t` = 1: times must increase"), "{e}");
+        assert!(
+            e.starts_with("test.toml:4: `t` = 1: times must increase"),
+            "{e}"
+        );
         let e = err("[[key]]\nt = 0\nheadng_deg = 3\n");
-        assert!(e.starts_with("test.toml:3: `headng_deg` = 3: unknown field"), "{e}");
+        assert!(
+            e.starts_with("test.toml:3: `headng_deg` = 3: unknown field"),
+            "{e}"
+        );
         assert!(e.contains("heading_deg"), "lists the known fields: {e}");
         let e = err("[[key]]\nt = 0\nexposure = \"bright\"\n");
-        assert!(e.starts_with("test.toml:3: `exposure` = \"bright\": wrong type"), "{e}");
+        assert!(
+            e.starts_with("test.toml:3: `exposure` = \"bright\": wrong type"),
+            "{e}"
+        );
         let e = err("title = \"x\"\nspeed = 3\n[[key]]\nt = 0\n");
-        assert!(e.starts_with("test.toml:2: `speed` = 3: unknown field"), "{e}");
+        assert!(
+            e.starts_with("test.toml:2: `speed` = 3: unknown field"),
+            "{e}"
+        );
         let e = err("[[key]]\nt = 0\ncolormap = \"jet\"\n");
         assert!(e.contains("`colormap` = \"jet\": unknown value"), "{e}");
         let e = err("[[key]]\nt = 0\n[[key]]\nfade = 0\n");

@@ -83,21 +83,28 @@ impl Show {
                 })
         };
         let initial = match (preset_override, &file.preset) {
-            (Some(p), _) => Preset::load(p, &sets)
-                .map(Arc::new)
-                .map_err(|source| ShowError::Preset {
-                    file: "--preset".into(),
-                    line: 0,
-                    name: p.to_string(),
-                    source,
-                })?,
+            (Some(p), _) => {
+                Preset::load(p, &sets)
+                    .map(Arc::new)
+                    .map_err(|source| ShowError::Preset {
+                        file: "--preset".into(),
+                        line: 0,
+                        name: p.to_string(),
+                        source,
+                    })?
+            }
             (None, Some(p)) => load(p, file.preset_line)?,
             (None, None) => load(DEFAULT_PRESET, 0)?,
         };
         let keys = file
             .keys
             .iter()
-            .map(|k| k.preset.as_deref().map(|p| load(p, k.preset_line)).transpose())
+            .map(|k| {
+                k.preset
+                    .as_deref()
+                    .map(|p| load(p, k.preset_line))
+                    .transpose()
+            })
             .collect::<Result<_, _>>()?;
         Ok(ShowPresets { initial, keys })
     }
@@ -189,7 +196,11 @@ mod tests {
             matches!(&at3[0].action, SimAction::Restart(p) if p.source_name.contains("sound-wave")),
             "restart = true keeps the current preset"
         );
-        assert_eq!(at3[1].advance_to, Some(0.0), "temperature after the restart");
+        assert_eq!(
+            at3[1].advance_to,
+            Some(0.0),
+            "temperature after the restart"
+        );
         assert_eq!(plan[7].frame.run, 2, "two restarts (t = 2 and 3)");
     }
 

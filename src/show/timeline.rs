@@ -358,10 +358,17 @@ mod tests {
         );
         let f = |t: f64| s.sample(t).settings.fade;
         assert_eq!(f(0.0), 0.0);
-        assert!((f(0.5) - 0.25).abs() < 1e-6, "linear from 0 at t 0 to 1 at t 2");
+        assert!(
+            (f(0.5) - 0.25).abs() < 1e-6,
+            "linear from 0 at t 0 to 1 at t 2"
+        );
         assert_eq!(f(3.0), 1.0);
         let e = |t: f64| s.sample(t).settings.exposure;
-        assert_eq!(e(0.5), DomeSettings::default().exposure, "base before its first key");
+        assert_eq!(
+            e(0.5),
+            DomeSettings::default().exposure,
+            "base before its first key"
+        );
         assert!((e(2.5) - 3.0).abs() < 1e-6);
         assert_eq!(e(9.0), 4.0, "holds after the last");
     }
@@ -373,7 +380,10 @@ mod tests {
              [[key]]\nt = 3\ntilt_deg = 20\n",
         );
         let tilt = |t: f64| f64::from(s.sample(t).settings.tilt_deg);
-        assert!((tilt(0.25) - 80.0 * 0.15625).abs() < 1e-4, "smoothstep(1/4) = 5/32");
+        assert!(
+            (tilt(0.25) - 80.0 * 0.15625).abs() < 1e-4,
+            "smoothstep(1/4) = 5/32"
+        );
         assert!((tilt(0.5) - 40.0).abs() < 1e-4);
         assert_eq!(tilt(2.99), 80.0, "a step holds to the next key");
         assert_eq!(tilt(3.0), 20.0);
@@ -388,11 +398,22 @@ mod tests {
              [[key]]\nt = 2\ncaption_az_deg = 270\n",
         );
         let fr = s.sample(0.5);
-        assert!((f64::from(fr.settings.heading_deg) - 360.0).abs() < 1e-4, "350 -> 10 via 0");
-        assert!((f64::from(fr.settings.orbit_yaw_deg) - 360.0).abs() < 1e-3, "two turns");
-        let s2 = show("[[key]]\nt = 0\ncaption = \"x\"\ncaption_az_deg = 0\narc = \"literal\"\n[[key]]\nt = 1\ncaption_az_deg = 270\n");
+        assert!(
+            (f64::from(fr.settings.heading_deg) - 360.0).abs() < 1e-4,
+            "350 -> 10 via 0"
+        );
+        assert!(
+            (f64::from(fr.settings.orbit_yaw_deg) - 360.0).abs() < 1e-3,
+            "two turns"
+        );
+        let s2 = show(
+            "[[key]]\nt = 0\ncaption = \"x\"\ncaption_az_deg = 0\narc = \"literal\"\n[[key]]\nt = 1\ncaption_az_deg = 270\n",
+        );
         let az = s2.sample(0.5).caption.unwrap().az_deg;
-        assert!((az - 135.0).abs() < EPS, "literal: three quarters of a turn");
+        assert!(
+            (az - 135.0).abs() < EPS,
+            "literal: three quarters of a turn"
+        );
         let az = s.sample(0.5).caption;
         assert!(az.is_none(), "no caption text yet");
         assert_eq!(Arc::Auto.delta(0.0, 270.0), -90.0);
@@ -424,8 +445,14 @@ mod tests {
         );
         assert!((s.sim_time(1.0) - 1.0).abs() < EPS);
         assert!((s.sim_time(0.5) - 2.0 * (0.125 - 0.03125)).abs() < EPS);
-        assert!((s.sim_time(2.0) - 3.0).abs() < EPS, "step: 2 per second over [1, 2)");
-        assert!((s.sim_time(3.0) - 3.0).abs() < EPS, "step: frozen until t = 3");
+        assert!(
+            (s.sim_time(2.0) - 3.0).abs() < EPS,
+            "step: 2 per second over [1, 2)"
+        );
+        assert!(
+            (s.sim_time(3.0) - 3.0).abs() < EPS,
+            "step: frozen until t = 3"
+        );
         assert!((s.sim_time(3.5) - 5.5).abs() < EPS);
     }
 
@@ -436,11 +463,20 @@ mod tests {
              [[key]]\nt = 1\nview_axis = \"face-on\"\ncaption_opacity = 1\n\
              [[key]]\nt = 2\ncaption = \"\"\n",
         );
-        assert_eq!(s.sample(0.99).settings.view_axis, crate::render::ViewAxis::Orbit);
-        assert_eq!(s.sample(1.0).settings.view_axis, crate::render::ViewAxis::FaceOn);
+        assert_eq!(
+            s.sample(0.99).settings.view_axis,
+            crate::render::ViewAxis::Orbit
+        );
+        assert_eq!(
+            s.sample(1.0).settings.view_axis,
+            crate::render::ViewAxis::FaceOn
+        );
         let c = s.sample(0.5).caption.unwrap();
         assert_eq!(c.text, "one");
         assert!((c.opacity - 0.5).abs() < EPS, "fades with its keys");
-        assert!(s.sample(2.0).caption.is_none(), "an empty caption clears it");
+        assert!(
+            s.sample(2.0).caption.is_none(),
+            "an empty caption clears it"
+        );
     }
 }
