@@ -1,7 +1,8 @@
 //! `vplanet export`: a simulation rendered to a numbered domemaster PNG sequence.
 //!
 //! Frame `k` (file `PREFIX_{k+1:05}.png`) shows simulation time `k × time_scale / fps`
-//! exactly. Simulation, rendering and PNG encoding run on separate named threads joined
+//! exactly; with a show (`ExportOptions::plan`, docs/shows.md) the show's planned time,
+//! settings and simulation actions. Simulation, rendering and PNG encoding run on separate named threads joined
 //! by bounded queues; PNG encoding runs on several threads. Each frame is written to a
 //! temporary name and renamed. `--resume` re-simulates from the seed up to the first
 //! missing frame and continues, producing byte-identical files.

@@ -38,7 +38,8 @@ pub fn names() -> String {
 mod tests {
     use super::*;
 
-    /// Every shipped show parses, and its presets load.
+    /// Every shipped show parses, its presets load, and every frame it plans has valid
+    /// settings.
     #[test]
     fn shipped_shows_parse_and_load_their_presets() {
         for b in builtin() {
@@ -46,9 +47,58 @@ mod tests {
                 .unwrap_or_else(|e| panic!("{}: {e}", b.name));
             assert!(file.title.is_some(), "{} has a title", b.name);
             let show = super::super::Show::new(file, super::super::Base::default());
-            show.load_presets(None, &[])
+            let presets = show
+                .load_presets(None, &[])
                 .unwrap_or_else(|e| panic!("{}: {e}", b.name));
             assert!(show.duration_s() > 0.0);
+            // Every frame's settings are valid (what the exporter checks up front).
+            let frames = (show.duration_s() * 10.0).round() as u64;
+            for p in show.plan(&presets, 10.0, frames) {
+                p.frame
+                    .settings
+                    .validate()
+                    .unwrap_or_else(|e| panic!("{} at {} s: {e}", b.name, p.frame.show_time_s));
+            }
+        }
+    }
+
+    /// The δ tour restarts through δ = 0.3, 0.5, 0.8 after starting at 0.1, each run
+    /// run for 12 s at 0.6 (simulation time 7.2) before the next, with a caption naming
+    /// its δ.
+    #[test]
+    fn delta_tour_restarts_through_the_deltas() {
+        use super::super::{Base, Show, SimAction, parse::parse};
+        let b = find("delta-tour").unwrap();
+        let show = Show::new(parse(b.text, b.name).unwrap(), Base::default());
+        let presets = show.load_presets(None, &[]).unwrap();
+        assert!(presets.initial.source_name.contains("delta-0.1"));
+        let restarts: Vec<(f64, String)> = show
+            .events(&presets)
+            .into_iter()
+            .filter_map(|e| match e.action {
+                SimAction::Restart(p) => Some((e.show_time_s, p.source_name.clone())),
+                SimAction::Temperature(_) => None,
+            })
+            .collect();
+        assert_eq!(restarts.len(), 3);
+        for ((t, name), (want_t, delta)) in
+            restarts
+                .iter()
+                .zip([(12.0, "0.3"), (24.0, "0.5"), (36.0, "0.8")])
+        {
+            assert_eq!(*t, want_t);
+            assert!(name.contains(&format!("delta-{delta}")), "{name}");
+            assert!(
+                (show.sim_time(want_t - 0.001) - 7.2).abs() < 0.01,
+                "0.6 per second for 12 s"
+            );
+            let caption = show.sample(want_t + 5.0).caption.unwrap();
+            assert!(
+                caption.text.contains(&format!("δ = {delta}")),
+                "{}",
+                caption.text
+            );
+            assert_eq!(caption.opacity, 1.0);
         }
     }
 }

@@ -50,7 +50,7 @@ pub enum ShowError {
         /// The value as written.
         value: String,
         /// What is wrong.
-        reason: String,
+        reason: &'static str,
         /// What is allowed.
         allowed: String,
     },
@@ -64,7 +64,16 @@ pub enum ShowError {
         /// The preset as written.
         name: String,
         /// Why it does not load.
-        source: ConfigError,
+        source: Box<ConfigError>,
+    },
+    /// The starting preset (`--preset`, or the default) does not load with the show's
+    /// overrides.
+    #[error("preset {name}: {source}")]
+    StartPreset {
+        /// The preset as given.
+        name: String,
+        /// Why it does not load.
+        source: Box<ConfigError>,
     },
     /// Neither a file nor a built-in show.
     #[error("show {name}: {reason}; built-in shows: {known}")]

@@ -82,7 +82,7 @@ impl Ctx<'_> {
         &self,
         at: &Spanned<DeValue<'_>>,
         field: &str,
-        reason: &str,
+        reason: &'static str,
         allowed: impl Into<String>,
     ) -> ShowError {
         ShowError::Field {
@@ -90,7 +90,7 @@ impl Ctx<'_> {
             line: self.line(at),
             field: field.to_string(),
             value: self.text[at.span()].to_string(),
-            reason: reason.to_string(),
+            reason,
             allowed: allowed.into(),
         }
     }
@@ -176,7 +176,7 @@ pub fn parse(text: &str, file: &str) -> Result<ShowFile, ShowError> {
                     line: ctx.line(name),
                     field: other.to_string(),
                     value: ctx.text[value.span()].to_string(),
-                    reason: "unknown field".into(),
+                    reason: "unknown field",
                     allowed: "title, preset, set, ease, [[key]]".into(),
                 });
             }
@@ -200,7 +200,7 @@ pub fn parse(text: &str, file: &str) -> Result<ShowFile, ShowError> {
                 line: key.line,
                 field: "t".into(),
                 value: key.t_s.to_string(),
-                reason: "times must increase strictly from key to key".into(),
+                reason: "times must increase strictly from key to key",
                 allowed: format!("> {p} (the previous key's t)"),
             });
         }
@@ -312,7 +312,7 @@ fn parse_key(
                         line: ctx.line(name),
                         field: field.to_string(),
                         value: ctx.text[v.span()].to_string(),
-                        reason: "unknown field in [[key]]".into(),
+                        reason: "unknown field in [[key]]",
                         allowed: known_key_fields(),
                     });
                 }
@@ -325,7 +325,7 @@ fn parse_key(
             line,
             field: "t".into(),
             value: "(missing)".into(),
-            reason: "every [[key]] needs its show time".into(),
+            reason: "every [[key]] needs its show time",
             allowed: ">= 0 seconds".into(),
         });
     }

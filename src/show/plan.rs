@@ -79,22 +79,20 @@ impl Show {
                     file: file.source_name.clone(),
                     line,
                     name: name.to_string(),
-                    source,
+                    source: Box::new(source),
                 })
         };
         let initial = match (preset_override, &file.preset) {
-            (Some(p), _) => {
-                Preset::load(p, &sets)
-                    .map(Arc::new)
-                    .map_err(|source| ShowError::Preset {
-                        file: "--preset".into(),
-                        line: 0,
-                        name: p.to_string(),
-                        source,
-                    })?
-            }
             (None, Some(p)) => load(p, file.preset_line)?,
-            (None, None) => load(DEFAULT_PRESET, 0)?,
+            (given, _) => {
+                let name = given.unwrap_or(DEFAULT_PRESET);
+                Preset::load(name, &sets).map(Arc::new).map_err(|source| {
+                    ShowError::StartPreset {
+                        name: name.to_string(),
+                        source: Box::new(source),
+                    }
+                })?
+            }
         };
         let keys = file
             .keys
