@@ -329,3 +329,61 @@ fn damaged_snapshots_are_refused_with_the_file_named_never_a_panic_or_hang() {
     report("snapshot files", &counter, &refused);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Mutated shipped shows (issue 11) are accepted or refused with the file named (and,
+/// where the text is TOML, `file:line`); an accepted show samples to valid dome
+/// settings everywhere (each key's values are range-checked and the eases stay between
+/// them), with a finite, non-negative simulation time.
+#[test]
+fn mutated_shows_are_accepted_or_refused_with_the_file_and_line_named() {
+    let shows: Vec<(&str, &str)> = vplanet::show::builtin::builtin()
+        .iter()
+        .map(|b| (b.name, b.text))
+        .collect();
+    let dir = scratch("show");
+    let counter = std::sync::atomic::AtomicU64::new(0);
+    let refused = std::sync::atomic::AtomicU64::new(0);
+    runner(1000)
+        .run(&(0..shows.len(), edits()), |(k, edits)| {
+            let case = counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let (name, text) = shows[k];
+            let bytes = apply(text.as_bytes().to_vec(), &edits);
+            let utf8 = std::str::from_utf8(&bytes).is_ok();
+            let path = dir.join(format!("case{case}-{name}.toml"));
+            std::fs::write(&path, &bytes).expect("write");
+            let shown = path.display().to_string();
+            let arg = shown.clone();
+            let result = within("Show::load", move || {
+                let show = vplanet::show::Show::load(&arg, vplanet::show::Base::default())
+                    .map_err(|e| e.to_string())?;
+                let d = show.duration_s();
+                for i in 0..=16 {
+                    let f = show.sample(d * f64::from(i) / 16.0);
+                    f.settings
+                        .validate()
+                        .map_err(|e| format!("ACCEPTED but sampled invalid: {e}"))?;
+                    if !(f.sim_time.is_finite() && f.sim_time >= 0.0) {
+                        return Err(format!("ACCEPTED but sim time {}", f.sim_time));
+                    }
+                }
+                Ok(())
+            });
+            if let Err(message) = result {
+                refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                prop_assert!(!message.starts_with("ACCEPTED"), "{shown}: {message}");
+                let with_line = format!("{shown}:");
+                prop_assert!(
+                    if utf8 {
+                        message.contains(&with_line)
+                    } else {
+                        message.contains(&shown)
+                    },
+                    "the error must name {shown} (with its line): {message}"
+                );
+            }
+            let _ = std::fs::remove_file(&path);
+            Ok(())
+        })
+        .unwrap();
+    report("shows", &counter, &refused);
+}

@@ -202,6 +202,29 @@ mod tests {
         assert_eq!(plan[7].frame.run, 2, "two restarts (t = 2 and 3)");
     }
 
+    /// `--preset` wins over the file's `preset`; `--set` after the file's `set`, so
+    /// the command line wins there too; key presets get the same overrides.
+    #[test]
+    fn command_line_overrides_the_file() {
+        let text = "preset = \"cold-collapse\"\nset = [\"simulation.grid=16\", \"simulation.particles=4096\"]\n\
+                    [[key]]\nt = 0\n[[key]]\nt = 1\npreset = \"cold-collapse\"\n";
+        let show = Show::new(parse(text, "t.toml").unwrap(), Base::default());
+        let own = show.load_presets(None, &[]).unwrap();
+        assert!(own.initial.source_name.contains("cold-collapse"));
+        assert_eq!(own.initial.grid_cells(), [16; 3]);
+        let cli = ["simulation.grid=32".to_string()];
+        let over = show.load_presets(Some("two-arms"), &cli).unwrap();
+        assert!(over.initial.source_name.contains("two-arms"));
+        assert_eq!(over.initial.grid_cells(), [32; 3]);
+        let key = over.keys[1].as_ref().unwrap();
+        assert!(
+            key.source_name.contains("cold-collapse"),
+            "a key's preset stays"
+        );
+        assert_eq!(key.grid_cells(), [32; 3]);
+        assert_eq!(key.simulation.particles, 4096);
+    }
+
     #[test]
     fn a_bad_key_preset_names_its_line() {
         let text = "[[key]]\nt = 0\n[[key]]\nt = 1\npreset = \"no-such-preset\"\n";
