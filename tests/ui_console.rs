@@ -247,3 +247,40 @@ fn keys_1_to_4_restart_within_the_running_family() {
         );
     }
 }
+
+/// The flux of the next run (issue 17): choosing the linear reconstruction and a limiter
+/// restarts with them; the limiter is only offered for the linear reconstruction.
+#[test]
+fn flux_reconstruction_and_limiter_reach_the_simulation() {
+    use egui_kittest::kittest::NodeT;
+
+    let (c, rx) = console();
+    let mut h = harness(c);
+    h.run();
+    let flux = |rx: &Receiver<SimCommand>| -> Vec<String> {
+        rx.try_iter()
+            .filter_map(|c| match c {
+                SimCommand::Restart(p) => Some(format!(
+                    "{:?} {:?} {:?}",
+                    p.simulation.reconstruction, p.simulation.limiter, p.simulation.surface
+                )),
+                _ => None,
+            })
+            .collect()
+    };
+    // The paper preset starts with the paper's flux; the limiter row is disabled then.
+    let minmod_disabled = h.get_by_label("minmod").accesskit_node().is_disabled();
+    assert!(
+        minmod_disabled,
+        "no limiter choice for the constant reconstruction"
+    );
+    h.get_by_label("linear").click();
+    h.run();
+    assert_eq!(flux(&rx), ["Linear VanLeer Vacuum"]);
+    h.get_by_label("minmod").click();
+    h.run();
+    assert_eq!(flux(&rx), ["Linear Minmod Vacuum"]);
+    h.get_by_label("literal").click();
+    h.run();
+    assert_eq!(flux(&rx), ["Linear Minmod Literal"]);
+}

@@ -4,7 +4,9 @@ use egui::{Color32, RichText};
 
 use super::Console;
 use crate::protocol::SimCommand;
-use crate::sim::config::{DispersionMode, GridCells, InitialKind, Model};
+use crate::sim::config::{
+    DispersionMode, GridCells, InitialKind, Limiter, Model, Reconstruction, Surface,
+};
 use crate::sim::initial::edge_dispersion;
 
 /// Particle counts offered by the picker.
@@ -51,6 +53,20 @@ const MODELS: [(Model, &str); 3] = [
     (Model::Isothermal, "isothermal"),
     (Model::Adiabatic, "adiabatic"),
 ];
+
+/// Pressure-flux reconstructions offered (`docs/method.md`).
+const RECONSTRUCTIONS: [(Reconstruction, &str); 2] = [
+    (Reconstruction::Constant, "constant"),
+    (Reconstruction::Linear, "linear"),
+];
+/// Slope limiters offered for the linear reconstruction.
+const LIMITERS: [(Limiter, &str); 3] = [
+    (Limiter::VanLeer, "van Leer"),
+    (Limiter::Minmod, "minmod"),
+    (Limiter::Mc, "MC"),
+];
+/// Surface rules offered (faces touching an empty cell).
+const SURFACES: [(Surface, &str); 2] = [(Surface::Vacuum, "vacuum"), (Surface::Literal, "literal")];
 
 /// A row of selectable buttons for `value`; true when the operator changed it.
 fn choice<T: Copy + PartialEq>(ui: &mut egui::Ui, value: &mut T, options: &[(T, &str)]) -> bool {
@@ -202,6 +218,31 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
 
                 ui.label("Model");
                 restart |= choice(ui, &mut c.draft.simulation.model, &MODELS);
+                ui.end_row();
+
+                // The pressure flux only exists for the gas models.
+                let gas = c.draft.simulation.model != Model::Kinetic;
+                let linear = c.draft.simulation.reconstruction == Reconstruction::Linear;
+                ui.label("Flux").on_hover_text(
+                    "Reconstruction to the faces: constant is the paper's first-order flux, \
+                     linear the second-order one (docs/method.md)",
+                );
+                ui.add_enabled_ui(gas, |ui| {
+                    restart |= choice(ui, &mut c.draft.simulation.reconstruction, &RECONSTRUCTIONS);
+                });
+                ui.end_row();
+                ui.label("Limiter");
+                ui.add_enabled_ui(gas && linear, |ui| {
+                    restart |= choice(ui, &mut c.draft.simulation.limiter, &LIMITERS);
+                });
+                ui.end_row();
+                ui.label("Surface").on_hover_text(
+                    "Faces touching an empty cell: vacuum carries no pressure, literal is \
+                     the paper's eq. (14) as printed",
+                );
+                ui.add_enabled_ui(gas, |ui| {
+                    restart |= choice(ui, &mut c.draft.simulation.surface, &SURFACES);
+                });
                 ui.end_row();
 
                 ui.label("Seed");
