@@ -91,10 +91,12 @@ pub fn density_figure(
 ) -> Result<(), StudyError> {
     render_png(1180, 1080, path, |root| {
         let root = root
-            .titled(title, (FONT, 26).into_font())
+            .titled(title, (FONT, 20).into_font())
             .map_err(plot_err)?;
         let (left, right) = root.split_horizontally(1040);
-        let areas = left.split_evenly((2, 2));
+        // One run fills the figure; two to four share a 2x2 grid (δ = 0.1 (a) … 0.8 (d)).
+        let grid = if panels.len() == 1 { (1, 1) } else { (2, 2) };
+        let areas = left.split_evenly(grid);
         for (area, panel) in areas.iter().zip(panels) {
             let m = panel.map;
             let mut chart = ChartBuilder::on(area)
