@@ -91,7 +91,7 @@ pub fn density_figure(
 ) -> Result<(), StudyError> {
     render_png(1180, 1080, path, |root| {
         let root = root
-            .titled(title, (FONT, 20).into_font())
+            .titled(title, (FONT, title_font_px(title, 1180, 22.0)).into_font())
             .map_err(plot_err)?;
         let (left, right) = root.split_horizontally(1040);
         // One run fills the figure; two to four share a 2x2 grid (δ = 0.1 (a) … 0.8 (d)).
@@ -242,7 +242,10 @@ pub fn draw_line_plot(
     let pad = ((y1 - y0) * 0.06).max(1e-9);
     let (y0, y1) = (y0 - pad, y1 + 5.0 * pad);
     let mut chart = ChartBuilder::on(area)
-        .caption(&plot.title, (FONT, 20).into_font())
+        .caption(
+            &plot.title,
+            (FONT, title_font_px(&plot.title, area.dim_in_pixel().0, 20.0)).into_font(),
+        )
         .margin(12)
         .x_label_area_size(45)
         .y_label_area_size(75)
@@ -302,6 +305,14 @@ pub fn line_plot(plot: &LinePlot, path: &Path) -> Result<(), StudyError> {
     render_png(900, 600, path, |root| draw_line_plot(root, plot))
 }
 
+/// The largest font size (pixels, at most `max_px`) at which `title` fits in `width_px`:
+/// the figures' font is monospace, a glyph about 0.6 of the size wide; a long run label
+/// shrinks instead of being cut at both edges.
+fn title_font_px(title: &str, width_px: u32, max_px: f64) -> f64 {
+    let chars = title.chars().count().max(1) as f64;
+    (0.95 * width_px as f64 / (0.6 * chars)).clamp(10.0, max_px)
+}
+
 /// Several line plots in a grid (rows x cols) under one title, as a PNG.
 pub fn line_plot_grid(
     plots: &[LinePlot],
@@ -312,7 +323,7 @@ pub fn line_plot_grid(
 ) -> Result<(), StudyError> {
     render_png(560 * cols as u32, 420 * rows as u32 + 40, path, |root| {
         let root = root
-            .titled(title, (FONT, 24).into_font())
+            .titled(title, (FONT, title_font_px(title, 560 * cols as u32, 24.0)).into_font())
             .map_err(plot_err)?;
         for (area, p) in root.split_evenly((rows, cols)).iter().zip(plots) {
             draw_line_plot(area, p)?;
