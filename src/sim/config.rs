@@ -333,6 +333,7 @@ pub fn builtin() -> &'static [BuiltinPreset] {
         "two-arms-delta-0.3",
         "two-arms-delta-0.5",
         "two-arms-delta-0.8",
+        "two-arms-linear",
         "paper-delta-0.1",
         "paper-delta-0.3",
         "paper-delta-0.5",
