@@ -25,15 +25,18 @@ use vplanet::sim::{Preset, Simulation};
 /// Every this many particles (by id) go into the committed fixture.
 const FIXTURE_EVERY: u32 = 10;
 
-fn state_of(sim: &Simulation, keep: impl Fn(u32) -> bool) -> State {
-    let p = sim.particles();
+/// The state at `time` (inside the last step): positions predicted at it, the step's
+/// half-step velocities and cell densities.
+fn state_of(sim: &Simulation, time: f64, keep: impl Fn(u32) -> bool) -> anyhow::Result<State> {
+    let predicted = sim.predict(time)?;
+    let p = &predicted.particles;
     let mut density = Vec::new();
     sim.particle_cell_density(&mut density);
     let idx: Vec<usize> = (0..p.len()).filter(|&i| keep(p.id[i])).collect();
     let pick = |v: &[f32]| idx.iter().map(|&i| v[i]).collect::<Vec<f32>>();
     let mass = p.particle_mass * (p.len() as f32 / idx.len().max(1) as f32);
-    State {
-        time: sim.time(),
+    Ok(State {
+        time,
         box_side: sim.box_size()[0],
         particle_mass: mass,
         x: pick(&p.x),
@@ -43,7 +46,7 @@ fn state_of(sim: &Simulation, keep: impl Fn(u32) -> bool) -> State {
         vy: pick(&p.vy),
         vz: pick(&p.vz),
         density: pick(&density),
-    }
+    })
 }
 
 fn simulate(out: &Path) -> anyhow::Result<()> {
@@ -52,9 +55,9 @@ fn simulate(out: &Path) -> anyhow::Result<()> {
     let mut sim = Simulation::new(&preset)?;
     for t in [0.0, 2.0, 4.0, 6.0] {
         let began = std::time::Instant::now();
-        sim.advance_to(t)?;
+        sim.advance_past(t)?;
         let path = out.join(format!("state_t{t}.bin"));
-        state_of(&sim, |_| true).write(&path)?;
+        state_of(&sim, t, |_| true)?.write(&path)?;
         println!(
             "t = {t}: {} steps, {:.0} s, wrote {}",
             sim.step_count(),
@@ -63,7 +66,7 @@ fn simulate(out: &Path) -> anyhow::Result<()> {
         );
     }
     let fixture = PathBuf::from("tests/fixtures/two_arms_t6.bin");
-    state_of(&sim, |id| id % FIXTURE_EVERY == 0).write(&fixture)?;
+    state_of(&sim, 6.0, |id| id % FIXTURE_EVERY == 0)?.write(&fixture)?;
     println!("wrote {}", fixture.display());
     Ok(())
 }

@@ -9,9 +9,12 @@
 //! let preset = Preset::load("cold-collapse", &sets)?;
 //! let mut sim = Simulation::new(&preset)?;
 //! let r50_start = sim.diagnostics().r50;
-//! sim.advance_to(0.5)?; // lands exactly on t = 0.5
-//! assert_eq!(sim.time(), 0.5);
-//! assert!(sim.diagnostics().r50 < r50_start, "a cold sphere contracts");
+//! sim.advance_past(0.5)?; // its own steps, until t >= 0.5 (never shortened)
+//! assert!(sim.time() >= 0.5 && sim.time() - sim.last_time_step() < 0.5);
+//! // The state at t = 0.5 exactly, predicted along the last step's drift:
+//! assert!(sim.diagnostics_at(0.5)?.r50 < r50_start, "a cold sphere contracts");
+//! let at = sim.predict(0.5)?;
+//! assert_eq!(at.time, 0.5);
 //! # Ok::<(), vplanet::sim::SimError>(())
 //! ```
 //!

@@ -114,14 +114,19 @@ impl FrameSource for KilledAt {
     fn time(&self) -> f64 {
         self.inner.time()
     }
-    fn advance_to(&mut self, time: f64) -> Result<(), ExportError> {
+    fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
         if time >= self.at_time {
             self.control.cancel();
         }
-        self.inner.advance_to(time)
+        self.inner.advance_past(time)
     }
-    fn fill(&self, q: ColorQuantity, frame: &mut FrameData) {
-        self.inner.fill(q, frame)
+    fn fill(
+        &mut self,
+        time: f64,
+        q: ColorQuantity,
+        frame: &mut FrameData,
+    ) -> Result<(), ExportError> {
+        self.inner.fill(time, q, frame)
     }
 }
 

@@ -9,7 +9,7 @@ mod common;
 
 use std::f64::consts::PI;
 
-use common::{linear_fit, mode_amplitude, preset, track_mode};
+use common::{linear_fit, mode_amplitude, mode_amplitude_of, preset, track_mode};
 use vplanet::sim::Simulation;
 
 /// A sound wave (c = 1, lambda = box = 1, gravity off) at `cells` per wavelength, CIC,
@@ -79,8 +79,9 @@ fn wave_error(p: &vplanet::sim::Preset, periods: f64) -> f64 {
     let mut sim = Simulation::new(p).unwrap();
     let (re0, im0) = mode_amplitude(&sim, k);
     let t_end = periods * p.wavelength() / c;
-    sim.advance_to(t_end).unwrap();
-    let (re, im) = mode_amplitude(&sim, k);
+    sim.advance_past(t_end).unwrap();
+    let at = sim.predict(t_end).unwrap();
+    let (re, im) = mode_amplitude_of(&at.particles, k);
     let (s, co) = (c * k * t_end).sin_cos();
     // a(0) exp(-i w t)
     let (ere, eim) = (re0 * co + im0 * s, im0 * co - re0 * s);

@@ -149,8 +149,8 @@ fn isolated_cold_collapse_follows_free_fall_and_starts_at_minus_three_fifths() {
     println!("  t/t_ff   r50/r50(0)  free fall  diff");
     for f in 1..=9 {
         let frac = 0.1 * f as f64;
-        sim.advance_to(frac * t_ff).unwrap();
-        let d = sim.diagnostics();
+        sim.advance_past(frac * t_ff).unwrap();
+        let d = sim.diagnostics_at(frac * t_ff).unwrap();
         let expected = free_fall_x(frac);
         let diff = d.r50 / r0 - expected;
         println!(

@@ -204,8 +204,9 @@ fn cold_collapse_follows_the_shell_equation_with_periodic_background() {
     let mut worst = 0.0f64;
     println!("  t/t_ff   r50/r50(0)  shell      diff");
     for f in 1..=9 {
-        sim.advance_to(0.1 * f as f64 * t_ff).unwrap();
-        let d = sim.diagnostics();
+        let t = 0.1 * f as f64 * t_ff;
+        sim.advance_past(t).unwrap();
+        let d = sim.diagnostics_at(t).unwrap();
         let expected = shell_radius(r0, 0.5, rho_bar, d.time);
         let diff = d.r50 / r0 - expected;
         println!(

@@ -172,9 +172,9 @@ fn playback_interpolation_is_exact_for_straight_line_motion() {
     // The exporter's source: time 0 is the first snapshot; colours by type.
     let pb = Playback::open(&[fixture_dir()], &PlaybackOptions::default(), None).unwrap();
     let mut source = SnapshotSource::new(pb);
-    source.advance_to(0.25).unwrap();
+    source.advance_past(0.25).unwrap();
     let mut fd = FrameData::default();
-    source.fill(ColorQuantity::Speed, &mut fd);
+    source.fill(0.25, ColorQuantity::Speed, &mut fd).unwrap();
     assert_eq!(fd.box_size, [10.0; 3]);
     assert_eq!(fd.x.len(), 260);
     let mut types: Vec<f32> = fd.quantity.clone();

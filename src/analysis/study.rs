@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::sim::config::{DispersionMode, KernelKind};
-use crate::sim::{CSV_HEADER, Preset, SimError, Simulation};
+use crate::sim::{CSV_HEADER, Diagnostics, Particles, Preset, SimError, Simulation};
 
 use super::projection::{ProjectedMap, centre_of_mass, project_face_on};
 use super::spectrum::vertical_dispersion;
@@ -237,9 +237,9 @@ fn spectrum_rows(s: &AzimuthalSpectrum, out: &mut String) {
     }
 }
 
-fn diag_row(sim: &mut Simulation) -> String {
-    let d = sim.diagnostics();
-    let p = sim.particles();
+/// One row: the diagnostics `d` and the dispersion of the particles `p` (of the same
+/// time).
+fn diag_row(d: &Diagnostics, p: &Particles) -> String {
     let com = centre_of_mass(p);
     let mean_vz = p.vz.iter().map(|&v| v as f64).sum::<f64>() / p.len().max(1) as f64;
     let (sigma_z, _) = vertical_dispersion(p, com[2], mean_vz);
@@ -286,14 +286,20 @@ pub fn run(
     diag.push('\n');
     let mut spec_csv = format!("{SPECTRUM_HEADER}\n");
     for (i, &t) in spec.snapshot_times().iter().enumerate() {
+        // The run takes its own steps; the outputs at `t` are predicted from the step
+        // that first reaches or passes it (src/sim/output.rs), so the output times never
+        // change the trajectory.
         while sim.time() < t {
-            sim.step_until(t)?;
+            sim.step()?;
             if sim.step_count().is_multiple_of(spec.diag_every) && sim.time() < t {
-                diag.push_str(&diag_row(&mut sim));
+                let d = sim.diagnostics();
+                diag.push_str(&diag_row(&d, sim.particles()));
             }
         }
-        diag.push_str(&diag_row(&mut sim));
-        let p = sim.particles();
+        let d = sim.diagnostics_at(t)?;
+        let predicted = sim.predict(t)?;
+        let p = &predicted.particles;
+        diag.push_str(&diag_row(&d, p));
         let com = centre_of_mass(p);
         let map = project_face_on(
             p,

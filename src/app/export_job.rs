@@ -42,12 +42,17 @@ impl FrameSource for SnapshotSource {
         self.sim.time() - self.start_time
     }
 
-    fn advance_to(&mut self, time: f64) -> Result<(), ExportError> {
-        Ok(self.sim.advance_to(time + self.start_time)?)
+    fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
+        Ok(self.sim.advance_past(time + self.start_time)?)
     }
 
-    fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
-        fill_from_simulation(&self.sim, quantity, frame);
+    fn fill(
+        &mut self,
+        time: f64,
+        quantity: ColorQuantity,
+        frame: &mut FrameData,
+    ) -> Result<(), ExportError> {
+        fill_from_simulation(&self.sim, time + self.start_time, quantity, frame)
     }
 }
 

@@ -19,7 +19,8 @@ use super::snapshots::{Restart, SnapshotPlan};
 pub struct RunArgs {
     #[command(flatten)]
     sim: SimArgs,
-    /// Run until this simulation time (default: the preset's t_end).
+    /// Run until the simulation time reaches or passes this time (default: the preset's
+    /// t_end); the last step is not shortened.
     #[arg(
         long,
         value_name = "TIME",
@@ -34,15 +35,15 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE.csv")]
     diagnostics: Option<PathBuf>,
     /// Write a snapshot (GADGET-4 HDF5 layout, a complete restart file) every SIM_TIME
-    /// into --snapshots DIR: snap_000.hdf5 at time 0, snap_001.hdf5, ...; the run lands
-    /// on each snapshot time exactly.
+    /// into --snapshots DIR: snap_000.hdf5 at time 0, snap_001.hdf5, ...; each at its
+    /// time exactly, predicted from the step that reaches it (the steps do not change).
     #[arg(long, value_name = "SIM_TIME", allow_hyphen_values = true)]
     snapshot_every: Option<f64>,
     /// Directory for --snapshot-every (created when missing).
     #[arg(long, value_name = "DIR")]
     snapshots: Option<PathBuf>,
     /// Continue a run from a snapshot file: its stored preset and state; the run
-    /// continues bit-identically (with the same --snapshot-every as the original run).
+    /// continues bit-identically (whatever --snapshot-every is).
     #[arg(long, value_name = "FILE.hdf5")]
     restart: Option<PathBuf>,
 }
@@ -149,13 +150,16 @@ pub fn run(a: &RunArgs) -> Result<()> {
     pool.install(|| -> Result<()> {
         let started = std::time::Instant::now();
         let fresh = restart.is_none();
+        // The last output time of the run so far: a restart file's snapshot time (its
+        // integrator may be up to one step later).
+        let output_time = restart.as_ref().map_or(0.0, |r| r.output_time());
         let mut sim = match restart {
             Some(r) => r.into_simulation()?,
             None => Simulation::new(&preset)?,
         };
         if let Some(p) = &mut plan {
-            p.prepare(sim.time(), fresh)?;
-            p.write_if_due(&sim)?;
+            p.prepare(output_time, fresh)?;
+            p.write_due(&sim)?;
         }
         eprintln!(
             "{}: {} particles, grid {:?}, set up in {:.2} s",
@@ -183,15 +187,14 @@ pub fn run(a: &RunArgs) -> Result<()> {
             if done {
                 break Ok(());
             }
-            let mut target = if a.steps.is_some() { f64::INFINITY } else { until };
-            if let Some(p) = &plan {
-                target = target.min(p.next_time());
-            }
-            if let Err(e) = sim.step_until(target) {
+            // The run takes its own Courant steps only; snapshots due within the step
+            // are predicted at their times (SnapshotPlan::write_due), so writing them
+            // never changes the trajectory.
+            if let Err(e) = sim.step() {
                 break Err(e.into());
             }
             if let Some(p) = &mut plan
-                && let Err(e) = p.write_if_due(&sim)
+                && let Err(e) = p.write_due(&sim)
             {
                 break Err(e);
             }

@@ -43,7 +43,7 @@ impl SnapshotPlan {
 
     /// Creates the directory and picks the first snapshot to write: `snap_000` at time 0
     /// for a new run (refused if the directory already holds one), else the first
-    /// multiple of `--snapshot-every` after the restart time.
+    /// multiple of `--snapshot-every` after the restart file's snapshot time (`time`).
     pub fn prepare(&mut self, time: f64, fresh: bool) -> Result<()> {
         std::fs::create_dir_all(&self.dir).map_err(|e| {
             anyhow::anyhow!("--snapshots {}: cannot create ({e})", self.dir.display())
@@ -72,16 +72,17 @@ impl SnapshotPlan {
         Ok(())
     }
 
-    /// Time of the next snapshot (the run lands on it exactly).
+    /// Time of the next snapshot.
     pub fn next_time(&self) -> f64 {
         self.next as f64 * self.every
     }
 
-    /// Writes the due snapshot, if the run has reached its time.
-    pub fn write_if_due(&mut self, sim: &Simulation) -> Result<()> {
-        if sim.time() >= self.next_time() {
+    /// Writes every snapshot whose time the run has reached or passed, each predicted
+    /// at its own time from the current step (one step may pass several).
+    pub fn write_due(&mut self, sim: &Simulation) -> Result<()> {
+        while sim.time() >= self.next_time() {
             let path = self.dir.join(file_name(self.next));
-            write(&path, sim)?;
+            write(&path, sim, self.next_time())?;
             self.next += 1;
             self.written += 1;
         }
@@ -330,8 +331,8 @@ mod imp {
         snapshot_file_name(index)
     }
 
-    pub fn write(path: &Path, sim: &Simulation) -> Result<()> {
-        vplanet::snapshot::write_snapshot(path, sim, &WriteOptions::default())
+    pub fn write(path: &Path, sim: &Simulation, time: f64) -> Result<()> {
+        vplanet::snapshot::write_snapshot_at(path, sim, time, &WriteOptions::default())
             .with_context(|| format!("--snapshots: writing {}", path.display()))
     }
 
@@ -347,6 +348,11 @@ mod imp {
 
         pub fn preset(&self) -> &Preset {
             &self.0.preset
+        }
+
+        /// The snapshot's time (`Header/Time`).
+        pub fn output_time(&self) -> f64 {
+            self.0.header.time
         }
 
         pub fn into_simulation(self) -> Result<Simulation> {
@@ -380,7 +386,7 @@ mod imp {
         format!("snap_{index:03}.hdf5")
     }
 
-    pub fn write(_path: &Path, _sim: &Simulation) -> Result<()> {
+    pub fn write(_path: &Path, _sim: &Simulation, _time: f64) -> Result<()> {
         check_feature("--snapshots")
     }
 
@@ -394,6 +400,10 @@ mod imp {
         }
 
         pub fn preset(&self) -> &Preset {
+            match *self {}
+        }
+
+        pub fn output_time(&self) -> f64 {
             match *self {}
         }
 

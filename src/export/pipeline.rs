@@ -205,7 +205,8 @@ where
                         break;
                     }
                     let t0 = Instant::now();
-                    if let Err(e) = source.advance_to(sim_opts.frame_time(k)) {
+                    let frame_time = sim_opts.frame_time(k);
+                    if let Err(e) = source.advance_past(frame_time) {
                         let _ = sim_done.send(Err(e));
                         break;
                     }
@@ -215,10 +216,13 @@ where
                     }
                     let mut frame = FrameData {
                         index: k,
-                        time: source.time(),
+                        time: frame_time,
                         ..FrameData::default()
                     };
-                    source.fill(quantity, &mut frame);
+                    if let Err(e) = source.fill(frame_time, quantity, &mut frame) {
+                        let _ = sim_done.send(Err(e));
+                        break;
+                    }
                     busy += t0.elapsed();
                     if frame_tx.send(frame).is_err() {
                         break; // the render stage stopped (and reported why)

@@ -27,14 +27,25 @@ pub struct FrameData {
 }
 
 /// A deterministic sequence of particle states.
+///
+/// The exporter asks for frame `k` with `advance_past(t_k)` then `fill(t_k, ..)`: a
+/// source advances by its own steps until it reaches or passes `t_k` (never changing
+/// its steps for the frame rate) and fills the state at exactly `t_k`, so frames at
+/// the same time are identical at any frame rate.
 pub trait FrameSource {
-    /// Current time.
+    /// Current time of the source (at or after the last frame's time).
     fn time(&self) -> f64;
-    /// Advances to exactly `time` (never backwards).
-    fn advance_to(&mut self, time: f64) -> Result<(), ExportError>;
-    /// Copies the current state into `frame` (positions, box, the colour `quantity`,
-    /// densities).
-    fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData);
+    /// Advances until the source's time reaches or passes `time` (never backwards).
+    fn advance_past(&mut self, time: f64) -> Result<(), ExportError>;
+    /// Copies the state at `time` (at most the current time, after the last
+    /// `advance_past(time)`) into `frame`: positions, box, the colour `quantity`,
+    /// densities.
+    fn fill(
+        &mut self,
+        time: f64,
+        quantity: ColorQuantity,
+        frame: &mut FrameData,
+    ) -> Result<(), ExportError>;
 }
 
 /// The simulation as a frame source.
@@ -56,29 +67,48 @@ impl FrameSource for SimSource {
         self.sim.time()
     }
 
-    fn advance_to(&mut self, time: f64) -> Result<(), ExportError> {
-        Ok(self.sim.advance_to(time)?)
+    fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
+        Ok(self.sim.advance_past(time)?)
     }
 
-    fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
-        fill_from_simulation(&self.sim, quantity, frame);
+    fn fill(
+        &mut self,
+        time: f64,
+        quantity: ColorQuantity,
+        frame: &mut FrameData,
+    ) -> Result<(), ExportError> {
+        fill_from_simulation(&self.sim, time, quantity, frame)
     }
 }
 
-/// Copies the current state of `sim` into `frame`: positions, box, cell densities and
-/// the colour `quantity` (the cell density, the speed |v|, or nothing when fixed).
-pub fn fill_from_simulation(sim: &Simulation, quantity: ColorQuantity, frame: &mut FrameData) {
-    let p = sim.particles();
+/// Copies the state of `sim` at `time` (inside its last step) into `frame`: the
+/// positions predicted at `time` ([`Simulation::predicted_particles`]), the box, and,
+/// from the step state, the cell densities and the colour `quantity` (the cell density,
+/// the speed |v| of the half-step velocity, or nothing when fixed).
+pub fn fill_from_simulation(
+    sim: &Simulation,
+    time: f64,
+    quantity: ColorQuantity,
+    frame: &mut FrameData,
+) -> Result<(), ExportError> {
+    let mut predicted = crate::sim::Particles {
+        x: std::mem::take(&mut frame.x),
+        y: std::mem::take(&mut frame.y),
+        z: std::mem::take(&mut frame.z),
+        ..Default::default()
+    };
+    sim.predicted_particles(time, &mut predicted)?;
+    frame.x = predicted.x;
+    frame.y = predicted.y;
+    frame.z = predicted.z;
     frame.box_size = sim.box_size();
-    frame.x.clone_from(&p.x);
-    frame.y.clone_from(&p.y);
-    frame.z.clone_from(&p.z);
     sim.particle_cell_density(&mut frame.density);
     match quantity {
         ColorQuantity::Density => frame.quantity.clone_from(&frame.density),
-        ColorQuantity::Speed => p.speeds(&mut frame.quantity),
+        ColorQuantity::Speed => sim.particles().speeds(&mut frame.quantity),
         ColorQuantity::Fixed => frame.quantity.clear(),
     }
+    Ok(())
 }
 
 /// A synthetic rotating cloud ([`SyntheticCloud`]) as a frame source: `time` is its
@@ -107,13 +137,18 @@ impl FrameSource for SyntheticSource {
         self.time
     }
 
-    fn advance_to(&mut self, time: f64) -> Result<(), ExportError> {
-        self.time = time;
+    fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
+        self.time = self.time.max(time);
         Ok(())
     }
 
-    fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
-        let c = SyntheticCloud::new(self.particles, self.seed, self.time as f32, self.box_size);
+    fn fill(
+        &mut self,
+        time: f64,
+        quantity: ColorQuantity,
+        frame: &mut FrameData,
+    ) -> Result<(), ExportError> {
+        let c = SyntheticCloud::new(self.particles, self.seed, time as f32, self.box_size);
         frame.box_size = [self.box_size; 3];
         frame.quantity = match quantity {
             ColorQuantity::Density => c.density.clone(),
@@ -128,5 +163,6 @@ impl FrameSource for SyntheticSource {
         frame.y = c.y;
         frame.z = c.z;
         frame.density = c.density;
+        Ok(())
     }
 }

@@ -187,6 +187,11 @@ impl Simulation {
     /// Diagnostics of the current state. Velocities are synchronized on the fly
     /// (v = v_half + a dt/2 with the current forces); the stored state is not changed.
     pub fn diagnostics(&mut self) -> Diagnostics {
+        self.diagnostics_synchronized(0.5 * self.last_time_step as f32)
+    }
+
+    /// Diagnostics with the velocities taken as `v + half_kick a` (the current forces).
+    pub(super) fn diagnostics_synchronized(&mut self, half_kick: f32) -> Diagnostics {
         let mut d = Diagnostics {
             step: self.step,
             time: self.time,
@@ -198,7 +203,7 @@ impl Simulation {
         let kernel = self.kernel;
         let isolated = self.isolated;
         let field = &self.field;
-        let half = 0.5 * self.last_time_step as f32;
+        let half = half_kick;
         let p = &self.particles;
         let parts: Vec<[f64; 7]> = (0..p.len().div_ceil(CHUNK))
             .into_par_iter()

@@ -84,4 +84,17 @@ pub enum SimError {
         /// Why.
         reason: String,
     },
+    /// An output asked for at a time the last step does not span.
+    #[error(
+        "output time {requested} is outside the last step, [{from}, {to}]: outputs are \
+         predicted from the step that first reaches or passes their time (advance_past first)"
+    )]
+    OutputTime {
+        /// The time asked for.
+        requested: f64,
+        /// Start of the last step (`time - last_time_step`).
+        from: f64,
+        /// The simulation time.
+        to: f64,
+    },
 }

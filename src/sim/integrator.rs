@@ -1,5 +1,7 @@
 //! Time integration: the Courant step, the fused interpolate-kick-drift-wrap pass of
-//! the leapfrog, the sort by cell, and the step loop (`step_until`, `advance_to`).
+//! the leapfrog, the sort by cell, and the step loop ([`Simulation::step`],
+//! [`Simulation::advance_past`]). The run only ever takes its own Courant steps: no
+//! output time shortens a step (outputs are predicted, `output.rs`).
 
 use std::time::Instant;
 
@@ -11,7 +13,7 @@ use super::initial::wrap_position;
 use super::{KernelKind, PhaseTimes, SimError, Simulation, StepInfo, kernel};
 
 impl Simulation {
-    /// The time step the next step would take (before clipping to a target time):
+    /// The time step the next step will take:
     /// `cfl h / (max|u| + c)`, limited by `cfl sqrt(h / max|a|)` and `max_time_step`.
     pub fn courant_time_step(&self) -> f64 {
         let s = &self.preset.simulation;
@@ -35,21 +37,17 @@ impl Simulation {
         dt
     }
 
-    /// Advances by one step, never past `t_limit` (landing on it exactly when the
-    /// Courant step would overshoot).
-    pub fn step_until(&mut self, t_limit: f64) -> Result<StepInfo, SimError> {
+    /// Advances by one Courant step. This is the only way the state moves: outputs at
+    /// times between steps are predicted from it ([`Simulation::predict`]), so what is
+    /// written out never changes the step sequence.
+    pub fn step(&mut self) -> Result<StepInfo, SimError> {
         let start = Instant::now();
-        let mut dt = self.courant_time_step();
-        let remaining = t_limit - self.time;
-        let lands = remaining <= dt;
-        if lands {
-            dt = remaining;
-        }
+        let dt = self.courant_time_step();
         if dt <= 0.0 || !dt.is_finite() {
             return Err(SimError::TimeStep {
                 time_step: dt,
                 time: self.time,
-                reason: format!("target time {t_limit} is not after the current time"),
+                reason: "the Courant step is not a positive finite number".into(),
             });
         }
         self.times = PhaseTimes::default();
@@ -72,7 +70,7 @@ impl Simulation {
         self.compute_forces().map_err(|q| self.non_finite(q))?;
 
         self.step += 1;
-        self.time = if lands { t_limit } else { self.time + dt };
+        self.time += dt;
         self.last_time_step = dt;
         self.times.total = start.elapsed();
         Ok(StepInfo {
@@ -81,16 +79,12 @@ impl Simulation {
         })
     }
 
-    /// Advances by one Courant step (no target time).
-    pub fn step(&mut self) -> Result<StepInfo, SimError> {
-        self.step_until(f64::INFINITY)
-    }
-
-    /// Advances with Courant steps until the time is exactly `time` (no-op if it is
-    /// not in the future).
-    pub fn advance_to(&mut self, time: f64) -> Result<(), SimError> {
+    /// Steps while the time is before `time`: afterwards the run has reached or passed
+    /// it (by less than one step), and [`Simulation::predict`] gives the state at
+    /// `time` exactly. A no-op when `time` is not in the future.
+    pub fn advance_past(&mut self, time: f64) -> Result<(), SimError> {
         while self.time < time {
-            self.step_until(time)?;
+            self.step()?;
         }
         Ok(())
     }

@@ -21,7 +21,8 @@
 //!
 //! Where the parts of [`Simulation`] live: this file holds the state (construction,
 //! accessors, live changes); `integrator.rs` the step (Courant step, kick/drift, sort);
-//! `forces.rs` the force pipeline (deposit -> EOS -> Poisson -> field);
+//! `forces.rs` the force pipeline (deposit -> EOS -> Poisson -> field); `output.rs`
+//! outputs between steps (prediction, never a shortened step);
 //! `checkpoint.rs` checkpoint and restore; `diagnostics.rs` the diagnostics.
 
 mod checkpoint;
@@ -34,6 +35,7 @@ pub mod grid;
 pub mod initial;
 mod integrator;
 pub mod kernel;
+mod output;
 pub mod particles;
 pub mod poisson;
 mod restart_check;
@@ -48,6 +50,7 @@ pub use diagnostics::{CSV_HEADER, CSV_HEADER_ISOLATED, Diagnostics};
 pub use error::{ConfigError, SimError};
 pub use field::Eos;
 pub use grid::GridShape;
+pub use output::OutputState;
 pub use particles::Particles;
 pub use poisson::{IsolatedFftSolver, PeriodicFftSolver, PoissonSolver};
 

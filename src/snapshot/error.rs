@@ -92,6 +92,14 @@ pub enum SnapshotError {
         /// The simulation's error.
         source: SimError,
     },
+    /// A snapshot asked for at a time the simulation's last step does not span.
+    #[error("{}: writing the snapshot", file.display())]
+    OutputTime {
+        /// The file.
+        file: PathBuf,
+        /// The simulation's error (names the time and the step's span).
+        source: SimError,
+    },
     /// A preset setting that the requested output cannot represent.
     #[error("{setting}: {reason}")]
     Unsupported {

@@ -36,7 +36,7 @@ pub use read::{
     PartTypeData, ReadOptions, RestartState, Snapshot, find_snapshots, read_header, read_restart,
     read_snapshot, snapshot_files,
 };
-pub use write::{WriteOptions, snapshot_file_name, write_snapshot};
+pub use write::{WriteOptions, snapshot_file_name, write_snapshot, write_snapshot_at};
 
 /// Number of GADGET particle types (`PartType0` ..= `PartType5`).
 pub const NUM_TYPES: usize = 6;

@@ -429,15 +429,22 @@ impl FrameSource for SnapshotSource {
         self.time
     }
 
-    fn advance_to(&mut self, time: f64) -> Result<(), ExportError> {
-        self.time = time;
+    fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
+        self.time = self.time.max(time);
+        Ok(())
+    }
+
+    fn fill(
+        &mut self,
+        time: f64,
+        quantity: ColorQuantity,
+        frame: &mut FrameData,
+    ) -> Result<(), ExportError> {
+        // Interpolated between the snapshots at exactly `time` (playback.rs).
         let t = self.playback.start_time() + time;
         self.playback
             .frame_at(t, &mut self.frame)
-            .map_err(|e| export_error(&e))
-    }
-
-    fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
+            .map_err(|e| export_error(&e))?;
         frame.box_size = self.playback.box_size();
         frame.x.clone_from(&self.frame.x);
         frame.y.clone_from(&self.frame.y);
@@ -456,5 +463,6 @@ impl FrameSource for SnapshotSource {
                     .map(|&t| 10f32.powf(type_color_coordinate(t))),
             ),
         }
+        Ok(())
     }
 }

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use hdf5_pure::{AttrValue, FileBuilder, GroupBuilder, H5Element};
 
 use super::{FORMAT_VERSION, NUM_TYPES, SnapshotError, Units, VPLANET_GROUP};
-use crate::sim::Simulation;
 use crate::sim::config::Boundary;
+use crate::sim::{OutputState, Simulation};
 
 /// How snapshots are written (default: 1 pc / 1 Msun units, uncompressed).
 #[derive(Clone, Debug, Default)]
@@ -37,7 +37,28 @@ pub fn write_snapshot(
     sim: &Simulation,
     opts: &WriteOptions,
 ) -> Result<(), SnapshotError> {
-    write_atomically(path, |tmp| write_contents(tmp, sim, opts))
+    write_snapshot_at(path, sim, sim.time(), opts)
+}
+
+/// Like [`write_snapshot`], at an output time `time` inside the last step
+/// ([`Simulation::output_window`]): `Header/Time` is `time` and `PartType0/Coordinates`
+/// the positions predicted at it ([`Simulation::predict`]); the run is not changed. The
+/// restart group keeps the exact integrator state (its `Time`, the step's positions in
+/// `VirtualPlanetarium/StepCoordinates` when they differ from `Coordinates`), so a
+/// restart from the file continues bit-identically.
+pub fn write_snapshot_at(
+    path: &Path,
+    sim: &Simulation,
+    time: f64,
+    opts: &WriteOptions,
+) -> Result<(), SnapshotError> {
+    let predicted = sim
+        .predict(time)
+        .map_err(|source| SnapshotError::OutputTime {
+            file: path.to_path_buf(),
+            source,
+        })?;
+    write_atomically(path, |tmp| write_contents(tmp, sim, &predicted, opts))
 }
 
 /// Writes `path` through `fill` on `.NAME.tmp` next to it, syncs it, and renames it into
@@ -82,10 +103,16 @@ pub(super) fn write_atomically(
     result
 }
 
-fn write_contents(tmp: &Path, sim: &Simulation, opts: &WriteOptions) -> Result<(), SnapshotError> {
+fn write_contents(
+    tmp: &Path,
+    sim: &Simulation,
+    out: &OutputState,
+    opts: &WriteOptions,
+) -> Result<(), SnapshotError> {
     let cp = sim.checkpoint();
     let preset = sim.preset();
     let p = &cp.particles;
+    let q = &out.particles;
     let n = p.len();
     let mut file = FileBuilder::new();
 
@@ -97,7 +124,7 @@ fn write_contents(tmp: &Path, sim: &Simulation, opts: &WriteOptions) -> Result<(
         &HeaderValues {
             num_part: n as u64,
             mass_table_gas: 0.0,
-            time: cp.time,
+            time: out.time,
             box_size,
             units: opts.units,
             flag_entropy_ics: None,
@@ -111,7 +138,7 @@ fn write_contents(tmp: &Path, sim: &Simulation, opts: &WriteOptions) -> Result<(
     sim.particle_cell_density(&mut density);
     let masses = vec![p.particle_mass; n];
     let c = opts.compress;
-    dataset_rows(&mut gas, "Coordinates", &interleave(&p.x, &p.y, &p.z), 3, c);
+    dataset_rows(&mut gas, "Coordinates", &interleave(&q.x, &q.y, &q.z), 3, c);
     dataset_rows(
         &mut gas,
         "Velocities",
@@ -137,6 +164,7 @@ fn write_contents(tmp: &Path, sim: &Simulation, opts: &WriteOptions) -> Result<(
     };
     vp.set_attr("Boundary", text(boundary));
     vp.set_attr("Time", AttrValue::F64(cp.time));
+    vp.set_attr("OutputTime", AttrValue::F64(out.time));
     vp.set_attr("Step", AttrValue::U64(cp.step));
     vp.set_attr("LastTimeStep", AttrValue::F64(cp.last_time_step));
     vp.set_attr("DriftSinceSort", AttrValue::F64(cp.drift_since_sort));
@@ -146,14 +174,26 @@ fn write_contents(tmp: &Path, sim: &Simulation, opts: &WriteOptions) -> Result<(
     vp.set_attr(
         "VelocityConvention",
         text(
-            "PartType0/Velocities are the leapfrog half-step velocities v(Time - LastTimeStep/2) \
-             (not synchronized), so that a restart continues bit-identically",
+            "PartType0/Coordinates are the positions at Header/Time (predicted along the \
+             leapfrog drift of the step that reached it: x(t) = x_step - (Time - t) v); \
+             PartType0/Velocities are that step's half-step (drift) velocities \
+             v(Time - LastTimeStep/2), not synchronized, so that a restart continues \
+             bit-identically; VirtualPlanetarium/Time is the integrator's time",
         ),
     );
     vp.set_attr(
         "DensityConvention",
         text("PartType0/Density is the density of the particle's grid cell (code units)"),
     );
+    if q.x != p.x || q.y != p.y || q.z != p.z {
+        dataset_rows(
+            &mut vp,
+            "StepCoordinates",
+            &interleave(&p.x, &p.y, &p.z),
+            3,
+            c,
+        );
+    }
     let slabs: Vec<u64> = cp.slab_starts.iter().map(|&s| s as u64).collect();
     vp.create_dataset("SlabStarts").with_u64_data(&slabs);
     file.add_group(vp.finish());

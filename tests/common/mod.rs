@@ -1,7 +1,7 @@
 //! Helpers shared by the physics tests.
 #![allow(dead_code)]
 
-use vplanet::sim::{Preset, Simulation};
+use vplanet::sim::{Particles, Preset, Simulation};
 
 /// Loads a built-in preset with overrides, panicking with the error on failure.
 pub fn preset(name: &str, sets: &[&str]) -> Preset {
@@ -11,7 +11,11 @@ pub fn preset(name: &str, sets: &[&str]) -> Preset {
 
 /// The complex Fourier amplitude (1/N) sum exp(-i k x) of the particle positions along x.
 pub fn mode_amplitude(sim: &Simulation, k: f64) -> (f64, f64) {
-    let p = sim.particles();
+    mode_amplitude_of(sim.particles(), k)
+}
+
+/// [`mode_amplitude`] of given particles (e.g. those predicted at an output time).
+pub fn mode_amplitude_of(p: &Particles, k: f64) -> (f64, f64) {
     let (mut re, mut im) = (0.0f64, 0.0f64);
     for &x in &p.x {
         let (s, c) = (k * x as f64).sin_cos();
@@ -33,7 +37,8 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> (f64, f64) {
     (slope, my - slope * mx)
 }
 
-/// Records the mode amplitude over a run until `t_end`; returns (t, |a|, unwrapped phase).
+/// Records the mode amplitude at every step of a run until it reaches or passes `t_end`
+/// (the run's own steps); returns (t, |a|, unwrapped phase).
 pub fn track_mode(sim: &mut Simulation, k: f64, t_end: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let (mut t, mut amp, mut phase) = (vec![], vec![], vec![]);
     let mut last = f64::NAN;
@@ -58,7 +63,7 @@ pub fn track_mode(sim: &mut Simulation, k: f64, t_end: f64) -> (Vec<f64>, Vec<f6
         if sim.time() >= t_end {
             break;
         }
-        sim.step_until(t_end).expect("step");
+        sim.step().expect("step");
     }
     (t, amp, phase)
 }

@@ -84,6 +84,22 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
     let max_speed = a.required_float("MaxSpeed")?;
     let max_accel = a.required_float("MaxAccel")?;
     let particle_mass = a.required_float("ParticleMass")? as f32;
+    // Written when the snapshot's time is before the integrator's (a predicted output):
+    // the step's own positions, which the restart continues from.
+    let step_coordinates = if names.iter().any(|n| n == "StepCoordinates") {
+        let object = format!("{VPLANET_GROUP}/StepCoordinates");
+        let v = g
+            .dataset("StepCoordinates")
+            .and_then(|d| d.read_f32())
+            .map_err(|source| SnapshotError::Read {
+                file: path.to_path_buf(),
+                object: object.clone(),
+                source,
+            })?;
+        Some((object, v))
+    } else {
+        None
+    };
     drop(g);
     drop(file);
 
@@ -107,10 +123,26 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
         })?);
     }
     let axis = |v: &[f64], k: usize| -> Vec<f32> { (0..n).map(|i| v[3 * i + k] as f32).collect() };
+    let [x, y, z] = match &step_coordinates {
+        None => [0, 1, 2].map(|k| axis(&gas.coordinates, k)),
+        Some((object, v)) => {
+            if v.len() != 3 * n {
+                return Err(SnapshotError::Invalid {
+                    file: path.to_path_buf(),
+                    object: object.clone(),
+                    reason: format!(
+                        "{} values, expected 3 x {n} (one row per particle of PartType0)",
+                        v.len()
+                    ),
+                });
+            }
+            [0, 1, 2].map(|k| (0..n).map(|i| v[3 * i + k]).collect())
+        }
+    };
     let particles = Particles {
-        x: axis(&gas.coordinates, 0),
-        y: axis(&gas.coordinates, 1),
-        z: axis(&gas.coordinates, 2),
+        x,
+        y,
+        z,
         vx: axis(&gas.velocities, 0),
         vy: axis(&gas.velocities, 1),
         vz: axis(&gas.velocities, 2),
