@@ -1,7 +1,7 @@
 //! The state exchange between the simulation thread and the render loop: the triple
 //! buffer never blocks, restarts take effect, interpolation is exact for straight-line
-//! motion, and the render side's per-frame work does not depend on the simulation's
-//! step time.
+//! motion, and the render side's frames go on while the simulation is held inside a
+//! step (logical time; the wall-clock figures are `benches/app_pacing.rs`).
 
 use std::time::{Duration, Instant};
 
@@ -9,7 +9,7 @@ use vplanet::app::exchange::{SimState, state_exchange};
 use vplanet::app::playback::{
     DisplayFrame, Keyframe, Playback, PlaybackClock, interpolate, lerp_periodic, subsample_index,
 };
-use vplanet::app::sim_thread::{SimHandle, SimThreadOptions};
+use vplanet::app::sim_thread::{SimHandle, SimTestHooks, SimThreadOptions};
 use vplanet::protocol::{SimCommand, SimEvent};
 use vplanet::sim::Preset;
 
@@ -133,6 +133,8 @@ fn interpolation_is_exact_for_straight_line_motion_across_the_periodic_box() {
         z: vec![1.0; n],
         density: vec![1.0; n],
         speed: vec![1.0; n],
+        // No drift: the linear interpolation between states (snapshot playback).
+        drift: Default::default(),
         total_particles: n,
     };
     let (a, b) = (key(t_a), key(t_b));
@@ -309,62 +311,77 @@ fn restart_command_takes_effect_with_the_new_parameters() {
     assert_eq!(started, Some(2500));
 }
 
+/// Waits (a liveness bound only, not a threshold) for the state of step `step` and
+/// hands it to `playback` as arrived at the logical time `now`.
+fn wait_for_step(sim: &mut SimHandle, playback: &mut Playback, now: Instant, step: u64) {
+    let until = Instant::now() + Duration::from_secs(60);
+    loop {
+        assert!(Instant::now() < until, "no state for step {step}");
+        if sim.reader.fetch()
+            && let Some(s) = sim.reader.current().expect("slot")
+        {
+            assert!(s.step <= step, "step {} before its gate opened", s.step);
+            if s.step == step {
+                playback.receive(&s, 0, now);
+                return;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+/// The render side never waits for the simulation, in logical time: the simulation
+/// thread is held before each step (a step that lasts as long as the test wants, a
+/// gate instead of a sleep), and the render loop's frames (fetch, keyframe, clock,
+/// interpolation, exactly as the window runs them) all complete while it is held. The
+/// states arrive in step order, each only after its step was let through, and the
+/// display never shows a time past the newest state. The wall-clock cost of a frame is
+/// a benchmark (`cargo bench --bench app_pacing`), not a test threshold.
 #[test]
 fn render_side_work_per_frame_does_not_depend_on_a_slow_simulation() {
-    // A deliberately slow simulation: every step sleeps 250 ms.
-    let mut sim = SimHandle::spawn(
+    const FRAMES_PER_STEP: usize = 200;
+    let (gate, step_gate) = crossbeam_channel::bounded::<()>(1);
+    let mut sim = SimHandle::spawn_with_hooks(
         small_preset(20_000, 3),
         SimThreadOptions {
             threads: 1,
-            debug_step_sleep: Duration::from_millis(250),
             free_run: true,
+            ..Default::default()
+        },
+        SimTestHooks {
+            step_gate: Some(step_gate),
             ..Default::default()
         },
     )
     .expect("spawn");
     let mut playback = Playback::new(1.0);
     let mut out = DisplayFrame::default();
-    let mut work = Vec::new();
-    let mut states = 0;
-    let mut last = Instant::now();
-    let until = Instant::now() + Duration::from_secs(4);
-    while Instant::now() < until {
-        // One "frame" of the render loop without the GPU: fetch, keyframe, clock,
-        // interpolation. A 16 ms display period.
-        let t0 = Instant::now();
-        let now = Instant::now();
-        if sim.reader.fetch()
-            && let Some(s) = sim.reader.current().expect("slot")
-        {
-            playback.receive(&s, 0, now);
-            states += 1;
+    let frame_dt = 1.0 / 60.0;
+    let t0 = Instant::now();
+    let mut logical_now = t0;
+    wait_for_step(&mut sim, &mut playback, logical_now, 0);
+    for step in 1..=3u64 {
+        // The simulation is held before step `step`: the render loop runs on.
+        for _ in 0..FRAMES_PER_STEP {
+            logical_now += Duration::from_secs_f64(frame_dt);
+            let fetched = sim.reader.fetch();
+            if fetched && let Some(s) = sim.reader.current().expect("slot") {
+                assert!(s.step < step, "a state of step {} while held", s.step);
+            }
+            let t = playback.advance(frame_dt);
+            assert!(
+                t <= playback.newest_time().expect("a state"),
+                "past the newest"
+            );
+            if let Some(k) = playback.newest() {
+                sim.display.set(k.generation, t);
+            }
+            assert!(playback.frame(&mut out), "every frame has positions");
+            assert_eq!(out.x.len(), 20_000);
         }
-        let t = playback.advance(now.duration_since(last).as_secs_f64());
-        last = now;
-        if let Some(k) = playback.newest() {
-            sim.display.set(k.generation, t);
-        }
-        playback.frame(&mut out);
-        work.push(t0.elapsed());
-        std::thread::sleep(Duration::from_millis(16));
+        gate.send(()).expect("the simulation thread takes the step");
+        wait_for_step(&mut sim, &mut playback, logical_now, step);
     }
+    drop(gate);
     sim.control.send(SimCommand::Shutdown);
-    assert!(
-        states >= 3,
-        "the slow simulation still publishes ({states} states)"
-    );
-    work.sort();
-    let median = work[work.len() / 2];
-    let p99 = work[work.len() * 99 / 100];
-    // Frames that copy a new 20k-particle state cost ~0.1 ms; a frame that waited for a
-    // 250 ms step would show it.
-    assert!(
-        p99 < Duration::from_millis(20),
-        "99th percentile of render-side work {p99:?} (median {median:?}; tolerance 20 ms, step 250 ms)"
-    );
-    assert!(
-        work.len() > 150,
-        "{} frames in 4 s at a 16 ms period",
-        work.len()
-    );
 }

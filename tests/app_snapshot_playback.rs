@@ -222,40 +222,59 @@ fn pause_stops_time_step_goes_to_the_next_snapshot_and_restart_returns_to_the_st
     );
 }
 
+/// In logical time: the render side exactly as the window drives it (fetch, receive,
+/// advance the clock, tell the thread the shown time) at 60 frames per logical second.
+/// Before a frame that needs a newer state, the test waits for the thread to publish
+/// it (a liveness bound only), so the machine's load cannot change the outcome: the
+/// shown time never runs faster than the requested speed, never passes the newest
+/// state, never goes back, and keeps up to within the clock's smoothing (> 0.6 x). The
+/// real-time rate is a benchmark (`cargo bench --bench app_pacing`).
 #[test]
 fn the_shown_time_advances_at_the_requested_speed() {
-    // The render side exactly as the window drives it: fetch, receive, advance the
-    // clock, tell the thread the shown time; ~60 frames per second.
     let inputs = vec![fixture_dir()];
     let speed = 0.25;
+    let frame_dt = 1.0 / 60.0;
+    let frames = 60;
     let mut h = spawn_playback(options(inputs, speed, false)).expect("spawn");
     let mut render = RenderPlayback::new(speed);
-    let mut last = Instant::now();
-    let mut t_start = None;
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_millis(1200) {
-        let now = Instant::now();
-        let wall = now.duration_since(last).as_secs_f64();
-        last = now;
-        if h.reader.fetch()
-            && let Some(s) = h.reader.current().expect("slot")
-        {
-            render.receive(&s, 0, now);
+    let mut now = Instant::now();
+    let first = next_state(&mut h, Duration::from_secs(30)).expect("a state arrived");
+    render.receive(&first, 0, now);
+    let generation = first.generation;
+    let t_first = render.clock.display_time;
+    h.display.set(generation, t_first);
+    let mut last_shown = t_first;
+    for frame in 0..frames {
+        let need = last_shown + speed * frame_dt;
+        let until = Instant::now() + Duration::from_secs(30);
+        loop {
+            if h.reader.fetch()
+                && let Some(s) = h.reader.current().expect("slot")
+            {
+                render.receive(&s, 0, now);
+            }
+            if render.newest_time().expect("a state") >= need {
+                break;
+            }
+            assert!(Instant::now() < until, "frame {frame}: no state at {need}");
+            std::thread::sleep(Duration::from_millis(1));
         }
-        let t = render.advance(wall);
-        if let Some(k) = render.newest() {
-            h.display.set(k.generation, t);
-            t_start.get_or_insert((now, t));
-        }
-        std::thread::sleep(Duration::from_millis(16));
+        now += Duration::from_secs_f64(frame_dt);
+        let t = render.advance(frame_dt);
+        assert!(t >= last_shown, "frame {frame}: shown time went back");
+        assert!(
+            t <= render.newest_time().expect("a state"),
+            "past the newest"
+        );
+        h.display.set(generation, t);
+        last_shown = t;
     }
-    let (started, t_first) = t_start.expect("a state arrived");
-    let elapsed = started.elapsed().as_secs_f64();
-    let advanced = render.clock.display_time - t_first;
-    let rate = advanced / elapsed;
+    let logical_s = frames as f64 * frame_dt;
+    let rate = (last_shown - t_first) / logical_s;
     assert!(
-        rate > 0.6 * speed && rate < 1.05 * speed,
-        "shown time advanced {advanced:.4} in {elapsed:.3} s: {rate:.4}/s, asked {speed}"
+        rate > 0.6 * speed && rate <= speed * (1.0 + 1e-9),
+        "shown time advanced {:.4} in {logical_s:.3} logical s: {rate:.4}/s, asked {speed}",
+        last_shown - t_first
     );
 }
 

@@ -329,3 +329,181 @@ fn damaged_snapshots_are_refused_with_the_file_named_never_a_panic_or_hang() {
     report("snapshot files", &counter, &refused);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Warp meshes (`.data`, Paul Bourke's format): the shipped mirror mesh, mutated and
+/// read back from a file (so non-UTF-8 bytes reach the reader too). Refusals name the
+/// file (and the line, for content errors); an accepted mesh satisfies every range the
+/// warp pass relies on.
+#[test]
+fn mutated_warp_meshes_are_accepted_or_refused_with_the_file_named() {
+    use vplanet::render::warp::mesh::{MAX_ABS_X, MAX_ABS_Y, MAX_INTENSITY, NODES_PER_SIDE};
+    use vplanet::render::warp::{MeshError, STANDARD_16X9, WarpMesh};
+    let dir = scratch("warp");
+    let counter = std::sync::atomic::AtomicU64::new(0);
+    let refused = std::sync::atomic::AtomicU64::new(0);
+    runner(500)
+        .run(&edits(), |edits| {
+            let case = counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let bytes = apply(STANDARD_16X9.as_bytes().to_vec(), &edits);
+            let path = dir.join(format!("case{case}.data"));
+            std::fs::write(&path, &bytes).expect("write");
+            let shown = path.display().to_string();
+            let p = path.clone();
+            let result = within("WarpMesh::load", move || {
+                WarpMesh::load(&p).map_err(|e| {
+                    let line = matches!(e, MeshError::Line { .. });
+                    (e.to_string(), line)
+                })
+            });
+            match result {
+                Err((message, line)) => {
+                    refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    prop_assert!(
+                        message.contains(&shown),
+                        "the error must name the file {shown}: {message}"
+                    );
+                    if line {
+                        prop_assert!(
+                            message.contains(&format!("{shown}:")),
+                            "a content error names the line: {message}"
+                        );
+                    }
+                }
+                Ok(mesh) => {
+                    prop_assert!(NODES_PER_SIDE.contains(&mesh.nx));
+                    prop_assert!(NODES_PER_SIDE.contains(&mesh.ny));
+                    prop_assert_eq!(mesh.nodes.len(), mesh.nx * mesh.ny);
+                    for n in &mesh.nodes {
+                        prop_assert!(
+                            [n.x, n.y, n.u, n.v, n.intensity]
+                                .iter()
+                                .all(|v| v.is_finite())
+                                && n.x.abs() <= MAX_ABS_X
+                                && n.y.abs() <= MAX_ABS_Y
+                                && n.intensity <= MAX_INTENSITY,
+                            "accepted node out of range: {n:?}"
+                        );
+                    }
+                }
+            }
+            let _ = std::fs::remove_file(&path);
+            Ok(())
+        })
+        .unwrap();
+    report("warp meshes", &counter, &refused);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// OSC packets as the listener sees them: valid messages and bundles for the whole
+/// address space (and some outside it) with arguments of every type, encoded with rosc,
+/// then byte-flipped, truncated or extended. Decoding and parsing never panic; a
+/// refused message's error names its address (or says the packet is not OSC); an
+/// accepted command carries finite values.
+#[test]
+fn mutated_osc_packets_are_refused_with_the_address_named() {
+    use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
+    use vplanet::osc::{is_status_request, parse_message};
+    let addresses = prop_oneof![
+        Just("/vplanet/pause"),
+        Just("/vplanet/resume"),
+        Just("/vplanet/restart"),
+        Just("/vplanet/preset"),
+        Just("/vplanet/delta"),
+        Just("/vplanet/temperature"),
+        Just("/vplanet/speed"),
+        Just("/vplanet/fade"),
+        Just("/vplanet/blackout"),
+        Just("/vplanet/show/go"),
+        Just("/vplanet/show/pause"),
+        Just("/vplanet/show/cue"),
+        Just("/vplanet/dome/tilt_deg"),
+        Just("/vplanet/dome/exposure"),
+        Just("/vplanet/status"),
+        Just("/vplanet/quit"),
+        Just("/vplanet"),
+        Just("/other/pause"),
+        Just(""),
+    ];
+    let arg = prop_oneof![
+        any::<f32>().prop_map(OscType::Float),
+        any::<i32>().prop_map(OscType::Int),
+        any::<f64>().prop_map(OscType::Double),
+        "[ -~]{0,16}".prop_map(OscType::String),
+        Just(OscType::String("paper-delta-0.8".into())),
+        any::<bool>().prop_map(OscType::Bool),
+        Just(OscType::Nil),
+    ];
+    let message = (addresses, prop::collection::vec(arg, 0..4)).prop_map(|(a, args)| OscMessage {
+        addr: a.to_string(),
+        args,
+    });
+    let packet = (prop::collection::vec(message, 1..4), any::<bool>()).prop_map(|(mut m, b)| {
+        if b {
+            OscPacket::Bundle(OscBundle {
+                timetag: OscTime::from((0, 1)),
+                content: m.into_iter().map(OscPacket::Message).collect(),
+            })
+        } else {
+            OscPacket::Message(m.remove(0))
+        }
+    });
+    fn flatten(p: OscPacket, out: &mut Vec<OscMessage>) {
+        match p {
+            OscPacket::Message(m) => out.push(m),
+            OscPacket::Bundle(b) => b.content.into_iter().for_each(|p| flatten(p, out)),
+        }
+    }
+    let counter = std::sync::atomic::AtomicU64::new(0);
+    let refused = std::sync::atomic::AtomicU64::new(0);
+    runner(2000)
+        .run(
+            &(packet, edits(), any::<bool>()),
+            |(packet, edits, mutate)| {
+                counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let bytes = rosc::encoder::encode(&packet).expect("encode");
+                let bytes = if mutate { apply(bytes, &edits) } else { bytes };
+                // (address, Err(message) or Ok(finite values)) per message, or the decoder's
+                // refusal.
+                type Outcome = Result<Vec<(String, Result<bool, String>)>, String>;
+                let outcome: Outcome = within("OSC decode + parse", move || {
+                    let (_, p) = rosc::decoder::decode_udp(&bytes).map_err(|e| format!("{e:?}"))?;
+                    let mut messages = Vec::new();
+                    flatten(p, &mut messages);
+                    Ok(messages
+                        .iter()
+                        .filter(|m| !is_status_request(m))
+                        .map(|m| {
+                            let r = parse_message(m).map_err(|e| e.to_string()).map(|cmd| {
+                                let text = format!("{cmd:?}");
+                                !(text.contains("NaN") || text.contains("inf"))
+                            });
+                            (m.addr.clone(), r)
+                        })
+                        .collect())
+                });
+                match outcome {
+                    Err(_) => {
+                        // The listener counts it as "not OSC" (OscRejection::NotOsc).
+                        refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
+                    Ok(results) => {
+                        for (address, r) in results {
+                            match r {
+                                Err(message) => {
+                                    refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                                    prop_assert!(
+                                        message.contains(&address),
+                                        "the error must name the address {address:?}: {message}"
+                                    );
+                                }
+                                Ok(finite) => prop_assert!(finite, "{address}: a non-finite value"),
+                            }
+                        }
+                    }
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
+    report("OSC packets", &counter, &refused);
+}

@@ -12,6 +12,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use vplanet::app::SimThreadOptions;
+use vplanet::app::playback::{DisplayFrame, Keyframe, interpolate};
 use vplanet::app::sim_thread::SimHandle;
 use vplanet::export::{ExportOptions, FrameData, FrameSource, SimSource, run_export};
 use vplanet::protocol::SimCommand;
@@ -383,19 +384,33 @@ fn by_id(p: &Particles) -> [Vec<f32>; 3] {
 
 /// The live show's simulation thread, driven without a window (paused, one `Step` at a
 /// time): every published state is the headless run's state at the same step, bit for
-/// bit (time, positions by id).
+/// bit (time, positions by id), and the render side's positions at a time inside a
+/// step are the headless run's predicted positions there.
 #[test]
 fn the_live_show_publishes_the_headless_run() {
     const STEPS: u64 = 12;
-    let expected: Vec<(f64, [Vec<f32>; 3])> = single_threaded(|| {
+    // Per step: the time, the positions, and a time inside the step with the positions
+    // predicted there (what a snapshot or an export frame at that time holds).
+    type Expected = (f64, [Vec<f32>; 3], f64, [Vec<f32>; 3]);
+    let expected: Vec<Expected> = single_threaded(|| {
         let mut sim = Simulation::new(&preset()).unwrap();
-        let mut v = vec![(sim.time(), by_id(sim.particles()))];
+        let start = by_id(sim.particles());
+        let mut v = vec![(sim.time(), start.clone(), sim.time(), start)];
         for _ in 0..STEPS + 2 {
             sim.step().unwrap();
-            v.push((sim.time(), by_id(sim.particles())));
+            let mid = sim.time() - 0.3 * sim.last_time_step();
+            let at = sim.predict(mid).unwrap();
+            v.push((
+                sim.time(),
+                by_id(sim.particles()),
+                mid,
+                by_id(&at.particles),
+            ));
         }
         v
     });
+    let mut keyframe = Keyframe::default();
+    let mut shown = DisplayFrame::default();
     // A tiny speed: unpaced by a display, the thread would step at most once (at
     // t = 0, inside its lead) before it sees the pause.
     let mut handle = SimHandle::spawn(
@@ -423,13 +438,25 @@ fn the_live_show_publishes_the_headless_run() {
         if checked.last().is_some_and(|&l| s.step <= l) {
             continue;
         }
-        let (t, pos) = &expected[s.step as usize];
+        let (t, pos, mid, at_mid) = &expected[s.step as usize];
         assert_eq!(s.time.to_bits(), t.to_bits(), "step {}: time", s.step);
         assert!(
             s.x == pos[0] && s.y == pos[1] && s.z == pos[2],
             "step {}: positions differ from the headless run",
             s.step
         );
+        // The render side shows a time inside the step at the predicted positions, the
+        // very ones the headless run's outputs hold at that time.
+        keyframe.copy_from(&s, 0);
+        if s.step > 0 {
+            assert!(keyframe.spans(*mid), "step {}", s.step);
+            interpolate(&keyframe, &keyframe, *mid, &mut shown);
+            assert!(
+                shown.x == at_mid[0] && shown.y == at_mid[1] && shown.z == at_mid[2],
+                "step {}: displayed positions at t = {mid} are not the predicted ones",
+                s.step
+            );
+        }
         checked.push(s.step);
         if s.step >= STEPS {
             break;

@@ -42,8 +42,29 @@ pub struct SimState {
     pub density: Vec<f32>,
     /// Speed |v| of each particle (half-step velocity; colour quantity).
     pub speed: Vec<f32>,
+    /// The drift of the step that produced this state (the simulation; empty for
+    /// snapshot playback): by id, the half-step velocities.
+    pub drift: Drift,
     /// Timings.
     pub stats: StepStats,
+}
+
+/// The straight-line drift of the step that produced a state: for `s` in
+/// `[0, time_step]` the positions at `time - s` are `x - s v` (wrapped into the box
+/// when periodic), exactly as `Simulation::predict` gives them, so the render side can
+/// show any time inside the step without the simulation landing on it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Drift {
+    /// Velocities along x, by particle id (empty: no drift known).
+    pub vx: Vec<f32>,
+    /// See `vx`.
+    pub vy: Vec<f32>,
+    /// See `vx`.
+    pub vz: Vec<f32>,
+    /// Length of the step (0: the state is not the end of a step, e.g. a new run).
+    pub time_step: f64,
+    /// Isolated boundaries: the predicted positions are not wrapped.
+    pub isolated: bool,
 }
 
 impl SimState {

@@ -10,8 +10,9 @@
 
 use std::time::Instant;
 
-use super::exchange::SimState;
+use super::exchange::{Drift, SimState};
 use crate::sim::grid::minimum_image;
+use crate::sim::initial::wrap_position;
 
 /// A deterministic subsample of one published state (the render side's own copy).
 #[derive(Clone, Debug, Default)]
@@ -32,6 +33,9 @@ pub struct Keyframe {
     pub density: Vec<f32>,
     /// Speed per particle.
     pub speed: Vec<f32>,
+    /// The drift of the step that produced the state (subsampled; empty velocities when
+    /// unknown).
+    pub drift: Drift,
     /// Particles in the full state.
     pub total_particles: usize,
 }
@@ -78,6 +82,50 @@ impl Keyframe {
         pick(&state.z, &mut self.z);
         pick(&state.density, &mut self.density);
         pick(&state.speed, &mut self.speed);
+        pick(&state.drift.vx, &mut self.drift.vx);
+        pick(&state.drift.vy, &mut self.drift.vy);
+        pick(&state.drift.vz, &mut self.drift.vz);
+        self.drift.time_step = state.drift.time_step;
+        self.drift.isolated = state.drift.isolated;
+    }
+
+    /// Whether `t` lies inside the step that produced this keyframe, with the drift
+    /// velocities known: its positions at `t` are then predicted exactly
+    /// ([`Keyframe::predict_into`]).
+    pub fn spans(&self, t: f64) -> bool {
+        let d = &self.drift;
+        let n = self.x.len();
+        d.time_step > 0.0
+            && d.vx.len() == n
+            && d.vy.len() == n
+            && d.vz.len() == n
+            && t <= self.time
+            && t >= self.time - d.time_step
+    }
+
+    /// The positions at `t` (inside the step, [`Keyframe::spans`]) along the step's
+    /// drift, `x - (time - t) v`, wrapped into the box when periodic: the same
+    /// arithmetic as `Simulation::predicted_particles`, so the live show displays the
+    /// very positions a snapshot or export frame at `t` holds.
+    pub fn predict_into(&self, t: f64, out: &mut DisplayFrame) {
+        let back = (self.time - t) as f32;
+        let d = &self.drift;
+        for (k, (dst, (x, v))) in [&mut out.x, &mut out.y, &mut out.z]
+            .into_iter()
+            .zip([(&self.x, &d.vx), (&self.y, &d.vy), (&self.z, &d.vz)])
+            .enumerate()
+        {
+            let side = self.box_size[k];
+            dst.clear();
+            dst.extend(x.iter().zip(v).map(|(&x, &v)| {
+                let p = x - back * v;
+                if d.isolated {
+                    p
+                } else {
+                    wrap_position(p, side)
+                }
+            }));
+        }
     }
 
     /// Number of particles held.
@@ -123,12 +171,20 @@ pub fn lerp_periodic(a: f32, b: f32, s: f32, box_side: f32) -> f32 {
     x
 }
 
-/// Positions at time `t` between keyframes `a` (earlier) and `b` (later): exact for
-/// particles that move in straight lines at constant speed between them (minimum image
-/// across the periodic box; a particle can move at most half a box between two states).
-/// Outside `[a.time, b.time]` the nearer keyframe is returned. Falls back to `b` when
-/// the two do not match (different run or particle count).
+/// Positions at time `t` between keyframes `a` (earlier) and `b` (later). When `t` lies
+/// inside the step that produced `b` ([`Keyframe::spans`]) they are predicted along
+/// that step's drift, exactly as the simulation's outputs are (issue 13). Otherwise
+/// (states of snapshot playback, or states skipped between `a` and `b`): linear
+/// interpolation, exact for particles that move in straight lines at constant speed
+/// between them (minimum image across the periodic box; a particle can move at most
+/// half a box between two states). Outside `[a.time, b.time]` the nearer keyframe is
+/// returned. Falls back to `b` when the two do not match (different run or particle
+/// count).
 pub fn interpolate(a: &Keyframe, b: &Keyframe, t: f64, out: &mut DisplayFrame) {
+    if b.spans(t) {
+        b.predict_into(t, out);
+        return;
+    }
     let matching = a.generation == b.generation && a.len() == b.len() && b.time > a.time;
     let s = if matching {
         ((t - a.time) / (b.time - a.time)).clamp(0.0, 1.0) as f32

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use super::AppError;
 use super::worker::{self, Ends, Job};
 use crate::protocol::{LiveCopy, SimCommand, SimEvent, StepStats};
-use crate::sim::{Preset, Simulation};
+use crate::sim::{Preset, SimError, Simulation};
 
 pub use super::worker::{COMMAND_CAPACITY, DisplayTime, EVENT_CAPACITY, SimHandle};
 
@@ -48,10 +48,31 @@ pub struct SimThreadOptions {
     pub speed: f64,
 }
 
+/// Test hooks of the simulation thread ([`SimHandle::spawn_with_hooks`]).
+#[derive(Clone, Debug, Default)]
+pub struct SimTestHooks {
+    /// Before every step the thread waits for one token on this channel (a step that
+    /// takes as long as the test wants; a disconnected channel stops the waiting).
+    /// While it waits the thread handles no command: drop the sender before the handle.
+    pub step_gate: Option<crossbeam_channel::Receiver<()>>,
+    /// Panic inside the step that would complete step `N` (as a bug in the step would),
+    /// to show that the panic is reported and the thread lives on.
+    pub panic_at_step: Option<u64>,
+}
+
 impl SimHandle {
     /// Starts the simulation thread (named `vplanet-sim`, workers `sim-worker-N`) and
     /// asks it to build `preset`.
     pub fn spawn(preset: Preset, options: SimThreadOptions) -> Result<Self, AppError> {
+        Self::spawn_with_hooks(preset, options, SimTestHooks::default())
+    }
+
+    /// [`SimHandle::spawn`] with test hooks.
+    pub fn spawn_with_hooks(
+        preset: Preset,
+        options: SimThreadOptions,
+        hooks: SimTestHooks,
+    ) -> Result<Self, AppError> {
         // Joined when the vplanet-sim thread ends, so no worker outlives the show.
         let pool =
             crate::threads::JoinedPool::new("sim-worker", options.threads, |_| lower_priority())
@@ -60,6 +81,8 @@ impl SimHandle {
             let mut w = Worker {
                 ends,
                 debug_step_sleep: options.debug_step_sleep,
+                step_gate: hooks.step_gate,
+                panic_at_step: hooks.panic_at_step,
                 sim: None,
                 restart: None,
                 steps_per_s: 0.0,
@@ -76,9 +99,24 @@ impl SimHandle {
     }
 }
 
+/// A panic caught on the simulation thread, as the error the console shows.
+fn panicked(during: &str, payload: &(dyn std::any::Any + Send)) -> SimError {
+    let what = payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "(no message)".into());
+    SimError::Panicked {
+        during: during.to_string(),
+        message: what,
+    }
+}
+
 struct Worker {
     ends: Ends,
     debug_step_sleep: Duration,
+    step_gate: Option<crossbeam_channel::Receiver<()>>,
+    panic_at_step: Option<u64>,
     sim: Option<Simulation>,
     /// A restart asked for by the commands of this round (the last one wins).
     restart: Option<Box<Preset>>,
@@ -158,7 +196,9 @@ impl Worker {
         self.ends.pacing.work_wall_s = 0.0;
         self.steps_per_s = 0.0;
         let t0 = Instant::now();
-        match Simulation::new(&preset) {
+        let built = std::panic::catch_unwind(|| Simulation::new(&preset))
+            .unwrap_or_else(|payload| Err(panicked("building the run", &*payload)));
+        match built {
             Ok(sim) => {
                 let generate_ms = t0.elapsed().as_secs_f64() * 1e3;
                 let particles = sim.particles().len();
@@ -179,9 +219,30 @@ impl Worker {
 
     fn step(&mut self) {
         self.ends.pacing.step_once = false;
+        if let Some(gate) = &self.step_gate
+            && gate.recv().is_err()
+        {
+            self.step_gate = None;
+        }
         let Some(sim) = &mut self.sim else { return };
         let t0 = Instant::now();
-        let result = sim.step();
+        let panic_now = self.panic_at_step == Some(sim.step_count() + 1);
+        // A panic inside the step (a bug, or an assertion such as the deposit's write
+        // window) must not take the show down: it is caught here, reported like a
+        // blown-up run (the console shows it, the dome keeps the last published state)
+        // and the thread goes on obeying commands, so the operator can restart.
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            if panic_now {
+                panic!("SimTestHooks::panic_at_step: injected panic");
+            }
+            sim.step()
+        }))
+        .unwrap_or_else(|payload| {
+            Err(panicked(
+                &format!("step {} (t = {})", sim.step_count() + 1, sim.time()),
+                &*payload,
+            ))
+        });
         if !self.debug_step_sleep.is_zero() {
             std::thread::sleep(self.debug_step_sleep);
         }
@@ -200,7 +261,8 @@ impl Worker {
                 self.diagnostics(false);
             }
             Err(e) => {
-                // A blown-up run stops; the operator loads another.
+                // A blown-up run stops (after a panic its state is not trusted either);
+                // the published state stays on the dome; the operator loads another.
                 self.sim = None;
                 self.ends.error(e.to_string());
             }
@@ -233,10 +295,22 @@ impl Worker {
             .publish(sim.time(), sim.step_count(), sim.box_size(), |s| {
                 let p = sim.particles();
                 let n = p.len();
-                for v in [&mut s.x, &mut s.y, &mut s.z, &mut s.density, &mut s.speed] {
+                let d = &mut s.drift;
+                for v in [
+                    &mut s.x,
+                    &mut s.y,
+                    &mut s.z,
+                    &mut s.density,
+                    &mut s.speed,
+                    &mut d.vx,
+                    &mut d.vy,
+                    &mut d.vz,
+                ] {
                     v.clear();
                     v.resize(n, 0.0);
                 }
+                d.time_step = sim.last_time_step();
+                d.isolated = sim.is_isolated();
                 for i in 0..n {
                     let id = p.id[i] as usize;
                     if id >= n {
@@ -247,6 +321,9 @@ impl Worker {
                     s.z[id] = p.z[i];
                     s.density[id] = density.get(i).copied().unwrap_or(0.0);
                     s.speed[id] = p.speed(i);
+                    s.drift.vx[id] = p.vx[i];
+                    s.drift.vy[id] = p.vy[i];
+                    s.drift.vz[id] = p.vz[i];
                 }
                 stats.publish_ms = t0.elapsed().as_secs_f64() * 1e3;
                 s.stats = stats;

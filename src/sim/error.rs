@@ -97,4 +97,16 @@ pub enum SimError {
         /// The simulation time.
         to: f64,
     },
+    /// A panic inside the simulation, caught by the thread that ran it (the live show's
+    /// simulation thread): the run is stopped, the thread goes on.
+    #[error(
+        "the simulation panicked during {during}: {message}; the run is stopped (the dome \
+         keeps its last state): restart or load a preset to go on"
+    )]
+    Panicked {
+        /// What was running (e.g. `step 12 (t = 0.31)`).
+        during: String,
+        /// The panic's message.
+        message: String,
+    },
 }
