@@ -487,10 +487,13 @@ fn mutated_osc_packets_are_refused_with_the_address_named() {
                         refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     }
                     Ok(results) => {
+                        // A packet counts as refused when any of its messages is.
+                        if results.iter().any(|(_, r)| r.is_err()) {
+                            refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        }
                         for (address, r) in results {
                             match r {
                                 Err(message) => {
-                                    refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                                     prop_assert!(
                                         message.contains(&address),
                                         "the error must name the address {address:?}: {message}"

@@ -91,6 +91,16 @@ fn non_finite_values_out_of_box_positions_and_bad_sort_tables_are_refused() {
         "{e}"
     );
 
+    // A finite but absurd velocity (what a flipped exponent bit gives): faster than the
+    // recorded max_speed, which the next step and the sort state rely on.
+    let mut bad = c.clone();
+    bad.particles.vz[66] = -3.356e18;
+    let e = refused(&preset, bad);
+    assert!(
+        e.contains("particles.v[66]") && e.contains("max_speed"),
+        "{e}"
+    );
+
     let mut bad = c.clone();
     bad.particles.z[3] = 1e9;
     let e = refused(&preset, bad);

@@ -45,7 +45,9 @@ pub fn wrap_position(v: f32, len: f32) -> f32 {
     } else if v >= len && v < 2.0 * len {
         v - len
     } else {
-        v - (v / len).floor() * len
+        // Far outside (a damaged input, never a drift): the exact remainder, so the
+        // result is inside the box whatever |v| is.
+        v.rem_euclid(len)
     };
     if w >= len {
         w -= len;

@@ -2,7 +2,8 @@
 //! first step (issue 13): a restart file is untrusted input.
 //!
 //! The step trusts, beyond the preset: equal-length finite particle arrays; positions
-//! inside the box when the boundary is periodic; a finite, non-negative clock; and, when
+//! inside the box when the boundary is periodic; no particle faster than the recorded
+//! `max_speed`; a finite, non-negative clock; and, when
 //! the checkpoint says the particles are sorted, slab starts that describe the particles'
 //! actual order (each particle within the drift allowance of the slab it is listed in).
 //! The deposit asserts its own window as well (`kernel.rs`), so a contradiction can never
@@ -77,6 +78,27 @@ pub(crate) fn check_checkpoint(
         if !(v.is_finite() && v >= 0.0) {
             return Err(format!("{name} = {v}: allowed a finite value >= 0"));
         }
+    }
+    // `max_speed` is the largest |v| of these velocities (the f32 reduction of the kick):
+    // the next Courant step and the sort's drift bound rely on it, so a faster particle
+    // (a damaged velocity) would move further in one step than both allow.
+    let mut fastest = (0usize, 0.0f32);
+    for i in 0..n {
+        let (vx, vy, vz) = (p.vx[i], p.vy[i], p.vz[i]);
+        let v2 = vx * vx + vy * vy + vz * vz;
+        if v2 > fastest.1 {
+            fastest = (i, v2);
+        }
+    }
+    let (i, v2) = fastest;
+    let speed = (v2.sqrt()) as f64;
+    // The relative slack only absorbs rounding (the recorded value is this very number).
+    if speed > c.max_speed * (1.0 + 1e-6) {
+        return Err(format!(
+            "particles.v[{i}] = ({}, {}, {}): |v| = {speed} exceeds max_speed = {}, the \
+             largest speed the checkpoint records: the velocities do not match it",
+            p.vx[i], p.vy[i], p.vz[i], c.max_speed
+        ));
     }
     let drift = c.drift_since_sort;
     if drift.is_nan() || drift < 0.0 {

@@ -48,8 +48,10 @@ pub const TYPE_DARK_MATTER: u8 = 1;
 pub const TYPE_STARS: u8 = 4;
 /// The group holding this project's own restart data.
 pub const VPLANET_GROUP: &str = "VirtualPlanetarium";
-/// Version of the [`VPLANET_GROUP`] contents.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the [`VPLANET_GROUP`] contents. 2: snapshots at output times between
+/// steps (`OutputTime`, `StepCoordinates`); version 1 files (always at a step's time)
+/// are read as before.
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Gravitational constant, cgs (cm^3 g^-1 s^-2).
 pub const G_CGS: f64 = 6.674_30e-8;

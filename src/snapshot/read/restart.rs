@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use super::{Attrs, ReadOptions, group, has_group, open, read_snapshot};
 use crate::sim::{Checkpoint, Particles, Preset, Simulation};
-use crate::snapshot::{Header, SnapshotError, Subsample, VPLANET_GROUP};
+use crate::snapshot::{FORMAT_VERSION, Header, SnapshotError, Subsample, VPLANET_GROUP};
 
 /// A restart file read back: the preset and the state to restore.
 #[derive(Clone, Debug)]
@@ -47,6 +47,17 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
     }
     let g = group(&file, path, VPLANET_GROUP)?;
     let a = Attrs::of(&g, path, VPLANET_GROUP)?;
+    if let Some(v) = a.counts("FormatVersion")?.and_then(|v| v.first().copied())
+        && v > u64::from(FORMAT_VERSION)
+    {
+        return Err(SnapshotError::Invalid {
+            file: path.to_path_buf(),
+            object: format!("{VPLANET_GROUP}/FormatVersion"),
+            reason: format!(
+                "{v}: written by a newer vplanet; this one reads versions 1 ..= {FORMAT_VERSION}"
+            ),
+        });
+    }
     let text = a.required_text("Preset")?;
     let name = format!("{} ({VPLANET_GROUP}/Preset)", path.display());
     let preset = Preset::from_toml(&text, &name, &[]).map_err(|source| SnapshotError::Preset {
