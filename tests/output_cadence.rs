@@ -467,3 +467,45 @@ fn the_live_show_publishes_the_headless_run() {
     // skipped if the thread stepped once before the pause).
     assert!(checked.len() as u64 >= STEPS, "{checked:?}");
 }
+
+/// `--until` ends on the step that passes it, but no snapshot is written after it: with
+/// snapshots every 0.01 and steps of a few hundredths, the last step passes several
+/// snapshot times beyond `--until 0.05`.
+#[test]
+fn no_snapshot_is_written_after_until() {
+    let dir = scratch("until");
+    let out = dir.join("snaps");
+    let mut args = vec![
+        "run",
+        "--preset",
+        PRESET,
+        "--threads",
+        "1",
+        "--until",
+        "0.05",
+    ];
+    for s in SETS {
+        args.extend_from_slice(&["--set", s]);
+    }
+    args.extend_from_slice(&[
+        "--snapshot-every",
+        "0.01",
+        "--snapshots",
+        out.to_str().unwrap(),
+    ]);
+    let o = vplanet(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let last = read_restart(&out.join("snap_005.hdf5")).unwrap();
+    assert_eq!(last.header.time, 5.0 * 0.01);
+    // The property is only exercised when the last step passed the next snapshot time.
+    assert!(
+        last.checkpoint.time > 0.06,
+        "the last step ended at {}: the test needs a step past 0.06",
+        last.checkpoint.time
+    );
+    assert!(
+        !out.join("snap_006.hdf5").exists(),
+        "a snapshot after --until"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -153,13 +153,15 @@ pub fn run(a: &RunArgs) -> Result<()> {
         // The last output time of the run so far: a restart file's snapshot time (its
         // integrator may be up to one step later).
         let output_time = restart.as_ref().map_or(0.0, |r| r.output_time());
+        // No snapshot after --until (the last step may pass it); --steps: all reached.
+        let last_output = if a.steps.is_some() { f64::INFINITY } else { until };
         let mut sim = match restart {
             Some(r) => r.into_simulation()?,
             None => Simulation::new(&preset)?,
         };
         if let Some(p) = &mut plan {
             p.prepare(output_time, fresh)?;
-            p.write_due(&sim)?;
+            p.write_due(&sim, last_output)?;
         }
         eprintln!(
             "{}: {} particles, grid {:?}, set up in {:.2} s",
@@ -194,7 +196,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
                 break Err(e.into());
             }
             if let Some(p) = &mut plan
-                && let Err(e) = p.write_due(&sim)
+                && let Err(e) = p.write_due(&sim, last_output)
             {
                 break Err(e);
             }

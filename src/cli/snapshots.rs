@@ -77,10 +77,14 @@ impl SnapshotPlan {
         self.next as f64 * self.every
     }
 
-    /// Writes every snapshot whose time the run has reached or passed, each predicted
-    /// at its own time from the current step (one step may pass several).
-    pub fn write_due(&mut self, sim: &Simulation) -> Result<()> {
-        while sim.time() >= self.next_time() {
+    /// Writes every snapshot whose time the run has reached or passed, up to `last`
+    /// (`--until`; the run's last step may pass it), each predicted at its own time
+    /// from the current step (one step may pass several).
+    pub fn write_due(&mut self, sim: &Simulation, last: f64) -> Result<()> {
+        // `k × every` may round just above `--until` (6 × 0.1 = 0.6000000000000001):
+        // a relative 1e-9 keeps that snapshot.
+        let last = last + 1e-9 * last.abs().max(1.0);
+        while sim.time() >= self.next_time() && self.next_time() <= last {
             let path = self.dir.join(file_name(self.next));
             write(&path, sim, self.next_time())?;
             self.next += 1;
