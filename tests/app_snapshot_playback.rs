@@ -271,6 +271,10 @@ fn the_shown_time_advances_at_the_requested_speed() {
     }
     let logical_s = frames as f64 * frame_dt;
     let rate = (last_shown - t_first) / logical_s;
+    eprintln!(
+        "shown time rate {:.4} x the requested speed (logical time)",
+        rate / speed
+    );
     assert!(
         rate > 0.6 * speed && rate <= speed * (1.0 + 1e-9),
         "shown time advanced {:.4} in {logical_s:.3} logical s: {rate:.4}/s, asked {speed}",
