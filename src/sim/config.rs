@@ -27,6 +27,9 @@ pub enum Model {
     Isothermal,
     /// Adiabatic gas, p = S rho^gamma.
     Adiabatic,
+    /// Ideal gas with an energy equation: every particle carries its entropy function
+    /// A = p / rho^gamma, the flux's dissipation heats it (issue 18, `docs/method.md`).
+    Ideal,
 }
 
 /// Mass-assignment kernel; forces are interpolated back with the same kernel.
@@ -107,6 +110,13 @@ pub enum InitialKind {
     ColdSphere,
     /// Uniform medium with a plane-wave perturbation along x, quiet (lattice) start.
     PlaneWave,
+    /// Periodic shock tube along x: `density`, `pressure` for 1/4 <= x/L < 3/4,
+    /// `density_right`, `pressure_right` elsewhere, at rest (two mirror-image Riemann
+    /// problems; `model = "ideal"`).
+    ShockTube,
+    /// Sedov point explosion: a uniform lattice of `density` and `pressure`, with
+    /// `energy` given to the particles within `radius` of the centre (`model = "ideal"`).
+    Sedov,
 }
 
 /// Rotation of the sphere.
@@ -199,9 +209,12 @@ pub struct SimulationConfig {
     pub max_time_step: f64,
     /// Isothermal temperature T = c^2 (default: 0.1; allowed 0..=1e6).
     pub temperature: f64,
-    /// Adiabatic index gamma (default: 5/3; allowed 1 < gamma <= 5).
+    /// Adiabatic index gamma of the adiabatic and ideal models (default: 5/3; allowed
+    /// 1 < gamma <= 5).
     pub gamma: f64,
-    /// Adiabatic entropy constant S in p = S rho^gamma (default: 0.1; allowed 0..=1e6).
+    /// Adiabatic entropy constant S in p = S rho^gamma (default: 0.1; allowed 0..=1e6);
+    /// the ideal model's initial A of every particle for the sphere and plane-wave
+    /// set-ups.
     pub entropy: f64,
     /// End time of a run (default: 6; allowed 0 < t_end <= 1e6).
     pub t_end: f64,
@@ -265,6 +278,17 @@ pub struct InitialConfig {
     pub wavelength: f64,
     /// Plane wave: velocity field (default: `traveling`).
     pub wave_mode: WaveMode,
+    /// Shock tube: density of the outer (right) state (default: 0.125; allowed
+    /// 0 < value <= 1e9). The inner (left) state's is `density`.
+    pub density_right: f64,
+    /// Shock tube: pressure of the inner (left) state; Sedov: of the background
+    /// (default: 1; allowed 0 < value <= 1e9).
+    pub pressure: f64,
+    /// Shock tube: pressure of the outer (right) state (default: 0.1; allowed
+    /// 0 < value <= 1e9).
+    pub pressure_right: f64,
+    /// Sedov: the explosion's energy E (default: 1; allowed 0 < E <= 1e9).
+    pub energy: f64,
 }
 
 impl Default for InitialConfig {
@@ -280,6 +304,10 @@ impl Default for InitialConfig {
             amplitude: 1e-3,
             wavelength: 0.0,
             wave_mode: WaveMode::Traveling,
+            density_right: 0.125,
+            pressure: 1.0,
+            pressure_right: 0.1,
+            energy: 1.0,
         }
     }
 }
@@ -341,6 +369,9 @@ pub fn builtin() -> &'static [BuiltinPreset] {
         "sound-wave",
         "jeans-unstable",
         "jeans-stable",
+        "sod-shock",
+        "sedov-blast",
+        "ideal-collapse",
     )
 }
 
@@ -443,170 +474,6 @@ impl Preset {
         } else {
             self.box_lengths()[0]
         }
-    }
-
-    /// Checks every value against its allowed range.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let s = &self.simulation;
-        let i = &self.initial;
-        let range = |key: &str, value: String, allowed: &str| ConfigError::Range {
-            source_name: self.source_name.clone(),
-            key: key.into(),
-            value,
-            allowed: allowed.into(),
-        };
-        let check = |key: &str, v: f64, ok: bool, allowed: &str| {
-            if ok && v.is_finite() {
-                Ok(())
-            } else {
-                Err(range(key, v.to_string(), allowed))
-            }
-        };
-        match s.grid {
-            GridCells::Cube(n) => {
-                if !(2..=MAX_GRID).contains(&n) || n % 2 != 0 {
-                    return Err(range(
-                        "simulation.grid",
-                        n.to_string(),
-                        "an even number of cells per side, 2 ..= 1024",
-                    ));
-                }
-            }
-            GridCells::Cells(c) => {
-                if c.iter()
-                    .any(|&n| !(2..=MAX_GRID).contains(&n) || n % 2 != 0)
-                {
-                    return Err(range(
-                        "simulation.grid",
-                        format!("{c:?}"),
-                        "even numbers of cells, 2 ..= 1024 on each side",
-                    ));
-                }
-            }
-        }
-        if !(1..=MAX_PARTICLES).contains(&s.particles) {
-            return Err(range(
-                "simulation.particles",
-                s.particles.to_string(),
-                "1 ..= 100000000",
-            ));
-        }
-        check(
-            "simulation.box_size",
-            s.box_size,
-            s.box_size > 0.0 && s.box_size <= 1e6,
-            "0 < box_size <= 1e6",
-        )?;
-        check(
-            "simulation.cfl",
-            s.cfl,
-            s.cfl > 0.0 && s.cfl < 1.0,
-            "0 < cfl < 1",
-        )?;
-        check(
-            "simulation.max_time_step",
-            s.max_time_step,
-            s.max_time_step >= 0.0,
-            ">= 0 (0 = no limit)",
-        )?;
-        check(
-            "simulation.temperature",
-            s.temperature,
-            (0.0..=1e6).contains(&s.temperature),
-            "0 ..= 1e6",
-        )?;
-        check(
-            "simulation.gamma",
-            s.gamma,
-            s.gamma > 1.0 && s.gamma <= 5.0,
-            "1 < gamma <= 5",
-        )?;
-        check(
-            "simulation.entropy",
-            s.entropy,
-            (0.0..=1e6).contains(&s.entropy),
-            "0 ..= 1e6",
-        )?;
-        check(
-            "simulation.t_end",
-            s.t_end,
-            s.t_end > 0.0 && s.t_end <= 1e6,
-            "0 < t_end <= 1e6",
-        )?;
-        if s.seed < 0 {
-            return Err(range("simulation.seed", s.seed.to_string(), ">= 0"));
-        }
-        if !(0..=1_000_000).contains(&s.sort_every) {
-            return Err(range(
-                "simulation.sort_every",
-                s.sort_every.to_string(),
-                "0 ..= 1000000 (0 = only when needed)",
-            ));
-        }
-        check(
-            "initial.mass",
-            i.mass,
-            i.mass > 0.0 && i.mass <= 1e6,
-            "0 < mass <= 1e6",
-        )?;
-        check(
-            "initial.dispersion",
-            i.dispersion,
-            (0.0..=10.0).contains(&i.dispersion),
-            "0 ..= 10",
-        )?;
-        let lengths = self.box_lengths();
-        match i.kind {
-            InitialKind::RotatingSphere | InitialKind::ColdSphere => {
-                let fit = lengths.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
-                check(
-                    "initial.radius",
-                    i.radius,
-                    i.radius > 0.0 && i.radius < fit,
-                    &format!("0 < radius < {fit} (half the smallest box side)"),
-                )?;
-            }
-            InitialKind::PlaneWave => {
-                check(
-                    "initial.density",
-                    i.density,
-                    i.density > 0.0 && i.density <= 1e9,
-                    "0 < density <= 1e9",
-                )?;
-                check(
-                    "initial.amplitude",
-                    i.amplitude,
-                    (0.0..=0.5).contains(&i.amplitude),
-                    "0 ..= 0.5",
-                )?;
-                let lx = lengths[0];
-                let waves = lx / self.wavelength();
-                check(
-                    "initial.wavelength",
-                    i.wavelength,
-                    i.wavelength >= 0.0
-                        && (waves - waves.round()).abs() < 1e-9 * waves.max(1.0)
-                        && waves.round() >= 1.0,
-                    &format!(
-                        "box length along x ({lx}) divided by an integer >= 1, or 0 for the box length"
-                    ),
-                )?;
-                let cells: i64 = self.simulation.grid.sides().iter().product();
-                let per_cell = s.particles as f64 / cells as f64;
-                let m = per_cell.cbrt().round() as i64;
-                if m < 1 || m * m * m * cells != s.particles {
-                    return Err(range(
-                        "simulation.particles",
-                        s.particles.to_string(),
-                        &format!(
-                            "for a plane wave, a lattice: cells ({cells}) x m^3 for an integer m >= 1, e.g. {}",
-                            cells * 8
-                        ),
-                    ));
-                }
-            }
-        }
-        Ok(())
     }
 }
 

@@ -236,6 +236,11 @@ impl Simulation {
         d.angular_momentum_z = m * s[5];
         d.potential = 0.5 * m * s[6];
         d.thermal = self.stats.thermal;
+        if matches!(self.eos, Some(super::Eos::Ideal { .. })) {
+            // The half kick that synchronizes the velocities dissipates kinetic energy
+            // that the next step gives to the particles as heat: count it here too.
+            d.thermal += 0.5 * self.last_time_step * self.stats.heating_rate;
+        }
         d.total_energy = d.kinetic + d.potential + d.thermal;
         if self.isolated {
             let shape = self.shape;

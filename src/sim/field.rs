@@ -24,6 +24,13 @@ pub enum Eos {
         /// Adiabatic index gamma.
         gamma: f32,
     },
+    /// Ideal gas p = A rho^gamma with A each particle's own (the cell's pressure comes
+    /// from the deposit, `ideal.rs`): [`Eos::pressure`] and [`Eos::specific_energy`] of a
+    /// density alone are undefined (NaN).
+    Ideal {
+        /// Adiabatic index gamma.
+        gamma: f32,
+    },
 }
 
 impl Eos {
@@ -33,6 +40,7 @@ impl Eos {
         match *self {
             Eos::Isothermal { temperature } => temperature * rho,
             Eos::Adiabatic { entropy, gamma } => entropy * rho.powf(gamma),
+            Eos::Ideal { .. } => f32::NAN,
         }
     }
 
@@ -40,7 +48,7 @@ impl Eos {
     pub fn gamma(&self) -> f32 {
         match *self {
             Eos::Isothermal { .. } => 1.0,
-            Eos::Adiabatic { gamma, .. } => gamma,
+            Eos::Adiabatic { gamma, .. } | Eos::Ideal { gamma } => gamma,
         }
     }
 
@@ -55,6 +63,7 @@ impl Eos {
                 let g = gamma as f64;
                 entropy as f64 * rho.powf(g - 1.0) / (g - 1.0)
             }
+            Eos::Ideal { .. } => f64::NAN,
         }
     }
 }
@@ -110,7 +119,7 @@ pub fn limited_slope(limiter: Limiter, a: f32, b: f32) -> f32 {
 /// what the formula gives, the edge cell's own sound speed), mirrored when the right cell
 /// is the massive one.
 #[inline(always)]
-fn face_pressure<const LITERAL: bool>(
+pub(super) fn face_pressure<const LITERAL: bool>(
     gamma: f32,
     rl: f32,
     pl: f32,
@@ -157,7 +166,9 @@ fn face_state(
     let u = q[dim] + half * limited_slope(lim, q[dim] - qo[dim], qn[dim] - q[dim]);
     let pf = match gas.eos {
         Eos::Isothermal { temperature } => temperature * r,
-        Eos::Adiabatic { .. } => p + half * limited_slope(lim, p - po, pn - p),
+        Eos::Adiabatic { .. } | Eos::Ideal { .. } => {
+            p + half * limited_slope(lim, p - po, pn - p)
+        }
     };
     (r, u, pf)
 }
@@ -169,7 +180,7 @@ fn face_state(
 /// Isothermal: the face pressure is `T rho_face-state`; adiabatic: p is reconstructed
 /// like rho and u (no `powf` per face).
 #[inline(always)]
-fn linear_face<const LITERAL: bool>(
+pub(super) fn linear_face<const LITERAL: bool>(
     gas: &GasGrid<'_>,
     gamma: f32,
     [a, b, c, d]: [usize; 4],

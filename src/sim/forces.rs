@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::{Simulation, field, kernel};
+use super::{Eos, Simulation, field, ideal, kernel};
 
 impl Simulation {
     /// Deposit, potential, grid accelerations.
@@ -25,7 +25,13 @@ impl Simulation {
             kernel::Grouping::Unsorted
         };
         let cell_mass = p.particle_mass as f64;
-        let (max_density, thermal, max_c2) = if let Some(eos) = self.eos {
+        let ideal_gamma = match self.eos {
+            Some(Eos::Ideal { gamma }) => Some(gamma),
+            _ => None,
+        };
+        let (max_density, thermal, max_c2) = if let Some(gamma) = ideal_gamma {
+            self.ideal_gas_grid(gamma)
+        } else if let Some(eos) = self.eos {
             let (vx, vy, vz) = (&p.vx, &p.vy, &p.vz);
             self.gas_depositor.deposit(
                 &shape,
@@ -111,6 +117,9 @@ impl Simulation {
             limiter: self.preset.simulation.limiter,
         });
         field::compute_field(&shape, &self.potential, &self.density, gas, &mut self.field);
+        if let (Some(gamma), Some(gas)) = (ideal_gamma, gas) {
+            self.stats.heating_rate = ideal::compute_heating(&shape, &gas, gamma, &mut self.heat);
+        }
         self.times.field = t.elapsed();
         Ok(())
     }

@@ -12,6 +12,7 @@ use rand_pcg::Pcg64;
 
 use super::config::{DispersionMode, InitialKind, Model, Preset, Rotation, WaveMode};
 use super::error::{ConfigError, SimError};
+use super::initial_ideal;
 use super::particles::Particles;
 
 /// Gravitational constant in code units.
@@ -23,7 +24,10 @@ pub fn generate(preset: &Preset) -> Result<Particles, SimError> {
         InitialKind::RotatingSphere => sphere(preset, true),
         InitialKind::ColdSphere => sphere(preset, false),
         InitialKind::PlaneWave => plane_wave(preset)?,
+        InitialKind::ShockTube => initial_ideal::shock_tube(preset),
+        InitialKind::Sedov => initial_ideal::uniform_lattice(preset),
     };
+    initial_ideal::set_entropy(preset, &mut p);
     let l = preset.box_lengths().map(|v| v as f32);
     for (axis, len) in [&mut p.x, &mut p.y, &mut p.z].into_iter().zip(l) {
         for v in axis.iter_mut() {
@@ -146,7 +150,7 @@ pub fn wave_omega_squared(preset: &Preset) -> f64 {
     let c2 = match s.model {
         Model::Kinetic => 0.0,
         Model::Isothermal => s.temperature,
-        Model::Adiabatic => s.gamma * s.entropy * rho0.powf(s.gamma - 1.0),
+        Model::Adiabatic | Model::Ideal => s.gamma * s.entropy * rho0.powf(s.gamma - 1.0),
     };
     let k = 2.0 * PI / preset.wavelength();
     let grav = if s.gravity { 4.0 * PI * G * rho0 } else { 0.0 };

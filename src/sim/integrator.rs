@@ -56,6 +56,10 @@ impl Simulation {
 
         let t = Instant::now();
         let kick = 0.5 * (self.last_time_step + dt);
+        if let Some(super::Eos::Ideal { gamma }) = self.eos {
+            // The flux's dissipation over the same kick, at the same positions.
+            self.heat_particles(kick as f32, gamma);
+        }
         self.kick_drift(kick as f32, dt as f32)
             .map_err(|q| self.non_finite(q))?;
         self.times.kick_drift = t.elapsed();

@@ -31,12 +31,15 @@ pub mod error;
 pub mod field;
 mod forces;
 pub mod grid;
+mod ideal;
 pub mod initial;
+pub mod initial_ideal;
 mod integrator;
 pub mod kernel;
 pub mod particles;
 pub mod poisson;
 mod restart_check;
+mod validate;
 
 use std::time::Duration;
 
@@ -113,6 +116,8 @@ struct ForceStats {
     max_density: f64,
     max_sound_speed: f64,
     thermal: f64,
+    /// Ideal gas: the total heating rate sum_c H_c of the last force evaluation.
+    heating_rate: f64,
 }
 
 /// A running simulation.
@@ -135,6 +140,9 @@ pub struct Simulation {
     pressure: Vec<f32>,
     potential: Vec<f32>,
     field: Vec<[f32; 4]>,
+    /// Ideal gas: `[specific heating rate, rho^(gamma-1), 0, 0]` per cell (`ideal.rs`);
+    /// empty for the other models.
+    heat: Vec<[f32; 4]>,
     sorter: CellSorter,
     /// Bound on the distance (in cells) any particle has moved since the last sort
     /// (infinite before the first).
@@ -201,9 +209,23 @@ impl Simulation {
                 entropy: s.entropy as f32,
                 gamma: s.gamma as f32,
             }),
+            Model::Ideal => Some(Eos::Ideal {
+                gamma: s.gamma as f32,
+            }),
         };
+        if s.model == Model::Ideal && particles.entropy.len() != particles.len() {
+            return Err(SimError::Config(ConfigError::Schema {
+                source_name: preset.source_name.clone(),
+                message: format!(
+                    "model = \"ideal\" needs an entropy per particle: {} entropies for {} particles",
+                    particles.entropy.len(),
+                    particles.len()
+                ),
+            }));
+        }
         let len = shape.len();
         let gas_len = if eos.is_some() { len } else { 0 };
+        let heat_len = if s.model == Model::Ideal { len } else { 0 };
         let sim = Self {
             preset: preset.clone(),
             shape,
@@ -225,6 +247,7 @@ impl Simulation {
             pressure: vec![0.0; gas_len],
             potential: vec![0.0; len],
             field: vec![[0.0; 4]; len],
+            heat: vec![[0.0; 4]; heat_len],
             sorter: CellSorter::default(),
             drift_since_sort: f64::INFINITY,
             stats: ForceStats::default(),
@@ -298,7 +321,8 @@ impl Simulation {
     }
 
     /// Changes the isothermal temperature (or adiabatic entropy) live: only the pressure
-    /// force changes, from the next step on. Ignored by the kinetic model.
+    /// force changes, from the next step on. Ignored by the kinetic and the ideal model
+    /// (whose entropy is each particle's own).
     pub fn set_temperature(&mut self, temperature: f64) -> Result<(), SimError> {
         let mut p = self.preset.clone();
         match &mut self.eos {
@@ -312,7 +336,7 @@ impl Simulation {
                 p.validate()?;
                 *entropy = temperature as f32;
             }
-            None => return Ok(()),
+            Some(Eos::Ideal { .. }) | None => return Ok(()),
         }
         self.preset = p;
         Ok(())

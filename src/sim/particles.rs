@@ -23,6 +23,9 @@ pub struct Particles {
     pub vz: Vec<f32>,
     /// Stable identifier: the index of the particle at creation.
     pub id: Vec<u32>,
+    /// The ideal gas's entropy function A = p / rho^gamma of each particle (code units);
+    /// empty for the other models.
+    pub entropy: Vec<f32>,
     /// The mass of every particle (all particles have equal mass M / D).
     pub particle_mass: f32,
 }
@@ -41,6 +44,7 @@ impl Particles {
             vy,
             vz,
             id: (0..n as u32).collect(),
+            entropy: Vec::new(),
             particle_mass,
         }
     }
@@ -153,5 +157,12 @@ impl CellSorter {
         self.scratch_u
             .extend(order.iter().map(|&i| p.id[i as usize]));
         std::mem::swap(&mut p.id, &mut self.scratch_u);
+        if !p.entropy.is_empty() {
+            // scratch_f[0] now holds the old x array: reuse it.
+            let scratch = &mut self.scratch_f[0];
+            scratch.clear();
+            scratch.extend(order.iter().map(|&i| p.entropy[i as usize]));
+            std::mem::swap(&mut p.entropy, scratch);
+        }
     }
 }

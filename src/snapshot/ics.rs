@@ -102,6 +102,14 @@ pub fn check_ics_preset(preset: &crate::sim::Preset, code: IcCode) -> Result<(),
                     .into(),
             ));
         }
+        Model::Ideal => {
+            return Err(unsupported(
+                "simulation.model = \"ideal\"",
+                "the per-particle entropies of the ideal gas are not exported yet; allowed \
+                 for `vplanet ics`: \"isothermal\" or \"adiabatic\""
+                    .into(),
+            ));
+        }
         Model::Isothermal => {}
         Model::Adiabatic => {
             let gamma = s.gamma;
@@ -167,7 +175,7 @@ pub fn gas_state(sim: &Simulation, code: IcCode) -> (Vec<f32>, Vec<f32>) {
                 IcCode::Gadget4 => s.temperature,
             },
             Model::Adiabatic => s.entropy * rho(d).powf(s.gamma - 1.0) / (s.gamma - 1.0),
-            Model::Kinetic => 0.0,
+            Model::Kinetic | Model::Ideal => 0.0,
         } as f32)
         .collect();
     let hsml: Vec<f32> = density
@@ -367,7 +375,7 @@ pub fn swift_yml(sim: &Simulation, opts: &IcOptions) -> String {
                 s.temperature / (SWIFT_ISOTHERMAL_GAMMA - 1.0)
             );
         }
-        Model::Adiabatic | Model::Kinetic => {}
+        Model::Adiabatic | Model::Kinetic | Model::Ideal => {}
     }
     if s.gravity {
         let _ = writeln!(
@@ -513,7 +521,7 @@ pub fn gadget4_config(sim: &Simulation) -> String {
             "ISOTHERM_EQS             # isothermal: GAMMA = 1, p = u rho, InternalEnergy = T\n",
         ),
         Model::Adiabatic => t.push_str("# adiabatic, GAMMA = 5/3 (the default)\n"),
-        Model::Kinetic => {}
+        Model::Kinetic | Model::Ideal => {}
     }
     t.push_str("EVALPOTENTIAL            # potential energy in energy.txt\n");
     t
@@ -588,7 +596,7 @@ pub fn readme(sim: &Simulation, opts: &IcOptions, dir: &Path) -> String {
                 s.entropy, s.gamma
             );
         }
-        Model::Kinetic => {}
+        Model::Kinetic | Model::Ideal => {}
     }
     let _ = writeln!(
         t,

@@ -46,10 +46,11 @@ const READINGS: [(DispersionMode, &str); 2] = [
     (DispersionMode::Relative, "relative"),
 ];
 /// Models offered.
-const MODELS: [(Model, &str); 3] = [
+const MODELS: [(Model, &str); 4] = [
     (Model::Kinetic, "kinetic"),
     (Model::Isothermal, "isothermal"),
     (Model::Adiabatic, "adiabatic"),
+    (Model::Ideal, "ideal"),
 ];
 
 /// A row of selectable buttons for `value`; true when the operator changed it.
@@ -124,7 +125,9 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 ui.end_row();
 
                 let gas = c.draft.simulation.model != Model::Kinetic;
-                let adiabatic = c.draft.simulation.model == Model::Adiabatic;
+                // The ideal gas starts from the same S (then each particle carries its own).
+                let adiabatic =
+                    matches!(c.draft.simulation.model, Model::Adiabatic | Model::Ideal);
                 let label = ui.label(if adiabatic {
                     "Entropy S"
                 } else {
@@ -324,6 +327,7 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                     format!("{:.3}", p.simulation.temperature),
                 ),
                 Model::Adiabatic => row(ui, "S (running)", format!("{:.3}", p.simulation.entropy)),
+                Model::Ideal => row(ui, "γ (ideal)", format!("{:.3}", p.simulation.gamma)),
             }
         }
         row(ui, "generate", format!("{:.0} ms", s.generate_ms));

@@ -115,6 +115,9 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
         vy: axis(&gas.velocities, 1),
         vz: axis(&gas.velocities, 2),
         id: ids,
+        // Not in the snapshot: an ideal-gas run cannot restart from one (the error
+        // names the missing entropies).
+        entropy: Vec::new(),
         particle_mass,
     };
     Ok(RestartState {

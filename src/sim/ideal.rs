@@ -1,0 +1,219 @@
+//! The ideal gas (`model = "ideal"`, issue 18): every particle carries its entropy
+//! function `A = p / rho^gamma`; the grid's pressure is `p = Abar rho^gamma` with `Abar`
+//! the mass-weighted cell mean (the same kernel as the velocity deposit), i.e.
+//! `p = (gamma - 1) rho u` with `u = Abar rho^(gamma-1) / (gamma - 1)` the cell's
+//! mass-weighted specific internal energy. The flux's dissipation becomes heat: the work
+//! of the non-central part of each face pressure (for the first-order flux exactly the
+//! acoustic viscosity `Z (u_L - u_R)^2 / 2` per unit area) is given, half to each cell of
+//! the face, to the cells' particles in proportion to their mass (through the kernel), as
+//! an increase of their `A`. `docs/method.md` states the formulation and its time step.
+
+use rayon::prelude::*;
+
+use super::diagnostics::CHUNK;
+use super::field::{GasGrid, face_pressure, linear_face};
+use super::grid::{GridShape, wrap};
+use super::{Simulation, config::Reconstruction, kernel};
+
+impl Simulation {
+    /// Ideal gas: deposits mass, momentum and entropy, and fills the gas grid
+    /// `[rho, u_x, u_y, u_z]`, the density and the pressure `Abar rho^gamma`. Returns
+    /// (max density, internal energy `sum M_c Abar_c rho_c^(gamma-1) / (gamma - 1)`,
+    /// max `c^2 = gamma p / rho`).
+    pub(super) fn ideal_gas_grid(&mut self, gamma: f32) -> (f64, f64, f64) {
+        let shape = self.shape;
+        let p = &self.particles;
+        let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
+        let to_density = p.particle_mass / shape.cell_volume();
+        let grouping = if self.drift_since_sort.is_finite() {
+            kernel::Grouping::Sorted {
+                slab_starts: self.sorter.slab_starts(),
+                drift_slabs: self.drift_slabs(),
+            }
+        } else {
+            kernel::Grouping::Unsorted
+        };
+        let (vx, vy, vz) = (&p.vx, &p.vy, &p.vz);
+        self.gas_depositor.deposit(
+            &shape,
+            self.kernel,
+            pos,
+            grouping,
+            self.isolated,
+            |i| [1.0, vx[i], vy[i], vz[i]],
+            &mut self.gas,
+        );
+        // The kernel-weighted entropy sum, in the density grid until it is overwritten
+        // by the density below.
+        let a = &p.entropy;
+        let sums: &mut [[f32; 1]] = bytemuck::cast_slice_mut(&mut self.density);
+        self.mass_depositor.deposit(
+            &shape,
+            self.kernel,
+            pos,
+            grouping,
+            self.isolated,
+            |i| [a[i]],
+            sums,
+        );
+        let cell_mass = p.particle_mass as f64;
+        let g64 = gamma as f64;
+        let slab = shape.slab_len();
+        let parts: Vec<(f64, f64, f64)> = self
+            .gas
+            .par_chunks_mut(slab)
+            .zip(self.density.par_chunks_mut(slab))
+            .zip(self.pressure.par_chunks_mut(slab))
+            .map(|((g, d), pr)| {
+                let (mut mx, mut th, mut c2) = (0.0f64, 0.0f64, 0.0f64);
+                for c in 0..g.len() {
+                    let w = g[c][0];
+                    let rho = w * to_density;
+                    let inv = if w > 0.0 { 1.0 / w } else { 0.0 };
+                    let entropy = d[c] * inv;
+                    g[c] = [rho, g[c][1] * inv, g[c][2] * inv, g[c][3] * inv];
+                    d[c] = rho;
+                    let pc = entropy * rho.powf(gamma);
+                    pr[c] = pc;
+                    if w > 0.0 {
+                        mx = mx.max(rho as f64);
+                        th += w as f64 * cell_mass * entropy as f64 * (rho as f64).powf(g64 - 1.0)
+                            / (g64 - 1.0);
+                        c2 = c2.max((gamma * pc / rho) as f64);
+                    } else if !rho.is_finite() {
+                        mx = f64::NAN;
+                    }
+                }
+                (mx, th, c2)
+            })
+            .collect();
+        let mut out = (0.0f64, 0.0f64, 0.0f64);
+        for &(m, t, c) in &parts {
+            out.0 = if m.is_nan() || out.0.is_nan() {
+                f64::NAN
+            } else {
+                out.0.max(m)
+            };
+            out.1 += t;
+            out.2 = out.2.max(c);
+        }
+        out
+    }
+
+    /// Ideal gas: heats every particle by `kick` times its share of the cells' heating
+    /// rate, at the positions of the last force evaluation (those of the deposit), so the
+    /// heat given equals `kick * sum_c H_c`: `A_p += (gamma - 1) kick q(x_p) / r(x_p)`
+    /// with `q` the kernel-interpolated specific heating rate and `r` the interpolated
+    /// `rho^(gamma-1)` (then `sum_c M_c Abar_c rho_c^(gamma-1) / (gamma-1)` grows by
+    /// exactly `kick * sum_c H_c`). The increment is never negative.
+    pub(super) fn heat_particles(&mut self, kick: f32, gamma: f32) {
+        let (shape, kernel, isolated) = (self.shape, self.kernel, self.isolated);
+        let heat = &self.heat;
+        let p = &mut self.particles;
+        let (x, y, z) = (&p.x, &p.y, &p.z);
+        let factor = (gamma - 1.0) * kick;
+        p.entropy
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, a)| {
+                let r = c * CHUNK..c * CHUNK + a.len();
+                let pos = [&x[r.clone()], &y[r.clone()], &z[r]];
+                kernel::for_each_interpolated(&shape, kernel, isolated, heat, pos, |i, f| {
+                    if f[0] > 0.0 && f[1] > 0.0 {
+                        a[i] += factor * f[0] / f[1];
+                    }
+                });
+            });
+    }
+}
+
+/// The heat rate of one face between two cells with mass: the work rate of the part of
+/// the face pressure beyond the centred cell pressure, `h^2 (P* - (p_L + p_R)/2)
+/// (u_L - u_R)`, never negative (see `docs/method.md`: for the first-order flux it is the
+/// acoustic viscosity's `h^2 Z (u_L - u_R)^2 / 2` exactly; with linear face states it is
+/// clipped at zero).
+#[inline(always)]
+fn face_heat(p_face: f32, pl: f32, ul: f32, pr: f32, ur: f32) -> f64 {
+    let w = (p_face - 0.5 * (pl + pr)) as f64 * (ul - ur) as f64;
+    w.max(0.0)
+}
+
+/// Fills `heat` with `[q_c, rho_c^(gamma-1), 0, 0]` per cell (`q_c = H_c / M_c`, the
+/// specific heating rate; `H_c` half the heat rate of each of the cell's six faces) and
+/// returns the total heating rate `sum_c H_c`. Empty cells get zeros. The faces are the
+/// pressure flux's own (`field.rs`), reconstruction included; a face touching an empty
+/// cell (the surface, either rule) makes no heat.
+pub(super) fn compute_heating(
+    shape: &GridShape,
+    gas: &GasGrid<'_>,
+    gamma: f32,
+    heat: &mut [[f32; 4]],
+) -> f64 {
+    let [nx, ny, nz] = shape.cells;
+    let slab = shape.slab_len();
+    let h = shape.cell_size as f64;
+    let area = h * h;
+    let volume = h * h * h;
+    let linear = gas.reconstruction == Reconstruction::Linear;
+    // The heat of the face between cells `l` and `r` (`a, l, r, b` consecutive along the
+    // axis `d`).
+    let face = |[a, l, r, b]: [usize; 4], d: usize| -> f64 {
+        let (ql, qr) = (gas.cells[l], gas.cells[r]);
+        if ql[0] <= 0.0 || qr[0] <= 0.0 {
+            return 0.0;
+        }
+        let (pl, pr) = (gas.pressure[l], gas.pressure[r]);
+        let p_face = if linear {
+            linear_face::<false>(gas, gamma, [a, l, r, b], d)
+        } else {
+            face_pressure::<false>(gamma, ql[0], pl, ql[d], qr[0], pr, qr[d])
+        };
+        face_heat(p_face, pl, ql[d], pr, qr[d])
+    };
+    let parts: Vec<f64> = heat
+        .par_chunks_mut(slab)
+        .enumerate()
+        .map(|(i, out)| {
+            let xi = |o: isize| wrap(i as isize + o, nx) * slab;
+            let mut total = 0.0f64;
+            for j in 0..ny {
+                let yj = |o: isize| wrap(j as isize + o, ny) * nz;
+                for k in 0..nz {
+                    let zk = |o: isize| wrap(k as isize + o, nz);
+                    let c = j * nz + k;
+                    let rho = gas.cells[i * slab + c][0];
+                    if rho <= 0.0 {
+                        out[c] = [0.0; 4];
+                        continue;
+                    }
+                    let (x0, y0, z0) = (xi(0), yj(0), zk(0));
+                    let at = |x: usize, y: usize, z: usize| x + y + z;
+                    let mut sum = 0.0f64;
+                    for (lo, d) in [(-2isize, 1usize), (-1, 1)] {
+                        let cells = [0, 1, 2, 3].map(|s| at(xi(lo + s), y0, z0));
+                        sum += face(cells, d);
+                    }
+                    for lo in [-2isize, -1] {
+                        let cells = [0, 1, 2, 3].map(|s| at(x0, yj(lo + s), z0));
+                        sum += face(cells, 2);
+                    }
+                    for lo in [-2isize, -1] {
+                        let cells = [0, 1, 2, 3].map(|s| at(x0, y0, zk(lo + s)));
+                        sum += face(cells, 3);
+                    }
+                    let cell_heat = 0.5 * area * sum;
+                    total += cell_heat;
+                    let m = rho as f64 * volume;
+                    out[c] = [
+                        (cell_heat / m) as f32,
+                        rho.powf(gamma - 1.0),
+                        0.0,
+                        0.0,
+                    ];
+                }
+            }
+            total
+        })
+        .collect();
+    parts.iter().sum()
+}

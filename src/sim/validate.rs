@@ -1,0 +1,231 @@
+//! Range checks of a preset: every value against its allowed range, before any work
+//! starts (split from `config.rs`, code moved).
+
+use super::config::{GridCells, InitialKind, MAX_GRID, MAX_PARTICLES, Model, Preset};
+use super::error::ConfigError;
+use super::initial_ideal::TUBE_CROSS;
+
+impl Preset {
+    /// Checks every value against its allowed range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let s = &self.simulation;
+        let i = &self.initial;
+        let range = |key: &str, value: String, allowed: &str| ConfigError::Range {
+            source_name: self.source_name.clone(),
+            key: key.into(),
+            value,
+            allowed: allowed.into(),
+        };
+        let check = |key: &str, v: f64, ok: bool, allowed: &str| {
+            if ok && v.is_finite() {
+                Ok(())
+            } else {
+                Err(range(key, v.to_string(), allowed))
+            }
+        };
+        match s.grid {
+            GridCells::Cube(n) => {
+                if !(2..=MAX_GRID).contains(&n) || n % 2 != 0 {
+                    return Err(range(
+                        "simulation.grid",
+                        n.to_string(),
+                        "an even number of cells per side, 2 ..= 1024",
+                    ));
+                }
+            }
+            GridCells::Cells(c) => {
+                if c.iter()
+                    .any(|&n| !(2..=MAX_GRID).contains(&n) || n % 2 != 0)
+                {
+                    return Err(range(
+                        "simulation.grid",
+                        format!("{c:?}"),
+                        "even numbers of cells, 2 ..= 1024 on each side",
+                    ));
+                }
+            }
+        }
+        if !(1..=MAX_PARTICLES).contains(&s.particles) {
+            return Err(range(
+                "simulation.particles",
+                s.particles.to_string(),
+                "1 ..= 100000000",
+            ));
+        }
+        check(
+            "simulation.box_size",
+            s.box_size,
+            s.box_size > 0.0 && s.box_size <= 1e6,
+            "0 < box_size <= 1e6",
+        )?;
+        check(
+            "simulation.cfl",
+            s.cfl,
+            s.cfl > 0.0 && s.cfl < 1.0,
+            "0 < cfl < 1",
+        )?;
+        check(
+            "simulation.max_time_step",
+            s.max_time_step,
+            s.max_time_step >= 0.0,
+            ">= 0 (0 = no limit)",
+        )?;
+        check(
+            "simulation.temperature",
+            s.temperature,
+            (0.0..=1e6).contains(&s.temperature),
+            "0 ..= 1e6",
+        )?;
+        check(
+            "simulation.gamma",
+            s.gamma,
+            s.gamma > 1.0 && s.gamma <= 5.0,
+            "1 < gamma <= 5",
+        )?;
+        check(
+            "simulation.entropy",
+            s.entropy,
+            (0.0..=1e6).contains(&s.entropy),
+            "0 ..= 1e6",
+        )?;
+        check(
+            "simulation.t_end",
+            s.t_end,
+            s.t_end > 0.0 && s.t_end <= 1e6,
+            "0 < t_end <= 1e6",
+        )?;
+        if s.seed < 0 {
+            return Err(range("simulation.seed", s.seed.to_string(), ">= 0"));
+        }
+        if !(0..=1_000_000).contains(&s.sort_every) {
+            return Err(range(
+                "simulation.sort_every",
+                s.sort_every.to_string(),
+                "0 ..= 1000000 (0 = only when needed)",
+            ));
+        }
+        check(
+            "initial.mass",
+            i.mass,
+            i.mass > 0.0 && i.mass <= 1e6,
+            "0 < mass <= 1e6",
+        )?;
+        check(
+            "initial.dispersion",
+            i.dispersion,
+            (0.0..=10.0).contains(&i.dispersion),
+            "0 ..= 10",
+        )?;
+        let lengths = self.box_lengths();
+        match i.kind {
+            InitialKind::RotatingSphere | InitialKind::ColdSphere => {
+                let fit = lengths.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
+                check(
+                    "initial.radius",
+                    i.radius,
+                    i.radius > 0.0 && i.radius < fit,
+                    &format!("0 < radius < {fit} (half the smallest box side)"),
+                )?;
+            }
+            InitialKind::PlaneWave => {
+                check(
+                    "initial.density",
+                    i.density,
+                    i.density > 0.0 && i.density <= 1e9,
+                    "0 < density <= 1e9",
+                )?;
+                check(
+                    "initial.amplitude",
+                    i.amplitude,
+                    (0.0..=0.5).contains(&i.amplitude),
+                    "0 ..= 0.5",
+                )?;
+                let lx = lengths[0];
+                let waves = lx / self.wavelength();
+                check(
+                    "initial.wavelength",
+                    i.wavelength,
+                    i.wavelength >= 0.0
+                        && (waves - waves.round()).abs() < 1e-9 * waves.max(1.0)
+                        && waves.round() >= 1.0,
+                    &format!(
+                        "box length along x ({lx}) divided by an integer >= 1, or 0 for the box length"
+                    ),
+                )?;
+                let cells: i64 = self.simulation.grid.sides().iter().product();
+                let per_cell = s.particles as f64 / cells as f64;
+                let m = per_cell.cbrt().round() as i64;
+                if m < 1 || m * m * m * cells != s.particles {
+                    return Err(range(
+                        "simulation.particles",
+                        s.particles.to_string(),
+                        &format!(
+                            "for a plane wave, a lattice: cells ({cells}) x m^3 for an integer m >= 1, e.g. {}",
+                            cells * 8
+                        ),
+                    ));
+                }
+            }
+            InitialKind::ShockTube | InitialKind::Sedov => {
+                if s.model != Model::Ideal {
+                    return Err(range(
+                        "simulation.model",
+                        format!("{:?}", s.model).to_lowercase(),
+                        &format!(
+                            "\"ideal\" for initial.kind = \"{}\" (it needs each particle's entropy)",
+                            if i.kind == InitialKind::Sedov { "sedov" } else { "shock_tube" }
+                        ),
+                    ));
+                }
+                let positive = |key: &str, v: f64| {
+                    check(key, v, v > 0.0 && v <= 1e9, "0 < value <= 1e9")
+                };
+                positive("initial.density", i.density)?;
+                positive("initial.pressure", i.pressure)?;
+                let [_, ny, nz] = self.grid_cells();
+                let cells: i64 = self.simulation.grid.sides().iter().product();
+                if i.kind == InitialKind::ShockTube {
+                    positive("initial.density_right", i.density_right)?;
+                    positive("initial.pressure_right", i.pressure_right)?;
+                    let cross = (ny * nz * TUBE_CROSS * TUBE_CROSS) as i64;
+                    if s.particles % cross != 0 || s.particles < 8 * cross {
+                        return Err(range(
+                            "simulation.particles",
+                            s.particles.to_string(),
+                            &format!(
+                                "for a shock tube, layers of {TUBE_CROSS} x {TUBE_CROSS} per cell \
+                                 cross-section: a multiple of {cross} (ny nz {}), at least {}",
+                                TUBE_CROSS * TUBE_CROSS,
+                                8 * cross
+                            ),
+                        ));
+                    }
+                } else {
+                    positive("initial.energy", i.energy)?;
+                    let fit = lengths.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
+                    check(
+                        "initial.radius",
+                        i.radius,
+                        i.radius >= self.cell_size() && i.radius < fit,
+                        &format!(
+                            "one cell ({}) <= radius < {fit} (half the smallest box side)",
+                            self.cell_size()
+                        ),
+                    )?;
+                    let m = (s.particles as f64 / cells as f64).cbrt().round() as i64;
+                    if m < 1 || m * m * m * cells != s.particles {
+                        return Err(range(
+                            "simulation.particles",
+                            s.particles.to_string(),
+                            &format!(
+                                "for the Sedov blast, a lattice: cells ({cells}) x m^3 for an integer m >= 1, e.g. {}",
+                                cells * 8
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
