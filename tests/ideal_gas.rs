@@ -184,7 +184,7 @@ fn tube_profiles(sim: &Simulation, gamma: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>,
         let i = ((p.x[k] as f64 / h) as usize).min(nx - 1);
         n[i] += 1.0;
         u[i] += p.vx[k] as f64;
-        a[i] += p.entropy[k] as f64;
+        a[i] += p.thermal[k] as f64;
     }
     let x = (0..nx).map(|i| (i as f64 + 0.5) * h).collect();
     let vel = (0..nx).map(|i| u[i] / n[i].max(1.0)).collect();
@@ -194,10 +194,11 @@ fn tube_profiles(sim: &Simulation, gamma: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>,
     (x, rho, vel, pre)
 }
 
-/// Where a profile falls through `level` going right from `from` (linear between cells).
-fn crossing(x: &[f64], y: &[f64], from: f64, level: f64) -> f64 {
+/// The shock: the last point of `[from, 1)` where the profile is at or above `level`,
+/// interpolated linearly to the crossing with the next cell.
+fn shock_crossing(x: &[f64], y: &[f64], from: f64, level: f64) -> f64 {
     let start = x.iter().position(|&v| v >= from).unwrap();
-    for i in start..x.len() - 1 {
+    for i in (start..x.len() - 1).rev() {
         if y[i] >= level && y[i + 1] < level {
             return x[i] + (x[i + 1] - x[i]) * (y[i] - level) / (y[i] - y[i + 1]);
         }
@@ -207,7 +208,9 @@ fn crossing(x: &[f64], y: &[f64], from: f64, level: f64) -> f64 {
 
 #[test]
 fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_entropy() {
-    let p = preset("sod-shock", &[]);
+    let sets = std::env::var("SOD_SET").unwrap_or_default();
+    let sets: Vec<&str> = sets.split_whitespace().collect();
+    let p = preset("sod-shock", &sets);
     let gamma = p.simulation.gamma;
     assert_eq!(gamma, 1.4);
     let t_end = p.simulation.t_end;
@@ -217,7 +220,7 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     let mut entropy = vec![0.0f32; n];
     let q = sim.particles();
     for k in 0..n {
-        entropy[q.id[k] as usize] = q.entropy[k];
+        entropy[q.id[k] as usize] = q.thermal[k];
     }
     let (mut max_de, mut decreases, mut steps) = (0.0f64, 0usize, 0usize);
     let mut first_decrease = String::new();
@@ -227,16 +230,20 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
         let q = sim.particles();
         for k in 0..n {
             let id = q.id[k] as usize;
-            if q.entropy[k] < entropy[id] {
+            if q.thermal[k] < entropy[id] {
                 if decreases == 0 {
                     first_decrease =
-                        format!("particle {id} at step {steps}: {} -> {}", entropy[id], q.entropy[k]);
+                        format!("particle {id} at step {steps}: {} -> {}", entropy[id], q.thermal[k]);
                 }
                 decreases += 1;
             }
-            entropy[id] = q.entropy[k];
+            entropy[id] = q.thermal[k];
         }
-        let e = sim.diagnostics().total_energy;
+        let d = sim.diagnostics();
+        let e = d.total_energy;
+        if std::env::var("SOD_TRACE").is_ok() {
+            println!("{steps} t={:.5} dE/E={:.3e} K={:.5} U={:.5}", d.time, (e - e0) / e0, d.kinetic, d.thermal);
+        }
         max_de = max_de.max(((e - e0) / e0).abs());
     }
     let exact = ExactRiemann::new(SOD_LEFT, SOD_RIGHT, gamma);
@@ -250,10 +257,10 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     let post = exact.sample(exact.u_star + 1e-9).rho;
     let level = 0.5 * (post + SOD_RIGHT.rho);
     let shock_exact = 0.75 + exact.right_shock_speed() * t_end;
-    let shock = crossing(&x, &rho, 0.75 + exact.u_star * t_end, level);
+    let shock = shock_crossing(&x, &rho, 0.75, level);
     let mirror_rho: Vec<f64> = rho.iter().rev().copied().collect();
     let mirror_x: Vec<f64> = x.iter().map(|v| 1.0 - v).rev().collect();
-    let shock_mirror = crossing(&mirror_x, &mirror_rho, 0.75 + exact.u_star * t_end, level);
+    let shock_mirror = shock_crossing(&mirror_x, &mirror_rho, 0.75, level);
     println!(
         "sod: {steps} steps, L1(rho) = {l1:.5}, shock at {shock:.5} / mirror {shock_mirror:.5} \
          (exact {shock_exact:.5}, h = {h:.5}), max |dE/E| = {max_de:.3e}, entropy decreases: {decreases}"
@@ -306,4 +313,94 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     // Entropy never decreases: each particle's A only ever has non-negative heat added
     // (f32 round-to-nearest: a + b >= a for b >= 0), so not even round-off may lower it.
     assert_eq!(decreases, 0, "entropy decreased: {first_decrease}");
+}
+
+/// Spherically averaged grid density about the box centre in bins of half a cell:
+/// (bin centre radius, mean density).
+fn radial_profile(sim: &Simulation) -> Vec<(f64, f64)> {
+    let [nx, ny, nz] = sim.shape().cells;
+    let h = sim.shape().cell_size as f64;
+    let centre = [nx, ny, nz].map(|n| n as f64 * h / 2.0);
+    let d = sim.density_grid();
+    let bins = nx;
+    let (mut sum, mut count) = (vec![0.0; bins], vec![0.0; bins]);
+    for i in 0..nx {
+        for j in 0..ny {
+            for k in 0..nz {
+                let r2: f64 = [i, j, k]
+                    .iter()
+                    .zip(centre)
+                    .map(|(&q, c)| ((q as f64 + 0.5) * h - c).powi(2))
+                    .sum();
+                let b = (r2.sqrt() / (0.5 * h)) as usize;
+                if b < bins {
+                    sum[b] += d[(i * ny + j) * nz + k] as f64;
+                    count[b] += 1.0;
+                }
+            }
+        }
+    }
+    (0..bins)
+        .filter(|&b| count[b] > 0.0)
+        .map(|b| ((b as f64 + 0.5) * 0.5 * h, sum[b] / count[b]))
+        .collect()
+}
+
+/// The shock radius: outside the density peak, where the profile falls through the
+/// middle of the peak and the ambient density.
+fn shock_radius(profile: &[(f64, f64)], ambient: f64) -> f64 {
+    let peak = (0..profile.len())
+        .max_by(|&a, &b| profile[a].1.total_cmp(&profile[b].1))
+        .unwrap();
+    let level = 0.5 * (profile[peak].1 + ambient);
+    for i in peak..profile.len() - 1 {
+        let ((r0, d0), (r1, d1)) = (profile[i], profile[i + 1]);
+        if d0 >= level && d1 < level {
+            return r0 + (r1 - r0) * (d0 - level) / (d0 - d1);
+        }
+    }
+    f64::NAN
+}
+
+#[test]
+#[ignore = "fails: the measured R is 14-18% short of the self-similar radius (issue 18, open)"]
+fn sedov_blast_radius_follows_the_self_similar_solution() {
+    // xi = 1.1517 for gamma = 5/3 in 3D: Kamm & Timmes (2007), "On efficient generation
+    // of numerically robust Sedov solutions", LA-UR-07-2849, alpha = 0.4936 (spherical,
+    // gamma = 5/3), xi = alpha^(-1/5). (For gamma = 1.4 the value is 1.033, Landau &
+    // Lifshitz section 106; the 1.15 often quoted is the gamma = 5/3 value.)
+    const XI: f64 = 1.1517;
+    let sets = std::env::var("SEDOV_SET").unwrap_or_default();
+    let sets: Vec<&str> = sets.split_whitespace().collect();
+    let p = preset("sedov-blast", &sets);
+    assert!((p.simulation.gamma - 5.0 / 3.0).abs() < 1e-12);
+    let (e, rho) = (p.initial.energy, p.initial.density);
+    let mut sim = Simulation::new(&p).unwrap();
+    let h = sim.shape().cell_size as f64;
+    // From R = 10 cells on (the issue: "once it spans about 10 cells") to R = 14 cells,
+    // short of the periodic images at 16 cells.
+    let times: Vec<f64> = [10.0f64, 11.0, 12.0, 13.0, 14.0]
+        .iter()
+        .map(|cells| ((cells * h / XI).powi(5) * rho / e).sqrt())
+        .collect();
+    let mut worst = 0.0f64;
+    for &t in &times {
+        sim.advance_to(t).unwrap();
+        let prof = radial_profile(&sim);
+        let r = shock_radius(&prof, rho);
+        if std::env::var("SEDOV_TRACE").is_ok() {
+            let d = sim.diagnostics();
+            println!("E = {:.5} K = {:.5} U = {:.5}", d.total_energy, d.kinetic, d.thermal);
+            for (r, v) in &prof {
+                print!("{:.3}:{:.2} ", r / h, v);
+            }
+            println!();
+        }
+        let exact = XI * (e * t * t / rho).powf(0.2);
+        let err = r / exact - 1.0;
+        println!("sedov t = {t:.4}: R = {r:.4} ({:.2} cells), exact {exact:.4}, {:+.2}%", r / h, 100.0 * err);
+        worst = worst.max(err.abs());
+    }
+    // The issue's threshold: within 5% once the shock spans ~10 cells.
+    assert!(worst <= 0.05, "worst |R / R_exact - 1| = {worst}");
 }

@@ -100,6 +100,20 @@ pub enum Limiter {
     Mc,
 }
 
+/// What each particle of the ideal gas carries (`docs/method.md`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IdealVariable {
+    /// The entropy function A = p / rho^gamma: it only ever grows (by the flux's
+    /// dissipation), exactly; the energy is conserved up to the discretisation error of
+    /// the pressure work against the grid density.
+    Entropy,
+    /// The specific internal energy u, changed by the work of the face pressures (the
+    /// conservative `P* u*` energy flux): total energy is conserved up to the time-step
+    /// error; a particle's entropy is not followed exactly.
+    Energy,
+}
+
 /// Which initial conditions.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -224,6 +238,13 @@ pub struct SimulationConfig {
     /// needed: particles are also sorted whenever they have drifted too far for the
     /// deposit's slab groups, about every 3 cells of motion).
     pub sort_every: i64,
+    /// Ideal gas only: rate of the relaxation of each particle's velocity towards the
+    /// kernel-interpolated cell velocity, in units of `c / h` (default: 0 = off; allowed
+    /// 0 ..= 100; 0 = off). The kinetic energy of the relaxed dispersion becomes the
+    /// particle's heat (`docs/method.md`).
+    pub relaxation: f64,
+    /// Ideal gas only: what each particle carries (default: `energy`; `entropy`).
+    pub ideal_variable: IdealVariable,
 }
 
 impl Default for SimulationConfig {
@@ -248,6 +269,8 @@ impl Default for SimulationConfig {
             t_end: 6.0,
             seed: 1,
             sort_every: 0,
+            relaxation: 0.0,
+            ideal_variable: IdealVariable::Energy,
         }
     }
 }

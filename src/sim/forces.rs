@@ -118,7 +118,9 @@ impl Simulation {
         });
         field::compute_field(&shape, &self.potential, &self.density, gas, &mut self.field);
         if let (Some(gamma), Some(gas)) = (ideal_gamma, gas) {
-            self.stats.heating_rate = ideal::compute_heating(&shape, &gas, gamma, &mut self.heat);
+            let variable = self.preset.simulation.ideal_variable;
+            self.stats.heating_rate =
+                ideal::compute_heating(&shape, &gas, gamma, variable, &mut self.heat);
         }
         self.times.field = t.elapsed();
         Ok(())

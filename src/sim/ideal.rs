@@ -1,19 +1,25 @@
-//! The ideal gas (`model = "ideal"`, issue 18): every particle carries its entropy
-//! function `A = p / rho^gamma`; the grid's pressure is `p = Abar rho^gamma` with `Abar`
-//! the mass-weighted cell mean (the same kernel as the velocity deposit), i.e.
-//! `p = (gamma - 1) rho u` with `u = Abar rho^(gamma-1) / (gamma - 1)` the cell's
-//! mass-weighted specific internal energy. The flux's dissipation becomes heat: the work
-//! of the non-central part of each face pressure (for the first-order flux exactly the
-//! acoustic viscosity `Z (u_L - u_R)^2 / 2` per unit area) is given, half to each cell of
-//! the face, to the cells' particles in proportion to their mass (through the kernel), as
-//! an increase of their `A`. `docs/method.md` states the formulation and its time step.
+//! The ideal gas (`model = "ideal"`, issue 18). Every particle carries its thermal state,
+//! by `ideal_variable`:
+//! - `energy`: its specific internal energy u; the grid's pressure is
+//!   `p = (gamma - 1) rho ubar` with `ubar` the mass-weighted cell mean (the velocity
+//!   deposit's kernel). The work of each face pressure on the two cells of the face,
+//!   `h^2 P* (u_L - u_R)`, goes half to each cell's thermal energy (the acoustic solver's
+//!   energy flux `P* u*` with `u* = (u_L + u_R)/2`, less the kinetic energy the pressure
+//!   kick gives the cell), to the cells' particles in proportion to their mass.
+//! - `entropy`: its entropy function `A = p / rho^gamma`, `p = Abar rho^gamma`; only the
+//!   dissipative part of the face work (beyond the centred pressure, for the first-order
+//!   flux the acoustic viscosity's `h^2 Z (u_L - u_R)^2 / 2`) is given as heat, never
+//!   negative, so A never decreases.
+//!
+//! `docs/method.md` states the formulation and its time step.
 
 use rayon::prelude::*;
 
 use super::diagnostics::CHUNK;
 use super::field::{GasGrid, face_pressure, linear_face};
 use super::grid::{GridShape, wrap};
-use super::{Simulation, config::Reconstruction, kernel};
+use super::config::{IdealVariable, KernelKind, Reconstruction};
+use super::{Simulation, kernel};
 
 impl Simulation {
     /// Ideal gas: deposits mass, momentum and entropy, and fills the gas grid
@@ -21,6 +27,7 @@ impl Simulation {
     /// (max density, internal energy `sum M_c Abar_c rho_c^(gamma-1) / (gamma - 1)`,
     /// max `c^2 = gamma p / rho`).
     pub(super) fn ideal_gas_grid(&mut self, gamma: f32) -> (f64, f64, f64) {
+        let energy = self.preset.simulation.ideal_variable == IdealVariable::Energy;
         let shape = self.shape;
         let p = &self.particles;
         let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
@@ -45,7 +52,7 @@ impl Simulation {
         );
         // The kernel-weighted entropy sum, in the density grid until it is overwritten
         // by the density below.
-        let a = &p.entropy;
+        let a = &p.thermal;
         let sums: &mut [[f32; 1]] = bytemuck::cast_slice_mut(&mut self.density);
         self.mass_depositor.deposit(
             &shape,
@@ -70,15 +77,23 @@ impl Simulation {
                     let w = g[c][0];
                     let rho = w * to_density;
                     let inv = if w > 0.0 { 1.0 / w } else { 0.0 };
-                    let entropy = d[c] * inv;
+                    let state = d[c] * inv;
                     g[c] = [rho, g[c][1] * inv, g[c][2] * inv, g[c][3] * inv];
                     d[c] = rho;
-                    let pc = entropy * rho.powf(gamma);
+                    let pc = if energy {
+                        (gamma - 1.0) * rho * state
+                    } else {
+                        state * rho.powf(gamma)
+                    };
                     pr[c] = pc;
                     if w > 0.0 {
                         mx = mx.max(rho as f64);
-                        th += w as f64 * cell_mass * entropy as f64 * (rho as f64).powf(g64 - 1.0)
-                            / (g64 - 1.0);
+                        let u = if energy {
+                            state as f64
+                        } else {
+                            state as f64 * (rho as f64).powf(g64 - 1.0) / (g64 - 1.0)
+                        };
+                        th += w as f64 * cell_mass * u;
                         c2 = c2.max((gamma * pc / rho) as f64);
                     } else if !rho.is_finite() {
                         mx = f64::NAN;
@@ -100,30 +115,112 @@ impl Simulation {
         out
     }
 
-    /// Ideal gas: heats every particle by `kick` times its share of the cells' heating
-    /// rate, at the positions of the last force evaluation (those of the deposit), so the
-    /// heat given equals `kick * sum_c H_c`: `A_p += (gamma - 1) kick q(x_p) / r(x_p)`
-    /// with `q` the kernel-interpolated specific heating rate and `r` the interpolated
-    /// `rho^(gamma-1)` (then `sum_c M_c Abar_c rho_c^(gamma-1) / (gamma-1)` grows by
-    /// exactly `kick * sum_c H_c`). The increment is never negative.
+    /// Ideal gas, before the kick of a step (positions of the last force evaluation,
+    /// those of the deposit):
+    /// - heats every particle by `kick` times its share of the cells' heating rate:
+    ///   `A_p += (gamma - 1) kick q(x_p) / r(x_p)` with `q` the kernel-interpolated
+    ///   specific heating rate and `r` the interpolated `rho^(gamma-1)`, so the internal
+    ///   energy `sum_c M_c Abar_c rho_c^(gamma-1) / (gamma-1)` grows by exactly
+    ///   `kick * sum_c H_c`;
+    /// - relaxes each velocity towards the interpolated cell velocity,
+    ///   `v <- u(x_p) + f (v - u(x_p))` with one `f = exp(-relaxation kick c_max / h)`
+    ///   for all particles (then `sum m (v - u(x_p)) = 0` is unchanged and momentum is
+    ///   conserved), and gives the kinetic energy this removes from the particle,
+    ///   `(|v|^2 - |v_new|^2) / 2` (never counted below zero), to the same particle as
+    ///   heat.
+    ///
+    /// No increment of `A` is ever negative.
     pub(super) fn heat_particles(&mut self, kick: f32, gamma: f32) {
         let (shape, kernel, isolated) = (self.shape, self.kernel, self.isolated);
-        let heat = &self.heat;
+        let s = &self.preset.simulation;
+        let keep = if s.relaxation > 0.0 {
+            (-s.relaxation * kick as f64 * self.stats.max_sound_speed / shape.cell_size as f64)
+                .exp() as f32
+        } else {
+            1.0
+        };
+        let step = HeatStep {
+            shape,
+            isolated,
+            heat: &self.heat,
+            gas: &self.gas,
+            kick,
+            gamma_1: gamma - 1.0,
+            keep,
+            energy: s.ideal_variable == IdealVariable::Energy,
+        };
         let p = &mut self.particles;
         let (x, y, z) = (&p.x, &p.y, &p.z);
-        let factor = (gamma - 1.0) * kick;
-        p.entropy
+        p.thermal
             .par_chunks_mut(CHUNK)
+            .zip(p.vx.par_chunks_mut(CHUNK))
+            .zip(p.vy.par_chunks_mut(CHUNK))
+            .zip(p.vz.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(c, a)| {
+            .for_each(|(c, (((a, vx), vy), vz))| {
                 let r = c * CHUNK..c * CHUNK + a.len();
                 let pos = [&x[r.clone()], &y[r.clone()], &z[r]];
-                kernel::for_each_interpolated(&shape, kernel, isolated, heat, pos, |i, f| {
-                    if f[0] > 0.0 && f[1] > 0.0 {
-                        a[i] += factor * f[0] / f[1];
-                    }
-                });
+                let v = [vx, vy, vz];
+                match kernel {
+                    KernelKind::Ngp => step.run::<1>(pos, a, v),
+                    KernelKind::Cic => step.run::<2>(pos, a, v),
+                    KernelKind::Tsc => step.run::<3>(pos, a, v),
+                }
             });
+    }
+}
+
+/// The grids and factors of one heating pass.
+struct HeatStep<'a> {
+    shape: GridShape,
+    isolated: bool,
+    heat: &'a [[f32; 4]],
+    gas: &'a [[f32; 4]],
+    kick: f32,
+    gamma_1: f32,
+    keep: f32,
+    /// The particles carry u (else A).
+    energy: bool,
+}
+
+impl HeatStep<'_> {
+    #[inline(never)]
+    fn run<const W: usize>(&self, pos: [&[f32]; 3], a: &mut [f32], v: [&mut [f32]; 3]) {
+        let [vx, vy, vz] = v;
+        for i in 0..a.len() {
+            let (x, y, z) = (pos[0][i], pos[1][i], pos[2][i]);
+            if self.isolated && !kernel::on_grid(&self.shape, x, y, z) {
+                continue;
+            }
+            let f = kernel::interpolate_w::<W>(&self.shape, self.heat, x, y, z);
+            if !(f[1] > 0.0) {
+                continue;
+            }
+            // Entropy: the heat is never negative. Energy: the face work heats or cools.
+            let mut du = if self.energy {
+                self.kick * f[0]
+            } else {
+                self.kick * f[0].max(0.0)
+            };
+            if self.keep < 1.0 {
+                let u = kernel::interpolate_w::<W>(&self.shape, self.gas, x, y, z);
+                let old = [vx[i], vy[i], vz[i]];
+                let new = [1, 2, 3].map(|d| u[d] + self.keep * (old[d - 1] - u[d]));
+                let e = |w: [f32; 3]| w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+                du += (0.5 * (e(old) - e(new))).max(0.0);
+                vx[i] = new[0];
+                vy[i] = new[1];
+                vz[i] = new[2];
+            }
+            if self.energy {
+                // Time-step condition: one step may not take more than half a particle's
+                // internal energy (the floor is reached only in a too long step; it
+                // would break energy conservation, and the tests measure that it holds).
+                a[i] = (a[i] + du).max(0.5 * a[i]);
+            } else {
+                a[i] += self.gamma_1 * du / f[1];
+            }
+        }
     }
 }
 
@@ -133,7 +230,10 @@ impl Simulation {
 /// acoustic viscosity's `h^2 Z (u_L - u_R)^2 / 2` exactly; with linear face states it is
 /// clipped at zero).
 #[inline(always)]
-fn face_heat(p_face: f32, pl: f32, ul: f32, pr: f32, ur: f32) -> f64 {
+fn face_heat(energy: bool, p_face: f32, pl: f32, ul: f32, pr: f32, ur: f32) -> f64 {
+    if energy {
+        return p_face as f64 * (ul - ur) as f64;
+    }
     let w = (p_face - 0.5 * (pl + pr)) as f64 * (ul - ur) as f64;
     w.max(0.0)
 }
@@ -147,8 +247,10 @@ pub(super) fn compute_heating(
     shape: &GridShape,
     gas: &GasGrid<'_>,
     gamma: f32,
+    variable: IdealVariable,
     heat: &mut [[f32; 4]],
 ) -> f64 {
+    let energy = variable == IdealVariable::Energy;
     let [nx, ny, nz] = shape.cells;
     let slab = shape.slab_len();
     let h = shape.cell_size as f64;
@@ -168,7 +270,7 @@ pub(super) fn compute_heating(
         } else {
             face_pressure::<false>(gamma, ql[0], pl, ql[d], qr[0], pr, qr[d])
         };
-        face_heat(p_face, pl, ql[d], pr, qr[d])
+        face_heat(energy, p_face, pl, ql[d], pr, qr[d])
     };
     let parts: Vec<f64> = heat
         .par_chunks_mut(slab)

@@ -27,7 +27,7 @@ pub fn generate(preset: &Preset) -> Result<Particles, SimError> {
         InitialKind::ShockTube => initial_ideal::shock_tube(preset),
         InitialKind::Sedov => initial_ideal::uniform_lattice(preset),
     };
-    initial_ideal::set_entropy(preset, &mut p);
+    initial_ideal::set_thermal(preset, &mut p);
     let l = preset.box_lengths().map(|v| v as f32);
     for (axis, len) in [&mut p.x, &mut p.y, &mut p.z].into_iter().zip(l) {
         for v in axis.iter_mut() {

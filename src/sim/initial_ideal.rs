@@ -1,7 +1,7 @@
 //! Initial conditions of the ideal gas (issue 18): the shock tube and the Sedov blast,
 //! and the particles' entropy function `A = p / rho^gamma` for every kind.
 
-use super::config::{InitialKind, Model, Preset};
+use super::config::{IdealVariable, InitialKind, Model, Preset};
 use super::particles::Particles;
 
 /// Particles across a cell in y and in z in the shock tube (a 2 x 2 cross-section).
@@ -79,14 +79,14 @@ pub fn uniform_lattice(preset: &Preset) -> Particles {
     Particles::from_arrays([x, y, z], [vec![0.0; n], vec![0.0; n], vec![0.0; n]], (mass / n as f64) as f32)
 }
 
-/// The entropy function `A = p / rho^gamma` of every particle for `model = "ideal"`
-/// (left empty for the other models). Spheres and plane waves: `simulation.entropy`
-/// (the adiabatic model's S, so `model = "ideal"` starts where `"adiabatic"` does).
-/// Shock tube: each state's `p / rho^gamma`. Sedov: the background
-/// `pressure / density^gamma`, and the particles within `radius` of the box centre
-/// share `energy` equally by mass: `A = (gamma - 1) u / density^(gamma - 1)` with
-/// `u = energy / (their mass)` (added to the background's).
-pub fn set_entropy(preset: &Preset, p: &mut Particles) {
+/// The thermal state of every particle for `model = "ideal"` (left empty for the other
+/// models): the entropy function `A = p / rho^gamma` or the specific internal energy
+/// `u = p / ((gamma - 1) rho)`, by `ideal_variable`. Spheres and plane waves:
+/// `p = S rho^gamma` with `S = simulation.entropy` and rho the set-up's mean density (so
+/// `model = "ideal"` starts where `"adiabatic"` does). Shock tube: each state's. Sedov:
+/// the background's, and the particles within `radius` of the box centre share `energy`
+/// equally by mass (added to the background's u; A from u at `density`).
+pub fn set_thermal(preset: &Preset, p: &mut Particles) {
     let s = &preset.simulation;
     if s.model != Model::Ideal {
         return;
@@ -94,14 +94,27 @@ pub fn set_entropy(preset: &Preset, p: &mut Particles) {
     let ic = &preset.initial;
     let g = s.gamma;
     let n = p.len();
-    p.entropy = match ic.kind {
-        InitialKind::RotatingSphere | InitialKind::ColdSphere | InitialKind::PlaneWave => {
-            vec![s.entropy as f32; n]
+    // The particle's state from its specific internal energy u at density rho.
+    let state = |u: f64, rho: f64| -> f32 {
+        match s.ideal_variable {
+            IdealVariable::Energy => u as f32,
+            IdealVariable::Entropy => ((g - 1.0) * u / rho.powf(g - 1.0)) as f32,
+        }
+    };
+    let u_of = |pressure: f64, rho: f64| pressure / ((g - 1.0) * rho);
+    p.thermal = match ic.kind {
+        InitialKind::RotatingSphere | InitialKind::ColdSphere => {
+            let rho = ic.mass / (4.0 / 3.0 * std::f64::consts::PI * ic.radius.powi(3));
+            vec![state(u_of(s.entropy * rho.powf(g), rho), rho); n]
+        }
+        InitialKind::PlaneWave => {
+            let rho = ic.density;
+            vec![state(u_of(s.entropy * rho.powf(g), rho), rho); n]
         }
         InitialKind::ShockTube => {
             let lx = preset.box_lengths()[0];
-            let left = (ic.pressure / ic.density.powf(g)) as f32;
-            let right = (ic.pressure_right / ic.density_right.powf(g)) as f32;
+            let left = state(u_of(ic.pressure, ic.density), ic.density);
+            let right = state(u_of(ic.pressure_right, ic.density_right), ic.density_right);
             p.x.iter()
                 .map(|&x| if in_left_state(x as f64 / lx) { left } else { right })
                 .collect()
@@ -117,12 +130,10 @@ pub fn set_entropy(preset: &Preset, p: &mut Particles) {
                     <= r2
             };
             let hot = (0..n).filter(|&i| inside(i)).count().max(1);
-            let u = ic.energy / (hot as f64 * p.particle_mass as f64);
-            let background = ic.pressure / ic.density.powf(g);
-            let blast = background + (g - 1.0) * u / ic.density.powf(g - 1.0);
-            (0..n)
-                .map(|i| if inside(i) { blast } else { background } as f32)
-                .collect()
+            let u0 = u_of(ic.pressure, ic.density);
+            let blast = u0 + ic.energy / (hot as f64 * p.particle_mass as f64);
+            let (b, c) = (state(u0, ic.density), state(blast, ic.density));
+            (0..n).map(|i| if inside(i) { c } else { b }).collect()
         }
     };
 }

@@ -213,12 +213,12 @@ impl Simulation {
                 gamma: s.gamma as f32,
             }),
         };
-        if s.model == Model::Ideal && particles.entropy.len() != particles.len() {
+        if s.model == Model::Ideal && particles.thermal.len() != particles.len() {
             return Err(SimError::Config(ConfigError::Schema {
                 source_name: preset.source_name.clone(),
                 message: format!(
-                    "model = \"ideal\" needs an entropy per particle: {} entropies for {} particles",
-                    particles.entropy.len(),
+                    "model = \"ideal\" needs a thermal state (entropy or energy) per particle: {} for {} particles",
+                    particles.thermal.len(),
                     particles.len()
                 ),
             }));

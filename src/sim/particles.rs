@@ -23,9 +23,10 @@ pub struct Particles {
     pub vz: Vec<f32>,
     /// Stable identifier: the index of the particle at creation.
     pub id: Vec<u32>,
-    /// The ideal gas's entropy function A = p / rho^gamma of each particle (code units);
-    /// empty for the other models.
-    pub entropy: Vec<f32>,
+    /// The ideal gas's thermal state of each particle: its entropy function
+    /// A = p / rho^gamma (`ideal_variable = "entropy"`) or its specific internal energy u
+    /// (`"energy"`), code units; empty for the other models.
+    pub thermal: Vec<f32>,
     /// The mass of every particle (all particles have equal mass M / D).
     pub particle_mass: f32,
 }
@@ -44,7 +45,7 @@ impl Particles {
             vy,
             vz,
             id: (0..n as u32).collect(),
-            entropy: Vec::new(),
+            thermal: Vec::new(),
             particle_mass,
         }
     }
@@ -157,12 +158,12 @@ impl CellSorter {
         self.scratch_u
             .extend(order.iter().map(|&i| p.id[i as usize]));
         std::mem::swap(&mut p.id, &mut self.scratch_u);
-        if !p.entropy.is_empty() {
+        if !p.thermal.is_empty() {
             // scratch_f[0] now holds the old x array: reuse it.
             let scratch = &mut self.scratch_f[0];
             scratch.clear();
-            scratch.extend(order.iter().map(|&i| p.entropy[i as usize]));
-            std::mem::swap(&mut p.entropy, scratch);
+            scratch.extend(order.iter().map(|&i| p.thermal[i as usize]));
+            std::mem::swap(&mut p.thermal, scratch);
         }
     }
 }

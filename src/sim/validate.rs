@@ -94,6 +94,12 @@ impl Preset {
             s.t_end > 0.0 && s.t_end <= 1e6,
             "0 < t_end <= 1e6",
         )?;
+        check(
+            "simulation.relaxation",
+            s.relaxation,
+            (0.0..=100.0).contains(&s.relaxation),
+            "0 ..= 100 (0 = off)",
+        )?;
         if s.seed < 0 {
             return Err(range("simulation.seed", s.seed.to_string(), ">= 0"));
         }

@@ -116,8 +116,8 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
         vz: axis(&gas.velocities, 2),
         id: ids,
         // Not in the snapshot: an ideal-gas run cannot restart from one (the error
-        // names the missing entropies).
-        entropy: Vec::new(),
+        // names the missing thermal states).
+        thermal: Vec::new(),
         particle_mass,
     };
     Ok(RestartState {
