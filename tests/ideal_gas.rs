@@ -404,3 +404,54 @@ fn sedov_blast_radius_follows_the_self_similar_solution() {
     // The threshold: within 5% once the shock spans ~10 cells.
     assert!(worst <= 0.05, "worst |R / R_exact - 1| = {worst}");
 }
+
+#[test]
+fn ideal_collapse_is_halted_by_its_own_heating() {
+    // The preset at reduced size (32^3, 30k particles: a few seconds in release).
+    let p = preset(
+        "ideal-collapse",
+        &["simulation.grid=32", "simulation.particles=30000"],
+    );
+    let mut sim = Simulation::new(&p).unwrap();
+    let d0 = sim.diagnostics();
+    let t_end = p.simulation.t_end;
+    let mut rows = vec![];
+    let mut next = 0.0f64;
+    while sim.time() < t_end {
+        next += 0.1;
+        sim.advance_to(next.min(t_end)).unwrap();
+        let d = sim.diagnostics();
+        println!(
+            "collapse t = {:.2}: r50 = {:.4}, max rho = {:.3}, U = {:.4}, K = {:.4}, W = {:.4}, E = {:.4}",
+            d.time, d.r50, d.max_density, d.thermal, d.kinetic, d.potential, d.total_energy
+        );
+        rows.push(d);
+    }
+    let (k_min, min) = rows
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.r50.total_cmp(&b.1.r50))
+        .map(|(k, d)| (k, *d))
+        .unwrap();
+    let last = rows.last().unwrap();
+    let peak_rho = rows.iter().map(|d| d.max_density).fold(0.0, f64::max);
+    let peak_u = rows.iter().map(|d| d.thermal).fold(0.0, f64::max);
+    let max_de = rows
+        .iter()
+        .map(|d| ((d.total_energy - d0.total_energy) / d0.total_energy).abs())
+        .fold(0.0, f64::max);
+    // Measured (32^3, 30k): r50 0.79 -> 0.505 at t = 2.0, 0.58 at t = 3; peak density
+    // 2.6 (5.6 x the start); U 0.012 -> 0.115 (up to 9.7x); |dE/E| <= 1.7%.
+    // The collapse halts: r50 has its minimum at least 0.5 before the end and has grown
+    // again by 5% at the end (a bounce, not a slow approach to a point; measured 15%).
+    assert!(min.time <= t_end - 0.5, "r50 still falling at {}", min.time);
+    assert!(last.r50 >= 1.05 * min.r50, "no bounce: r50 {} at the end, min {}", last.r50, min.r50);
+    assert!(k_min > 0 && min.r50 < 0.8 * d0.r50, "it did collapse first: min r50 {}", min.r50);
+    // The density stays bounded: at most 20x the start (a pressureless collapse of this
+    // sphere at this resolution reaches a cell's worth of particles, orders more).
+    assert!(peak_rho <= 20.0 * d0.max_density, "peak density {peak_rho}");
+    // Heating: the thermal energy rises at least 5x (adiabatic compression plus shocks).
+    assert!(peak_u >= 5.0 * d0.thermal, "U {} -> {peak_u}", d0.thermal);
+    // Energy to 5% with gravity and the energy variable at this coarse resolution.
+    assert!(max_de <= 0.05, "max |dE/E| = {max_de}");
+}
