@@ -39,7 +39,13 @@ fn run_hash(name: &str, sets: &[&str], steps: usize) -> u64 {
     }
     eat(sim.time().to_bits());
     let d = sim.diagnostics();
-    for v in [d.kinetic, d.potential, d.thermal, d.total_energy, d.max_density] {
+    for v in [
+        d.kinetic,
+        d.potential,
+        d.thermal,
+        d.total_energy,
+        d.max_density,
+    ] {
         eat(v.to_bits());
     }
     h
@@ -71,7 +77,11 @@ fn isothermal_and_adiabatic_runs_are_bit_identical_to_the_code_before_the_ideal_
         ("paper-delta-0.5", SPHERE.to_vec(), 0x9663fa671f2aa465),
         (
             "paper-delta-0.5",
-            [&SPHERE[..], &["simulation.model=adiabatic", "simulation.kernel=cic"]].concat(),
+            [
+                &SPHERE[..],
+                &["simulation.model=adiabatic", "simulation.kernel=cic"],
+            ]
+            .concat(),
             0x0695581100566f00,
         ),
         (

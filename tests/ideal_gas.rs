@@ -176,7 +176,13 @@ fn tube_profiles(sim: &Simulation, gamma: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>,
     let d = sim.density_grid();
     let slab = ny * nz;
     let rho: Vec<f64> = (0..nx)
-        .map(|i| d[i * slab..(i + 1) * slab].iter().map(|&v| v as f64).sum::<f64>() / slab as f64)
+        .map(|i| {
+            d[i * slab..(i + 1) * slab]
+                .iter()
+                .map(|&v| v as f64)
+                .sum::<f64>()
+                / slab as f64
+        })
         .collect();
     let p = sim.particles();
     let (mut n, mut u, mut a) = (vec![0.0f64; nx], vec![0.0f64; nx], vec![0.0f64; nx]);
@@ -232,8 +238,10 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
             let id = q.id[k] as usize;
             if q.thermal[k] < entropy[id] {
                 if decreases == 0 {
-                    first_decrease =
-                        format!("particle {id} at step {steps}: {} -> {}", entropy[id], q.thermal[k]);
+                    first_decrease = format!(
+                        "particle {id} at step {steps}: {} -> {}",
+                        entropy[id], q.thermal[k]
+                    );
                 }
                 decreases += 1;
             }
@@ -242,7 +250,13 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
         let d = sim.diagnostics();
         let e = d.total_energy;
         if std::env::var("SOD_TRACE").is_ok() {
-            println!("{steps} t={:.5} dE/E={:.3e} K={:.5} U={:.5}", d.time, (e - e0) / e0, d.kinetic, d.thermal);
+            println!(
+                "{steps} t={:.5} dE/E={:.3e} K={:.5} U={:.5}",
+                d.time,
+                (e - e0) / e0,
+                d.kinetic,
+                d.thermal
+            );
         }
         max_de = max_de.max(((e - e0) / e0).abs());
     }
@@ -250,7 +264,12 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     let (x, rho, vel, pre) = tube_profiles(&sim, gamma);
     let h = sim.shape().cell_size as f64;
     let ex: Vec<Gas> = x.iter().map(|&x| double_sod(&exact, x, t_end)).collect();
-    let l1 = rho.iter().zip(&ex).map(|(r, e)| (r - e.rho).abs()).sum::<f64>() / x.len() as f64;
+    let l1 = rho
+        .iter()
+        .zip(&ex)
+        .map(|(r, e)| (r - e.rho).abs())
+        .sum::<f64>()
+        / x.len() as f64;
 
     // The shock: where the density falls through the middle of the post-shock and the
     // right state, right of the contact; the mirror problem's shock by symmetry.
@@ -303,7 +322,10 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     // The threshold: L1 of the density <= 0.02 on the preset's grid.
     assert!(l1 <= 0.02, "L1(rho) = {l1}");
     // The shock within one cell of the exact position, both problems.
-    assert!((shock - shock_exact).abs() <= h, "shock at {shock}, exact {shock_exact}");
+    assert!(
+        (shock - shock_exact).abs() <= h,
+        "shock at {shock}, exact {shock_exact}"
+    );
     assert!(
         (shock_mirror - shock_exact).abs() <= h,
         "mirror shock at {shock_mirror}, exact {shock_exact}"
@@ -390,7 +412,10 @@ fn sedov_blast_radius_follows_the_self_similar_solution() {
         let r = shock_radius(&prof, rho);
         if std::env::var("SEDOV_TRACE").is_ok() {
             let d = sim.diagnostics();
-            println!("E = {:.5} K = {:.5} U = {:.5}", d.total_energy, d.kinetic, d.thermal);
+            println!(
+                "E = {:.5} K = {:.5} U = {:.5}",
+                d.total_energy, d.kinetic, d.thermal
+            );
             for (r, v) in &prof {
                 print!("{:.3}:{:.2} ", r / h, v);
             }
@@ -398,7 +423,11 @@ fn sedov_blast_radius_follows_the_self_similar_solution() {
         }
         let exact = XI * (e * t * t / rho).powf(0.2);
         let err = r / exact - 1.0;
-        println!("sedov t = {t:.4}: R = {r:.4} ({:.2} cells), exact {exact:.4}, {:+.2}%", r / h, 100.0 * err);
+        println!(
+            "sedov t = {t:.4}: R = {r:.4} ({:.2} cells), exact {exact:.4}, {:+.2}%",
+            r / h,
+            100.0 * err
+        );
         worst = worst.max(err.abs());
     }
     // The threshold: within 5% once the shock spans ~10 cells.
@@ -445,8 +474,17 @@ fn ideal_collapse_is_halted_by_its_own_heating() {
     // The collapse halts: r50 has its minimum at least 0.5 before the end and has grown
     // again by 5% at the end (a bounce, not a slow approach to a point; measured 15%).
     assert!(min.time <= t_end - 0.5, "r50 still falling at {}", min.time);
-    assert!(last.r50 >= 1.05 * min.r50, "no bounce: r50 {} at the end, min {}", last.r50, min.r50);
-    assert!(k_min > 0 && min.r50 < 0.8 * d0.r50, "it did collapse first: min r50 {}", min.r50);
+    assert!(
+        last.r50 >= 1.05 * min.r50,
+        "no bounce: r50 {} at the end, min {}",
+        last.r50,
+        min.r50
+    );
+    assert!(
+        k_min > 0 && min.r50 < 0.8 * d0.r50,
+        "it did collapse first: min r50 {}",
+        min.r50
+    );
     // The density stays bounded: at most 20x the start (a pressureless collapse of this
     // sphere at this resolution reaches a cell's worth of particles, orders more).
     assert!(peak_rho <= 20.0 * d0.max_density, "peak density {peak_rho}");

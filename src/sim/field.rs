@@ -166,9 +166,7 @@ fn face_state(
     let u = q[dim] + half * limited_slope(lim, q[dim] - qo[dim], qn[dim] - q[dim]);
     let pf = match gas.eos {
         Eos::Isothermal { temperature } => temperature * r,
-        Eos::Adiabatic { .. } | Eos::Ideal { .. } => {
-            p + half * limited_slope(lim, p - po, pn - p)
-        }
+        Eos::Adiabatic { .. } | Eos::Ideal { .. } => p + half * limited_slope(lim, p - po, pn - p),
     };
     (r, u, pf)
 }

@@ -15,10 +15,10 @@
 
 use rayon::prelude::*;
 
+use super::config::{IdealVariable, KernelKind, Reconstruction};
 use super::diagnostics::CHUNK;
 use super::field::{GasGrid, face_pressure, linear_face};
 use super::grid::{GridShape, wrap};
-use super::config::{IdealVariable, KernelKind, Reconstruction};
 use super::{Simulation, kernel};
 
 impl Simulation {
@@ -193,7 +193,7 @@ impl HeatStep<'_> {
                 continue;
             }
             let f = kernel::interpolate_w::<W>(&self.shape, self.heat, x, y, z);
-            if !(f[1] > 0.0) {
+            if f[1] <= 0.0 || f[1].is_nan() {
                 continue;
             }
             // Entropy: the heat is never negative. Energy: the face work heats or cools.
@@ -306,12 +306,7 @@ pub(super) fn compute_heating(
                     let cell_heat = 0.5 * area * sum;
                     total += cell_heat;
                     let m = rho as f64 * volume;
-                    out[c] = [
-                        (cell_heat / m) as f32,
-                        rho.powf(gamma - 1.0),
-                        0.0,
-                        0.0,
-                    ];
+                    out[c] = [(cell_heat / m) as f32, rho.powf(gamma - 1.0), 0.0, 0.0];
                 }
             }
             total

@@ -32,7 +32,11 @@ pub fn shock_tube(preset: &Preset) -> Particles {
     let total = m2 + rr * (lx - x2);
     let dm = total / layers as f64;
     let spacing = h / TUBE_CROSS as f64;
-    let mut pos = [Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n)];
+    let mut pos = [
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    ];
     for l in 0..layers {
         let m = (l as f64 + 0.5) * dm;
         let x = if m < m1 {
@@ -52,7 +56,11 @@ pub fn shock_tube(preset: &Preset) -> Particles {
     }
     let mass = total * ly * lz;
     let [x, y, z] = pos;
-    Particles::from_arrays([x, y, z], [vec![0.0; n], vec![0.0; n], vec![0.0; n]], (mass / n as f64) as f32)
+    Particles::from_arrays(
+        [x, y, z],
+        [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+        (mass / n as f64) as f32,
+    )
 }
 
 /// The Sedov blast: a uniform lattice of m^3 particles per cell (validated as for the
@@ -63,7 +71,11 @@ pub fn uniform_lattice(preset: &Preset) -> Particles {
     let per_cell = n / (cells[0] * cells[1] * cells[2]);
     let m = (per_cell as f64).cbrt().round() as usize;
     let spacing = preset.cell_size() / m as f64;
-    let mut pos = [Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n)];
+    let mut pos = [
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    ];
     for i in 0..cells[0] * m {
         for j in 0..cells[1] * m {
             for k in 0..cells[2] * m {
@@ -76,7 +88,11 @@ pub fn uniform_lattice(preset: &Preset) -> Particles {
     let volume: f64 = preset.box_lengths().iter().product();
     let mass = preset.initial.density * volume;
     let [x, y, z] = pos;
-    Particles::from_arrays([x, y, z], [vec![0.0; n], vec![0.0; n], vec![0.0; n]], (mass / n as f64) as f32)
+    Particles::from_arrays(
+        [x, y, z],
+        [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+        (mass / n as f64) as f32,
+    )
 }
 
 /// The thermal state of every particle for `model = "ideal"` (left empty for the other
@@ -116,7 +132,13 @@ pub fn set_thermal(preset: &Preset, p: &mut Particles) {
             let left = state(u_of(ic.pressure, ic.density), ic.density);
             let right = state(u_of(ic.pressure_right, ic.density_right), ic.density_right);
             p.x.iter()
-                .map(|&x| if in_left_state(x as f64 / lx) { left } else { right })
+                .map(|&x| {
+                    if in_left_state(x as f64 / lx) {
+                        left
+                    } else {
+                        right
+                    }
+                })
                 .collect()
         }
         InitialKind::Sedov => {

@@ -179,13 +179,16 @@ impl Preset {
                         format!("{:?}", s.model).to_lowercase(),
                         &format!(
                             "\"ideal\" for initial.kind = \"{}\" (it needs each particle's entropy)",
-                            if i.kind == InitialKind::Sedov { "sedov" } else { "shock_tube" }
+                            if i.kind == InitialKind::Sedov {
+                                "sedov"
+                            } else {
+                                "shock_tube"
+                            }
                         ),
                     ));
                 }
-                let positive = |key: &str, v: f64| {
-                    check(key, v, v > 0.0 && v <= 1e9, "0 < value <= 1e9")
-                };
+                let positive =
+                    |key: &str, v: f64| check(key, v, v > 0.0 && v <= 1e9, "0 < value <= 1e9");
                 positive("initial.density", i.density)?;
                 positive("initial.pressure", i.pressure)?;
                 let [_, ny, nz] = self.grid_cells();

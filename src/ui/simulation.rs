@@ -126,8 +126,7 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
 
                 let gas = c.draft.simulation.model != Model::Kinetic;
                 // The ideal gas starts from the same S (then each particle carries its own).
-                let adiabatic =
-                    matches!(c.draft.simulation.model, Model::Adiabatic | Model::Ideal);
+                let adiabatic = matches!(c.draft.simulation.model, Model::Adiabatic | Model::Ideal);
                 let label = ui.label(if adiabatic {
                     "Entropy S"
                 } else {
