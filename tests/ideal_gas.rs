@@ -4,6 +4,11 @@
 //! Sod's shock tube against the exact Riemann solution, total energy, per-particle
 //! entropy, the Sedov-Taylor blast radius and the ideal-gas collapse halted by its own
 //! pressure. Each tolerance is stated next to its assertion with the reason for it.
+//!
+//! The measurements of other settings in docs/method.md come from the same tests with
+//! extra overrides: `SOD_SET="simulation.kernel=cic simulation.reconstruction=linear"`
+//! (likewise `SEDOV_SET`), `SOD_TRACE=1` / `SEDOV_TRACE=1` print the energy per step /
+//! the radial profiles; with `--nocapture`.
 
 mod common;
 
