@@ -32,13 +32,16 @@ pub mod error;
 pub mod field;
 mod forces;
 pub mod grid;
+mod ideal;
 pub mod initial;
+pub mod initial_ideal;
 mod integrator;
 pub mod kernel;
 mod output;
 pub mod particles;
 pub mod poisson;
 mod restart_check;
+mod validate;
 
 use std::time::Duration;
 
@@ -116,6 +119,8 @@ struct ForceStats {
     max_density: f64,
     max_sound_speed: f64,
     thermal: f64,
+    /// Ideal gas: the total heating rate sum_c H_c of the last force evaluation.
+    heating_rate: f64,
 }
 
 /// A running simulation.
@@ -138,6 +143,9 @@ pub struct Simulation {
     pressure: Vec<f32>,
     potential: Vec<f32>,
     field: Vec<[f32; 4]>,
+    /// Ideal gas: `[specific heating rate, rho^(gamma-1), 0, 0]` per cell (`ideal.rs`);
+    /// empty for the other models.
+    heat: Vec<[f32; 4]>,
     sorter: CellSorter,
     /// Bound on the distance (in cells) any particle has moved since the last sort
     /// (infinite before the first).
@@ -204,9 +212,23 @@ impl Simulation {
                 entropy: s.entropy as f32,
                 gamma: s.gamma as f32,
             }),
+            Model::Ideal => Some(Eos::Ideal {
+                gamma: s.gamma as f32,
+            }),
         };
+        if s.model == Model::Ideal && particles.thermal.len() != particles.len() {
+            return Err(SimError::Config(ConfigError::Schema {
+                source_name: preset.source_name.clone(),
+                message: format!(
+                    "model = \"ideal\" needs a thermal state (entropy or energy) per particle: {} for {} particles",
+                    particles.thermal.len(),
+                    particles.len()
+                ),
+            }));
+        }
         let len = shape.len();
         let gas_len = if eos.is_some() { len } else { 0 };
+        let heat_len = if s.model == Model::Ideal { len } else { 0 };
         let sim = Self {
             preset: preset.clone(),
             shape,
@@ -228,6 +250,7 @@ impl Simulation {
             pressure: vec![0.0; gas_len],
             potential: vec![0.0; len],
             field: vec![[0.0; 4]; len],
+            heat: vec![[0.0; 4]; heat_len],
             sorter: CellSorter::default(),
             drift_since_sort: f64::INFINITY,
             stats: ForceStats::default(),
@@ -301,7 +324,8 @@ impl Simulation {
     }
 
     /// Changes the isothermal temperature (or adiabatic entropy) live: only the pressure
-    /// force changes, from the next step on. Ignored by the kinetic model.
+    /// force changes, from the next step on. Ignored by the kinetic and the ideal model
+    /// (whose entropy is each particle's own).
     pub fn set_temperature(&mut self, temperature: f64) -> Result<(), SimError> {
         let mut p = self.preset.clone();
         match &mut self.eos {
@@ -315,7 +339,7 @@ impl Simulation {
                 p.validate()?;
                 *entropy = temperature as f32;
             }
-            None => return Ok(()),
+            Some(Eos::Ideal { .. }) | None => return Ok(()),
         }
         self.preset = p;
         Ok(())
