@@ -6,6 +6,7 @@ use super::AppError;
 use super::gpu::{DOME_IMAGE_FORMAT, DomeImage};
 use super::playback::{DisplayFrame, Playback};
 use super::surface::Gpu;
+use crate::render::output::{OutputKind, OutputStage};
 use crate::render::{ColorQuantity, ColorRange, DomeRenderer, DomeSettings, ParticleSet, Scene};
 
 /// The dome settings the renderer uses: the console's, except that snapshot playback
@@ -54,6 +55,7 @@ pub struct Rendered {
 /// The renderer, its image and the upload state.
 pub struct DomeView {
     renderer: DomeRenderer,
+    output: OutputStage,
     image: Option<DomeImage>,
     uploaded: Option<UploadKey>,
     rendered_settings: Option<DomeSettings>,
@@ -62,14 +64,17 @@ pub struct DomeView {
 }
 
 impl DomeView {
-    /// A renderer for the dome image format with `settings`.
-    pub fn new(gpu: &Gpu, settings: DomeSettings) -> Result<Self, AppError> {
-        let mut renderer = DomeRenderer::new(&gpu.device, &gpu.queue, DOME_IMAGE_FORMAT)?;
+    /// A renderer with `settings` and the output stage `output` (`--warp`,
+    /// `--projection equirect|cubemap`) drawing into the dome image format.
+    pub fn new(gpu: &Gpu, settings: DomeSettings, output: &OutputKind) -> Result<Self, AppError> {
+        let (mut renderer, output) =
+            OutputStage::new(&gpu.device, &gpu.queue, output, DOME_IMAGE_FORMAT)?;
         renderer.set_settings(settings)?;
         // The live show smooths the automatic column-density range in time (about 1 s).
         renderer.set_live_smoothing(Some(crate::render::LiveSmoothing::default()));
         Ok(Self {
             renderer,
+            output,
             image: None,
             uploaded: None,
             rendered_settings: None,
@@ -168,8 +173,13 @@ impl DomeView {
 
     fn draw(&mut self, gpu: &Gpu, size: [u32; 2]) -> Result<(), AppError> {
         if let Some(image) = &self.image {
-            self.renderer
-                .render(&gpu.device, &gpu.queue, &image.view, size)?;
+            self.output.render(
+                &gpu.device,
+                &gpu.queue,
+                &mut self.renderer,
+                &image.view,
+                size,
+            )?;
         }
         Ok(())
     }

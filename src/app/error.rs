@@ -56,6 +56,9 @@ pub enum AppError {
         #[source]
         source: std::io::Error,
     },
+    /// The OSC listener could not be started (`--osc`).
+    #[error(transparent)]
+    Osc(#[from] crate::osc::OscError),
     /// Writing a screenshot failed (encoding or the atomic write).
     #[error(transparent)]
     Export(#[from] crate::export::ExportError),

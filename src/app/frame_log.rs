@@ -102,3 +102,19 @@ impl FrameLog {
         let _ = self.out.flush();
     }
 }
+
+/// Smooths the frame and dome render times shown in the console (0.9 / 0.1; the first
+/// value as it is). `dome_ms` is `None` on frames that did not render the dome.
+pub fn smooth_frame_times(f: &mut crate::ui::FrameStats, frame_ms: f64, dome_ms: Option<f64>) {
+    let smooth = |old: f64, new: f64| {
+        if old == 0.0 {
+            new
+        } else {
+            0.9 * old + 0.1 * new
+        }
+    };
+    f.frame_ms = smooth(f.frame_ms, frame_ms);
+    if let Some(d) = dome_ms {
+        f.dome_ms = smooth(f.dome_ms, d);
+    }
+}

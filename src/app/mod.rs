@@ -16,6 +16,8 @@
 //! - [`gpu`]: the dome image texture, the surface blit, PNG writing.
 //! - [`screenshot`]: `--screenshot-dir` (console and dome PNGs).
 //! - [`frame_log`]: `--frame-log` (one CSV row per frame).
+//! - [`remote`]: `--osc`: the listener's commands carried out by the console, the
+//!   status it answers.
 //! - [`window`]: the winit application (windows, frame loop, the console's intents).
 //!
 //! The commands, events and settings the window shares with the console are in
@@ -29,6 +31,7 @@ pub mod export_job;
 pub mod frame_log;
 pub mod gpu;
 pub mod playback;
+pub mod remote;
 pub mod screenshot;
 pub mod signals;
 pub mod sim_thread;
@@ -44,6 +47,7 @@ use std::path::PathBuf;
 pub use error::AppError;
 pub use sim_thread::SimThreadOptions;
 
+use crate::render::output::OutputKind;
 use crate::sim::Preset;
 
 /// How the show is started (from `vplanet show` flags).
@@ -84,6 +88,13 @@ pub struct ShowOptions {
     /// Play this snapshot sequence instead of simulating (`--snapshots`; needs the
     /// `snapshots` feature).
     pub snapshots: Option<SnapshotShowOptions>,
+    /// The dome window's image: the domemaster, warped (`--warp`, the mesh already
+    /// loaded and checked) or a 360° frame (`--projection equirect|cubemap`).
+    pub output: OutputKind,
+    /// `--projection fisheye|perspective`: over the saved dome projection.
+    pub projection: Option<crate::render::Projection>,
+    /// `--osc [ADDR:]PORT`: listen for OSC show control here.
+    pub osc: Option<std::net::SocketAddr>,
 }
 
 /// `vplanet show --snapshots`: what to play (validated by the command line).

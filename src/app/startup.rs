@@ -10,7 +10,7 @@ use crate::protocol::settings::{ShowSettings, default_path};
 impl ShowSettings {
     /// Puts the `vplanet show` flags over saved settings: the preset, and where given
     /// the particle budget (then the operator's choice: the software-adapter default no
-    /// longer replaces it), the speed and the dome monitor.
+    /// longer replaces it), the speed, the dome monitor and the projection.
     pub fn apply_cli(&mut self, options: &ShowOptions) {
         let c = &mut self.console;
         c.preset = options.preset_name.clone();
@@ -23,6 +23,9 @@ impl ShowSettings {
         }
         if let Some(m) = options.dome_monitor {
             c.dome_monitor = Some(m);
+        }
+        if let Some(p) = options.projection {
+            self.dome.projection = p;
         }
     }
 }

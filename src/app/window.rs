@@ -22,7 +22,7 @@ use winit::window::{Fullscreen, Window, WindowId};
 use super::console_layer::EguiLayer;
 use super::dome_view::{DomeView, render_settings};
 use super::export_job::{ExportJob, ExportStart};
-use super::frame_log::{FrameLog, FrameRow};
+use super::frame_log::{FrameLog, FrameRow, smooth_frame_times};
 use super::gpu::Blitter;
 use super::playback::Playback;
 use super::sim_thread::SimHandle;
@@ -31,8 +31,7 @@ use super::surface::{Gpu, WindowSurface, adapter_summary, open_for_window};
 use super::{AppError, ShowOptions};
 use crate::protocol::{ShowSettings, SimCommand};
 use crate::ui::{
-    Console, ExportFrom, ExportRequest, ExportStatus, FrameStats, KeyAction, WindowAction,
-    WindowState, keys,
+    Console, ExportFrom, ExportRequest, ExportStatus, KeyAction, WindowAction, WindowState, keys,
 };
 
 /// Settings are saved at most this often (and on exit).
@@ -71,6 +70,8 @@ struct Show {
     done: bool,
     /// Set by SIGINT/SIGTERM/SIGHUP (see [`super::signals`]).
     quit_signal: Arc<std::sync::atomic::AtomicBool>,
+    /// `--osc`: the listener, drained every frame ([`super::remote`]).
+    osc: Option<crate::osc::OscLink>,
 }
 
 /// Runs the show's event loop (called by [`super::run`] once a display is known).
@@ -83,6 +84,7 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
     let quit_signal = super::signals::quit_flag()?;
 
     let (settings_path, settings, messages) = load_settings(&options);
+    let osc = options.osc.map(super::remote::start).transpose()?;
     let sim = spawn_source(&options, &settings)?;
     let mut console = Console::new(
         settings.clone(),
@@ -123,6 +125,7 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
         error: None,
         done: false,
         quit_signal,
+        osc,
     };
     let ran = event_loop.run_app(&mut show).map_err(|e| AppError::Window {
         context: "running the event loop",
@@ -302,6 +305,7 @@ impl Show {
         self.view = Some(DomeView::new(
             &gpu,
             render_settings(&self.console.settings().dome, self.console.snapshot_mode),
+            &self.options.output,
         )?);
         self.blitter = Some(Blitter::new(&gpu.device));
         self.gpu = Some(gpu);
@@ -511,6 +515,9 @@ impl Show {
 
         let t = self.take_simulation(wall_s, now);
         self.window_state.frame.display_time = t;
+        if let Some(link) = &self.osc {
+            super::remote::apply(link, &mut self.console, t, &mut self.window_state);
+        }
 
         // The dome image, rendered once.
         let dome_start = Instant::now();
@@ -597,22 +604,6 @@ impl Show {
 
     fn sim_crashed(&self) -> bool {
         !self.done && !self.sim.is_running()
-    }
-}
-
-/// Smooths the frame and dome render times shown in the console (0.9 / 0.1; the first
-/// value as it is). `dome_ms` is `None` on frames that did not render the dome.
-fn smooth_frame_times(f: &mut FrameStats, frame_ms: f64, dome_ms: Option<f64>) {
-    let smooth = |old: f64, new: f64| {
-        if old == 0.0 {
-            new
-        } else {
-            0.9 * old + 0.1 * new
-        }
-    };
-    f.frame_ms = smooth(f.frame_ms, frame_ms);
-    if let Some(d) = dome_ms {
-        f.dome_ms = smooth(f.dome_ms, d);
     }
 }
 

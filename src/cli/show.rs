@@ -7,6 +7,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use vplanet::app::{ShowOptions, SimThreadOptions, SnapshotShowOptions};
+use vplanet::render::output::OutputKind;
 
 use super::SimArgs;
 
@@ -81,6 +82,75 @@ pub struct ShowArgs {
     /// UnitVelocity_in_cm_per_s.
     #[arg(long, value_name = "CM_PER_S", allow_hyphen_values = true)]
     pub unit_velocity_cm_per_s: Option<f64>,
+    /// Spherical-mirror warp of the dome window: a Paul Bourke .data mesh, or
+    /// `mirror-16x9` (built in). The window shows the warped image at its own
+    /// resolution (a projector-shaped window, e.g. 1920x1080 fullscreen).
+    #[arg(long, value_name = "FILE.data")]
+    pub warp: Option<String>,
+    /// Dome window projection: fisheye (domemaster), perspective, equirect (the full
+    /// sphere, best in a 2:1 window) or cubemap (3x2 faces, best in a 3:2 window).
+    /// Default: the saved choice (fisheye or perspective).
+    #[arg(long, value_name = "NAME")]
+    pub projection: Option<ProjectionArg>,
+    /// OSC show control on UDP [ADDR:]PORT (docs/osc.md). A bare port listens on
+    /// 127.0.0.1 only; another address (e.g. 0.0.0.0:9000) only when given, and logged.
+    #[arg(long, value_name = "[ADDR:]PORT")]
+    pub osc: Option<String>,
+}
+
+/// `--projection` values of the live show.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum ProjectionArg {
+    /// The domemaster (angular fisheye).
+    Fisheye,
+    /// A flat perspective view.
+    Perspective,
+    /// Equirectangular, the full sphere.
+    Equirect,
+    /// Six cube faces in one 3x2 image.
+    Cubemap,
+}
+
+/// The dome window's output stage and projection from `--warp` and `--projection`,
+/// checked (the mesh read) before any window opens.
+fn output_options(a: &ShowArgs) -> Result<(OutputKind, Option<vplanet::render::Projection>)> {
+    use vplanet::render::Projection;
+    use vplanet::render::panorama::PanoramaKind;
+    let (panorama, projection) = match a.projection {
+        None => (None, None),
+        Some(ProjectionArg::Fisheye) => (None, Some(Projection::Fisheye)),
+        Some(ProjectionArg::Perspective) => (None, Some(Projection::Perspective)),
+        Some(ProjectionArg::Equirect) => (Some(PanoramaKind::Equirect), None),
+        Some(ProjectionArg::Cubemap) => (Some(PanoramaKind::Cubemap), None),
+    };
+    let output = match (&a.warp, panorama) {
+        (Some(w), Some(_)) => bail!(
+            "--warp {w} with --projection {}: a warp needs the dome projection (allowed: \
+             --projection fisheye with --warp)",
+            a.projection
+                .map(|p| format!("{p:?}").to_lowercase())
+                .unwrap_or_default()
+        ),
+        (Some(w), None) => {
+            if projection == Some(Projection::Perspective) {
+                bail!(
+                    "--warp {w} with --projection perspective: a warp needs the dome \
+                     projection (allowed: --projection fisheye with --warp)"
+                );
+            }
+            let mesh =
+                vplanet::render::warp::load_mesh(w).map_err(|e| anyhow::anyhow!("--warp: {e}"))?;
+            OutputKind::Warp(mesh)
+        }
+        (None, Some(k)) => OutputKind::Panorama(k),
+        (None, None) => OutputKind::Direct,
+    };
+    // A warp draws a domemaster: the fisheye, whatever was saved.
+    let projection = match output {
+        OutputKind::Warp(_) => Some(Projection::Fisheye),
+        _ => projection,
+    };
+    Ok((output, projection))
 }
 
 /// Default of `--max-particles` (as `vplanet export --snapshots`).
@@ -182,6 +252,11 @@ fn parse_size(flag: &str, s: &str) -> Result<[u32; 2]> {
 /// Runs the live show.
 pub fn run(a: &ShowArgs) -> Result<()> {
     let snapshots = snapshot_options(a)?;
+    let (output, projection) = output_options(a)?;
+    let osc = match &a.osc {
+        Some(s) => Some(vplanet::osc::parse_bind_address(s).map_err(anyhow::Error::msg)?),
+        None => None,
+    };
     let preset = a.sim.preset()?;
     let threads = match &a.sim.threads {
         None => 0,
@@ -222,6 +297,9 @@ pub fn run(a: &ShowArgs) -> Result<()> {
             speed: 0.0,
         },
         snapshots,
+        output,
+        projection,
+        osc,
     };
     Ok(vplanet::app::run(options)?)
 }

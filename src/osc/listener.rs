@@ -65,6 +65,12 @@ impl OscListener {
     pub fn counts(&self) -> OscCounts {
         self.counters.snapshot()
     }
+
+    /// Counts a refusal made by the app (a delivered command it cannot carry out, e.g.
+    /// [`OscRejection::NoShow`]) with the listener's own.
+    pub fn refuse(&self, r: &OscRejection) {
+        self.counters.refuse(r);
+    }
 }
 
 impl Drop for OscListener {

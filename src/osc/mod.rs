@@ -16,7 +16,9 @@ use rosc::{OscMessage, OscPacket, OscType};
 use crate::render::DomeSettings;
 use crate::sim::Preset;
 
+mod link;
 mod listener;
+pub use link::OscLink;
 pub use listener::{OscError, OscListener};
 
 /// The address prefix of every command.
@@ -186,6 +188,10 @@ pub enum OscRejection {
         /// The value and the allowed range, in words.
         reason: String,
     },
+    /// A `/vplanet/show/*` command while no show script is loaded (show scripts are
+    /// issue 11; until then every show command gets this answer).
+    #[error("{0}: no show loaded")]
+    NoShow(String),
 }
 
 /// Counts of what the listener received. Read with [`OscCounters::snapshot`].
@@ -198,6 +204,7 @@ pub struct OscCounters {
     wrong_type: AtomicU64,
     arguments: AtomicU64,
     out_of_range: AtomicU64,
+    no_show: AtomicU64,
     dropped_full: AtomicU64,
     last_error: Mutex<Option<String>>,
 }
@@ -219,6 +226,8 @@ pub struct OscCounts {
     pub arguments: u64,
     /// Messages with values out of range.
     pub out_of_range: u64,
+    /// Show commands refused because no show is loaded (not malformed).
+    pub no_show: u64,
     /// Commands dropped because the channel was full.
     pub dropped_full: u64,
     /// The last refusal, in words.
@@ -244,18 +253,21 @@ impl OscCounters {
             wrong_type: g(&self.wrong_type),
             arguments: g(&self.arguments),
             out_of_range: g(&self.out_of_range),
+            no_show: g(&self.no_show),
             dropped_full: g(&self.dropped_full),
             last_error: self.last_error.lock().ok().and_then(|e| e.clone()),
         }
     }
 
-    fn refuse(&self, r: &OscRejection) {
+    /// Counts a refusal (by its kind) and keeps it as the last error.
+    pub fn refuse(&self, r: &OscRejection) {
         let c = match r {
             OscRejection::NotOsc(_) => &self.not_osc,
             OscRejection::UnknownAddress(_) => &self.unknown_address,
             OscRejection::WrongType { .. } => &self.wrong_type,
             OscRejection::Arguments { .. } => &self.arguments,
             OscRejection::OutOfRange { .. } => &self.out_of_range,
+            OscRejection::NoShow(_) => &self.no_show,
         };
         c.fetch_add(1, Ordering::Relaxed);
         if let Ok(mut e) = self.last_error.lock() {
@@ -530,154 +542,4 @@ pub fn status_message(s: &OscStatus) -> OscMessage {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn msg(addr: &str, args: Vec<OscType>) -> OscMessage {
-        OscMessage {
-            addr: addr.into(),
-            args,
-        }
-    }
-
-    #[test]
-    fn the_address_space_parses_typed() {
-        use OscType::*;
-        let ok = |a: &str, args: Vec<OscType>| parse_message(&msg(a, args)).unwrap();
-        assert_eq!(ok("/vplanet/pause", vec![]), OscCommand::Pause);
-        assert_eq!(ok("/vplanet/resume", vec![]), OscCommand::Resume);
-        assert_eq!(ok("/vplanet/restart", vec![]), OscCommand::Restart);
-        assert_eq!(
-            ok("/vplanet/preset", vec![String("paper-delta-0.8".into())]),
-            OscCommand::Preset("paper-delta-0.8".into())
-        );
-        assert_eq!(
-            ok("/vplanet/delta", vec![Float(0.3)]),
-            OscCommand::Delta(f64::from(0.3f32))
-        );
-        assert_eq!(
-            ok("/vplanet/temperature", vec![Int(2)]),
-            OscCommand::Temperature(2.0)
-        );
-        assert_eq!(
-            ok("/vplanet/speed", vec![Float(0.5)]),
-            OscCommand::Speed(0.5)
-        );
-        assert_eq!(
-            ok("/vplanet/fade", vec![Float(0.25), Float(3.0)]),
-            OscCommand::Fade {
-                level: 0.25,
-                seconds: 3.0
-            }
-        );
-        assert_eq!(
-            ok("/vplanet/fade", vec![Float(1.0)]),
-            OscCommand::Fade {
-                level: 1.0,
-                seconds: 0.0
-            }
-        );
-        assert_eq!(ok("/vplanet/blackout", vec![]), OscCommand::Blackout);
-        assert_eq!(ok("/vplanet/show/go", vec![]), OscCommand::ShowGo);
-        assert_eq!(ok("/vplanet/show/pause", vec![]), OscCommand::ShowPause);
-        assert_eq!(
-            ok("/vplanet/show/cue", vec![Int(3)]),
-            OscCommand::ShowCue(3)
-        );
-        assert_eq!(
-            ok("/vplanet/dome/tilt_deg", vec![Float(30.0)]),
-            OscCommand::Dome(DomeField::TiltDeg, 30.0)
-        );
-        assert_eq!(ok("/vplanet/quit", vec![]), OscCommand::Quit);
-        for (name, f) in DomeField::ALL {
-            assert_eq!(DomeField::from_name(name), Some(f));
-            assert_eq!(f.name(), name);
-        }
-    }
-
-    #[test]
-    fn refusals_are_typed_and_ranges_are_the_consoles() {
-        use OscType::*;
-        let err = |a: &str, args: Vec<OscType>| parse_message(&msg(a, args)).unwrap_err();
-        assert!(matches!(
-            err("/other/pause", vec![]),
-            OscRejection::UnknownAddress(_)
-        ));
-        assert!(matches!(
-            err("/vplanet/jump", vec![]),
-            OscRejection::UnknownAddress(_)
-        ));
-        assert!(matches!(
-            err("/vplanet/dome/colour", vec![Float(1.0)]),
-            OscRejection::UnknownAddress(_)
-        ));
-        assert!(matches!(
-            err("/vplanet/speed", vec![]),
-            OscRejection::Arguments { .. }
-        ));
-        assert!(matches!(
-            err("/vplanet/pause", vec![Int(1)]),
-            OscRejection::Arguments { .. }
-        ));
-        assert!(matches!(
-            err("/vplanet/speed", vec![String("x".into())]),
-            OscRejection::WrongType { .. }
-        ));
-        assert!(matches!(
-            err("/vplanet/preset", vec![Float(1.0)]),
-            OscRejection::WrongType { .. }
-        ));
-        assert!(matches!(
-            err("/vplanet/show/cue", vec![Float(1.5)]),
-            OscRejection::WrongType { .. }
-        ));
-        // Ranges: the preset's validation (temperature 0..=1e6, dispersion 0..=10), the
-        // dome settings' validation (fade 0..=1, tilt -90..=90), the console's speed.
-        for (a, v) in [
-            ("/vplanet/temperature", -1.0),
-            ("/vplanet/delta", 11.0),
-            ("/vplanet/speed", 6.0),
-            ("/vplanet/speed", f32::NAN),
-            ("/vplanet/fade", 1.5),
-            ("/vplanet/dome/tilt_deg", 95.0),
-            ("/vplanet/dome/exposure", 0.0),
-        ] {
-            let e = err(a, vec![Float(v)]);
-            assert!(matches!(e, OscRejection::OutOfRange { .. }), "{a} {v}: {e}");
-        }
-        let e = err("/vplanet/dome/tilt_deg", vec![Float(95.0)]).to_string();
-        assert!(e.contains("tilt_deg") && e.contains("-90..=90"), "{e}");
-        let e = err("/vplanet/temperature", vec![Float(-1.0)]).to_string();
-        assert!(e.contains("simulation.temperature"), "{e}");
-        assert!(matches!(
-            err("/vplanet/fade", vec![Float(0.5), Float(-2.0)]),
-            OscRejection::OutOfRange { .. }
-        ));
-        assert!(matches!(
-            err("/vplanet/show/cue", vec![Int(-1)]),
-            OscRejection::OutOfRange { .. }
-        ));
-        assert!(matches!(
-            err("/vplanet/preset", vec![String("/etc/passwd".into())]),
-            OscRejection::OutOfRange { .. }
-        ));
-    }
-
-    #[test]
-    fn bind_addresses() {
-        assert_eq!(
-            parse_bind_address("9000").unwrap(),
-            "127.0.0.1:9000".parse().unwrap()
-        );
-        assert_eq!(
-            parse_bind_address("0.0.0.0:9001").unwrap(),
-            "0.0.0.0:9001".parse().unwrap()
-        );
-        assert_eq!(
-            parse_bind_address("[::1]:9002").unwrap(),
-            "[::1]:9002".parse().unwrap()
-        );
-        assert!(parse_bind_address("nine").is_err());
-        assert!(parse_bind_address("70000").is_err());
-    }
-}
+mod tests;

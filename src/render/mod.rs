@@ -13,6 +13,7 @@ pub mod colormap;
 pub mod error;
 pub mod exposure;
 pub mod gpu;
+pub mod output;
 pub mod panorama;
 pub mod particles;
 pub mod projection;

@@ -136,10 +136,10 @@ pub fn dome_ui(c: &mut Console, ui: &mut egui::Ui) {
     });
     ui.horizontal(|ui| {
         if ui.button("Fade to black").clicked() {
-            c.fade_target = Some(0.0);
+            c.fade_target = Some(super::Fade::buttons(0.0));
         }
         if ui.button("Fade in").clicked() {
-            c.fade_target = Some(1.0);
+            c.fade_target = Some(super::Fade::buttons(1.0));
         }
         if c.fade_target.is_some() && ui.button("Stop").clicked() {
             c.fade_target = None;
@@ -221,4 +221,5 @@ pub fn dome_ui(c: &mut Console, ui: &mut egui::Ui) {
             .weak(),
         );
     }
+    super::remote::osc_ui(c, ui);
 }

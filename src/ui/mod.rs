@@ -14,6 +14,7 @@ pub mod export;
 pub mod help;
 pub mod keys;
 pub mod plots;
+pub mod remote;
 pub mod simulation;
 
 use egui::{Color32, RichText};
@@ -25,6 +26,7 @@ use crate::sim::config::builtin;
 pub use export::{ExportFrom, ExportRequest, ExportStatus};
 pub use keys::KeyAction;
 pub use plots::History;
+pub use remote::{Fade, OscPanel};
 
 /// Budget applied the first time the show runs on a software adapter.
 pub const SOFTWARE_BUDGET: usize = 200_000;
@@ -135,6 +137,8 @@ pub struct WindowState {
     pub preview: Option<egui::TextureId>,
     /// The running or last export.
     pub export: ExportStatus,
+    /// The OSC listener (`vplanet show --osc`), `None` without.
+    pub osc: Option<OscPanel>,
 }
 
 /// The operator console's state.
@@ -167,8 +171,8 @@ pub struct Console {
     help_open: bool,
     /// The plots window is open (single-window mode).
     plots_open: bool,
-    /// A fade in progress towards this brightness (0 black, 1 full).
-    fade_target: Option<f32>,
+    /// A fade in progress (buttons or OSC).
+    fade_target: Option<Fade>,
     /// Playing a snapshot sequence (`vplanet show --snapshots`) instead of simulating:
     /// the simulation's parameters do not apply (their controls are disabled), Restart
     /// goes back to the first snapshot, Step to the next snapshot.
@@ -445,30 +449,14 @@ impl Console {
         }
     }
 
-    fn fade(&mut self, ctx: &egui::Context) {
-        let Some(target) = self.fade_target else {
-            return;
-        };
-        let dt = ctx.input(|i| i.stable_dt).min(0.1);
-        let f = &mut self.settings.dome.fade;
-        let step = dome::FADE_PER_S * dt;
-        *f = if *f < target {
-            (*f + step).min(target)
-        } else {
-            (*f - step).max(target)
-        };
-        if *f == target {
-            self.fade_target = None;
-        }
-        ctx.request_repaint();
-    }
-
     /// Draws the whole console into `ui` (the root of a window or harness).
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         self.keys(&ctx);
         self.control.flush();
-        self.fade(&ctx);
+        if self.advance_fade(ctx.input(|i| i.stable_dt).min(0.1)) {
+            ctx.request_repaint();
+        }
 
         self.top_bar_ui(ui);
         let panels = !self.single_window || self.settings.console.panels_visible;

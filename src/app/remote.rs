@@ -1,0 +1,46 @@
+//! `vplanet show --osc`: once per frame the window drains the listener's bounded channel
+//! into the console's intents ([`Console::apply_remote`], the same path as its widgets
+//! and keys), counts what the console refuses, and publishes the status that
+//! `/vplanet/status` answers (`docs/osc.md`).
+
+use crate::osc::{OscLink, OscStatus};
+use crate::ui::{Console, OscPanel, WindowState};
+
+/// Starts the listener on `address`, logging where (stderr; a non-loopback address
+/// says that it is reachable from the network).
+pub fn start(address: std::net::SocketAddr) -> Result<OscLink, crate::osc::OscError> {
+    let link = OscLink::start(address)?;
+    let bound = link.local_addr();
+    if bound.ip().is_loopback() {
+        eprintln!("vplanet show: OSC listening on {bound}");
+    } else {
+        eprintln!(
+            "vplanet show: OSC listening on {bound} (not loopback: reachable from the \
+             network, as asked by --osc)"
+        );
+    }
+    Ok(link)
+}
+
+/// Carries out the commands received since the last frame, then publishes the status
+/// (`display_time`: the simulation time on the dome) and hands the console the counts.
+pub fn apply(link: &OscLink, console: &mut Console, display_time: f64, window: &mut WindowState) {
+    for cmd in link.drain() {
+        if let Err(r) = console.apply_remote(cmd) {
+            link.refuse(&r);
+        }
+    }
+    let settings = console.settings();
+    link.publish(OscStatus {
+        sim_time: display_time as f32,
+        paused: console.paused,
+        preset: settings.console.preset.clone(),
+        fade: settings.dome.fade,
+        // No show scripts yet (issue 11).
+        show_time_s: None,
+    });
+    window.osc = Some(OscPanel {
+        address: link.local_addr().to_string(),
+        counts: link.counts(),
+    });
+}

@@ -1,0 +1,53 @@
+//! What the live show holds of OSC: the listener, the receiving end of its bounded
+//! command channel (drained once per frame) and the status board it answers from.
+
+use super::*;
+
+/// The show's side of the OSC listener.
+pub struct OscLink {
+    listener: OscListener,
+    commands: crossbeam_channel::Receiver<OscCommand>,
+    board: StatusBoard,
+}
+
+impl OscLink {
+    /// Binds `address` and starts the listener thread (`vplanet-osc`), with a channel of
+    /// [`CHANNEL_DEPTH`] commands.
+    pub fn start(address: SocketAddr) -> Result<Self, OscError> {
+        let (tx, commands) = crossbeam_channel::bounded(CHANNEL_DEPTH);
+        let board = StatusBoard::default();
+        let listener = OscListener::spawn(address, tx, board.clone())?;
+        Ok(Self {
+            listener,
+            commands,
+            board,
+        })
+    }
+
+    /// The commands received since the last call (never waits).
+    pub fn drain(&self) -> Vec<OscCommand> {
+        self.commands.try_iter().collect()
+    }
+
+    /// Replaces what `/vplanet/status` answers.
+    pub fn publish(&self, status: OscStatus) {
+        if let Ok(mut s) = self.board.lock() {
+            *s = status;
+        }
+    }
+
+    /// Counts a refusal made by the show (see [`OscListener::refuse`]).
+    pub fn refuse(&self, r: &OscRejection) {
+        self.listener.refuse(r);
+    }
+
+    /// The listener's counts.
+    pub fn counts(&self) -> OscCounts {
+        self.listener.counts()
+    }
+
+    /// The address bound.
+    pub fn local_addr(&self) -> SocketAddr {
+        self.listener.local_addr()
+    }
+}

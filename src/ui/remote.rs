@@ -1,0 +1,180 @@
+//! Remote control of the console (OSC, `vplanet show --osc`): each command is carried
+//! out by the same console intents as the widgets and keys (pause, restart, presets,
+//! live temperature, speed, fades, dome settings, quit), and the listener's counts are
+//! shown in the dome panel. The fade in progress (buttons and `/vplanet/fade`) lives
+//! here too.
+
+use egui::RichText;
+
+use super::{Console, WindowAction, dome::FADE_PER_S};
+use crate::osc::{OscCommand, OscCounts, OscRejection};
+use crate::protocol::SimCommand;
+
+/// What the console shows of the OSC listener (handed in with the window state).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OscPanel {
+    /// The address bound.
+    pub address: String,
+    /// The listener's counts.
+    pub counts: OscCounts,
+}
+
+/// A fade in progress: towards `level` at `per_s` (fraction of full brightness per
+/// second).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fade {
+    /// Target brightness, 0 (black) ..= 1 (full).
+    pub level: f32,
+    /// Rate, brightness per second (> 0).
+    pub per_s: f32,
+}
+
+impl Fade {
+    /// A fade to `level` at the buttons' rate ([`FADE_PER_S`]).
+    pub fn buttons(level: f32) -> Self {
+        Self {
+            level,
+            per_s: FADE_PER_S,
+        }
+    }
+}
+
+impl Console {
+    /// Fades to `level` (0..=1) over `seconds` (0: at once), as the fade buttons do but
+    /// with the duration given.
+    pub fn fade_to(&mut self, level: f32, seconds: f32) {
+        let f = &mut self.settings.dome.fade;
+        let distance = (level - *f).abs();
+        if seconds <= 0.0 || distance == 0.0 {
+            *f = level;
+            self.fade_target = None;
+        } else {
+            self.fade_target = Some(Fade {
+                level,
+                per_s: distance / seconds,
+            });
+        }
+    }
+
+    /// Advances the fade in progress by `dt_s` seconds. Returns whether one is running.
+    pub(super) fn advance_fade(&mut self, dt_s: f32) -> bool {
+        let Some(Fade { level, per_s }) = self.fade_target else {
+            return false;
+        };
+        let f = &mut self.settings.dome.fade;
+        let step = per_s * dt_s;
+        *f = if *f < level {
+            (*f + step).min(level)
+        } else {
+            (*f - step).max(level)
+        };
+        if *f == level {
+            self.fade_target = None;
+        }
+        true
+    }
+
+    /// Carries out a remote command (already parsed and range-checked by
+    /// [`crate::osc::parse_message`] with the console's ranges) through the console's own
+    /// intents. Refuses what this show cannot do: presets and physics while playing
+    /// snapshots (as keys 1-4 are), and every show command (no show is loaded: show
+    /// scripts are issue 11).
+    pub fn apply_remote(&mut self, cmd: OscCommand) -> Result<(), OscRejection> {
+        let snapshots_refuse = |address: &str| OscRejection::OutOfRange {
+            address: address.into(),
+            reason: "playing snapshots: the simulation's parameters do not apply".into(),
+        };
+        match cmd {
+            OscCommand::Pause => self.set_paused(true),
+            OscCommand::Resume => self.set_paused(false),
+            OscCommand::Restart => self.restart(),
+            OscCommand::Preset(_) if self.snapshot_mode => {
+                return Err(snapshots_refuse("/vplanet/preset"));
+            }
+            OscCommand::Preset(name) => self.load_preset(&name),
+            OscCommand::Delta(_) if self.snapshot_mode => {
+                return Err(snapshots_refuse("/vplanet/delta"));
+            }
+            OscCommand::Delta(v) => {
+                // As the δ slider: a new dispersion restarts the run.
+                self.draft.initial.dispersion = v;
+                self.restart();
+            }
+            OscCommand::Temperature(_) if self.snapshot_mode => {
+                return Err(snapshots_refuse("/vplanet/temperature"));
+            }
+            OscCommand::Temperature(v) => {
+                // As the T / S slider with "change live": the running model reads it (T,
+                // or S for an adiabatic run).
+                match self.draft.simulation.model {
+                    crate::sim::Model::Adiabatic => self.draft.simulation.entropy = v,
+                    _ => self.draft.simulation.temperature = v,
+                }
+                self.control.send(SimCommand::SetTemperature(v));
+            }
+            OscCommand::Speed(v) => {
+                self.settings.console.speed = f64::from(v);
+                self.control.send(SimCommand::SetSpeed(f64::from(v)));
+            }
+            OscCommand::Fade { level, seconds } => self.fade_to(level, seconds),
+            OscCommand::Blackout => self.fade_to(0.0, 0.0),
+            OscCommand::ShowGo => return Err(OscRejection::NoShow("/vplanet/show/go".into())),
+            OscCommand::ShowPause => {
+                return Err(OscRejection::NoShow("/vplanet/show/pause".into()));
+            }
+            OscCommand::ShowCue(_) => {
+                return Err(OscRejection::NoShow("/vplanet/show/cue".into()));
+            }
+            OscCommand::Dome(field, v) => {
+                if field == crate::osc::DomeField::Fade {
+                    // A value set by hand stops a fade in progress (as the slider does
+                    // not, but a remote desk expects the value it sent).
+                    self.fade_target = None;
+                }
+                field.set(&mut self.settings.dome, v);
+            }
+            OscCommand::Quit => self.actions.push(WindowAction::Quit),
+        }
+        Ok(())
+    }
+}
+
+/// The OSC section of the dome panel (only with `--osc`).
+pub fn osc_ui(c: &Console, ui: &mut egui::Ui) {
+    let Some(osc) = &c.window.osc else {
+        return;
+    };
+    let n = &osc.counts;
+    ui.add_space(6.0);
+    ui.label(RichText::new("OSC").strong());
+    egui::Grid::new("osc counts")
+        .num_columns(2)
+        .spacing([10.0, 4.0])
+        .show(ui, |ui| {
+            let mut row = |name: &str, value: String| {
+                ui.label(name);
+                ui.monospace(value);
+                ui.end_row();
+            };
+            row("Listening on", osc.address.clone());
+            row("Commands", n.accepted.to_string());
+            row("Status replies", n.status_replies.to_string());
+            row(
+                "Malformed",
+                format!(
+                    "{} (not OSC {}, address {}, type {}, arguments {}, range {})",
+                    n.malformed(),
+                    n.not_osc,
+                    n.unknown_address,
+                    n.wrong_type,
+                    n.arguments,
+                    n.out_of_range
+                ),
+            );
+            row("No show loaded", n.no_show.to_string());
+            row("Dropped (full)", n.dropped_full.to_string());
+        });
+    if let Some(e) = &n.last_error {
+        ui.label(RichText::new(format!("last refused: {e}")).small().weak());
+    }
+}

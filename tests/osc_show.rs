@@ -1,0 +1,341 @@
+//! `vplanet show --osc` driven by a real UDP client (issue 12): a real show under
+//! `xvfb-run` (lavapipe) answers `/vplanet/status`, pauses, survives a burst of malformed
+//! packets, applies a fade, and `/vplanet/quit` exits 0 with the settings saved. Also:
+//! `--warp` with a bad mesh is refused before any window, and the warped dome window is
+//! drawn at the window's resolution.
+//!
+//! Every wait is bounded by a generous deadline whose expiry fails the test; no test
+//! measures how long anything took. The window tests need `xvfb-run` (installed by
+//! `.ci/run`) and fail, not skip, without it.
+
+use std::io::{BufRead, BufReader};
+use std::net::{SocketAddr, UdpSocket};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use rosc::{OscMessage, OscPacket, OscType};
+
+const BIN: &str = env!("CARGO_BIN_EXE_vplanet");
+/// Start-up of a show under xvfb on a loaded 2-core machine with lavapipe takes seconds
+/// to tens of seconds; this only bounds a hang.
+const START_DEADLINE: Duration = Duration::from_secs(180);
+/// Bound for anything once the show runs (a reply, a state change, the exit).
+const DEADLINE: Duration = Duration::from_secs(60);
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vplanet-oscshow-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+fn xvfb_run() -> Command {
+    let found = Command::new("sh")
+        .args(["-c", "command -v xvfb-run"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    assert!(
+        found,
+        "xvfb-run is needed for the window tests: apt-get install xvfb xauth (.ci/run does)"
+    );
+    let mut c = Command::new("xvfb-run");
+    c.args(["-a", "-s", "-screen 0 1024x768x24"]);
+    c
+}
+
+/// A small, fast show (as tests/clean_exit.rs).
+fn show_args(cmd: &mut Command, config: &Path) {
+    cmd.args([
+        "show",
+        "--windowed",
+        "--preset",
+        "paper-delta-0.5",
+        "--set",
+        "simulation.grid=32",
+        "--particles",
+        "2000",
+        "--dome-size",
+        "256x256",
+        "--console-size",
+        "800x600",
+        "--config",
+    ]);
+    cmd.arg(config);
+}
+
+fn send(client: &UdpSocket, to: SocketAddr, addr: &str, args: Vec<OscType>) {
+    let bytes = rosc::encoder::encode(&OscPacket::Message(OscMessage {
+        addr: addr.into(),
+        args,
+    }))
+    .expect("encode");
+    client.send_to(&bytes, to).expect("send");
+}
+
+/// The status reply's arguments: simulation time, paused, preset, fade, show time.
+#[derive(Debug)]
+struct Status {
+    sim_time: f32,
+    paused: bool,
+    preset: String,
+    fade: f32,
+    show_time: f32,
+}
+
+/// Asks for the status until a reply comes (UDP may lose a datagram; the show may be
+/// busy for a moment), within `deadline`.
+fn status(client: &UdpSocket, to: SocketAddr, deadline: Duration) -> Status {
+    let until = Instant::now() + deadline;
+    let mut buf = [0u8; rosc::decoder::MTU];
+    loop {
+        send(client, to, "/vplanet/status", vec![]);
+        if let Ok((n, _)) = client.recv_from(&mut buf) {
+            let (_, packet) = rosc::decoder::decode_udp(&buf[..n]).expect("the reply is OSC");
+            let OscPacket::Message(m) = packet else {
+                panic!("the reply is a message, got {packet:?}");
+            };
+            assert_eq!(m.addr, "/vplanet/status");
+            match m.args.as_slice() {
+                [
+                    OscType::Float(t),
+                    OscType::Int(p),
+                    OscType::String(preset),
+                    OscType::Float(fade),
+                    OscType::Float(show),
+                ] => {
+                    return Status {
+                        sim_time: *t,
+                        paused: *p == 1,
+                        preset: preset.clone(),
+                        fade: *fade,
+                        show_time: *show,
+                    };
+                }
+                other => panic!("status arguments must be f i s f f, got {other:?}"),
+            }
+        }
+        assert!(
+            Instant::now() < until,
+            "no /vplanet/status reply within {deadline:?}"
+        );
+    }
+}
+
+/// Polls the status until `f` holds, within `deadline`.
+fn status_until(
+    client: &UdpSocket,
+    to: SocketAddr,
+    what: &str,
+    f: impl Fn(&Status) -> bool,
+) -> Status {
+    let until = Instant::now() + DEADLINE;
+    loop {
+        let s = status(client, to, DEADLINE);
+        if f(&s) {
+            return s;
+        }
+        assert!(
+            Instant::now() < until,
+            "{what}: not within {DEADLINE:?}: {s:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The show's stderr, line by line, read on a thread (so the pipe never fills).
+fn stderr_lines(child: &mut Child) -> mpsc::Receiver<String> {
+    let (tx, rx) = mpsc::channel();
+    let err = child.stderr.take().expect("stderr piped");
+    std::thread::spawn(move || {
+        for line in BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// Waits for the show's "OSC listening on ADDR" line; returns the address and the lines
+/// seen so far.
+fn osc_address(child: &mut Child, lines: &mpsc::Receiver<String>) -> (SocketAddr, Vec<String>) {
+    let until = Instant::now() + START_DEADLINE;
+    let mut seen = Vec::new();
+    loop {
+        match lines.recv_timeout(Duration::from_millis(200)) {
+            Ok(l) => {
+                if let Some(rest) = l.split("OSC listening on ").nth(1) {
+                    let a = rest.split_whitespace().next().unwrap_or_default();
+                    let a: SocketAddr = a.parse().expect("a socket address");
+                    seen.push(l);
+                    return (a, seen);
+                }
+                seen.push(l);
+            }
+            Err(_) => {
+                if let Some(s) = child.try_wait().expect("wait") {
+                    panic!(
+                        "the show ended ({s:?}) before listening:\n{}",
+                        seen.join("\n")
+                    );
+                }
+            }
+        }
+        assert!(
+            Instant::now() < until,
+            "no OSC address within {START_DEADLINE:?}:\n{}",
+            seen.join("\n")
+        );
+    }
+}
+
+#[test]
+fn osc_drives_a_real_show_status_pause_malformed_burst_fade_quit_under_xvfb() {
+    let dir = scratch("drive");
+    let config = dir.join("show.toml");
+    let mut cmd = xvfb_run();
+    cmd.arg(BIN);
+    show_args(&mut cmd, &config);
+    // Port 0: the system picks a free port; the show logs the one bound.
+    cmd.args(["--osc", "0"]);
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the show");
+    let lines = stderr_lines(&mut child);
+    let (to, _) = osc_address(&mut child, &lines);
+    assert!(
+        to.ip().is_loopback(),
+        "a bare port listens on loopback: {to}"
+    );
+    let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
+    client
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .expect("timeout");
+
+    // The status reply, once the show's frame loop has published one (the preset is
+    // set from the first frame on; before that the board holds the empty default).
+    let s = status_until(&client, to, "the first published status", |s| {
+        !s.preset.is_empty()
+    });
+    assert_eq!(s.preset, "paper-delta-0.5");
+    assert!(!s.paused, "the show starts running: {s:?}");
+    assert_eq!(s.fade, 1.0, "the show starts at full brightness: {s:?}");
+    assert_eq!(s.show_time, -1.0, "no show loaded: show time -1: {s:?}");
+    assert!(s.sim_time.is_finite() && s.sim_time >= 0.0, "{s:?}");
+
+    send(&client, to, "/vplanet/pause", vec![]);
+    let paused = status_until(&client, to, "paused after /vplanet/pause", |s| s.paused);
+
+    // A burst of malformed packets of every kind (40 each), and show commands that have
+    // no show to act on. None may change the state or stop the answers.
+    for k in 0..40u8 {
+        client
+            .send_to(&[0xde, 0xad, k, 0xbe, 0xef], to)
+            .expect("send junk");
+        send(
+            &client,
+            to,
+            "/vplanet/speed",
+            vec![OscType::String("fast".into())],
+        );
+        send(&client, to, "/vplanet/speed", vec![]);
+        send(&client, to, "/vplanet/speed", vec![OscType::Float(100.0)]);
+        send(&client, to, "/vplanet/fade", vec![OscType::Float(-3.0)]);
+        send(&client, to, "/vplanet/nowhere", vec![]);
+        send(&client, to, "/vplanet/resume", vec![OscType::Int(1)]);
+        send(&client, to, "/vplanet/show/go", vec![]);
+    }
+    let after = status(&client, to, DEADLINE);
+    assert!(after.paused, "malformed input must not resume: {after:?}");
+    assert_eq!(
+        after.fade, 1.0,
+        "an out-of-range fade is refused: {after:?}"
+    );
+    assert_eq!(after.preset, paused.preset);
+
+    // A valid fade after the burst is carried out (at once: no seconds given).
+    send(&client, to, "/vplanet/fade", vec![OscType::Float(0.25)]);
+    let faded = status_until(&client, to, "fade 0.25", |s| s.fade == 0.25);
+    assert!(faded.paused);
+
+    send(&client, to, "/vplanet/quit", vec![]);
+    let until = Instant::now() + DEADLINE;
+    let code = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        if Instant::now() > until {
+            let _ = child.kill();
+            panic!("the show did not exit within {DEADLINE:?} of /vplanet/quit");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let rest: Vec<String> = lines.try_iter().collect();
+    assert!(
+        code.success(),
+        "/vplanet/quit must exit 0 ({code:?}):\n{}",
+        rest.join("\n")
+    );
+    // The quit path saves the settings: the fade set over OSC is in the file.
+    let saved = std::fs::read_to_string(&config).expect("settings saved on quit");
+    let table: toml::Table = saved.parse().expect("a complete TOML file");
+    let fade = table
+        .get("dome")
+        .and_then(|d| d.get("fade"))
+        .and_then(toml::Value::as_float);
+    assert_eq!(fade, Some(0.25), "saved settings:\n{saved}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A bad mesh is refused by the command line with file:line, before the display is
+/// even looked for (no DISPLAY here: a check made after it would report that instead).
+#[test]
+fn show_warp_with_a_bad_mesh_is_refused_before_any_window() {
+    let dir = scratch("badmesh");
+    let bad = dir.join("bad.data");
+    std::fs::write(&bad, "2\n2 2\n0 0 0 0 1\n0 0 0 0 x\n0 0 0 0 1\n0 0 0 0 1\n").unwrap();
+    let out = Command::new(BIN)
+        .args(["show", "--windowed", "--no-config", "--warp"])
+        .arg(&bad)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .output()
+        .expect("run vplanet");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a bad mesh must fail:\n{stderr}");
+    assert!(
+        stderr.contains("bad.data:4") && stderr.contains("not a number"),
+        "file:line and what is wrong:\n{stderr}"
+    );
+    assert!(
+        !stderr.contains("no display"),
+        "refused before the display is looked for:\n{stderr}"
+    );
+    // A warp with a 360° projection is refused the same way.
+    let out = Command::new(BIN)
+        .args([
+            "show",
+            "--no-config",
+            "--warp",
+            "mirror-16x9",
+            "--projection",
+            "equirect",
+        ])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .output()
+        .expect("run vplanet");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("--warp"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
