@@ -47,7 +47,7 @@ fn xvfb_run() -> Command {
 }
 
 /// A small, fast show (as tests/clean_exit.rs).
-fn show_args(cmd: &mut Command, config: &Path) {
+fn show_args(cmd: &mut Command, config: &Path, dome_size: &str) {
     cmd.args([
         "show",
         "--windowed",
@@ -58,7 +58,7 @@ fn show_args(cmd: &mut Command, config: &Path) {
         "--particles",
         "2000",
         "--dome-size",
-        "256x256",
+        dome_size,
         "--console-size",
         "800x600",
         "--config",
@@ -198,7 +198,7 @@ fn osc_drives_a_real_show_status_pause_malformed_burst_fade_quit_under_xvfb() {
     let config = dir.join("show.toml");
     let mut cmd = xvfb_run();
     cmd.arg(BIN);
-    show_args(&mut cmd, &config);
+    show_args(&mut cmd, &config, "256x256");
     // Port 0: the system picks a free port; the show logs the one bound.
     cmd.args(["--osc", "0"]);
     let mut child = cmd
@@ -336,6 +336,101 @@ fn show_warp_with_a_bad_mesh_is_refused_before_any_window() {
     assert!(
         !out.status.success() && stderr.contains("--warp"),
         "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Reads an 8-bit RGB or RGBA PNG: size, channels and pixels.
+fn read_png(path: &Path) -> ([u32; 2], usize, Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    ));
+    let mut reader = decoder.read_info().expect("png header");
+    let mut buf = vec![0; reader.output_buffer_size().expect("png size")];
+    let info = reader.next_frame(&mut buf).expect("png frame");
+    let channels = match info.color_type {
+        png::ColorType::Rgb => 3,
+        png::ColorType::Rgba => 4,
+        other => panic!("RGB(A) screenshots, got {other:?}"),
+    };
+    assert_eq!(info.bit_depth, png::BitDepth::Eight);
+    buf.truncate(info.buffer_size());
+    ([info.width, info.height], channels, buf)
+}
+
+/// `show --warp` draws the mesh at the dome window's own resolution: an identity mesh
+/// whose left column of nodes is "not drawn" (i = -1) leaves the window's left half
+/// exactly black (the pass clears to black and draws no triangle there), while the
+/// right half shows the cloud (the domemaster's right half: the cloud sits at the
+/// centre of the fisheye, so pixels right of the centre are lit).
+#[test]
+fn show_warp_draws_the_mesh_at_the_dome_window_resolution_under_xvfb() {
+    let dir = scratch("warp");
+    let mesh = dir.join("half.data");
+    // 3 x 2 nodes, x = -1, 0, 1 (square projector), bottom row first.
+    let mut text = String::from("2\n3 2\n");
+    for y in [-1.0f32, 1.0] {
+        for x in [-1.0f32, 0.0, 1.0] {
+            let i = if x < 0.0 { -1.0 } else { 1.0 };
+            text.push_str(&format!(
+                "{x} {y} {} {} {i}\n",
+                (x + 1.0) / 2.0,
+                (y + 1.0) / 2.0
+            ));
+        }
+    }
+    std::fs::write(&mesh, text).unwrap();
+    let shots = dir.join("shots");
+    let mut cmd = xvfb_run();
+    cmd.arg(BIN);
+    // Not square: the warp fills the window at its own size and aspect.
+    show_args(&mut cmd, &dir.join("show.toml"), "320x240");
+    cmd.args(["--exit-after-frames", "3", "--warp"]);
+    cmd.arg(&mesh);
+    cmd.arg("--screenshot-dir").arg(&shots);
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the show");
+    let lines = stderr_lines(&mut child);
+    let until = Instant::now() + START_DEADLINE;
+    let code = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        if Instant::now() > until {
+            let _ = child.kill();
+            panic!("the warped show did not exit within {START_DEADLINE:?}");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let err: Vec<String> = lines.try_iter().collect();
+    assert!(code.success(), "{code:?}:\n{}", err.join("\n"));
+    let ([w, h], channels, px) = read_png(&shots.join("dome.png"));
+    assert_eq!([w, h], [320, 240], "the dome window's resolution");
+    let luma = |x: u32, y: u32| {
+        let i = channels * (y * w + x) as usize;
+        u32::from(px[i]) + u32::from(px[i + 1]) + u32::from(px[i + 2])
+    };
+    // Left of the centre column (minus one pixel for the rasteriser's edge rule).
+    let left_max = (0..h)
+        .flat_map(|y| (0..w / 2 - 1).map(move |x| (x, y)))
+        .map(|(x, y)| luma(x, y))
+        .max()
+        .unwrap();
+    assert_eq!(
+        left_max, 0,
+        "nodes with i < 0 are not drawn: the left half is black"
+    );
+    let right_lit = (0..h)
+        .flat_map(|y| (w / 2 + 1..w).map(move |x| (x, y)))
+        .filter(|&(x, y)| luma(x, y) > 0)
+        .count();
+    assert!(
+        right_lit > 100,
+        "the right half shows the cloud: {right_lit} lit pixels of {}",
+        (w / 2 - 1) * h
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

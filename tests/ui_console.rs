@@ -247,3 +247,75 @@ fn keys_1_to_4_restart_within_the_running_family() {
         );
     }
 }
+
+/// OSC commands go through the console's own intents: the same `SimCommand`s as the
+/// buttons and sliders, the same settings, `WindowAction::Quit` for quit; show commands
+/// are refused as "no show loaded". A fade with seconds ramps linearly.
+#[test]
+fn remote_commands_use_the_consoles_intents() {
+    use vplanet::osc::{DomeField, OscCommand, OscRejection};
+    use vplanet::ui::WindowAction;
+    let (mut c, rx) = console();
+    for cmd in [
+        OscCommand::Pause,
+        OscCommand::Delta(0.3),
+        OscCommand::Temperature(0.25),
+        OscCommand::Speed(2.0),
+        OscCommand::Resume,
+    ] {
+        c.apply_remote(cmd).expect("accepted");
+    }
+    let got: Vec<String> = rx
+        .try_iter()
+        .map(|c| match c {
+            SimCommand::Pause(p) => format!("pause {p}"),
+            SimCommand::Restart(p) => format!("restart {:.2}", p.initial.dispersion),
+            SimCommand::SetTemperature(t) => format!("T {t:.3}"),
+            SimCommand::SetSpeed(s) => format!("speed {s}"),
+            other => format!("{other:?}"),
+        })
+        .collect();
+    assert_eq!(
+        got,
+        [
+            "pause true",
+            "restart 0.30",
+            "T 0.250",
+            "speed 2",
+            "pause false"
+        ]
+    );
+    assert_eq!(c.settings().console.speed, 2.0);
+    assert!(!c.paused);
+
+    c.apply_remote(OscCommand::Dome(DomeField::TiltDeg, 30.0))
+        .unwrap();
+    assert_eq!(c.settings().dome.tilt_deg, 30.0);
+    c.apply_remote(OscCommand::Blackout).unwrap();
+    assert_eq!(c.settings().dome.fade, 0.0);
+    // Up to 1 over 2 s: 0.5 per second (0.25 and 0.5 are exact in f32), never past
+    // the level.
+    c.apply_remote(OscCommand::Fade {
+        level: 1.0,
+        seconds: 2.0,
+    })
+    .unwrap();
+    assert_eq!(c.settings().dome.fade, 0.0, "a ramp, not a jump");
+    assert!(c.advance_fade(0.5));
+    assert_eq!(c.settings().dome.fade, 0.25);
+    assert!(c.advance_fade(0.5));
+    assert_eq!(c.settings().dome.fade, 0.5);
+    assert!(c.advance_fade(5.0));
+    assert_eq!(c.settings().dome.fade, 1.0);
+    assert!(!c.advance_fade(0.5), "the ramp ends at its level");
+    assert!(matches!(
+        c.apply_remote(OscCommand::ShowGo),
+        Err(OscRejection::NoShow(_))
+    ));
+    assert!(matches!(
+        c.apply_remote(OscCommand::ShowCue(2)),
+        Err(OscRejection::NoShow(_))
+    ));
+    c.apply_remote(OscCommand::Quit).unwrap();
+    assert!(c.take_actions().contains(&WindowAction::Quit));
+}

@@ -57,7 +57,7 @@ impl Console {
     }
 
     /// Advances the fade in progress by `dt_s` seconds. Returns whether one is running.
-    pub(super) fn advance_fade(&mut self, dt_s: f32) -> bool {
+    pub fn advance_fade(&mut self, dt_s: f32) -> bool {
         let Some(Fade { level, per_s }) = self.fade_target else {
             return false;
         };
