@@ -174,9 +174,9 @@ impl DomeView {
     fn draw(&mut self, gpu: &Gpu, size: [u32; 2]) -> Result<(), AppError> {
         if let Some(image) = &self.image {
             self.output.render(
+                &mut self.renderer,
                 &gpu.device,
                 &gpu.queue,
-                &mut self.renderer,
                 &image.view,
                 size,
             )?;

@@ -44,21 +44,13 @@ impl DomeOutput {
             let renderer = DomeRenderer::new(&gpu.device, &gpu.queue, FACE_FORMAT)?;
             let pass = WarpPass::new(&gpu.device, &mesh, FACE_FORMAT, format)?;
             let size_px = [opts.size_px, opts.size_px];
-            let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("export domemaster"),
-                size: wgpu::Extent3d {
-                    width: size_px[0],
-                    height: size_px[1],
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: FACE_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            });
+            let texture = crate::render::binding::texture_2d(
+                &gpu.device,
+                "export domemaster",
+                size_px,
+                FACE_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            );
             let view = texture.create_view(&Default::default());
             return Ok((
                 renderer,

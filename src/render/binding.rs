@@ -81,3 +81,132 @@ pub fn linear_clamp_sampler(device: &wgpu::Device, label: &str) -> wgpu::Sampler
         ..Default::default()
     })
 }
+
+/// A bind group of `layout` whose entries are `resources` at bindings 0, 1, 2, … in
+/// order.
+pub fn bind_group(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    resources: &[wgpu::BindingResource<'_>],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
+        .iter()
+        .enumerate()
+        .map(|(i, r)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: r.clone(),
+        })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
+}
+
+/// A single-sample 2D texture of `size_px` (one layer, one mip level).
+pub fn texture_2d(
+    device: &wgpu::Device,
+    label: &str,
+    size_px: [u32; 2],
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: size_px[0],
+            height: size_px[1],
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
+/// What differs between the render pipelines of the passes: the rest (one bind group,
+/// triangle lists, no depth, one sample, one colour target writing all channels) is
+/// the same for all of them.
+pub struct PipelineSpec<'a> {
+    /// Label of the pipeline (and of its layout).
+    pub label: &'a str,
+    /// The one bind-group layout (group 0).
+    pub layout: &'a wgpu::BindGroupLayout,
+    /// The shader module with both entry points.
+    pub module: &'a wgpu::ShaderModule,
+    /// Vertex entry point.
+    pub vertex: &'a str,
+    /// Fragment entry point.
+    pub fragment: &'a str,
+    /// Vertex buffers (empty for a full-screen triangle).
+    pub buffers: &'a [Option<wgpu::VertexBufferLayout<'a>>],
+    /// Colour target format.
+    pub format: wgpu::TextureFormat,
+    /// Blending (`None`: replace).
+    pub blend: Option<wgpu::BlendState>,
+}
+
+/// Builds the render pipeline (and its layout) described by `spec`.
+pub fn render_pipeline(device: &wgpu::Device, spec: &PipelineSpec<'_>) -> wgpu::RenderPipeline {
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(spec.label),
+        bind_group_layouts: &[Some(spec.layout)],
+        immediate_size: 0,
+    });
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(spec.label),
+        layout: Some(&layout),
+        vertex: wgpu::VertexState {
+            module: spec.module,
+            entry_point: Some(spec.vertex),
+            compilation_options: Default::default(),
+            buffers: spec.buffers,
+        },
+        primitive: wgpu::PrimitiveState::default(),
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: spec.module,
+            entry_point: Some(spec.fragment),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: spec.format,
+                blend: spec.blend,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// The shader `name` from `shaders/` (composed with its includes) as a module.
+pub fn shader_module(
+    device: &wgpu::Device,
+    name: &str,
+) -> Result<wgpu::ShaderModule, super::RenderError> {
+    let src = super::shaders::compose(name)?;
+    Ok(device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(name),
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    }))
+}
+
+/// Whether a pass writing sRGB-encoded colour into `format` must encode in the shader
+/// (`true`: a linear format) or the hardware does (`false`: an sRGB format); other
+/// formats are refused. Shared by the warp and panorama passes.
+pub fn shader_encodes_output(format: wgpu::TextureFormat) -> Result<bool, super::RenderError> {
+    use wgpu::TextureFormat as F;
+    match format {
+        F::Rgba8UnormSrgb | F::Bgra8UnormSrgb => Ok(false),
+        F::Rgba8Unorm | F::Bgra8Unorm | F::Rgba16Unorm | F::Rgba16Float | F::Rgba32Float => {
+            Ok(true)
+        }
+        other => Err(super::RenderError::UnsupportedFormat(other)),
+    }
+}

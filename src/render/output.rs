@@ -76,9 +76,9 @@ impl OutputStage {
     /// [`MAX_WARP_SOURCE_PX`]) and then the mesh onto the whole target.
     pub fn render(
         &mut self,
+        renderer: &mut DomeRenderer,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
-        renderer: &mut DomeRenderer,
         target: &wgpu::TextureView,
         size_px: [u32; 2],
     ) -> Result<(), RenderError> {
@@ -101,20 +101,13 @@ impl OutputStage {
 }
 
 fn warp_source(device: &wgpu::Device, side_px: u32) -> WarpSource {
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("warp domemaster"),
-        size: wgpu::Extent3d {
-            width: side_px,
-            height: side_px,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: FACE_FORMAT,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-        view_formats: &[],
-    });
+    let texture = super::binding::texture_2d(
+        device,
+        "warp domemaster",
+        [side_px, side_px],
+        FACE_FORMAT,
+        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+    );
     let view = texture.create_view(&Default::default());
     WarpSource {
         _texture: texture,

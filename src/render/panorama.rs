@@ -7,7 +7,7 @@ use bytemuck::{Pod, Zeroable};
 
 use super::projection360::CUBE_FACES;
 use super::settings::{Look, Projection};
-use super::{DomeRenderer, RenderError, shaders};
+use super::{DomeRenderer, RenderError};
 
 /// Which 360° frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -86,20 +86,9 @@ impl PanoramaPass {
         kind: PanoramaKind,
         output_format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
-        use wgpu::TextureFormat as F;
-        let encode_output = match output_format {
-            F::Rgba8UnormSrgb | F::Bgra8UnormSrgb => false,
-            F::Rgba8Unorm | F::Bgra8Unorm | F::Rgba16Unorm | F::Rgba16Float | F::Rgba32Float => {
-                true
-            }
-            other => return Err(RenderError::UnsupportedFormat(other)),
-        };
+        let encode_output = binding::shader_encodes_output(output_format)?;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let src = shaders::compose("panorama.wgsl")?;
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("panorama.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(src.into()),
-        });
+        let module = binding::shader_module(device, "panorama.wgsl")?;
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("panorama layout"),
             entries: &[
@@ -113,36 +102,19 @@ impl PanoramaPass {
                 binding::sampler_entry(2, wgpu::ShaderStages::FRAGMENT),
             ],
         });
-        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("panorama pipeline layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("panorama pipeline"),
-            layout: Some(&pl),
-            vertex: wgpu::VertexState {
+        let pipeline = binding::render_pipeline(
+            device,
+            &binding::PipelineSpec {
+                label: "panorama pipeline",
+                layout: &layout,
                 module: &module,
-                entry_point: Some("vs_fullscreen"),
-                compilation_options: Default::default(),
+                vertex: "vs_fullscreen",
+                fragment: "fs_panorama",
                 buffers: &[],
+                format: output_format,
+                blend: None,
             },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_panorama"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: output_format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        );
         let sampler = binding::linear_clamp_sampler(device, "panorama sampler");
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("panorama globals"),
@@ -274,24 +246,16 @@ impl PanoramaPass {
         };
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("panorama bind group"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.globals.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&faces.array),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::Sampler(&self.sampler),
-                },
+        let bind_group = binding::bind_group(
+            device,
+            "panorama bind group",
+            &self.layout,
+            &[
+                self.globals.as_entire_binding(),
+                wgpu::BindingResource::TextureView(&faces.array),
+                wgpu::BindingResource::Sampler(&self.sampler),
             ],
-        });
+        );
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("panorama"),
         });

@@ -151,97 +151,55 @@ impl DomeRenderer {
         });
         let lut_view = lut.create_view(&wgpu::TextureViewDescriptor::default());
         let sampler = binding::linear_clamp_sampler(device, "colormap sampler");
-        let sprite_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("sprite bind group"),
-            layout: &sprite_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: globals.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&lut_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::Sampler(&sampler),
-                },
+        let sprite_bind_group = binding::bind_group(
+            device,
+            "sprite bind group",
+            &sprite_layout,
+            &[
+                globals.as_entire_binding(),
+                wgpu::BindingResource::TextureView(&lut_view),
+                wgpu::BindingResource::Sampler(&sampler),
             ],
-        });
+        );
 
-        let sprite_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("sprite pipeline layout"),
-            bind_group_layouts: &[Some(&sprite_layout)],
-            immediate_size: 0,
-        });
         let additive = wgpu::BlendComponent {
             src_factor: wgpu::BlendFactor::One,
             dst_factor: wgpu::BlendFactor::One,
             operation: wgpu::BlendOperation::Add,
         };
-        let sprite_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("sprite pipeline"),
-            layout: Some(&sprite_pl),
-            vertex: wgpu::VertexState {
+        let sprite_pipeline = binding::render_pipeline(
+            device,
+            &binding::PipelineSpec {
+                label: "sprite pipeline",
+                layout: &sprite_layout,
                 module: &sprite_module,
-                entry_point: Some("vs_sprite"),
-                compilation_options: Default::default(),
+                vertex: "vs_sprite",
+                fragment: "fs_sprite",
                 buffers: &[Some(wgpu::VertexBufferLayout {
                     array_stride: INSTANCE_STRIDE,
                     step_mode: wgpu::VertexStepMode::Instance,
                     attributes: &wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32],
                 })],
+                format: hdr_format,
+                blend: Some(wgpu::BlendState {
+                    color: additive,
+                    alpha: additive,
+                }),
             },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &sprite_module,
-                entry_point: Some("fs_sprite"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: hdr_format,
-                    blend: Some(wgpu::BlendState {
-                        color: additive,
-                        alpha: additive,
-                    }),
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        let tonemap_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("tonemap pipeline layout"),
-            bind_group_layouts: &[Some(&tonemap_layout)],
-            immediate_size: 0,
-        });
-        let tonemap_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("tonemap pipeline"),
-            layout: Some(&tonemap_pl),
-            vertex: wgpu::VertexState {
+        );
+        let tonemap_pipeline = binding::render_pipeline(
+            device,
+            &binding::PipelineSpec {
+                label: "tonemap pipeline",
+                layout: &tonemap_layout,
                 module: &tonemap_module,
-                entry_point: Some("vs_fullscreen"),
-                compilation_options: Default::default(),
+                vertex: "vs_fullscreen",
+                fragment: "fs_tonemap",
                 buffers: &[],
+                format: output_format,
+                blend: None,
             },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &tonemap_module,
-                entry_point: Some("fs_tonemap"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: output_format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        );
         let exposure_module = shader(device, "exposure.wgsl")?;
         let exposure_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("exposure pipeline layout"),

@@ -9,7 +9,7 @@ use super::particles::{INSTANCE_STRIDE, Instance, ParticleSet, auto_range, pack_
 use super::projection::{Scene, ViewGeometry};
 use super::settings::{ColorQuantity, ColorRange, Colormap, DomeSettings, Look, Projection};
 use crate::render::binding;
-use crate::render::{RenderError, shaders};
+use crate::render::RenderError;
 
 mod build;
 
@@ -122,13 +122,7 @@ fn check_gpu(scope: wgpu::ErrorScopeGuard) -> Result<(), RenderError> {
     }
 }
 
-fn shader(device: &wgpu::Device, name: &str) -> Result<wgpu::ShaderModule, RenderError> {
-    let src = shaders::compose(name)?;
-    Ok(device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(name),
-        source: wgpu::ShaderSource::Wgsl(src.into()),
-    }))
-}
+use binding::shader_module as shader;
 
 /// Whether the tone-map pass must sRGB-encode itself, and the dither amplitude, for an
 /// output format.
@@ -342,70 +336,38 @@ impl DomeRenderer {
         }
         self.hdr = None;
         let scope = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("hdr accumulation"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: self.hdr_format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
+        let texture = binding::texture_2d(
+            device,
+            "hdr accumulation",
+            size_px,
+            self.hdr_format,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
         check_gpu(scope)?;
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("tonemap bind group"),
-            layout: &self.tonemap_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.globals.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&self.lut_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::Sampler(&self.sampler),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: self.column_range.as_entire_binding(),
-                },
+        let bind_group = binding::bind_group(
+            device,
+            "tonemap bind group",
+            &self.tonemap_layout,
+            &[
+                self.globals.as_entire_binding(),
+                wgpu::BindingResource::TextureView(&view),
+                wgpu::BindingResource::TextureView(&self.lut_view),
+                wgpu::BindingResource::Sampler(&self.sampler),
+                self.column_range.as_entire_binding(),
             ],
-        });
-        let exposure_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("exposure bind group"),
-            layout: &self.exposure_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.globals.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: self.histogram.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: self.column_range.as_entire_binding(),
-                },
+        );
+        let exposure_bind_group = binding::bind_group(
+            device,
+            "exposure bind group",
+            &self.exposure_layout,
+            &[
+                self.globals.as_entire_binding(),
+                wgpu::BindingResource::TextureView(&view),
+                self.histogram.as_entire_binding(),
+                self.column_range.as_entire_binding(),
             ],
-        });
+        );
         self.hdr = Some(HdrTarget {
             size_px,
             view,

@@ -5,7 +5,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::mesh::WarpMesh;
-use crate::render::{RenderError, shaders};
+use crate::render::RenderError;
 
 /// Uniforms of `shaders/warp.wgsl`.
 ///
@@ -65,19 +65,9 @@ impl WarpPass {
             F::Rgba16Float => true,
             other => return Err(RenderError::UnsupportedFormat(other)),
         };
-        let encode_output = match output_format {
-            F::Rgba8UnormSrgb | F::Bgra8UnormSrgb => false,
-            F::Rgba8Unorm | F::Bgra8Unorm | F::Rgba16Unorm | F::Rgba16Float | F::Rgba32Float => {
-                true
-            }
-            other => return Err(RenderError::UnsupportedFormat(other)),
-        };
+        let encode_output = binding::shader_encodes_output(output_format)?;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let src = shaders::compose("warp.wgsl")?;
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("warp.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(src.into()),
-        });
+        let module = binding::shader_module(device, "warp.wgsl")?;
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("warp layout"),
             entries: &[
@@ -94,40 +84,23 @@ impl WarpPass {
                 binding::sampler_entry(2, wgpu::ShaderStages::FRAGMENT),
             ],
         });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("warp pipeline layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("warp pipeline"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
+        let pipeline = binding::render_pipeline(
+            device,
+            &binding::PipelineSpec {
+                label: "warp pipeline",
+                layout: &layout,
                 module: &module,
-                entry_point: Some("vs_warp"),
-                compilation_options: Default::default(),
+                vertex: "vs_warp",
+                fragment: "fs_warp",
                 buffers: &[Some(wgpu::VertexBufferLayout {
                     array_stride: std::mem::size_of::<WarpVertex>() as u64,
                     step_mode: wgpu::VertexStepMode::Vertex,
                     attributes: &wgpu::vertex_attr_array![0 => Float32x2, 1 => Float32x3],
                 })],
+                format: output_format,
+                blend: None,
             },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_warp"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: output_format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        );
         let sampler = binding::linear_clamp_sampler(device, "warp sampler");
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("warp globals"),
@@ -198,24 +171,16 @@ impl WarpPass {
         };
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("warp bind group"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.globals.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(source),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::Sampler(&self.sampler),
-                },
+        let bind_group = binding::bind_group(
+            device,
+            "warp bind group",
+            &self.layout,
+            &[
+                self.globals.as_entire_binding(),
+                wgpu::BindingResource::TextureView(source),
+                wgpu::BindingResource::Sampler(&self.sampler),
             ],
-        });
+        );
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("warp"),
         });
