@@ -17,7 +17,7 @@ fn settings_round_trip_and_leave_no_temporary_file() {
     s.dome.tilt_deg = 55.0;
     s.dome.fade = 0.25;
     s.console.particle_budget = 123_456;
-    s.console.speed = 0.8;
+    s.console.sim_seconds_per_second = 0.8;
     s.save(&path).expect("save creates the directory");
     let (back, err) = ShowSettings::load(&path);
     assert!(err.is_none(), "{err:?}");
@@ -72,5 +72,22 @@ fn missing_file_gives_defaults_and_partial_file_keeps_other_defaults() {
     assert_eq!(s.dome.exposure, 2.5);
     assert_eq!(s.dome.aperture_deg, 180.0);
     assert_eq!(s.console, ShowSettings::default().console);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `console.speed` was renamed `sim_seconds_per_second` (a unit in the name); a file
+/// saved before the rename still loads its value, and is written back under the new name.
+#[test]
+fn settings_saved_with_the_old_speed_name_still_load() {
+    let dir = temp_dir("oldspeed");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("show.toml");
+    std::fs::write(&path, "[console]\nspeed = 0.8\n").expect("write");
+    let (s, err) = ShowSettings::load(&path);
+    assert!(err.is_none(), "{err:?}");
+    assert_eq!(s.console.sim_seconds_per_second, 0.8);
+    s.save(&path).expect("save");
+    let text = std::fs::read_to_string(&path).expect("read");
+    assert!(text.contains("sim_seconds_per_second = 0.8"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -18,7 +18,7 @@ use std::path::PathBuf;
 use vplanet::analysis::figures::{FigureOptions, summarise, write_all};
 use vplanet::analysis::spectrum::mode_noise_floor;
 use vplanet::analysis::study::{self, MIN_BIN_COUNT, RunSpec};
-use vplanet::sim::config::{DispersionMode, KernelKind};
+use vplanet::sim::config::{DispersionMode, KernelKind, Reconstruction, Surface};
 
 fn out_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("vplanet-{name}-{}", std::process::id()));
@@ -36,8 +36,8 @@ fn reduced_sweep_grows_four_arms_not_two_and_forgets_delta() {
         grid: 64,
         box_size: 3.2,
         isolated: false,
-        surface: "vacuum".into(),
-        reconstruction: "constant".into(),
+        surface: Surface::Vacuum,
+        reconstruction: Reconstruction::Constant,
         until: 6.0,
         snapshot_every: 1.0,
         diag_every: 10,
@@ -131,8 +131,8 @@ fn in_a_larger_box_a_two_armed_bar_grows_instead() {
         grid: 96,
         box_size: 4.8,
         isolated: false,
-        surface: "vacuum".into(),
-        reconstruction: "constant".into(),
+        surface: Surface::Vacuum,
+        reconstruction: Reconstruction::Constant,
         until: 6.0,
         snapshot_every: 1.0,
         diag_every: 10,

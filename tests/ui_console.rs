@@ -285,7 +285,7 @@ fn remote_commands_use_the_consoles_intents() {
             "pause false"
         ]
     );
-    assert_eq!(c.settings().console.speed, 2.0);
+    assert_eq!(c.settings().console.sim_seconds_per_second, 2.0);
     assert!(!c.paused);
 
     c.apply_remote(OscCommand::Dome(DomeField::TiltDeg, 30.0))

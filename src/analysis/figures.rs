@@ -152,8 +152,8 @@ pub fn summarise(r: &RunRecord, figure_time: f64) -> RunSummary {
         kernel: r.spec.kernel_name().to_string(),
         grid: r.spec.grid,
         box_size: r.spec.box_size,
-        surface: r.spec.surface.clone(),
-        reconstruction: r.spec.reconstruction.clone(),
+        surface: r.spec.surface_name().into(),
+        reconstruction: r.spec.reconstruction_name().into(),
         isolated: r.spec.isolated,
         until: r.spec.until,
         steps: r.cost.steps,
@@ -249,8 +249,8 @@ pub fn write_all(
             } else {
                 "periodic"
             },
-            r.spec.surface,
-            r.spec.reconstruction
+            r.spec.surface_name(),
+            r.spec.reconstruction_name()
         )
     };
     let mut diag = String::new();

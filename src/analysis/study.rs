@@ -16,7 +16,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::sim::config::{DispersionMode, KernelKind};
+use crate::sim::config::{DispersionMode, KernelKind, Reconstruction, Surface};
 use crate::sim::{CSV_HEADER, Preset, SimError, Simulation};
 
 use super::projection::{ProjectedMap, centre_of_mass, project_face_on};
@@ -61,10 +61,10 @@ pub struct RunSpec {
     pub box_size: f64,
     /// Isolated (vacuum) gravity boundaries instead of the paper's periodic box.
     pub isolated: bool,
-    /// `simulation.surface`: `"vacuum"` (the default) or `"literal"`.
-    pub surface: String,
-    /// `simulation.reconstruction`: `"constant"` (the paper's) or `"linear"`.
-    pub reconstruction: String,
+    /// `simulation.surface`: vacuum (the default) or literal.
+    pub surface: Surface,
+    /// `simulation.reconstruction`: constant (the paper's) or linear.
+    pub reconstruction: Reconstruction,
     /// End time.
     pub until: f64,
     /// Time between snapshots (maps and spectra).
@@ -97,6 +97,37 @@ pub fn kernel_name(kernel: KernelKind) -> &'static str {
     }
 }
 
+/// The name of a surface flux, as `simulation.surface` spells it.
+pub fn surface_name(surface: Surface) -> &'static str {
+    match surface {
+        Surface::Vacuum => "vacuum",
+        Surface::Literal => "literal",
+    }
+}
+
+/// The surface flux named `name` (as [`surface_name`] writes it; case-insensitive).
+pub fn parse_surface(name: &str) -> Option<Surface> {
+    [Surface::Vacuum, Surface::Literal]
+        .into_iter()
+        .find(|s| name.trim().eq_ignore_ascii_case(surface_name(*s)))
+}
+
+/// The name of a reconstruction, as `simulation.reconstruction` spells it.
+pub fn reconstruction_name(r: Reconstruction) -> &'static str {
+    match r {
+        Reconstruction::Constant => "constant",
+        Reconstruction::Linear => "linear",
+    }
+}
+
+/// The reconstruction named `name` (as [`reconstruction_name`] writes it;
+/// case-insensitive).
+pub fn parse_reconstruction(name: &str) -> Option<Reconstruction> {
+    [Reconstruction::Constant, Reconstruction::Linear]
+        .into_iter()
+        .find(|r| name.trim().eq_ignore_ascii_case(reconstruction_name(*r)))
+}
+
 /// The kernel named `name` (as [`kernel_name`] writes it).
 pub fn parse_kernel(name: &str) -> Option<KernelKind> {
     [KernelKind::Ngp, KernelKind::Cic, KernelKind::Tsc]
@@ -111,10 +142,10 @@ impl RunSpec {
         if self.isolated {
             t.push_str(", isolated");
         }
-        if self.surface == "literal" {
+        if self.surface == Surface::Literal {
             t.push_str(", literal");
         }
-        if self.reconstruction == "linear" {
+        if self.reconstruction == Reconstruction::Linear {
             t.push_str(", linear");
         }
         t
@@ -128,6 +159,16 @@ impl RunSpec {
     /// The name of this run's kernel.
     pub fn kernel_name(&self) -> &'static str {
         kernel_name(self.kernel)
+    }
+
+    /// The name of this run's surface flux (as `simulation.surface` spells it).
+    pub fn surface_name(&self) -> &'static str {
+        surface_name(self.surface)
+    }
+
+    /// The name of this run's reconstruction (as `simulation.reconstruction` spells it).
+    pub fn reconstruction_name(&self) -> &'static str {
+        reconstruction_name(self.reconstruction)
     }
 
     /// The preset name of this delta.
@@ -153,10 +194,10 @@ impl RunSpec {
         if self.isolated {
             t.push_str("-iso");
         }
-        if self.surface == "literal" {
+        if self.surface == Surface::Literal {
             t.push_str("-lit");
         }
-        if self.reconstruction == "linear" {
+        if self.reconstruction == Reconstruction::Linear {
             t.push_str("-lin");
         }
         t
@@ -178,8 +219,8 @@ impl RunSpec {
                 format!("simulation.box_size={}", self.box_size),
                 format!("simulation.t_end={}", self.until.max(1e-6)),
                 format!("simulation.boundary={boundary}"),
-                format!("simulation.surface={}", self.surface),
-                format!("simulation.reconstruction={}", self.reconstruction),
+                format!("simulation.surface={}", self.surface_name()),
+                format!("simulation.reconstruction={}", self.reconstruction_name()),
                 format!("initial.dispersion_mode={}", self.reading_name()),
             ],
         )
@@ -525,8 +566,16 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
         grid,
         box_size,
         isolated,
-        surface: if literal { "literal" } else { "vacuum" }.into(),
-        reconstruction: if linear { "linear" } else { "constant" }.into(),
+        surface: if literal {
+            Surface::Literal
+        } else {
+            Surface::Vacuum
+        },
+        reconstruction: if linear {
+            Reconstruction::Linear
+        } else {
+            Reconstruction::Constant
+        },
         until: 0.0,
         snapshot_every: 0.0,
         diag_every: 10,

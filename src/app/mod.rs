@@ -80,7 +80,7 @@ pub struct ShowOptions {
     /// Rendered-particle budget (overrides the saved one; 0 = all).
     pub particle_budget: Option<usize>,
     /// Simulation time per real second (overrides the saved one).
-    pub speed: Option<f64>,
+    pub sim_seconds_per_second: Option<f64>,
     /// Write one CSV line per frame (frame times, display and simulation time) here.
     pub frame_log: Option<PathBuf>,
     /// The simulation thread.

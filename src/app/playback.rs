@@ -160,7 +160,7 @@ pub struct PlaybackClock {
     /// Simulation time being displayed.
     pub display_time: f64,
     /// Requested simulation time per real second.
-    pub speed: f64,
+    pub sim_seconds_per_second: f64,
     /// Frozen (pause): the clock shows the newest state.
     pub paused: bool,
     /// Measured simulation rate (sim time per real second between the last states;
@@ -170,11 +170,11 @@ pub struct PlaybackClock {
 }
 
 impl PlaybackClock {
-    /// A clock at time 0 with `speed`.
-    pub fn new(speed: f64) -> Self {
+    /// A clock at time 0 running at `sim_seconds_per_second`.
+    pub fn new(sim_seconds_per_second: f64) -> Self {
         Self {
             display_time: 0.0,
-            speed,
+            sim_seconds_per_second,
             paused: false,
             sim_rate: None,
             last_arrival: None,
@@ -216,8 +216,8 @@ impl PlaybackClock {
         }
         let rate = match self.sim_rate {
             // Slightly under the simulation's own rate: stays one state behind, smooth.
-            Some(r) if r < self.speed => 0.97 * r,
-            _ => self.speed,
+            Some(r) if r < self.sim_seconds_per_second => 0.97 * r,
+            _ => self.sim_seconds_per_second,
         };
         self.display_time = (self.display_time + rate * wall_s).clamp(a_time, b_time.max(a_time));
         self.display_time

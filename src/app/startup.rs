@@ -18,8 +18,8 @@ impl ShowSettings {
             c.particle_budget = b;
             c.budget_set_for_software = true;
         }
-        if let Some(s) = options.speed {
-            c.speed = s;
+        if let Some(s) = options.sim_seconds_per_second {
+            c.sim_seconds_per_second = s;
         }
         if let Some(m) = options.dome_monitor {
             c.dome_monitor = Some(m);
@@ -58,7 +58,7 @@ pub fn load_settings(options: &ShowOptions) -> (Option<PathBuf>, ShowSettings, V
 /// Starts the thread that feeds the show: the simulation of the preset, or with
 /// `--snapshots` the playback thread in its place.
 pub fn spawn_source(options: &ShowOptions, settings: &ShowSettings) -> Result<SimHandle, AppError> {
-    let speed = settings.console.speed;
+    let speed = settings.console.sim_seconds_per_second;
     match &options.snapshots {
         None => {
             let mut sim_options = options.sim.clone();

@@ -100,7 +100,7 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
         .as_deref()
         .map(FrameLog::create)
         .transpose()?;
-    let playback = Playback::new(settings.console.speed);
+    let playback = Playback::new(settings.console.sim_seconds_per_second);
     let mut show = Show {
         options,
         settings_path,
@@ -448,7 +448,8 @@ impl Show {
                 Err(e) => self.console.notify(e.to_string()),
             }
         }
-        self.playback.clock.speed = self.console.settings().console.speed;
+        self.playback.clock.sim_seconds_per_second =
+            self.console.settings().console.sim_seconds_per_second;
         self.playback.clock.paused = self.console.paused;
         let t = self.playback.advance(wall_s);
         if let Some(k) = self.playback.newest() {

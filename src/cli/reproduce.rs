@@ -125,17 +125,15 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
         "isolated" => true,
         _ => bail!("--boundary {}: allowed periodic or isolated", a.boundary),
     };
-    let surface = a.surface.trim().to_ascii_lowercase();
-    if !["vacuum", "literal"].contains(&surface.as_str()) {
+    let Some(surface) = study::parse_surface(&a.surface) else {
         bail!("--surface {}: allowed vacuum or literal", a.surface);
-    }
-    let reconstruction = a.reconstruction.trim().to_ascii_lowercase();
-    if !["constant", "linear"].contains(&reconstruction.as_str()) {
+    };
+    let Some(reconstruction) = study::parse_reconstruction(&a.reconstruction) else {
         bail!(
             "--reconstruction {}: allowed constant or linear",
             a.reconstruction
         );
-    }
+    };
     let snapshot_every = parse_f64("--snapshot-every", &a.snapshot_every, 0.0, until, true)
         .with_context(|| format!("the snapshot interval must not exceed --until {until}"))?;
     if until / snapshot_every > 200.0 {
@@ -193,8 +191,8 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
                 grid,
                 box_size,
                 isolated,
-                surface: surface.clone(),
-                reconstruction: reconstruction.clone(),
+                surface,
+                reconstruction,
                 until,
                 snapshot_every,
                 diag_every: 10,

@@ -288,7 +288,7 @@ pub fn run(a: &ShowArgs) -> Result<()> {
         dome_size_px: parse_size("--dome-size", &a.dome_size)?,
         console_size_px: parse_size("--console-size", &a.console_size)?,
         particle_budget: a.particle_budget,
-        speed: a.speed,
+        sim_seconds_per_second: a.speed,
         frame_log: a.frame_log.clone(),
         sim: SimThreadOptions {
             threads,

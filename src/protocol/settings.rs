@@ -28,8 +28,11 @@ pub struct ConsoleSettings {
     pub particle_budget: usize,
     /// Whether the software-adapter budget default has been applied (default: false).
     pub budget_set_for_software: bool,
-    /// Simulation time per real second (default: 0.5).
-    pub speed: f64,
+    /// Simulation (or snapshot) time per real second of show (default: 0.5). Saved as
+    /// `sim_seconds_per_second`; files written before the rename say `speed`, which
+    /// still loads.
+    #[serde(alias = "speed")]
+    pub sim_seconds_per_second: f64,
     /// Monitor index of the fullscreen dome output (default: none = windowed).
     pub dome_monitor: Option<usize>,
     /// Panels visible in single-window mode (default: true).
@@ -53,7 +56,7 @@ impl Default for ConsoleSettings {
             preset: DEFAULT_PRESET.into(),
             particle_budget: 0,
             budget_set_for_software: false,
-            speed: 0.5,
+            sim_seconds_per_second: 0.5,
             dome_monitor: None,
             panels_visible: true,
             export_dir: PathBuf::from("frames"),

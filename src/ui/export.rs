@@ -130,7 +130,7 @@ fn start_export(c: &mut Console) {
         out_dir: s.export_dir.clone(),
         fps: s.export_fps,
         duration_s: s.export_duration_s,
-        time_scale: s.speed,
+        time_scale: s.sim_seconds_per_second,
         size_px: s.export_size_px,
         settings: c.settings.dome.clone(),
         ..Default::default()

@@ -113,7 +113,7 @@ impl Console {
                 self.control.send(SimCommand::SetTemperature(v));
             }
             OscCommand::Speed(v) => {
-                self.settings.console.speed = f64::from(v);
+                self.settings.console.sim_seconds_per_second = f64::from(v);
                 self.control.send(SimCommand::SetSpeed(f64::from(v)));
             }
             OscCommand::Fade { level, seconds } => self.fade_to(level, seconds),

@@ -262,13 +262,14 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
     ui.horizontal(|ui| {
         ui.label("Speed");
         let r = ui.add(
-            egui::Slider::new(&mut c.settings.console.speed, 0.01..=5.0)
+            egui::Slider::new(&mut c.settings.console.sim_seconds_per_second, 0.01..=5.0)
                 .logarithmic(true)
                 .suffix(" t/s"),
         );
         if r.changed() {
-            c.control
-                .send(SimCommand::SetSpeed(c.settings.console.speed));
+            c.control.send(SimCommand::SetSpeed(
+                c.settings.console.sim_seconds_per_second,
+            ));
         }
     })
     .response

@@ -8,8 +8,8 @@ use super::exposure::{ColumnRange, LiveSmoothing};
 use super::particles::{INSTANCE_STRIDE, Instance, ParticleSet, auto_range, pack_instances};
 use super::projection::{Scene, ViewGeometry};
 use super::settings::{ColorQuantity, ColorRange, Colormap, DomeSettings, Look, Projection};
-use crate::render::binding;
 use crate::render::RenderError;
+use crate::render::binding;
 
 mod build;
 
