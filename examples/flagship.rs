@@ -88,6 +88,7 @@ fn render_state(
             z: &state.z,
             quantity: Some(&state.density),
             density: Some(&state.density),
+            particle_type: None,
         },
     )?;
     let px = support::render_rgba8(gpu, &mut r, [size, size]);

@@ -133,6 +133,7 @@ fn interpolation_is_exact_for_straight_line_motion_across_the_periodic_box() {
         z: vec![1.0; n],
         density: vec![1.0; n],
         speed: vec![1.0; n],
+        particle_type: Vec::new(),
         total_particles: n,
     };
     let (a, b) = (key(t_a), key(t_b));

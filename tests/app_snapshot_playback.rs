@@ -85,12 +85,20 @@ fn assert_matches_frame_at(s: &SimState, inputs: &[PathBuf]) {
     assert_eq!(s.x, r.x, "x at t = {}", s.time);
     assert_eq!(s.y, r.y, "y at t = {}", s.time);
     assert_eq!(s.z, r.z, "z at t = {}", s.time);
+    // The type is published by name (no colour coordinate in the speed channel).
+    assert_eq!(s.particle_type, r.ptype, "particle types at t = {}", s.time);
     let colour: Vec<f32> = r.ptype.iter().map(|&t| type_color_coordinate(t)).collect();
+    let published: Vec<f32> = s
+        .particle_type
+        .iter()
+        .map(|&t| type_color_coordinate(t))
+        .collect();
     assert_eq!(
-        s.speed, colour,
+        published, colour,
         "per-type colour coordinate at t = {}",
         s.time
     );
+    assert!(s.speed.is_empty(), "nothing smuggled through speed");
     assert!(
         s.density.is_empty(),
         "no densities: sprites keep their size"

@@ -62,6 +62,7 @@ fn upload(gpu: &vplanet::render::GpuContext, r: &mut DomeRenderer, s: &State) {
             z: &s.z,
             quantity: Some(&s.density),
             density: Some(&s.density),
+            particle_type: None,
         },
     )
     .unwrap();

@@ -32,6 +32,7 @@ fn golden(name: &str, settings: DomeSettings) {
             z: &cloud.z,
             quantity: Some(&cloud.density),
             density: Some(&cloud.density),
+            particle_type: None,
         },
     )
     .unwrap();

@@ -65,6 +65,7 @@ fn look_at_the_cloud() {
                 z: &cloud.z,
                 quantity: Some(&cloud.density),
                 density: Some(&cloud.density),
+                particle_type: None,
             },
         )
         .unwrap();

@@ -94,6 +94,7 @@ fn particles_land_on_predicted_pixels() {
             z: &z,
             quantity: None,
             density: None,
+            particle_type: None,
         },
     )
     .unwrap();
@@ -192,6 +193,7 @@ fn uniform_sky_is_flat_to_the_rim() {
             z: &z,
             quantity: None,
             density: None,
+            particle_type: None,
         },
     )
     .unwrap();

@@ -172,6 +172,7 @@ fn renderer(gpu: &GpuContext, dirs: &[Vec3]) -> (DomeRenderer, ViewGeometry) {
             z: &z,
             quantity: None,
             density: None,
+            particle_type: None,
         },
     )
     .unwrap();
@@ -303,6 +304,7 @@ fn uniform_sky_is_as_bright_as_the_fisheye() {
             z: &z,
             quantity: None,
             density: None,
+            particle_type: None,
         },
     )
     .unwrap();

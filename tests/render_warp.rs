@@ -33,6 +33,7 @@ fn renderer(gpu: &GpuContext) -> DomeRenderer {
             z: &cloud.z,
             quantity: Some(&cloud.density),
             density: Some(&cloud.density),
+            particle_type: None,
         },
     )
     .unwrap();

@@ -7,19 +7,7 @@ use super::gpu::{DOME_IMAGE_FORMAT, DomeImage};
 use super::playback::{DisplayFrame, Playback};
 use super::surface::Gpu;
 use crate::render::output::{OutputKind, OutputStage};
-use crate::render::{ColorQuantity, ColorRange, DomeRenderer, DomeSettings, ParticleSet, Scene};
-
-/// The dome settings the renderer uses: the console's, except that snapshot playback
-/// colours by particle type (each type's colormap coordinate is in `speed`, on a
-/// manual range 0..1, as `vplanet export --snapshots` does) unless the colour is fixed.
-pub fn render_settings(dome: &DomeSettings, snapshot_mode: bool) -> DomeSettings {
-    let mut s = dome.clone();
-    if snapshot_mode && s.color_quantity != ColorQuantity::Fixed {
-        s.color_quantity = ColorQuantity::Speed;
-        s.color_range = ColorRange::Manual { min: 0.0, max: 1.0 };
-    }
-    s
-}
+use crate::render::{ColorQuantity, DomeRenderer, DomeSettings, ParticleSet, Scene};
 
 /// What the uploaded particles were made of: a new upload is needed when any of it
 /// changes.
@@ -160,6 +148,8 @@ impl DomeView {
                     z: &self.positions.z,
                     quantity,
                     density,
+                    particle_type: (colour.particle_type.len() == n)
+                        .then_some(colour.particle_type.as_slice()),
                 },
             )?;
             out.uploaded = Some(n);

@@ -42,6 +42,9 @@ pub struct SimState {
     pub density: Vec<f32>,
     /// Speed |v| of each particle (half-step velocity; colour quantity).
     pub speed: Vec<f32>,
+    /// GADGET particle type of each particle (snapshot playback; empty for a
+    /// simulation): the renderer colours each type in its own colour.
+    pub particle_type: Vec<u8>,
     /// Timings.
     pub stats: StepStats,
 }

@@ -32,6 +32,8 @@ pub struct Keyframe {
     pub density: Vec<f32>,
     /// Speed per particle.
     pub speed: Vec<f32>,
+    /// Particle type per particle (snapshot playback; empty otherwise).
+    pub particle_type: Vec<u8>,
     /// Particles in the full state.
     pub total_particles: usize,
 }
@@ -62,7 +64,7 @@ impl Keyframe {
         self.time = state.time;
         self.box_size = state.box_size;
         self.total_particles = n;
-        let pick = |src: &[f32], dst: &mut Vec<f32>| {
+        fn pick<T: Copy>(src: &[T], dst: &mut Vec<T>, n: usize, m: usize, budget: usize) {
             dst.clear();
             if src.len() != n {
                 return;
@@ -72,12 +74,13 @@ impl Keyframe {
             } else {
                 dst.extend((0..m).map(|k| src[subsample_index(k, n, budget)]));
             }
-        };
-        pick(&state.x, &mut self.x);
-        pick(&state.y, &mut self.y);
-        pick(&state.z, &mut self.z);
-        pick(&state.density, &mut self.density);
-        pick(&state.speed, &mut self.speed);
+        }
+        pick(&state.x, &mut self.x, n, m, budget);
+        pick(&state.y, &mut self.y, n, m, budget);
+        pick(&state.z, &mut self.z, n, m, budget);
+        pick(&state.density, &mut self.density, n, m, budget);
+        pick(&state.speed, &mut self.speed, n, m, budget);
+        pick(&state.particle_type, &mut self.particle_type, n, m, budget);
     }
 
     /// Number of particles held.

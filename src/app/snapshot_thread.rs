@@ -15,10 +15,10 @@
 //! `SetSpeed`, `Restart` (back to the first snapshot; the preset is ignored),
 //! `Shutdown`. `SetTemperature` and `Snapshot` do not apply and are ignored.
 //!
-//! Colour: each particle's `speed` holds its type's colormap coordinate
-//! ([`type_color_coordinate`]), as `vplanet export --snapshots` does; `density` is empty
-//! (adaptive sprites keep their base size). The window renders with colour by `speed`
-//! on a manual range 0..1 unless the dome's colour is `fixed`.
+//! Colour: each particle's type is published by name (`SimState::particle_type`); the
+//! renderer colours each type in its own colour
+//! ([`crate::render::particles::type_color_coordinate`]) unless the dome's colour is
+//! `fixed`. `speed` and `density` are empty (adaptive sprites keep their base size).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -28,7 +28,7 @@ use super::worker::{self, Ends, Job, SimHandle};
 use crate::protocol::{PlaybackInfo, SimCommand, SimEvent, StepStats};
 use crate::snapshot::{
     Playback, PlaybackFrame, PlaybackOptions, SnapshotError, TYPE_DARK_MATTER, TYPE_GAS,
-    TYPE_STARS, Units, type_color_coordinate,
+    TYPE_STARS, Units,
 };
 
 /// Real seconds between two published states (at the requested speed).
@@ -264,8 +264,7 @@ impl Worker {
                 s.z.clone_from(&frame.z);
                 s.density.clear();
                 s.speed.clear();
-                s.speed
-                    .extend(frame.ptype.iter().map(|&p| type_color_coordinate(p)));
+                s.particle_type.clone_from(&frame.ptype);
                 s.stats = stats;
             });
         self.ends.pacing.record_work(t0.elapsed().as_secs_f64());

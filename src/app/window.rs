@@ -20,7 +20,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Fullscreen, Window, WindowId};
 
 use super::console_layer::EguiLayer;
-use super::dome_view::{DomeView, render_settings};
+use super::dome_view::DomeView;
 use super::export_job::{ExportJob, ExportStart};
 use super::frame_log::{FrameLog, FrameRow, smooth_frame_times};
 use super::gpu::Blitter;
@@ -304,7 +304,7 @@ impl Show {
         self.egui = Some(EguiLayer::new(&gpu, &console_window, format));
         self.view = Some(DomeView::new(
             &gpu,
-            render_settings(&self.console.settings().dome, self.console.snapshot_mode),
+            self.console.settings().dome.clone(),
             &self.options.output,
         )?);
         self.blitter = Some(Blitter::new(&gpu.device));
@@ -465,7 +465,7 @@ impl Show {
         let (Some(gpu), Some(view)) = (&self.gpu, &mut self.view) else {
             return Ok(false);
         };
-        let settings = render_settings(&self.console.settings().dome, self.console.snapshot_mode);
+        let settings = self.console.settings().dome.clone();
         let r = view.render(gpu, size, settings, &self.playback)?;
         if let Some(w) = r.warning {
             // The renderer kept the last valid settings; say what was wrong.

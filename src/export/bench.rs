@@ -147,6 +147,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
             z: &cloud.z,
             quantity: Some(&cloud.density),
             density: Some(&cloud.density),
+            particle_type: None,
         },
     )?;
     let emission_settings = DomeSettings {

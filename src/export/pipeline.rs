@@ -384,6 +384,7 @@ fn render_frame(
             z: &frame.z,
             quantity: nonempty(&frame.quantity).then_some(frame.quantity.as_slice()),
             density: nonempty(&frame.density).then_some(frame.density.as_slice()),
+            particle_type: None,
         },
     )?;
     output.render(gpu, renderer, target)?;

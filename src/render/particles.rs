@@ -5,7 +5,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::RenderError;
-use super::settings::DomeSettings;
+use super::settings::{ColorQuantity, DomeSettings};
 
 /// One particle as the vertex shader sees it.
 #[repr(C)]
@@ -43,6 +43,22 @@ pub struct ParticleSet<'a> {
     /// Density of each particle's cell (any unit), for density-adaptive sprite sizes
     /// ([`DomeSettings::adaptive_sprites`]); `None` gives every sprite the base size.
     pub density: Option<&'a [f32]>,
+    /// GADGET particle type of each particle (snapshots). When given, each type is drawn
+    /// in its own colour ([`type_color_coordinate`] on the range 0..1) instead of by
+    /// `quantity`, unless the colour is fixed.
+    pub particle_type: Option<&'a [u8]>,
+}
+
+/// Where a GADGET particle type sits on the colormap (0..1), so each type has its own
+/// colour (inferno: dark matter, type 1, violet; gas, type 0, orange; stars, type 4,
+/// pale yellow; any other type in between).
+pub fn type_color_coordinate(ptype: u8) -> f32 {
+    match ptype {
+        1 => 0.30,
+        0 => 0.62,
+        4 => 0.97,
+        _ => 0.45,
+    }
 }
 
 impl<'a> ParticleSet<'a> {
@@ -69,6 +85,7 @@ pub(super) fn pack_instances(
         || particles.z.len() != n
         || particles.quantity.is_some_and(|q| q.len() != n)
         || particles.density.is_some_and(|d| d.len() != n)
+        || particles.particle_type.is_some_and(|t| t.len() != n)
     {
         return Err(RenderError::ParticleLengths {
             x: n,
@@ -88,7 +105,10 @@ pub(super) fn pack_instances(
     staging.clear();
     staging.reserve(n);
     staging.extend((0..n).map(|i| {
-        let color = particles.quantity.map_or(0.0, |q| quantity.scaled(q[i]));
+        let color = match particles.particle_type {
+            Some(t) if quantity != ColorQuantity::Fixed => type_color_coordinate(t[i]),
+            _ => particles.quantity.map_or(0.0, |q| quantity.scaled(q[i])),
+        };
         let size = match (reference, particles.density) {
             (Some(r), Some(d)) if d[i] > 0.0 => (r / d[i]).cbrt().clamp(1.0, MAX_ADAPTIVE_SCALE),
             (Some(_), Some(_)) => -MAX_ADAPTIVE_SCALE,

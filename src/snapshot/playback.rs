@@ -51,16 +51,7 @@ pub struct PlaybackFrame {
     pub ids: Vec<u64>,
 }
 
-/// Where a particle type sits on the colormap (0..1), so each type has its own colour
-/// (inferno: dark matter violet, gas orange, stars pale yellow).
-pub fn type_color_coordinate(ptype: u8) -> f32 {
-    match ptype {
-        TYPE_DARK_MATTER => 0.30,
-        TYPE_GAS => 0.62,
-        TYPE_STARS => 0.97,
-        _ => 0.45,
-    }
-}
+pub use crate::render::particles::type_color_coordinate;
 
 struct Entry {
     path: PathBuf,

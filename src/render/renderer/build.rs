@@ -237,6 +237,7 @@ impl DomeRenderer {
             instance_count: 0,
             staging: Vec::new(),
             auto_range: (0.0, 1.0),
+            typed_colours: false,
             exposure_pipeline,
             range_pipeline,
             exposure_layout,

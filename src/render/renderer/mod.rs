@@ -92,6 +92,8 @@ pub struct DomeRenderer {
     instance_count: u32,
     staging: Vec<Instance>,
     auto_range: (f32, f32),
+    /// The last upload coloured by particle type (`ParticleSet::particle_type`).
+    typed_colours: bool,
     exposure_pipeline: wgpu::ComputePipeline,
     range_pipeline: wgpu::ComputePipeline,
     exposure_layout: wgpu::BindGroupLayout,
@@ -244,6 +246,10 @@ impl DomeRenderer {
     /// The colour range (in the scaled unit: log10 density or speed) the next render
     /// uses: the manual range, or the automatic one from the last upload.
     pub fn color_range_in_use(&self) -> (f32, f32) {
+        if self.typed_colours && self.settings.color_quantity != ColorQuantity::Fixed {
+            // Colours by particle type: the coordinates are on 0..1 already.
+            return (0.0, 1.0);
+        }
         match self.settings.color_range {
             ColorRange::Manual { min, max } => (min, max),
             ColorRange::Auto => self.auto_range,
@@ -264,6 +270,7 @@ impl DomeRenderer {
         particles: &ParticleSet<'_>,
     ) -> Result<(), RenderError> {
         let n = pack_instances(particles, &self.settings, &mut self.staging)?;
+        self.typed_colours = particles.particle_type.is_some();
         self.auto_range = auto_range(&self.staging);
         self.cloud =
             CloudFrame::from_particles(particles.x, particles.y, particles.z, particles.density);
