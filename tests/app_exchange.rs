@@ -135,6 +135,7 @@ fn interpolation_is_exact_for_straight_line_motion_across_the_periodic_box() {
         speed: vec![1.0; n],
         // No drift: the linear interpolation between states (snapshot playback).
         drift: Default::default(),
+        particle_type: Vec::new(),
         total_particles: n,
     };
     let (a, b) = (key(t_a), key(t_b));

@@ -236,7 +236,9 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     let (mut max_de, mut decreases, mut steps) = (0.0f64, 0usize, 0usize);
     let mut first_decrease = String::new();
     while sim.time() < t_end {
-        sim.step_until(t_end).unwrap();
+        // The run's own Courant steps (issue 13): the last one ends at or past t_end,
+        // and the profile is compared with the exact solution at the state's own time.
+        sim.step().unwrap();
         steps += 1;
         let q = sim.particles();
         for k in 0..n {
@@ -265,6 +267,7 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
         }
         max_de = max_de.max(((e - e0) / e0).abs());
     }
+    let t_end = sim.time();
     let exact = ExactRiemann::new(SOD_LEFT, SOD_RIGHT, gamma);
     let (x, rho, vel, pre) = tube_profiles(&sim, gamma);
     let h = sim.shape().cell_size as f64;
@@ -412,7 +415,8 @@ fn sedov_blast_radius_follows_the_self_similar_solution() {
         .collect();
     let mut worst = 0.0f64;
     for &t in &times {
-        sim.advance_to(t).unwrap();
+        sim.advance_past(t).unwrap();
+        let t = sim.time();
         let prof = radial_profile(&sim);
         let r = shock_radius(&prof, rho);
         if std::env::var("SEDOV_TRACE").is_ok() {
@@ -453,7 +457,7 @@ fn ideal_collapse_is_halted_by_its_own_heating() {
     let mut next = 0.0f64;
     while sim.time() < t_end {
         next += 0.1;
-        sim.advance_to(next.min(t_end)).unwrap();
+        sim.advance_past(next.min(t_end)).unwrap();
         let d = sim.diagnostics();
         println!(
             "collapse t = {:.2}: r50 = {:.4}, max rho = {:.3}, U = {:.4}, K = {:.4}, W = {:.4}, E = {:.4}",

@@ -45,6 +45,9 @@ pub struct SimState {
     /// The drift of the step that produced this state (the simulation; empty for
     /// snapshot playback): by id, the half-step velocities.
     pub drift: Drift,
+    /// GADGET particle type of each particle (snapshot playback; empty for a
+    /// simulation): the renderer colours each type in its own colour.
+    pub particle_type: Vec<u8>,
     /// Timings.
     pub stats: StepStats,
 }

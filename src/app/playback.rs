@@ -36,6 +36,8 @@ pub struct Keyframe {
     /// The drift of the step that produced the state (subsampled; empty velocities when
     /// unknown).
     pub drift: Drift,
+    /// Particle type per particle (snapshot playback; empty otherwise).
+    pub particle_type: Vec<u8>,
     /// Particles in the full state.
     pub total_particles: usize,
 }
@@ -66,7 +68,7 @@ impl Keyframe {
         self.time = state.time;
         self.box_size = state.box_size;
         self.total_particles = n;
-        let pick = |src: &[f32], dst: &mut Vec<f32>| {
+        fn pick<T: Copy>(src: &[T], dst: &mut Vec<T>, n: usize, m: usize, budget: usize) {
             dst.clear();
             if src.len() != n {
                 return;
@@ -76,15 +78,16 @@ impl Keyframe {
             } else {
                 dst.extend((0..m).map(|k| src[subsample_index(k, n, budget)]));
             }
-        };
-        pick(&state.x, &mut self.x);
-        pick(&state.y, &mut self.y);
-        pick(&state.z, &mut self.z);
-        pick(&state.density, &mut self.density);
-        pick(&state.speed, &mut self.speed);
-        pick(&state.drift.vx, &mut self.drift.vx);
-        pick(&state.drift.vy, &mut self.drift.vy);
-        pick(&state.drift.vz, &mut self.drift.vz);
+        }
+        pick(&state.x, &mut self.x, n, m, budget);
+        pick(&state.y, &mut self.y, n, m, budget);
+        pick(&state.z, &mut self.z, n, m, budget);
+        pick(&state.density, &mut self.density, n, m, budget);
+        pick(&state.speed, &mut self.speed, n, m, budget);
+        pick(&state.particle_type, &mut self.particle_type, n, m, budget);
+        pick(&state.drift.vx, &mut self.drift.vx, n, m, budget);
+        pick(&state.drift.vy, &mut self.drift.vy, n, m, budget);
+        pick(&state.drift.vz, &mut self.drift.vz, n, m, budget);
         self.drift.time_step = state.drift.time_step;
         self.drift.isolated = state.drift.isolated;
     }
@@ -216,7 +219,7 @@ pub struct PlaybackClock {
     /// Simulation time being displayed.
     pub display_time: f64,
     /// Requested simulation time per real second.
-    pub speed: f64,
+    pub sim_seconds_per_second: f64,
     /// Frozen (pause): the clock shows the newest state.
     pub paused: bool,
     /// Measured simulation rate (sim time per real second between the last states;
@@ -226,11 +229,11 @@ pub struct PlaybackClock {
 }
 
 impl PlaybackClock {
-    /// A clock at time 0 with `speed`.
-    pub fn new(speed: f64) -> Self {
+    /// A clock at time 0 running at `sim_seconds_per_second`.
+    pub fn new(sim_seconds_per_second: f64) -> Self {
         Self {
             display_time: 0.0,
-            speed,
+            sim_seconds_per_second,
             paused: false,
             sim_rate: None,
             last_arrival: None,
@@ -272,8 +275,8 @@ impl PlaybackClock {
         }
         let rate = match self.sim_rate {
             // Slightly under the simulation's own rate: stays one state behind, smooth.
-            Some(r) if r < self.speed => 0.97 * r,
-            _ => self.speed,
+            Some(r) if r < self.sim_seconds_per_second => 0.97 * r,
+            _ => self.sim_seconds_per_second,
         };
         self.display_time = (self.display_time + rate * wall_s).clamp(a_time, b_time.max(a_time));
         self.display_time

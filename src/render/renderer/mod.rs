@@ -8,8 +8,8 @@ use super::exposure::{ColumnRange, LiveSmoothing};
 use super::particles::{INSTANCE_STRIDE, Instance, ParticleSet, auto_range, pack_instances};
 use super::projection::{Scene, ViewGeometry};
 use super::settings::{ColorQuantity, ColorRange, Colormap, DomeSettings, Look, Projection};
+use crate::render::RenderError;
 use crate::render::binding;
-use crate::render::{RenderError, shaders};
 
 mod build;
 
@@ -92,6 +92,8 @@ pub struct DomeRenderer {
     instance_count: u32,
     staging: Vec<Instance>,
     auto_range: (f32, f32),
+    /// The last upload coloured by particle type (`ParticleSet::particle_type`).
+    typed_colours: bool,
     exposure_pipeline: wgpu::ComputePipeline,
     range_pipeline: wgpu::ComputePipeline,
     exposure_layout: wgpu::BindGroupLayout,
@@ -122,13 +124,7 @@ fn check_gpu(scope: wgpu::ErrorScopeGuard) -> Result<(), RenderError> {
     }
 }
 
-fn shader(device: &wgpu::Device, name: &str) -> Result<wgpu::ShaderModule, RenderError> {
-    let src = shaders::compose(name)?;
-    Ok(device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(name),
-        source: wgpu::ShaderSource::Wgsl(src.into()),
-    }))
-}
+use binding::shader_module as shader;
 
 /// Whether the tone-map pass must sRGB-encode itself, and the dither amplitude, for an
 /// output format.
@@ -250,6 +246,10 @@ impl DomeRenderer {
     /// The colour range (in the scaled unit: log10 density or speed) the next render
     /// uses: the manual range, or the automatic one from the last upload.
     pub fn color_range_in_use(&self) -> (f32, f32) {
+        if self.typed_colours && self.settings.color_quantity != ColorQuantity::Fixed {
+            // Colours by particle type: the coordinates are on 0..1 already.
+            return (0.0, 1.0);
+        }
         match self.settings.color_range {
             ColorRange::Manual { min, max } => (min, max),
             ColorRange::Auto => self.auto_range,
@@ -270,6 +270,7 @@ impl DomeRenderer {
         particles: &ParticleSet<'_>,
     ) -> Result<(), RenderError> {
         let n = pack_instances(particles, &self.settings, &mut self.staging)?;
+        self.typed_colours = particles.particle_type.is_some();
         self.auto_range = auto_range(&self.staging);
         self.cloud =
             CloudFrame::from_particles(particles.x, particles.y, particles.z, particles.density);
@@ -342,70 +343,38 @@ impl DomeRenderer {
         }
         self.hdr = None;
         let scope = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("hdr accumulation"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: self.hdr_format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
+        let texture = binding::texture_2d(
+            device,
+            "hdr accumulation",
+            size_px,
+            self.hdr_format,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
         check_gpu(scope)?;
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("tonemap bind group"),
-            layout: &self.tonemap_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.globals.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&self.lut_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::Sampler(&self.sampler),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: self.column_range.as_entire_binding(),
-                },
+        let bind_group = binding::bind_group(
+            device,
+            "tonemap bind group",
+            &self.tonemap_layout,
+            &[
+                self.globals.as_entire_binding(),
+                wgpu::BindingResource::TextureView(&view),
+                wgpu::BindingResource::TextureView(&self.lut_view),
+                wgpu::BindingResource::Sampler(&self.sampler),
+                self.column_range.as_entire_binding(),
             ],
-        });
-        let exposure_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("exposure bind group"),
-            layout: &self.exposure_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.globals.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: self.histogram.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: self.column_range.as_entire_binding(),
-                },
+        );
+        let exposure_bind_group = binding::bind_group(
+            device,
+            "exposure bind group",
+            &self.exposure_layout,
+            &[
+                self.globals.as_entire_binding(),
+                wgpu::BindingResource::TextureView(&view),
+                self.histogram.as_entire_binding(),
+                self.column_range.as_entire_binding(),
             ],
-        });
+        );
         self.hdr = Some(HdrTarget {
             size_px,
             view,
