@@ -114,10 +114,15 @@ impl FrameSource for Clump {
     fn time(&self) -> f64 {
         0.0
     }
-    fn advance_to(&mut self, _time: f64) -> Result<(), ExportError> {
+    fn advance_past(&mut self, _time: f64) -> Result<(), ExportError> {
         Ok(())
     }
-    fn fill(&self, _q: ColorQuantity, frame: &mut FrameData) {
+    fn fill(
+        &mut self,
+        _time: f64,
+        _q: ColorQuantity,
+        frame: &mut FrameData,
+    ) -> Result<(), ExportError> {
         // 64 particles within ±0.002 world units: under a pixel from 1.3 units away.
         let n = 64;
         let jitter = |i: usize, k: usize| ((i * 7 + k * 13) % 9) as f32 / 8.0 * 0.004 - 0.002;
@@ -127,6 +132,7 @@ impl FrameSource for Clump {
         frame.z = (0..n).map(|i| CLUMP_AT.z + jitter(i, 2)).collect();
         frame.density = vec![1.0; n];
         frame.quantity.clear();
+        Ok(())
     }
 }
 
@@ -210,11 +216,16 @@ impl FrameSource for Recorder {
     fn time(&self) -> f64 {
         self.inner.time()
     }
-    fn advance_to(&mut self, time: f64) -> Result<(), ExportError> {
-        self.inner.advance_to(time)
+    fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
+        self.inner.advance_past(time)
     }
-    fn fill(&self, q: ColorQuantity, frame: &mut FrameData) {
-        self.inner.fill(q, frame)
+    fn fill(
+        &mut self,
+        time: f64,
+        q: ColorQuantity,
+        frame: &mut FrameData,
+    ) -> Result<(), ExportError> {
+        self.inner.fill(time, q, frame)
     }
     fn act(&mut self, action: &SimAction) -> Result<(), ExportError> {
         if matches!(action, SimAction::Restart(_)) {
@@ -245,10 +256,13 @@ fn restart_at_a_key_goes_back_in_simulation_time() {
         })
     })
     .unwrap();
-    assert_eq!(
-        *restarts.lock().unwrap(),
-        [0.25],
-        "one restart, from t = 0.25"
+    // One restart, from the step that reached frame 1's t = 0.25: the run takes its own
+    // Courant steps (issue 13), so the restart comes at or just past 0.25, before the
+    // t = 0.5 a third frame would have shown.
+    let at = restarts.lock().unwrap().clone();
+    assert!(
+        at.len() == 1 && at[0] >= 0.25 && at[0] < 0.5,
+        "one restart, from t = 0.25 (or the step just past it): {at:?}"
     );
     assert!(pixels(&opts, 1) != pixels(&opts, 0), "the cloud evolves");
     assert!(

@@ -247,3 +247,112 @@ fn keys_1_to_4_restart_within_the_running_family() {
         );
     }
 }
+
+/// The flux of the next run (issue 17): choosing the linear reconstruction and a limiter
+/// restarts with them; the limiter is only offered for the linear reconstruction.
+#[test]
+fn flux_reconstruction_and_limiter_reach_the_simulation() {
+    use egui_kittest::kittest::NodeT;
+
+    let (c, rx) = console();
+    let mut h = harness(c);
+    h.run();
+    let flux = |rx: &Receiver<SimCommand>| -> Vec<String> {
+        rx.try_iter()
+            .filter_map(|c| match c {
+                SimCommand::Restart(p) => Some(format!(
+                    "{:?} {:?} {:?}",
+                    p.simulation.reconstruction, p.simulation.limiter, p.simulation.surface
+                )),
+                _ => None,
+            })
+            .collect()
+    };
+    // The paper preset starts with the paper's flux; the limiter row is disabled then.
+    let minmod_disabled = h.get_by_label("minmod").accesskit_node().is_disabled();
+    assert!(
+        minmod_disabled,
+        "no limiter choice for the constant reconstruction"
+    );
+    h.get_by_label("linear").click();
+    h.run();
+    assert_eq!(flux(&rx), ["Linear VanLeer Vacuum"]);
+    h.get_by_label("minmod").click();
+    h.run();
+    assert_eq!(flux(&rx), ["Linear Minmod Vacuum"]);
+    h.get_by_label("literal").click();
+    h.run();
+    assert_eq!(flux(&rx), ["Linear Minmod Literal"]);
+}
+
+/// OSC commands go through the console's own intents: the same `SimCommand`s as the
+/// buttons and sliders, the same settings, `WindowAction::Quit` for quit; show commands
+/// are refused as "no show loaded". A fade with seconds ramps linearly.
+#[test]
+fn remote_commands_use_the_consoles_intents() {
+    use vplanet::osc::{DomeField, OscCommand, OscRejection};
+    use vplanet::ui::WindowAction;
+    let (mut c, rx) = console();
+    for cmd in [
+        OscCommand::Pause,
+        OscCommand::Delta(0.3),
+        OscCommand::Temperature(0.25),
+        OscCommand::Speed(2.0),
+        OscCommand::Resume,
+    ] {
+        c.apply_remote(cmd).expect("accepted");
+    }
+    let got: Vec<String> = rx
+        .try_iter()
+        .map(|c| match c {
+            SimCommand::Pause(p) => format!("pause {p}"),
+            SimCommand::Restart(p) => format!("restart {:.2}", p.initial.dispersion),
+            SimCommand::SetTemperature(t) => format!("T {t:.3}"),
+            SimCommand::SetSpeed(s) => format!("speed {s}"),
+            other => format!("{other:?}"),
+        })
+        .collect();
+    assert_eq!(
+        got,
+        [
+            "pause true",
+            "restart 0.30",
+            "T 0.250",
+            "speed 2",
+            "pause false"
+        ]
+    );
+    assert_eq!(c.settings().console.sim_seconds_per_second, 2.0);
+    assert!(!c.paused);
+
+    c.apply_remote(OscCommand::Dome(DomeField::TiltDeg, 30.0))
+        .unwrap();
+    assert_eq!(c.settings().dome.tilt_deg, 30.0);
+    c.apply_remote(OscCommand::Blackout).unwrap();
+    assert_eq!(c.settings().dome.fade, 0.0);
+    // Up to 1 over 2 s: 0.5 per second (0.25 and 0.5 are exact in f32), never past
+    // the level.
+    c.apply_remote(OscCommand::Fade {
+        level: 1.0,
+        seconds: 2.0,
+    })
+    .unwrap();
+    assert_eq!(c.settings().dome.fade, 0.0, "a ramp, not a jump");
+    assert!(c.advance_fade(0.5));
+    assert_eq!(c.settings().dome.fade, 0.25);
+    assert!(c.advance_fade(0.5));
+    assert_eq!(c.settings().dome.fade, 0.5);
+    assert!(c.advance_fade(5.0));
+    assert_eq!(c.settings().dome.fade, 1.0);
+    assert!(!c.advance_fade(0.5), "the ramp ends at its level");
+    assert!(matches!(
+        c.apply_remote(OscCommand::ShowGo),
+        Err(OscRejection::NoShow(_))
+    ));
+    assert!(matches!(
+        c.apply_remote(OscCommand::ShowCue(2)),
+        Err(OscRejection::NoShow(_))
+    ));
+    c.apply_remote(OscCommand::Quit).unwrap();
+    assert!(c.take_actions().contains(&WindowAction::Quit));
+}

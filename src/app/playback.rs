@@ -10,8 +10,9 @@
 
 use std::time::Instant;
 
-use super::exchange::SimState;
+use super::exchange::{Drift, SimState};
 use crate::sim::grid::minimum_image;
+use crate::sim::initial::wrap_position;
 
 /// A deterministic subsample of one published state (the render side's own copy).
 #[derive(Clone, Debug, Default)]
@@ -32,6 +33,11 @@ pub struct Keyframe {
     pub density: Vec<f32>,
     /// Speed per particle.
     pub speed: Vec<f32>,
+    /// The drift of the step that produced the state (subsampled; empty velocities when
+    /// unknown).
+    pub drift: Drift,
+    /// Particle type per particle (snapshot playback; empty otherwise).
+    pub particle_type: Vec<u8>,
     /// Particles in the full state.
     pub total_particles: usize,
 }
@@ -62,7 +68,7 @@ impl Keyframe {
         self.time = state.time;
         self.box_size = state.box_size;
         self.total_particles = n;
-        let pick = |src: &[f32], dst: &mut Vec<f32>| {
+        fn pick<T: Copy>(src: &[T], dst: &mut Vec<T>, n: usize, m: usize, budget: usize) {
             dst.clear();
             if src.len() != n {
                 return;
@@ -72,12 +78,57 @@ impl Keyframe {
             } else {
                 dst.extend((0..m).map(|k| src[subsample_index(k, n, budget)]));
             }
-        };
-        pick(&state.x, &mut self.x);
-        pick(&state.y, &mut self.y);
-        pick(&state.z, &mut self.z);
-        pick(&state.density, &mut self.density);
-        pick(&state.speed, &mut self.speed);
+        }
+        pick(&state.x, &mut self.x, n, m, budget);
+        pick(&state.y, &mut self.y, n, m, budget);
+        pick(&state.z, &mut self.z, n, m, budget);
+        pick(&state.density, &mut self.density, n, m, budget);
+        pick(&state.speed, &mut self.speed, n, m, budget);
+        pick(&state.particle_type, &mut self.particle_type, n, m, budget);
+        pick(&state.drift.vx, &mut self.drift.vx, n, m, budget);
+        pick(&state.drift.vy, &mut self.drift.vy, n, m, budget);
+        pick(&state.drift.vz, &mut self.drift.vz, n, m, budget);
+        self.drift.time_step = state.drift.time_step;
+        self.drift.isolated = state.drift.isolated;
+    }
+
+    /// Whether `t` lies inside the step that produced this keyframe, with the drift
+    /// velocities known: its positions at `t` are then predicted exactly
+    /// ([`Keyframe::predict_into`]).
+    pub fn spans(&self, t: f64) -> bool {
+        let d = &self.drift;
+        let n = self.x.len();
+        d.time_step > 0.0
+            && d.vx.len() == n
+            && d.vy.len() == n
+            && d.vz.len() == n
+            && t <= self.time
+            && t >= self.time - d.time_step
+    }
+
+    /// The positions at `t` (inside the step, [`Keyframe::spans`]) along the step's
+    /// drift, `x - (time - t) v`, wrapped into the box when periodic: the same
+    /// arithmetic as `Simulation::predicted_particles`, so the live show displays the
+    /// very positions a snapshot or export frame at `t` holds.
+    pub fn predict_into(&self, t: f64, out: &mut DisplayFrame) {
+        let back = (self.time - t) as f32;
+        let d = &self.drift;
+        for (k, (dst, (x, v))) in [&mut out.x, &mut out.y, &mut out.z]
+            .into_iter()
+            .zip([(&self.x, &d.vx), (&self.y, &d.vy), (&self.z, &d.vz)])
+            .enumerate()
+        {
+            let side = self.box_size[k];
+            dst.clear();
+            dst.extend(x.iter().zip(v).map(|(&x, &v)| {
+                let p = x - back * v;
+                if d.isolated {
+                    p
+                } else {
+                    wrap_position(p, side)
+                }
+            }));
+        }
     }
 
     /// Number of particles held.
@@ -123,12 +174,20 @@ pub fn lerp_periodic(a: f32, b: f32, s: f32, box_side: f32) -> f32 {
     x
 }
 
-/// Positions at time `t` between keyframes `a` (earlier) and `b` (later): exact for
-/// particles that move in straight lines at constant speed between them (minimum image
-/// across the periodic box; a particle can move at most half a box between two states).
-/// Outside `[a.time, b.time]` the nearer keyframe is returned. Falls back to `b` when
-/// the two do not match (different run or particle count).
+/// Positions at time `t` between keyframes `a` (earlier) and `b` (later). When `t` lies
+/// inside the step that produced `b` ([`Keyframe::spans`]) they are predicted along
+/// that step's drift, exactly as the simulation's outputs are (issue 13). Otherwise
+/// (states of snapshot playback, or states skipped between `a` and `b`): linear
+/// interpolation, exact for particles that move in straight lines at constant speed
+/// between them (minimum image across the periodic box; a particle can move at most
+/// half a box between two states). Outside `[a.time, b.time]` the nearer keyframe is
+/// returned. Falls back to `b` when the two do not match (different run or particle
+/// count).
 pub fn interpolate(a: &Keyframe, b: &Keyframe, t: f64, out: &mut DisplayFrame) {
+    if b.spans(t) {
+        b.predict_into(t, out);
+        return;
+    }
     let matching = a.generation == b.generation && a.len() == b.len() && b.time > a.time;
     let s = if matching {
         ((t - a.time) / (b.time - a.time)).clamp(0.0, 1.0) as f32
@@ -160,7 +219,7 @@ pub struct PlaybackClock {
     /// Simulation time being displayed.
     pub display_time: f64,
     /// Requested simulation time per real second.
-    pub speed: f64,
+    pub sim_seconds_per_second: f64,
     /// Frozen (pause): the clock shows the newest state.
     pub paused: bool,
     /// Measured simulation rate (sim time per real second between the last states;
@@ -170,11 +229,11 @@ pub struct PlaybackClock {
 }
 
 impl PlaybackClock {
-    /// A clock at time 0 with `speed`.
-    pub fn new(speed: f64) -> Self {
+    /// A clock at time 0 running at `sim_seconds_per_second`.
+    pub fn new(sim_seconds_per_second: f64) -> Self {
         Self {
             display_time: 0.0,
-            speed,
+            sim_seconds_per_second,
             paused: false,
             sim_rate: None,
             last_arrival: None,
@@ -216,8 +275,8 @@ impl PlaybackClock {
         }
         let rate = match self.sim_rate {
             // Slightly under the simulation's own rate: stays one state behind, smooth.
-            Some(r) if r < self.speed => 0.97 * r,
-            _ => self.speed,
+            Some(r) if r < self.sim_seconds_per_second => 0.97 * r,
+            _ => self.sim_seconds_per_second,
         };
         self.display_time = (self.display_time + rate * wall_s).clamp(a_time, b_time.max(a_time));
         self.display_time

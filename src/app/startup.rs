@@ -10,7 +10,7 @@ use crate::protocol::settings::{ShowSettings, default_path};
 impl ShowSettings {
     /// Puts the `vplanet show` flags over saved settings: the preset, and where given
     /// the particle budget (then the operator's choice: the software-adapter default no
-    /// longer replaces it), the speed and the dome monitor.
+    /// longer replaces it), the speed, the dome monitor and the projection.
     pub fn apply_cli(&mut self, options: &ShowOptions) {
         let c = &mut self.console;
         c.preset = options.preset_name.clone();
@@ -18,11 +18,14 @@ impl ShowSettings {
             c.particle_budget = b;
             c.budget_set_for_software = true;
         }
-        if let Some(s) = options.speed {
-            c.speed = s;
+        if let Some(s) = options.sim_seconds_per_second {
+            c.sim_seconds_per_second = s;
         }
         if let Some(m) = options.dome_monitor {
             c.dome_monitor = Some(m);
+        }
+        if let Some(p) = options.projection {
+            self.dome.projection = p;
         }
     }
 }
@@ -55,7 +58,7 @@ pub fn load_settings(options: &ShowOptions) -> (Option<PathBuf>, ShowSettings, V
 /// Starts the thread that feeds the show: the simulation of the preset, or with
 /// `--snapshots` the playback thread in its place.
 pub fn spawn_source(options: &ShowOptions, settings: &ShowSettings) -> Result<SimHandle, AppError> {
-    let speed = settings.console.speed;
+    let speed = settings.console.sim_seconds_per_second;
     match &options.snapshots {
         None => {
             let mut sim_options = options.sim.clone();

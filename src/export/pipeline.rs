@@ -215,8 +215,9 @@ where
                         break;
                     }
                     let t0 = Instant::now();
+                    let frame_time = sim_opts.frame_time(k);
                     if let Err(e) = apply_show_events(&mut source, sim_opts.frame_events(k))
-                        .and_then(|()| source.advance_to(sim_opts.frame_time(k)))
+                        .and_then(|()| source.advance_past(frame_time))
                     {
                         let _ = sim_done.send(Err(e));
                         break;
@@ -227,14 +228,17 @@ where
                     }
                     let mut frame = FrameData {
                         index: k,
-                        time: source.time(),
+                        time: frame_time,
                         ..FrameData::default()
                     };
                     let quantity = match sim_opts.plan {
                         Some(_) => sim_opts.frame_settings(k).color_quantity,
                         None => quantity,
                     };
-                    source.fill(quantity, &mut frame);
+                    if let Err(e) = source.fill(frame_time, quantity, &mut frame) {
+                        let _ = sim_done.send(Err(e));
+                        break;
+                    }
                     busy += t0.elapsed();
                     if frame_tx.send(frame).is_err() {
                         break; // the render stage stopped (and reported why)
@@ -382,8 +386,8 @@ fn apply_show_events<S: FrameSource>(
     events: &[crate::show::SimEvent],
 ) -> Result<(), ExportError> {
     for event in events {
-        if let Some(time) = event.advance_to {
-            source.advance_to(time)?;
+        if let Some(time) = event.advance_past {
+            source.advance_past(time)?;
         }
         source.act(&event.action)?;
     }
@@ -411,6 +415,7 @@ fn render_frame(
             z: &frame.z,
             quantity: nonempty(&frame.quantity).then_some(frame.quantity.as_slice()),
             density: nonempty(&frame.density).then_some(frame.density.as_slice()),
+            particle_type: None,
         },
     )?;
     output.render(gpu, renderer, target)?;

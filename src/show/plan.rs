@@ -25,9 +25,10 @@ pub enum SimAction {
 pub struct SimEvent {
     /// The key's show time, seconds.
     pub show_time_s: f64,
-    /// Reach this simulation time first (a temperature change happens at the
-    /// simulation time of its key); `None` for a restart.
-    pub advance_to: Option<f64>,
+    /// Reach or pass this simulation time first, on the run's own steps (issue 13): a
+    /// temperature change happens after the step that reaches its key's simulation
+    /// time; `None` for a restart.
+    pub advance_past: Option<f64>,
     /// What happens.
     pub action: SimAction,
 }
@@ -118,14 +119,14 @@ impl Show {
             if key.restart || preset.is_some() {
                 out.push(SimEvent {
                     show_time_s: key.t_s,
-                    advance_to: None,
+                    advance_past: None,
                     action: SimAction::Restart(current.clone()),
                 });
             }
             if let Some(t) = key.temperature {
                 out.push(SimEvent {
                     show_time_s: key.t_s,
-                    advance_to: Some(self.sim_time(key.t_s)),
+                    advance_past: Some(self.sim_time(key.t_s)),
                     action: SimAction::Temperature(t),
                 });
             }
@@ -181,7 +182,7 @@ mod tests {
         let plan = show.plan(&presets, 2.0, 8);
         assert!(plan[0].events.is_empty());
         assert_eq!(plan[3].events.len(), 1, "t = 1.1 falls in (1.0, 1.5]");
-        assert_eq!(plan[3].events[0].advance_to, Some(0.55));
+        assert_eq!(plan[3].events[0].advance_past, Some(0.55));
         assert!(matches!(
             &plan[4].events[0].action,
             SimAction::Restart(p) if p.source_name.contains("sound-wave")
@@ -195,7 +196,7 @@ mod tests {
             "restart = true keeps the current preset"
         );
         assert_eq!(
-            at3[1].advance_to,
+            at3[1].advance_past,
             Some(0.0),
             "temperature after the restart"
         );

@@ -84,4 +84,29 @@ pub enum SimError {
         /// Why.
         reason: String,
     },
+    /// An output asked for at a time the last step does not span.
+    #[error(
+        "output time {requested} is outside the last step, [{from}, {to}]: outputs are \
+         predicted from the step that first reaches or passes their time (advance_past first)"
+    )]
+    OutputTime {
+        /// The time asked for.
+        requested: f64,
+        /// Start of the last step (`time - last_time_step`).
+        from: f64,
+        /// The simulation time.
+        to: f64,
+    },
+    /// A panic inside the simulation, caught by the thread that ran it (the live show's
+    /// simulation thread): the run is stopped, the thread goes on.
+    #[error(
+        "the simulation panicked during {during}: {message}; the run is stopped (the dome \
+         keeps its last state): restart or load a preset to go on"
+    )]
+    Panicked {
+        /// What was running (e.g. `step 12 (t = 0.31)`).
+        during: String,
+        /// The panic's message.
+        message: String,
+    },
 }

@@ -51,16 +51,7 @@ pub struct PlaybackFrame {
     pub ids: Vec<u64>,
 }
 
-/// Where a particle type sits on the colormap (0..1), so each type has its own colour
-/// (inferno: dark matter violet, gas orange, stars pale yellow).
-pub fn type_color_coordinate(ptype: u8) -> f32 {
-    match ptype {
-        TYPE_DARK_MATTER => 0.30,
-        TYPE_GAS => 0.62,
-        TYPE_STARS => 0.97,
-        _ => 0.45,
-    }
-}
+pub use crate::render::particles::type_color_coordinate;
 
 struct Entry {
     path: PathBuf,
@@ -429,15 +420,22 @@ impl FrameSource for SnapshotSource {
         self.time
     }
 
-    fn advance_to(&mut self, time: f64) -> Result<(), ExportError> {
-        self.time = time;
+    fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
+        self.time = self.time.max(time);
+        Ok(())
+    }
+
+    fn fill(
+        &mut self,
+        time: f64,
+        quantity: ColorQuantity,
+        frame: &mut FrameData,
+    ) -> Result<(), ExportError> {
+        // Interpolated between the snapshots at exactly `time` (playback.rs).
         let t = self.playback.start_time() + time;
         self.playback
             .frame_at(t, &mut self.frame)
-            .map_err(|e| export_error(&e))
-    }
-
-    fn fill(&self, quantity: ColorQuantity, frame: &mut FrameData) {
+            .map_err(|e| export_error(&e))?;
         frame.box_size = self.playback.box_size();
         frame.x.clone_from(&self.frame.x);
         frame.y.clone_from(&self.frame.y);
@@ -456,5 +454,6 @@ impl FrameSource for SnapshotSource {
                     .map(|&t| 10f32.powf(type_color_coordinate(t))),
             ),
         }
+        Ok(())
     }
 }

@@ -4,7 +4,9 @@ use egui::{Color32, RichText};
 
 use super::Console;
 use crate::protocol::SimCommand;
-use crate::sim::config::{DispersionMode, GridCells, InitialKind, Model};
+use crate::sim::config::{
+    DispersionMode, GridCells, InitialKind, Limiter, Model, Reconstruction, Surface,
+};
 use crate::sim::initial::edge_dispersion;
 
 /// Particle counts offered by the picker.
@@ -46,11 +48,26 @@ const READINGS: [(DispersionMode, &str); 2] = [
     (DispersionMode::Relative, "relative"),
 ];
 /// Models offered.
-const MODELS: [(Model, &str); 3] = [
+const MODELS: [(Model, &str); 4] = [
     (Model::Kinetic, "kinetic"),
     (Model::Isothermal, "isothermal"),
     (Model::Adiabatic, "adiabatic"),
+    (Model::Ideal, "ideal"),
 ];
+
+/// Pressure-flux reconstructions offered (`docs/method.md`).
+const RECONSTRUCTIONS: [(Reconstruction, &str); 2] = [
+    (Reconstruction::Constant, "constant"),
+    (Reconstruction::Linear, "linear"),
+];
+/// Slope limiters offered for the linear reconstruction.
+const LIMITERS: [(Limiter, &str); 3] = [
+    (Limiter::VanLeer, "van Leer"),
+    (Limiter::Minmod, "minmod"),
+    (Limiter::Mc, "MC"),
+];
+/// Surface rules offered (faces touching an empty cell).
+const SURFACES: [(Surface, &str); 2] = [(Surface::Vacuum, "vacuum"), (Surface::Literal, "literal")];
 
 /// A row of selectable buttons for `value`; true when the operator changed it.
 fn choice<T: Copy + PartialEq>(ui: &mut egui::Ui, value: &mut T, options: &[(T, &str)]) -> bool {
@@ -124,7 +141,8 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 ui.end_row();
 
                 let gas = c.draft.simulation.model != Model::Kinetic;
-                let adiabatic = c.draft.simulation.model == Model::Adiabatic;
+                // The ideal gas starts from the same S (then each particle carries its own).
+                let adiabatic = matches!(c.draft.simulation.model, Model::Adiabatic | Model::Ideal);
                 let label = ui.label(if adiabatic {
                     "Entropy S"
                 } else {
@@ -204,6 +222,31 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 restart |= choice(ui, &mut c.draft.simulation.model, &MODELS);
                 ui.end_row();
 
+                // The pressure flux only exists for the gas models.
+                let gas = c.draft.simulation.model != Model::Kinetic;
+                let linear = c.draft.simulation.reconstruction == Reconstruction::Linear;
+                ui.label("Flux").on_hover_text(
+                    "Reconstruction to the faces: constant is the paper's first-order flux, \
+                     linear the second-order one (docs/method.md)",
+                );
+                ui.add_enabled_ui(gas, |ui| {
+                    restart |= choice(ui, &mut c.draft.simulation.reconstruction, &RECONSTRUCTIONS);
+                });
+                ui.end_row();
+                ui.label("Limiter");
+                ui.add_enabled_ui(gas && linear, |ui| {
+                    restart |= choice(ui, &mut c.draft.simulation.limiter, &LIMITERS);
+                });
+                ui.end_row();
+                ui.label("Surface").on_hover_text(
+                    "Faces touching an empty cell: vacuum carries no pressure, literal is \
+                     the paper's eq. (14) as printed",
+                );
+                ui.add_enabled_ui(gas, |ui| {
+                    restart |= choice(ui, &mut c.draft.simulation.surface, &SURFACES);
+                });
+                ui.end_row();
+
                 ui.label("Seed");
                 let r =
                     ui.add(egui::DragValue::new(&mut c.draft.simulation.seed).range(0..=i64::MAX));
@@ -262,13 +305,14 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
     ui.horizontal(|ui| {
         ui.label("Speed");
         let r = ui.add(
-            egui::Slider::new(&mut c.settings.console.speed, 0.01..=5.0)
+            egui::Slider::new(&mut c.settings.console.sim_seconds_per_second, 0.01..=5.0)
                 .logarithmic(true)
                 .suffix(" t/s"),
         );
         if r.changed() {
-            c.control
-                .send(SimCommand::SetSpeed(c.settings.console.speed));
+            c.control.send(SimCommand::SetSpeed(
+                c.settings.console.sim_seconds_per_second,
+            ));
         }
     })
     .response
@@ -324,6 +368,7 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                     format!("{:.3}", p.simulation.temperature),
                 ),
                 Model::Adiabatic => row(ui, "S (running)", format!("{:.3}", p.simulation.entropy)),
+                Model::Ideal => row(ui, "γ (ideal)", format!("{:.3}", p.simulation.gamma)),
             }
         }
         row(ui, "generate", format!("{:.0} ms", s.generate_ms));
