@@ -313,7 +313,10 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
             },
         ],
     };
-    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/img/sod.png");
+    // Written under target/ (a test never edits the source tree); docs/img/sod.png is a
+    // copy of it.
+    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-images/sod.png");
+    std::fs::create_dir_all(out.parent().unwrap()).unwrap();
     line_plot_grid(
         &[
             plot("density", &rho, &|g| g.rho),

@@ -308,7 +308,7 @@ fn remote_commands_use_the_consoles_intents() {
             SimCommand::Pause(p) => format!("pause {p}"),
             SimCommand::Restart(p) => format!("restart {:.2}", p.initial.dispersion),
             SimCommand::SetTemperature(t) => format!("T {t:.3}"),
-            SimCommand::SetSpeed(s) => format!("speed {s}"),
+            SimCommand::SetSimSecondsPerSecond(s) => format!("speed {s}"),
             other => format!("{other:?}"),
         })
         .collect();

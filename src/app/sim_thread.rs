@@ -164,7 +164,7 @@ impl Job for Worker {
             }
             SimCommand::Shutdown => return false,
             // Handled by `common_command`.
-            SimCommand::Pause(_) | SimCommand::Step | SimCommand::SetSpeed(_) => {}
+            SimCommand::Pause(_) | SimCommand::Step | SimCommand::SetSimSecondsPerSecond(_) => {}
         }
         true
     }

@@ -12,7 +12,7 @@
 //! the console's speed, so playback runs at that speed.
 //!
 //! Commands (the simulation's channel): `Pause`, `Step` (to the next snapshot time),
-//! `SetSpeed`, `Restart` (back to the first snapshot; the preset is ignored),
+//! `SetSimSecondsPerSecond`, `Restart` (back to the first snapshot; the preset is ignored),
 //! `Shutdown`. `SetTemperature` and `Snapshot` do not apply and are ignored.
 //!
 //! Colour: each particle's type is published by name (`SimState::particle_type`); the

@@ -136,7 +136,7 @@ impl Pacing {
         };
     }
 
-    /// Applies `SetSpeed`: positive finite values only.
+    /// Applies `SetSimSecondsPerSecond`: positive finite values only.
     pub fn set_speed(&mut self, sim_time_per_s: f64) {
         if sim_time_per_s.is_finite() && sim_time_per_s > 0.0 {
             self.sim_time_per_s = sim_time_per_s;
@@ -182,7 +182,7 @@ impl Ends {
             .wants_work(time, self.display.get(self.generation))
     }
 
-    /// Handles the commands both threads treat alike (`Pause`, `Step`, `SetSpeed`);
+    /// Handles the commands both threads treat alike (`Pause`, `Step`, `SetSimSecondsPerSecond`);
     /// gives the others back.
     pub fn common_command(&mut self, cmd: SimCommand) -> Option<SimCommand> {
         match cmd {
@@ -191,7 +191,7 @@ impl Ends {
                 self.emit(SimEvent::Paused(p));
             }
             SimCommand::Step => self.pacing.step_once = true,
-            SimCommand::SetSpeed(s) => self.pacing.set_speed(s),
+            SimCommand::SetSimSecondsPerSecond(s) => self.pacing.set_speed(s),
             other => return Some(other),
         }
         None

@@ -174,9 +174,9 @@ mod imp {
             mass_g: m,
             velocity_cm_per_s: v,
         });
-        // Colour by particle type: the source gives each type's colormap coordinate.
+        // Colour by particle type: the frames carry each particle's type by name, and
+        // the renderer puts each type at its own colormap coordinate on 0..1.
         if opts.settings.color_quantity != ColorQuantity::Fixed {
-            opts.settings.color_quantity = ColorQuantity::Speed;
             opts.settings.color_range = ColorRange::Manual { min: 0.0, max: 1.0 };
         }
         opts.validate_values()?;

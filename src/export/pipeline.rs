@@ -415,7 +415,9 @@ fn render_frame(
             z: &frame.z,
             quantity: nonempty(&frame.quantity).then_some(frame.quantity.as_slice()),
             density: nonempty(&frame.density).then_some(frame.density.as_slice()),
-            particle_type: None,
+            particle_type: (frame.particle_type.len() == frame.x.len()
+                && !frame.particle_type.is_empty())
+            .then_some(frame.particle_type.as_slice()),
         },
     )?;
     output.render(gpu, renderer, target)?;

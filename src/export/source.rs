@@ -25,6 +25,9 @@ pub struct FrameData {
     pub quantity: Vec<f32>,
     /// Cell density of each particle (for adaptive sprites; may be empty).
     pub density: Vec<f32>,
+    /// GADGET particle type of each particle (snapshot playback; empty for a
+    /// simulation): the renderer colours each type in its own colour.
+    pub particle_type: Vec<u8>,
 }
 
 /// A deterministic sequence of particle states.

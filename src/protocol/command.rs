@@ -34,7 +34,7 @@ pub enum SimCommand {
     Step,
     /// Requested speed, simulation (or snapshot) time per real second (sets the
     /// pacing lead).
-    SetSpeed(f64),
+    SetSimSecondsPerSecond(f64),
     /// Reply with a copy of the current state.
     Snapshot(Sender<LiveCopy>),
     /// Stop the thread.

@@ -384,11 +384,10 @@ impl Playback {
 }
 
 /// A snapshot sequence as the exporter's frame source: source time 0 is the first
-/// snapshot, source time `t` shows snapshot time `start + t`. The colour quantity is
-/// the particle type's colormap coordinate ([`type_color_coordinate`]): raw for
-/// `speed` (linear), `10^c` for `density` (log10) so that either maps to `c`; use a
-/// manual colour range 0..1 (`vplanet export --snapshots` sets it). No densities are
-/// given (adaptive sprites stay at their base size).
+/// snapshot, source time `t` shows snapshot time `start + t`. Each particle's type is
+/// given by name ([`FrameData::particle_type`]); the renderer colours each type in its
+/// own colour ([`type_color_coordinate`] on 0..1) unless the colour is fixed. No
+/// densities are given (adaptive sprites stay at their base size).
 pub struct SnapshotSource {
     playback: Playback,
     time: f64,
@@ -442,17 +441,9 @@ impl FrameSource for SnapshotSource {
         frame.z.clone_from(&self.frame.z);
         frame.density.clear();
         frame.quantity.clear();
-        match quantity {
-            ColorQuantity::Fixed => {}
-            ColorQuantity::Speed => frame
-                .quantity
-                .extend(self.frame.ptype.iter().map(|&t| type_color_coordinate(t))),
-            ColorQuantity::Density => frame.quantity.extend(
-                self.frame
-                    .ptype
-                    .iter()
-                    .map(|&t| 10f32.powf(type_color_coordinate(t))),
-            ),
+        frame.particle_type.clear();
+        if quantity != ColorQuantity::Fixed {
+            frame.particle_type.clone_from(&self.frame.ptype);
         }
         Ok(())
     }

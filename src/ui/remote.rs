@@ -114,7 +114,7 @@ impl Console {
             }
             OscCommand::Speed(v) => {
                 self.settings.console.sim_seconds_per_second = f64::from(v);
-                self.control.send(SimCommand::SetSpeed(f64::from(v)));
+                self.control.send(SimCommand::SetSimSecondsPerSecond(f64::from(v)));
             }
             OscCommand::Fade { level, seconds } => self.fade_to(level, seconds),
             OscCommand::Blackout => self.fade_to(0.0, 0.0),

@@ -310,7 +310,7 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
                 .suffix(" t/s"),
         );
         if r.changed() {
-            c.control.send(SimCommand::SetSpeed(
+            c.control.send(SimCommand::SetSimSecondsPerSecond(
                 c.settings.console.sim_seconds_per_second,
             ));
         }
