@@ -91,10 +91,13 @@ impl FrameLog {
         Ok(Self { out })
     }
 
-    /// Appends one row. A failed write is not worth stopping the show for: the log is
-    /// a measurement aid (a short log shows it).
+    /// Appends one row and flushes it, so a reader following the file while the show
+    /// runs (the live soak, `tests/live_soak.rs`) sees every frame within its frame;
+    /// one small write per frame costs microseconds. A failed write is not worth
+    /// stopping the show for: the log is a measurement aid (a short log shows it).
     pub fn write(&mut self, row: &FrameRow) {
         let _ = writeln!(self.out, "{}", row.csv());
+        let _ = self.out.flush();
     }
 
     /// Flushes what is buffered (on the last frame).

@@ -46,6 +46,12 @@ pub struct SimThreadOptions {
     pub free_run: bool,
     /// Initial requested speed (simulation time per real second).
     pub speed: f64,
+    /// Soak testing (`vplanet show --soak-restart-every SECONDS`, hidden): restart the
+    /// current preset whenever this long has passed since the last run was built, as
+    /// an operator pressing Restart would (the same `Generating`/`Started` events and
+    /// the same teardown of the old run). Each such restart is reported on stderr as
+    /// `vplanet show: soak restart N`. `None`: never (the default).
+    pub soak_restart_every: Option<Duration>,
 }
 
 /// Test hooks of the simulation thread ([`SimHandle::spawn_with_hooks`]).
@@ -85,6 +91,12 @@ impl SimHandle {
                 panic_at_step: hooks.panic_at_step,
                 sim: None,
                 restart: None,
+                soak: options.soak_restart_every.map(|every| Soak {
+                    every,
+                    preset: None,
+                    built_at: Instant::now(),
+                    restarts: 0,
+                }),
                 steps_per_s: 0.0,
                 last_diagnostics: None,
                 density: Vec::new(),
@@ -120,9 +132,33 @@ struct Worker {
     sim: Option<Simulation>,
     /// A restart asked for by the commands of this round (the last one wins).
     restart: Option<Box<Preset>>,
+    /// The soak's restart clock (`SimThreadOptions::soak_restart_every`).
+    soak: Option<Soak>,
     steps_per_s: f64,
     last_diagnostics: Option<Instant>,
     density: Vec<f32>,
+}
+
+/// The soak's periodic restart: the preset of the last restart and when it was built.
+struct Soak {
+    every: Duration,
+    preset: Option<Preset>,
+    built_at: Instant,
+    restarts: u64,
+}
+
+impl Soak {
+    /// The preset to restart now, if the period has passed since the last build and no
+    /// other restart is queued.
+    fn due(&mut self, queued: bool) -> Option<Box<Preset>> {
+        if queued || self.built_at.elapsed() < self.every {
+            return None;
+        }
+        let preset = self.preset.clone()?;
+        self.restarts += 1;
+        eprintln!("vplanet show: soak restart {}", self.restarts);
+        Some(Box::new(preset))
+    }
 }
 
 impl Job for Worker {
@@ -170,6 +206,11 @@ impl Job for Worker {
     }
 
     fn after_commands(&mut self) -> bool {
+        if let Some(soak) = &mut self.soak
+            && let Some(p) = soak.due(self.restart.is_some())
+        {
+            self.restart = Some(p);
+        }
         match self.restart.take() {
             Some(preset) => {
                 self.restart(*preset);
@@ -198,6 +239,10 @@ impl Worker {
         let t0 = Instant::now();
         let built = std::panic::catch_unwind(|| Simulation::new(&preset))
             .unwrap_or_else(|payload| Err(panicked("building the run", &*payload)));
+        if let Some(soak) = &mut self.soak {
+            soak.built_at = Instant::now();
+            soak.preset = Some(preset);
+        }
         match built {
             Ok(sim) => {
                 let generate_ms = t0.elapsed().as_secs_f64() * 1e3;

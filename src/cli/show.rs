@@ -81,6 +81,10 @@ pub struct ShowArgs {
     /// UnitVelocity_in_cm_per_s.
     #[arg(long, value_name = "CM_PER_S", allow_hyphen_values = true)]
     pub unit_velocity_cm_per_s: Option<f64>,
+    /// Soak testing (hidden): restart the simulation every SECONDS (0.5 ..= 86400), as
+    /// the operator's Restart does (`tests/live_soak.rs`, docs/reliability.md).
+    #[arg(long, value_name = "SECONDS", hide = true)]
+    pub soak_restart_every: Option<f64>,
 }
 
 /// Default of `--max-particles` (as `vplanet export --snapshots`).
@@ -167,6 +171,20 @@ fn snapshot_options(a: &ShowArgs) -> Result<Option<SnapshotShowOptions>> {
     }))
 }
 
+/// `--soak-restart-every SECONDS`: a period of 0.5 s ..= 1 day, simulations only.
+fn soak_restart_every(a: &ShowArgs) -> Result<Option<Duration>> {
+    let Some(s) = a.soak_restart_every else {
+        return Ok(None);
+    };
+    if !(0.5..=86_400.0).contains(&s) {
+        bail!("--soak-restart-every {s}: allowed 0.5 ..= 86400 seconds");
+    }
+    if !a.snapshots.is_empty() {
+        bail!("--soak-restart-every: only for a simulation, not with --snapshots");
+    }
+    Ok(Some(Duration::from_secs_f64(s)))
+}
+
 fn parse_size(flag: &str, s: &str) -> Result<[u32; 2]> {
     let parts: Vec<&str> = s.split(['x', 'X']).collect();
     if let [w, h] = parts.as_slice()
@@ -220,6 +238,7 @@ pub fn run(a: &ShowArgs) -> Result<()> {
             debug_step_sleep: Duration::from_millis(a.debug_sim_sleep_ms),
             free_run: false,
             speed: 0.0,
+            soak_restart_every: soak_restart_every(a)?,
         },
         snapshots,
     };
