@@ -486,10 +486,25 @@ fn write_figures(
     let rss: Vec<f64> = samples.iter().map(|s| s.rss_mib).collect();
     let third = samples.len() / 3;
     let max = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::max);
+    // Least-squares slope of VmRSS against frames drawn after warm-up (the last two
+    // thirds): the growth per frame, if any.
+    let fit = &samples[third..];
+    let n = fit.len() as f64;
+    let (mx, my) = (
+        fit.iter().map(|s| s.frames as f64).sum::<f64>() / n,
+        fit.iter().map(|s| s.rss_mib).sum::<f64>() / n,
+    );
+    let sxy: f64 = fit
+        .iter()
+        .map(|s| (s.frames as f64 - mx) * (s.rss_mib - my))
+        .sum();
+    let sxx: f64 = fit.iter().map(|s| (s.frames as f64 - mx).powi(2)).sum();
+    let per_frame = sxy / sxx;
     let summary = format!(
         "soak ({kind}): {soak_s:.0} s, {} samples every {SAMPLE_EVERY_S} s, {} frames, \
          {restarts} restarts (every {RESTART_EVERY_S} s; {falls} seen in the frame log)\n\
-         VmRSS MiB: first {:.1}, max of thirds {:.1} / {:.1} / {:.1}, last {:.1}\n\
+         VmRSS MiB: first {:.1}, max of thirds {:.1} / {:.1} / {:.1}, last {:.1}; \
+         {per_frame:.3} MiB per frame drawn after warm-up (least squares)\n\
          frame time ms: median {:.2}, p99 {:.2}, max {:.2}\n",
         samples.len(),
         rows.len(),
@@ -539,12 +554,27 @@ fn write_figures(
                 },
             ],
         },
+        LinePlot {
+            title: "VmRSS against frames drawn".into(),
+            x_label: "frames drawn".into(),
+            y_label: "MiB".into(),
+            log_y: false,
+            series: vec![Series {
+                label: String::new(),
+                points: samples
+                    .iter()
+                    .map(|s| (s.frames as f64, s.rss_mib))
+                    .collect(),
+                colour: palette(2),
+                dashed: false,
+            }],
+        },
     ];
     let title = format!(
         "vplanet show soak: 20,000 particles, grid 32, restart every {RESTART_EVERY_S} s, \
          lavapipe under xvfb"
     );
-    if let Err(e) = line_plot_grid(&plots, 1, 2, &title, &dir.join("soak.png")) {
+    if let Err(e) = line_plot_grid(&plots, 1, 3, &title, &dir.join("soak.png")) {
         println!("soak.png not written: {e}");
     }
     summary
