@@ -8,8 +8,8 @@
 //!   largest VmRSS (`/proc/PID/status`) sampled in the last third of the soak is at
 //!   most the largest of the second third plus [`RSS_TOLERANCE_MIB`] and
 //!   [`RSS_TOLERANCE_FRACTION`] (see there for why);
-//! - the frame loop keeps running: the frame log gains frames in every sampling
-//!   interval, its frame counter has no gap, and frames follow the last restart;
+//! - the frame loop keeps running: the frame log gains frames in every three sampling
+//!   intervals (15 s), its frame counter has no gap, and frames follow the last restart;
 //! - the restarts happen: the simulation thread reports each on stderr and the render
 //!   side sees each (the newest simulation time in the frame log falls back);
 //! - the show exits 0 on SIGTERM at the end (its quit path).
@@ -48,6 +48,12 @@ const LONG_SOAK_S: f64 = 3600.0;
 const RESTART_EVERY_S: f64 = 3.0;
 /// Sampling interval of VmRSS and the frame log, seconds.
 const SAMPLE_EVERY_S: f64 = 5.0;
+
+/// The frame loop has stalled when this many consecutive sampling intervals (15 s)
+/// gained no frame. Not one interval: the 20-minute soak on a loaded machine drew a
+/// single frame in some 5 s intervals (frames up to 4.5 s); a frame loop that stops
+/// draws none, however long the window.
+const STALL_SAMPLES: usize = 3;
 
 /// Absolute part of the RSS tolerance. The show's memory is mostly Mesa's (lavapipe
 /// and LLVM's code caches, the swapchain images) and the allocator's: glibc malloc
@@ -394,14 +400,15 @@ fn soak(soak_s: f64, kind: &str, memory: Memory) {
         "SIGTERM must go through the quit path:\n{stderr}"
     );
 
-    // The frame loop kept running: frames in every interval, no gap in the counter,
-    // frames after the last restart.
-    for s in &samples {
+    // The frame loop kept running: frames in every window of STALL_SAMPLES intervals,
+    // no gap in the counter, frames after the last restart.
+    for w in samples.windows(STALL_SAMPLES) {
+        let frames: usize = w.iter().map(|s| s.new_frames).sum();
         assert!(
-            s.new_frames > 0,
-            "no frame drawn in the interval ending {:.0} s into the soak ({:?})\n{stderr}",
-            s.elapsed_s,
-            s
+            frames > 0,
+            "no frame drawn between {:.0} s and {:.0} s into the soak ({w:?})\n{stderr}",
+            w[0].elapsed_s - SAMPLE_EVERY_S,
+            w[STALL_SAMPLES - 1].elapsed_s,
         );
     }
     for (i, w) in rows.windows(2).enumerate() {
@@ -425,16 +432,20 @@ fn soak(soak_s: f64, kind: &str, memory: Memory) {
     // RESTART_EVERY_S after the previous run was built, so about soak_s / RESTART_EVERY_S
     // happen; a quarter of that is a generous floor for a loaded machine (building a
     // run of 20,000 particles takes milliseconds, but the scheduler may hold the
-    // thread). Every restart but possibly the last (too close to SIGTERM to be drawn)
-    // makes the newest simulation time in the frame log fall back; a fall without a
-    // restart would be a run going back in time.
+    // thread). A restart makes the newest simulation time in the frame log fall back on
+    // the first frame that shows the new run; it is missed only when the next restart
+    // comes before such a frame (a frame slower than the restart period: the 20-minute
+    // soak on a loaded machine, frames up to 4.5 s, saw 380 of 396), or for the last one
+    // before SIGTERM. So at least half must be seen (a render side that stopped
+    // following restarts sees none), and never more falls than restarts (a fall without
+    // a restart would be a run going back in time).
     let expected = soak_s / RESTART_EVERY_S;
     assert!(
         restarts as f64 >= expected / 4.0,
         "only {restarts} soak restarts in {soak_s} s (about {expected:.0} due)\n{stderr}"
     );
     assert!(
-        falls + 1 >= restarts && falls <= restarts,
+        falls <= restarts && 2 * falls >= restarts,
         "{restarts} restarts reported, but the frame log's newest simulation time fell back \
          {falls} times"
     );
