@@ -253,7 +253,9 @@ fn show_plays_a_snapshot_sequence_under_xvfb() {
             .filter(|&(x, y)| luminance(console[(y * w + x) as usize]) > level)
             .count()
     };
-    assert!(lit(0, 300, 40, 700, 150.0) > 1000, "simulation panel text");
+    // The whole height of the simulation panel (its rows grew with the flux pickers,
+    // which pushed the bright "Export" heading below y = 700).
+    assert!(lit(0, 300, 40, 790, 150.0) > 1000, "simulation panel text");
     assert!(
         lit(340, 960, 40, 480, 40.0) > 50,
         "the preview shows the dome image"
