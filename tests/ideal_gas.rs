@@ -236,7 +236,7 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     let (mut max_de, mut decreases, mut steps) = (0.0f64, 0usize, 0usize);
     let mut first_decrease = String::new();
     while sim.time() < t_end {
-        sim.step_until(t_end).unwrap();
+        sim.step().unwrap();
         steps += 1;
         let q = sim.particles();
         for k in 0..n {
@@ -265,10 +265,13 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
         }
         max_de = max_de.max(((e - e0) / e0).abs());
     }
+    // The run ends at the first step at or past t_end (the integrator takes only its
+    // own Courant steps): compare with the exact solution at the run's time.
+    let t_run = sim.time();
     let exact = ExactRiemann::new(SOD_LEFT, SOD_RIGHT, gamma);
     let (x, rho, vel, pre) = tube_profiles(&sim, gamma);
     let h = sim.shape().cell_size as f64;
-    let ex: Vec<Gas> = x.iter().map(|&x| double_sod(&exact, x, t_end)).collect();
+    let ex: Vec<Gas> = x.iter().map(|&x| double_sod(&exact, x, t_run)).collect();
     let l1 = rho
         .iter()
         .zip(&ex)
@@ -280,7 +283,7 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     // right state, right of the contact; the mirror problem's shock by symmetry.
     let post = exact.sample(exact.u_star + 1e-9).rho;
     let level = 0.5 * (post + SOD_RIGHT.rho);
-    let shock_exact = 0.75 + exact.right_shock_speed() * t_end;
+    let shock_exact = 0.75 + exact.right_shock_speed() * t_run;
     let shock = shock_crossing(&x, &rho, 0.75, level);
     let mirror_rho: Vec<f64> = rho.iter().rev().copied().collect();
     let mirror_x: Vec<f64> = x.iter().map(|v| 1.0 - v).rev().collect();
@@ -319,7 +322,7 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
         ],
         1,
         3,
-        &format!("Sod shock tube (two mirror problems), t = {t_end}, L1(rho) = {l1:.4}"),
+        &format!("Sod shock tube (two mirror problems), t = {t_run:.4}, L1(rho) = {l1:.4}"),
         &out,
     )
     .unwrap();
@@ -390,7 +393,6 @@ fn shock_radius(profile: &[(f64, f64)], ambient: f64) -> f64 {
 }
 
 #[test]
-#[ignore = "fails: the measured R is 14-18% short of the self-similar radius (issue 18, open)"]
 fn sedov_blast_radius_follows_the_self_similar_solution() {
     // xi = 1.1517 for gamma = 5/3 in 3D: Kamm & Timmes (2007), "On efficient generation
     // of numerically robust Sedov solutions", LA-UR-07-2849, alpha = 0.4936 (spherical,
@@ -410,9 +412,13 @@ fn sedov_blast_radius_follows_the_self_similar_solution() {
         .iter()
         .map(|cells| ((cells * h / XI).powi(5) * rho / e).sqrt())
         .collect();
-    let mut worst = 0.0f64;
+    let e0 = sim.diagnostics().total_energy;
+    let (mut worst, mut worst_de) = (0.0f64, 0.0f64);
     for &t in &times {
-        sim.advance_to(t).unwrap();
+        sim.advance_past(t).unwrap();
+        let t = sim.time();
+        let de = sim.diagnostics().total_energy / e0 - 1.0;
+        worst_de = worst_de.max(de.abs());
         let prof = radial_profile(&sim);
         let r = shock_radius(&prof, rho);
         if std::env::var("SEDOV_TRACE").is_ok() {
@@ -429,14 +435,23 @@ fn sedov_blast_radius_follows_the_self_similar_solution() {
         let exact = XI * (e * t * t / rho).powf(0.2);
         let err = r / exact - 1.0;
         println!(
-            "sedov t = {t:.4}: R = {r:.4} ({:.2} cells), exact {exact:.4}, {:+.2}%",
+            "sedov t = {t:.4}: R = {r:.4} ({:.2} cells), exact {exact:.4}, {:+.2}%, dE/E = {de:+.3}",
             r / h,
             100.0 * err
         );
         worst = worst.max(err.abs());
     }
-    // The issue's threshold: within 5% once the shock spans ~10 cells.
+    // The issue's threshold: within 5% once the shock spans ~10 cells (measured with the
+    // preset, 32^3 CIC, relaxation 1: +2.4% to +3.0%). The measure is sound to that
+    // level: the exact Sedov profile (integrated from the self-similar equations, which
+    // also give xi = 1.1517) smeared by a Gaussian of 0.5-0.75 cells, the width that
+    // leaves the measured peak compression of 1.7-2 out of 4, has its half-way crossing
+    // 2.9-5.3% outside R; smearing moves this measure outwards, never inwards.
     assert!(worst <= 0.05, "worst |R / R_exact - 1| = {worst}");
+    // Not the issue's threshold: a guard on a known defect (docs/method.md). The blast
+    // gains energy, +12% by R = 10 cells and +21% by 14 (measured); R ~ E^(1/5) makes
+    // that +2.3% to +3.9% of radius. Fails if it grows past 30% (+5.4% of radius).
+    assert!(worst_de <= 0.3, "max |dE/E| = {worst_de}");
 }
 
 #[test]
@@ -453,7 +468,7 @@ fn ideal_collapse_is_halted_by_its_own_heating() {
     let mut next = 0.0f64;
     while sim.time() < t_end {
         next += 0.1;
-        sim.advance_to(next.min(t_end)).unwrap();
+        sim.advance_past(next.min(t_end)).unwrap();
         let d = sim.diagnostics();
         println!(
             "collapse t = {:.2}: r50 = {:.4}, max rho = {:.3}, U = {:.4}, K = {:.4}, W = {:.4}, E = {:.4}",

@@ -244,7 +244,11 @@ pub fn draw_line_plot(
     let mut chart = ChartBuilder::on(area)
         .caption(
             &plot.title,
-            (FONT, title_font_px(&plot.title, area.dim_in_pixel().0, 20.0)).into_font(),
+            (
+                FONT,
+                title_font_px(&plot.title, area.dim_in_pixel().0, 20.0),
+            )
+                .into_font(),
         )
         .margin(12)
         .x_label_area_size(45)
@@ -323,7 +327,10 @@ pub fn line_plot_grid(
 ) -> Result<(), StudyError> {
     render_png(560 * cols as u32, 420 * rows as u32 + 40, path, |root| {
         let root = root
-            .titled(title, (FONT, title_font_px(title, 560 * cols as u32, 24.0)).into_font())
+            .titled(
+                title,
+                (FONT, title_font_px(title, 560 * cols as u32, 24.0)).into_font(),
+            )
             .map_err(plot_err)?;
         for (area, p) in root.split_evenly((rows, cols)).iter().zip(plots) {
             draw_line_plot(area, p)?;

@@ -5,7 +5,11 @@
 //!   deposit's kernel). The work of each face pressure on the two cells of the face,
 //!   `h^2 P* (u_L - u_R)`, goes half to each cell's thermal energy (the acoustic solver's
 //!   energy flux `P* u*` with `u* = (u_L + u_R)/2`, less the kinetic energy the pressure
-//!   kick gives the cell), to the cells' particles in proportion to their mass.
+//!   kick gives the cell). Its dissipative part (the face pressure beyond the centred
+//!   cell pressure) goes to the cells' particles in proportion to their mass, the
+//!   centred pressure's (pdV) work in proportion to their internal energy (as
+//!   adiabatic compression does: `du / u = -(gamma - 1) div v dt`), so a cold particle
+//!   sharing a cell with hot ones is not cooled by their expansion.
 //! - `entropy`: its entropy function `A = p / rho^gamma`, `p = Abar rho^gamma`; only the
 //!   dissipative part of the face work (beyond the centred pressure, for the first-order
 //!   flux the acoustic viscosity's `h^2 Z (u_L - u_R)^2 / 2`) is given as heat, never
@@ -198,7 +202,7 @@ impl HeatStep<'_> {
             }
             // Entropy: the heat is never negative. Energy: the face work heats or cools.
             let mut du = if self.energy {
-                self.kick * f[0]
+                self.kick * (f[0] + f[2] * a[i])
             } else {
                 self.kick * f[0].max(0.0)
             };
@@ -207,7 +211,10 @@ impl HeatStep<'_> {
                 let old = [vx[i], vy[i], vz[i]];
                 let new = [1, 2, 3].map(|d| u[d] + self.keep * (old[d - 1] - u[d]));
                 let e = |w: [f32; 3]| w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
-                du += (0.5 * (e(old) - e(new))).max(0.0);
+                // Entropy: never counted below zero (A must not decrease). Energy: the
+                // kinetic energy change exactly (the floor below keeps u positive).
+                let freed = 0.5 * (e(old) - e(new));
+                du += if self.energy { freed } else { freed.max(0.0) };
                 vx[i] = new[0];
                 vy[i] = new[1];
                 vz[i] = new[2];
@@ -224,22 +231,28 @@ impl HeatStep<'_> {
     }
 }
 
-/// The heat rate of one face between two cells with mass: the work rate of the part of
-/// the face pressure beyond the centred cell pressure, `h^2 (P* - (p_L + p_R)/2)
-/// (u_L - u_R)`, never negative (see `docs/method.md`: for the first-order flux it is the
-/// acoustic viscosity's `h^2 Z (u_L - u_R)^2 / 2` exactly; with linear face states it is
-/// clipped at zero).
+/// The heat rate of one face between two cells with mass, as (dissipative, adiabatic)
+/// parts. Entropy: the work rate of the part of the face pressure beyond the centred cell
+/// pressure, `h^2 (P* - (p_L + p_R)/2) (u_L - u_R)`, never negative (see
+/// `docs/method.md`: for the first-order flux it is the acoustic viscosity's
+/// `h^2 Z (u_L - u_R)^2 / 2` exactly; with linear face states it is clipped at zero), and
+/// no adiabatic part (the equation of state has it). Energy: the whole face work
+/// `P* (u_L - u_R)`, split into the same dissipative part and the centred pressure's
+/// work `(p_L + p_R)/2 (u_L - u_R)` (the pdV part).
 #[inline(always)]
-fn face_heat(energy: bool, p_face: f32, pl: f32, ul: f32, pr: f32, ur: f32) -> f64 {
+fn face_heat(energy: bool, p_face: f32, pl: f32, ul: f32, pr: f32, ur: f32) -> (f64, f64) {
+    let du = (ul - ur) as f64;
+    let w = (p_face - 0.5 * (pl + pr)) as f64 * du;
     if energy {
-        return p_face as f64 * (ul - ur) as f64;
+        return (w, 0.5 * (pl + pr) as f64 * du);
     }
-    let w = (p_face - 0.5 * (pl + pr)) as f64 * (ul - ur) as f64;
-    w.max(0.0)
+    (w.max(0.0), 0.0)
 }
 
-/// Fills `heat` with `[q_c, rho_c^(gamma-1), 0, 0]` per cell (`q_c = H_c / M_c`, the
-/// specific heating rate; `H_c` half the heat rate of each of the cell's six faces) and
+/// Fills `heat` with `[q_c, rho_c^(gamma-1), e_c, 0]` per cell (`q_c = H_c / M_c`, the
+/// specific heating rate of the part given by mass; `e_c = H'_c / E_c` the rate per unit
+/// internal energy of the part given in proportion to u, energy variable only; `H_c`
+/// half the heat rate of each of the cell's six faces) and
 /// returns the total heating rate `sum_c H_c`. Empty cells get zeros. The faces are the
 /// pressure flux's own (`field.rs`), reconstruction included; a face touching an empty
 /// cell (the surface, either rule) makes no heat.
@@ -259,10 +272,10 @@ pub(super) fn compute_heating(
     let linear = gas.reconstruction == Reconstruction::Linear;
     // The heat of the face between cells `l` and `r` (`a, l, r, b` consecutive along the
     // axis `d`).
-    let face = |[a, l, r, b]: [usize; 4], d: usize| -> f64 {
+    let face = |[a, l, r, b]: [usize; 4], d: usize| -> (f64, f64) {
         let (ql, qr) = (gas.cells[l], gas.cells[r]);
         if ql[0] <= 0.0 || qr[0] <= 0.0 {
-            return 0.0;
+            return (0.0, 0.0);
         }
         let (pl, pr) = (gas.pressure[l], gas.pressure[r]);
         let p_face = if linear {
@@ -290,23 +303,46 @@ pub(super) fn compute_heating(
                     }
                     let (x0, y0, z0) = (xi(0), yj(0), zk(0));
                     let at = |x: usize, y: usize, z: usize| x + y + z;
-                    let mut sum = 0.0f64;
+                    let (mut diss, mut adia) = (0.0f64, 0.0f64);
+                    let mut add = |(d, a): (f64, f64)| {
+                        diss += d;
+                        adia += a;
+                    };
                     for (lo, d) in [(-2isize, 1usize), (-1, 1)] {
-                        let cells = [0, 1, 2, 3].map(|s| at(xi(lo + s), y0, z0));
-                        sum += face(cells, d);
+                        add(face([0, 1, 2, 3].map(|s| at(xi(lo + s), y0, z0)), d));
                     }
                     for lo in [-2isize, -1] {
-                        let cells = [0, 1, 2, 3].map(|s| at(x0, yj(lo + s), z0));
-                        sum += face(cells, 2);
+                        add(face([0, 1, 2, 3].map(|s| at(x0, yj(lo + s), z0)), 2));
                     }
                     for lo in [-2isize, -1] {
-                        let cells = [0, 1, 2, 3].map(|s| at(x0, y0, zk(lo + s)));
-                        sum += face(cells, 3);
+                        add(face([0, 1, 2, 3].map(|s| at(x0, y0, zk(lo + s))), 3));
                     }
-                    let cell_heat = 0.5 * area * sum;
-                    total += cell_heat;
+                    let (mut diss, mut adia) = (0.5 * area * diss, 0.5 * area * adia);
+                    total += diss + adia;
                     let m = rho as f64 * volume;
-                    out[c] = [(cell_heat / m) as f32, rho.powf(gamma - 1.0), 0.0, 0.0];
+                    // Energy: the cell's internal energy `E_c = h^3 p_c / (gamma - 1)`
+                    // (`M_c ubar_c`, the deposit's). The pdV part goes to the particles in
+                    // proportion to their u (`u_p += kick u_p adia / E_c`), the
+                    // dissipative part in proportion to mass; a negative dissipative
+                    // part (linear faces) goes with the pdV part. Both sums over the
+                    // particles are exactly the cell's (`sum_p m W_pc u_p = E_c`).
+                    let e_c = volume * gas.pressure[i * slab + c] as f64 / (gamma as f64 - 1.0);
+                    if diss < 0.0 || !(e_c > 0.0) {
+                        if e_c > 0.0 {
+                            adia += diss;
+                            diss = 0.0;
+                        } else {
+                            diss += adia;
+                            adia = 0.0;
+                        }
+                    }
+                    let per_energy = if e_c > 0.0 { adia / e_c } else { 0.0 };
+                    out[c] = [
+                        (diss / m) as f32,
+                        rho.powf(gamma - 1.0),
+                        per_energy as f32,
+                        0.0,
+                    ];
                 }
             }
             total
