@@ -327,16 +327,15 @@ pub(super) fn compute_heating(
                     // part (linear faces) goes with the pdV part. Both sums over the
                     // particles are exactly the cell's (`sum_p m W_pc u_p = E_c`).
                     let e_c = volume * gas.pressure[i * slab + c] as f64 / (gamma as f64 - 1.0);
-                    if diss < 0.0 || !(e_c > 0.0) {
-                        if e_c > 0.0 {
-                            adia += diss;
-                            diss = 0.0;
-                        } else {
-                            diss += adia;
-                            adia = 0.0;
-                        }
+                    let has_energy = e_c > 0.0;
+                    if !has_energy {
+                        diss += adia;
+                        adia = 0.0;
+                    } else if diss < 0.0 {
+                        adia += diss;
+                        diss = 0.0;
                     }
-                    let per_energy = if e_c > 0.0 { adia / e_c } else { 0.0 };
+                    let per_energy = if has_energy { adia / e_c } else { 0.0 };
                     out[c] = [
                         (diss / m) as f32,
                         rho.powf(gamma - 1.0),
