@@ -177,7 +177,15 @@ fn playback_interpolation_is_exact_for_straight_line_motion() {
     source.fill(0.25, ColorQuantity::Speed, &mut fd).unwrap();
     assert_eq!(fd.box_size, [10.0; 3]);
     assert_eq!(fd.x.len(), 260);
-    let mut types: Vec<f32> = fd.quantity.clone();
+    // Each particle's type by name (issue 14), not smuggled through the colour quantity;
+    // the renderer puts each type at its own colormap coordinate.
+    assert!(fd.quantity.is_empty(), "no type coordinate in the quantity");
+    assert_eq!(fd.particle_type.len(), 260);
+    let mut types: Vec<f32> = fd
+        .particle_type
+        .iter()
+        .map(|&t| type_color_coordinate(t))
+        .collect();
     types.sort_by(f32::total_cmp);
     types.dedup();
     assert_eq!(
