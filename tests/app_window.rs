@@ -2,6 +2,8 @@
 //! export instead; under Xvfb (`xvfb-run`, installed by `.ci/run`) it runs N frames and
 //! saves each window's own image. These tests never skip: a missing `xvfb-run` fails.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -65,21 +67,6 @@ fn luminance(p: [u8; 3]) -> f32 {
     0.2126 * p[0] as f32 + 0.7152 * p[1] as f32 + 0.0722 * p[2] as f32
 }
 
-fn xvfb_run() -> Command {
-    let found = Command::new("sh")
-        .args(["-c", "command -v xvfb-run"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    assert!(
-        found,
-        "xvfb-run is needed for the window smoke test: apt-get install xvfb xauth (.ci/run does)"
-    );
-    let mut c = Command::new("xvfb-run");
-    c.args(["-a", "-s", "-screen 0 1280x800x24"]);
-    c
-}
-
 #[test]
 fn show_without_a_display_says_how_to_export_and_fails() {
     let mut cmd = Command::new(BIN);
@@ -107,7 +94,7 @@ fn show_without_a_display_says_how_to_export_and_fails() {
 #[test]
 fn show_smoke_under_xvfb_saves_a_fisheye_dome_and_the_console() {
     let dir = out_dir("smoke");
-    let mut cmd = xvfb_run();
+    let mut cmd = common::xvfb_run("1280x800x24");
     cmd.arg(BIN).args([
         "show",
         "--windowed",
@@ -203,7 +190,7 @@ fn fisheye_stats(w: u32, h: u32, dome: &[[u8; 3]], level: f32) -> (usize, u8) {
 fn show_plays_a_snapshot_sequence_under_xvfb() {
     let dir = out_dir("snapshots");
     let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/gadget4");
-    let mut cmd = xvfb_run();
+    let mut cmd = common::xvfb_run("1280x800x24");
     cmd.arg(BIN)
         .args(["show", "--windowed", "--no-config", "--snapshots"]);
     cmd.arg(&fixture).args([

@@ -13,6 +13,8 @@
 //! These tests run the real binary; the window tests run under `xvfb-run` (installed by
 //! `.ci/run`) and fail, not skip, without it.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -57,21 +59,6 @@ fn describe(out: &Output) -> String {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     )
-}
-
-fn xvfb_run() -> Command {
-    let found = Command::new("sh")
-        .args(["-c", "command -v xvfb-run"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    assert!(
-        found,
-        "xvfb-run is needed for the window tests: apt-get install xvfb xauth (.ci/run does)"
-    );
-    let mut c = Command::new("xvfb-run");
-    c.args(["-a", "-s", "-screen 0 1024x768x24"]);
-    c
 }
 
 /// The export, on a small grid so that 60 runs fit in CI (the teardown race does
@@ -171,7 +158,7 @@ fn show_args(cmd: &mut Command, config: &Path) {
 fn the_show_exits_zero_after_its_frames_every_time_under_xvfb() {
     let dir = scratch("show");
     for run_index in 0..6 {
-        let mut cmd = xvfb_run();
+        let mut cmd = common::xvfb_run("1024x768x24");
         cmd.arg(BIN);
         show_args(&mut cmd, &dir.join("show.toml"));
         cmd.args(["--exit-after-frames", "3"]);
@@ -204,7 +191,7 @@ fn a_quit_signal_saves_settings_and_exits_zero_under_xvfb() {
             script.push_str(&format!(" '{}'", a.to_string_lossy()));
         }
         script.push_str(&format!(" --frame-log '{}'", frame_log.display()));
-        let mut cmd = xvfb_run();
+        let mut cmd = common::xvfb_run("1024x768x24");
         cmd.args(["sh", "-c", &script]);
         let mut child = cmd
             .stdout(Stdio::piped())

@@ -29,6 +29,8 @@
 //!
 //! It fails, not skips, without xvfb-run (installed by `.ci/run`).
 
+mod common;
+
 use std::fmt::Write as _;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -223,21 +225,6 @@ impl Drop for Show {
     }
 }
 
-fn xvfb_run() -> Command {
-    let found = Command::new("sh")
-        .args(["-c", "command -v xvfb-run"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    assert!(
-        found,
-        "xvfb-run is needed for the window tests: apt-get install xvfb xauth (.ci/run does)"
-    );
-    let mut c = Command::new("xvfb-run");
-    c.args(["-a", "-s", "-screen 0 1024x768x24"]);
-    c
-}
-
 fn out_dir(kind: &str) -> PathBuf {
     let d = match std::env::var_os("VPLANET_SOAK_OUT") {
         Some(d) => PathBuf::from(d),
@@ -280,7 +267,7 @@ fn soak(soak_s: f64, kind: &str, memory: Memory) {
         " --soak-restart-every {RESTART_EVERY_S} --frame-log '{}'",
         frame_log.display()
     ));
-    let mut cmd = xvfb_run();
+    let mut cmd = common::xvfb_run("1024x768x24");
     cmd.args(["sh", "-c", &script]);
     // stderr to a file: a pipe nobody reads during an hour would fill and stall the show.
     let stderr = File::create(&stderr_path).expect("stderr file");

@@ -8,6 +8,8 @@
 //! measures how long anything took. The window tests need `xvfb-run` (installed by
 //! `.ci/run`) and fail, not skip, without it.
 
+mod common;
+
 use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
@@ -29,21 +31,6 @@ fn scratch(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("scratch dir");
     d
-}
-
-fn xvfb_run() -> Command {
-    let found = Command::new("sh")
-        .args(["-c", "command -v xvfb-run"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    assert!(
-        found,
-        "xvfb-run is needed for the window tests: apt-get install xvfb xauth (.ci/run does)"
-    );
-    let mut c = Command::new("xvfb-run");
-    c.args(["-a", "-s", "-screen 0 1024x768x24"]);
-    c
 }
 
 /// A small, fast show (as tests/clean_exit.rs).
@@ -196,7 +183,7 @@ fn osc_address(child: &mut Child, lines: &mpsc::Receiver<String>) -> (SocketAddr
 fn osc_drives_a_real_show_status_pause_malformed_burst_fade_quit_under_xvfb() {
     let dir = scratch("drive");
     let config = dir.join("show.toml");
-    let mut cmd = xvfb_run();
+    let mut cmd = common::xvfb_run("1024x768x24");
     cmd.arg(BIN);
     show_args(&mut cmd, &config, "256x256");
     // Port 0: the system picks a free port; the show logs the one bound.
@@ -381,7 +368,7 @@ fn show_warp_draws_the_mesh_at_the_dome_window_resolution_under_xvfb() {
     }
     std::fs::write(&mesh, text).unwrap();
     let shots = dir.join("shots");
-    let mut cmd = xvfb_run();
+    let mut cmd = common::xvfb_run("1024x768x24");
     cmd.arg(BIN);
     // Not square: the warp fills the window at its own size and aspect.
     show_args(&mut cmd, &dir.join("show.toml"), "320x240");

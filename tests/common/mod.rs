@@ -1,4 +1,5 @@
-//! Helpers shared by the physics tests.
+//! Helpers shared by the tests: physics set-ups, and the virtual display for the
+//! window tests.
 #![allow(dead_code)]
 
 use vplanet::sim::{Particles, Preset, Simulation};
@@ -66,4 +67,21 @@ pub fn track_mode(sim: &mut Simulation, k: f64, t_end: f64) -> (Vec<f64>, Vec<f6
         sim.step().expect("step");
     }
     (t, amp, phase)
+}
+
+/// `xvfb-run` with one screen of `screen` (e.g. `1024x768x24`) for the window tests;
+/// fails (never skips) when it is not installed.
+pub fn xvfb_run(screen: &str) -> std::process::Command {
+    let found = std::process::Command::new("sh")
+        .args(["-c", "command -v xvfb-run"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    assert!(
+        found,
+        "xvfb-run is needed for the window tests: apt-get install xvfb xauth (.ci/run does)"
+    );
+    let mut c = std::process::Command::new("xvfb-run");
+    c.args(["-a", "-s", &format!("-screen 0 {screen}")]);
+    c
 }
