@@ -136,7 +136,7 @@ fn interpolation_is_exact_for_straight_line_motion_across_the_periodic_box() {
         // No drift: the linear interpolation between states (snapshot playback).
         drift: Default::default(),
         particle_type: Vec::new(),
-        total_particles: n,
+        ..Keyframe::default()
     };
     let (a, b) = (key(t_a), key(t_b));
     let crossing = (0..n)

@@ -6,10 +6,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use vplanet::export::{
-    ExportControl, ExportError, ExportOptions, FrameData, FrameSource, SyntheticSource, run_export,
-    run_export_with_source,
+    ExportControl, ExportError, ExportOptions, FrameData, FrameRequest, FrameSource,
+    SyntheticSource, run_export, run_export_with_source,
 };
-use vplanet::render::ColorQuantity;
 
 fn fresh_dir(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -111,22 +110,14 @@ struct KilledAt {
 }
 
 impl FrameSource for KilledAt {
-    fn time(&self) -> f64 {
-        self.inner.time()
-    }
     fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
         if time >= self.at_time {
             self.control.cancel();
         }
         self.inner.advance_past(time)
     }
-    fn fill(
-        &mut self,
-        time: f64,
-        q: ColorQuantity,
-        frame: &mut FrameData,
-    ) -> Result<(), ExportError> {
-        self.inner.fill(time, q, frame)
+    fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError> {
+        self.inner.fill(request, frame)
     }
 }
 

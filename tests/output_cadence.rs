@@ -14,7 +14,7 @@ use std::time::Duration;
 use vplanet::app::SimThreadOptions;
 use vplanet::app::playback::{DisplayFrame, Keyframe, interpolate};
 use vplanet::app::sim_thread::SimHandle;
-use vplanet::export::{ExportOptions, FrameData, FrameSource, SimSource, run_export};
+use vplanet::export::{ExportOptions, FrameData, FrameRequest, FrameSource, SimSource, run_export};
 use vplanet::protocol::SimCommand;
 use vplanet::render::ColorQuantity;
 use vplanet::sim::{Checkpoint, Particles, Preset, Simulation};
@@ -303,7 +303,11 @@ fn frames_at(fps: f64) -> Vec<FrameData> {
                 time: t,
                 ..FrameData::default()
             };
-            source.fill(t, ColorQuantity::Density, &mut f).unwrap();
+            let request = FrameRequest {
+                time: t,
+                quantity: ColorQuantity::Density,
+            };
+            source.fill(request, &mut f).unwrap();
             f
         })
         .collect()

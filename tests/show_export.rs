@@ -9,8 +9,8 @@ use std::sync::Arc;
 
 use glam::Vec3;
 use vplanet::export::{
-    ExportControl, ExportError, ExportOptions, FrameData, FrameSource, SimSource, SyntheticSource,
-    run_export_with_source,
+    ExportControl, ExportError, ExportOptions, FrameData, FrameRequest, FrameSource, SimSource,
+    SyntheticSource, run_export_with_source,
 };
 use vplanet::render::{CameraMode, ColorQuantity, DomeSettings, Look, Scene, ViewGeometry};
 use vplanet::show::{Base, Show, SimAction, parse::parse};
@@ -111,18 +111,10 @@ const CLUMP_AT: Vec3 = Vec3::new(1.9, 1.75, 1.65);
 const BOX: f32 = 3.2;
 
 impl FrameSource for Clump {
-    fn time(&self) -> f64 {
-        0.0
-    }
     fn advance_past(&mut self, _time: f64) -> Result<(), ExportError> {
         Ok(())
     }
-    fn fill(
-        &mut self,
-        _time: f64,
-        _q: ColorQuantity,
-        frame: &mut FrameData,
-    ) -> Result<(), ExportError> {
+    fn fill(&mut self, _request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError> {
         // 64 particles within ±0.002 world units: under a pixel from 1.3 units away.
         let n = 64;
         let jitter = |i: usize, k: usize| ((i * 7 + k * 13) % 9) as f32 / 8.0 * 0.004 - 0.002;
@@ -213,19 +205,11 @@ struct Recorder {
 }
 
 impl FrameSource for Recorder {
-    fn time(&self) -> f64 {
-        self.inner.time()
-    }
     fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
         self.inner.advance_past(time)
     }
-    fn fill(
-        &mut self,
-        time: f64,
-        q: ColorQuantity,
-        frame: &mut FrameData,
-    ) -> Result<(), ExportError> {
-        self.inner.fill(time, q, frame)
+    fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError> {
+        self.inner.fill(request, frame)
     }
     fn act(&mut self, action: &SimAction) -> Result<(), ExportError> {
         if matches!(action, SimAction::Restart(_)) {

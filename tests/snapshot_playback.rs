@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use vplanet::export::{FrameData, FrameSource};
+use vplanet::export::{FrameData, FrameRequest, FrameSource};
 use vplanet::render::ColorQuantity;
 use vplanet::snapshot::{
     Playback, PlaybackFrame, PlaybackOptions, ReadOptions, SnapshotSource, Subsample, Units,
@@ -174,7 +174,11 @@ fn playback_interpolation_is_exact_for_straight_line_motion() {
     let mut source = SnapshotSource::new(pb);
     source.advance_past(0.25).unwrap();
     let mut fd = FrameData::default();
-    source.fill(0.25, ColorQuantity::Speed, &mut fd).unwrap();
+    let request = FrameRequest {
+        time: 0.25,
+        quantity: ColorQuantity::Speed,
+    };
+    source.fill(request, &mut fd).unwrap();
     assert_eq!(fd.box_size, [10.0; 3]);
     assert_eq!(fd.x.len(), 260);
     // Each particle's type by name (issue 14), not smuggled through the colour quantity;

@@ -10,11 +10,10 @@ use crossbeam_channel::{Receiver, bounded};
 
 use crate::export::source::fill_from_simulation;
 use crate::export::{
-    ExportControl, ExportError, ExportOptions, ExportSummary, FrameData, FrameSource, SimSource,
-    run_export_with_source,
+    ExportControl, ExportError, ExportOptions, ExportSummary, FrameData, FrameRequest, FrameSource,
+    SimSource, run_export_with_source,
 };
 use crate::protocol::LiveCopy;
-use crate::render::ColorQuantity;
 use crate::sim::{Preset, Simulation};
 use crate::ui::ExportStatus;
 
@@ -38,21 +37,13 @@ impl SnapshotSource {
 }
 
 impl FrameSource for SnapshotSource {
-    fn time(&self) -> f64 {
-        self.sim.time() - self.start_time
-    }
-
     fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
         Ok(self.sim.advance_past(time + self.start_time)?)
     }
 
-    fn fill(
-        &mut self,
-        time: f64,
-        quantity: ColorQuantity,
-        frame: &mut FrameData,
-    ) -> Result<(), ExportError> {
-        fill_from_simulation(&self.sim, time + self.start_time, quantity, frame)
+    fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError> {
+        let time = request.time + self.start_time;
+        fill_from_simulation(&self.sim, FrameRequest { time, ..request }, frame)
     }
 }
 

@@ -10,37 +10,13 @@
 
 use std::time::Instant;
 
-use super::exchange::{Drift, SimState};
+use super::exchange::SimState;
 use crate::sim::grid::minimum_image;
 use crate::sim::initial::wrap_position;
 
-/// A deterministic subsample of one published state (the render side's own copy).
-#[derive(Clone, Debug, Default)]
-pub struct Keyframe {
-    /// Run the state belongs to.
-    pub generation: u64,
-    /// Simulation time of the state.
-    pub time: f64,
-    /// Box side lengths.
-    pub box_size: [f32; 3],
-    /// Positions (subsampled, id order).
-    pub x: Vec<f32>,
-    /// See `x`.
-    pub y: Vec<f32>,
-    /// See `x`.
-    pub z: Vec<f32>,
-    /// Cell density per particle.
-    pub density: Vec<f32>,
-    /// Speed per particle.
-    pub speed: Vec<f32>,
-    /// The drift of the step that produced the state (subsampled; empty velocities when
-    /// unknown).
-    pub drift: Drift,
-    /// Particle type per particle (snapshot playback; empty otherwise).
-    pub particle_type: Vec<u8>,
-    /// Particles in the full state.
-    pub total_particles: usize,
-}
+/// A deterministic subsample of one published state (the render side's own copy): a
+/// [`SimState`] holding the subsample's particles, in id order.
+pub type Keyframe = SimState;
 
 /// Indices of a deterministic subsample of `budget` of `n` particles, evenly strided
 /// over the id order (ids are in generation order, so this is a fair sample of a random
@@ -66,8 +42,9 @@ impl Keyframe {
         let m = subsample_len(n, budget);
         self.generation = state.generation;
         self.time = state.time;
+        self.step = state.step;
         self.box_size = state.box_size;
-        self.total_particles = n;
+        self.stats.clone_from(&state.stats);
         fn pick<T: Copy>(src: &[T], dst: &mut Vec<T>, n: usize, m: usize, budget: usize) {
             dst.clear();
             if src.len() != n {
@@ -129,16 +106,6 @@ impl Keyframe {
                 }
             }));
         }
-    }
-
-    /// Number of particles held.
-    pub fn len(&self) -> usize {
-        self.x.len()
-    }
-
-    /// True when no particles are held.
-    pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
     }
 }
 

@@ -21,4 +21,4 @@ pub use pipeline::{
     ExportControl, ExportSummary, first_missing_frame, run_export, run_export_of,
     run_export_with_source,
 };
-pub use source::{FrameData, FrameSource, SimSource, SyntheticSource};
+pub use source::{FrameData, FrameRequest, FrameSource, SimSource, SyntheticSource};

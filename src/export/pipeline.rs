@@ -9,7 +9,7 @@ use crossbeam_channel::{Receiver, Sender, bounded};
 
 use super::dome_output::DomeOutput;
 use super::png_out::{Pixels, encode_png, write_atomically};
-use super::source::{FrameData, FrameSource, SimSource};
+use super::source::{FrameData, FrameRequest, FrameSource, SimSource};
 use super::{ExportError, ExportOptions};
 use crate::render::{
     DomeRenderer, GpuContext, OffscreenTarget, ParticleSet, Scene, format_for_bit_depth,
@@ -235,7 +235,11 @@ where
                         Some(_) => sim_opts.frame_settings(k).color_quantity,
                         None => quantity,
                     };
-                    if let Err(e) = source.fill(frame_time, quantity, &mut frame) {
+                    let request = FrameRequest {
+                        time: frame_time,
+                        quantity,
+                    };
+                    if let Err(e) = source.fill(request, &mut frame) {
                         let _ = sim_done.send(Err(e));
                         break;
                     }

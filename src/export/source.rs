@@ -30,6 +30,16 @@ pub struct FrameData {
     pub particle_type: Vec<u8>,
 }
 
+/// What the exporter asks a [`FrameSource`] to fill: the state at `time` (source time),
+/// with `quantity` as the colour quantity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameRequest {
+    /// Source time of the frame (at most the source's current time).
+    pub time: f64,
+    /// The colour quantity to copy into [`FrameData::quantity`].
+    pub quantity: ColorQuantity,
+}
+
 /// A deterministic sequence of particle states.
 ///
 /// The exporter asks for frame `k` with `advance_past(t_k)` then `fill(t_k, ..)`: a
@@ -37,19 +47,16 @@ pub struct FrameData {
 /// its steps for the frame rate) and fills the state at exactly `t_k`, so frames at
 /// the same time are identical at any frame rate.
 pub trait FrameSource {
-    /// Current time of the source (at or after the last frame's time).
-    fn time(&self) -> f64;
     /// Advances until the source's time reaches or passes `time` (never backwards).
-    fn advance_past(&mut self, time: f64) -> Result<(), ExportError>;
-    /// Copies the state at `time` (at most the current time, after the last
-    /// `advance_past(time)`) into `frame`: positions, box, the colour `quantity`,
-    /// densities.
-    fn fill(
-        &mut self,
-        time: f64,
-        quantity: ColorQuantity,
-        frame: &mut FrameData,
-    ) -> Result<(), ExportError>;
+    /// The default does nothing: a source whose state is a function of time alone (a
+    /// synthetic cloud, interpolated snapshots) has no steps to take.
+    fn advance_past(&mut self, _time: f64) -> Result<(), ExportError> {
+        Ok(())
+    }
+    /// Copies the state at `request.time` (at most the source's time, after the last
+    /// `advance_past(request.time)`) into `frame`: positions, box, the colour
+    /// `request.quantity`, densities.
+    fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError>;
     /// Applies a show's simulation action at a key (issue 11): a restart (time goes
     /// back to 0) or a temperature change. Sources that are not a simulation refuse.
     fn act(&mut self, action: &SimAction) -> Result<(), ExportError> {
@@ -77,22 +84,20 @@ impl SimSource {
     }
 }
 
-impl FrameSource for SimSource {
-    fn time(&self) -> f64 {
+impl SimSource {
+    /// Current simulation time (at or after the last frame's time).
+    pub fn time(&self) -> f64 {
         self.sim.time()
     }
+}
 
+impl FrameSource for SimSource {
     fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
         Ok(self.sim.advance_past(time)?)
     }
 
-    fn fill(
-        &mut self,
-        time: f64,
-        quantity: ColorQuantity,
-        frame: &mut FrameData,
-    ) -> Result<(), ExportError> {
-        fill_from_simulation(&self.sim, time, quantity, frame)
+    fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError> {
+        fill_from_simulation(&self.sim, request, frame)
     }
 
     fn act(&mut self, action: &SimAction) -> Result<(), ExportError> {
@@ -104,14 +109,14 @@ impl FrameSource for SimSource {
     }
 }
 
-/// Copies the state of `sim` at `time` (inside its last step) into `frame`: the
-/// positions predicted at `time` ([`Simulation::predicted_particles`]), the box, and,
-/// from the step state, the cell densities and the colour `quantity` (the cell density,
-/// the speed |v| of the half-step velocity, or nothing when fixed).
+/// Copies the state of `sim` at simulation time `request.time` (inside its last step)
+/// into `frame`: the positions predicted at that time
+/// ([`Simulation::predicted_particles`]), the box, and, from the step state, the cell
+/// densities and the colour `request.quantity` (the cell density, the speed |v| of the
+/// half-step velocity, or nothing when fixed).
 pub fn fill_from_simulation(
     sim: &Simulation,
-    time: f64,
-    quantity: ColorQuantity,
+    request: FrameRequest,
     frame: &mut FrameData,
 ) -> Result<(), ExportError> {
     let mut predicted = crate::sim::Particles {
@@ -120,13 +125,13 @@ pub fn fill_from_simulation(
         z: std::mem::take(&mut frame.z),
         ..Default::default()
     };
-    sim.predicted_particles(time, &mut predicted)?;
+    sim.predicted_particles(request.time, &mut predicted)?;
     frame.x = predicted.x;
     frame.y = predicted.y;
     frame.z = predicted.z;
     frame.box_size = sim.box_size();
     sim.particle_cell_density(&mut frame.density);
-    match quantity {
+    match request.quantity {
         ColorQuantity::Density => frame.quantity.clone_from(&frame.density),
         ColorQuantity::Speed => sim.particles().speeds(&mut frame.quantity),
         ColorQuantity::Fixed => frame.quantity.clear(),
@@ -139,7 +144,6 @@ pub fn fill_from_simulation(
 pub struct SyntheticSource {
     particles: usize,
     seed: u64,
-    time: f64,
     box_size: f32,
 }
 
@@ -149,42 +153,28 @@ impl SyntheticSource {
         Self {
             particles,
             seed,
-            time: 0.0,
             box_size: 3.2,
         }
     }
 }
 
 impl FrameSource for SyntheticSource {
-    fn time(&self) -> f64 {
-        self.time
-    }
-
-    fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
-        self.time = self.time.max(time);
-        Ok(())
-    }
-
-    fn fill(
-        &mut self,
-        time: f64,
-        quantity: ColorQuantity,
-        frame: &mut FrameData,
-    ) -> Result<(), ExportError> {
-        let c = SyntheticCloud::new(self.particles, self.seed, time as f32, self.box_size);
+    fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError> {
+        let t = request.time as f32;
+        let c = SyntheticCloud::new(self.particles, self.seed, t, self.box_size);
         frame.box_size = [self.box_size; 3];
-        frame.quantity = match quantity {
+        frame.quantity = match request.quantity {
             ColorQuantity::Density => c.density.clone(),
             ColorQuantity::Speed => {
                 let mut v = Vec::new();
-                crate::sim::particles::speeds(&c.vx, &c.vy, &c.vz, &mut v);
+                c.particles.speeds(&mut v);
                 v
             }
             ColorQuantity::Fixed => Vec::new(),
         };
-        frame.x = c.x;
-        frame.y = c.y;
-        frame.z = c.z;
+        frame.x = c.particles.x;
+        frame.y = c.particles.y;
+        frame.z = c.particles.z;
         frame.density = c.density;
         Ok(())
     }

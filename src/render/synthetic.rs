@@ -6,21 +6,13 @@ use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 
-/// A particle set in structure-of-arrays form, with each particle's cell density.
+use crate::sim::Particles;
+
+/// A particle set, with each particle's cell density.
 #[derive(Clone, Debug, Default)]
 pub struct SyntheticCloud {
-    /// Positions along x, world units, in `[0, box_size)`.
-    pub x: Vec<f32>,
-    /// Positions along y.
-    pub y: Vec<f32>,
-    /// Positions along z.
-    pub z: Vec<f32>,
-    /// Velocities along x.
-    pub vx: Vec<f32>,
-    /// Velocities along y.
-    pub vy: Vec<f32>,
-    /// Velocities along z.
-    pub vz: Vec<f32>,
+    /// Positions in `[0, box_size)` (world units) and velocities; unit particle mass.
+    pub particles: Particles,
     /// Density of each particle's cell on a 64³ grid (particles per cell volume).
     pub density: Vec<f32>,
     /// Box side, world units.
@@ -34,10 +26,8 @@ impl SyntheticCloud {
     pub fn new(n: usize, seed: u64, time: f32, box_size: f32) -> Self {
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let unit = Normal::new(0.0f32, 1.0).unwrap_or_else(|_| unreachable!());
-        let mut c = Self {
-            box_size,
-            ..Self::default()
-        };
+        let mut pos: [Vec<f32>; 3] = Default::default();
+        let mut vel: [Vec<f32>; 3] = Default::default();
         let s = box_size * 0.5;
         for _ in 0..n {
             let kind: f32 = rng.random();
@@ -64,26 +54,30 @@ impl SyntheticCloud {
             let phi = phi + omega * time;
             let z = unit.sample(&mut rng) * h * r.max(0.03) * 0.5;
             let (sn, cs) = phi.sin_cos();
-            c.x.push(s + r * cs * box_size);
-            c.y.push(s + r * sn * box_size);
-            c.z.push(s + z * box_size);
+            pos[0].push(s + r * cs * box_size);
+            pos[1].push(s + r * sn * box_size);
+            pos[2].push(s + z * box_size);
             let v = omega * r;
-            c.vx.push(-v * sn);
-            c.vy.push(v * cs);
-            c.vz.push(0.0);
+            vel[0].push(-v * sn);
+            vel[1].push(v * cs);
+            vel[2].push(0.0);
         }
-        c.density = cell_density(&c.x, &c.y, &c.z, box_size, 64);
-        c
+        let density = cell_density(&pos[0], &pos[1], &pos[2], box_size, 64);
+        Self {
+            particles: Particles::from_arrays(pos, vel, 1.0),
+            density,
+            box_size,
+        }
     }
 
     /// Number of particles.
     pub fn len(&self) -> usize {
-        self.x.len()
+        self.particles.len()
     }
 
     /// True when empty.
     pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
+        self.particles.is_empty()
     }
 }
 

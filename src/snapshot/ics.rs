@@ -230,14 +230,7 @@ fn write_ic_file(tmp: &Path, sim: &Simulation, opts: &IcOptions) -> Result<(), S
     let mut header = file.create_group("Header");
     write_header(
         &mut header,
-        &HeaderValues {
-            num_part: n as u64,
-            mass_table_gas: 0.0,
-            time: 0.0,
-            box_size,
-            units: opts.units,
-            flag_entropy_ics: Some(0),
-        },
+        &HeaderValues::of(sim, 0.0, opts.units, Some(0)),
     );
     if opts.code == IcCode::Swift {
         // SWIFT reads three sides (a scalar leaves the other two undefined) and the

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use super::read::{ReadOptions, find_snapshots, read_header, read_snapshot};
 use super::{Header, SnapshotError, Subsample, TYPE_DARK_MATTER, TYPE_GAS, TYPE_STARS, Units};
-use crate::export::{ExportError, FrameData, FrameSource};
+use crate::export::{ExportError, FrameData, FrameRequest, FrameSource};
 use crate::render::ColorQuantity;
 use crate::sim::grid::minimum_image;
 
@@ -390,7 +390,6 @@ impl Playback {
 /// densities are given (adaptive sprites stay at their base size).
 pub struct SnapshotSource {
     playback: Playback,
-    time: f64,
     frame: PlaybackFrame,
 }
 
@@ -399,7 +398,6 @@ impl SnapshotSource {
     pub fn new(playback: Playback) -> Self {
         Self {
             playback,
-            time: 0.0,
             frame: PlaybackFrame::default(),
         }
     }
@@ -415,23 +413,9 @@ fn export_error(e: &SnapshotError) -> ExportError {
 }
 
 impl FrameSource for SnapshotSource {
-    fn time(&self) -> f64 {
-        self.time
-    }
-
-    fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
-        self.time = self.time.max(time);
-        Ok(())
-    }
-
-    fn fill(
-        &mut self,
-        time: f64,
-        quantity: ColorQuantity,
-        frame: &mut FrameData,
-    ) -> Result<(), ExportError> {
+    fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError> {
         // Interpolated between the snapshots at exactly `time` (playback.rs).
-        let t = self.playback.start_time() + time;
+        let t = self.playback.start_time() + request.time;
         self.playback
             .frame_at(t, &mut self.frame)
             .map_err(|e| export_error(&e))?;
@@ -442,7 +426,7 @@ impl FrameSource for SnapshotSource {
         frame.density.clear();
         frame.quantity.clear();
         frame.particle_type.clear();
-        if quantity != ColorQuantity::Fixed {
+        if request.quantity != ColorQuantity::Fixed {
             frame.particle_type.clone_from(&self.frame.ptype);
         }
         Ok(())

@@ -117,18 +117,10 @@ fn write_contents(
     let mut file = FileBuilder::new();
 
     // Header (GADGET-4 names and types).
-    let box_size = sim.box_size().map(f64::from);
     let mut header = file.create_group("Header");
     write_header(
         &mut header,
-        &HeaderValues {
-            num_part: n as u64,
-            mass_table_gas: 0.0,
-            time: out.time,
-            box_size,
-            units: opts.units,
-            flag_entropy_ics: None,
-        },
+        &HeaderValues::of(sim, out.time, opts.units, None),
     );
     file.add_group(header.finish());
 
@@ -237,6 +229,21 @@ pub(super) struct HeaderValues {
     /// `Flag_Entropy_ICs` (initial conditions only; `Some(0)`: `InternalEnergy` holds
     /// the specific internal energy).
     pub flag_entropy_ics: Option<u32>,
+}
+
+impl HeaderValues {
+    /// The header of a file holding all of `sim`'s particles as gas, with per-particle
+    /// `Masses`, at `time`.
+    pub fn of(sim: &Simulation, time: f64, units: Units, flag_entropy_ics: Option<u32>) -> Self {
+        Self {
+            num_part: sim.particles().len() as u64,
+            mass_table_gas: 0.0,
+            time,
+            box_size: sim.box_size().map(f64::from),
+            units,
+            flag_entropy_ics,
+        }
+    }
 }
 
 /// Writes the `Header` attributes (GADGET-4 names and types).
