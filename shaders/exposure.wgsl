@@ -13,7 +13,7 @@
 // the stored range with weight auto_range.y (1: this frame alone, as in export; 0:
 // frozen). range = (lo, hi, valid 0|1, lit samples).
 
-@group(0) @binding(0) var<uniform> g: Globals;
+@group(0) @binding(0) var<storage, read> g: Globals;
 @group(0) @binding(1) var hdr: texture_2d<f32>;
 @group(0) @binding(2) var<storage, read_write> hist: array<atomic<u32>, HIST_BINS>;
 @group(0) @binding(3) var<storage, read_write> range: array<f32, 4>;

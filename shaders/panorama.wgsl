@@ -13,7 +13,7 @@ struct PanoramaGlobals {
     codec: vec4<f32>,
 }
 
-@group(0) @binding(0) var<uniform> p: PanoramaGlobals;
+@group(0) @binding(0) var<storage, read> p: PanoramaGlobals;
 @group(0) @binding(1) var faces: texture_2d_array<f32>;
 @group(0) @binding(2) var faces_sampler: sampler;
 

@@ -6,7 +6,7 @@
 // spread over its footprint in pixels (the tone-map pass divides by the pixel solid angle).
 // In the column-density look the flux is the particle's mass and every channel carries it.
 
-@group(0) @binding(0) var<uniform> g: Globals;
+@group(0) @binding(0) var<storage, read> g: Globals;
 @group(0) @binding(1) var colormap_lut: texture_2d<f32>;
 @group(0) @binding(2) var colormap_sampler: sampler;
 

@@ -4,7 +4,7 @@
 // HDR accumulation -> surface brightness (divide by the pixel solid angle) -> exposure,
 // tone curve, gamma, fade -> (sRGB) output. Black outside the fisheye circle.
 
-@group(0) @binding(0) var<uniform> g: Globals;
+@group(0) @binding(0) var<storage, read> g: Globals;
 @group(0) @binding(1) var hdr: texture_2d<f32>;
 @group(0) @binding(2) var colormap_lut: texture_2d<f32>;
 @group(0) @binding(3) var colormap_sampler: sampler;

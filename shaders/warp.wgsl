@@ -10,7 +10,7 @@ struct WarpGlobals {
     params: vec4<f32>,
 }
 
-@group(0) @binding(0) var<uniform> w: WarpGlobals;
+@group(0) @binding(0) var<storage, read> w: WarpGlobals;
 @group(0) @binding(1) var domemaster: texture_2d<f32>;
 @group(0) @binding(2) var domemaster_sampler: sampler;
 

@@ -1,13 +1,19 @@
 //! The bind-group layout entries and render-pass set-up that every pass of the renderer
 //! (sprites, tone map, exposure, warp, panorama) and the show's blit share, written once.
 
-/// A uniform buffer at `binding`, seen by `visibility`.
-pub fn uniform_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+/// A pass's per-frame constants (`Globals`, `WarpGlobals`, `PanoramaGlobals`) at
+/// `binding`, seen by `visibility`: a read-only storage buffer, `var<storage, read>` in
+/// WGSL, not a uniform buffer. Mesa 22.3's lavapipe recompiles a shader whose branches
+/// test uniform-buffer values ("inlined uniforms") every time its pipeline is bound and
+/// never frees the code: 0.3 MiB per frame drawn (issue 13, docs/reliability.md, "Live
+/// soak"). It inlines only uniform-buffer loads; the values and layout (all `vec4<f32>`
+/// and `mat4x4<f32>`) are the same in a storage buffer.
+pub fn constants_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility,
         ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
             has_dynamic_offset: false,
             min_binding_size: None,
         },

@@ -92,7 +92,7 @@ impl PanoramaPass {
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("panorama layout"),
             entries: &[
-                binding::uniform_entry(0, wgpu::ShaderStages::FRAGMENT),
+                binding::constants_entry(0, wgpu::ShaderStages::FRAGMENT),
                 binding::texture_entry(
                     1,
                     wgpu::ShaderStages::FRAGMENT,
@@ -119,7 +119,7 @@ impl PanoramaPass {
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("panorama globals"),
             size: std::mem::size_of::<PanoramaGlobals>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         check_gpu(scope)?;

@@ -71,7 +71,7 @@ impl WarpPass {
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("warp layout"),
             entries: &[
-                binding::uniform_entry(
+                binding::constants_entry(
                     0,
                     wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
                 ),
@@ -105,7 +105,7 @@ impl WarpPass {
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("warp globals"),
             size: std::mem::size_of::<WarpGlobals>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let verts: Vec<WarpVertex> = mesh
