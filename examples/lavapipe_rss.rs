@@ -251,7 +251,8 @@ fn dome(mode: &str, frames: u64) -> Result<(), Box<dyn std::error::Error>> {
         look,
         ..DomeSettings::default()
     })?;
-    let size = [128, 128];
+    let side: u32 = std::env::var("RSS_SIDE").map_or(Ok(128), |s| s.parse())?;
+    let size = [side, side];
     let target = OffscreenTarget::new(&gpu.device, size, format)?;
     let step = (frames / 10).max(1);
     let mut checksum = 0u64;

@@ -3,11 +3,9 @@
 //! restarts the current preset on the simulation thread exactly as the console's
 //! Restart does), for a few minutes. What it checks:
 //!
-//! - resident memory stays flat after warm-up (`resident_memory_stays_flat_through_restarts`
-//!   and the long soak, both ignored while the per-frame leak on lavapipe stands): the
-//!   largest VmRSS (`/proc/PID/status`) sampled in the last third of the soak is at
-//!   most the largest of the second third plus [`RSS_TOLERANCE_MIB`] and
-//!   [`RSS_TOLERANCE_FRACTION`] (see there for why);
+//! - resident memory stays flat after warm-up: the largest VmRSS (`/proc/PID/status`)
+//!   sampled in the last third of the soak is at most the largest of the second third
+//!   plus [`RSS_TOLERANCE_MIB`] and [`RSS_TOLERANCE_FRACTION`] (see there for why);
 //! - the frame loop keeps running: the frame log gains frames in every three sampling
 //!   intervals (15 s), its frame counter has no gap, and frames follow the last restart;
 //! - the restarts happen: the simulation thread reports each on stderr and the render
@@ -17,8 +15,7 @@
 //! No wall-clock speed threshold: the soak's length is wall time, the checks count
 //! frames and restarts; deadlines are failure guards only.
 //!
-//! Every soak reports its memory figures; the CI one does not assert them (see
-//! [`resident_memory_stays_flat_through_restarts`]).
+//! Every soak reports its memory figures and asserts them.
 //!
 //! The soak writes its figures (VmRSS and frame time median / p99 per interval, CSV;
 //! a summary; a PNG plot) to `VPLANET_SOAK_OUT` (default: a directory under the
@@ -76,22 +73,15 @@ const START_DEADLINE: Duration = Duration::from_secs(240);
 /// How long the show may take to exit after SIGTERM (failure guard).
 const EXIT_DEADLINE: Duration = Duration::from_secs(90);
 
+/// The CI soak (150 s): frames, restarts, exit 0 and flat memory. The memory check
+/// failed until issue 13's fix: Mesa 22.3's lavapipe recompiled (and never freed) the
+/// renderer's shaders on every pipeline bind while their constants were uniform buffers,
+/// 0.3 MiB per rendered frame (docs/reliability.md, "Live soak"). With the constants in
+/// storage buffers the soak measured thirds of 147.7 / 147.8 / 148.2 MiB.
 #[test]
-fn the_show_keeps_drawing_through_restarts_and_exits_zero() {
-    let seconds = env_f64("VPLANET_SOAK_SECONDS").unwrap_or(CI_SOAK_S);
-    soak(seconds, "ci", Memory::Report);
-}
-
-/// The memory half of the soak. It fails on lavapipe today: the resident memory of the
-/// show grows by about 0.3 MiB per rendered frame, with or without restarts, and so
-/// does `vplanet export`'s (one LLVM JIT compile per frame on lavapipe's queue thread,
-/// whose code and heap are never freed; docs/reliability.md, "Live soak"). Run it with
-/// `--ignored`; it goes back into CI once that leak is fixed.
-#[test]
-#[ignore = "fails: RSS grows ~0.3 MiB per rendered frame on lavapipe (docs/reliability.md, Live soak)"]
 fn resident_memory_stays_flat_through_restarts() {
     let seconds = env_f64("VPLANET_SOAK_SECONDS").unwrap_or(CI_SOAK_S);
-    soak(seconds, "memory", Memory::Assert);
+    soak(seconds, "ci");
 }
 
 /// The long soak (one hour by default): the same checks, the memory one included, and
@@ -100,14 +90,7 @@ fn resident_memory_stays_flat_through_restarts() {
 #[ignore = "an hour long: VPLANET_SOAK_SECONDS=3600 cargo test --release --test live_soak -- --ignored one_hour_soak"]
 fn one_hour_soak() {
     let seconds = env_f64("VPLANET_SOAK_SECONDS").unwrap_or(LONG_SOAK_S);
-    soak(seconds, "long", Memory::Assert);
-}
-
-/// Whether a soak asserts flat memory or only reports it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Memory {
-    Report,
-    Assert,
+    soak(seconds, "long");
 }
 
 fn env_f64(key: &str) -> Option<f64> {
@@ -234,7 +217,7 @@ fn out_dir(kind: &str) -> PathBuf {
     d
 }
 
-fn soak(soak_s: f64, kind: &str, memory: Memory) {
+fn soak(soak_s: f64, kind: &str) {
     let dir = out_dir(kind);
     let frame_log = dir.join("frames.csv");
     let stderr_path = dir.join("stderr.txt");
@@ -438,9 +421,6 @@ fn soak(soak_s: f64, kind: &str, memory: Memory) {
     );
 
     // Memory stays flat after warm-up (the first third).
-    if memory == Memory::Report {
-        return;
-    }
     let third = samples.len() / 3;
     assert!(third >= 2, "too few samples ({}) for thirds", samples.len());
     let max = |s: &[Sample]| s.iter().map(|s| s.rss_mib).fold(f64::MIN, f64::max);
