@@ -16,8 +16,10 @@
 //! - [`gpu`]: the dome image texture, the surface blit, PNG writing.
 //! - [`screenshot`]: `--screenshot-dir` (console and dome PNGs).
 //! - [`frame_log`]: `--frame-log` (one CSV row per frame).
+//! - [`live_show`]: `--show`: the show loaded into the console, its log and exit time.
 //! - [`remote`]: `--osc`: the listener's commands carried out by the console, the
 //!   status it answers.
+//! - [`window_keys`]: the dome window's key presses (the console's key table).
 //! - [`window`]: the winit application (windows, frame loop, the console's intents).
 //!
 //! The commands, events and settings the window shares with the console are in
@@ -30,6 +32,7 @@ pub mod exchange;
 pub mod export_job;
 pub mod frame_log;
 pub mod gpu;
+pub mod live_show;
 pub mod playback;
 pub mod remote;
 pub mod screenshot;
@@ -40,11 +43,13 @@ pub mod snapshot_thread;
 pub mod startup;
 pub mod surface;
 pub mod window;
+pub mod window_keys;
 pub mod worker;
 
 use std::path::PathBuf;
 
 pub use error::AppError;
+pub use live_show::LiveShowOptions;
 pub use sim_thread::SimThreadOptions;
 
 use crate::render::output::OutputKind;
@@ -95,6 +100,8 @@ pub struct ShowOptions {
     pub projection: Option<crate::render::Projection>,
     /// `--osc [ADDR:]PORT`: listen for OSC show control here.
     pub osc: Option<std::net::SocketAddr>,
+    /// `--show FILE|NAME`: a show script to play live (loaded and checked).
+    pub show: Option<LiveShowOptions>,
 }
 
 /// `vplanet show --snapshots`: what to play (validated by the command line).

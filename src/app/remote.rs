@@ -36,8 +36,7 @@ pub fn apply(link: &OscLink, console: &mut Console, display_time: f64, window: &
         paused: console.paused,
         preset: settings.console.preset.clone(),
         fade: settings.dome.fade,
-        // No show scripts yet (issue 11).
-        show_time_s: None,
+        show_time_s: console.show_time_s().map(|t| t as f32),
     });
     window.osc = Some(OscPanel {
         address: link.local_addr().to_string(),

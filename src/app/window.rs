@@ -14,9 +14,8 @@ use std::time::{Duration, Instant};
 
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
-use winit::event::{ElementState, KeyEvent, WindowEvent};
+use winit::event::WindowEvent;
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
-use winit::keyboard::{Key, NamedKey};
 use winit::window::{Fullscreen, Window, WindowId};
 
 use super::console_layer::EguiLayer;
@@ -24,15 +23,15 @@ use super::dome_view::DomeView;
 use super::export_job::{ExportJob, ExportStart};
 use super::frame_log::{FrameLog, FrameRow, smooth_frame_times};
 use super::gpu::Blitter;
+use super::live_show::ShowHook;
 use super::playback::Playback;
 use super::sim_thread::SimHandle;
 use super::startup::{load_settings, spawn_source};
 use super::surface::{Gpu, WindowSurface, adapter_summary, open_for_window};
+use super::window_keys::key_action;
 use super::{AppError, ShowOptions};
 use crate::protocol::{ShowSettings, SimCommand};
-use crate::ui::{
-    Console, ExportFrom, ExportRequest, ExportStatus, KeyAction, WindowAction, WindowState, keys,
-};
+use crate::ui::{Console, ExportFrom, ExportRequest, ExportStatus, WindowAction, WindowState};
 
 /// Settings are saved at most this often (and on exit).
 const SAVE_EVERY: Duration = Duration::from_secs(10);
@@ -72,10 +71,15 @@ struct Show {
     quit_signal: Arc<std::sync::atomic::AtomicBool>,
     /// `--osc`: the listener, drained every frame ([`super::remote`]).
     osc: Option<crate::osc::OscLink>,
+    /// `--show`: the live show's log and exit time ([`super::live_show`]).
+    show_hook: Option<ShowHook>,
+    /// The show time reached `--exit-after-show-s`.
+    show_done: bool,
 }
 
 /// Runs the show's event loop (called by [`super::run`] once a display is known).
-pub fn run(options: ShowOptions) -> Result<(), AppError> {
+pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
+    let live_show = options.show.take();
     let event_loop = EventLoop::new().map_err(|e| AppError::NoDisplay {
         reason: e.to_string(),
         export_args: options.export_hint(),
@@ -95,6 +99,9 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
     for m in messages {
         console.notify(m);
     }
+    let show_hook = live_show
+        .map(|l| ShowHook::start(l, &mut console))
+        .transpose()?;
     let frame_log = options
         .frame_log
         .as_deref()
@@ -126,6 +133,8 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
         done: false,
         quit_signal,
         osc,
+        show_hook,
+        show_done: false,
     };
     let ran = event_loop.run_app(&mut show).map_err(|e| AppError::Window {
         context: "running the event loop",
@@ -141,23 +150,6 @@ pub fn run(options: ShowOptions) -> Result<(), AppError> {
     match error {
         Some(e) => Err(e),
         None => Ok(()),
-    }
-}
-
-/// The key action of a dome-window key press, by the console's table
-/// ([`keys::KEY_BINDINGS`], [`keys::ORBIT_KEYS`]).
-fn key_action(event: &KeyEvent) -> Option<KeyAction> {
-    if event.state != ElementState::Pressed {
-        return None;
-    }
-    match &event.logical_key {
-        Key::Named(NamedKey::Space) => keys::action_for("Space"),
-        Key::Named(NamedKey::ArrowLeft) => keys::action_for("ArrowLeft"),
-        Key::Named(NamedKey::ArrowRight) => keys::action_for("ArrowRight"),
-        Key::Named(NamedKey::ArrowUp) => keys::action_for("ArrowUp"),
-        Key::Named(NamedKey::ArrowDown) => keys::action_for("ArrowDown"),
-        Key::Character(c) => keys::action_for(c.as_str()),
-        _ => None,
     }
 }
 
@@ -465,7 +457,12 @@ impl Show {
         let (Some(gpu), Some(view)) = (&self.gpu, &mut self.view) else {
             return Ok(false);
         };
-        let settings = self.console.settings().dome.clone();
+        // The operator's settings (a show writes into them), dimmed by Blackout.
+        let settings = self.console.dome_to_render();
+        // CAPTION CALL SITE (issue 11; the lead wires the `DomeRenderer` caption API):
+        // the caption of the current ShowFrame (text, altitude, azimuth, opacity; the
+        // renderer multiplies by `settings.fade`) is passed to the renderer here.
+        let _caption = self.console.show_frame().and_then(|f| f.caption.clone());
         let r = view.render(gpu, size, settings, &self.playback)?;
         if let Some(w) = r.warning {
             // The renderer kept the last valid settings; say what was wrong.
@@ -514,6 +511,11 @@ impl Show {
         self.last_frame = now;
         let work_start = Instant::now();
 
+        // The show first: its time scale sets this frame's speed.
+        if let Some(h) = &mut self.show_hook {
+            let shown = self.playback.newest().is_some();
+            self.show_done |= h.frame(&mut self.console, wall_s, shown);
+        }
         let t = self.take_simulation(wall_s, now);
         self.window_state.frame.display_time = t;
         if let Some(link) = &self.osc {
@@ -535,10 +537,11 @@ impl Show {
         if self.playback.newest().is_some() {
             self.shown_frames += 1;
         }
-        let last = self
-            .options
-            .exit_after_frames
-            .is_some_and(|n| self.shown_frames >= n);
+        let last = self.show_done
+            || self
+                .options
+                .exit_after_frames
+                .is_some_and(|n| self.shown_frames >= n);
         if let Some(job) = &mut self.export.job {
             self.export.status = job.status();
         }

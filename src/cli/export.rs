@@ -238,7 +238,7 @@ pub fn run(a: &ExportArgs) -> Result<()> {
 
 /// Whether `--preset` was on the command line (its default cannot tell "not given"
 /// from "the default given"; a show's own preset yields only to a given one).
-fn preset_flag_given() -> bool {
+pub(super) fn preset_flag_given() -> bool {
     std::env::args_os().any(|a| {
         let a = a.to_string_lossy();
         a == "--preset" || a.starts_with("--preset=")

@@ -6,7 +6,7 @@ use std::time::Duration;
 use anyhow::{Result, bail};
 use clap::Args;
 
-use vplanet::app::{ShowOptions, SimThreadOptions, SnapshotShowOptions};
+use vplanet::app::{LiveShowOptions, ShowOptions, SimThreadOptions, SnapshotShowOptions};
 use vplanet::render::output::OutputKind;
 
 use super::SimArgs;
@@ -100,6 +100,23 @@ pub struct ShowArgs {
     /// the operator's Restart does (`tests/live_soak.rs`, docs/reliability.md).
     #[arg(long, value_name = "SECONDS", hide = true)]
     pub soak_restart_every: Option<f64>,
+    /// Play a show script live (docs/shows.md): a TOML file or a built-in name (see
+    /// `vplanet shows`). Checked before any window opens; its preset and `set` apply,
+    /// --preset, --set and --particles override them. The show stands by at 0 for Go
+    /// (the console's show panel, or OSC /vplanet/show/go).
+    #[arg(long, value_name = "FILE|NAME")]
+    pub show: Option<String>,
+    /// With --show: Go at once (as soon as the simulation's first state is shown).
+    #[arg(long)]
+    pub go: bool,
+    /// Testing (hidden): with --show, append one line per key applied (its time, the
+    /// frame's show time, the values drawn) to FILE.
+    #[arg(long, value_name = "FILE", hide = true)]
+    pub show_log: Option<PathBuf>,
+    /// Testing (hidden): with --show, quit once the show time reaches SECONDS (after the
+    /// frame's --screenshot-dir images).
+    #[arg(long, value_name = "SECONDS", hide = true)]
+    pub exit_after_show_s: Option<f64>,
 }
 
 /// `--projection` values of the live show.
@@ -267,15 +284,69 @@ fn parse_size(flag: &str, s: &str) -> Result<[u32; 2]> {
     bail!("{flag} {s}: expected WIDTHxHEIGHT with each side 64 ..= 16384, e.g. 1280x800")
 }
 
+/// `--show`: the show and every preset it uses, loaded and checked (file:line errors,
+/// as `vplanet export --show`) before any window opens. `None` without `--show`.
+fn live_show(a: &ShowArgs) -> Result<Option<LiveShowOptions>> {
+    let Some(name) = &a.show else {
+        for (flag, given) in [
+            ("--go", a.go),
+            ("--show-log", a.show_log.is_some()),
+            ("--exit-after-show-s", a.exit_after_show_s.is_some()),
+        ] {
+            if given {
+                bail!("{flag}: only with --show FILE|NAME");
+            }
+        }
+        return Ok(None);
+    };
+    if !a.snapshots.is_empty() {
+        bail!("--show with --snapshots: a show drives the simulation (give one or the other)");
+    }
+    if let Some(s) = a.exit_after_show_s
+        && !(s.is_finite() && s >= 0.0)
+    {
+        bail!("--exit-after-show-s {s}: allowed a finite number of seconds >= 0");
+    }
+    let file = vplanet::show::load_file(name).map_err(|e| anyhow::anyhow!("--show {e}"))?;
+    let show = vplanet::show::Show::new(file, vplanet::show::Base::default());
+    let mut overrides = a.sim.set.clone();
+    if let Some(n) = &a.sim.particles {
+        overrides.push(format!("simulation.particles={n}"));
+    }
+    let cli_preset = super::export::preset_flag_given().then_some(a.sim.preset.as_str());
+    let presets = show
+        .load_presets(cli_preset, &overrides)
+        .map_err(|e| anyhow::anyhow!("--show {e}"))?;
+    let path = std::path::Path::new(name);
+    let path = path.is_file().then(|| path.to_path_buf());
+    Ok(Some(LiveShowOptions {
+        live: vplanet::show::LiveShow::new(show, presets, path),
+        go: a.go,
+        log: a.show_log.clone(),
+        exit_after_show_s: a.exit_after_show_s,
+    }))
+}
+
 /// Runs the live show.
 pub fn run(a: &ShowArgs) -> Result<()> {
+    let live = live_show(a)?;
     let snapshots = snapshot_options(a)?;
     let (output, projection) = output_options(a)?;
     let osc = match &a.osc {
         Some(s) => Some(vplanet::osc::parse_bind_address(s).map_err(anyhow::Error::msg)?),
         None => None,
     };
-    let preset = a.sim.preset()?;
+    // With a show: the show's first preset (the file's, unless --preset is given).
+    let (preset, preset_name) = match &live {
+        Some(l) => (
+            (*l.live.presets.initial).clone(),
+            match (super::export::preset_flag_given(), &l.live.show.file.preset) {
+                (false, Some(p)) => p.clone(),
+                _ => a.sim.preset.clone(),
+            },
+        ),
+        None => (a.sim.preset()?, a.sim.preset.clone()),
+    };
     let threads = match &a.sim.threads {
         None => 0,
         Some(t) => match t.parse::<usize>() {
@@ -283,7 +354,8 @@ pub fn run(a: &ShowArgs) -> Result<()> {
             _ => bail!("--threads {t}: allowed an integer 1 ..= 256"),
         },
     };
-    if a.screenshot_dir.is_some() && a.exit_after_frames.is_none() {
+    if a.screenshot_dir.is_some() && a.exit_after_frames.is_none() && a.exit_after_show_s.is_none()
+    {
         bail!(
             "--screenshot-dir needs --exit-after-frames N (the screenshots are taken on the last frame)"
         );
@@ -295,7 +367,7 @@ pub fn run(a: &ShowArgs) -> Result<()> {
     }
     let options = ShowOptions {
         preset,
-        preset_name: a.sim.preset.clone(),
+        preset_name,
         windowed: a.windowed,
         dome_monitor: a.dome_monitor,
         single_window: a.single_window,
@@ -319,6 +391,7 @@ pub fn run(a: &ShowArgs) -> Result<()> {
         output,
         projection,
         osc,
+        show: live,
     };
     Ok(vplanet::app::run(options)?)
 }

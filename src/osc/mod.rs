@@ -188,8 +188,8 @@ pub enum OscRejection {
         /// The value and the allowed range, in words.
         reason: String,
     },
-    /// A `/vplanet/show/*` command while no show script is loaded (show scripts are
-    /// issue 11; until then every show command gets this answer).
+    /// A `/vplanet/show/*` command while no show script is loaded (`vplanet show
+    /// --show` loads one).
     #[error("{0}: no show loaded")]
     NoShow(String),
 }

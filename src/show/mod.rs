@@ -8,17 +8,24 @@
 //! - [`plan`]: the frames of an export computed up front ([`FramePlan`]): settings,
 //!   simulation target time and the simulation actions to apply before it.
 //! - [`builtin`]: the shows in `assets/shows/`, embedded in the binary.
+//! - [`live`]: the live player ([`LiveShow`]: show clock, actions as keys pass, jumps,
+//!   blackout, the operator's take-over); [`author`]: editing keys live and saving the
+//!   file atomically.
 //!
 //! Plain data and arithmetic: no GPU, window or UI dependency.
 
+pub mod author;
 pub mod builtin;
 pub mod fields;
+pub mod live;
 pub mod parse;
 pub mod plan;
 pub mod timeline;
 
 use std::path::Path;
 
+pub use author::{AuthorError, Recording};
+pub use live::{LiveField, LiveShow, LiveTick, PassedKey, ShowClock};
 pub use parse::{Key, ShowFile};
 pub use plan::{FramePlan, ShowPresets, SimAction, SimEvent};
 pub use timeline::{Arc, Base, Caption, Ease, Show, ShowFrame};

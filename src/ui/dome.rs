@@ -11,6 +11,13 @@ const BUDGETS: [usize; 7] = [0, 50_000, 100_000, 200_000, 500_000, 1_000_000, 2_
 /// Fade speed of the Fade in / Fade out buttons, fraction per second.
 pub const FADE_PER_S: f32 = 0.5;
 
+/// A slider that clamps only what the operator edits: a value a show wrote outside the
+/// slider's span (a heading of 270°, an orbit yaw winding past 360°) is shown, not
+/// clamped by merely drawing it (which would count as a take-over by hand).
+fn slider(value: &mut f32, range: std::ops::RangeInclusive<f32>) -> egui::Slider<'_> {
+    egui::Slider::new(value, range).clamping(egui::SliderClamping::Edits)
+}
+
 fn budget_label(b: usize) -> String {
     match b {
         0 => "all".into(),
@@ -38,44 +45,44 @@ pub fn dome_ui(c: &mut Console, ui: &mut egui::Ui) {
             ui.end_row();
             if d.projection == Projection::Fisheye {
                 ui.label("Aperture");
-                ui.add(egui::Slider::new(&mut d.aperture_deg, 90.0..=360.0).suffix("°"));
+                ui.add(slider(&mut d.aperture_deg, 90.0..=360.0).suffix("°"));
                 ui.end_row();
                 ui.label("Tilt");
-                ui.add(egui::Slider::new(&mut d.tilt_deg, -90.0..=90.0).suffix("°"));
+                ui.add(slider(&mut d.tilt_deg, -90.0..=90.0).suffix("°"));
                 ui.end_row();
                 ui.label("Heading");
-                ui.add(egui::Slider::new(&mut d.heading_deg, -180.0..=180.0).suffix("°"));
+                ui.add(slider(&mut d.heading_deg, -180.0..=180.0).suffix("°"));
                 ui.end_row();
             } else {
                 ui.label("Field of view");
-                ui.add(egui::Slider::new(&mut d.perspective_fov_deg, 10.0..=150.0).suffix("°"));
+                ui.add(slider(&mut d.perspective_fov_deg, 10.0..=150.0).suffix("°"));
                 ui.end_row();
             }
             ui.label("Orbit yaw");
-            ui.add(egui::Slider::new(&mut d.orbit_yaw_deg, 0.0..=360.0).suffix("°"));
+            ui.add(slider(&mut d.orbit_yaw_deg, 0.0..=360.0).suffix("°"));
             ui.end_row();
             ui.label("Orbit pitch");
-            ui.add(egui::Slider::new(&mut d.orbit_pitch_deg, -89.0..=89.0).suffix("°"));
+            ui.add(slider(&mut d.orbit_pitch_deg, -89.0..=89.0).suffix("°"));
             ui.end_row();
             ui.label("Distance");
             ui.add(
-                egui::Slider::new(&mut d.distance_box_sides, 0.05..=5.0)
+                slider(&mut d.distance_box_sides, 0.05..=5.0)
                     .logarithmic(true)
                     .suffix(" box"),
             );
             ui.end_row();
             ui.label("Exposure");
-            ui.add(egui::Slider::new(&mut d.exposure, 0.05..=20.0).logarithmic(true));
+            ui.add(slider(&mut d.exposure, 0.05..=20.0).logarithmic(true));
             ui.end_row();
             ui.label("Gamma");
-            ui.add(egui::Slider::new(&mut d.gamma, 0.3..=3.0));
+            ui.add(slider(&mut d.gamma, 0.3..=3.0));
             ui.end_row();
             ui.label("Tone curve");
             ui.checkbox(&mut d.log_scaling, "logarithmic");
             ui.end_row();
             ui.label("Sprite size");
             ui.add(
-                egui::Slider::new(&mut d.sprite_size_deg, 0.02..=2.0)
+                slider(&mut d.sprite_size_deg, 0.02..=2.0)
                     .logarithmic(true)
                     .suffix("°"),
             );
@@ -132,7 +139,7 @@ pub fn dome_ui(c: &mut Console, ui: &mut egui::Ui) {
     ui.add_space(6.0);
     ui.label(RichText::new("Fade").strong());
     ui.horizontal(|ui| {
-        ui.add(egui::Slider::new(&mut c.settings.dome.fade, 0.0..=1.0).show_value(true));
+        ui.add(slider(&mut c.settings.dome.fade, 0.0..=1.0).show_value(true));
     });
     ui.horizontal(|ui| {
         if ui.button("Fade to black").clicked() {

@@ -15,6 +15,7 @@ pub mod help;
 pub mod keys;
 pub mod plots;
 pub mod remote;
+pub mod show;
 pub mod simulation;
 
 use egui::{Color32, RichText};
@@ -179,6 +180,8 @@ pub struct Console {
     pub snapshot_mode: bool,
     /// The sequence being played, once the playback thread has opened it.
     playback: Option<PlaybackInfo>,
+    /// The live show (`vplanet show --show`), if one is loaded.
+    show: Option<Box<show::ShowPanel>>,
     actions: Vec<WindowAction>,
 }
 
@@ -219,6 +222,7 @@ impl Console {
             fade_target: None,
             snapshot_mode: false,
             playback: None,
+            show: None,
             actions: Vec::new(),
         }
     }
@@ -466,6 +470,7 @@ impl Console {
                 .default_size(310.0)
                 .show(ui, |ui| {
                     egui::ScrollArea::vertical().show(ui, |ui| {
+                        show::show_ui(self, ui);
                         simulation::simulation_ui(self, ui);
                         ui.add_space(8.0);
                         export::export_ui(self, ui);

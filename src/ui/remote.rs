@@ -77,8 +77,8 @@ impl Console {
     /// Carries out a remote command (already parsed and range-checked by
     /// [`crate::osc::parse_message`] with the console's ranges) through the console's own
     /// intents. Refuses what this show cannot do: presets and physics while playing
-    /// snapshots (as keys 1-4 are), and every show command (no show is loaded: show
-    /// scripts are issue 11).
+    /// snapshots (as keys 1-4 are), show commands without a show (`vplanet show
+    /// --show`), and a cue past the show's last key.
     pub fn apply_remote(&mut self, cmd: OscCommand) -> Result<(), OscRejection> {
         let snapshots_refuse = |address: &str| OscRejection::OutOfRange {
             address: address.into(),
@@ -119,12 +119,21 @@ impl Console {
             }
             OscCommand::Fade { level, seconds } => self.fade_to(level, seconds),
             OscCommand::Blackout => self.fade_to(0.0, 0.0),
-            OscCommand::ShowGo => return Err(OscRejection::NoShow("/vplanet/show/go".into())),
-            OscCommand::ShowPause => {
-                return Err(OscRejection::NoShow("/vplanet/show/pause".into()));
-            }
-            OscCommand::ShowCue(_) => {
+            OscCommand::ShowGo => self
+                .show_go()
+                .map_err(|_| OscRejection::NoShow("/vplanet/show/go".into()))?,
+            OscCommand::ShowPause => self
+                .show_pause()
+                .map_err(|_| OscRejection::NoShow("/vplanet/show/pause".into()))?,
+            OscCommand::ShowCue(_) if self.show.is_none() => {
                 return Err(OscRejection::NoShow("/vplanet/show/cue".into()));
+            }
+            OscCommand::ShowCue(i) => {
+                self.show_cue(i as usize)
+                    .map_err(|reason| OscRejection::OutOfRange {
+                        address: "/vplanet/show/cue".into(),
+                        reason,
+                    })?
             }
             OscCommand::Dome(field, v) => {
                 if field == crate::osc::DomeField::Fade {

@@ -307,6 +307,8 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
         let r = ui.add(
             egui::Slider::new(&mut c.settings.console.sim_seconds_per_second, 0.01..=5.0)
                 .logarithmic(true)
+                // A show's time scale (0 ..= 1000) is shown, not clamped by drawing it.
+                .clamping(egui::SliderClamping::Edits)
                 .suffix(" t/s"),
         );
         if r.changed() {
