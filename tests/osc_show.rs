@@ -2,7 +2,8 @@
 //! `xvfb-run` (lavapipe) answers `/vplanet/status`, pauses, survives a burst of malformed
 //! packets, applies a fade, and `/vplanet/quit` exits 0 with the settings saved. Also:
 //! `--warp` with a bad mesh is refused before any window, and the warped dome window is
-//! drawn at the window's resolution.
+//! drawn at the window's resolution. With a show loaded (`--show`, issue 11) the
+//! `/vplanet/show/go|pause|cue` commands run, stop and set the show clock.
 //!
 //! Every wait is bounded by a generous deadline whose expiry fails the test; no test
 //! measures how long anything took. The window tests need `xvfb-run` (installed by
@@ -419,5 +420,84 @@ fn show_warp_draws_the_mesh_at_the_dome_window_resolution_under_xvfb() {
         "the right half shows the cloud: {right_lit} lit pixels of {}",
         (w / 2 - 1) * h
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// With a show loaded (`--show`, standing by at 0): `/vplanet/show/go` runs the show
+/// clock (the status' show time grows, not paused), `/vplanet/show/pause` stops it (two
+/// replies agree, paused), `/vplanet/show/cue 2` sets it to key 2's time exactly, a cue
+/// past the last key is refused and changes nothing; `/vplanet/quit` exits 0.
+#[test]
+fn osc_show_commands_act_on_a_loaded_show_under_xvfb() {
+    let dir = scratch("showcmds");
+    let show = dir.join("cues.toml");
+    std::fs::write(
+        &show,
+        "[[key]]\nt = 0\nfade = 1\n[[key]]\nt = 2.5\nheading_deg = 40\n\
+         [[key]]\nt = 7.25\nheading_deg = 80\n",
+    )
+    .unwrap();
+    let mut cmd = common::xvfb_run("1024x768x24");
+    cmd.arg(BIN);
+    show_args(&mut cmd, &dir.join("show.toml"), "192x192");
+    cmd.args(["--osc", "0", "--show"]).arg(&show);
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the show");
+    let lines = stderr_lines(&mut child);
+    let (to, _) = osc_address(&mut child, &lines);
+    let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
+    client
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .expect("timeout");
+
+    let s = status_until(&client, to, "the first published status", |s| {
+        !s.preset.is_empty()
+    });
+    assert_eq!(s.show_time, 0.0, "a loaded show stands by at 0: {s:?}");
+    assert!(s.paused, "standing by, the simulation waits for Go: {s:?}");
+
+    send(&client, to, "/vplanet/show/go", vec![]);
+    let going = status_until(&client, to, "the show clock runs after go", |s| {
+        s.show_time > 0.0 && !s.paused
+    });
+    send(&client, to, "/vplanet/show/pause", vec![]);
+    let a = status_until(&client, to, "paused after show/pause", |s| s.paused);
+    std::thread::sleep(Duration::from_millis(300));
+    let b = status(&client, to, DEADLINE);
+    assert!(a.show_time >= going.show_time, "{going:?} {a:?}");
+    assert_eq!(a.show_time, b.show_time, "the clock stands while paused");
+
+    send(&client, to, "/vplanet/show/cue", vec![OscType::Int(2)]);
+    let cued = status_until(&client, to, "cue 2", |s| s.show_time == 7.25);
+    assert!(cued.paused, "a jump keeps the show standing by: {cued:?}");
+    send(&client, to, "/vplanet/show/cue", vec![OscType::Int(3)]);
+    let refused = status(&client, to, DEADLINE);
+    assert_eq!(
+        refused.show_time, 7.25,
+        "cue 3 (no such key) changes nothing"
+    );
+    send(&client, to, "/vplanet/show/cue", vec![OscType::Float(1.0)]);
+    let after = status_until(&client, to, "cue 1 after a refused cue 3", |s| {
+        s.show_time == 2.5
+    });
+    assert!(after.paused);
+
+    send(&client, to, "/vplanet/quit", vec![]);
+    let until = Instant::now() + DEADLINE;
+    let code = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        if Instant::now() > until {
+            let _ = child.kill();
+            panic!("the show did not exit within {DEADLINE:?} of /vplanet/quit");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let rest: Vec<String> = lines.try_iter().collect();
+    assert!(code.success(), "{code:?}:\n{}", rest.join("\n"));
     let _ = std::fs::remove_dir_all(&dir);
 }
