@@ -81,7 +81,12 @@ fn num(line: &str, name: &str) -> f64 {
         .unwrap_or_else(|e| panic!("{name} in {line:?}: {e}"))
 }
 
-fn read_log(path: &Path) -> (Vec<Applied>, Option<f64>) {
+/// The keys applied, and the show time of the exit line.
+type Log = (Vec<Applied>, Option<f64>);
+/// A screenshot: channels per pixel and the pixels.
+type Image = (usize, Vec<u8>);
+
+fn read_log(path: &Path) -> Log {
     let text = std::fs::read_to_string(path).expect("the show log");
     let mut keys = Vec::new();
     let mut exit = None;
@@ -106,7 +111,7 @@ fn read_log(path: &Path) -> (Vec<Applied>, Option<f64>) {
 
 /// Runs the show under xvfb until show time `exit_s`; returns the log and the dome
 /// screenshot's RGB(A) pixels.
-fn play(dir: &Path, exit_s: f64) -> ((Vec<Applied>, Option<f64>), (usize, Vec<u8>)) {
+fn play(dir: &Path, exit_s: f64) -> (Log, Image) {
     let show = dir.join("live.toml");
     std::fs::write(&show, SHOW).unwrap();
     let log = dir.join("show.log");
@@ -165,7 +170,7 @@ fn play(dir: &Path, exit_s: f64) -> ((Vec<Applied>, Option<f64>), (usize, Vec<u8
     (read_log(&log), (channels, buf))
 }
 
-fn lit_pixels((channels, px): &(usize, Vec<u8>)) -> usize {
+fn lit_pixels((channels, px): &Image) -> usize {
     px.chunks(*channels)
         .filter(|p| p[..3].iter().any(|&c| c > 0))
         .count()

@@ -404,9 +404,11 @@ mod tests {
     #[test]
     fn add_key_here_and_record() {
         let mut s = live(SHOW);
-        let mut dome = DomeSettings::default();
-        dome.orbit_pitch_deg = 42.0;
-        dome.colormap = crate::render::Colormap::Viridis;
+        let mut dome = DomeSettings {
+            orbit_pitch_deg: 42.0,
+            colormap: crate::render::Colormap::Viridis,
+            ..DomeSettings::default()
+        };
         s.clock.time_s = 3.0;
         let i = s.add_key_here(&dome);
         assert_eq!(i, 2);

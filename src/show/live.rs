@@ -471,8 +471,10 @@ mod tests {
     #[test]
     fn take_over_holds_until_release() {
         let mut s = live(SHOW);
-        let mut dome = DomeSettings::default();
-        dome.gamma = 1.7;
+        let mut dome = DomeSettings {
+            gamma: 1.7,
+            ..DomeSettings::default()
+        };
         s.go();
         s.tick(0.5, &mut dome, 1.0);
         assert_eq!(dome.fade, 0.5, "halfway from 0 (t 0) to 1 (t 1)");
