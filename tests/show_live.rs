@@ -111,9 +111,9 @@ fn read_log(path: &Path) -> Log {
 
 /// Runs the show under xvfb until show time `exit_s`; returns the log and the dome
 /// screenshot's RGB(A) pixels.
-fn play(dir: &Path, exit_s: f64) -> (Log, Image) {
+fn play(dir: &Path, text: &str, exit_s: f64) -> (Log, Image) {
     let show = dir.join("live.toml");
-    std::fs::write(&show, SHOW).unwrap();
+    std::fs::write(&show, text).unwrap();
     let log = dir.join("show.log");
     let shots = dir.join("shots");
     let mut cmd = common::xvfb_run("1280x1024x24");
@@ -179,7 +179,7 @@ fn lit_pixels((channels, px): &Image) -> usize {
 #[test]
 fn live_playback_applies_keys_at_their_show_times_under_xvfb() {
     let dir = scratch("play");
-    let ((keys, exit), dome) = play(&dir, 1.8);
+    let ((keys, exit), dome) = play(&dir, SHOW, 1.8);
     let order: Vec<usize> = keys.iter().map(|k| k.index).collect();
     assert_eq!(order, [0, 1, 2, 3], "every key once, in order: {keys:?}");
     let times = [0.0, 0.6, 1.2, 1.5];
@@ -211,11 +211,14 @@ fn live_playback_applies_keys_at_their_show_times_under_xvfb() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 
-    // The control: the same show stopped before the fade key shows the cloud.
+    // The control: the same show with its fade key moved to t = 100, stopped at 1.8,
+    // shows the cloud (so the black above is the key's doing).
     let dir = scratch("lit");
-    let ((keys, _), dome) = play(&dir, 0.3);
-    assert_eq!(keys.first().map(|k| k.index), Some(0));
-    assert!(keys.iter().all(|k| k.index < 3), "{keys:?}");
+    let late_fade = SHOW.replace("t = 1.5\nfade = 0", "t = 100\nfade = 0");
+    assert_ne!(late_fade, SHOW);
+    let ((keys, _), dome) = play(&dir, &late_fade, 1.8);
+    let order: Vec<usize> = keys.iter().map(|k| k.index).collect();
+    assert_eq!(order, [0, 1, 2], "{keys:?}");
     let lit = lit_pixels(&dome);
     assert!(
         lit > 50,
