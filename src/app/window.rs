@@ -198,11 +198,11 @@ impl Show {
         let Some(path) = &self.settings_path else {
             return;
         };
-        let settings = self.console.settings();
-        if *settings == self.saved {
+        // Without the values a show wrote (the operator's own settings are saved).
+        let settings = self.console.settings_to_save();
+        if settings == self.saved {
             return;
         }
-        let settings = settings.clone();
         if let Err(e) = settings.save(path) {
             eprintln!("warning: {e}");
             self.console.notify(e.to_string());

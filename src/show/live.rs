@@ -363,6 +363,29 @@ impl LiveShow {
         }
     }
 
+    /// `dome` and `speed` with every field the show writes (and the operator does not
+    /// hold) put back to its base value: what the settings file should keep.
+    pub fn without_show_values(&self, dome: &DomeSettings, speed: f64) -> (DomeSettings, f64) {
+        let base = &self.show.base;
+        let mut d = dome.clone();
+        let mut speed = speed;
+        for &field in &self.driven {
+            if self.held.contains(&field) {
+                continue;
+            }
+            match field {
+                LiveField::Dome(i) => {
+                    (DOME_FIELDS[i].set)(&mut d, (DOME_FIELDS[i].get)(&base.settings))
+                }
+                LiveField::Discrete(i) => {
+                    (DISCRETE_FIELDS[i].apply)(&mut d, &discrete_value(&base.settings, i));
+                }
+                LiveField::TimeScale => speed = base.time_scale,
+            }
+        }
+        (d, speed)
+    }
+
     /// Every field whose value differs from what the show wrote last frame was moved
     /// by hand (a slider, a key, a drag, OSC): it is held from now on.
     fn take_over(&mut self, dome: &DomeSettings, speed: f64) {
@@ -540,6 +563,34 @@ mod tests {
             "the restart at 2 and temperature at 3 again"
         );
         assert!(s.jump(4).unwrap_err().contains("allowed: 0..=3"));
+    }
+
+    /// What is saved: the show's values put back to the base, held fields kept.
+    #[test]
+    fn the_settings_to_save_are_the_operators() {
+        let mut s = live(SHOW);
+        let base = DomeSettings {
+            heading_deg: 12.0,
+            ..DomeSettings::default()
+        };
+        s.set_base(Base {
+            settings: base.clone(),
+            time_scale: 0.8,
+            ..Base::default()
+        });
+        let mut dome = base.clone();
+        s.go();
+        s.tick(2.5, &mut dome, 0.8);
+        assert_eq!(dome.heading_deg, 90.0);
+        dome.fade = 0.3; // by hand
+        dome.gamma = 2.0; // not keyed
+        s.tick(0.1, &mut dome, 0.5);
+        let (saved, speed) = s.without_show_values(&dome, 0.5);
+        assert_eq!(saved.heading_deg, 12.0, "the show's heading is not saved");
+        assert_eq!(saved.view_axis, base.view_axis);
+        assert_eq!(speed, 0.8, "nor its time scale");
+        assert_eq!(saved.fade, 0.3, "held by hand: the operator's");
+        assert_eq!(saved.gamma, 2.0, "never keyed: the operator's");
     }
 
     /// Blackout fades to black at its rate and back when toggled off.

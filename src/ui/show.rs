@@ -174,6 +174,21 @@ impl Console {
         s.last.as_ref()
     }
 
+    /// The settings to save in the settings file: the operator's, where a show is
+    /// loaded with the values it writes put back to what they were when it started
+    /// (fields held by hand keep the operator's values).
+    pub fn settings_to_save(&self) -> crate::protocol::ShowSettings {
+        let mut s = self.settings.clone();
+        if let Some(panel) = &self.show {
+            let (dome, speed) = panel
+                .live
+                .without_show_values(&s.dome, s.console.sim_seconds_per_second);
+            s.dome = dome;
+            s.console.sim_seconds_per_second = speed;
+        }
+        s
+    }
+
     /// The dome settings to draw with: the operator's, dimmed by Blackout.
     pub fn dome_to_render(&self) -> DomeSettings {
         let mut d = self.settings.dome.clone();
