@@ -1,8 +1,10 @@
 //!include globals.wgsl
 //!include projection.wgsl
+//!include caption.wgsl
 //
 // HDR accumulation -> surface brightness (divide by the pixel solid angle) -> exposure,
-// tone curve, gamma, fade -> (sRGB) output. Black outside the fisheye circle.
+// tone curve, gamma, fade -> (sRGB) output. Black outside the fisheye circle. Then the
+// caption (caption.wgsl) over it, in the encoded values.
 
 @group(0) @binding(0) var<uniform> g: Globals;
 @group(0) @binding(1) var hdr: texture_2d<f32>;
@@ -55,15 +57,18 @@ fn fs_tonemap(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
 
     var omega = 1.0;
     var coverage = 1.0;
+    var dir: vec3<f32>;
     if (g.proj.x < 0.5) {
         let r = length(pixel - centre);
         let radius = g.proj.y;
         omega = fisheye_relative_pixel_solid_angle(r / radius * g.proj.z);
         coverage = clamp(radius - r + 0.5, 0.0, 1.0);
+        dir = fisheye_direction_from_pixel(pixel, centre, radius, g.proj.z).xyz;
     } else {
         let d = length(pixel - centre);
         let f = g.proj.w;
         omega = perspective_relative_pixel_solid_angle(f / sqrt(f * f + d * d));
+        dir = perspective_direction_from_pixel(pixel, centre, f);
     }
 
     var y: vec3<f32>;
@@ -95,6 +100,7 @@ fn fs_tonemap(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let lit = select(0.0, 1.0, max(max(y.r, y.g), y.b) > 1e-5);
     let n = hash(vec2<u32>(texel)) - 0.5;
     encoded = clamp(encoded + vec3<f32>(n * g.encode.y * lit), vec3<f32>(0.0), vec3<f32>(1.0));
+    encoded = caption_over(encoded, dir, coverage);
     if (g.encode.x > 0.5) {
         return vec4<f32>(encoded, 1.0);
     }

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 use super::ExportError;
-use crate::render::DomeSettings;
+use crate::render::{CaptionSpec, DomeSettings};
 use crate::render::panorama::PanoramaKind;
 use crate::show::{FramePlan, SimEvent};
 
@@ -153,6 +153,11 @@ impl ExportOptions {
         settings
     }
 
+    /// The caption over frame `index` (a show's; none without one).
+    pub fn frame_caption(&self, index: u64) -> Option<CaptionSpec> {
+        self.plan_of(index)?.frame.caption.as_ref().map(|c| c.spec())
+    }
+
     /// File name of frame `index` (0-based): `PREFIX_{index+1:05}.png`.
     pub fn frame_name(&self, index: u64) -> String {
         format!("{}_{:05}.png", self.prefix, index + 1)
@@ -279,9 +284,11 @@ impl ExportOptions {
             // Every frame's settings, before any work (the renderer would refuse
             // them mid-export).
             for p in plan.iter() {
+                let caption = p.frame.caption.as_ref().map(|c| c.spec());
                 p.frame
                     .settings
                     .validate()
+                    .and_then(|()| caption.map_or(Ok(()), |c| c.validate()))
                     .map_err(|e| ExportError::InvalidOption {
                         flag: "--show",
                         value: format!(

@@ -404,6 +404,7 @@ fn render_frame(
     frame: &FrameData,
 ) -> Result<Pixels, ExportError> {
     renderer.set_settings(opts.frame_settings(frame.index))?;
+    renderer.set_caption(opts.frame_caption(frame.index).as_ref())?;
     renderer.set_scene(Scene::from_box_size(frame.box_size));
     let nonempty = |v: &[f32]| v.len() == frame.x.len() && !v.is_empty();
     renderer.upload_particles(

@@ -9,6 +9,8 @@
 
 pub mod binding;
 pub mod camera;
+pub mod caption;
+pub mod caption_text;
 pub mod colormap;
 pub mod error;
 pub mod exposure;
@@ -26,6 +28,7 @@ pub mod target;
 pub mod warp;
 
 pub use camera::{CameraPose, CloudFrame};
+pub use caption::{CaptionFrame, CaptionSpec};
 pub use error::RenderError;
 pub use exposure::{ColumnRange, LiveSmoothing};
 pub use gpu::GpuContext;

@@ -9,6 +9,7 @@ use super::RenderError;
 /// Every file in `shaders/`, by name, embedded at compile time.
 pub const SOURCES: &[(&str, &str)] = &[
     ("blit.wgsl", include_str!("../../shaders/blit.wgsl")),
+    ("caption.wgsl", include_str!("../../shaders/caption.wgsl")),
     ("globals.wgsl", include_str!("../../shaders/globals.wgsl")),
     ("panorama.wgsl", include_str!("../../shaders/panorama.wgsl")),
     (

@@ -1,6 +1,6 @@
 //! The fields a show key may set: every numeric [`DomeSettings`] field by its own name
 //! (checked by the settings' own `validate`, so the ranges are written once), the
-//! show's own numbers (`time_scale`, caption placement and opacity), and the discrete
+//! show's own numbers (`time_scale`, caption placement, size and opacity), and the discrete
 //! fields (enums and switches) that change at their key.
 
 use serde::de::{DeserializeOwned, IntoDeserializer};
@@ -26,6 +26,8 @@ pub enum Target {
     CaptionAz,
     /// Caption opacity, 0..=1.
     CaptionOpacity,
+    /// Caption capital-letter height on the sky, degrees.
+    CaptionSize,
 }
 
 /// A numeric field of [`DomeSettings`]: name, whether it is an angle (shortest arc),
@@ -78,6 +80,7 @@ impl Target {
             "caption_alt_deg" => Some(Target::CaptionAlt),
             "caption_az_deg" => Some(Target::CaptionAz),
             "caption_opacity" => Some(Target::CaptionOpacity),
+            "caption_size_deg" => Some(Target::CaptionSize),
             _ => DOME_FIELDS
                 .iter()
                 .position(|f| f.name == name)
@@ -93,6 +96,7 @@ impl Target {
             Target::CaptionAlt => "caption_alt_deg",
             Target::CaptionAz => "caption_az_deg",
             Target::CaptionOpacity => "caption_opacity",
+            Target::CaptionSize => "caption_size_deg",
         }
     }
 
@@ -127,6 +131,7 @@ impl Target {
             Target::TimeScale if !TIME_SCALE_RANGE.contains(&value) => bad("0..=1000"),
             Target::CaptionAlt if !(-90.0..=90.0).contains(&value) => bad("-90..=90"),
             Target::CaptionOpacity if !(0.0..=1.0).contains(&value) => bad("0..=1"),
+            Target::CaptionSize if !(0.2..=30.0).contains(&value) => bad("0.2..=30"),
             _ => Ok(()),
         }
     }
@@ -240,6 +245,7 @@ pub fn known_key_fields() -> String {
         "caption_alt_deg",
         "caption_az_deg",
         "caption_opacity",
+        "caption_size_deg",
     ];
     names.extend(DOME_FIELDS.iter().map(|f| f.name));
     names.extend(DISCRETE_FIELDS.iter().map(|f| f.name));

@@ -153,6 +153,23 @@ pub struct Caption {
     pub az_deg: f64,
     /// Opacity, 0..=1 (also multiplied by the dome's `fade` when drawn).
     pub opacity: f64,
+    /// Capital-letter height on the sky, degrees (`caption_size_deg`, default 3).
+    pub size_deg: f64,
+}
+
+impl Caption {
+    /// The renderer's caption (dome-fixed; `render::caption`), for the export and the
+    /// live show alike.
+    pub fn spec(&self) -> crate::render::CaptionSpec {
+        crate::render::CaptionSpec {
+            text: self.text.clone(),
+            alt_deg: self.alt_deg as f32,
+            az_deg: self.az_deg as f32,
+            size_deg: self.size_deg as f32,
+            opacity: self.opacity as f32,
+            frame: crate::render::CaptionFrame::Dome,
+        }
+    }
 }
 
 /// Everything the show decides at one show time.
@@ -185,6 +202,9 @@ pub struct Base {
     pub caption_az_deg: f64,
     /// Caption opacity (default 1).
     pub caption_opacity: f64,
+    /// Caption capital height, degrees (default
+    /// [`crate::render::caption::DEFAULT_CAPTION_SIZE_DEG`]).
+    pub caption_size_deg: f64,
 }
 
 impl Default for Base {
@@ -195,6 +215,7 @@ impl Default for Base {
             caption_alt_deg: 30.0,
             caption_az_deg: 0.0,
             caption_opacity: 1.0,
+            caption_size_deg: f64::from(crate::render::caption::DEFAULT_CAPTION_SIZE_DEG),
         }
     }
 }
@@ -323,6 +344,7 @@ impl Show {
             alt_deg: self.number(Target::CaptionAlt, self.base.caption_alt_deg, t_s),
             az_deg: self.number(Target::CaptionAz, self.base.caption_az_deg, t_s),
             opacity: self.number(Target::CaptionOpacity, self.base.caption_opacity, t_s),
+            size_deg: self.number(Target::CaptionSize, self.base.caption_size_deg, t_s),
         });
         let (run, _) = self.run_at(t_s);
         ShowFrame {

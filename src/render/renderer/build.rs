@@ -58,6 +58,7 @@ impl DomeRenderer {
                 binding::sampler_entry(2, wgpu::ShaderStages::VERTEX),
             ],
         });
+        let caption_entries = CaptionLayer::layout_entries();
         let tonemap_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("tonemap layout"),
             entries: &[
@@ -85,6 +86,9 @@ impl DomeRenderer {
                     },
                     count: None,
                 },
+                caption_entries[0],
+                caption_entries[1],
+                caption_entries[2],
             ],
         });
         let storage_entry = |binding: u32| wgpu::BindGroupLayoutEntry {
@@ -218,6 +222,7 @@ impl DomeRenderer {
         };
         let exposure_pipeline = compute("cs_histogram");
         let range_pipeline = compute("cs_range");
+        let caption = CaptionLayer::new(device, queue);
         check_gpu(scope)?;
 
         let mut renderer = Self {
@@ -251,6 +256,7 @@ impl DomeRenderer {
             smoothing: None,
             last_render: None,
             view_rotation: None,
+            caption,
         };
         renderer.write_lut(queue);
         Ok(renderer)

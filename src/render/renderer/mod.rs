@@ -3,6 +3,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::camera::CloudFrame;
+use super::caption::{CaptionLayer, CaptionPlane, CaptionSpec, CaptionView};
 use super::colormap::{LUT_SIZE, lut_rgba8};
 use super::exposure::{ColumnRange, LiveSmoothing};
 use super::particles::{INSTANCE_STRIDE, Instance, ParticleSet, auto_range, pack_instances};
@@ -108,12 +109,16 @@ pub struct DomeRenderer {
     last_render: Option<std::time::Instant>,
     // issue 12 (360° outputs): an extra rotation after dome_from_world.
     view_rotation: Option<glam::Mat4>,
+    // issue 11: the caption drawn after the tone map.
+    caption: CaptionLayer,
 }
 
 struct HdrTarget {
     size_px: [u32; 2],
     view: wgpu::TextureView,
     bind_group: wgpu::BindGroup,
+    /// The caption texture generation `bind_group` binds.
+    caption_generation: u64,
     exposure_bind_group: wgpu::BindGroup,
 }
 
@@ -153,6 +158,20 @@ impl DomeRenderer {
     /// The cube faces of the 360° outputs use it (`render::panorama`); issue 12.
     pub fn set_view_rotation(&mut self, rotation: Option<glam::Mat4>) {
         self.view_rotation = rotation;
+    }
+
+    /// The caption drawn over every frame from the next [`Self::render`] on (`None` or
+    /// empty text: none), after the tone map, with alpha = opacity × `fade`
+    /// (`render::caption`, docs/rendering.md). Checked first; nothing changes on error.
+    /// The text is rasterised again only when it changes.
+    pub fn set_caption(&mut self, caption: Option<&CaptionSpec>) -> Result<(), RenderError> {
+        self.caption.set(caption)
+    }
+
+    /// Where the current caption lies for the current settings (before a 360° face
+    /// rotation), in the frame [`ViewGeometry::pixel_from_direction`] takes.
+    pub fn caption_plane(&self) -> Option<CaptionPlane> {
+        self.caption.plane(&self.settings)
     }
 
     /// The current view settings.
@@ -352,18 +371,7 @@ impl DomeRenderer {
         );
         check_gpu(scope)?;
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let bind_group = binding::bind_group(
-            device,
-            "tonemap bind group",
-            &self.tonemap_layout,
-            &[
-                self.globals.as_entire_binding(),
-                wgpu::BindingResource::TextureView(&view),
-                wgpu::BindingResource::TextureView(&self.lut_view),
-                wgpu::BindingResource::Sampler(&self.sampler),
-                self.column_range.as_entire_binding(),
-            ],
-        );
+        let bind_group = self.tonemap_bind_group(device, &view);
         let exposure_bind_group = binding::bind_group(
             device,
             "exposure bind group",
@@ -379,9 +387,35 @@ impl DomeRenderer {
             size_px,
             view,
             bind_group,
+            caption_generation: self.caption.generation(),
             exposure_bind_group,
         });
         Ok(())
+    }
+
+    /// The tone-map pass's bind group over the HDR target `hdr_view` (and the current
+    /// caption texture).
+    fn tonemap_bind_group(
+        &self,
+        device: &wgpu::Device,
+        hdr_view: &wgpu::TextureView,
+    ) -> wgpu::BindGroup {
+        let [c0, c1, c2] = self.caption.resources();
+        binding::bind_group(
+            device,
+            "tonemap bind group",
+            &self.tonemap_layout,
+            &[
+                self.globals.as_entire_binding(),
+                wgpu::BindingResource::TextureView(hdr_view),
+                wgpu::BindingResource::TextureView(&self.lut_view),
+                wgpu::BindingResource::Sampler(&self.sampler),
+                self.column_range.as_entire_binding(),
+                c0,
+                c1,
+                c2,
+            ],
+        )
     }
 
     fn globals(&self, size_px: [u32; 2], range_weight: f32) -> Result<Globals, RenderError> {
@@ -524,6 +558,23 @@ impl DomeRenderer {
         let column = self.settings.look == Look::ColumnDensity;
         let globals = self.globals(size_px, range_weight)?;
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
+        self.caption.prepare(
+            device,
+            queue,
+            &CaptionView {
+                settings: &self.settings,
+                view_rotation: self.view_rotation,
+            },
+        );
+        if let Some(hdr) = &self.hdr
+            && hdr.caption_generation != self.caption.generation()
+        {
+            let bind_group = self.tonemap_bind_group(device, &hdr.view);
+            if let Some(hdr) = &mut self.hdr {
+                hdr.bind_group = bind_group;
+                hdr.caption_generation = self.caption.generation();
+            }
+        }
         let Some(hdr) = &self.hdr else {
             return Err(RenderError::Gpu("HDR target missing".into()));
         };

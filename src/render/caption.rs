@@ -1,0 +1,445 @@
+//! Captions on the dome (issue 11): text drawn as a flat sign in the sky.
+//!
+//! Geometry (docs/rendering.md, "Captions"): the caption is a rectangle in the plane
+//! tangent to the unit sphere at its centre direction (altitude, azimuth), with its
+//! horizontal edge along the circle of constant altitude there and its vertical edge
+//! towards the zenith. Points of the rectangle are directions. It is drawn per pixel in
+//! the tone-map pass (`shaders/caption.wgsl`, included by `tonemap.wgsl`): each pixel's
+//! direction, from the inverse of the particles' projection (`shaders/projection.wgsl`:
+//! fisheye or perspective, and the 360° faces through their rotation), is intersected
+//! with the plane, exactly, with no tessellation. In the domemaster the text is curved;
+//! to a viewer at the dome centre it is a straight sign (lines of the plane are great
+//! circles).
+//!
+//! Captions are fixed to the dome by default ([`CaptionFrame::Dome`]): altitude and
+//! azimuth are the audience's (above the dome's horizon, from the front towards the
+//! right), and `tilt_deg` / `heading_deg`, which move the sky, do not move the caption.
+//! [`CaptionFrame::Sky`] moves it with the sky instead. Views that look along the
+//! camera's forward direction (perspective, 360°) place a dome-fixed caption where the
+//! fisheye would show it relative to the forward direction.
+//!
+//! The text is rasterised on the CPU ([`super::caption_text`]) only when it changes,
+//! composited after the tone map and dither, in the sRGB-encoded output values (LDR,
+//! white with a soft dark halo), alpha = opacity × fade: no blending of the output
+//! target is needed, so every output format (16-bit ones too) gets the same caption.
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Mat3, Mat4, Vec3};
+
+use super::binding;
+use super::caption_text::{CaptionBitmap, mip_chain, rasterise};
+#[cfg(doc)]
+use super::projection::ViewGeometry;
+use super::settings::{DomeSettings, Projection, SettingError};
+use super::RenderError;
+
+/// Default capital-letter height on the sky, degrees (`caption_size_deg`).
+pub const DEFAULT_CAPTION_SIZE_DEG: f32 = 3.0;
+/// Largest half-width of the sign in the tangent plane: tan 70°, i.e. a sign at most
+/// 140° wide seen from the dome centre; longer text is drawn with smaller letters.
+pub const MAX_HALF_WIDTH: f32 = 2.747_477_4;
+
+/// Which frame a caption's altitude and azimuth are measured in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CaptionFrame {
+    /// The dome's (the audience's): tilt and heading do not move it (default).
+    #[default]
+    Dome,
+    /// The sky's: placed as on an untilted dome at heading 0, then moved by `tilt_deg`
+    /// and `heading_deg` with the picture.
+    Sky,
+}
+
+/// A caption to draw: text and placement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaptionSpec {
+    /// The text (`\n` separates centred lines).
+    pub text: String,
+    /// Altitude of the text block's centre above the horizon, degrees, -90..=90.
+    pub alt_deg: f32,
+    /// Azimuth of the centre from the front towards the audience's right, degrees.
+    pub az_deg: f32,
+    /// Capital-letter height at the centre, degrees on the sky, 0.2..=30.
+    pub size_deg: f32,
+    /// Opacity 0..=1 (multiplied by the dome's `fade`).
+    pub opacity: f32,
+    /// The frame of `alt_deg` / `az_deg`.
+    pub frame: CaptionFrame,
+}
+
+impl CaptionSpec {
+    /// A dome-fixed caption of the default size, fully opaque.
+    pub fn new(text: impl Into<String>, alt_deg: f32, az_deg: f32) -> Self {
+        Self {
+            text: text.into(),
+            alt_deg,
+            az_deg,
+            size_deg: DEFAULT_CAPTION_SIZE_DEG,
+            opacity: 1.0,
+            frame: CaptionFrame::Dome,
+        }
+    }
+
+    /// Checks every field against its range.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let check = |name, v: f32, ok: bool, allowed| {
+            if ok && v.is_finite() {
+                Ok(())
+            } else {
+                Err(SettingError {
+                    name,
+                    value: v.to_string(),
+                    allowed,
+                })
+            }
+        };
+        let (a, s, o) = (self.alt_deg, self.size_deg, self.opacity);
+        check("caption_alt_deg", a, (-90.0..=90.0).contains(&a), "-90..=90")?;
+        check("caption_az_deg", self.az_deg, true, "a finite angle")?;
+        check("caption_size_deg", s, (0.2..=30.0).contains(&s), "0.2..=30")?;
+        check("caption_opacity", o, (0.0..=1.0).contains(&o), "0..=1")
+    }
+}
+
+/// The sign in the frame the projection takes (the dome frame of the fisheye; the
+/// camera frame of the perspective view): `centre + u·right + v·up` for u, v in
+/// -1..=1 (u to the right, v up), a direction once normalised.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CaptionPlane {
+    /// Unit direction of the centre.
+    pub centre: Vec3,
+    /// Half the width along the text, tangent-plane units (a unit vector times it).
+    pub right: Vec3,
+    /// Half the height towards the top of the letters, tangent-plane units.
+    pub up: Vec3,
+}
+
+impl CaptionPlane {
+    /// The unit direction of the point (u, v) of the sign.
+    pub fn direction(&self, u: f32, v: f32) -> Vec3 {
+        (self.centre + u * self.right + v * self.up).normalize()
+    }
+}
+
+/// The rotation the dome's tilt and heading give the sky (as in
+/// [`ViewGeometry::from_pose`]).
+fn sky_rotation(settings: &DomeSettings) -> Mat3 {
+    Mat3::from_rotation_z(-settings.heading_deg.to_radians())
+        * Mat3::from_rotation_x(-settings.tilt_deg.to_radians())
+}
+
+/// Where `spec`, rasterised `size_px` texels with capitals `cap_px` high, lies for
+/// `settings` (before any 360° face rotation).
+pub fn caption_plane(
+    spec: &CaptionSpec,
+    size_px: [u32; 2],
+    cap_px: f32,
+    settings: &DomeSettings,
+) -> CaptionPlane {
+    let (alt, az) = (spec.alt_deg.to_radians(), spec.az_deg.to_radians());
+    // Dome frame: x right, y front, z zenith; azimuth from the front towards the right.
+    let centre = Vec3::new(alt.cos() * az.sin(), alt.cos() * az.cos(), alt.sin());
+    let right = Vec3::new(az.cos(), -az.sin(), 0.0);
+    let up = right.cross(centre);
+    // Tangent-plane units per texel: the capitals subtend size_deg at the centre.
+    let mut per_texel = 2.0 * (spec.size_deg.to_radians() * 0.5).tan() / cap_px.max(1.0);
+    let half_w = 0.5 * size_px[0] as f32 * per_texel;
+    if half_w > MAX_HALF_WIDTH {
+        per_texel *= MAX_HALF_WIDTH / half_w;
+    }
+    let (hw, hh) = (
+        0.5 * size_px[0] as f32 * per_texel,
+        0.5 * size_px[1] as f32 * per_texel,
+    );
+    let r = sky_rotation(settings);
+    let to_view = match (settings.projection, spec.frame) {
+        (Projection::Fisheye, CaptionFrame::Dome) => Mat3::IDENTITY,
+        (Projection::Fisheye, CaptionFrame::Sky) => r,
+        (Projection::Perspective, CaptionFrame::Dome) => r.transpose(),
+        (Projection::Perspective, CaptionFrame::Sky) => Mat3::IDENTITY,
+    };
+    CaptionPlane {
+        centre: to_view * centre,
+        right: to_view * right * hw,
+        up: to_view * up * hh,
+    }
+}
+
+impl CaptionPlane {
+    /// The sign's texture coordinates (s to the right, t down, both 0..=1 on the sign)
+    /// of the unit direction `dir`, or `None` when `dir` misses the sign (or points away
+    /// from its plane). The inverse of [`Self::direction`]: what the tone-map pass
+    /// computes per pixel.
+    pub fn texture_coordinates(&self, dir: Vec3) -> Option<[f32; 2]> {
+        let n = dir.dot(self.centre);
+        if n <= 1e-4 {
+            return None;
+        }
+        let q = dir / n;
+        let u = q.dot(self.right) / self.right.length_squared();
+        let v = q.dot(self.up) / self.up.length_squared();
+        (u.abs() <= 1.0 && v.abs() <= 1.0).then_some([(u + 1.0) * 0.5, (1.0 - v) * 0.5])
+    }
+}
+
+/// Uniforms of `shaders/caption.wgsl` (keep in sync with `CaptionGlobals` there).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct CaptionGlobals {
+    centre: [f32; 4],
+    right: [f32; 4],
+    up: [f32; 4],
+}
+
+struct CaptionTexture {
+    text: String,
+    size_px: [u32; 2],
+    cap_px: f32,
+    view: wgpu::TextureView,
+}
+
+/// The caption of the [`super::DomeRenderer`]: the current caption, its texture
+/// (rebuilt only when the text changes) and its uniforms, bound to the tone-map pass
+/// at bindings [`FIRST_BINDING`]`..+3`, which composites it per pixel.
+pub struct CaptionLayer {
+    sampler: wgpu::Sampler,
+    globals: wgpu::Buffer,
+    spec: Option<CaptionSpec>,
+    texture: CaptionTexture,
+    generation: u64,
+}
+
+/// The tone-map binding of the caption's uniforms (then its texture and sampler).
+pub const FIRST_BINDING: u32 = 5;
+
+/// What the pass needs to know about the frame being drawn.
+pub struct CaptionView<'a> {
+    /// The frame's settings (projection, tilt, heading, fade).
+    pub settings: &'a DomeSettings,
+    /// The 360° face rotation, if any.
+    pub view_rotation: Option<Mat4>,
+}
+
+fn text_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    text: &str,
+    bitmap: &CaptionBitmap,
+) -> CaptionTexture {
+    let levels = mip_chain(bitmap);
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("caption text"),
+        size: wgpu::Extent3d {
+            width: bitmap.size_px[0],
+            height: bitmap.size_px[1],
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: levels.len() as u32,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rg8Unorm,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    for (level, ([w, h], texels)) in levels.iter().enumerate() {
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: level as u32,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            bytemuck::cast_slice(texels),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(w * 2),
+                rows_per_image: Some(*h),
+            },
+            wgpu::Extent3d {
+                width: *w,
+                height: *h,
+                depth_or_array_layers: 1,
+            },
+        );
+    }
+    CaptionTexture {
+        text: text.to_owned(),
+        size_px: bitmap.size_px,
+        cap_px: bitmap.cap_px,
+        view: texture.create_view(&wgpu::TextureViewDescriptor::default()),
+    }
+}
+
+impl CaptionLayer {
+    /// No caption yet (a 1 × 1 empty texture bound).
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> Self {
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("caption sampler"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let globals = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("caption globals"),
+            size: std::mem::size_of::<CaptionGlobals>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        queue.write_buffer(&globals, 0, bytemuck::bytes_of(&CaptionGlobals::zeroed()));
+        let empty = CaptionBitmap {
+            size_px: [1, 1],
+            cap_px: 1.0,
+            texels: vec![[0, 0]],
+        };
+        let texture = text_texture(device, queue, "", &empty);
+        Self {
+            sampler,
+            globals,
+            spec: None,
+            texture,
+            generation: 0,
+        }
+    }
+
+    /// The tone-map layout's entries for the caption (uniforms, texture, sampler).
+    pub fn layout_entries() -> [wgpu::BindGroupLayoutEntry; 3] {
+        let f = wgpu::ShaderStages::FRAGMENT;
+        [
+            binding::uniform_entry(FIRST_BINDING, f),
+            binding::texture_entry(FIRST_BINDING + 1, f, wgpu::TextureViewDimension::D2, true),
+            binding::sampler_entry(FIRST_BINDING + 2, f),
+        ]
+    }
+
+    /// The resources of [`Self::layout_entries`], in order.
+    pub fn resources(&self) -> [wgpu::BindingResource<'_>; 3] {
+        [
+            self.globals.as_entire_binding(),
+            wgpu::BindingResource::TextureView(&self.texture.view),
+            wgpu::BindingResource::Sampler(&self.sampler),
+        ]
+    }
+
+    /// Changes whenever the texture is replaced (the bind group must be rebuilt).
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// The caption to draw from the next frame on (`None`: none). Checked first;
+    /// nothing changes on error.
+    pub fn set(&mut self, spec: Option<&CaptionSpec>) -> Result<(), RenderError> {
+        if let Some(s) = spec {
+            s.validate()?;
+        }
+        self.spec = spec.filter(|s| !s.text.is_empty()).cloned();
+        Ok(())
+    }
+
+    /// The caption set.
+    pub fn spec(&self) -> Option<&CaptionSpec> {
+        self.spec.as_ref()
+    }
+
+    /// The sign of the current caption for `settings` (rasterising on the CPU to learn
+    /// its size when the GPU texture is not built yet), for tests and previews.
+    pub fn plane(&self, settings: &DomeSettings) -> Option<CaptionPlane> {
+        let spec = self.spec.as_ref()?;
+        let (size, cap) = if self.texture.text == spec.text {
+            (self.texture.size_px, self.texture.cap_px)
+        } else {
+            let b = rasterise(&spec.text, 8192);
+            (b.size_px, b.cap_px)
+        };
+        Some(caption_plane(spec, size, cap, settings))
+    }
+
+    /// Before a frame: rasterises a changed text, writes the uniforms (alpha 0 draws
+    /// nothing: no caption, opacity or fade 0).
+    pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, view: &CaptionView<'_>) {
+        let alpha = self
+            .spec
+            .as_ref()
+            .map_or(0.0, |s| s.opacity * view.settings.fade.clamp(0.0, 1.0));
+        let Some(spec) = self.spec.as_ref().filter(|_| alpha > 0.0) else {
+            queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&CaptionGlobals::zeroed()));
+            return;
+        };
+        if self.texture.text != spec.text {
+            let max = device.limits().max_texture_dimension_2d;
+            let bitmap = rasterise(&spec.text, max);
+            self.texture = text_texture(device, queue, &spec.text, &bitmap);
+            self.generation += 1;
+        }
+        let plane = caption_plane(spec, self.texture.size_px, self.texture.cap_px, view.settings);
+        let rot = view.view_rotation.unwrap_or(Mat4::IDENTITY);
+        // Unit vectors with the inverse half-extent in w.
+        let v = |p: Vec3, w: f32| {
+            let q = rot.transform_vector3(p);
+            [q.x, q.y, q.z, w]
+        };
+        let globals = CaptionGlobals {
+            centre: v(plane.centre, alpha),
+            right: v(plane.right.normalize(), 1.0 / plane.right.length()),
+            up: v(plane.up.normalize(), 1.0 / plane.up.length()),
+        };
+        queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sign's centre is at (alt, az) in the dome frame, its right edge towards the
+    /// audience's right along the horizon, its top towards the zenith; tilt and heading
+    /// move a dome-fixed caption not at all, a sky-fixed one with the sky.
+    #[test]
+    fn plane_follows_the_convention() {
+        let s = DomeSettings {
+            tilt_deg: 0.0,
+            heading_deg: 0.0,
+            ..DomeSettings::default()
+        };
+        let spec = CaptionSpec::new("x", 0.0, 90.0);
+        let p = caption_plane(&spec, [100, 50], 50.0, &s);
+        assert!((p.centre - Vec3::X).length() < 1e-6, "{p:?}");
+        assert!(p.right.normalize().dot(-Vec3::Y) > 0.999999, "{p:?}");
+        assert!(p.up.normalize().dot(Vec3::Z) > 0.999999, "{p:?}");
+        // 50 texels of capital = 3°: tangent-plane half-height of 50 texels.
+        let hh = (1.5f32).to_radians().tan();
+        assert!((p.up.length() - hh).abs() < 1e-6);
+        assert!((p.right.length() - 2.0 * hh).abs() < 1e-6);
+        let tilted = DomeSettings {
+            tilt_deg: 40.0,
+            heading_deg: 30.0,
+            ..s.clone()
+        };
+        assert_eq!(caption_plane(&spec, [100, 50], 50.0, &tilted), p);
+        let sky = CaptionSpec {
+            frame: CaptionFrame::Sky,
+            ..CaptionSpec::new("x", 90.0, 0.0)
+        };
+        let q = caption_plane(&sky, [100, 50], 50.0, &tilted);
+        // At tilt 40 the untilted zenith is 40° from the zenith, at azimuth 30.
+        assert!((q.centre.z - 40f32.to_radians().cos()).abs() < 1e-6, "{q:?}");
+        let az = q.centre.x.atan2(q.centre.y).to_degrees();
+        assert!((az - 30.0).abs() < 1e-3, "{az}");
+    }
+
+    #[test]
+    fn out_of_range_values_are_refused() {
+        let bad = |f: fn(&mut CaptionSpec)| {
+            let mut s = CaptionSpec::new("x", 30.0, 0.0);
+            f(&mut s);
+            s.validate().unwrap_err().name
+        };
+        assert_eq!(bad(|s| s.alt_deg = 91.0), "caption_alt_deg");
+        assert_eq!(bad(|s| s.size_deg = 0.0), "caption_size_deg");
+        assert_eq!(bad(|s| s.opacity = f32::NAN), "caption_opacity");
+        assert_eq!(bad(|s| s.az_deg = f32::INFINITY), "caption_az_deg");
+        CaptionSpec::new("x", -90.0, 1e4).validate().unwrap();
+    }
+}
