@@ -39,8 +39,12 @@ fn caption_texture_coordinates(dir: vec3<f32>) -> vec3<f32> {
 // Composites the caption seen in direction `dir` over the sRGB-encoded colour `encoded`,
 // with `coverage` (the fisheye rim) on top of the caption's own alpha. Premultiplied
 // white text over a dark halo. Call in uniform control flow (it samples with implicit
-// derivatives).
+// derivatives; the early return depends on a uniform only).
 fn caption_over(encoded: vec3<f32>, dir: vec3<f32>, coverage: f32) -> vec3<f32> {
+    // No caption (or alpha 0): nothing to do; the branch is uniform (a uniform value).
+    if (caption.centre.w <= 0.0) {
+        return encoded;
+    }
     let st = caption_texture_coordinates(dir);
     let texel = textureSample(caption_text, caption_sampler, clamp(st.xy, vec2<f32>(0.0), vec2<f32>(1.0))).rg;
     let alpha = caption.centre.w * st.z * coverage;

@@ -12,7 +12,7 @@ use glam::Vec2;
 use vplanet::export::{ExportControl, ExportOptions, SyntheticSource, run_export_with_source};
 use vplanet::render::caption_text::{CaptionBitmap, rasterise};
 use vplanet::render::synthetic::SyntheticCloud;
-use vplanet::render::{CaptionSpec, DomeRenderer, DomeSettings, ParticleSet, Scene};
+use vplanet::render::{CaptionSpec, DomeRenderer, DomeSettings, ParticleSet, Projection, Scene};
 use vplanet::show::{Base, Show, parse::parse};
 
 fn renderer(gpu: &vplanet::render::GpuContext, settings: DomeSettings) -> DomeRenderer {
@@ -25,7 +25,9 @@ fn renderer(gpu: &vplanet::render::GpuContext, settings: DomeSettings) -> DomeRe
 
 /// The red channel (white text: all channels equal) of an RGBA8 image, 0..=1.
 fn red(rgba: &[u8]) -> Vec<f32> {
-    rgba.chunks_exact(4).map(|p| f32::from(p[0]) / 255.0).collect()
+    rgba.chunks_exact(4)
+        .map(|p| f32::from(p[0]) / 255.0)
+        .collect()
 }
 
 /// Bilinear sample of the bitmap's text coverage at texture coordinates (s, t).
@@ -86,12 +88,14 @@ fn save(name: &str, size: [u32; 2], rgba: &[u8]) {
 const SIZE: [u32; 2] = [768, 768];
 
 /// A caption at (alt 35°, az 40°) lights pixels around where the CPU model predicts:
-/// the ink centroid within 0.5 px of the prediction, the total ink within 5 %. The GPU
-/// samples a box-filtered mip level (about level 1 here: 7° capitals are 30 px against
-/// the bitmap's 64 texels), which blurs the edges symmetrically (the centroid moves by
-/// a small fraction of a texel of that level, ≤ 0.1 px measured) and the 8-bit output
-/// rounds; the CPU model samples level 0 bilinearly. Nothing is lit on the opposite
-/// half of the dome (every byte 0 there), and the halo darkens, never lights.
+/// the ink centroid within 0.6 px of the prediction, the total ink within 5 %. The GPU
+/// samples box-filtered mip levels (about level 1 here: 7° capitals are 30 px against
+/// the bitmap's 64 texels; a 2 × 2 box of an odd-sized level is off by up to half a
+/// texel of the level below, about 0.5 px on screen) and the 8-bit output rounds; the
+/// CPU model samples level 0 bilinearly. Measured on lavapipe: 0.36 px and +1.1 % ink
+/// (fisheye), 0.19 px and +0.4 % (perspective). Nothing is lit on the opposite half of
+/// the dome (every byte 0 there), and the halo darkens, never lights. The same in the
+/// perspective view.
 #[test]
 fn caption_lands_where_the_geometry_predicts() {
     let gpu = support::gpu();
@@ -107,9 +111,10 @@ fn caption_lands_where_the_geometry_predicts() {
     let want = predicted_ink(&r, &spec, SIZE);
     let (cg, sg) = centroid(&got, SIZE, |_, _| true);
     let (cw, sw) = centroid(&want, SIZE, |_, _| true);
+    eprintln!("fisheye: centroid {cg} vs model {cw}, ink {sg} vs {sw}");
     assert!(sw > 2000.0, "the model predicts ink: {sw}");
     assert!(
-        (cg - cw).length() < 0.5,
+        (cg - cw).length() < 0.6,
         "centroid {cg} vs predicted {cw} (ink {sg} vs {sw})"
     );
     assert!((sg / sw - 1.0).abs() < 0.05, "ink {sg} vs predicted {sw}");
@@ -129,6 +134,35 @@ fn caption_lands_where_the_geometry_predicts() {
     }
     // White text: every lit pixel is grey (R = G = B).
     assert!(rgba.chunks_exact(4).all(|p| p[0] == p[1] && p[1] == p[2]));
+
+    // The same caption in the perspective view, which looks along the camera's
+    // forward direction (tilt 55: alt 35°, az 0 on the dome): the dome-fixed caption
+    // is where the dome shows it relative to that direction, 5° to its right.
+    let mut p = renderer(
+        &gpu,
+        DomeSettings {
+            projection: Projection::Perspective,
+            perspective_fov_deg: 60.0,
+            ..DomeSettings::default()
+        },
+    );
+    let spec = CaptionSpec {
+        size_deg: 4.0,
+        ..CaptionSpec::new("Sagittarius δ", 35.0, 5.0)
+    };
+    p.set_caption(Some(&spec)).unwrap();
+    let rgba = support::render_rgba8(&gpu, &mut p, SIZE);
+    save("caption-perspective.png", SIZE, &rgba);
+    let (cg, sg) = centroid(&red(&rgba), SIZE, |_, _| true);
+    let (cw, sw) = centroid(&predicted_ink(&p, &spec, SIZE), SIZE, |_, _| true);
+    eprintln!("perspective: centroid {cg} vs model {cw}, ink {sg} vs {sw}");
+    assert!(sw > 2000.0, "the model predicts ink: {sw}");
+    assert!((cg - cw).length() < 0.6, "perspective: {cg} vs {cw}");
+    assert!((sg / sw - 1.0).abs() < 0.05, "perspective ink {sg} vs {sw}");
+    assert!(
+        cw.x > SIZE[0] as f32 * 0.5 + 20.0,
+        "right of the forward direction: {cw}"
+    );
 }
 
 /// A long caption just above the front horizon (alt 8°, az 0: the bottom of the
@@ -136,8 +170,8 @@ fn caption_lands_where_the_geometry_predicts() {
 /// its middle. The sign is flat, so its text line is a great circle through the centre
 /// direction, tangent to the circle of constant altitude there; the rendered sagitta
 /// (the middle's y minus the mean of the ends' y, ink centroids of the left, middle and
-/// right 12 % of the text) matches the CPU model's to 1 px (the 0.5 px of the centroids
-/// above, twice), and it is far from 0 (a straight line) and below the sagitta of the
+/// right 12 % of the text) matches the CPU model's to 1 px (about the 0.6 px of the
+/// centroids above, for a difference of two; measured 50.10 vs 50.15 px), and it is far from 0 (a straight line) and below the sagitta of the
 /// circle of constant altitude 8° through the same ends.
 #[test]
 fn a_horizontal_caption_near_the_horizon_is_curved() {
@@ -163,11 +197,7 @@ fn a_horizontal_caption_near_the_horizon_is_curved() {
     let span = x1 - x0;
     assert!(span > 300.0, "a long caption: {span} px");
     let sagitta = |w: &[f32]| {
-        let band = |a: f32, b: f32| {
-            centroid(w, SIZE, |x, _| (a..b).contains(&(x as f32)))
-                .0
-                .y
-        };
+        let band = |a: f32, b: f32| centroid(w, SIZE, |x, _| (a..b).contains(&(x as f32))).0.y;
         let k = 0.12 * span;
         let left = band(x0, x0 + k);
         let right = band(x1 - k, x1 + 1.0);
@@ -181,13 +211,14 @@ fn a_horizontal_caption_near_the_horizon_is_curved() {
     let c = Vec2::new(SIZE[0] as f32, SIZE[1] as f32) * 0.5;
     let end = Vec2::new(x0 + 0.06 * span, 0.5 * (l + rr)) - c;
     let s_alt_circle = end.length() - end.y;
+    eprintln!("sagitta: rendered {s_got} px, model {s_want}, altitude circle {s_alt_circle}");
     assert!(
         (s_got - s_want).abs() < 1.0,
         "sagitta {s_got} px vs the model's {s_want}"
     );
     assert!(s_got > 10.0, "curved: sagitta {s_got} px");
     // The two differ by the altitude the great circle loses towards the ends
-    // (sin alt = sin 8° · cos φ: 1.9° at φ = 40°, about 8 px here).
+    // (sin alt = sin 8° · cos φ: 1.9° at φ = 40°, about 8 px here; measured 6.3 px).
     assert!(
         s_alt_circle - s_got > 3.0,
         "a great circle, not the altitude circle ({s_alt_circle} px)"
@@ -226,7 +257,10 @@ fn opacity_and_fade_zero_draw_nothing() {
         ..spec.clone()
     }))
     .unwrap();
-    assert!(support::render_rgba8(&gpu, &mut r, size) == plain, "opacity 0");
+    assert!(
+        support::render_rgba8(&gpu, &mut r, size) == plain,
+        "opacity 0"
+    );
     r.set_caption(Some(&spec)).unwrap();
     let shown = support::render_rgba8(&gpu, &mut r, size);
     let changed = shown.iter().zip(&plain).filter(|(a, b)| a != b).count();
@@ -248,7 +282,10 @@ fn opacity_and_fade_zero_draw_nothing() {
         }))
         .unwrap_err()
         .to_string();
-    assert!(err.contains("caption_size_deg") && err.contains("0.2..=30"), "{err}");
+    assert!(
+        err.contains("caption_size_deg") && err.contains("0.2..=30"),
+        "{err}"
+    );
 }
 
 fn frame_rgb(opts: &ExportOptions, index: u64) -> Vec<u8> {
@@ -295,7 +332,10 @@ fn a_show_export_shows_the_caption_from_its_key() {
     .unwrap();
     let f0 = frame_rgb(&opts, 0);
     for k in 1..4 {
-        assert!(frame_rgb(&opts, k) == f0, "frame {k}: no caption before t = 1");
+        assert!(
+            frame_rgb(&opts, k) == f0,
+            "frame {k}: no caption before t = 1"
+        );
     }
     let f4 = frame_rgb(&opts, 4);
     // Where the caption should be: the same frame settings and caption on a renderer.
@@ -329,6 +369,13 @@ fn a_show_export_shows_the_caption_from_its_key() {
             }
         }
     }
-    assert!(changed > 300, "the caption is drawn: {changed} pixels changed");
-    assert!(inside_gain > 0, "white text brightens its sign: {inside_gain} / {inside_n}");
+    eprintln!("show export: {changed} pixels changed, gain {inside_gain} over {inside_n}");
+    assert!(
+        changed > 300,
+        "the caption is drawn: {changed} pixels changed"
+    );
+    assert!(
+        inside_gain > 0,
+        "white text brightens its sign: {inside_gain} / {inside_n}"
+    );
 }

@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 use super::ExportError;
-use crate::render::{CaptionSpec, DomeSettings};
 use crate::render::panorama::PanoramaKind;
+use crate::render::{CaptionSpec, DomeSettings};
 use crate::show::{FramePlan, SimEvent};
 
 /// Smallest and largest frame side, pixels.
@@ -155,7 +155,11 @@ impl ExportOptions {
 
     /// The caption over frame `index` (a show's; none without one).
     pub fn frame_caption(&self, index: u64) -> Option<CaptionSpec> {
-        self.plan_of(index)?.frame.caption.as_ref().map(|c| c.spec())
+        self.plan_of(index)?
+            .frame
+            .caption
+            .as_ref()
+            .map(|c| c.spec())
     }
 
     /// File name of frame `index` (0-based): `PREFIX_{index+1:05}.png`.

@@ -26,12 +26,12 @@
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat3, Mat4, Vec3};
 
+use super::RenderError;
 use super::binding;
 use super::caption_text::{CaptionBitmap, mip_chain, rasterise};
 #[cfg(doc)]
 use super::projection::ViewGeometry;
 use super::settings::{DomeSettings, Projection, SettingError};
-use super::RenderError;
 
 /// Default capital-letter height on the sky, degrees (`caption_size_deg`).
 pub const DEFAULT_CAPTION_SIZE_DEG: f32 = 3.0;
@@ -94,7 +94,12 @@ impl CaptionSpec {
             }
         };
         let (a, s, o) = (self.alt_deg, self.size_deg, self.opacity);
-        check("caption_alt_deg", a, (-90.0..=90.0).contains(&a), "-90..=90")?;
+        check(
+            "caption_alt_deg",
+            a,
+            (-90.0..=90.0).contains(&a),
+            "-90..=90",
+        )?;
         check("caption_az_deg", self.az_deg, true, "a finite angle")?;
         check("caption_size_deg", s, (0.2..=30.0).contains(&s), "0.2..=30")?;
         check("caption_opacity", o, (0.0..=1.0).contains(&o), "0..=1")
@@ -118,6 +123,21 @@ impl CaptionPlane {
     /// The unit direction of the point (u, v) of the sign.
     pub fn direction(&self, u: f32, v: f32) -> Vec3 {
         (self.centre + u * self.right + v * self.up).normalize()
+    }
+
+    /// The sign's texture coordinates (s to the right, t down, both 0..=1 on the sign)
+    /// of the unit direction `dir`, or `None` when `dir` misses the sign (or points away
+    /// from its plane). The inverse of [`Self::direction`]: what the tone-map pass
+    /// computes per pixel.
+    pub fn texture_coordinates(&self, dir: Vec3) -> Option<[f32; 2]> {
+        let n = dir.dot(self.centre);
+        if n <= 1e-4 {
+            return None;
+        }
+        let q = dir / n;
+        let u = q.dot(self.right) / self.right.length_squared();
+        let v = q.dot(self.up) / self.up.length_squared();
+        (u.abs() <= 1.0 && v.abs() <= 1.0).then_some([(u + 1.0) * 0.5, (1.0 - v) * 0.5])
     }
 }
 
@@ -162,23 +182,6 @@ pub fn caption_plane(
         centre: to_view * centre,
         right: to_view * right * hw,
         up: to_view * up * hh,
-    }
-}
-
-impl CaptionPlane {
-    /// The sign's texture coordinates (s to the right, t down, both 0..=1 on the sign)
-    /// of the unit direction `dir`, or `None` when `dir` misses the sign (or points away
-    /// from its plane). The inverse of [`Self::direction`]: what the tone-map pass
-    /// computes per pixel.
-    pub fn texture_coordinates(&self, dir: Vec3) -> Option<[f32; 2]> {
-        let n = dir.dot(self.centre);
-        if n <= 1e-4 {
-            return None;
-        }
-        let q = dir / n;
-        let u = q.dot(self.right) / self.right.length_squared();
-        let v = q.dot(self.up) / self.up.length_squared();
-        (u.abs() <= 1.0 && v.abs() <= 1.0).then_some([(u + 1.0) * 0.5, (1.0 - v) * 0.5])
     }
 }
 
@@ -364,7 +367,11 @@ impl CaptionLayer {
             .as_ref()
             .map_or(0.0, |s| s.opacity * view.settings.fade.clamp(0.0, 1.0));
         let Some(spec) = self.spec.as_ref().filter(|_| alpha > 0.0) else {
-            queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&CaptionGlobals::zeroed()));
+            queue.write_buffer(
+                &self.globals,
+                0,
+                bytemuck::bytes_of(&CaptionGlobals::zeroed()),
+            );
             return;
         };
         if self.texture.text != spec.text {
@@ -373,7 +380,12 @@ impl CaptionLayer {
             self.texture = text_texture(device, queue, &spec.text, &bitmap);
             self.generation += 1;
         }
-        let plane = caption_plane(spec, self.texture.size_px, self.texture.cap_px, view.settings);
+        let plane = caption_plane(
+            spec,
+            self.texture.size_px,
+            self.texture.cap_px,
+            view.settings,
+        );
         let rot = view.view_rotation.unwrap_or(Mat4::IDENTITY);
         // Unit vectors with the inverse half-extent in w.
         let v = |p: Vec3, w: f32| {
@@ -424,9 +436,27 @@ mod tests {
         };
         let q = caption_plane(&sky, [100, 50], 50.0, &tilted);
         // At tilt 40 the untilted zenith is 40° from the zenith, at azimuth 30.
-        assert!((q.centre.z - 40f32.to_radians().cos()).abs() < 1e-6, "{q:?}");
+        assert!(
+            (q.centre.z - 40f32.to_radians().cos()).abs() < 1e-6,
+            "{q:?}"
+        );
         let az = q.centre.x.atan2(q.centre.y).to_degrees();
         assert!((az - 30.0).abs() < 1e-3, "{az}");
+    }
+
+    /// The per-pixel lookup inverts the sign's parametrisation, and directions off the
+    /// sign or behind its plane miss it.
+    #[test]
+    fn texture_coordinates_invert_direction() {
+        let spec = CaptionSpec::new("x", 25.0, -70.0);
+        let p = caption_plane(&spec, [300, 80], 60.0, &DomeSettings::default());
+        for (u, v) in [(0.0, 0.0), (0.9, -0.5), (-0.99, 0.99), (0.3, 0.1)] {
+            let st = p.texture_coordinates(p.direction(u, v)).unwrap();
+            assert!((st[0] - (u + 1.0) * 0.5).abs() < 1e-5, "{u} {v} {st:?}");
+            assert!((st[1] - (1.0 - v) * 0.5).abs() < 1e-5, "{u} {v} {st:?}");
+        }
+        assert!(p.texture_coordinates(p.direction(1.05, 0.0)).is_none());
+        assert!(p.texture_coordinates(-p.centre).is_none());
     }
 
     #[test]

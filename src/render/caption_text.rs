@@ -70,7 +70,10 @@ pub fn rasterise(text: &str, max_side_px: u32) -> CaptionBitmap {
     let lines: Vec<&str> = text.split('\n').collect();
     let pad = |cap: f32| (cap * HALO_SIGMA_CAP * 3.0).ceil() + BOLD_PX as f32 + 2.0;
     let mut cap = CAP_PX;
-    let widest = lines.iter().map(|l| width_of(cap, l)).fold(0.0f32, f32::max);
+    let widest = lines
+        .iter()
+        .map(|l| width_of(cap, l))
+        .fold(0.0f32, f32::max);
     let limit = max_side_px.max(64) as f32;
     if widest + 2.0 * pad(cap) > limit {
         cap *= (limit - 2.0 * pad(cap)).max(1.0) / widest.max(1.0);
@@ -78,7 +81,10 @@ pub fn rasterise(text: &str, max_side_px: u32) -> CaptionBitmap {
     let sf = font.as_scaled(scale_for(cap));
     let line_px = cap * LINE_SPACING_CAP;
     let p = pad(cap);
-    let widest = lines.iter().map(|l| width_of(cap, l)).fold(0.0f32, f32::max);
+    let widest = lines
+        .iter()
+        .map(|l| width_of(cap, l))
+        .fold(0.0f32, f32::max);
     let w = ((widest + 2.0 * p).ceil() as u32).clamp(1, limit as u32);
     // Lines of LINE_SPACING_CAP capitals; the first baseline sits so that the block's
     // capitals and descenders are centred in their line.
@@ -134,7 +140,9 @@ fn max_filter(src: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
     for y in 0..h {
         for x in 0..w {
             let (a, b) = (x.saturating_sub(r), (x + r).min(w - 1));
-            tmp[y * w + x] = src[y * w + a..=y * w + b].iter().fold(0.0, |m, &v| m.max(v));
+            tmp[y * w + x] = src[y * w + a..=y * w + b]
+                .iter()
+                .fold(0.0, |m, &v| m.max(v));
         }
     }
     let mut out = vec![0.0f32; src.len()];
@@ -217,7 +225,10 @@ mod tests {
             .collect();
         let height = (rows.last().unwrap() - rows.first().unwrap() + 1) as f32;
         let expect = CAP_PX + 2.0 * BOLD_PX as f32;
-        assert!((height - expect).abs() <= 1.5, "H is {height} px, expected {expect}");
+        assert!(
+            (height - expect).abs() <= 1.5,
+            "H is {height} px, expected {expect}"
+        );
         let empty = rasterise("", 8192).size_px[0] as f32;
         let one = rasterise("HHHH", 8192).size_px[0] as f32 - empty;
         let two = rasterise("HHHHHHHH", 8192).size_px[0] as f32 - empty;
