@@ -165,6 +165,74 @@ fn caption_lands_where_the_geometry_predicts() {
     );
 }
 
+/// The 360° equirect frame (six 90° perspective faces, resampled) shows a dome-fixed
+/// caption where the fisheye shows it relative to the camera's forward direction: a
+/// caption at alt 35°, az 56° (tilt 55°: forward is alt 35°, az 0), at about 44° of
+/// longitude in the camera frame, straddles the front and right faces' edge at 45°, and its ink centroid is within 1 px of the CPU model's
+/// (the 0.6 px of the direct views plus the panorama's bilinear resampling, symmetric
+/// but a second 8-bit rounding; measured below), the ink total within 5 %.
+#[test]
+fn the_equirect_frame_shows_the_caption_across_a_face_edge() {
+    use vplanet::render::caption::caption_plane;
+    use vplanet::render::panorama::{FACE_FORMAT, PanoramaKind, PanoramaPass};
+    use vplanet::render::projection360::equirect_direction_from_pixel;
+    let gpu = support::gpu();
+    let mut r = DomeRenderer::new(&gpu.device, &gpu.queue, FACE_FORMAT).unwrap();
+    r.set_scene(Scene::from_box_size([2.0; 3]));
+    let settings = DomeSettings::default();
+    r.set_settings(settings.clone()).unwrap();
+    let spec = CaptionSpec {
+        size_deg: 6.0,
+        ..CaptionSpec::new("Edge", 35.0, 56.0)
+    };
+    r.set_caption(Some(&spec)).unwrap();
+    let kind = PanoramaKind::Equirect;
+    let size = kind.frame_size(512);
+    let mut pass =
+        PanoramaPass::new(&gpu.device, kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+    let target = vplanet::render::OffscreenTarget::new(
+        &gpu.device,
+        size,
+        wgpu::TextureFormat::Rgba8UnormSrgb,
+    )
+    .unwrap();
+    pass.render(&gpu.device, &gpu.queue, &mut r, target.view(), size)
+        .unwrap();
+    let rgba = target.read_rgba8(&gpu.device, &gpu.queue).unwrap();
+    save("caption-equirect.png", size, &rgba);
+    // The model: the faces' perspective frame is the camera frame of the equirect.
+    let bitmap = rasterise(&spec.text, 8192);
+    let face_settings = DomeSettings {
+        projection: Projection::Perspective,
+        ..settings
+    };
+    let plane = caption_plane(&spec, bitmap.size_px, bitmap.cap_px, &face_settings);
+    let fsize = Vec2::new(size[0] as f32, size[1] as f32);
+    let mut want = vec![0.0; (size[0] * size[1]) as usize];
+    for y in 0..size[1] {
+        for x in 0..size[0] {
+            let d = equirect_direction_from_pixel(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), fsize);
+            if let Some(st) = plane.texture_coordinates(d) {
+                want[(y * size[0] + x) as usize] = ink_at(&bitmap, st);
+            }
+        }
+    }
+    let (cg, sg) = centroid(&red(&rgba), size, |_, _| true);
+    let (cw, sw) = centroid(&want, size, |_, _| true);
+    eprintln!("equirect: centroid {cg} vs model {cw}, ink {sg} vs {sw}");
+    assert!(sw > 500.0, "the model predicts ink: {sw}");
+    // The face edge at 45° to the right of forward: the caption lies on both sides.
+    let edge_x = fsize.x * (0.5 + 45.0 / 360.0);
+    let (_, left) = centroid(&want, size, |x, _| (x as f32) < edge_x);
+    let (_, right) = centroid(&want, size, |x, _| (x as f32) >= edge_x);
+    assert!(
+        left > 0.2 * sw && right > 0.2 * sw,
+        "straddles: {left} | {right}"
+    );
+    assert!((cg - cw).length() < 1.0, "equirect: {cg} vs {cw}");
+    assert!((sg / sw - 1.0).abs() < 0.05, "equirect ink {sg} vs {sw}");
+}
+
 /// A long caption just above the front horizon (alt 8°, az 0: the bottom of the
 /// domemaster) is curved in the domemaster: its two ends are higher in the image than
 /// its middle. The sign is flat, so its text line is a great circle through the centre

@@ -5,7 +5,7 @@
 
 use serde::de::{DeserializeOwned, IntoDeserializer};
 
-use crate::render::DomeSettings;
+use crate::render::{CaptionSpec, DomeSettings};
 
 /// Simulation time per show second: allowed range (0 freezes the simulation; the
 /// upper bound keeps a typo from asking for days of simulation per frame).
@@ -129,9 +129,21 @@ impl Target {
                 }
             }
             Target::TimeScale if !TIME_SCALE_RANGE.contains(&value) => bad("0..=1000"),
-            Target::CaptionAlt if !(-90.0..=90.0).contains(&value) => bad("-90..=90"),
-            Target::CaptionOpacity if !(0.0..=1.0).contains(&value) => bad("0..=1"),
-            Target::CaptionSize if !(0.2..=30.0).contains(&value) => bad("0.2..=30"),
+            // The caption's ranges are the renderer's (`CaptionSpec::validate`).
+            Target::CaptionAlt
+            | Target::CaptionAz
+            | Target::CaptionOpacity
+            | Target::CaptionSize => {
+                let mut spec = CaptionSpec::new("x", 0.0, 0.0);
+                let v = value as f32;
+                match self {
+                    Target::CaptionAlt => spec.alt_deg = v,
+                    Target::CaptionAz => spec.az_deg = v,
+                    Target::CaptionOpacity => spec.opacity = v,
+                    _ => spec.size_deg = v,
+                }
+                spec.validate().map_err(|e| e.allowed.to_string())
+            }
             _ => Ok(()),
         }
     }
@@ -285,6 +297,11 @@ mod tests {
         assert_eq!(Target::by_name("heading_deg").unwrap().check(720.0), Ok(()));
         assert!(Target::TimeScale.check(-1.0).is_err());
         assert!(Target::TimeScale.check(0.0).is_ok());
+        let size = Target::by_name("caption_size_deg").unwrap();
+        assert_eq!(size.check(31.0), Err("0.2..=30".into()));
+        assert_eq!(size.check(3.0), Ok(()));
+        assert_eq!(Target::CaptionAlt.check(-91.0), Err("-90..=90".into()));
+        assert_eq!(Target::CaptionOpacity.check(1.01), Err("0..=1".into()));
     }
 
     #[test]
