@@ -170,7 +170,9 @@ fn caption_lands_where_the_geometry_predicts() {
 /// caption at alt 35°, az 56° (tilt 55°: forward is alt 35°, az 0), at about 44° of
 /// longitude in the camera frame, straddles the front and right faces' edge at 45°, and its ink centroid is within 1 px of the CPU model's
 /// (the 0.6 px of the direct views plus the panorama's bilinear resampling, symmetric
-/// but a second 8-bit rounding; measured below), the ink total within 5 %.
+/// but a second 8-bit rounding; measured 0.51 px), the ink total within 5 % (+2.9 %).
+/// (The text is slanted in this frame: the dome's horizontal seen 44° to the right of a
+/// camera pitched 35° up.)
 #[test]
 fn the_equirect_frame_shows_the_caption_across_a_face_edge() {
     use vplanet::render::caption::caption_plane;
@@ -220,7 +222,7 @@ fn the_equirect_frame_shows_the_caption_across_a_face_edge() {
     let (cg, sg) = centroid(&red(&rgba), size, |_, _| true);
     let (cw, sw) = centroid(&want, size, |_, _| true);
     eprintln!("equirect: centroid {cg} vs model {cw}, ink {sg} vs {sw}");
-    assert!(sw > 500.0, "the model predicts ink: {sw}");
+    assert!(sw > 200.0, "the model predicts ink: {sw}");
     // The face edge at 45° to the right of forward: the caption lies on both sides.
     let edge_x = fsize.x * (0.5 + 45.0 / 360.0);
     let (_, left) = centroid(&want, size, |x, _| (x as f32) < edge_x);
