@@ -7,7 +7,7 @@ use super::gpu::{DOME_IMAGE_FORMAT, DomeImage};
 use super::playback::{DisplayFrame, Playback};
 use super::surface::Gpu;
 use crate::render::output::{OutputKind, OutputStage};
-use crate::render::{ColorQuantity, DomeRenderer, DomeSettings, ParticleSet, Scene};
+use crate::render::{CaptionSpec, ColorQuantity, DomeRenderer, DomeSettings, ParticleSet, Scene};
 
 /// What the uploaded particles were made of: a new upload is needed when any of it
 /// changes.
@@ -47,6 +47,8 @@ pub struct DomeView {
     image: Option<DomeImage>,
     uploaded: Option<UploadKey>,
     rendered_settings: Option<DomeSettings>,
+    /// The caption last handed to the renderer (outer `None`: never set).
+    rendered_caption: Option<Option<CaptionSpec>>,
     rendered_size: [u32; 2],
     positions: DisplayFrame,
 }
@@ -66,6 +68,7 @@ impl DomeView {
             image: None,
             uploaded: None,
             rendered_settings: None,
+            rendered_caption: None,
             rendered_size: [0, 0],
             positions: DisplayFrame::default(),
         })
@@ -82,12 +85,14 @@ impl DomeView {
     }
 
     /// Interpolates, uploads and renders into the dome image of `size` when anything
-    /// changed: the image size, the settings, or the particles ([`UploadKey`]).
+    /// changed: the image size, the settings, the caption (a show's, issue 11) or the
+    /// particles ([`UploadKey`]).
     pub fn render(
         &mut self,
         gpu: &Gpu,
         size: [u32; 2],
         settings: DomeSettings,
+        caption: Option<CaptionSpec>,
         playback: &Playback,
     ) -> Result<Rendered, AppError> {
         let mut out = Rendered::default();
@@ -105,6 +110,17 @@ impl DomeView {
             }
             self.rendered_settings = Some(settings);
         }
+        let caption_changed = self.rendered_caption.as_ref() != Some(&caption);
+        if caption_changed {
+            // A refused caption (out of range) is said once and not drawn; the show
+            // file's captions were checked at load, so this is a hand-made one.
+            if let Err(e) = self.renderer.set_caption(caption.as_ref()) {
+                out.warning = Some(e.to_string());
+                let _ = self.renderer.set_caption(None);
+            }
+            self.rendered_caption = Some(caption);
+        }
+        let settings_changed = settings_changed || caption_changed;
         let Some(colour) = playback.colour_keyframe() else {
             // Nothing published yet: a black dome.
             if out.new_image {

@@ -459,11 +459,13 @@ impl Show {
         };
         // The operator's settings (a show writes into them), dimmed by Blackout.
         let settings = self.console.dome_to_render();
-        // CAPTION CALL SITE (issue 11; the lead wires the `DomeRenderer` caption API):
-        // the caption of the current ShowFrame (text, altitude, azimuth, opacity; the
-        // renderer multiplies by `settings.fade`) is passed to the renderer here.
-        let _caption = self.console.show_frame().and_then(|f| f.caption.clone());
-        let r = view.render(gpu, size, settings, &self.playback)?;
+        // The current show frame's caption (issue 11); the renderer multiplies its
+        // opacity by `settings.fade`, so Blackout hides it too.
+        let caption = self
+            .console
+            .show_frame()
+            .and_then(|f| f.caption.as_ref().map(|c| c.spec()));
+        let r = view.render(gpu, size, settings, caption, &self.playback)?;
         if let Some(w) = r.warning {
             // The renderer kept the last valid settings; say what was wrong.
             self.console.notify(w);

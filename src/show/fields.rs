@@ -1,11 +1,11 @@
 //! The fields a show key may set: every numeric [`DomeSettings`] field by its own name
 //! (checked by the settings' own `validate`, so the ranges are written once), the
-//! show's own numbers (`time_scale`, caption placement and opacity), and the discrete
+//! show's own numbers (`time_scale`, caption placement, size and opacity), and the discrete
 //! fields (enums and switches) that change at their key.
 
 use serde::de::{DeserializeOwned, IntoDeserializer};
 
-use crate::render::DomeSettings;
+use crate::render::{CaptionSpec, DomeSettings};
 
 /// Simulation time per show second: allowed range (0 freezes the simulation; the
 /// upper bound keeps a typo from asking for days of simulation per frame).
@@ -26,6 +26,8 @@ pub enum Target {
     CaptionAz,
     /// Caption opacity, 0..=1.
     CaptionOpacity,
+    /// Caption capital-letter height on the sky, degrees.
+    CaptionSize,
 }
 
 /// A numeric field of [`DomeSettings`]: name, whether it is an angle (shortest arc),
@@ -78,6 +80,7 @@ impl Target {
             "caption_alt_deg" => Some(Target::CaptionAlt),
             "caption_az_deg" => Some(Target::CaptionAz),
             "caption_opacity" => Some(Target::CaptionOpacity),
+            "caption_size_deg" => Some(Target::CaptionSize),
             _ => DOME_FIELDS
                 .iter()
                 .position(|f| f.name == name)
@@ -93,6 +96,7 @@ impl Target {
             Target::CaptionAlt => "caption_alt_deg",
             Target::CaptionAz => "caption_az_deg",
             Target::CaptionOpacity => "caption_opacity",
+            Target::CaptionSize => "caption_size_deg",
         }
     }
 
@@ -125,8 +129,21 @@ impl Target {
                 }
             }
             Target::TimeScale if !TIME_SCALE_RANGE.contains(&value) => bad("0..=1000"),
-            Target::CaptionAlt if !(-90.0..=90.0).contains(&value) => bad("-90..=90"),
-            Target::CaptionOpacity if !(0.0..=1.0).contains(&value) => bad("0..=1"),
+            // The caption's ranges are the renderer's (`CaptionSpec::validate`).
+            Target::CaptionAlt
+            | Target::CaptionAz
+            | Target::CaptionOpacity
+            | Target::CaptionSize => {
+                let mut spec = CaptionSpec::new("x", 0.0, 0.0);
+                let v = value as f32;
+                match self {
+                    Target::CaptionAlt => spec.alt_deg = v,
+                    Target::CaptionAz => spec.az_deg = v,
+                    Target::CaptionOpacity => spec.opacity = v,
+                    _ => spec.size_deg = v,
+                }
+                spec.validate().map_err(|e| e.allowed.to_string())
+            }
             _ => Ok(()),
         }
     }
@@ -240,6 +257,7 @@ pub fn known_key_fields() -> String {
         "caption_alt_deg",
         "caption_az_deg",
         "caption_opacity",
+        "caption_size_deg",
     ];
     names.extend(DOME_FIELDS.iter().map(|f| f.name));
     names.extend(DISCRETE_FIELDS.iter().map(|f| f.name));
@@ -279,6 +297,11 @@ mod tests {
         assert_eq!(Target::by_name("heading_deg").unwrap().check(720.0), Ok(()));
         assert!(Target::TimeScale.check(-1.0).is_err());
         assert!(Target::TimeScale.check(0.0).is_ok());
+        let size = Target::by_name("caption_size_deg").unwrap();
+        assert_eq!(size.check(31.0), Err("0.2..=30".into()));
+        assert_eq!(size.check(3.0), Ok(()));
+        assert_eq!(Target::CaptionAlt.check(-91.0), Err("-90..=90".into()));
+        assert_eq!(Target::CaptionOpacity.check(1.01), Err("0..=1".into()));
     }
 
     #[test]
