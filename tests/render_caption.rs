@@ -310,9 +310,9 @@ fn opacity_and_fade_zero_draw_nothing() {
         &gpu.device,
         &gpu.queue,
         &ParticleSet {
-            x: &cloud.x,
-            y: &cloud.y,
-            z: &cloud.z,
+            x: &cloud.particles.x,
+            y: &cloud.particles.y,
+            z: &cloud.particles.z,
             quantity: Some(&cloud.density),
             density: Some(&cloud.density),
             particle_type: None,
