@@ -17,6 +17,7 @@ use std::path::Path;
 use common::preset;
 use vplanet::analysis::plot::{LinePlot, Series, line_plot_grid, palette};
 use vplanet::sim::Simulation;
+use vplanet::sim::config::IdealVariable;
 
 /// A gas state (density, velocity, pressure).
 #[derive(Clone, Copy, Debug)]
@@ -174,7 +175,8 @@ fn double_sod(e: &ExactRiemann, x: f64, t: f64) -> Gas {
 }
 
 /// Per x-cell profiles of the run: grid density (mean over y, z), particle velocity
-/// and pressure `mean(A) rho^gamma` of the particles in the cell.
+/// and pressure (`mean(A) rho^gamma` or `(gamma - 1) rho mean(u)`) of the particles in
+/// the cell.
 fn tube_profiles(sim: &Simulation, gamma: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
     let [nx, ny, nz] = sim.shape().cells;
     let h = sim.shape().cell_size as f64;
@@ -199,8 +201,17 @@ fn tube_profiles(sim: &Simulation, gamma: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>,
     }
     let x = (0..nx).map(|i| (i as f64 + 0.5) * h).collect();
     let vel = (0..nx).map(|i| u[i] / n[i].max(1.0)).collect();
+    // The particles carry u (`energy`: p = (gamma - 1) rho u) or A (p = A rho^gamma).
+    let energy = sim.preset().simulation.ideal_variable == IdealVariable::Energy;
     let pre = (0..nx)
-        .map(|i| a[i] / n[i].max(1.0) * rho[i].powf(gamma))
+        .map(|i| {
+            let mean = a[i] / n[i].max(1.0);
+            if energy {
+                (gamma - 1.0) * rho[i] * mean
+            } else {
+                mean * rho[i].powf(gamma)
+            }
+        })
         .collect();
     (x, rho, vel, pre)
 }
@@ -217,10 +228,25 @@ fn shock_crossing(x: &[f64], y: &[f64], from: f64, level: f64) -> f64 {
     f64::NAN
 }
 
-#[test]
-fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_entropy() {
-    let sets = std::env::var("SOD_SET").unwrap_or_default();
-    let sets: Vec<&str> = sets.split_whitespace().collect();
+/// One Sod run and what the tests measure of it.
+struct SodRun {
+    sim: Simulation,
+    gamma: f64,
+    steps: usize,
+    /// max |E(t) / E(0) - 1| over the steps.
+    max_de: f64,
+    /// Particles whose thermal state (A) decreased in a step, and the first of them.
+    decreases: usize,
+    first_decrease: String,
+    /// The internal energy the floor `u >= u/2` added over the run (`energy` only).
+    floor_energy: f64,
+}
+
+/// Runs the `sod-shock` preset with the overrides `sets` (and `SOD_SET`) to `t_end`.
+fn run_sod(sets: &[&str]) -> SodRun {
+    let env = std::env::var("SOD_SET").unwrap_or_default();
+    let mut sets: Vec<&str> = sets.to_vec();
+    sets.extend(env.split_whitespace());
     let p = preset("sod-shock", &sets);
     let gamma = p.simulation.gamma;
     assert_eq!(gamma, 1.4);
@@ -235,8 +261,10 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     }
     let (mut max_de, mut decreases, mut steps) = (0.0f64, 0usize, 0usize);
     let mut first_decrease = String::new();
+    let mut floor_energy = 0.0f64;
     while sim.time() < t_end {
         sim.step().unwrap();
+        floor_energy += sim.ideal_floor_energy();
         steps += 1;
         let q = sim.particles();
         for k in 0..n {
@@ -265,11 +293,29 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
         }
         max_de = max_de.max(((e - e0) / e0).abs());
     }
+    SodRun {
+        sim,
+        gamma,
+        steps,
+        max_de,
+        decreases,
+        first_decrease,
+        floor_energy,
+    }
+}
+
+/// The profiles of a Sod run against the exact solution at the run's time: L1 of the
+/// density, both shock positions, and the issue's thresholds asserted.
+fn check_sod(run: &SodRun, label: &str, figure: Option<&str>) {
+    let (sim, gamma) = (&run.sim, run.gamma);
+    let steps = run.steps;
+    let max_de = run.max_de;
+    let decreases = run.decreases;
     // The run ends at the first step at or past t_end (the integrator takes only its
     // own Courant steps): compare with the exact solution at the run's time.
     let t_run = sim.time();
     let exact = ExactRiemann::new(SOD_LEFT, SOD_RIGHT, gamma);
-    let (x, rho, vel, pre) = tube_profiles(&sim, gamma);
+    let (x, rho, vel, pre) = tube_profiles(sim, gamma);
     let h = sim.shape().cell_size as f64;
     let ex: Vec<Gas> = x.iter().map(|&x| double_sod(&exact, x, t_run)).collect();
     let l1 = rho
@@ -289,46 +335,51 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     let mirror_x: Vec<f64> = x.iter().map(|v| 1.0 - v).rev().collect();
     let shock_mirror = shock_crossing(&mirror_x, &mirror_rho, 0.75, level);
     println!(
-        "sod: {steps} steps, L1(rho) = {l1:.5}, shock at {shock:.5} / mirror {shock_mirror:.5} \
-         (exact {shock_exact:.5}, h = {h:.5}), max |dE/E| = {max_de:.3e}, entropy decreases: {decreases}"
+        "sod ({label}): {steps} steps, L1(rho) = {l1:.5}, shock at {shock:.5} / mirror {shock_mirror:.5} \
+         (exact {shock_exact:.5}, h = {h:.5}), max |dE/E| = {max_de:.3e}, A decreases: {decreases}"
     );
 
-    let plot = |title: &str, y: &[f64], exact: &dyn Fn(&Gas) -> f64| LinePlot {
-        title: title.into(),
-        x_label: "x".into(),
-        y_label: title.into(),
-        log_y: false,
-        series: vec![
-            Series {
-                label: "vplanet (ideal, 256 cells)".into(),
-                colour: palette(0),
-                dashed: false,
-                points: x.iter().copied().zip(y.iter().copied()).collect(),
-            },
-            Series {
-                label: "exact".into(),
-                colour: palette(7),
-                dashed: true,
-                points: x.iter().copied().zip(ex.iter().map(exact)).collect(),
-            },
-        ],
-    };
-    // Written under target/ (a test never edits the source tree); docs/img/sod.png is a
-    // copy of it.
-    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-images/sod.png");
-    std::fs::create_dir_all(out.parent().unwrap()).unwrap();
-    line_plot_grid(
-        &[
-            plot("density", &rho, &|g| g.rho),
-            plot("velocity", &vel, &|g| g.u),
-            plot("pressure", &pre, &|g| g.p),
-        ],
-        1,
-        3,
-        &format!("Sod shock tube (two mirror problems), t = {t_run:.4}, L1(rho) = {l1:.4}"),
-        &out,
-    )
-    .unwrap();
+    if let Some(figure) = figure {
+        let plot = |title: &str, y: &[f64], exact: &dyn Fn(&Gas) -> f64| LinePlot {
+            title: title.into(),
+            x_label: "x".into(),
+            y_label: title.into(),
+            log_y: false,
+            series: vec![
+                Series {
+                    label: "vplanet (ideal, 256 cells)".into(),
+                    colour: palette(0),
+                    dashed: false,
+                    points: x.iter().copied().zip(y.iter().copied()).collect(),
+                },
+                Series {
+                    label: "exact".into(),
+                    colour: palette(7),
+                    dashed: true,
+                    points: x.iter().copied().zip(ex.iter().map(exact)).collect(),
+                },
+            ],
+        };
+        // Written under target/ (a test never edits the source tree); docs/img/sod.png is a
+        // copy of it.
+        let out =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("target/test-images/{figure}"));
+        std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+        line_plot_grid(
+            &[
+                plot("density", &rho, &|g| g.rho),
+                plot("velocity", &vel, &|g| g.u),
+                plot("pressure", &pre, &|g| g.p),
+            ],
+            1,
+            3,
+            &format!(
+                "Sod shock tube (two mirror problems, {label}), t = {t_run:.4}, L1(rho) = {l1:.4}"
+            ),
+            &out,
+        )
+        .unwrap();
+    }
 
     // The issue's threshold: L1 of the density <= 0.02 on the preset's grid.
     assert!(l1 <= 0.02, "L1(rho) = {l1}");
@@ -343,9 +394,40 @@ fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_en
     );
     // The issue's threshold: |dE/E| <= 1e-3 over the run.
     assert!(max_de <= 1e-3, "max |dE/E| = {max_de}");
+}
+
+#[test]
+fn sod_shock_tube_matches_the_exact_solution_conserves_energy_and_never_loses_entropy() {
+    // The preset: TSC, first-order flux, `ideal_variable = "entropy"`.
+    let run = run_sod(&[]);
+    check_sod(&run, "entropy", Some("sod.png"));
     // Entropy never decreases: each particle's A only ever has non-negative heat added
     // (f32 round-to-nearest: a + b >= a for b >= 0), so not even round-off may lower it.
-    assert_eq!(decreases, 0, "entropy decreased: {first_decrease}");
+    assert_eq!(
+        run.decreases, 0,
+        "entropy decreased: {}",
+        run.first_decrease
+    );
+}
+
+#[test]
+fn sod_with_the_energy_variable_conserves_energy_to_the_issues_threshold() {
+    // The same tube with each particle carrying u: the face work at the time-centred
+    // velocities makes kinetic + internal energy exact to round-off (gravity is off);
+    // measured |dE/E| in docs/method.md. (A particle's entropy is not followed exactly by
+    // this variable, so it is not asserted here.)
+    let run = run_sod(&["simulation.ideal_variable=energy"]);
+    check_sod(&run, "energy", Some("sod-energy.png"));
+    // The floor `u >= u/2` never acts in a Courant step of this run.
+    assert_eq!(
+        run.floor_energy, 0.0,
+        "the floor added {}",
+        run.floor_energy
+    );
+    // Beyond the issue's 1e-3 (checked above): round-off only, measured 1.8e-6 (f32
+    // states, ~120 steps; before the time-centred work, 2.1e-3); 10x margin for the order
+    // of the parallel sums.
+    assert!(run.max_de <= 2e-5, "max |dE/E| = {}", run.max_de);
 }
 
 /// Spherically averaged grid density about the box centre in bins of half a cell:
@@ -416,9 +498,12 @@ fn sedov_blast_radius_follows_the_self_similar_solution() {
         .map(|cells| ((cells * h / XI).powi(5) * rho / e).sqrt())
         .collect();
     let e0 = sim.diagnostics().total_energy;
-    let (mut worst, mut worst_de) = (0.0f64, 0.0f64);
+    let (mut worst, mut worst_de, mut floor) = (0.0f64, 0.0f64, 0.0f64);
     for &t in &times {
-        sim.advance_past(t).unwrap();
+        while sim.time() < t {
+            sim.step().unwrap();
+            floor += sim.ideal_floor_energy();
+        }
         let t = sim.time();
         let de = sim.diagnostics().total_energy / e0 - 1.0;
         worst_de = worst_de.max(de.abs());
@@ -438,23 +523,27 @@ fn sedov_blast_radius_follows_the_self_similar_solution() {
         let exact = XI * (e * t * t / rho).powf(0.2);
         let err = r / exact - 1.0;
         println!(
-            "sedov t = {t:.4}: R = {r:.4} ({:.2} cells), exact {exact:.4}, {:+.2}%, dE/E = {de:+.3}",
+            "sedov t = {t:.4}: R = {r:.4} ({:.2} cells), exact {exact:.4}, {:+.2}%, dE/E = {de:+.3e}, floor {floor:.3e}",
             r / h,
             100.0 * err
         );
         worst = worst.max(err.abs());
     }
     // The issue's threshold: within 5% once the shock spans ~10 cells (measured with the
-    // preset, 32^3 CIC, relaxation 1: +2.4% to +3.0%). The measure is sound to that
+    // preset, 32^3 CIC, relaxation 1: +4.0% to +4.2%). The measure is sound to that
     // level: the exact Sedov profile (integrated from the self-similar equations, which
     // also give xi = 1.1517) smeared by a Gaussian of 0.5-0.75 cells, the width that
     // leaves the measured peak compression of 1.7-2 out of 4, has its half-way crossing
     // 2.9-5.3% outside R; smearing moves this measure outwards, never inwards.
     assert!(worst <= 0.05, "worst |R / R_exact - 1| = {worst}");
-    // Not the issue's threshold: a guard on a known defect (docs/method.md). The blast
-    // gains energy, +12% by R = 10 cells and +21% by 14 (measured); R ~ E^(1/5) makes
-    // that +2.3% to +3.9% of radius. Fails if it grows past 30% (+5.4% of radius).
-    assert!(worst_de <= 0.3, "max |dE/E| = {worst_de}");
+    // The floor `u >= u/2` never acts: it is the one term that could create energy.
+    assert_eq!(floor, 0.0, "the floor added {floor}");
+    // Total energy to round-off: the heat is the face work at the kick's time-centred
+    // velocities and the relaxation's freed energy, both exactly what the kinetic energy
+    // loses (gravity is off, so no time-step error is left). Measured |dE/E| <= 1.2e-7
+    // over the ~120 f32 steps (before the fix: +12% by R = 10 cells, +21% by 14.5);
+    // the cap allows 100x that for the order of the parallel f32 sums.
+    assert!(worst_de <= 1e-5, "max |dE/E| = {worst_de}");
 }
 
 #[test]

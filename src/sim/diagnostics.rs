@@ -240,12 +240,9 @@ impl Simulation {
         d.momentum_scale = m * s[4];
         d.angular_momentum_z = m * s[5];
         d.potential = 0.5 * m * s[6];
-        d.thermal = self.stats.thermal;
-        if matches!(self.eos, Some(super::Eos::Ideal { .. })) {
-            // The half kick that synchronizes the velocities dissipates kinetic energy
-            // that the next step gives to the particles as heat: count it here too.
-            d.thermal += 0.5 * self.last_time_step * self.stats.heating_rate;
-        }
+        // Ideal gas: the half kick that synchronizes the velocities turns kinetic energy
+        // into heat (the next step gives it to the particles): count it here too.
+        d.thermal = self.stats.thermal + self.half_kick_heat(half);
         d.total_energy = d.kinetic + d.potential + d.thermal;
         if self.isolated {
             let shape = self.shape;

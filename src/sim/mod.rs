@@ -121,6 +121,9 @@ struct ForceStats {
     thermal: f64,
     /// Ideal gas: the total heating rate sum_c H_c of the last force evaluation.
     heating_rate: f64,
+    /// Ideal gas, `energy`: the internal energy the floor `u >= u/2` added in the last
+    /// step.
+    floor_energy: f64,
 }
 
 /// A running simulation.
@@ -146,6 +149,9 @@ pub struct Simulation {
     /// Ideal gas: `[specific heating rate, rho^(gamma-1), 0, 0]` per cell (`ideal.rs`);
     /// empty for the other models.
     heat: Vec<[f32; 4]>,
+    /// Ideal gas, `energy`: `[freed energy, time-centred velocity]` per cell of the
+    /// current kick (`ideal.rs`); empty otherwise.
+    centred: Vec<[f32; 4]>,
     sorter: CellSorter,
     /// Bound on the distance (in cells) any particle has moved since the last sort
     /// (infinite before the first).
@@ -251,6 +257,7 @@ impl Simulation {
             potential: vec![0.0; len],
             field: vec![[0.0; 4]; len],
             heat: vec![[0.0; 4]; heat_len],
+            centred: vec![[0.0; 4]; heat_len],
             sorter: CellSorter::default(),
             drift_since_sort: f64::INFINITY,
             stats: ForceStats::default(),
