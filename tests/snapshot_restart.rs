@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use vplanet::sim::config::IdealVariable;
 use vplanet::sim::{Preset, Simulation};
 use vplanet::snapshot::{
     ReadOptions, SnapshotError, Units, WriteOptions, read_header, read_restart, read_snapshot,
@@ -276,6 +277,126 @@ fn a_truncated_or_malformed_file_is_reported_with_file_and_dataset() {
     let msg = read_restart(&bad).unwrap_err().chain();
     assert!(
         msg.contains("bad.hdf5") && msg.contains("VirtualPlanetarium"),
+        "{msg}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The ideal gas (issue 18): each particle's thermal state is in the restart group, so
+/// a run restarted from the file continues bit-identically, with either variable,
+/// periodic or isolated, with and without relaxation.
+#[test]
+fn an_ideal_gas_run_restarted_from_a_snapshot_file_continues_bit_identically() {
+    let dir = scratch("restart-ideal");
+    let cases: [(&str, &[&str]); 3] = [
+        // `energy`, relaxation 1, periodic, no gravity.
+        (
+            "sedov-blast",
+            &["simulation.grid=16", "simulation.particles=32768"],
+        ),
+        // `entropy`, TSC, the shock tube at a quarter of its length.
+        (
+            "sod-shock",
+            &["simulation.grid=[64,4,4]", "simulation.particles=8192"],
+        ),
+        // `energy`, isolated, self-gravity.
+        (
+            "ideal-collapse",
+            &["simulation.grid=16", "simulation.particles=3000"],
+        ),
+    ];
+    for (name, sets) in cases {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let p = Preset::load(name, &sets).unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = Simulation::new(&p).unwrap();
+        for _ in 0..7 {
+            sim.step().unwrap();
+        }
+        let path = dir.join(format!("{name}.hdf5"));
+        write_snapshot(&path, &sim, &WriteOptions::default()).unwrap();
+        // The file holds u under GADGET's name (the entropy variable converts A).
+        let snap = read_snapshot(&path, &ReadOptions::default()).unwrap();
+        let gas = snap.part(0).unwrap();
+        assert_eq!(gas.internal_energy.len(), sim.particles().len(), "{name}");
+        if p.simulation.ideal_variable == IdealVariable::Energy {
+            let u: Vec<f32> = gas.internal_energy.iter().map(|&u| u as f32).collect();
+            assert_eq!(u, sim.particles().thermal, "{name}");
+        }
+        let state = read_restart(&path).unwrap();
+        assert_eq!(state.checkpoint, sim.checkpoint(), "{name}");
+        let mut restored = state.into_simulation().unwrap();
+        for _ in 0..9 {
+            sim.step().unwrap();
+            restored.step().unwrap();
+            assert_eq!(sim.diagnostics(), restored.diagnostics(), "{name}");
+        }
+        assert!(sim.particles() == restored.particles(), "{name}");
+        assert_eq!(sim.time().to_bits(), restored.time().to_bits(), "{name}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Contradictions between the stored preset and the thermal state are refused with the
+/// file and the object named, before anything runs.
+#[test]
+fn an_ideal_gas_restart_refuses_a_thermal_state_that_contradicts_the_preset() {
+    let dir = scratch("restart-ideal-bad");
+    let sets: Vec<String> = ["simulation.grid=16", "simulation.particles=32768"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let p = Preset::load("sedov-blast", &sets).unwrap();
+    let mut sim = Simulation::new(&p).unwrap();
+    sim.step().unwrap();
+    let good = dir.join("good.hdf5");
+    write_snapshot(&good, &sim, &WriteOptions::default()).unwrap();
+
+    // The stored preset says "entropy" while the file's state is u: the preset text is
+    // edited in place, same length (`ideal_variable ="entropy"` is valid TOML).
+    let bytes = std::fs::read(&good).unwrap();
+    let from = b"ideal_variable = \"energy\"";
+    let to = b"ideal_variable =\"entropy\"";
+    let at = bytes
+        .windows(from.len())
+        .position(|w| w == from)
+        .expect("the preset text is stored verbatim");
+    let mut edited = bytes.clone();
+    edited[at..at + from.len()].copy_from_slice(to);
+    let swapped = dir.join("swapped.hdf5");
+    std::fs::write(&swapped, &edited).unwrap();
+    let msg = read_restart(&swapped).unwrap_err().chain();
+    assert!(
+        msg.contains("swapped.hdf5")
+            && msg.contains("VirtualPlanetarium/ThermalVariable")
+            && msg.contains("\"energy\"")
+            && msg.contains("ideal_variable = \"entropy\""),
+        "{msg}"
+    );
+
+    // The checkpoint itself: a missing, a negative and a NaN state, and a state for a
+    // model without one; each names `particles.thermal`.
+    let cp = sim.checkpoint();
+    let mut missing = cp.clone();
+    missing.particles.thermal.clear();
+    let mut negative = cp.clone();
+    negative.particles.thermal[5] = -1.0;
+    let mut nan = cp.clone();
+    nan.particles.thermal[7] = f32::NAN;
+    for (bad, want) in [
+        (missing, "particles.thermal has 0 entries"),
+        (negative, "particles.thermal[5] = -1"),
+        (nan, "particles.thermal[7] = NaN"),
+    ] {
+        let e = Simulation::restore(&p, bad).err().expect("refused");
+        let msg = format!("{e}");
+        assert!(msg.contains(want) && msg.contains("allowed"), "{msg}");
+    }
+    let iso = preset(SMALL);
+    let mut cp = Simulation::new(&iso).unwrap().checkpoint();
+    cp.particles.thermal = vec![1.0; cp.particles.len()];
+    let msg = format!("{}", Simulation::restore(&iso, cp).err().expect("refused"));
+    assert!(
+        msg.contains("particles.thermal") && msg.contains("only model = \"ideal\""),
         "{msg}"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -56,12 +56,15 @@ impl Simulation {
             cell_size: preset.cell_size() as f32,
         };
         let isolated = preset.simulation.boundary == Boundary::Isolated;
-        super::restart_check::check_checkpoint(&checkpoint, &shape, isolated).map_err(|why| {
-            SimError::Config(ConfigError::Schema {
-                source_name: preset.source_name.clone(),
-                message: format!("checkpoint does not match the preset: {why}"),
-            })
-        })?;
+        let ideal = preset.simulation.model == super::config::Model::Ideal;
+        super::restart_check::check_checkpoint(&checkpoint, &shape, isolated, ideal).map_err(
+            |why| {
+                SimError::Config(ConfigError::Schema {
+                    source_name: preset.source_name.clone(),
+                    message: format!("checkpoint does not match the preset: {why}"),
+                })
+            },
+        )?;
         let mut sim = Self::build(preset, checkpoint.particles, checkpoint.time)?;
         sim.step = checkpoint.step;
         sim.last_time_step = checkpoint.last_time_step;

@@ -19,6 +19,7 @@ pub(crate) fn check_checkpoint(
     c: &Checkpoint,
     shape: &GridShape,
     isolated: bool,
+    ideal: bool,
 ) -> Result<(), String> {
     let p = &c.particles;
     let n = p.x.len();
@@ -78,6 +79,30 @@ pub(crate) fn check_checkpoint(
         if !(v.is_finite() && v >= 0.0) {
             return Err(format!("{name} = {v}: allowed a finite value >= 0"));
         }
+    }
+    // The ideal gas's thermal state (u or A): one per particle, finite and >= 0 (the
+    // pressure `(gamma - 1) rho u` or `A rho^gamma` and the sound speed need it); the
+    // other models carry none.
+    let t = &p.thermal;
+    if ideal && t.len() != n {
+        return Err(format!(
+            "particles.thermal has {} entries, particles.x has {n}: allowed one thermal \
+             state (u or A) per particle for model = \"ideal\"",
+            t.len()
+        ));
+    }
+    if !ideal && !t.is_empty() {
+        return Err(format!(
+            "particles.thermal has {} entries: only model = \"ideal\" carries a thermal \
+             state per particle (allowed: none)",
+            t.len()
+        ));
+    }
+    if let Some(i) = t.iter().position(|&v| !(v.is_finite() && v >= 0.0)) {
+        return Err(format!(
+            "particles.thermal[{i}] = {}: allowed a finite value >= 0",
+            t[i]
+        ));
     }
     // `max_speed` is the largest |v| of these velocities (the f32 reduction of the kick):
     // the next Courant step and the sort's drift bound rely on it, so a faster particle

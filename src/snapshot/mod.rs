@@ -50,8 +50,10 @@ pub const TYPE_STARS: u8 = 4;
 pub const VPLANET_GROUP: &str = "VirtualPlanetarium";
 /// Version of the [`VPLANET_GROUP`] contents. 2: snapshots at output times between
 /// steps (`OutputTime`, `StepCoordinates`); version 1 files (always at a step's time)
-/// are read as before.
-pub const FORMAT_VERSION: u32 = 2;
+/// are read as before. 3: the ideal gas's per-particle `ThermalState` and
+/// `ThermalVariable` (and `PartType0/InternalEnergy`); older files of ideal-gas runs
+/// cannot be restarted (they lack it), those of the other models read as before.
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Gravitational constant, cgs (cm^3 g^-1 s^-2).
 pub const G_CGS: f64 = 6.674_30e-8;

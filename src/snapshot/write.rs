@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use hdf5_pure::{AttrValue, FileBuilder, GroupBuilder, H5Element};
 
 use super::{FORMAT_VERSION, NUM_TYPES, SnapshotError, Units, VPLANET_GROUP};
-use crate::sim::config::Boundary;
+use crate::sim::config::{Boundary, IdealVariable, Model};
 use crate::sim::{OutputState, Simulation};
 
 /// How snapshots are written (default: 1 pc / 1 Msun units, uncompressed).
@@ -149,6 +149,29 @@ fn write_contents(
     dataset_rows(&mut gas, "Masses", &masses, 1, c);
     dataset_rows(&mut gas, "ParticleIDs", &p.id, 1, c);
     dataset_rows(&mut gas, "Density", &density, 1, c);
+    // The ideal gas: each particle's specific internal energy under GADGET's name, for
+    // other codes (u itself with `ideal_variable = "energy"`; with "entropy",
+    // `A rho^(gamma-1) / (gamma - 1)` at the cell density above). The restart reads the
+    // exact state from the restart group instead.
+    let ideal = preset.simulation.model == Model::Ideal;
+    let variable = match preset.simulation.ideal_variable {
+        IdealVariable::Energy => "energy",
+        IdealVariable::Entropy => "entropy",
+    };
+    if ideal {
+        let u: Vec<f32> = match preset.simulation.ideal_variable {
+            IdealVariable::Energy => p.thermal.clone(),
+            IdealVariable::Entropy => {
+                let g = preset.simulation.gamma as f32;
+                p.thermal
+                    .iter()
+                    .zip(&density)
+                    .map(|(&a, &rho)| a * rho.powf(g - 1.0) / (g - 1.0))
+                    .collect()
+            }
+        };
+        dataset_rows(&mut gas, "InternalEnergy", &u, 1, c);
+    }
     file.add_group(gas.finish());
 
     // This project's restart data.
@@ -193,6 +216,21 @@ fn write_contents(
             3,
             c,
         );
+    }
+    if ideal {
+        // The exact per-particle state a restart continues from (format version 3).
+        vp.set_attr("ThermalVariable", text(variable));
+        vp.set_attr(
+            "ThermalConvention",
+            text(
+                "VirtualPlanetarium/ThermalState is each particle's thermal state in the \
+                 order of PartType0, exactly as the integrator holds it: the specific \
+                 internal energy u (ThermalVariable = \"energy\") or the entropy function \
+                 A = p / rho^gamma (ThermalVariable = \"entropy\"), code units; \
+                 PartType0/InternalEnergy is u, for other codes",
+            ),
+        );
+        dataset_rows(&mut vp, "ThermalState", &p.thermal, 1, c);
     }
     let slabs: Vec<u64> = cp.slab_starts.iter().map(|&s| s as u64).collect();
     vp.create_dataset("SlabStarts").with_u64_data(&slabs);

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::{Attrs, ReadOptions, group, has_group, open, read_snapshot};
+use crate::sim::config::{IdealVariable, Model};
 use crate::sim::{Checkpoint, Particles, Preset, Simulation};
 use crate::snapshot::{FORMAT_VERSION, Header, SnapshotError, Subsample, VPLANET_GROUP};
 
@@ -111,6 +112,7 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
     } else {
         None
     };
+    let thermal = read_thermal_state(path, &g, &a, &names, &preset)?;
     drop(g);
     drop(file);
 
@@ -150,6 +152,16 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
             [0, 1, 2].map(|k| (0..n).map(|i| v[3 * i + k]).collect())
         }
     };
+    if !thermal.is_empty() && thermal.len() != n {
+        return Err(SnapshotError::Invalid {
+            file: path.to_path_buf(),
+            object: format!("{VPLANET_GROUP}/ThermalState"),
+            reason: format!(
+                "{} values, expected {n} (one per particle of PartType0)",
+                thermal.len()
+            ),
+        });
+    }
     let particles = Particles {
         x,
         y,
@@ -158,9 +170,7 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
         vy: axis(&gas.velocities, 1),
         vz: axis(&gas.velocities, 2),
         id: ids,
-        // Not in the snapshot: an ideal-gas run cannot restart from one (the error
-        // names the missing thermal states).
-        thermal: Vec::new(),
+        thermal,
         particle_mass,
     };
     Ok(RestartState {
@@ -178,4 +188,70 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
         },
         header: snap.header,
     })
+}
+
+/// The ideal gas's per-particle thermal state (`ThermalState`, format version 3), empty
+/// for the other models. Refused: missing for `model = "ideal"`, present for another
+/// model, or a `ThermalVariable` other than the stored preset's `ideal_variable` (the
+/// values would be read as the wrong quantity). The values themselves are checked with
+/// the rest of the checkpoint (`restart_check.rs`: finite, >= 0).
+fn read_thermal_state(
+    path: &Path,
+    g: &hdf5_pure::Group,
+    a: &Attrs<'_>,
+    names: &[String],
+    preset: &Preset,
+) -> Result<Vec<f32>, SnapshotError> {
+    let object = format!("{VPLANET_GROUP}/ThermalState");
+    let invalid = |object: String, reason: String| SnapshotError::Invalid {
+        file: path.to_path_buf(),
+        object,
+        reason,
+    };
+    let present = names.iter().any(|n| n == "ThermalState");
+    let ideal = preset.simulation.model == Model::Ideal;
+    if !ideal {
+        if present {
+            return Err(invalid(
+                object,
+                format!(
+                    "present, but the stored preset's simulation.model is {:?}: only \
+                     model = \"ideal\" carries a per-particle thermal state",
+                    preset.simulation.model
+                ),
+            ));
+        }
+        return Ok(Vec::new());
+    }
+    if !present {
+        return Err(invalid(
+            object,
+            "missing: the stored preset has model = \"ideal\", whose restart needs each \
+             particle's thermal state (written from format version 3 on; an older file of \
+             an ideal-gas run cannot be restarted)"
+                .into(),
+        ));
+    }
+    let wanted = match preset.simulation.ideal_variable {
+        IdealVariable::Energy => "energy",
+        IdealVariable::Entropy => "entropy",
+    };
+    let variable = a.required_text("ThermalVariable")?;
+    if variable != wanted {
+        return Err(invalid(
+            format!("{VPLANET_GROUP}/ThermalVariable"),
+            format!(
+                "\"{variable}\", but the stored preset has simulation.ideal_variable = \
+                 \"{wanted}\": allowed \"{wanted}\" (the values would be read as the \
+                 wrong quantity)"
+            ),
+        ));
+    }
+    g.dataset("ThermalState")
+        .and_then(|d| d.read_f32())
+        .map_err(|source| SnapshotError::Read {
+            file: path.to_path_buf(),
+            object,
+            source,
+        })
 }
