@@ -272,3 +272,69 @@ fn bad_flags_are_refused_before_anything_is_written() {
     assert!(!out.join("ics.hdf5").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The ideal gas (issue 18): `InternalEnergy` is each particle's own u with the energy
+/// variable (bit for bit), and `A rho^(gamma-1) / (gamma - 1)` at its cell density with
+/// the entropy variable; the particles are those of step 0.
+#[test]
+fn ideal_gas_initial_conditions_carry_each_particles_internal_energy() {
+    use vplanet::sim::Simulation;
+    use vplanet::sim::config::IdealVariable;
+    use vplanet::snapshot::{IcCode, IcOptions, Units, check_ics_preset, write_ics};
+    let dir = scratch("ideal");
+    for (name, sets) in [
+        (
+            "sedov-blast",
+            &["simulation.grid=16", "simulation.particles=32768"][..],
+        ),
+        (
+            "sod-shock",
+            &["simulation.grid=[64,4,4]", "simulation.particles=8192"][..],
+        ),
+    ] {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let p = vplanet::sim::Preset::load(name, &sets).unwrap();
+        // gamma 5/3 (Sedov) for both codes; 1.4 (Sod) for SWIFT only.
+        let code = if name == "sod-shock" {
+            IcCode::Swift
+        } else {
+            IcCode::Gadget4
+        };
+        check_ics_preset(&p, code).unwrap();
+        let sim = Simulation::new(&p).unwrap();
+        let out = dir.join(name);
+        let opts = IcOptions {
+            code,
+            units: Units::default(),
+            snapshot_every: 0.01,
+            command: "test".into(),
+        };
+        write_ics(&out, &sim, &opts).unwrap();
+        let ics = read(&out.join("ics.hdf5"));
+        let gas = ics.part(0).unwrap();
+        let q = sim.particles();
+        let ids: Vec<u32> = gas.ids.iter().map(|&i| i as u32).collect();
+        assert_eq!(ids, q.id, "{name}");
+        let u: Vec<f32> = gas.internal_energy.iter().map(|&u| u as f32).collect();
+        match p.simulation.ideal_variable {
+            IdealVariable::Energy => assert_eq!(u, q.thermal, "{name}"),
+            IdealVariable::Entropy => {
+                let mut rho = Vec::new();
+                sim.particle_cell_density(&mut rho);
+                let g = p.simulation.gamma;
+                for k in 0..q.len() {
+                    let want = q.thermal[k] as f64 * (rho[k] as f64).powf(g - 1.0) / (g - 1.0);
+                    // f64 arithmetic stored as f32: one f32 rounding.
+                    assert!(
+                        (u[k] as f64 - want).abs() <= 1e-6 * want,
+                        "{name} particle {k}: {} against {want}",
+                        u[k]
+                    );
+                }
+            }
+        }
+        let readme = std::fs::read_to_string(out.join("README.txt")).unwrap();
+        assert!(readme.contains("Ideal gas"), "{readme}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

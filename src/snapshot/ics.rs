@@ -9,7 +9,9 @@
 //!   - 1)` for SWIFT's isothermal equation of state (`p = (gamma - 1) u rho` with the
 //!   compiled adiabatic index, 5/3 by default) and `u = T` for GADGET-4's `ISOTHERM_EQS`
 //!   (which sets GAMMA = 1, `p = u rho`); adiabatic `p = S rho^gamma` is
-//!   `u = S rho^(gamma-1) / (gamma - 1)` with rho the density of the particle's grid cell.
+//!   `u = S rho^(gamma-1) / (gamma - 1)` with rho the density of the particle's grid cell;
+//!   the ideal gas writes each particle's own u (`ideal_variable = "energy"`) or
+//!   `A rho^(gamma-1) / (gamma - 1)` (`"entropy"`).
 //! - `SmoothingLength`: a first guess `eta (m / rho)^(1/3)`, eta = 1.2348 (48
 //!   neighbours, the cubic spline); both codes iterate it to their neighbour number
 //!   before the first step.
@@ -24,7 +26,7 @@ use super::write::{
 };
 use super::{SnapshotError, Units};
 use crate::sim::Simulation;
-use crate::sim::config::{Boundary, Model};
+use crate::sim::config::{Boundary, IdealVariable, Model};
 
 /// The code the initial conditions are for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -98,20 +100,12 @@ pub fn check_ics_preset(preset: &crate::sim::Preset, code: IcCode) -> Result<(),
             return Err(unsupported(
                 "simulation.model = \"kinetic\"",
                 "pressureless particles are not SPH gas; allowed for `vplanet ics`: \
-                 \"isothermal\" or \"adiabatic\""
-                    .into(),
-            ));
-        }
-        Model::Ideal => {
-            return Err(unsupported(
-                "simulation.model = \"ideal\"",
-                "the per-particle entropies of the ideal gas are not exported yet; allowed \
-                 for `vplanet ics`: \"isothermal\" or \"adiabatic\""
+                 \"isothermal\", \"adiabatic\" or \"ideal\""
                     .into(),
             ));
         }
         Model::Isothermal => {}
-        Model::Adiabatic => {
+        Model::Adiabatic | Model::Ideal => {
             let gamma = s.gamma;
             let ok: &[(f64, &str)] = match code {
                 IcCode::Swift => &[
@@ -169,13 +163,21 @@ pub fn gas_state(sim: &Simulation, code: IcCode) -> (Vec<f32>, Vec<f32>) {
     };
     let u: Vec<f32> = density
         .iter()
-        .map(|&d| match s.model {
+        .enumerate()
+        .map(|(i, &d)| match s.model {
             Model::Isothermal => match code {
                 IcCode::Swift => s.temperature / (SWIFT_ISOTHERMAL_GAMMA - 1.0),
                 IcCode::Gadget4 => s.temperature,
             },
             Model::Adiabatic => s.entropy * rho(d).powf(s.gamma - 1.0) / (s.gamma - 1.0),
-            Model::Kinetic | Model::Ideal => 0.0,
+            // The ideal gas: each particle's own state (u, or A at its cell density).
+            Model::Ideal => match s.ideal_variable {
+                IdealVariable::Energy => f64::from(p.thermal[i]),
+                IdealVariable::Entropy => {
+                    f64::from(p.thermal[i]) * rho(d).powf(s.gamma - 1.0) / (s.gamma - 1.0)
+                }
+            },
+            Model::Kinetic => 0.0,
         } as f32)
         .collect();
     let hsml: Vec<f32> = density
@@ -520,8 +522,8 @@ pub fn gadget4_config(sim: &Simulation) -> String {
         Model::Isothermal => t.push_str(
             "ISOTHERM_EQS             # isothermal: GAMMA = 1, p = u rho, InternalEnergy = T\n",
         ),
-        Model::Adiabatic => t.push_str("# adiabatic, GAMMA = 5/3 (the default)\n"),
-        Model::Kinetic | Model::Ideal => {}
+        Model::Adiabatic | Model::Ideal => t.push_str("# adiabatic, GAMMA = 5/3 (the default)\n"),
+        Model::Kinetic => {}
     }
     t.push_str("EVALPOTENTIAL            # potential energy in energy.txt\n");
     t
@@ -596,7 +598,20 @@ pub fn readme(sim: &Simulation, opts: &IcOptions, dir: &Path) -> String {
                 s.entropy, s.gamma
             );
         }
-        Model::Kinetic | Model::Ideal => {}
+        Model::Ideal => {
+            let _ = writeln!(
+                t,
+                "Ideal gas: gamma = {}, each particle's own state; InternalEnergy is its u{}.",
+                s.gamma,
+                match s.ideal_variable {
+                    IdealVariable::Energy => "",
+                    IdealVariable::Entropy =>
+                        " = A rho^(gamma-1) / (gamma-1) with rho the particle's vplanet cell \
+                         density (it carries the entropy function A)",
+                }
+            );
+        }
+        Model::Kinetic => {}
     }
     let _ = writeln!(
         t,
@@ -611,7 +626,7 @@ pub fn readme(sim: &Simulation, opts: &IcOptions, dir: &Path) -> String {
                 _ => "",
             };
             let gamma = match s.model {
-                Model::Adiabatic if (s.gamma - 5.0 / 3.0).abs() > 1e-9 => format!(
+                Model::Adiabatic | Model::Ideal if (s.gamma - 5.0 / 3.0).abs() > 1e-9 => format!(
                     " --with-adiabatic-index={}",
                     if (s.gamma - 1.4).abs() < 1e-9 {
                         "7/5"
