@@ -581,8 +581,9 @@ fn ideal_collapse_is_halted_by_its_own_heating() {
         .iter()
         .map(|d| ((d.total_energy - d0.total_energy) / d0.total_energy).abs())
         .fold(0.0, f64::max);
-    // Measured (32^3, 30k): r50 0.79 -> 0.505 at t = 2.0, 0.58 at t = 3; peak density
-    // 2.6 (5.6 x the start); U 0.012 -> 0.115 (up to 9.7x); |dE/E| <= 1.7%.
+    // Measured (32^3, 30k): r50 0.79 -> 0.505 at t = 2.0, 0.57 at t = 3; peak density
+    // 2.6 (5.9 x the start); U 0.012 -> 0.120 (up to 10x); |dE/E| <= 2.0% (1.7% before
+    // the time-centred heat; the self-gravity leapfrog's error in the collapse).
     // The collapse halts: r50 has its minimum at least 0.5 before the end and has grown
     // again by 5% at the end (a bounce, not a slow approach to a point; measured 15%).
     assert!(min.time <= t_end - 0.5, "r50 still falling at {}", min.time);
