@@ -606,3 +606,51 @@ fn ideal_collapse_is_halted_by_its_own_heating() {
     // Energy to 5% with gravity and the energy variable at this coarse resolution.
     assert!(max_de <= 0.05, "max |dE/E| = {max_de}");
 }
+
+#[test]
+fn a_hot_sphere_expanding_into_vacuum_conserves_energy_with_either_surface_rule() {
+    // The ideal-collapse sphere at rest and without gravity (so no time-step error is
+    // left), in a box twice as large: it expands into the empty cells around it, where
+    // the surface rule sets the face pressure. `vacuum`: zero, no work; `literal`: the
+    // edge cell's own pressure pushes it, and its work must come back as heat. 20 steps
+    // keep every particle on the grid.
+    for surface in ["vacuum", "literal"] {
+        let sets = [
+            "simulation.grid=32",
+            "simulation.box_size=6.4",
+            "simulation.particles=3000",
+            "simulation.gravity=false",
+            "simulation.entropy=0.2",
+            "initial.kind=cold_sphere",
+        ];
+        let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        sets.push(format!("simulation.surface={surface}"));
+        let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
+        let p = preset("ideal-collapse", &sets);
+        let mut sim = Simulation::new(&p).unwrap();
+        let d0 = sim.diagnostics();
+        let (mut max_de, mut floor) = (0.0f64, 0.0f64);
+        for _ in 0..20 {
+            sim.step().unwrap();
+            floor += sim.ideal_floor_energy();
+            let d = sim.diagnostics();
+            assert_eq!(d.off_grid, 0, "{surface}: a particle left the grid");
+            max_de = max_de.max((d.total_energy / d0.total_energy - 1.0).abs());
+        }
+        let d = sim.diagnostics();
+        println!(
+            "vacuum expansion ({surface}): U {:.4} -> {:.4}, K {:.4} -> {:.4}, max |dE/E| = {max_de:.3e}",
+            d0.thermal, d.thermal, d0.kinetic, d.kinetic
+        );
+        // It does expand: thermal energy turns into kinetic energy.
+        assert!(
+            d.thermal < 0.9 * d0.thermal,
+            "{surface}: U {} -> {}",
+            d0.thermal,
+            d.thermal
+        );
+        assert_eq!(floor, 0.0, "{surface}: the floor added {floor}");
+        // Round-off only (f32 states; the Sod and Sedov runs measure ~1e-7 to 2e-6).
+        assert!(max_de <= 2e-5, "{surface}: max |dE/E| = {max_de}");
+    }
+}

@@ -22,7 +22,7 @@
 
 use rayon::prelude::*;
 
-use super::config::{IdealVariable, KernelKind, Reconstruction};
+use super::config::{IdealVariable, KernelKind, Reconstruction, Surface};
 use super::diagnostics::CHUNK;
 use super::field::{GasGrid, face_pressure, linear_face};
 use super::grid::{GridShape, wrap};
@@ -451,7 +451,8 @@ pub(super) fn compute_heating(
 /// half the heat rate of each of the cell's six faces) and
 /// returns the total heating rate `sum_c H_c`. Empty cells get zeros. The faces are the
 /// pressure flux's own (`field.rs`), reconstruction included; a face touching an empty
-/// cell (the surface, either rule) makes no heat. `work`: the energy variable, whose
+/// cell (the surface) makes no heat, except with `surface = "literal"` and the energy
+/// variable, where its work goes to the massive cell. `work`: the energy variable, whose
 /// face work uses the time-centred velocities `w` (not the deposited cell velocities) and
 /// whose cells add their freed relaxation energy over the kick to the dissipative part;
 /// `None`: the entropy variable.
@@ -468,16 +469,29 @@ fn face_heating(
     let area = h * h;
     let volume = h * h * h;
     let linear = gas.reconstruction == Reconstruction::Linear;
+    let literal = gas.surface == Surface::Literal;
     // The heat of the face between cells `l` and `r` (`a, l, r, b` consecutive along the
     // axis `d`).
     // The heat of the face between cells `l` and `r` (`a, l, r, b` consecutive along the
     // axis `d`) for one of its cells (`left`: the cell is `l`).
     let face = |[a, l, r, b]: [usize; 4], d: usize, left: bool| -> (f64, f64) {
         let (ql, qr) = (gas.cells[l], gas.cells[r]);
-        if ql[0] <= 0.0 || qr[0] <= 0.0 {
-            return (0.0, 0.0);
-        }
         let (pl, pr) = (gas.pressure[l], gas.pressure[r]);
+        if ql[0] <= 0.0 || qr[0] <= 0.0 {
+            // The surface. `vacuum`: no face pressure, no work. `literal` (energy
+            // variable): the face pressure pushes the massive cell alone, so it gets the
+            // whole work back as heat, `P_f w` (left) or `-P_f w` (right), as the
+            // adiabatic part (expansion into vacuum cools in proportion to u).
+            return match &work {
+                Some(w) if literal => {
+                    let p_face = face_pressure::<true>(gamma, ql[0], pl, ql[d], qr[0], pr, qr[d]);
+                    let (wl, wr) = (w.velocities[l][d], w.velocities[r][d]);
+                    let work = if left { wl } else { -wr };
+                    (0.0, p_face as f64 * work as f64)
+                }
+                _ => (0.0, 0.0),
+            };
+        }
         let p_face = if linear {
             linear_face::<false>(gas, gamma, [a, l, r, b], d)
         } else {
