@@ -11,13 +11,12 @@
 //! Both share [`Fft3`], the parallel 3D real-to-complex transform.
 
 use std::f64::consts::PI;
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use rayon::prelude::*;
-use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
-use rustfft::num_complex::Complex32;
-use rustfft::{Fft, FftPlanner};
+
+mod fft;
+pub use fft::Fft3;
 
 use super::config::GreenKind;
 use super::grid::GridShape;
@@ -44,215 +43,6 @@ pub trait PoissonSolver: Send {
     fn name(&self) -> &'static str;
 }
 
-/// A 3D real-to-complex FFT of an `n[0] x n[1] x n[2]` grid (x-major), parallel over
-/// slabs, with reusable buffers (no allocation per transform).
-///
-/// The input may be a smaller block at the origin (zero elsewhere) and the output may be
-/// restricted to such a block: the zero lines are not transformed, which is what makes
-/// the zero-padded isolated solver cost about 4x, not 8x, a periodic solve.
-///
-/// Spectrum layout: `[kz][ky][kx]` with `kz < n[2]/2 + 1` (kx fastest). Intermediate
-/// layouts: `a = [x][y][kz]` (after the transform along z), `b = [x][kz][y]` (lines along
-/// y contiguous), and on the way back `b = [kz][x][y]`. Every transpose is done per slab,
-/// in cache.
-pub struct Fft3 {
-    n: [usize; 3],
-    nzc: usize,
-    r2c: Arc<dyn RealToComplex<f32>>,
-    c2r: Arc<dyn ComplexToReal<f32>>,
-    fft_x: Arc<dyn Fft<f32>>,
-    fft_y: Arc<dyn Fft<f32>>,
-    ifft_x: Arc<dyn Fft<f32>>,
-    ifft_y: Arc<dyn Fft<f32>>,
-    a: Vec<Complex32>,
-    b: Vec<Complex32>,
-    c: Vec<Complex32>,
-}
-
-impl Fft3 {
-    /// Plans the transforms of an `n` grid.
-    pub fn new(n: [usize; 3]) -> Self {
-        let [nx, ny, nz] = n;
-        let nzc = nz / 2 + 1;
-        let mut rp = RealFftPlanner::<f32>::new();
-        let mut cp = FftPlanner::<f32>::new();
-        let zero = Complex32::new(0.0, 0.0);
-        Self {
-            n,
-            nzc,
-            r2c: rp.plan_fft_forward(nz),
-            c2r: rp.plan_fft_inverse(nz),
-            fft_x: cp.plan_fft_forward(nx),
-            fft_y: cp.plan_fft_forward(ny),
-            ifft_x: cp.plan_fft_inverse(nx),
-            ifft_y: cp.plan_fft_inverse(ny),
-            a: vec![zero; nx * ny * nzc],
-            b: vec![zero; nx * ny * nzc],
-            c: vec![zero; nx * ny * nzc],
-        }
-    }
-
-    /// Number of complex modes in the spectrum.
-    pub fn spectrum_len(&self) -> usize {
-        self.c.len()
-    }
-
-    /// The spectrum of the last forward transform, `[kz][ky][kx]`.
-    pub fn spectrum(&self) -> &[Complex32] {
-        &self.c
-    }
-
-    /// Mutable spectrum (multiply by a Green's function between forward and inverse).
-    pub fn spectrum_mut(&mut self) -> &mut [Complex32] {
-        &mut self.c
-    }
-
-    /// Unnormalised forward transform of `input`, an `extent`-shaped x-major block placed
-    /// at the origin of the grid (zero elsewhere).
-    pub fn forward(&mut self, input: &[f32], extent: [usize; 3]) {
-        let [nx, ny, nz] = self.n;
-        let [ex, ey, ez] = extent;
-        debug_assert!(ex <= nx && ey <= ny && ez <= nz && input.len() == ex * ey * ez);
-        let nzc = self.nzc;
-        let zero = Complex32::new(0.0, 0.0);
-
-        // 1. Real transform along z of the non-zero lines, then per x-slab transpose to
-        //    [kz][y] and transform along y. Slabs x >= ex are all zero: skipped.
-        let r2c = &self.r2c;
-        let fft_y = &self.fft_y;
-        self.a
-            .par_chunks_mut(ny * nzc)
-            .zip(self.b.par_chunks_mut(ny * nzc))
-            .take(ex)
-            .enumerate()
-            .for_each_init(
-                || {
-                    (
-                        vec![0.0f32; nz],
-                        vec![zero; r2c.get_scratch_len()],
-                        vec![zero; fft_y.get_inplace_scratch_len()],
-                    )
-                },
-                |(line, scratch, yscratch), (x, (a, b))| {
-                    for (y, out) in a.chunks_mut(nzc).enumerate() {
-                        if y >= ey {
-                            out.fill(zero);
-                            continue;
-                        }
-                        let row = (x * ey + y) * ez;
-                        line[..ez].copy_from_slice(&input[row..row + ez]);
-                        line[ez..].fill(0.0);
-                        // Lengths match by construction; realfft fails only on a mismatch.
-                        let _ = r2c.process_with_scratch(line, out, scratch);
-                    }
-                    for y in 0..ny {
-                        for kz in 0..nzc {
-                            b[kz * ny + y] = a[y * nzc + kz];
-                        }
-                    }
-                    fft_y.process_with_scratch(b, yscratch);
-                },
-            );
-
-        // 2. Gather lines along x per kz: c[kz][y][x] = b[x][kz][y]; transform x.
-        let b = &self.b;
-        let fft_x = &self.fft_x;
-        self.c.par_chunks_mut(ny * nx).enumerate().for_each_init(
-            || vec![zero; fft_x.get_inplace_scratch_len()],
-            |scratch, (kz, c)| {
-                for x in 0..ex {
-                    let row = &b[(x * nzc + kz) * ny..(x * nzc + kz + 1) * ny];
-                    for (y, v) in row.iter().enumerate() {
-                        c[y * nx + x] = *v;
-                    }
-                }
-                if ex < nx {
-                    for line in c.chunks_mut(nx) {
-                        line[ex..].fill(zero);
-                    }
-                }
-                fft_x.process_with_scratch(c, scratch);
-            },
-        );
-    }
-
-    /// Unnormalised inverse transform of the spectrum (which it destroys); writes the
-    /// `extent`-shaped block at the origin into `output` (x-major).
-    pub fn inverse(&mut self, output: &mut [f32], extent: [usize; 3]) {
-        let [nx, ny, nz] = self.n;
-        let [ox, oy, oz] = extent;
-        debug_assert!(ox <= nx && oy <= ny && oz <= nz && output.len() == ox * oy * oz);
-        let nzc = self.nzc;
-        let zero = Complex32::new(0.0, 0.0);
-
-        // 3. Inverse along x, transpose per kz to [x][y] (rows x < ox only), inverse y.
-        let ifft_x = &self.ifft_x;
-        let ifft_y = &self.ifft_y;
-        self.c
-            .par_chunks_mut(ny * nx)
-            .zip(self.b.par_chunks_mut(nx * ny))
-            .for_each_init(
-                || {
-                    let len = ifft_x
-                        .get_inplace_scratch_len()
-                        .max(ifft_y.get_inplace_scratch_len());
-                    vec![zero; len]
-                },
-                |scratch, (c, bt)| {
-                    ifft_x.process_with_scratch(c, scratch);
-                    for y in 0..ny {
-                        for x in 0..ox {
-                            bt[x * ny + y] = c[y * nx + x];
-                        }
-                    }
-                    ifft_y.process_with_scratch(&mut bt[..ox * ny], scratch);
-                },
-            );
-
-        // 4. a[x][y][kz] = b[kz][x][y]; inverse real transform along z (lines y < oy).
-        let bt = &self.b;
-        let c2r = &self.c2r;
-        self.a
-            .par_chunks_mut(ny * nzc)
-            .zip(output.par_chunks_mut(oy * oz))
-            .enumerate()
-            .for_each_init(
-                || (vec![zero; c2r.get_scratch_len()], vec![0.0f32; nz]),
-                |(scratch, line), (x, (a, out))| {
-                    for kz in 0..nzc {
-                        let row = &bt[(kz * nx + x) * ny..(kz * nx + x) * ny + oy];
-                        for (y, v) in row.iter().enumerate() {
-                            a[y * nzc + kz] = *v;
-                        }
-                    }
-                    for (y, spec) in a.chunks_mut(nzc).take(oy).enumerate() {
-                        // The DC and Nyquist bins of a real signal's spectrum are real; the
-                        // round-off imaginary parts would make realfft refuse the input.
-                        spec[0].im = 0.0;
-                        if nz % 2 == 0 {
-                            spec[nzc - 1].im = 0.0;
-                        }
-                        let _ = c2r.process_with_scratch(spec, line, scratch);
-                        out[y * oz..(y + 1) * oz].copy_from_slice(&line[..oz]);
-                    }
-                },
-            );
-    }
-
-    /// Multiplies the spectrum by a real table of the same layout.
-    pub fn multiply(&mut self, table: &[f32]) {
-        let plane = self.n[0] * self.n[1];
-        self.c
-            .par_chunks_mut(plane)
-            .zip(table.par_chunks(plane))
-            .for_each(|(c, g)| {
-                for (v, &m) in c.iter_mut().zip(g) {
-                    *v *= m;
-                }
-            });
-    }
-}
-
 /// The convolution both solvers are: forward FFT, multiply by a Green's function table
 /// computed once (spectrum layout), inverse FFT; with the timings of the last run.
 struct GreenConvolution {
@@ -266,17 +56,9 @@ struct GreenConvolution {
 impl GreenConvolution {
     /// Forward, multiply, inverse; records the timings.
     fn run(&mut self, input: &[f32], output: &mut [f32]) {
-        let t0 = Instant::now();
-        self.fft.forward(input, self.extent);
-        let t1 = Instant::now();
-        self.fft.multiply(&self.table);
-        let t2 = Instant::now();
-        self.fft.inverse(output, self.extent);
-        self.times = PoissonTimes {
-            fft: t1 - t0,
-            green: t2 - t1,
-            inverse_fft: t2.elapsed(),
-        };
+        self.times = self
+            .fft
+            .convolve(input, self.extent, &self.table, output, self.extent);
     }
 }
 
@@ -416,12 +198,11 @@ impl IsolatedFftSolver {
                     }
                 }
             });
-        fft.forward(&kernel, padded);
+        let spectrum = fft.spectrum(&kernel, padded);
         // G is real and even, so its transform is real; fold in the cell volume (the
         // density is a mass per h^3) and the 1/Ntot of the unnormalised inverse.
         let scale = h * h * h / (px * py * pz) as f64;
-        let table = fft
-            .spectrum()
+        let table = spectrum
             .par_iter()
             .map(|c| (c.re as f64 * scale) as f32)
             .collect();
