@@ -7,7 +7,9 @@
 //! transform, with the Green multiply) old and new, the new phases (fft / green /
 //! inverse_fft of `PoissonTimes`), the cost per N^3 log2 N relative to 128^3, the
 //! isolated-over-periodic ratio, and how far the new potential is from the old one.
-//! `POISSON_SIZES=64,128` restricts the periodic grids.
+//! `POISSON_SIZES=64,128` restricts the periodic grids, `POISSON_ISOLATED=0` skips the
+//! isolated solve. The CPU column (process CPU time, all threads) is the one to trust on
+//! a loaded machine; the wall times are what a quiet machine's run should be quoted by.
 
 mod old;
 
@@ -39,6 +41,18 @@ fn density(n: usize) -> Vec<f32> {
     rho
 }
 
+/// CPU time of the whole process (all threads), in ms: on a loaded machine it shows
+/// the work done, where the wall time also counts the waits for a core.
+fn cpu_ms() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec into the valid, exclusive `ts`.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -51,6 +65,8 @@ fn ms(d: Duration) -> f64 {
 struct Row {
     old: f64,
     new: f64,
+    old_cpu: f64,
+    new_cpu: f64,
     phases: [f64; 3],
     max_rel: f64,
     identical: bool,
@@ -64,14 +80,17 @@ fn compare(old: &mut dyn PoissonSolver, new: &mut dyn PoissonSolver, rho: &[f32]
     old.solve(rho, &mut phi_old);
     new.solve(rho, &mut phi_new);
     let (mut t_old, mut t_new) = (vec![], vec![]);
+    let (mut c_old, mut c_new) = (vec![], vec![]);
     let mut phases = [vec![], vec![], vec![]];
     for _ in 0..reps {
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), cpu_ms());
         old.solve(rho, &mut phi_old);
         t_old.push(ms(t.elapsed()));
-        let t = Instant::now();
+        c_old.push(cpu_ms() - c);
+        let (t, c) = (Instant::now(), cpu_ms());
         new.solve(rho, &mut phi_new);
         t_new.push(ms(t.elapsed()));
+        c_new.push(cpu_ms() - c);
         let p = new.times();
         phases[0].push(ms(p.fft));
         phases[1].push(ms(p.green));
@@ -86,6 +105,8 @@ fn compare(old: &mut dyn PoissonSolver, new: &mut dyn PoissonSolver, rho: &[f32]
     Row {
         old: median(&mut t_old),
         new: median(&mut t_new),
+        old_cpu: median(&mut c_old),
+        new_cpu: median(&mut c_new),
         phases: phases.map(|mut p| median(&mut p)),
         max_rel,
         identical: phi_old.iter().zip(&phi_new).all(|(a, b)| a.to_bits() == b.to_bits()),
@@ -110,9 +131,9 @@ fn main() {
         println!("load average at start: {}", load.trim());
     }
     println!(
-        "| grid | old pair ms | new pair ms | new fft / green / inverse ms | new ms per N^3 log2 N (x 128^3 log2 128) | max |dPhi|/max|Phi| | bits |"
+        "| grid | old pair ms | new pair ms | old / new CPU ms (all threads) | new fft / green / inverse ms | new ms per N^3 log2 N (x 128^3 log2 128) | max |dPhi|/max|Phi| | bits |"
     );
-    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
     let unit = |n: usize| (n * n * n) as f64 * (n as f64).log2();
     let mut periodic_128 = None;
     for &n in &sizes {
@@ -128,6 +149,9 @@ fn main() {
             periodic_128 = Some((r.old, r.new));
         }
         print_row(&format!("periodic {n}^3"), &r, r.new / unit(n) * unit(128));
+    }
+    if std::env::var("POISSON_ISOLATED").is_ok_and(|v| v == "0") {
+        return;
     }
     let n = 128;
     let shape = GridShape {
@@ -153,9 +177,11 @@ fn main() {
 
 fn print_row(name: &str, r: &Row, per_unit: f64) {
     println!(
-        "| {name} | {:.2} | {:.2} | {:.2} / {:.2} / {:.2} | {:.2} | {:.1e} | {} |",
+        "| {name} | {:.2} | {:.2} | {:.1} / {:.1} | {:.2} / {:.2} / {:.2} | {:.2} | {:.1e} | {} |",
         r.old,
         r.new,
+        r.old_cpu,
+        r.new_cpu,
         r.phases[0],
         r.phases[1],
         r.phases[2],

@@ -176,7 +176,7 @@ impl IsolatedFftSolver {
         let padded = shape.cells.map(|n| 2 * n);
         let [px, py, pz] = padded;
         let h = shape.cell_size as f64;
-        let mut fft = Fft3::new(padded);
+        let mut fft = Fft3::padded(shape.cells);
         let sep = |i: usize, n: usize| i.min(n - i) as f64;
         let mut kernel = vec![0.0f32; px * py * pz];
         kernel
@@ -202,10 +202,12 @@ impl IsolatedFftSolver {
         // G is real and even, so its transform is real; fold in the cell volume (the
         // density is a mass per h^3) and the 1/Ntot of the unnormalised inverse.
         let scale = h * h * h / (px * py * pz) as f64;
-        let table = spectrum
+        let table: Vec<f32> = spectrum
             .par_iter()
             .map(|c| (c.re as f64 * scale) as f32)
             .collect();
+        // The padded transform works along x and y in pairs of half-length lines.
+        let table = fft.parity_order(&table);
         Self {
             convolution: GreenConvolution {
                 extent: shape.cells,

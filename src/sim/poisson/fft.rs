@@ -21,6 +21,7 @@
 //! are not inverted, which is what makes the zero-padded isolated solver cost about 4x,
 //! not 8x, a periodic solve.
 
+use std::f64::consts::PI;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -37,9 +38,50 @@ const ZERO: Complex32 = Complex32::new(0.0, 0.0);
 /// Side of the square blocks of the transposes: 8 complex f32 are one 64-byte cache line.
 const BLOCK: usize = 8;
 
-/// `dst[c * dst_stride + r] = src[r * src_stride + c]` for `r < rows`, `c < cols`, in
-/// `BLOCK x BLOCK` tiles so that both sides touch whole cache lines.
+/// `dst[c * dst_stride + r] = src[r * src_stride + c]` for `r < rows`, `c < cols`.
+///
+/// On x86-64 with AVX, by 4x4 register transposes (a complex f32 is moved as one f64
+/// bit pattern: loads, shuffles and stores only, so the bits are unchanged) in 16x16
+/// tiles; elsewhere in 8x8 tiles of scalar copies. The scalar version took about 45 %
+/// of a 128^3 solve (perf), mostly in instruction count, not memory.
 fn transpose(
+    src: &[Complex32],
+    src_stride: usize,
+    rows: usize,
+    cols: usize,
+    dst: &mut [Complex32],
+    dst_stride: usize,
+) {
+    if rows == 0 || cols == 0 {
+        return;
+    }
+    assert!(
+        (rows - 1) * src_stride + cols <= src.len() && (cols - 1) * dst_stride + rows <= dst.len(),
+        "transpose out of bounds"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above), and every element read is at
+        // r * src_stride + c < src.len() and every one written at c * dst_stride + r <
+        // dst.len() for r < rows, c < cols (the assert); `src` and `dst` do not overlap
+        // (a shared and an exclusive borrow).
+        unsafe {
+            avx::transpose(
+                src.as_ptr(),
+                src_stride,
+                rows,
+                cols,
+                dst.as_mut_ptr(),
+                dst_stride,
+            )
+        };
+        return;
+    }
+    transpose_scalar(src, src_stride, rows, cols, dst, dst_stride);
+}
+
+/// The portable [`transpose`], in `BLOCK x BLOCK` tiles.
+fn transpose_scalar(
     src: &[Complex32],
     src_stride: usize,
     rows: usize,
@@ -56,6 +98,138 @@ fn transpose(
                 for (r, o) in (r0..r1).zip(out) {
                     *o = src[r * src_stride + c];
                 }
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use std::arch::x86_64::{
+        _mm256_loadu_pd, _mm256_permute2f128_pd, _mm256_storeu_pd, _mm256_unpackhi_pd,
+        _mm256_unpacklo_pd,
+    };
+
+    use rustfft::num_complex::Complex32;
+
+    /// Side of the tiles (in elements) walked by 4x4 kernels: 16 rows of 16 complex
+    /// f32 are 2 KiB on each side, well inside L1.
+    const TILE: usize = 16;
+
+    /// The transpose of `super::transpose`.
+    ///
+    /// # Safety
+    /// The CPU has AVX; `src + r * src_stride + c` is readable and `dst + c *
+    /// dst_stride + r` writable for all `r < rows`, `c < cols`; the two do not overlap.
+    #[target_feature(enable = "avx")]
+    pub unsafe fn transpose(
+        src: *const Complex32,
+        src_stride: usize,
+        rows: usize,
+        cols: usize,
+        dst: *mut Complex32,
+        dst_stride: usize,
+    ) {
+        let (sp, dp) = (src as *const f64, dst as *mut f64);
+        let (rows4, cols4) = (rows & !3, cols & !3);
+        // SAFETY: every offset below is r * src_stride + c (read) or c * dst_stride + r
+        // (written) with r < rows and c < cols, which the caller guarantees valid.
+        unsafe {
+            for rt in (0..rows4).step_by(TILE) {
+                let re = (rt + TILE).min(rows4);
+                for ct in (0..cols4).step_by(TILE) {
+                    let ce = (ct + TILE).min(cols4);
+                    for r in (rt..re).step_by(4) {
+                        for c in (ct..ce).step_by(4) {
+                            let s = sp.add(r * src_stride + c);
+                            let a = _mm256_loadu_pd(s);
+                            let b = _mm256_loadu_pd(s.add(src_stride));
+                            let e = _mm256_loadu_pd(s.add(2 * src_stride));
+                            let f = _mm256_loadu_pd(s.add(3 * src_stride));
+                            let ab_lo = _mm256_unpacklo_pd(a, b);
+                            let ab_hi = _mm256_unpackhi_pd(a, b);
+                            let ef_lo = _mm256_unpacklo_pd(e, f);
+                            let ef_hi = _mm256_unpackhi_pd(e, f);
+                            let d = dp.add(c * dst_stride + r);
+                            _mm256_storeu_pd(d, _mm256_permute2f128_pd(ab_lo, ef_lo, 0x20));
+                            _mm256_storeu_pd(
+                                d.add(dst_stride),
+                                _mm256_permute2f128_pd(ab_hi, ef_hi, 0x20),
+                            );
+                            _mm256_storeu_pd(
+                                d.add(2 * dst_stride),
+                                _mm256_permute2f128_pd(ab_lo, ef_lo, 0x31),
+                            );
+                            _mm256_storeu_pd(
+                                d.add(3 * dst_stride),
+                                _mm256_permute2f128_pd(ab_hi, ef_hi, 0x31),
+                            );
+                        }
+                    }
+                }
+            }
+            for r in 0..rows {
+                let c_from = if r < rows4 { cols4 } else { 0 };
+                for c in c_from..cols {
+                    *dst.add(c * dst_stride + r) = *src.add(r * src_stride + c);
+                }
+            }
+        }
+    }
+}
+
+/// The transforms along one axis of even length `2h` of lines that are zero beyond `h`
+/// and of which only the first `h` outputs are wanted (the zero-padded isolated solver,
+/// x and y axes). The even modes `2k` are the length-h transform of the line, the odd
+/// modes `2k + 1` that of the line times `w^j`, `w = exp(-i pi / h)`: a row of `2h` holds
+/// them as `[even | odd]` ("parity order"). The inverse, wanted at `j < h` only, is the
+/// even half's inverse plus `w^-j` times the odd half's. Two half-length transforms do
+/// `log2(h) / (log2(h) + 1)` of the work of one full one (7/8 at h = 128).
+struct HalfLine {
+    h: usize,
+    forward: Arc<dyn Fft<f32>>,
+    inverse: Arc<dyn Fft<f32>>,
+    twiddle: Vec<Complex32>,
+}
+
+impl HalfLine {
+    fn new(n: usize, cp: &mut FftPlanner<f32>) -> Self {
+        let h = n / 2;
+        Self {
+            h,
+            forward: cp.plan_fft_forward(h),
+            inverse: cp.plan_fft_inverse(h),
+            twiddle: (0..h)
+                .map(|j| {
+                    let a = -PI * j as f64 / h as f64;
+                    Complex32::new(a.cos() as f32, a.sin() as f32)
+                })
+                .collect(),
+        }
+    }
+
+    fn scratch_len(&self) -> usize {
+        self.forward
+            .get_inplace_scratch_len()
+            .max(self.inverse.get_inplace_scratch_len())
+    }
+
+    /// Writes into the odd half of every `2h` row its even half (the input) times `w^j`.
+    fn split(&self, rows: &mut [Complex32]) {
+        for row in rows.chunks_exact_mut(2 * self.h) {
+            let (even, odd) = row.split_at_mut(self.h);
+            for ((o, e), w) in odd.iter_mut().zip(even.iter()).zip(&self.twiddle) {
+                *o = *e * *w;
+            }
+        }
+    }
+
+    /// Adds to the even half of every `2h` row (inverted) its odd half times `w^-j`.
+    fn merge(&self, rows: &mut [Complex32]) {
+        for row in rows.chunks_exact_mut(2 * self.h) {
+            let (even, odd) = row.split_at_mut(self.h);
+            for ((e, o), w) in even.iter_mut().zip(odd.iter()).zip(&self.twiddle) {
+                *e += *o * w.conj();
             }
         }
     }
@@ -89,6 +263,8 @@ pub struct Fft3 {
     fft_y: Arc<dyn Fft<f32>>,
     ifft_x: Arc<dyn Fft<f32>>,
     ifft_y: Arc<dyn Fft<f32>>,
+    /// Along x and y, for [`Fft3::padded`].
+    half: Option<[HalfLine; 2]>,
     /// After pass A: `[x][kz][y]`, x below the input extent.
     b: Vec<Complex32>,
     /// After pass B: `[kz][x][y]`, x below the output extent.
@@ -111,9 +287,39 @@ impl Fft3 {
             fft_y: cp.plan_fft_forward(ny),
             ifft_x: cp.plan_fft_inverse(nx),
             ifft_y: cp.plan_fft_inverse(ny),
+            half: None,
             b: Vec::new(),
             d: Vec::new(),
         }
+    }
+
+    /// Plans the transforms of the zero-padded grid `2 cells` whose convolutions take
+    /// and give `cells` blocks at the origin: along x and y by pairs of half-length
+    /// transforms (see `HalfLine`), so that [`Fft3::convolve`] wants its table in the
+    /// parity order of [`Fft3::parity_order`]. [`Fft3::spectrum`] is unchanged.
+    pub fn padded(cells: [usize; 3]) -> Self {
+        let mut fft = Self::new(cells.map(|c| 2 * c));
+        let mut cp = FftPlanner::<f32>::new();
+        fft.half = Some([0, 1].map(|d| HalfLine::new(2 * cells[d], &mut cp)));
+        fft
+    }
+
+    /// A `[kz][ky][kx]` table reordered, for a padded transform, to the parity order of
+    /// its x and y axes (mode `2k + p` at `p h + k`); a copy for the others.
+    pub fn parity_order(&self, table: &[f32]) -> Vec<f32> {
+        let [nx, ny, _] = self.n;
+        let Some([hx, hy]) = &self.half else {
+            return table.to_vec();
+        };
+        let at = |pos: usize, h: usize| 2 * (pos % h) + pos / h;
+        let mut out = Vec::with_capacity(table.len());
+        for plane in table.chunks_exact(nx * ny) {
+            for y in 0..ny {
+                let row = &plane[at(y, hy.h) * nx..][..nx];
+                out.extend((0..nx).map(|x| row[at(x, hx.h)]));
+            }
+        }
+        out
     }
 
     /// Whether rustfft's planner chose its AVX kernels on this CPU (the planner
@@ -129,7 +335,8 @@ impl Fft3 {
 
     /// Pass A: real transform along z and transform along y of the `extent`-shaped
     /// x-major block `input` at the origin (zero elsewhere), into `b = [x][kz][y]`.
-    fn forward_zy(&mut self, input: &[f32], extent: [usize; 3]) {
+    /// With `prune`, along y by the half transforms (`extent[1]` is then `n[1] / 2`).
+    fn forward_zy(&mut self, input: &[f32], extent: [usize; 3], prune: bool) {
         let [nx, ny, nz] = self.n;
         let [ex, ey, ez] = extent;
         assert!(ex <= nx && ey <= ny && ez <= nz && input.len() == ex * ey * ez);
@@ -140,6 +347,7 @@ impl Fft3 {
         }
         let r2c = &self.r2c;
         let fft_y = &self.fft_y;
+        let half_y = self.half.as_ref().filter(|_| prune).map(|[_, hy]| hy);
         self.b[..ex * slab]
             .par_chunks_mut(slab)
             .enumerate()
@@ -149,7 +357,12 @@ impl Fft3 {
                         vec![0.0f32; nz],
                         vec![ZERO; ey * nzc],
                         vec![ZERO; r2c.get_scratch_len()],
-                        vec![ZERO; fft_y.get_inplace_scratch_len()],
+                        vec![
+                            ZERO;
+                            fft_y
+                                .get_inplace_scratch_len()
+                                .max(half_y.map_or(0, HalfLine::scratch_len))
+                        ],
                     )
                 },
                 |(line, a, scratch, yscratch), (x, b)| {
@@ -162,6 +375,11 @@ impl Fft3 {
                         let _ = r2c.process_with_scratch(line, out, scratch);
                     }
                     transpose(a, nzc, ey, nzc, b, ny);
+                    if let Some(hy) = half_y {
+                        hy.split(b);
+                        hy.forward.process_with_scratch(b, yscratch);
+                        return;
+                    }
                     if ey < ny {
                         for kz in 0..nzc {
                             b[kz * ny + ey..(kz + 1) * ny].fill(ZERO);
@@ -188,7 +406,7 @@ impl Fft3 {
     pub fn spectrum(&mut self, input: &[f32], extent: [usize; 3]) -> Vec<Complex32> {
         let [nx, ny, _] = self.n;
         let nzc = self.nzc;
-        self.forward_zy(input, extent);
+        self.forward_zy(input, extent, false);
         let mut spectrum = vec![ZERO; self.spectrum_len()];
         let b = &self.b;
         let fft_x = &self.fft_x;
@@ -223,8 +441,14 @@ impl Fft3 {
         assert_eq!(table.len(), self.spectrum_len());
         let nzc = self.nzc;
         let ex = extent_in[0];
+        if let Some([hx, hy]) = &self.half {
+            assert!(
+                ex == hx.h && extent_in[1] == hy.h && ox == hx.h && oy == hy.h,
+                "a padded transform convolves blocks of half its size"
+            );
+        }
         let t0 = Instant::now();
-        self.forward_zy(input, extent_in);
+        self.forward_zy(input, extent_in, true);
         let t1 = Instant::now();
 
         // Pass B, per kz-plane.
@@ -234,6 +458,7 @@ impl Fft3 {
         let clock = PassClock::default();
         let b = &self.b;
         let (fft_x, ifft_x, ifft_y) = (&self.fft_x, &self.ifft_x, &self.ifft_y);
+        let half = self.half.as_ref();
         self.d[..nzc * ox * ny]
             .par_chunks_mut(ox * ny)
             .zip(table.par_chunks(nx * ny))
@@ -243,21 +468,36 @@ impl Fft3 {
                     let len = fft_x
                         .get_inplace_scratch_len()
                         .max(ifft_x.get_inplace_scratch_len())
-                        .max(ifft_y.get_inplace_scratch_len());
+                        .max(ifft_y.get_inplace_scratch_len())
+                        .max(half.map_or(0, |[hx, hy]| hx.scratch_len().max(hy.scratch_len())));
                     (vec![ZERO; nx * ny], vec![ZERO; len])
                 },
                 |(c, scratch), (kz, (d, green))| {
                     let s0 = Instant::now();
-                    Self::gather_plane(b, [nx, ny, nzc], ex, kz, c);
-                    fft_x.process_with_scratch(c, scratch);
+                    if let Some([hx, _]) = half {
+                        transpose(&b[kz * ny..], nzc * ny, ex, ny, c, nx);
+                        hx.split(c);
+                        hx.forward.process_with_scratch(c, scratch);
+                    } else {
+                        Self::gather_plane(b, [nx, ny, nzc], ex, kz, c);
+                        fft_x.process_with_scratch(c, scratch);
+                    }
                     let s1 = Instant::now();
                     for (v, &m) in c.iter_mut().zip(green) {
                         *v *= m;
                     }
                     let s2 = Instant::now();
-                    ifft_x.process_with_scratch(c, scratch);
-                    transpose(c, nx, ny, ox, d, ny);
-                    ifft_y.process_with_scratch(d, scratch);
+                    if let Some([hx, hy]) = half {
+                        hx.inverse.process_with_scratch(c, scratch);
+                        hx.merge(c);
+                        transpose(c, nx, ny, ox, d, ny);
+                        hy.inverse.process_with_scratch(d, scratch);
+                        hy.merge(d);
+                    } else {
+                        ifft_x.process_with_scratch(c, scratch);
+                        transpose(c, nx, ny, ox, d, ny);
+                        ifft_y.process_with_scratch(d, scratch);
+                    }
                     let s3 = Instant::now();
                     PassClock::add(&clock.forward, s0, s1);
                     PassClock::add(&clock.multiply, s1, s2);
