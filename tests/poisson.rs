@@ -52,7 +52,7 @@ fn isolated_solve_is_the_direct_sum_over_cells_of_minus_g_m_over_r() {
         let rho = density(&shape);
         let mut phi = vec![0.0f32; shape.len()];
         IsolatedFftSolver::new(shape, g).solve(&rho, &mut phi);
-        let [nx, ny, nz] = cells;
+        let [_, ny, nz] = cells;
         let pos = |c: usize| [c / (ny * nz), c / nz % ny, c % nz];
         let direct: Vec<f64> = (0..shape.len())
             .map(|a| {

@@ -235,6 +235,30 @@ impl HalfLine {
     }
 }
 
+/// Work buffers of one group of slabs or planes, kept between solves: allocating them
+/// per rayon task made the kernel clear fresh pages, 16 % of a 128^3 solve (perf).
+#[derive(Default)]
+struct Work {
+    /// A real line along z.
+    line: Vec<f32>,
+    /// A slab `[y][kz]`.
+    a: Vec<Complex32>,
+    /// A plane `[y][x]`.
+    c: Vec<Complex32>,
+    scratch: Vec<Complex32>,
+}
+
+/// Groups per rayon thread: more than one, so that a thread that the machine's load
+/// slows down leaves groups to the others.
+const GROUPS_PER_THREAD: usize = 4;
+
+/// Number of items (slabs or planes) per group.
+fn group_len(items: usize) -> usize {
+    items
+        .div_ceil(rayon::current_num_threads() * GROUPS_PER_THREAD)
+        .max(1)
+}
+
 /// Nanoseconds spent in the three parts of pass B, summed over the planes (all threads).
 #[derive(Default)]
 struct PassClock {
@@ -269,6 +293,8 @@ pub struct Fft3 {
     b: Vec<Complex32>,
     /// After pass B: `[kz][x][y]`, x below the output extent.
     d: Vec<Complex32>,
+    /// One per group of the last pass that ran.
+    work: Vec<Work>,
 }
 
 impl Fft3 {
@@ -290,6 +316,7 @@ impl Fft3 {
             half: None,
             b: Vec::new(),
             d: Vec::new(),
+            work: Vec::new(),
         }
     }
 
@@ -328,6 +355,28 @@ impl Fft3 {
         rustfft::FftPlannerAvx::<f32>::new().is_ok()
     }
 
+    /// Makes `groups` work buffers, each big enough for every pass.
+    fn ensure_work(&mut self, groups: usize) {
+        let [nx, ny, nz] = self.n;
+        let mut scratch = [&self.fft_x, &self.fft_y, &self.ifft_x, &self.ifft_y]
+            .iter()
+            .map(|f| f.get_inplace_scratch_len())
+            .chain([self.r2c.get_scratch_len(), self.c2r.get_scratch_len()])
+            .max()
+            .unwrap_or(0);
+        if let Some([hx, hy]) = &self.half {
+            scratch = scratch.max(hx.scratch_len()).max(hy.scratch_len());
+        }
+        if self.work.len() < groups {
+            self.work.resize_with(groups, || Work {
+                line: vec![0.0; nz],
+                a: vec![ZERO; ny * self.nzc],
+                c: vec![ZERO; nx * ny],
+                scratch: vec![ZERO; scratch],
+            });
+        }
+    }
+
     /// Number of complex modes in the spectrum.
     pub fn spectrum_len(&self) -> usize {
         self.nzc * self.n[0] * self.n[1]
@@ -345,27 +394,20 @@ impl Fft3 {
         if self.b.len() < ex * slab {
             self.b.resize(ex * slab, ZERO);
         }
+        let group = group_len(ex);
+        self.ensure_work(ex.div_ceil(group));
         let r2c = &self.r2c;
         let fft_y = &self.fft_y;
         let half_y = self.half.as_ref().filter(|_| prune).map(|[_, hy]| hy);
         self.b[..ex * slab]
-            .par_chunks_mut(slab)
+            .par_chunks_mut(group * slab)
+            .zip(self.work.par_iter_mut())
             .enumerate()
-            .for_each_init(
-                || {
-                    (
-                        vec![0.0f32; nz],
-                        vec![ZERO; ey * nzc],
-                        vec![ZERO; r2c.get_scratch_len()],
-                        vec![
-                            ZERO;
-                            fft_y
-                                .get_inplace_scratch_len()
-                                .max(half_y.map_or(0, HalfLine::scratch_len))
-                        ],
-                    )
-                },
-                |(line, a, scratch, yscratch), (x, b)| {
+            .for_each(|(g, (slabs, w))| {
+                for (j, b) in slabs.chunks_exact_mut(slab).enumerate() {
+                    let x = g * group + j;
+                    let (line, scratch) = (&mut w.line, &mut w.scratch);
+                    let a = &mut w.a[..ey * nzc];
                     for (y, out) in a.chunks_exact_mut(nzc).enumerate() {
                         let row = (x * ey + y) * ez;
                         line[..ez].copy_from_slice(&input[row..row + ez]);
@@ -377,17 +419,17 @@ impl Fft3 {
                     transpose(a, nzc, ey, nzc, b, ny);
                     if let Some(hy) = half_y {
                         hy.split(b);
-                        hy.forward.process_with_scratch(b, yscratch);
-                        return;
+                        hy.forward.process_with_scratch(b, scratch);
+                        continue;
                     }
                     if ey < ny {
                         for kz in 0..nzc {
                             b[kz * ny + ey..(kz + 1) * ny].fill(ZERO);
                         }
                     }
-                    fft_y.process_with_scratch(b, yscratch);
-                },
-            );
+                    fft_y.process_with_scratch(b, scratch);
+                }
+            });
     }
 
     /// Gathers the plane `kz` of `b` (x below `ex`, zero beyond) into `c = [y][x]`.
@@ -456,23 +498,21 @@ impl Fft3 {
             self.d.resize(nzc * ox * ny, ZERO);
         }
         let clock = PassClock::default();
+        let group = group_len(nzc);
+        self.ensure_work(nzc.div_ceil(group));
         let b = &self.b;
         let (fft_x, ifft_x, ifft_y) = (&self.fft_x, &self.ifft_x, &self.ifft_y);
         let half = self.half.as_ref();
         self.d[..nzc * ox * ny]
-            .par_chunks_mut(ox * ny)
-            .zip(table.par_chunks(nx * ny))
+            .par_chunks_mut(group * ox * ny)
+            .zip(table.par_chunks(group * nx * ny))
+            .zip(self.work.par_iter_mut())
             .enumerate()
-            .for_each_init(
-                || {
-                    let len = fft_x
-                        .get_inplace_scratch_len()
-                        .max(ifft_x.get_inplace_scratch_len())
-                        .max(ifft_y.get_inplace_scratch_len())
-                        .max(half.map_or(0, |[hx, hy]| hx.scratch_len().max(hy.scratch_len())));
-                    (vec![ZERO; nx * ny], vec![ZERO; len])
-                },
-                |(c, scratch), (kz, (d, green))| {
+            .for_each(|(g, ((planes, greens), w))| {
+                let (c, scratch) = (&mut w.c, &mut w.scratch);
+                let planes = planes.chunks_exact_mut(ox * ny);
+                for (j, (d, green)) in planes.zip(greens.chunks_exact(nx * ny)).enumerate() {
+                    let kz = g * group + j;
                     let s0 = Instant::now();
                     if let Some([hx, _]) = half {
                         transpose(&b[kz * ny..], nzc * ny, ex, ny, c, nx);
@@ -502,35 +542,36 @@ impl Fft3 {
                     PassClock::add(&clock.forward, s0, s1);
                     PassClock::add(&clock.multiply, s1, s2);
                     PassClock::add(&clock.inverse, s2, s3);
-                },
-            );
+                }
+            });
         let t2 = Instant::now();
 
         // Pass C, per x-slab of the output.
+        let group = group_len(ox);
+        self.ensure_work(ox.div_ceil(group));
         let d = &self.d;
         let c2r = &self.c2r;
-        output.par_chunks_mut(oy * oz).enumerate().for_each_init(
-            || {
-                (
-                    vec![ZERO; oy * nzc],
-                    vec![ZERO; c2r.get_scratch_len()],
-                    vec![0.0f32; nz],
-                )
-            },
-            |(a, scratch, line), (x, out)| {
-                transpose(&d[x * ny..], ox * ny, nzc, oy, a, nzc);
-                for (spec, o) in a.chunks_exact_mut(nzc).zip(out.chunks_exact_mut(oz)) {
-                    // The DC and Nyquist bins of a real signal's spectrum are real; the
-                    // round-off imaginary parts would make realfft refuse the input.
-                    spec[0].im = 0.0;
-                    if nz % 2 == 0 {
-                        spec[nzc - 1].im = 0.0;
+        output
+            .par_chunks_mut(group * oy * oz)
+            .zip(self.work.par_iter_mut())
+            .enumerate()
+            .for_each(|(g, (slabs, w))| {
+                for (j, out) in slabs.chunks_exact_mut(oy * oz).enumerate() {
+                    let x = g * group + j;
+                    let a = &mut w.a[..oy * nzc];
+                    transpose(&d[x * ny..], ox * ny, nzc, oy, a, nzc);
+                    for (spec, o) in a.chunks_exact_mut(nzc).zip(out.chunks_exact_mut(oz)) {
+                        // The DC and Nyquist bins of a real signal's spectrum are real;
+                        // the round-off imaginary parts would make realfft refuse them.
+                        spec[0].im = 0.0;
+                        if nz % 2 == 0 {
+                            spec[nzc - 1].im = 0.0;
+                        }
+                        let _ = c2r.process_with_scratch(spec, &mut w.line, &mut w.scratch);
+                        o.copy_from_slice(&w.line[..oz]);
                     }
-                    let _ = c2r.process_with_scratch(spec, line, scratch);
-                    o.copy_from_slice(&line[..oz]);
                 }
-            },
-        );
+            });
         let t3 = Instant::now();
 
         let parts = [&clock.forward, &clock.multiply, &clock.inverse]
