@@ -64,7 +64,11 @@ fn isolated_solve_is_the_direct_sum_over_cells_of_minus_g_m_over_r() {
                             .map(|d| (pa[d] as f64 - pb[d] as f64).powi(2))
                             .sum::<f64>()
                             .sqrt();
-                        let inv = if r == 0.0 { CUBE_SELF_POTENTIAL } else { 1.0 / r };
+                        let inv = if r == 0.0 {
+                            CUBE_SELF_POTENTIAL
+                        } else {
+                            1.0 / r
+                        };
                         -g * rho[b] as f64 * h * h * h * inv / h
                     })
                     .sum()
@@ -99,9 +103,7 @@ fn periodic_solve_is_the_green_function_applied_to_the_direct_dft() {
         let n = shape.len();
         let pos = |c: usize| [c / (ny * nz), c / nz % ny, c % nz];
         let phase = |a: [usize; 3], k: [usize; 3]| {
-            2.0 * PI
-                * (a[0] * k[0]) as f64
-                / nx as f64
+            2.0 * PI * (a[0] * k[0]) as f64 / nx as f64
                 + 2.0 * PI * (a[1] * k[1]) as f64 / ny as f64
                 + 2.0 * PI * (a[2] * k[2]) as f64 / nz as f64
         };

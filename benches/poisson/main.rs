@@ -73,7 +73,12 @@ struct Row {
 }
 
 /// Interleaved medians of `reps` solves of `old` and `new` on `rho`.
-fn compare(old: &mut dyn PoissonSolver, new: &mut dyn PoissonSolver, rho: &[f32], reps: usize) -> Row {
+fn compare(
+    old: &mut dyn PoissonSolver,
+    new: &mut dyn PoissonSolver,
+    rho: &[f32],
+    reps: usize,
+) -> Row {
     let mut phi_old = vec![0.0f32; rho.len()];
     let mut phi_new = vec![0.0f32; rho.len()];
     // Warm-up: the first solve allocates the work buffers and faults the pages in.
@@ -109,7 +114,10 @@ fn compare(old: &mut dyn PoissonSolver, new: &mut dyn PoissonSolver, rho: &[f32]
         new_cpu: median(&mut c_new),
         phases: phases.map(|mut p| median(&mut p)),
         max_rel,
-        identical: phi_old.iter().zip(&phi_new).all(|(a, b)| a.to_bits() == b.to_bits()),
+        identical: phi_old
+            .iter()
+            .zip(&phi_new)
+            .all(|(a, b)| a.to_bits() == b.to_bits()),
     }
 }
 

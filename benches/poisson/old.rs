@@ -22,9 +22,9 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex32;
 use rustfft::{Fft, FftPlanner};
 
-use vplanet::sim::config::GreenKind;
 use vplanet::sim::GridShape;
 use vplanet::sim::PoissonSolver;
+use vplanet::sim::config::GreenKind;
 use vplanet::sim::poisson::PoissonTimes;
 
 /// A 3D real-to-complex FFT of an `n[0] x n[1] x n[2]` grid (x-major), parallel over

@@ -235,6 +235,37 @@ impl HalfLine {
     }
 }
 
+/// A zeroed buffer of `len` complex values on transparent huge pages where the kernel
+/// grants them (Linux, `madvise` mode): passes B and C read `b` and `d` by rows spread
+/// over the whole array (one 4 KiB page per row), which with small pages misses the TLB.
+/// The advice is given before the first touch, so the pages are faulted in huge.
+fn huge_zeroed(len: usize) -> Vec<Complex32> {
+    let mut v: Vec<Complex32> = Vec::with_capacity(len);
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let spare = v.spare_capacity_mut();
+        let start = spare.as_mut_ptr() as usize;
+        let end = start + std::mem::size_of_val(spare);
+        let aligned = start.next_multiple_of(HUGE);
+        if end >= aligned + HUGE {
+            // SAFETY: the range [aligned, aligned + len) lies inside this Vec's own,
+            // not yet initialised allocation; MADV_HUGEPAGE is advice about how to back
+            // those pages and changes no memory contents or mapping rights. A refusal
+            // (return value) only leaves small pages.
+            unsafe {
+                libc::madvise(
+                    aligned as *mut libc::c_void,
+                    (end - aligned) / HUGE * HUGE,
+                    libc::MADV_HUGEPAGE,
+                )
+            };
+        }
+    }
+    v.resize(len, ZERO);
+    v
+}
+
 /// Work buffers of one group of slabs or planes, kept between solves: allocating them
 /// per rayon task made the kernel clear fresh pages, 16 % of a 128^3 solve (perf).
 #[derive(Default)]
@@ -392,7 +423,7 @@ impl Fft3 {
         let nzc = self.nzc;
         let slab = nzc * ny;
         if self.b.len() < ex * slab {
-            self.b.resize(ex * slab, ZERO);
+            self.b = huge_zeroed(ex * slab);
         }
         let group = group_len(ex);
         self.ensure_work(ex.div_ceil(group));
@@ -433,7 +464,13 @@ impl Fft3 {
     }
 
     /// Gathers the plane `kz` of `b` (x below `ex`, zero beyond) into `c = [y][x]`.
-    fn gather_plane(b: &[Complex32], [nx, ny, nzc]: [usize; 3], ex: usize, kz: usize, c: &mut [Complex32]) {
+    fn gather_plane(
+        b: &[Complex32],
+        [nx, ny, nzc]: [usize; 3],
+        ex: usize,
+        kz: usize,
+        c: &mut [Complex32],
+    ) {
         transpose(&b[kz * ny..], nzc * ny, ex, ny, c, nx);
         if ex < nx {
             for line in c.chunks_exact_mut(nx) {
@@ -495,7 +532,7 @@ impl Fft3 {
 
         // Pass B, per kz-plane.
         if self.d.len() < nzc * ox * ny {
-            self.d.resize(nzc * ox * ny, ZERO);
+            self.d = huge_zeroed(nzc * ox * ny);
         }
         let clock = PassClock::default();
         let group = group_len(nzc);
