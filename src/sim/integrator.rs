@@ -226,7 +226,14 @@ impl KickDriftChunk<'_> {
     ) -> (f32, f32, bool) {
         let (mut v2max, mut a2max) = (0.0f32, 0.0f32);
         let mut finite = true;
-        for i in 0..self.x.len() {
+        let n = self.x.len();
+        let distance = kernel::prefetch_ahead();
+        for i in 0..n {
+            let ahead = i + distance;
+            if distance > 0 && ahead < n {
+                let at = [self.x[ahead], self.y[ahead], self.z[ahead]];
+                kernel::prefetch_stencil::<W, _>(shape, field.as_ptr(), field.len(), at);
+            }
             let (px, py, pz) = (self.x[i], self.y[i], self.z[i]);
             let f = if ISOLATED && !kernel::on_grid(shape, px, py, pz) {
                 [0.0; 4]

@@ -24,6 +24,11 @@ use rayon::prelude::*;
 use super::config::KernelKind;
 use super::grid::{GridShape, wrap};
 
+mod lanes;
+pub use lanes::prefetch_ahead;
+pub(crate) use lanes::prefetch_stencil;
+use lanes::{Lanes4, floor_exact};
+
 /// Particles per chunk when the group index lists are built.
 const INDEX_CHUNK: usize = 1 << 16;
 
@@ -35,12 +40,12 @@ fn stencil<const W: usize>(s: f32) -> (isize, [f32; 3]) {
         1 => (s as isize, [1.0, 0.0, 0.0]),
         2 => {
             let t = s - 0.5;
-            let f = t.floor();
+            let f = floor_exact(t);
             let w = t - f;
             (f as isize, [1.0 - w, w, 0.0])
         }
         _ => {
-            let f = s.floor();
+            let f = floor_exact(s);
             let d = s - f - 0.5;
             let a = 0.5 - d;
             let b = 0.5 + d;
@@ -298,6 +303,7 @@ impl DepositRun<'_> {
         let ptr = GridPtr(grid.as_mut_ptr());
         let shape = self.shape;
         let b = self.b;
+        let distance = prefetch_ahead();
         let add = |p: usize, g: usize| {
             if ISOLATED && !on_grid(shape, pos[0][p], pos[1][p], pos[2][p]) {
                 return;
@@ -338,8 +344,14 @@ impl DepositRun<'_> {
                         // docs), so no other thread reads or writes this cell during this
                         // phase.
                         let v = unsafe { &mut *ptr.get().add(cell) };
-                        for (vv, qv) in v.iter_mut().zip(q) {
-                            *vv += wt * qv;
+                        if C == 4 {
+                            let v4: &mut [f32; 4] = bytemuck::cast_mut(v);
+                            let q4: [f32; 4] = bytemuck::cast(q);
+                            *v4 = Lanes4::new(*v4).add_scaled(wt, q4).get();
+                        } else {
+                            for (vv, qv) in v.iter_mut().zip(q) {
+                                *vv += wt * qv;
+                            }
                         }
                     }
                 }
@@ -351,9 +363,31 @@ impl DepositRun<'_> {
                 .filter(|g| g % 2 == parity || groups == 1)
                 .for_each(|g| {
                     let range = self.starts[g]..self.starts[g + 1];
+                    let ahead = |p: usize| {
+                        let at = [pos[0][p], pos[1][p], pos[2][p]];
+                        prefetch_stencil::<W, [f32; C]>(shape, ptr.get(), len, at);
+                    };
                     match self.order {
-                        Some(order) => order[range].iter().for_each(|&p| add(p as usize, g)),
-                        None => range.for_each(|p| add(p, g)),
+                        Some(order) => {
+                            let list = &order[range];
+                            for (k, &p) in list.iter().enumerate() {
+                                if distance > 0
+                                    && let Some(&q) = list.get(k + distance)
+                                {
+                                    ahead(q as usize);
+                                }
+                                add(p as usize, g);
+                            }
+                        }
+                        None => {
+                            let end = range.end;
+                            for p in range {
+                                if distance > 0 && p + distance < end {
+                                    ahead(p + distance);
+                                }
+                                add(p, g);
+                            }
+                        }
                     }
                 });
             if groups == 1 {
@@ -378,21 +412,18 @@ pub(crate) fn interpolate_w<const W: usize>(
     let (ix, wx) = axis::<W>(x * inv_h, nx);
     let (iy, wy) = axis::<W>(y * inv_h, ny);
     let (iz, wz) = axis::<W>(z * inv_h, nz);
-    let mut acc = [0.0f32; 4];
+    let mut acc = Lanes4::new([0.0; 4]);
     for a in 0..W {
         for b in 0..W {
             let row = (ix[a] * ny + iy[b]) * nz;
             let wab = wx[a] * wy[b];
             for c in 0..W {
                 let wt = wab * wz[c];
-                let f = field[row + iz[c]];
-                for (o, v) in acc.iter_mut().zip(f) {
-                    *o += wt * v;
-                }
+                acc = acc.add_scaled(wt, field[row + iz[c]]);
             }
         }
     }
-    acc
+    acc.get()
 }
 
 /// Calls `visit(i, field_at_particle_i)` for the particles of `pos`, with the field
@@ -433,6 +464,21 @@ pub fn for_each_interpolated(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn floor_exact_is_floor_bit_for_bit() {
+        // Every stencil coordinate a run can produce lies in [-1, 2^13] cells; the sweep
+        // covers it at every representable step near the integers and the signed zeros.
+        let mut values = vec![-0.0f32, 0.0, -0.5, 0.5, -1.0, 1.0, 1e-30, -1e-30];
+        for i in -4..=8200i32 {
+            let f = i as f32;
+            values.extend([f, f.next_up(), f.next_down(), f + 0.5, f + 0.25, f - 0.75]);
+        }
+        values.extend([8388607.5f32, 8388608.0, -8388607.5, 1.0e9, -1.0e9]);
+        for v in values {
+            assert_eq!(floor_exact(v).to_bits(), v.floor().to_bits(), "{v:e}");
+        }
+    }
 
     #[test]
     fn weights_sum_to_one() {
