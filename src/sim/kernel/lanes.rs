@@ -78,19 +78,20 @@ impl Lanes4 {
 }
 
 /// Distance, in particles, at which the interpolation and the deposit prefetch the grid
-/// cells of a coming particle (0: no prefetch). Particles are sorted by grid row, not by
-/// cell, so within a row the cells are visited in random z order, which the hardware
-/// prefetcher cannot follow; the loops are then bound by the latency of those misses
-/// (measured: `docs/performance.md`). The environment variable
-/// `VPLANET_PREFETCH_AHEAD` overrides it (read once; for measurements: prefetching
-/// changes no result, only the time).
+/// cells of a coming particle; 0 (the default): no prefetch. Particles are sorted by grid
+/// row, not by cell, so within a row the cells are visited in random z order, which the
+/// hardware prefetcher cannot follow; software prefetch was meant to hide those misses,
+/// but measured side by side on the loaded 2-core machine it made the deposit slower
+/// (`docs/performance.md`), so it is off unless the environment variable
+/// `VPLANET_PREFETCH_AHEAD` sets a distance (read once; for measurements on other
+/// machines: prefetching changes no result, only the time).
 pub fn prefetch_ahead() -> usize {
     static AHEAD: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
     *AHEAD.get_or_init(|| {
         std::env::var("VPLANET_PREFETCH_AHEAD")
             .ok()
             .and_then(|v| v.parse().ok())
-            .unwrap_or(16)
+            .unwrap_or(0)
     })
 }
 
