@@ -111,9 +111,12 @@ fn playback_thread_publishes_exactly_what_frame_at_gives() {
     let inputs = vec![fixture_dir()];
     let mut h = spawn_playback(options(inputs.clone(), 0.5, true)).expect("spawn");
 
+    let info = playback_info(&h, 1);
     #[cfg(target_os = "linux")]
     {
-        // The thread carries its name (the kernel keeps 15 characters).
+        // The thread carries its name (the kernel keeps 15 characters). Looked for
+        // after its first reply: std names a thread from inside it, so right after the
+        // spawn it may not be named yet (a race seen in CI under load).
         let names: Vec<String> = std::fs::read_dir("/proc/self/task")
             .expect("tasks")
             .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
@@ -125,7 +128,6 @@ fn playback_thread_publishes_exactly_what_frame_at_gives() {
         );
     }
 
-    let info = playback_info(&h, 1);
     assert_eq!(info.times, [0.5, 1.0]);
     assert_eq!(info.files.len(), 2, "{:?}", info.files);
     assert_eq!(

@@ -325,17 +325,7 @@ mod tests {
     use super::*;
 
     fn live(text: &str) -> LiveShow {
-        let show = Show::new(parse(text, "t.toml").unwrap(), Base::default());
-        let presets = show
-            .load_presets(
-                Some("cold-collapse"),
-                &[
-                    "simulation.grid=16".into(),
-                    "simulation.particles=4096".into(),
-                ],
-            )
-            .unwrap();
-        LiveShow::new(show, presets, None)
+        super::super::live::test_live(text)
     }
 
     const SHOW: &str = "title = \"Tour \\\"δ\\\"\"\nset = [\"simulation.grid=16\"]\nease = \"smooth\"\n\

@@ -426,23 +426,32 @@ pub fn discrete_value(s: &DomeSettings, i: usize) -> String {
     }
 }
 
+/// A live show of `text` on a small cold collapse (16³, 4096 particles), for the unit
+/// tests of this module and of `author.rs`.
+#[cfg(test)]
+pub(super) fn test_live(text: &str) -> LiveShow {
+    let show = Show::new(
+        super::parse::parse(text, "t.toml").unwrap(),
+        Base::default(),
+    );
+    let presets = show
+        .load_presets(
+            Some("cold-collapse"),
+            &[
+                "simulation.grid=16".into(),
+                "simulation.particles=4096".into(),
+            ],
+        )
+        .unwrap();
+    LiveShow::new(show, presets, None)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::super::parse::parse;
     use super::*;
 
     fn live(text: &str) -> LiveShow {
-        let show = Show::new(parse(text, "t.toml").unwrap(), Base::default());
-        let presets = show
-            .load_presets(
-                Some("cold-collapse"),
-                &[
-                    "simulation.grid=16".into(),
-                    "simulation.particles=4096".into(),
-                ],
-            )
-            .unwrap();
-        LiveShow::new(show, presets, None)
+        test_live(text)
     }
 
     const SHOW: &str = "[[key]]\nt = 0\nfade = 0\ntime_scale = 0.5\nheading_deg = 0\n\
