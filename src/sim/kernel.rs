@@ -27,7 +27,7 @@ use super::grid::{GridShape, wrap};
 mod lanes;
 pub use lanes::prefetch_ahead;
 pub(crate) use lanes::prefetch_stencil;
-use lanes::{Lanes4, floor_exact};
+use lanes::{Lanes4, Stencil3, floor_exact, stencil3};
 
 /// Particles per chunk when the group index lists are built.
 const INDEX_CHUNK: usize = 1 << 16;
@@ -79,6 +79,40 @@ fn axis<const W: usize>(s: f32, n: usize) -> ([usize; W], [f32; W]) {
     let idx = std::array::from_fn(|a| wrap(first + a as isize, n));
     let wt = std::array::from_fn(|a| w[a]);
     (idx, wt)
+}
+
+/// The scalar stencils of one particle along the three axes (`[axis][k]`): the path
+/// for the coordinates the SSE form ([`stencil3`]) hands over (a damaged position,
+/// never a run), whose indices the caller must check.
+#[inline(always)]
+fn scalar_axes<const W: usize>(shape: &GridShape, s: [f32; 3]) -> ([[usize; W]; 3], [[f32; W]; 3]) {
+    let [nx, ny, nz] = shape.cells;
+    let (ix, wx) = axis::<W>(s[0], nx);
+    let (iy, wy) = axis::<W>(s[1], ny);
+    let (iz, wz) = axis::<W>(s[2], nz);
+    ([ix, iy, iz], [wx, wy, wz])
+}
+
+/// Calls `visit(cell, weight)` for the `W^3` cells of one stencil, x-major, with the
+/// weight rounded as `(w_x * w_y) * w_z`; `idx(k, d)` and `wt(k, d)` give the `k`-th
+/// index and weight along axis `d`. One order and one rounding for every caller, so the
+/// SSE and the scalar stencils give the same sums.
+#[inline(always)]
+fn visit_cells<const W: usize>(
+    [ny, nz]: [usize; 2],
+    idx: impl Fn(usize, usize) -> usize,
+    wt: impl Fn(usize, usize) -> f32,
+    mut visit: impl FnMut(usize, f32),
+) {
+    for a in 0..W {
+        for b in 0..W {
+            let row = (idx(a, 0) * ny + idx(b, 1)) * nz;
+            let wab = wt(a, 0) * wt(b, 1);
+            for c in 0..W {
+                visit(row + idx(c, 2), wab * wt(c, 2));
+            }
+        }
+    }
 }
 
 /// True when a particle is on the grid with isolated boundaries: at least two cells
@@ -300,6 +334,11 @@ impl DepositRun<'_> {
         let groups = nx / self.b;
         let pos = self.pos;
         let len = grid.len();
+        assert_eq!(
+            len,
+            nx * ny * nz,
+            "deposit: grid of {len} cells for {nx}x{ny}x{nz}"
+        );
         let ptr = GridPtr(grid.as_mut_ptr());
         let shape = self.shape;
         let b = self.b;
@@ -308,53 +347,75 @@ impl DepositRun<'_> {
             if ISOLATED && !on_grid(shape, pos[0][p], pos[1][p], pos[2][p]) {
                 return;
             }
-            let (ix, wx) = axis::<W>(pos[0][p] * inv_h, nx);
+            let s = [pos[0][p] * inv_h, pos[1][p] * inv_h, pos[2][p] * inv_h];
             // The group's window: its own b slabs and b/2 on either side (periodically).
             // Same-parity groups are b slabs apart, so their windows are disjoint; this
             // check is what makes the unchecked writes below sound whatever the caller's
             // `Grouping` claims (a sort state from a damaged restart file included).
-            if groups > 1 {
-                for &i in &ix {
-                    let mut r = i + nx + b / 2 - g * b;
-                    while r >= nx {
-                        r -= nx;
+            // `span`: the slab `i` and the `span` after it must lie in the window;
+            // `usize::MAX` for an index from the scalar path (maybe out of range: checked
+            // alone, by the exact remainder).
+            let in_window = |i: usize, span: usize| {
+                if groups > 1 {
+                    let mut r = i.wrapping_add(nx + b / 2 - g * b);
+                    if span != usize::MAX {
+                        // i < nx and g * b <= nx - b, so r < 2 nx + b / 2.
+                        r = if r >= nx { r - nx } else { r };
+                        r = if r >= nx { r - nx } else { r };
+                    } else {
+                        r %= nx;
                     }
+                    let last = if span == usize::MAX { r } else { r + span };
                     assert!(
-                        r < 2 * b,
+                        last < 2 * b,
                         "deposit: particle {p} reaches slab {i}, outside the slabs of its \
                          group {g} ({b} slabs wide): the particle order does not match the \
                          sort state"
                     );
                 }
-            }
-            let (iy, wy) = axis::<W>(pos[1][p] * inv_h, ny);
-            let (iz, wz) = axis::<W>(pos[2][p] * inv_h, nz);
+            };
             let q = payload(p);
-            for a in 0..W {
-                for bb in 0..W {
-                    let row = (ix[a] * ny + iy[bb]) * nz;
-                    let wab = wx[a] * wy[bb];
-                    for c in 0..W {
-                        let cell = row + iz[c];
-                        assert!(cell < len);
-                        let wt = wab * wz[c];
-                        // SAFETY: `cell < len`; groups running concurrently (same parity)
-                        // touch disjoint sets of slabs: the window check above asserts
-                        // that this particle's slabs lie in its group's window (module
-                        // docs), so no other thread reads or writes this cell during this
-                        // phase.
-                        let v = unsafe { &mut *ptr.get().add(cell) };
-                        if C == 4 {
-                            let v4: &mut [f32; 4] = bytemuck::cast_mut(v);
-                            let q4: [f32; 4] = bytemuck::cast(q);
-                            *v4 = Lanes4::new(*v4).add_scaled(wt, q4).get();
-                        } else {
-                            for (vv, qv) in v.iter_mut().zip(q) {
-                                *vv += wt * qv;
-                            }
-                        }
+            let put = |cell: usize, wt: f32| {
+                // SAFETY: `cell < len` (the callers below: by construction or asserted);
+                // groups running concurrently (same parity) touch disjoint sets of
+                // slabs: the window check above asserts that this particle's slabs lie
+                // in its group's window (module docs), so no other thread reads or
+                // writes this cell during this phase.
+                let v = unsafe { &mut *ptr.get().add(cell) };
+                if C == 4 {
+                    let v4: &mut [f32; 4] = bytemuck::cast_mut(v);
+                    let q4: [f32; 4] = bytemuck::cast(q);
+                    *v4 = Lanes4::new(*v4).add_scaled(wt, q4).get();
+                } else {
+                    for (vv, qv) in v.iter_mut().zip(q) {
+                        *vv += wt * qv;
                     }
                 }
+            };
+            let mut st = Stencil3::<W>::default();
+            if stencil3::<W>(s, shape.cells, &mut st) {
+                // The SSE indices are consecutive modulo nx (`first + k`, wrapped
+                // once), so the slabs are `r0, r0 + 1, ...` past the window's start:
+                // inside it when the last is.
+                in_window(st.idx[0][0] as usize, W - 1);
+                // Every index is inside its axis, so `cell < nx * ny * nz == len`
+                // (asserted before the phase).
+                let at = |k: usize, d: usize| st.idx[k][d] as usize;
+                visit_cells::<W>([ny, nz], at, |k, d| st.wt[k][d], put);
+            } else {
+                let (idx, wt) = scalar_axes::<W>(shape, s);
+                for k in 0..W {
+                    in_window(idx[0][k], usize::MAX);
+                }
+                visit_cells::<W>(
+                    [ny, nz],
+                    |k, d| idx[d][k],
+                    |k, d| wt[d][k],
+                    |cell, w| {
+                        assert!(cell < len);
+                        put(cell, w)
+                    },
+                );
             }
         };
         for parity in 0..2 {
@@ -409,19 +470,31 @@ pub(crate) fn interpolate_w<const W: usize>(
 ) -> [f32; 4] {
     let [nx, ny, nz] = shape.cells;
     let inv_h = 1.0 / shape.cell_size;
-    let (ix, wx) = axis::<W>(x * inv_h, nx);
-    let (iy, wy) = axis::<W>(y * inv_h, ny);
-    let (iz, wz) = axis::<W>(z * inv_h, nz);
+    let s = [x * inv_h, y * inv_h, z * inv_h];
     let mut acc = Lanes4::new([0.0; 4]);
-    for a in 0..W {
-        for b in 0..W {
-            let row = (ix[a] * ny + iy[b]) * nz;
-            let wab = wx[a] * wy[b];
-            for c in 0..W {
-                let wt = wab * wz[c];
-                acc = acc.add_scaled(wt, field[row + iz[c]]);
-            }
-        }
+    let mut st = Stencil3::<W>::default();
+    if stencil3::<W>(s, shape.cells, &mut st) && field.len() == nx * ny * nz {
+        let at = |k: usize, d: usize| st.idx[k][d] as usize;
+        visit_cells::<W>(
+            [ny, nz],
+            at,
+            |k, d| st.wt[k][d],
+            |cell, w| {
+                // SAFETY: every index is inside its axis (stencil3's run-time check),
+                // so cell <= nx * ny * nz - 1 < field.len().
+                acc = acc.add_scaled(w, unsafe { *field.get_unchecked(cell) });
+            },
+        );
+    } else {
+        let (idx, wt) = scalar_axes::<W>(shape, s);
+        visit_cells::<W>(
+            [ny, nz],
+            |k, d| idx[d][k],
+            |k, d| wt[d][k],
+            |cell, w| {
+                acc = acc.add_scaled(w, field[cell]);
+            },
+        );
     }
     acc.get()
 }
@@ -578,6 +651,69 @@ mod tests {
                 // f32 accumulation of at most ~100 weights per cell: 1e-4 absolute.
                 assert!(worst < 1e-4, "{kind:?} {grouping:?}: {worst}");
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod stencil3_tests {
+    use super::*;
+
+    /// The SSE stencils equal the scalar ones bit for bit wherever they decide, and
+    /// decide for every coordinate a run produces (inside `[0, n)`); out of range they
+    /// hand over to the scalar path.
+    fn check<const W: usize>(cells: [usize; 3]) {
+        let mut values = vec![-0.0f32, 0.0, 1e-30, -1e-30, f32::NAN, 1e12, -1e12];
+        for i in -4..=(cells[0] as i32 + 4) {
+            let f = i as f32;
+            for v in [f, f.next_up(), f.next_down(), f + 0.5, f + 0.25, f - 0.75] {
+                values.push(v);
+                values.push((v + 0.5).next_down());
+                values.push((v - 0.5).next_up());
+            }
+        }
+        let (mut decided, mut in_range) = (0, 0);
+        for (k, &v) in values.iter().enumerate() {
+            // Vary the axis the value is on; the other two are ordinary.
+            let d = k % 3;
+            let mut s = [1.3f32, 2.7, 0.6];
+            s[d] = v;
+            let scalar: Vec<([usize; W], [f32; W])> =
+                (0..3).map(|a| axis::<W>(s[a], cells[a])).collect();
+            let inside = |a: usize| scalar[a].0.iter().all(|&i| i < cells[a]);
+            let mut st = Stencil3::<W>::default();
+            if stencil3::<W>(s, cells, &mut st) {
+                decided += 1;
+                for a in 0..3 {
+                    let idx: [usize; W] = std::array::from_fn(|k| st.idx[k][a] as usize);
+                    let wt: [u32; W] = std::array::from_fn(|k| st.wt[k][a].to_bits());
+                    assert_eq!(idx, scalar[a].0, "W={W} s={s:?} axis {a}");
+                    assert_eq!(wt, scalar[a].1.map(f32::to_bits), "W={W} s={s:?}");
+                }
+            } else {
+                // Only a stencil the scalar path leaves out of range (or NaN) is
+                // handed over.
+                let ok = (0..3).all(inside) && s.iter().all(|v| v.is_finite());
+                assert!(!ok, "W={W} s={s:?} refused but in range");
+            }
+            if (0..3).all(inside) && s.iter().all(|v| v.is_finite()) {
+                in_range += 1;
+            }
+        }
+        // Every in-range stencil is decided by the SSE form (on x86-64), and the sweep
+        // holds hundreds of them near every cell edge.
+        if cfg!(target_arch = "x86_64") {
+            assert_eq!(decided, in_range, "W={W}");
+        }
+        assert!(in_range > 100, "W={W}: {in_range} in range");
+    }
+
+    #[test]
+    fn sse_stencils_are_the_scalar_stencils_bit_for_bit() {
+        for cells in [[16, 8, 12], [128, 128, 128], [32, 4, 4]] {
+            check::<1>(cells);
+            check::<2>(cells);
+            check::<3>(cells);
         }
     }
 }
