@@ -93,6 +93,51 @@ fn one_hour_soak() {
     soak(seconds, "long");
 }
 
+/// Redraws `soak.png` from the `samples.csv` of an earlier soak, in the directory named
+/// by `VPLANET_SOAK_REPLOT`, without running one: for the figures in docs/ after a
+/// change to the plot code. Fails without the variable or on a malformed file.
+#[test]
+#[ignore = "a tool: VPLANET_SOAK_REPLOT=DIR cargo test --release --test live_soak -- --ignored replot"]
+fn replot_soak_figure() {
+    let dir = PathBuf::from(
+        std::env::var_os("VPLANET_SOAK_REPLOT")
+            .expect("VPLANET_SOAK_REPLOT=DIR (a soak's output, holding samples.csv)"),
+    );
+    let path = dir.join("samples.csv");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
+    let samples: Vec<Sample> = text
+        .lines()
+        .enumerate()
+        .skip(1)
+        .map(|(i, line)| {
+            let v: Vec<f64> = line
+                .split(',')
+                .map(|f| {
+                    f.parse()
+                        .unwrap_or_else(|_| panic!("{path:?}:{}: {f:?}", i + 1))
+                })
+                .collect();
+            assert_eq!(v.len(), 7, "{path:?}:{}: 7 columns expected", i + 1);
+            Sample {
+                elapsed_s: v[0],
+                rss_mib: v[1],
+                frames: v[2] as usize,
+                new_frames: v[3] as usize,
+                frame_ms_median: v[4],
+                frame_ms_p99: v[5],
+                restarts: v[6] as usize,
+            }
+        })
+        .collect();
+    assert!(samples.len() >= 3, "{path:?}: {} samples", samples.len());
+    draw_soak_png(&dir, &samples).expect("soak.png");
+    println!(
+        "{:?} redrawn from {} samples",
+        dir.join("soak.png"),
+        samples.len()
+    );
+}
+
 fn env_f64(key: &str) -> Option<f64> {
     let v = std::env::var(key).ok()?;
     let s: f64 = v
@@ -496,6 +541,15 @@ fn write_figures(
         quantile(&mut wall, 1.0),
     );
     std::fs::write(dir.join("summary.txt"), &summary).expect("summary.txt");
+    if let Err(e) = draw_soak_png(dir, samples) {
+        println!("soak.png not written: {e}");
+    }
+    summary
+}
+
+/// Draws `soak.png` (VmRSS over time, frame time per interval, VmRSS against frames)
+/// from the samples into `dir`.
+fn draw_soak_png(dir: &Path, samples: &[Sample]) -> Result<(), String> {
     let minutes = |f: fn(&Sample) -> f64| -> Vec<(f64, f64)> {
         samples.iter().map(|s| (s.elapsed_s / 60.0, f(s))).collect()
     };
@@ -552,8 +606,5 @@ fn write_figures(
         "vplanet show soak: 20,000 particles, grid 32, restart every {RESTART_EVERY_S} s, \
          lavapipe under xvfb"
     );
-    if let Err(e) = line_plot_grid(&plots, 1, 3, &title, &dir.join("soak.png")) {
-        println!("soak.png not written: {e}");
-    }
-    summary
+    line_plot_grid(&plots, 1, 3, &title, &dir.join("soak.png")).map_err(|e| e.to_string())
 }

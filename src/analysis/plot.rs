@@ -214,6 +214,18 @@ pub fn palette(i: usize) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
 }
 
+/// An axis label without a trailing `.0` on whole numbers (`48000`, not `48000.0`), so
+/// six labels fit a panel a third of a figure wide.
+fn compact_label(v: f64) -> String {
+    if v.abs() >= 100.0 {
+        return format!("{v:.0}");
+    }
+    // Three decimals at most (tick values like 0.6000000000000001), trailing zeros cut.
+    let t = format!("{v:.3}");
+    let t = t.trim_end_matches('0').trim_end_matches('.');
+    if t == "-0" { "0".into() } else { t.into() }
+}
+
 /// Draws a line plot into `area`.
 pub fn draw_line_plot(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
@@ -259,6 +271,8 @@ pub fn draw_line_plot(
         .configure_mesh()
         .light_line_style(RGBColor(235, 235, 235))
         .bold_line_style(RGBColor(210, 210, 210))
+        .x_labels(6)
+        .x_label_formatter(&|v| compact_label(*v))
         .x_desc(&plot.x_label)
         .y_desc(&plot.y_label)
         .label_style((FONT, 15).into_font())
@@ -280,8 +294,14 @@ pub fn draw_line_plot(
                 .draw_series(DashedLineSeries::new(pts, 8, 6, style))
                 .map_err(plot_err)?
         } else {
+            // Two-point segments, not one polyline: plotters joins a wide polyline's
+            // segments with unlimited miters, so a one-sample spike (a soak's VmRSS
+            // jumping 3 MiB and back) drew a needle far past the axes and the title.
             chart
-                .draw_series(LineSeries::new(pts, style))
+                .draw_series(
+                    pts.windows(2)
+                        .map(|w| PathElement::new(vec![w[0], w[1]], style)),
+                )
                 .map_err(plot_err)?
         };
         if !s.label.is_empty() {
