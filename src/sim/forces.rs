@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::{Eos, Simulation, field, ideal, kernel};
+use super::integrator::deposit_grouping;
+use super::{Eos, Simulation, field, ideal};
 
 impl Simulation {
     /// Deposit, potential, grid accelerations.
@@ -16,14 +17,7 @@ impl Simulation {
         let p = &self.particles;
         let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
         let to_density = p.particle_mass / shape.cell_volume();
-        let grouping = if self.drift_since_sort.is_finite() {
-            kernel::Grouping::Sorted {
-                slab_starts: self.sorter.slab_starts(),
-                drift_slabs: self.drift_slabs(),
-            }
-        } else {
-            kernel::Grouping::Unsorted
-        };
+        let grouping = deposit_grouping(&self.sorter, self.drift_since_sort);
         let cell_mass = p.particle_mass as f64;
         let ideal_gamma = match self.eos {
             Some(Eos::Ideal { gamma }) => Some(gamma),

@@ -26,6 +26,7 @@ use super::config::{IdealVariable, KernelKind, Reconstruction, Surface};
 use super::diagnostics::CHUNK;
 use super::field::{GasGrid, face_pressure, linear_face};
 use super::grid::{GridShape, wrap};
+use super::integrator::deposit_grouping;
 use super::{Simulation, kernel};
 
 impl Simulation {
@@ -39,14 +40,7 @@ impl Simulation {
         let p = &self.particles;
         let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
         let to_density = p.particle_mass / shape.cell_volume();
-        let grouping = if self.drift_since_sort.is_finite() {
-            kernel::Grouping::Sorted {
-                slab_starts: self.sorter.slab_starts(),
-                drift_slabs: self.drift_slabs(),
-            }
-        } else {
-            kernel::Grouping::Unsorted
-        };
+        let grouping = deposit_grouping(&self.sorter, self.drift_since_sort);
         let (vx, vy, vz) = (&p.vx, &p.vy, &p.vz);
         self.gas_depositor.deposit(
             &shape,
@@ -231,14 +225,7 @@ impl Simulation {
         let (shape, kernel, isolated) = (self.shape, self.kernel, self.isolated);
         let p = &self.particles;
         let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
-        let grouping = if self.drift_since_sort.is_finite() {
-            kernel::Grouping::Sorted {
-                slab_starts: self.sorter.slab_starts(),
-                drift_slabs: self.drift_slabs(),
-            }
-        } else {
-            kernel::Grouping::Unsorted
-        };
+        let grouping = deposit_grouping(&self.sorter, self.drift_since_sort);
         let (vx, vy, vz) = (&p.vx, &p.vy, &p.vz);
         let (field, gas) = (&self.field, &self.gas);
         let half = 0.5 * kick;

@@ -10,7 +10,23 @@ use rayon::prelude::*;
 use super::diagnostics::CHUNK;
 use super::grid::GridShape;
 use super::initial::wrap_position;
+use super::particles::CellSorter;
 use super::{KernelKind, PhaseTimes, SimError, Simulation, StepInfo, kernel};
+
+/// The deposit's view of the particle order: the slab ranges of the last sort with the
+/// slabs crossed since (`Simulation::drift_slabs`), or none before the first sort. A
+/// function of the two fields, not a `&self` method, so that its callers can still
+/// borrow the grids mutably while it lives.
+pub(super) fn deposit_grouping(sorter: &CellSorter, drift_since_sort: f64) -> kernel::Grouping<'_> {
+    if drift_since_sort.is_finite() {
+        kernel::Grouping::Sorted {
+            slab_starts: sorter.slab_starts(),
+            drift_slabs: drift_since_sort.ceil() as usize,
+        }
+    } else {
+        kernel::Grouping::Unsorted
+    }
+}
 
 impl Simulation {
     /// The time step the next step will take:
