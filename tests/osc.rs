@@ -152,8 +152,10 @@ fn a_burst_of_malformed_packets_is_counted_and_survived() {
         rx.recv_timeout(Duration::from_secs(5)).unwrap(),
         OscCommand::Resume
     );
+    // The listener counts a command after handing it over (`try_send`), so receiving
+    // Resume does not yet mean it is counted: wait for the count too (seen in CI: 0).
     assert!(
-        eventually(|| l.counts().malformed() == 250),
+        eventually(|| l.counts().malformed() == 250 && l.counts().accepted == 1),
         "counts {:?}",
         l.counts()
     );
