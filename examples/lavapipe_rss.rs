@@ -18,9 +18,7 @@
 //! it: docs/reliability.md, "Live soak", has the measurements.
 
 use vplanet::render::synthetic::SyntheticCloud;
-use vplanet::render::{
-    DomeRenderer, DomeSettings, GpuContext, Look, OffscreenTarget, ParticleSet, Scene,
-};
+use vplanet::render::{DomeRenderer, DomeSettings, GpuContext, Look, OffscreenTarget, Scene};
 
 const SIZE: u32 = 64;
 
@@ -265,18 +263,7 @@ fn dome(mode: &str, frames: u64) -> Result<(), Box<dyn std::error::Error>> {
         }
         if mode != "dome-static" || k == 0 {
             let cloud = SyntheticCloud::new(2000, 5, k as f32 * 0.01, 3.2);
-            r.upload_particles(
-                &gpu.device,
-                &gpu.queue,
-                &ParticleSet {
-                    x: &cloud.particles.x,
-                    y: &cloud.particles.y,
-                    z: &cloud.particles.z,
-                    quantity: Some(&cloud.density),
-                    density: Some(&cloud.density),
-                    particle_type: None,
-                },
-            )?;
+            r.upload_particles(&gpu.device, &gpu.queue, &cloud.particle_set())?;
         }
         r.render(&gpu.device, &gpu.queue, target.view(), size)?;
         if mode == "dome-noread" {

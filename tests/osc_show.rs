@@ -180,6 +180,29 @@ fn osc_address(child: &mut Child, lines: &mpsc::Receiver<String>) -> (SocketAddr
     }
 }
 
+/// Sends `/vplanet/quit` and waits (at most [`DEADLINE`]) for the show to exit; returns
+/// its status and the stderr lines not read yet.
+fn quit(
+    client: &UdpSocket,
+    to: SocketAddr,
+    child: &mut Child,
+    lines: &mpsc::Receiver<String>,
+) -> (std::process::ExitStatus, Vec<String>) {
+    send(client, to, "/vplanet/quit", vec![]);
+    let until = Instant::now() + DEADLINE;
+    let code = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        if Instant::now() > until {
+            let _ = child.kill();
+            panic!("the show did not exit within {DEADLINE:?} of /vplanet/quit");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    (code, lines.try_iter().collect())
+}
+
 #[test]
 fn osc_drives_a_real_show_status_pause_malformed_burst_fade_quit_under_xvfb() {
     let dir = scratch("drive");
@@ -251,19 +274,7 @@ fn osc_drives_a_real_show_status_pause_malformed_burst_fade_quit_under_xvfb() {
     let faded = status_until(&client, to, "fade 0.25", |s| s.fade == 0.25);
     assert!(faded.paused);
 
-    send(&client, to, "/vplanet/quit", vec![]);
-    let until = Instant::now() + DEADLINE;
-    let code = loop {
-        if let Some(s) = child.try_wait().expect("wait") {
-            break s;
-        }
-        if Instant::now() > until {
-            let _ = child.kill();
-            panic!("the show did not exit within {DEADLINE:?} of /vplanet/quit");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    let rest: Vec<String> = lines.try_iter().collect();
+    let (code, rest) = quit(&client, to, &mut child, &lines);
     assert!(
         code.success(),
         "/vplanet/quit must exit 0 ({code:?}):\n{}",
@@ -485,19 +496,7 @@ fn osc_show_commands_act_on_a_loaded_show_under_xvfb() {
     });
     assert!(after.paused);
 
-    send(&client, to, "/vplanet/quit", vec![]);
-    let until = Instant::now() + DEADLINE;
-    let code = loop {
-        if let Some(s) = child.try_wait().expect("wait") {
-            break s;
-        }
-        if Instant::now() > until {
-            let _ = child.kill();
-            panic!("the show did not exit within {DEADLINE:?} of /vplanet/quit");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    let rest: Vec<String> = lines.try_iter().collect();
+    let (code, rest) = quit(&client, to, &mut child, &lines);
     assert!(code.success(), "{code:?}:\n{}", rest.join("\n"));
     let _ = std::fs::remove_dir_all(&dir);
 }

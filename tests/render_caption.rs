@@ -12,7 +12,7 @@ use glam::Vec2;
 use vplanet::export::{ExportControl, ExportOptions, SyntheticSource, run_export_with_source};
 use vplanet::render::caption_text::{CaptionBitmap, rasterise};
 use vplanet::render::synthetic::SyntheticCloud;
-use vplanet::render::{CaptionSpec, DomeRenderer, DomeSettings, ParticleSet, Projection, Scene};
+use vplanet::render::{CaptionSpec, DomeRenderer, DomeSettings, Projection, Scene};
 use vplanet::show::{Base, Show, parse::parse};
 
 fn renderer(gpu: &vplanet::render::GpuContext, settings: DomeSettings) -> DomeRenderer {
@@ -306,19 +306,8 @@ fn opacity_and_fade_zero_draw_nothing() {
         ..DomeSettings::default()
     };
     let mut r = renderer(&gpu, settings.clone());
-    r.upload_particles(
-        &gpu.device,
-        &gpu.queue,
-        &ParticleSet {
-            x: &cloud.particles.x,
-            y: &cloud.particles.y,
-            z: &cloud.particles.z,
-            quantity: Some(&cloud.density),
-            density: Some(&cloud.density),
-            particle_type: None,
-        },
-    )
-    .unwrap();
+    r.upload_particles(&gpu.device, &gpu.queue, &cloud.particle_set())
+        .unwrap();
     let size = [256, 256];
     let plain = support::render_rgba8(&gpu, &mut r, size);
     let spec = CaptionSpec::new("OVER THE CORE", 90.0, 0.0);

@@ -12,9 +12,7 @@
 mod support;
 
 use vplanet::render::synthetic::SyntheticCloud;
-use vplanet::render::{
-    CameraMode, Colormap, DomeRenderer, DomeSettings, Look, ParticleSet, Projection, Scene,
-};
+use vplanet::render::{CameraMode, Colormap, DomeRenderer, DomeSettings, Look, Projection, Scene};
 
 fn golden(name: &str, settings: DomeSettings) {
     let gpu = support::gpu();
@@ -23,19 +21,8 @@ fn golden(name: &str, settings: DomeSettings) {
         DomeRenderer::new(&gpu.device, &gpu.queue, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
     r.set_scene(Scene::from_box_size([3.2; 3]));
     r.set_settings(settings).unwrap();
-    r.upload_particles(
-        &gpu.device,
-        &gpu.queue,
-        &ParticleSet {
-            x: &cloud.particles.x,
-            y: &cloud.particles.y,
-            z: &cloud.particles.z,
-            quantity: Some(&cloud.density),
-            density: Some(&cloud.density),
-            particle_type: None,
-        },
-    )
-    .unwrap();
+    r.upload_particles(&gpu.device, &gpu.queue, &cloud.particle_set())
+        .unwrap();
     let size = [256, 256];
     let px = support::render_rgba8(&gpu, &mut r, size);
     support::compare_golden(name, size, &px, 0.5, 0.002);

@@ -6,7 +6,7 @@
 mod support;
 
 use vplanet::render::synthetic::SyntheticCloud;
-use vplanet::render::{DomeRenderer, DomeSettings, ParticleSet, Projection, Scene};
+use vplanet::render::{DomeRenderer, DomeSettings, Projection, Scene};
 
 #[test]
 fn look_at_the_cloud() {
@@ -56,19 +56,8 @@ fn look_at_the_cloud() {
             s.adaptive_sprites = false;
         }
         r.set_settings(s).unwrap();
-        r.upload_particles(
-            &gpu.device,
-            &gpu.queue,
-            &ParticleSet {
-                x: &cloud.particles.x,
-                y: &cloud.particles.y,
-                z: &cloud.particles.z,
-                quantity: Some(&cloud.density),
-                density: Some(&cloud.density),
-                particle_type: None,
-            },
-        )
-        .unwrap();
+        r.upload_particles(&gpu.device, &gpu.queue, &cloud.particle_set())
+            .unwrap();
         let t0 = std::time::Instant::now();
         let px = support::render_rgba8(&gpu, &mut r, [size, size]);
         eprintln!(

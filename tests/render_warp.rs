@@ -7,9 +7,7 @@ mod support;
 
 use vplanet::render::synthetic::SyntheticCloud;
 use vplanet::render::warp::{self, WarpMesh, WarpPass};
-use vplanet::render::{
-    DomeRenderer, DomeSettings, GpuContext, OffscreenTarget, ParticleSet, Scene,
-};
+use vplanet::render::{DomeRenderer, DomeSettings, GpuContext, OffscreenTarget, Scene};
 
 const SIDE: u32 = 256;
 const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -24,19 +22,8 @@ fn renderer(gpu: &GpuContext) -> DomeRenderer {
     })
     .unwrap();
     r.set_scene(Scene::from_box_size([3.2; 3]));
-    r.upload_particles(
-        &gpu.device,
-        &gpu.queue,
-        &ParticleSet {
-            x: &cloud.particles.x,
-            y: &cloud.particles.y,
-            z: &cloud.particles.z,
-            quantity: Some(&cloud.density),
-            density: Some(&cloud.density),
-            particle_type: None,
-        },
-    )
-    .unwrap();
+    r.upload_particles(&gpu.device, &gpu.queue, &cloud.particle_set())
+        .unwrap();
     r
 }
 

@@ -12,7 +12,7 @@ use super::png_out::{Pixels, encode_png};
 use super::{ExportControl, ExportError, ExportOptions, SyntheticSource, run_export_with_source};
 use crate::render::synthetic::SyntheticCloud;
 use crate::render::{
-    CameraMode, DomeRenderer, DomeSettings, GpuContext, Look, OffscreenTarget, ParticleSet, Scene,
+    CameraMode, DomeRenderer, DomeSettings, GpuContext, Look, OffscreenTarget, Scene,
 };
 
 /// What to measure.
@@ -138,18 +138,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
     let mut renderer = DomeRenderer::new(&gpu.device, &gpu.queue, format)?;
     renderer.set_scene(Scene::from_box_size([3.2; 3]));
     renderer.set_settings(DomeSettings::default())?;
-    renderer.upload_particles(
-        &gpu.device,
-        &gpu.queue,
-        &ParticleSet {
-            x: &cloud.particles.x,
-            y: &cloud.particles.y,
-            z: &cloud.particles.z,
-            quantity: Some(&cloud.density),
-            density: Some(&cloud.density),
-            particle_type: None,
-        },
-    )?;
+    renderer.upload_particles(&gpu.device, &gpu.queue, &cloud.particle_set())?;
     let emission_settings = DomeSettings {
         look: Look::Emission,
         camera: CameraMode::Box,

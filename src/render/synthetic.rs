@@ -6,6 +6,7 @@ use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 
+use crate::render::ParticleSet;
 use crate::sim::Particles;
 
 /// A particle set, with each particle's cell density.
@@ -20,6 +21,19 @@ pub struct SyntheticCloud {
 }
 
 impl SyntheticCloud {
+    /// The cloud as the renderer takes it: coloured by, and sprites sized by, its cell
+    /// density; no particle types.
+    pub fn particle_set(&self) -> ParticleSet<'_> {
+        ParticleSet {
+            x: &self.particles.x,
+            y: &self.particles.y,
+            z: &self.particles.z,
+            quantity: Some(&self.density),
+            density: Some(&self.density),
+            particle_type: None,
+        }
+    }
+
     /// `n` particles from `seed`, at rotation time `time` (the disc rotates differentially
     /// with angular velocity ∝ 1/(r + 0.05), so the arms wind up as `time` grows). The
     /// cloud is centred in a box of side `box_size`.
