@@ -11,6 +11,7 @@ use super::diagnostics::CHUNK;
 use super::grid::GridShape;
 use super::initial::wrap_position;
 use super::particles::CellSorter;
+use super::kernel::block;
 use super::{KernelKind, PhaseTimes, SimError, Simulation, StepInfo, kernel};
 
 /// The deposit's view of the particle order: the slab ranges of the last sort with the
@@ -233,7 +234,7 @@ impl KickDriftChunk<'_> {
     /// boundary (isolated: no wrap, no grid force off the grid).
     #[inline(never)]
     fn run<const W: usize, const ISOLATED: bool>(
-        self,
+        mut self,
         shape: &GridShape,
         field: &[[f32; 4]],
         kick: f32,
@@ -244,7 +245,26 @@ impl KickDriftChunk<'_> {
         let mut finite = true;
         let n = self.x.len();
         let distance = kernel::prefetch_ahead();
-        for i in 0..n {
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if let (true, 0, Some(grid)) = (
+            block::enabled() && field.len() == shape.len(),
+            distance,
+            block::BlockGrid::new(shape, ISOLATED),
+        ) {
+            let k = block::KickDrift {
+                kick,
+                drift,
+                lengths: l,
+                isolated: ISOLATED,
+            };
+            // SAFETY: `BlockGrid` only where the CPU has AVX2 (`block::enabled`), and
+            // the field has the grid's cells (checked above).
+            let max = unsafe { self.run_blocks::<W, ISOLATED>(shape, &grid, field, &k) };
+            (v2max, a2max, finite) = max.get();
+            done = n / block::LANES * block::LANES;
+        }
+        for i in done..n {
             let ahead = i + distance;
             if distance > 0 && ahead < n {
                 let at = [self.x[ahead], self.y[ahead], self.z[ahead]];
@@ -278,5 +298,53 @@ impl KickDriftChunk<'_> {
             a2max = a2max.max(a2);
         }
         (v2max, a2max, finite)
+    }
+
+    /// [`KickDriftChunk::run`] on the whole blocks of eight particles (`kernel::block`):
+    /// the same bits; returns the blocks' maxima (the caller does the remaining
+    /// particles).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2, and `field` the `shape`'s cells.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_blocks<const W: usize, const ISOLATED: bool>(
+        &mut self,
+        shape: &GridShape,
+        grid: &block::BlockGrid,
+        field: &[[f32; 4]],
+        k: &block::KickDrift,
+    ) -> block::Maxima {
+        use block::LANES;
+        let strides = grid.strides();
+        let mut st = block::BlockStencil::default();
+        let mut max = block::Maxima::default();
+        let mut f = [[0.0f32; 4]; LANES];
+        let whole = self.x.len() / LANES * LANES;
+        fn lanes(a: &mut [f32], i: usize) -> &mut [f32; LANES] {
+            (&mut a[i..i + LANES]).try_into().expect("a whole block")
+        }
+        for i in (0..whole).step_by(LANES) {
+            let (x, y, z) = (lanes(self.x, i), lanes(self.y, i), lanes(self.z, i));
+            // SAFETY: AVX2 (this function's contract).
+            unsafe { block::stencils::<W>(grid, [&*x, &*y, &*z], &mut st) };
+            for lane in 0..LANES {
+                f[lane] = if st.fast & (1 << lane) != 0 {
+                    // SAFETY: a fast lane; the field has the grid's cells.
+                    unsafe { block::interpolate_fast::<W>(&st, lane, strides, field) }
+                } else {
+                    let (px, py, pz) = (x[lane], y[lane], z[lane]);
+                    if ISOLATED && !kernel::on_grid(shape, px, py, pz) {
+                        [0.0; 4]
+                    } else {
+                        kernel::interpolate_w::<W>(shape, field, px, py, pz)
+                    }
+                };
+            }
+            let (vx, vy, vz) = (lanes(self.vx, i), lanes(self.vy, i), lanes(self.vz, i));
+            // SAFETY: AVX2.
+            unsafe { block::kick_drift_block(k, [x, y, z], [vx, vy, vz], &f, &mut max) };
+        }
+        max
     }
 }

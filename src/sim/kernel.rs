@@ -24,6 +24,7 @@ use rayon::prelude::*;
 use super::config::KernelKind;
 use super::grid::{GridShape, wrap};
 
+pub(crate) mod block;
 mod lanes;
 pub use lanes::prefetch_ahead;
 pub(crate) use lanes::prefetch_stencil;
@@ -343,69 +344,69 @@ impl DepositRun<'_> {
         let shape = self.shape;
         let b = self.b;
         let distance = prefetch_ahead();
+        // The group's window: its own b slabs and b/2 on either side (periodically).
+        // Same-parity groups are b slabs apart, so their windows are disjoint; this
+        // check is what makes the unchecked writes below sound whatever the caller's
+        // `Grouping` claims (a sort state from a damaged restart file included).
+        // `span`: the slab `i` and the `span` after it must lie in the window;
+        // `usize::MAX` for an index from the scalar path (maybe out of range: checked
+        // alone, by the exact remainder).
+        let in_window = |p: usize, g: usize, i: usize, span: usize| {
+            if groups > 1 {
+                let mut r = i.wrapping_add(nx + b / 2 - g * b);
+                if span != usize::MAX {
+                    // i < nx and g * b <= nx - b, so r < 2 nx + b / 2.
+                    r = if r >= nx { r - nx } else { r };
+                    r = if r >= nx { r - nx } else { r };
+                } else {
+                    r %= nx;
+                }
+                let last = if span == usize::MAX { r } else { r + span };
+                assert!(
+                    last < 2 * b,
+                    "deposit: particle {p} reaches slab {i}, outside the slabs of its \
+                     group {g} ({b} slabs wide): the particle order does not match the \
+                     sort state"
+                );
+            }
+        };
+        let put = |cell: usize, wt: f32, q: [f32; C]| {
+            // SAFETY: `cell < len` (the callers below: by construction or asserted);
+            // groups running concurrently (same parity) touch disjoint sets of
+            // slabs: the window check asserts that this particle's slabs lie in its
+            // group's window (module docs), so no other thread reads or writes this
+            // cell during this phase.
+            let v = unsafe { &mut *ptr.get().add(cell) };
+            if C == 4 {
+                let v4: &mut [f32; 4] = bytemuck::cast_mut(v);
+                let q4: [f32; 4] = bytemuck::cast(q);
+                *v4 = Lanes4::new(*v4).add_scaled(wt, q4).get();
+            } else {
+                for (vv, qv) in v.iter_mut().zip(q) {
+                    *vv += wt * qv;
+                }
+            }
+        };
         let add = |p: usize, g: usize| {
             if ISOLATED && !on_grid(shape, pos[0][p], pos[1][p], pos[2][p]) {
                 return;
             }
             let s = [pos[0][p] * inv_h, pos[1][p] * inv_h, pos[2][p] * inv_h];
-            // The group's window: its own b slabs and b/2 on either side (periodically).
-            // Same-parity groups are b slabs apart, so their windows are disjoint; this
-            // check is what makes the unchecked writes below sound whatever the caller's
-            // `Grouping` claims (a sort state from a damaged restart file included).
-            // `span`: the slab `i` and the `span` after it must lie in the window;
-            // `usize::MAX` for an index from the scalar path (maybe out of range: checked
-            // alone, by the exact remainder).
-            let in_window = |i: usize, span: usize| {
-                if groups > 1 {
-                    let mut r = i.wrapping_add(nx + b / 2 - g * b);
-                    if span != usize::MAX {
-                        // i < nx and g * b <= nx - b, so r < 2 nx + b / 2.
-                        r = if r >= nx { r - nx } else { r };
-                        r = if r >= nx { r - nx } else { r };
-                    } else {
-                        r %= nx;
-                    }
-                    let last = if span == usize::MAX { r } else { r + span };
-                    assert!(
-                        last < 2 * b,
-                        "deposit: particle {p} reaches slab {i}, outside the slabs of its \
-                         group {g} ({b} slabs wide): the particle order does not match the \
-                         sort state"
-                    );
-                }
-            };
             let q = payload(p);
-            let put = |cell: usize, wt: f32| {
-                // SAFETY: `cell < len` (the callers below: by construction or asserted);
-                // groups running concurrently (same parity) touch disjoint sets of
-                // slabs: the window check above asserts that this particle's slabs lie
-                // in its group's window (module docs), so no other thread reads or
-                // writes this cell during this phase.
-                let v = unsafe { &mut *ptr.get().add(cell) };
-                if C == 4 {
-                    let v4: &mut [f32; 4] = bytemuck::cast_mut(v);
-                    let q4: [f32; 4] = bytemuck::cast(q);
-                    *v4 = Lanes4::new(*v4).add_scaled(wt, q4).get();
-                } else {
-                    for (vv, qv) in v.iter_mut().zip(q) {
-                        *vv += wt * qv;
-                    }
-                }
-            };
             let mut st = Stencil3::<W>::default();
             if stencil3::<W>(s, shape.cells, &mut st) {
                 // The SSE indices are consecutive modulo nx (`first + k`, wrapped
                 // once), so the slabs are `r0, r0 + 1, ...` past the window's start:
                 // inside it when the last is.
-                in_window(st.idx[0][0] as usize, W - 1);
+                in_window(p, g, st.idx[0][0] as usize, W - 1);
                 // Every index is inside its axis, so `cell < nx * ny * nz == len`
                 // (asserted before the phase).
                 let at = |k: usize, d: usize| st.idx[k][d] as usize;
-                visit_cells::<W>([ny, nz], at, |k, d| st.wt[k][d], put);
+                visit_cells::<W>([ny, nz], at, |k, d| st.wt[k][d], |c, w| put(c, w, q));
             } else {
                 let (idx, wt) = scalar_axes::<W>(shape, s);
                 for k in 0..W {
-                    in_window(idx[0][k], usize::MAX);
+                    in_window(p, g, idx[0][k], usize::MAX);
                 }
                 visit_cells::<W>(
                     [ny, nz],
@@ -413,10 +414,21 @@ impl DepositRun<'_> {
                     |k, d| wt[d][k],
                     |cell, w| {
                         assert!(cell < len);
-                        put(cell, w)
+                        put(cell, w, q)
                     },
                 );
             }
+        };
+        // A fast lane of a block (`kernel::block`): on the grid, no wrap, its first
+        // slab the unwrapped `slab`; the same window check, cells and order.
+        let blocks = block::enabled()
+            .then(|| block::BlockGrid::new(shape, ISOLATED))
+            .flatten();
+        let add_fast = |p: usize, g: usize, st: &block::BlockStencil, lane: usize| {
+            in_window(p, g, st.slab[lane] as usize, W - 1);
+            let q = payload(p);
+            let strides = [ny * nz, nz];
+            block::visit_fast::<W>(st, lane, strides, |c, w| put(c, w, q));
         };
         for parity in 0..2 {
             (0..groups)
@@ -428,6 +440,35 @@ impl DepositRun<'_> {
                         let at = [pos[0][p], pos[1][p], pos[2][p]];
                         prefetch_stencil::<W, [f32; C]>(shape, ptr.get(), len, at);
                     };
+                    #[cfg(target_arch = "x86_64")]
+                    if let (Some(grid), 0) = (&blocks, distance) {
+                        let slow = |p| add(p, g);
+                        let fast = |p, st: &block::BlockStencil, lane| add_fast(p, g, st, lane);
+                        // SAFETY: `blocks` is only `Some` where the CPU has AVX2.
+                        unsafe {
+                            match self.order {
+                                Some(order) => block::deposit_blocks::<W>(
+                                    grid,
+                                    pos,
+                                    range,
+                                    |k| order[k] as usize,
+                                    slow,
+                                    fast,
+                                ),
+                                None => block::deposit_blocks::<W>(
+                                    grid,
+                                    pos,
+                                    range,
+                                    |k| k,
+                                    slow,
+                                    fast,
+                                ),
+                            }
+                        }
+                        return;
+                    }
+                    #[cfg(not(target_arch = "x86_64"))]
+                    let _ = (&blocks, &add_fast);
                     match self.order {
                         Some(order) => {
                             let list = &order[range];

@@ -1,0 +1,432 @@
+//! The particle kernels eight particles at a time (AVX2, chosen at run time): the
+//! stencils of a block of eight particles are computed in 256-bit registers, one lane
+//! per particle, and the per-cell work then reads them from a small table. Every lane
+//! does the IEEE operations of the scalar stencil (`kernel::stencil`) in the same order
+//! (`floor` is exact in both), the cell weights are rounded as `(w_x * w_y) * w_z`
+//! as `kernel::visit_cells` does, and each particle still visits its cells in the same
+//! order, so the results are the per-particle path's bit for bit: a run gives the same
+//! bits with and without AVX2 (a unit test compares the two paths over every cell edge).
+//!
+//! A lane is *fast* when its stencil lies inside the grid without a periodic wrap (and,
+//! with isolated boundaries, the particle is on the grid, `kernel::on_grid`); its cells
+//! are then `base + a * ny * nz + b * nz + c`. Every other lane (the box's faces,
+//! damaged positions) goes through the per-particle path, which wraps and checks.
+//!
+//! The fused interpolate-kick-drift pass also does its kick, drift and periodic wrap
+//! eight lanes at a time ([`kick_drift_block`]), with the operations and the order of
+//! `KickDriftChunk::run` and `initial::wrap_position`.
+
+#![allow(clippy::needless_range_loop)]
+
+use std::sync::OnceLock;
+
+use super::lanes::Lanes4;
+use crate::sim::initial::wrap_position;
+
+/// Particles per block (the f32 lanes of an AVX register).
+pub(crate) const LANES: usize = 8;
+
+/// True when the block kernels run: the CPU has AVX2 and `VPLANET_BLOCK_KERNELS` is not
+/// `0` (read once; `0` selects the per-particle path, for side-by-side measurements in
+/// one binary; the results are the same bits either way).
+pub(crate) fn enabled() -> bool {
+    static ON: OnceLock<bool> = OnceLock::new();
+    *ON.get_or_init(|| {
+        let wanted = std::env::var("VPLANET_BLOCK_KERNELS").map_or(true, |v| v.trim() != "0");
+        wanted && detected()
+    })
+}
+
+#[cfg(target_arch = "x86_64")]
+fn detected() -> bool {
+    std::arch::is_x86_feature_detected!("avx2")
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn detected() -> bool {
+    false
+}
+
+/// The stencils of a block of particles: `wt[cell][lane]` the weight of the `cell`-th
+/// cell (x-major, `W^3` used) of lane `lane`, `base[lane]` its first cell and
+/// `slab[lane]` its first x-slab (both meaningful for fast lanes only), `fast` the bit
+/// mask of the fast lanes.
+#[repr(C, align(32))]
+pub(crate) struct BlockStencil {
+    pub(crate) wt: [[f32; LANES]; 27],
+    pub(crate) base: [u32; LANES],
+    pub(crate) slab: [u32; LANES],
+    pub(crate) fast: u32,
+}
+
+impl Default for BlockStencil {
+    fn default() -> Self {
+        Self {
+            wt: [[0.0; LANES]; 27],
+            base: [0; LANES],
+            slab: [0; LANES],
+            fast: 0,
+        }
+    }
+}
+
+/// The grid facts the block stencil needs, checked once per pass.
+#[derive(Clone, Copy)]
+pub(crate) struct BlockGrid {
+    pub(crate) inv_h: f32,
+    pub(crate) cells: [usize; 3],
+    pub(crate) isolated: bool,
+}
+
+impl BlockGrid {
+    /// `None` when the flat cell index of the grid does not fit the 32-bit lanes (the
+    /// per-particle path then does everything).
+    pub(crate) fn new(shape: &crate::sim::grid::GridShape, isolated: bool) -> Option<Self> {
+        let [nx, ny, nz] = shape.cells;
+        let len = nx.checked_mul(ny)?.checked_mul(nz)?;
+        (len > 0 && len <= i32::MAX as usize).then_some(Self {
+            inv_h: 1.0 / shape.cell_size,
+            cells: shape.cells,
+            isolated,
+        })
+    }
+
+    /// Cells between consecutive x-slabs and consecutive y-rows.
+    #[inline(always)]
+    pub(crate) fn strides(&self) -> [usize; 2] {
+        [self.cells[1] * self.cells[2], self.cells[2]]
+    }
+}
+
+/// Computes the stencils of the kernel of width `W` for the eight particles at
+/// `pos[d][0..8]` into `out`.
+///
+/// # Safety
+/// The CPU must have AVX2 ([`enabled`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn stencils<const W: usize>(
+    grid: &BlockGrid,
+    pos: [&[f32; LANES]; 3],
+    out: &mut BlockStencil,
+) {
+    use std::arch::x86_64::*;
+    let ih = _mm256_set1_ps(grid.inv_h);
+    let one = _mm256_set1_ps(1.0);
+    let half = _mm256_set1_ps(0.5);
+    let zero = _mm256_setzero_ps();
+    let mut ok = _mm256_set1_epi32(-1);
+    let mut first = [_mm256_setzero_si256(); 3];
+    let mut w = [[zero; 3]; 3];
+    for d in 0..3 {
+        // SAFETY (all the loads and stores below): `pos[d]` and the fields of `out` are
+        // arrays of eight lanes; the unaligned forms are used throughout.
+        let s = _mm256_mul_ps(unsafe { _mm256_loadu_ps(pos[d].as_ptr()) }, ih);
+        let n = grid.cells[d] as i32;
+        // `cvtt` gives i32::MIN for NaN and out-of-range lanes: never inside below.
+        let (i, wd) = match W {
+            1 => (_mm256_cvttps_epi32(s), [one, zero, zero]),
+            2 => {
+                let t = _mm256_sub_ps(s, half);
+                let f = _mm256_floor_ps(t);
+                let w1 = _mm256_sub_ps(t, f);
+                (_mm256_cvttps_epi32(f), [_mm256_sub_ps(one, w1), w1, zero])
+            }
+            _ => {
+                let f = _mm256_floor_ps(s);
+                let dd = _mm256_sub_ps(_mm256_sub_ps(s, f), half);
+                let a = _mm256_sub_ps(half, dd);
+                let b = _mm256_add_ps(half, dd);
+                let i = _mm256_sub_epi32(_mm256_cvttps_epi32(f), _mm256_set1_epi32(1));
+                (
+                    i,
+                    [
+                        _mm256_mul_ps(_mm256_mul_ps(half, a), a),
+                        _mm256_sub_ps(_mm256_set1_ps(0.75), _mm256_mul_ps(dd, dd)),
+                        _mm256_mul_ps(_mm256_mul_ps(half, b), b),
+                    ],
+                )
+            }
+        };
+        // Inside without a wrap: 0 <= i and i + W - 1 <= n - 1 (i32::MIN - 1 for a
+        // refused TSC lane wraps to i32::MAX, also outside).
+        let lo = _mm256_cmpgt_epi32(i, _mm256_set1_epi32(-1));
+        let hi = _mm256_cmpgt_epi32(_mm256_set1_epi32(n - W as i32 + 1), i);
+        ok = _mm256_and_si256(ok, _mm256_and_si256(lo, hi));
+        if grid.isolated {
+            // `kernel::on_grid`, on the same `s`.
+            let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(s, _mm256_set1_ps(2.0));
+            let lt = _mm256_cmp_ps::<_CMP_LT_OQ>(s, _mm256_set1_ps((n - 2) as f32));
+            ok = _mm256_and_si256(ok, _mm256_castps_si256(_mm256_and_ps(ge, lt)));
+        }
+        first[d] = i;
+        w[d] = wd;
+    }
+    let ny = _mm256_set1_epi32(grid.cells[1] as i32);
+    let nz = _mm256_set1_epi32(grid.cells[2] as i32);
+    // Fast lanes are inside the grid, whose cell count fits an i32: no overflow there
+    // (the other lanes' bases are never used).
+    let base = _mm256_add_epi32(
+        _mm256_mullo_epi32(
+            _mm256_add_epi32(_mm256_mullo_epi32(first[0], ny), first[1]),
+            nz,
+        ),
+        first[2],
+    );
+    unsafe {
+        _mm256_storeu_si256(out.base.as_mut_ptr().cast(), base);
+        _mm256_storeu_si256(out.slab.as_mut_ptr().cast(), first[0]);
+    }
+    out.fast = _mm256_movemask_ps(_mm256_castsi256_ps(ok)) as u32;
+    for a in 0..W {
+        for b in 0..W {
+            let wab = _mm256_mul_ps(w[0][a], w[1][b]);
+            for c in 0..W {
+                let cell = (a * W + b) * W + c;
+                let wc = _mm256_mul_ps(wab, w[2][c]);
+                unsafe { _mm256_storeu_ps(out.wt[cell].as_mut_ptr(), wc) };
+            }
+        }
+    }
+}
+
+/// Calls `visit(cell, weight)` for the `W^3` cells of fast lane `lane`, in the order of
+/// `kernel::visit_cells`.
+#[inline(always)]
+pub(crate) fn visit_fast<const W: usize>(
+    st: &BlockStencil,
+    lane: usize,
+    [sx, sy]: [usize; 2],
+    mut visit: impl FnMut(usize, f32),
+) {
+    let base = st.base[lane] as usize;
+    for a in 0..W {
+        for b in 0..W {
+            let row = base + a * sx + b * sy;
+            for c in 0..W {
+                visit(row + c, st.wt[(a * W + b) * W + c][lane]);
+            }
+        }
+    }
+}
+
+/// The field at fast lane `lane`: `kernel::interpolate_w` for a particle whose stencil
+/// does not wrap.
+///
+/// # Safety
+/// `lane` must be fast in `st`, and `field` must have the `nx * ny * nz` cells of the
+/// grid `st` was computed for.
+#[inline(always)]
+pub(crate) unsafe fn interpolate_fast<const W: usize>(
+    st: &BlockStencil,
+    lane: usize,
+    strides: [usize; 2],
+    field: &[[f32; 4]],
+) -> [f32; 4] {
+    let mut acc = Lanes4::new([0.0; 4]);
+    visit_fast::<W>(st, lane, strides, |cell, w| {
+        // SAFETY: a fast lane's cells are inside the grid (the caller's contract).
+        acc = acc.add_scaled(w, unsafe { *field.get_unchecked(cell) });
+    });
+    acc.get()
+}
+
+/// One block's kick, drift and wrap: the eight particles' state in `x`, `v`, their
+/// field in `f`; updates the running maxima of v^2 and a^2 and the finiteness flag as
+/// `KickDriftChunk::run` does per particle.
+pub(crate) struct KickDrift {
+    pub(crate) kick: f32,
+    pub(crate) drift: f32,
+    pub(crate) lengths: [f32; 3],
+    pub(crate) isolated: bool,
+}
+
+/// Running maxima of the fused pass, eight lanes.
+#[derive(Clone, Copy)]
+pub(crate) struct Maxima {
+    v2: [f32; LANES],
+    a2: [f32; LANES],
+    finite: bool,
+}
+
+impl Default for Maxima {
+    fn default() -> Self {
+        Self {
+            v2: [0.0; LANES],
+            a2: [0.0; LANES],
+            finite: true,
+        }
+    }
+}
+
+impl Maxima {
+    /// (max v^2, max a^2, all finite) over the lanes; `max` is exact, so the order of
+    /// the lanes does not matter.
+    pub(crate) fn get(&self) -> (f32, f32, bool) {
+        let v = self.v2.iter().fold(0.0f32, |m, &x| m.max(x));
+        let a = self.a2.iter().fold(0.0f32, |m, &x| m.max(x));
+        (v, a, self.finite)
+    }
+}
+
+/// Kick, drift and wrap of eight particles (see [`KickDrift`]).
+///
+/// # Safety
+/// The CPU must have AVX2 ([`enabled`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn kick_drift_block(
+    k: &KickDrift,
+    pos: [&mut [f32; LANES]; 3],
+    vel: [&mut [f32; LANES]; 3],
+    f: &[[f32; 4]; LANES],
+    max: &mut Maxima,
+) {
+    use std::arch::x86_64::*;
+    let kick = _mm256_set1_ps(k.kick);
+    let drift = _mm256_set1_ps(k.drift);
+    let mut fa = [[0.0f32; LANES]; 3];
+    for lane in 0..LANES {
+        for d in 0..3 {
+            fa[d][lane] = f[lane][d];
+        }
+    }
+    let [px, py, pz] = pos;
+    let [vx, vy, vz] = vel;
+    let mut v2 = _mm256_setzero_ps();
+    let mut a2 = _mm256_setzero_ps();
+    for (d, (p, v)) in [px, py, pz].into_iter().zip([vx, vy, vz]).enumerate() {
+        // SAFETY (loads and stores): arrays of eight lanes.
+        let fd = unsafe { _mm256_loadu_ps(fa[d].as_ptr()) };
+        let u = _mm256_add_ps(unsafe { _mm256_loadu_ps(v.as_ptr()) }, _mm256_mul_ps(kick, fd));
+        unsafe { _mm256_storeu_ps(v.as_mut_ptr(), u) };
+        let moved = _mm256_add_ps(unsafe { _mm256_loadu_ps(p.as_ptr()) }, _mm256_mul_ps(drift, u));
+        if k.isolated {
+            unsafe { _mm256_storeu_ps(p.as_mut_ptr(), moved) };
+        } else {
+            let len = k.lengths[d];
+            let (w, far) = wrap8(moved, len);
+            unsafe { _mm256_storeu_ps(p.as_mut_ptr(), w) };
+            if far != 0 {
+                // Far outside the box (a damaged input, never a drift): the scalar wrap.
+                let mut m = [0.0f32; LANES];
+                unsafe { _mm256_storeu_ps(m.as_mut_ptr(), moved) };
+                for lane in 0..LANES {
+                    if far & (1 << lane) != 0 {
+                        p[lane] = wrap_position(m[lane], len);
+                    }
+                }
+            }
+        }
+        // (u_x^2 + u_y^2) + u_z^2, as the scalar sum.
+        v2 = if d == 0 {
+            _mm256_mul_ps(u, u)
+        } else {
+            _mm256_add_ps(v2, _mm256_mul_ps(u, u))
+        };
+        a2 = if d == 0 {
+            _mm256_mul_ps(fd, fd)
+        } else {
+            _mm256_add_ps(a2, _mm256_mul_ps(fd, fd))
+        };
+    }
+    // finite(v^2 + a^2): |sum| < inf is false for NaN and infinities.
+    let sum = _mm256_add_ps(v2, a2);
+    let abs = _mm256_andnot_ps(_mm256_set1_ps(-0.0), sum);
+    let fin = _mm256_cmp_ps::<_CMP_LT_OQ>(abs, _mm256_set1_ps(f32::INFINITY));
+    max.finite &= _mm256_movemask_ps(fin) == 0xff;
+    // `f32::max` per lane as the scalar fold does (NaN lanes make `finite` false, and
+    // then the maxima are not used).
+    let mut v2a = [0.0f32; LANES];
+    let mut a2a = [0.0f32; LANES];
+    unsafe {
+        _mm256_storeu_ps(v2a.as_mut_ptr(), v2);
+        _mm256_storeu_ps(a2a.as_mut_ptr(), a2);
+    }
+    for lane in 0..LANES {
+        max.v2[lane] = max.v2[lane].max(v2a[lane]);
+        max.a2[lane] = max.a2[lane].max(a2a[lane]);
+    }
+}
+
+/// `initial::wrap_position` on eight lanes for the cases a drift produces (inside, or
+/// less than one box length out); returns the wrapped lanes and the mask of the lanes
+/// farther out (or NaN), which the caller wraps with the scalar function.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn wrap8(v: std::arch::x86_64::__m256, len: f32) -> (std::arch::x86_64::__m256, u32) {
+    use std::arch::x86_64::*;
+    let l = _mm256_set1_ps(len);
+    let zero = _mm256_setzero_ps();
+    let below = _mm256_cmp_ps::<_CMP_LT_OQ>(v, zero);
+    let neg = _mm256_and_ps(below, _mm256_cmp_ps::<_CMP_GE_OQ>(v, _mm256_set1_ps(-len)));
+    let at_or_above = _mm256_cmp_ps::<_CMP_GE_OQ>(v, l);
+    let over = _mm256_and_ps(
+        at_or_above,
+        _mm256_cmp_ps::<_CMP_LT_OQ>(v, _mm256_set1_ps(2.0 * len)),
+    );
+    let inside = _mm256_andnot_ps(
+        _mm256_or_ps(below, at_or_above),
+        _mm256_cmp_ps::<_CMP_ORD_Q>(v, v),
+    );
+    let far = !(_mm256_movemask_ps(_mm256_or_ps(inside, _mm256_or_ps(neg, over))) as u32) & 0xff;
+    // The shifted lanes, then the two corrections of the scalar form; the inside lanes
+    // are kept as they are (-0.0 included), as the scalar early return does.
+    let shifted = _mm256_blendv_ps(_mm256_sub_ps(v, l), _mm256_add_ps(v, l), neg);
+    let shifted = _mm256_blendv_ps(
+        shifted,
+        _mm256_sub_ps(shifted, l),
+        _mm256_cmp_ps::<_CMP_GE_OQ>(shifted, l),
+    );
+    let shifted = _mm256_blendv_ps(
+        shifted,
+        zero,
+        _mm256_cmp_ps::<_CMP_LT_OQ>(shifted, zero),
+    );
+    (_mm256_blendv_ps(shifted, v, inside), far)
+}
+
+/// Deposits the particles `at(k)` for `k` in `range` (k: a position in the group's
+/// order; `at(k)` the particle) in that order: the fast lanes of each block of eight
+/// through `fast(p, stencil, lane)`, every other particle (and the last, partial block)
+/// through `slow(p)`.
+///
+/// # Safety
+/// The CPU must have AVX2 ([`enabled`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn deposit_blocks<const W: usize>(
+    grid: &BlockGrid,
+    pos: [&[f32]; 3],
+    range: std::ops::Range<usize>,
+    at: impl Fn(usize) -> usize,
+    mut slow: impl FnMut(usize),
+    mut fast: impl FnMut(usize, &BlockStencil, usize),
+) {
+    let mut st = BlockStencil::default();
+    let mut k = range.start;
+    let mut lanes = [[0.0f32; LANES]; 3];
+    let mut ids = [0usize; LANES];
+    while k + LANES <= range.end {
+        for lane in 0..LANES {
+            let p = at(k + lane);
+            ids[lane] = p;
+            for d in 0..3 {
+                lanes[d][lane] = pos[d][p];
+            }
+        }
+        // SAFETY: AVX2 is present (this function's own contract).
+        unsafe { stencils::<W>(grid, [&lanes[0], &lanes[1], &lanes[2]], &mut st) };
+        for lane in 0..LANES {
+            if st.fast & (1 << lane) != 0 {
+                fast(ids[lane], &st, lane);
+            } else {
+                slow(ids[lane]);
+            }
+        }
+        k += LANES;
+    }
+    for k in k..range.end {
+        slow(at(k));
+    }
+}
