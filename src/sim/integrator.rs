@@ -324,7 +324,13 @@ impl KickDriftChunk<'_> {
         fn lanes(a: &mut [f32], i: usize) -> &mut [f32; LANES] {
             (&mut a[i..i + LANES]).try_into().expect("a whole block")
         }
+        let ahead = block::stream_ahead();
         for i in (0..whole).step_by(LANES) {
+            if ahead > 0 && i + ahead < whole {
+                for a in [&*self.x, &*self.y, &*self.z, &*self.vx, &*self.vy, &*self.vz] {
+                    block::prefetch_line(a, i + ahead);
+                }
+            }
             let (x, y, z) = (lanes(self.x, i), lanes(self.y, i), lanes(self.z, i));
             // SAFETY: AVX2 (this function's contract).
             unsafe { block::stencils::<W>(grid, [&*x, &*y, &*z], &mut st) };

@@ -428,6 +428,14 @@ impl DepositRun<'_> {
             in_window(p, g, st.slab[lane] as usize, W - 1);
             let q = payload(p);
             let strides = [ny * nz, nz];
+            #[cfg(target_arch = "x86_64")]
+            if C == 1 {
+                // SAFETY: a fast lane (cells inside the grid of `len` cells, asserted
+                // before the phase), in its group's window (checked above), so no other
+                // thread touches its cells.
+                unsafe { block::deposit_fast_1::<W>(st, lane, strides, ptr.get().cast(), q[0]) };
+                return;
+            }
             block::visit_fast::<W>(st, lane, strides, |c, w| put(c, w, q));
         };
         for parity in 0..2 {

@@ -47,22 +47,56 @@ fn detected() -> bool {
     false
 }
 
-/// The stencils of a block of particles: `wt[cell][lane]` the weight of the `cell`-th
-/// cell (x-major, `W^3` used) of lane `lane`, `base[lane]` its first cell and
-/// `slab[lane]` its first x-slab (both meaningful for fast lanes only), `fast` the bit
-/// mask of the fast lanes.
+/// Distance in particles at which the block loops prefetch the particle arrays
+/// (`VPLANET_STREAM_AHEAD`, read once; default 128; 0: off).
+pub(crate) fn stream_ahead() -> usize {
+    static AHEAD: OnceLock<usize> = OnceLock::new();
+    *AHEAD.get_or_init(|| {
+        std::env::var("VPLANET_STREAM_AHEAD")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(128)
+    })
+}
+
+/// Hints the CPU to fetch the cache line of `a[i]` (`i < a.len()`: the caller's check).
+#[inline(always)]
+pub(crate) fn prefetch_line(a: &[f32], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = a.as_ptr().wrapping_add(i) as *const i8;
+        // SAFETY: a prefetch is a hint: it reads nothing into the program and never
+        // faults. SSE is in the x86-64 baseline.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (a, i);
+}
+
+/// The stencils of a block of particles: `wt[lane][row * W' + c]` the weight of the
+/// `c`-th cell along z of row `row = a * W + b` (x-major) of lane `lane`, with `W' = 4`
+/// for TSC (lane 3 of each row zero, so a row is one 128-bit vector) and `W` otherwise;
+/// `base[lane]` its first cell and `slab[lane]` its first x-slab (both meaningful for
+/// fast lanes only), `fast` the bit mask of the fast lanes.
 #[repr(C, align(32))]
 pub(crate) struct BlockStencil {
-    pub(crate) wt: [[f32; LANES]; 27],
+    pub(crate) wt: [[f32; 36]; LANES],
     pub(crate) base: [u32; LANES],
     pub(crate) slab: [u32; LANES],
     pub(crate) fast: u32,
 }
 
+/// Floats per row of `BlockStencil::wt` for the kernel of width `W`.
+#[inline(always)]
+pub(crate) const fn row_len(w: usize) -> usize {
+    if w == 3 { 4 } else { w }
+}
+
 impl Default for BlockStencil {
     fn default() -> Self {
         Self {
-            wt: [[0.0; LANES]; 27],
+            wt: [[0.0; 36]; LANES],
             base: [0; LANES],
             slab: [0; LANES],
             fast: 0,
@@ -178,16 +212,97 @@ pub(crate) unsafe fn stencils<const W: usize>(
         _mm256_storeu_si256(out.slab.as_mut_ptr().cast(), first[0]);
     }
     out.fast = _mm256_movemask_ps(_mm256_castsi256_ps(ok)) as u32;
-    for a in 0..W {
-        for b in 0..W {
-            let wab = _mm256_mul_ps(w[0][a], w[1][b]);
-            for c in 0..W {
-                let cell = (a * W + b) * W + c;
-                let wc = _mm256_mul_ps(wab, w[2][c]);
-                unsafe { _mm256_storeu_ps(out.wt[cell].as_mut_ptr(), wc) };
+    // The cell weights (w_x * w_y) * w_z, one vector per cell over the lanes, then
+    // transposed to one row per lane.
+    match W {
+        1 => {
+            for lane in 0..LANES {
+                out.wt[lane][0] = 1.0;
+            }
+        }
+        2 => {
+            let mut r = [zero; 8];
+            for a in 0..2 {
+                for b in 0..2 {
+                    let wab = _mm256_mul_ps(w[0][a], w[1][b]);
+                    for c in 0..2 {
+                        r[(a * 2 + b) * 2 + c] = _mm256_mul_ps(wab, w[2][c]);
+                    }
+                }
+            }
+            let o = transpose8(r);
+            for lane in 0..LANES {
+                unsafe { _mm256_storeu_ps(out.wt[lane].as_mut_ptr(), o[lane]) };
+            }
+        }
+        _ => {
+            for a in 0..3 {
+                for b in 0..3 {
+                    let wab = _mm256_mul_ps(w[0][a], w[1][b]);
+                    let r0 = _mm256_mul_ps(wab, w[2][0]);
+                    let r1 = _mm256_mul_ps(wab, w[2][1]);
+                    let r2 = _mm256_mul_ps(wab, w[2][2]);
+                    // 4 x 8 -> 8 x 4: t holds lanes (l, l + 4) of the rows.
+                    let t0 = _mm256_unpacklo_ps(r0, r1);
+                    let t1 = _mm256_unpackhi_ps(r0, r1);
+                    let t2 = _mm256_unpacklo_ps(r2, zero);
+                    let t3 = _mm256_unpackhi_ps(r2, zero);
+                    let q = [
+                        _mm256_shuffle_ps::<0x44>(t0, t2),
+                        _mm256_shuffle_ps::<0xEE>(t0, t2),
+                        _mm256_shuffle_ps::<0x44>(t1, t3),
+                        _mm256_shuffle_ps::<0xEE>(t1, t3),
+                    ];
+                    let at = (a * 3 + b) * 4;
+                    for l in 0..4 {
+                        unsafe {
+                            _mm_storeu_ps(
+                                out.wt[l][at..].as_mut_ptr(),
+                                _mm256_castps256_ps128(q[l]),
+                            );
+                            _mm_storeu_ps(
+                                out.wt[l + 4][at..].as_mut_ptr(),
+                                _mm256_extractf128_ps::<1>(q[l]),
+                            );
+                        }
+                    }
+                }
             }
         }
     }
+}
+
+/// The 8 x 8 transpose of eight vectors (bit moves only).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn transpose8(r: [std::arch::x86_64::__m256; 8]) -> [std::arch::x86_64::__m256; 8] {
+    use std::arch::x86_64::*;
+    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    let t4 = _mm256_unpacklo_ps(r[4], r[5]);
+    let t5 = _mm256_unpackhi_ps(r[4], r[5]);
+    let t6 = _mm256_unpacklo_ps(r[6], r[7]);
+    let t7 = _mm256_unpackhi_ps(r[6], r[7]);
+    let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+    let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+    let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+    let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+    let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+    let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+    let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+    let u7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+    [
+        _mm256_permute2f128_ps::<0x20>(u0, u4),
+        _mm256_permute2f128_ps::<0x20>(u1, u5),
+        _mm256_permute2f128_ps::<0x20>(u2, u6),
+        _mm256_permute2f128_ps::<0x20>(u3, u7),
+        _mm256_permute2f128_ps::<0x31>(u0, u4),
+        _mm256_permute2f128_ps::<0x31>(u1, u5),
+        _mm256_permute2f128_ps::<0x31>(u2, u6),
+        _mm256_permute2f128_ps::<0x31>(u3, u7),
+    ]
 }
 
 /// Calls `visit(cell, weight)` for the `W^3` cells of fast lane `lane`, in the order of
@@ -200,11 +315,63 @@ pub(crate) fn visit_fast<const W: usize>(
     mut visit: impl FnMut(usize, f32),
 ) {
     let base = st.base[lane] as usize;
+    let wt = &st.wt[lane];
     for a in 0..W {
         for b in 0..W {
             let row = base + a * sx + b * sy;
+            let at = (a * W + b) * row_len(W);
             for c in 0..W {
-                visit(row + c, st.wt[(a * W + b) * W + c][lane]);
+                visit(row + c, wt[at + c]);
+            }
+        }
+    }
+}
+
+/// The one-component deposit of fast lane `lane` with payload `q`: every cell
+/// `grid[cell] += w * q`, the z-neighbours of a row in one SSE operation (lanes are
+/// independent: the same roundings as the per-cell form), cells in the same order.
+///
+/// # Safety
+/// `lane` must be fast in `st`, `grid` must point to the `nx * ny * nz` cells of the
+/// grid `st` was computed for, and no other thread may access the lane's cells.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) unsafe fn deposit_fast_1<const W: usize>(
+    st: &BlockStencil,
+    lane: usize,
+    [sx, sy]: [usize; 2],
+    grid: *mut f32,
+    q: f32,
+) {
+    use std::arch::x86_64::*;
+    let base = st.base[lane] as usize;
+    let wt = &st.wt[lane];
+    // SAFETY (the whole body): the cells `row + c` of a fast lane are inside the grid
+    // (the caller's contract), and `wt` has 36 floats. SSE2 is the x86-64 baseline.
+    unsafe {
+        let qv = _mm_set1_ps(q);
+        for a in 0..W {
+            for b in 0..W {
+                let row = grid.add(base + a * sx + b * sy);
+                let at = (a * W + b) * row_len(W);
+                match W {
+                    1 => *row += wt[0] * q,
+                    2 => {
+                        let w = _mm_castpd_ps(_mm_load_sd(wt[at..].as_ptr().cast()));
+                        let cells = _mm_castpd_ps(_mm_load_sd(row.cast()));
+                        let sum = _mm_add_ps(cells, _mm_mul_ps(w, qv));
+                        _mm_store_sd(row.cast(), _mm_castps_pd(sum));
+                    }
+                    _ => {
+                        let w = _mm_loadu_ps(wt[at..].as_ptr());
+                        let two = _mm_castpd_ps(_mm_load_sd(row.cast()));
+                        let third = _mm_load_ss(row.add(2));
+                        let cells = _mm_movelh_ps(two, third);
+                        let sum = _mm_add_ps(cells, _mm_mul_ps(w, qv));
+                        _mm_store_sd(row.cast(), _mm_castps_pd(sum));
+                        _mm_store_ss(row.add(2), _mm_movehl_ps(sum, sum));
+                    }
+                }
             }
         }
     }
@@ -407,7 +574,14 @@ pub(crate) unsafe fn deposit_blocks<const W: usize>(
     let mut k = range.start;
     let mut lanes = [[0.0f32; LANES]; 3];
     let mut ids = [0usize; LANES];
+    let ahead = stream_ahead();
     while k + LANES <= range.end {
+        if ahead > 0 && k + ahead < range.end {
+            let p = at(k + ahead);
+            for a in pos {
+                prefetch_line(a, p);
+            }
+        }
         for lane in 0..LANES {
             let p = at(k + lane);
             ids[lane] = p;
