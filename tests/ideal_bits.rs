@@ -11,44 +11,17 @@
 
 mod common;
 
-use common::preset;
+use common::{preset, state_hash};
 use vplanet::sim::Simulation;
 
-/// FNV-1a over the bits of the state and the diagnostics after `steps` steps.
+/// [`state_hash`] after `steps` steps of a built-in preset with overrides.
 fn run_hash(name: &str, sets: &[&str], steps: usize) -> u64 {
     let p = preset(name, sets);
     let mut sim = Simulation::new(&p).unwrap();
     for _ in 0..steps {
         sim.step().unwrap();
     }
-    let mut h: u64 = 0xcbf29ce484222325;
-    let mut eat = |bits: u64| {
-        for b in bits.to_le_bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x100000001b3);
-        }
-    };
-    let q = sim.particles();
-    for a in [&q.x, &q.y, &q.z, &q.vx, &q.vy, &q.vz] {
-        for v in a.iter() {
-            eat(v.to_bits() as u64);
-        }
-    }
-    for &id in &q.id {
-        eat(id as u64);
-    }
-    eat(sim.time().to_bits());
-    let d = sim.diagnostics();
-    for v in [
-        d.kinetic,
-        d.potential,
-        d.thermal,
-        d.total_energy,
-        d.max_density,
-    ] {
-        eat(v.to_bits());
-    }
-    h
+    state_hash(&mut sim)
 }
 
 const SPHERE: [&str; 3] = [

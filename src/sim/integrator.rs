@@ -10,8 +10,8 @@ use rayon::prelude::*;
 use super::diagnostics::CHUNK;
 use super::grid::GridShape;
 use super::initial::wrap_position;
-use super::particles::CellSorter;
 use super::kernel::block;
+use super::particles::CellSorter;
 use super::{KernelKind, PhaseTimes, SimError, Simulation, StepInfo, kernel};
 
 /// The deposit's view of the particle order: the slab ranges of the last sort with the
@@ -327,7 +327,9 @@ impl KickDriftChunk<'_> {
         let ahead = block::stream_ahead();
         for i in (0..whole).step_by(LANES) {
             if ahead > 0 && i + ahead < whole {
-                for a in [&*self.x, &*self.y, &*self.z, &*self.vx, &*self.vy, &*self.vz] {
+                for a in [
+                    &*self.x, &*self.y, &*self.z, &*self.vx, &*self.vy, &*self.vz,
+                ] {
                     block::prefetch_line(a, i + ahead);
                 }
             }

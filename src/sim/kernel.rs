@@ -25,6 +25,7 @@ use super::config::KernelKind;
 use super::grid::{GridShape, wrap};
 
 pub(crate) mod block;
+pub use block::{block_kernels_available, set_block_kernels};
 mod lanes;
 pub use lanes::prefetch_ahead;
 pub(crate) use lanes::prefetch_stencil;
@@ -463,14 +464,9 @@ impl DepositRun<'_> {
                                     slow,
                                     fast,
                                 ),
-                                None => block::deposit_blocks::<W>(
-                                    grid,
-                                    pos,
-                                    range,
-                                    |k| k,
-                                    slow,
-                                    fast,
-                                ),
+                                None => {
+                                    block::deposit_blocks::<W>(grid, pos, range, |k| k, slow, fast)
+                                }
                             }
                         }
                         return;
@@ -704,5 +700,7 @@ mod tests {
     }
 }
 
+#[cfg(test)]
+mod block_tests;
 #[cfg(test)]
 mod stencil3_tests;

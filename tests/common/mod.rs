@@ -10,6 +10,39 @@ pub fn preset(name: &str, sets: &[&str]) -> Preset {
     Preset::load(name, &sets).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
+/// FNV-1a over the bits of the particle state (positions, velocities, ids), the time
+/// and the diagnostics: a fingerprint of the exact bits a run produced.
+pub fn state_hash(sim: &mut Simulation) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    let mut eat = |bits: u64| {
+        for b in bits.to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x100000001b3);
+        }
+    };
+    let q = sim.particles();
+    for a in [&q.x, &q.y, &q.z, &q.vx, &q.vy, &q.vz] {
+        for v in a.iter() {
+            eat(v.to_bits() as u64);
+        }
+    }
+    for &id in &q.id {
+        eat(id as u64);
+    }
+    eat(sim.time().to_bits());
+    let d = sim.diagnostics();
+    for v in [
+        d.kinetic,
+        d.potential,
+        d.thermal,
+        d.total_energy,
+        d.max_density,
+    ] {
+        eat(v.to_bits());
+    }
+    h
+}
+
 /// The complex Fourier amplitude (1/N) sum exp(-i k x) of the particle positions along x.
 pub fn mode_amplitude(sim: &Simulation, k: f64) -> (f64, f64) {
     mode_amplitude_of(sim.particles(), k)

@@ -19,6 +19,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::lanes::Lanes4;
 use crate::sim::initial::wrap_position;
@@ -31,10 +32,29 @@ pub(crate) const LANES: usize = 8;
 /// one binary; the results are the same bits either way).
 pub(crate) fn enabled() -> bool {
     static ON: OnceLock<bool> = OnceLock::new();
-    *ON.get_or_init(|| {
+    let on = *ON.get_or_init(|| {
         let wanted = std::env::var("VPLANET_BLOCK_KERNELS").map_or(true, |v| v.trim() != "0");
         wanted && detected()
-    })
+    });
+    on && !FORCED_OFF.load(Ordering::Relaxed)
+}
+
+/// Set by [`set_block_kernels`]`(false)`.
+static FORCED_OFF: AtomicBool = AtomicBool::new(false);
+
+/// Turns the block kernels off (`false`) or back on where the CPU has them (`true`),
+/// for the whole process, from the next pass on. For tests that compare the two paths
+/// (`tests/block_kernels.rs`): the results are the same bits either way, so a run that
+/// happens to be stepping meanwhile is not changed.
+#[doc(hidden)]
+pub fn set_block_kernels(on: bool) {
+    FORCED_OFF.store(!on, Ordering::Relaxed);
+}
+
+/// True when this CPU can run the block kernels (AVX2).
+#[doc(hidden)]
+pub fn block_kernels_available() -> bool {
+    detected()
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -465,9 +485,15 @@ pub(crate) unsafe fn kick_drift_block(
     for (d, (p, v)) in [px, py, pz].into_iter().zip([vx, vy, vz]).enumerate() {
         // SAFETY (loads and stores): arrays of eight lanes.
         let fd = unsafe { _mm256_loadu_ps(fa[d].as_ptr()) };
-        let u = _mm256_add_ps(unsafe { _mm256_loadu_ps(v.as_ptr()) }, _mm256_mul_ps(kick, fd));
+        let u = _mm256_add_ps(
+            unsafe { _mm256_loadu_ps(v.as_ptr()) },
+            _mm256_mul_ps(kick, fd),
+        );
         unsafe { _mm256_storeu_ps(v.as_mut_ptr(), u) };
-        let moved = _mm256_add_ps(unsafe { _mm256_loadu_ps(p.as_ptr()) }, _mm256_mul_ps(drift, u));
+        let moved = _mm256_add_ps(
+            unsafe { _mm256_loadu_ps(p.as_ptr()) },
+            _mm256_mul_ps(drift, u),
+        );
         if k.isolated {
             unsafe { _mm256_storeu_ps(p.as_mut_ptr(), moved) };
         } else {
@@ -545,11 +571,7 @@ fn wrap8(v: std::arch::x86_64::__m256, len: f32) -> (std::arch::x86_64::__m256, 
         _mm256_sub_ps(shifted, l),
         _mm256_cmp_ps::<_CMP_GE_OQ>(shifted, l),
     );
-    let shifted = _mm256_blendv_ps(
-        shifted,
-        zero,
-        _mm256_cmp_ps::<_CMP_LT_OQ>(shifted, zero),
-    );
+    let shifted = _mm256_blendv_ps(shifted, zero, _mm256_cmp_ps::<_CMP_LT_OQ>(shifted, zero));
     (_mm256_blendv_ps(shifted, v, inside), far)
 }
 
