@@ -227,8 +227,11 @@ pub fn compute_field(
         // Linear reconstruction: each y and z face is evaluated once and reused by the
         // next cell (NaN: not evaluated, the cell before was empty). The reused value is
         // the same bits the next cell would compute (same function, same four cells).
-        let linear = matches!(&gas, Some(g) if g.reconstruction == Reconstruction::Linear);
-        let mut upper_y = if linear {
+        // The constant reconstruction reuses its y and z faces the same way (the upper
+        // face of a cell is `face_pressure` of the same arguments, in the same order, as
+        // the lower face of the next: the same bits, half the square roots).
+        let reuse = gas.is_some();
+        let mut upper_y = if reuse {
             vec![f32::NAN; nz]
         } else {
             Vec::new()
@@ -240,7 +243,7 @@ pub fn compute_field(
             let mut upper_z = f32::NAN;
             for k in 0..nz {
                 if mass[r + k] <= 0.0 {
-                    if linear {
+                    if reuse {
                         upper_y[k] = f32::NAN;
                         upper_z = f32::NAN;
                     }
@@ -282,10 +285,22 @@ pub fn compute_field(
                                         ),
                                     }
                                 };
+                                let lower_y = if j > 0 && !upper_y[k].is_nan() {
+                                    upper_y[k]
+                                } else {
+                                    face(i0 + jm + k, 2, false)
+                                };
+                                let lower_z = if k > 0 && !upper_z.is_nan() {
+                                    upper_z
+                                } else {
+                                    face(i0 + r + km, 3, false)
+                                };
+                                upper_y[k] = face(i0 + jp + k, 2, true);
+                                upper_z = face(i0 + r + kp, 3, true);
                                 [
                                     face(ip + c, 1, true) - face(im + c, 1, false),
-                                    face(i0 + jp + k, 2, true) - face(i0 + jm + k, 2, false),
-                                    face(i0 + r + kp, 3, true) - face(i0 + r + km, 3, false),
+                                    upper_y[k] - lower_y,
+                                    upper_z - lower_z,
                                 ]
                             }
                             Reconstruction::Linear => {
@@ -331,6 +346,10 @@ pub fn compute_field(
                         a[0] += s * fx;
                         a[1] += s * fy;
                         a[2] += s * fz;
+                    } else {
+                        // Not evaluated here (a NaN density): no face to hand on.
+                        upper_y[k] = f32::NAN;
+                        upper_z = f32::NAN;
                     }
                 }
                 out[c] = a;

@@ -40,7 +40,9 @@ fn check<const W: usize>(isolated: bool) {
     // index (an LCG), so edges meet ordinary values on the other axes.
     let mut seed = 12345u64;
     let mut pick = |n: usize| {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (seed >> 33) as usize % n
     };
     let (mut fast, mut slow) = (0, 0);
