@@ -33,6 +33,7 @@ impl Simulation {
                 pos,
                 grouping,
                 self.isolated,
+                &[vx, vy, vz],
                 |i| [1.0, vx[i], vy[i], vz[i]],
                 &mut self.gas,
             );
@@ -74,6 +75,7 @@ impl Simulation {
                 pos,
                 grouping,
                 self.isolated,
+                &[],
                 |_| [to_density],
                 density,
             );

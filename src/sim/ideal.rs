@@ -48,6 +48,7 @@ impl Simulation {
             pos,
             grouping,
             self.isolated,
+            &[vx, vy, vz],
             |i| [1.0, vx[i], vy[i], vz[i]],
             &mut self.gas,
         );
@@ -61,6 +62,7 @@ impl Simulation {
             pos,
             grouping,
             self.isolated,
+            &[a],
             |i| [a[i]],
             sums,
         );
@@ -240,6 +242,7 @@ impl Simulation {
             pos,
             grouping,
             isolated,
+            &[vx, vy, vz],
             |i| {
                 let (x, y, z) = (pos[0][i], pos[1][i], pos[2][i]);
                 let f = at(field, x, y, z);

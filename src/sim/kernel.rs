@@ -313,6 +313,7 @@ mod tests {
                     [&x, &y, &z],
                     grouping,
                     false,
+                    &[],
                     |_| [1.0],
                     &mut grid,
                 );

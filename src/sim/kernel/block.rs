@@ -587,6 +587,7 @@ fn wrap8(v: std::arch::x86_64::__m256, len: f32) -> (std::arch::x86_64::__m256, 
 pub(crate) unsafe fn deposit_blocks<const W: usize>(
     grid: &BlockGrid,
     pos: [&[f32]; 3],
+    streams: &[&[f32]],
     range: std::ops::Range<usize>,
     at: impl Fn(usize) -> usize,
     mut slow: impl FnMut(usize),
@@ -600,7 +601,7 @@ pub(crate) unsafe fn deposit_blocks<const W: usize>(
     while k + LANES <= range.end {
         if ahead > 0 && k + ahead < range.end {
             let p = at(k + ahead);
-            for a in pos {
+            for a in pos.iter().chain(streams) {
                 prefetch_line(a, p);
             }
         }

@@ -73,7 +73,9 @@ pub struct Depositor<const C: usize> {
 impl<const C: usize> Depositor<C> {
     /// Deposits `payload(p)` times the kernel weight of every particle `p` onto `grid`
     /// (overwritten). Positions are in `[0, L)`.
-    /// With `isolated`, particles off the grid ([`on_grid`]) are skipped.
+    /// With `isolated`, particles off the grid ([`on_grid`]) are skipped. `streams`: the
+    /// per-particle arrays `payload(p)` reads at `p` (prefetched with the positions by
+    /// the block path; a hint, no result depends on it).
     #[allow(clippy::too_many_arguments)]
     pub fn deposit<F>(
         &mut self,
@@ -82,6 +84,7 @@ impl<const C: usize> Depositor<C> {
         pos: [&[f32]; 3],
         grouping: Grouping<'_>,
         isolated: bool,
+        streams: &[&[f32]],
         payload: F,
         grid: &mut [[f32; C]],
     ) where
@@ -108,6 +111,7 @@ impl<const C: usize> Depositor<C> {
             pos,
             b,
             order: indexed.then_some(self.order.as_slice()),
+            streams,
             starts: &self.starts,
         };
         match (kind, isolated) {
@@ -202,6 +206,8 @@ struct DepositRun<'a> {
     order: Option<&'a [u32]>,
     /// Group starts (into `order` or into the particle arrays).
     starts: &'a [usize],
+    /// Arrays the payload reads (prefetch hints).
+    streams: &'a [&'a [f32]],
 }
 
 impl DepositRun<'_> {
@@ -340,14 +346,21 @@ impl DepositRun<'_> {
                                 Some(order) => block::deposit_blocks::<W>(
                                     grid,
                                     pos,
+                                    self.streams,
                                     range,
                                     |k| order[k] as usize,
                                     slow,
                                     fast,
                                 ),
-                                None => {
-                                    block::deposit_blocks::<W>(grid, pos, range, |k| k, slow, fast)
-                                }
+                                None => block::deposit_blocks::<W>(
+                                    grid,
+                                    pos,
+                                    self.streams,
+                                    range,
+                                    |k| k,
+                                    slow,
+                                    fast,
+                                ),
                             }
                         }
                         return;
