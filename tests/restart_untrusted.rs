@@ -163,6 +163,7 @@ fn the_deposit_refuses_a_sort_state_that_lies_instead_of_racing() {
                 drift_slabs: 0,
             },
             false,
+            &[],
             |_| [1.0],
             &mut grid,
         );
