@@ -75,7 +75,8 @@ pub struct GasGrid<'a> {
     pub eos: Eos,
     /// `[rho, u_x, u_y, u_z]` per cell (u: mass-weighted cell velocity, eq. 16).
     pub cells: &'a [[f32; 4]],
-    /// Pressure per cell.
+    /// Pressure per cell (not read for the isothermal gas, whose pressure is
+    /// `T rho` of the cell: [`GasGrid::p`]).
     pub pressure: &'a [f32],
     /// Pressure at a face touching an empty cell.
     pub surface: Surface,
@@ -83,6 +84,20 @@ pub struct GasGrid<'a> {
     pub reconstruction: Reconstruction,
     /// Slope limiter of the linear reconstruction.
     pub limiter: Limiter,
+}
+
+impl GasGrid<'_> {
+    /// The pressure of cell `i`: the isothermal gas's `T rho` computed here (the same
+    /// product, so the same bits, as the equation of state would store; the pass that
+    /// converts the deposit does not write a pressure grid for it), the stored pressure
+    /// otherwise.
+    #[inline(always)]
+    pub fn p(&self, i: usize) -> f32 {
+        match self.eos {
+            Eos::Isothermal { temperature } => temperature * self.cells[i][0],
+            _ => self.pressure[i],
+        }
+    }
 }
 
 /// The limited slope of a cell from its backward difference `a` and forward difference
@@ -185,12 +200,12 @@ pub(super) fn linear_face<const LITERAL: bool>(
     dim: usize,
 ) -> f32 {
     let (qb, qc) = (gas.cells[b], gas.cells[c]);
-    let (pb, pc) = (gas.pressure[b], gas.pressure[c]);
+    let (pb, pc) = (gas.p(b), gas.p(c));
     if qb[0] <= 0.0 || qc[0] <= 0.0 {
         return face_pressure::<LITERAL>(gamma, qb[0], pb, qb[dim], qc[0], pc, qc[dim]);
     }
     let (qa, qd) = (gas.cells[a], gas.cells[d]);
-    let (pa, pd) = (gas.pressure[a], gas.pressure[d]);
+    let (pa, pd) = (gas.p(a), gas.p(d));
     let (rl, ul, pl) = face_state(gas, dim, [qa, qb, qc], [pa, pb, pc]);
     let (rr, ur, pr) = face_state(gas, dim, [qd, qc, qb], [pd, pc, pb]);
     face_pressure::<false>(gamma, rl, pl, ul, rr, pr, ur)
@@ -266,10 +281,10 @@ pub fn compute_field(
                         let literal = gas.surface == Surface::Literal;
                         let [fx, fy, fz] = match gas.reconstruction {
                             Reconstruction::Constant => {
-                                let p = gas.pressure[i0 + c];
+                                let p = gas.p(i0 + c);
                                 let face = |o: usize, d: usize, upper: bool| {
                                     let n = gas.cells[o];
-                                    let pn = gas.pressure[o];
+                                    let pn = gas.p(o);
                                     match (upper, literal) {
                                         (true, false) => face_pressure::<false>(
                                             gamma, rho, p, g[d], n[0], pn, n[d],

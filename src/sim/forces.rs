@@ -39,6 +39,8 @@ impl Simulation {
             );
             let gamma = eos.gamma();
             let slab = shape.slab_len();
+            // The isothermal pressure is recomputed where it is read (`GasGrid::p`).
+            let isothermal = matches!(eos, Eos::Isothermal { .. });
             let parts: Vec<(f64, f64, f64)> = self
                 .gas
                 .par_chunks_mut(slab)
@@ -53,7 +55,9 @@ impl Simulation {
                         g[c] = [rho, g[c][1] * inv, g[c][2] * inv, g[c][3] * inv];
                         d[c] = rho;
                         let pc = eos.pressure(rho);
-                        pr[c] = pc;
+                        if !isothermal {
+                            pr[c] = pc;
+                        }
                         if w > 0.0 {
                             mx = mx.max(rho as f64);
                             th += w as f64 * cell_mass * eos.specific_energy(rho);

@@ -466,7 +466,7 @@ fn face_heating(
     // axis `d`) for one of its cells (`left`: the cell is `l`).
     let face = |[a, l, r, b]: [usize; 4], d: usize, left: bool| -> (f64, f64) {
         let (ql, qr) = (gas.cells[l], gas.cells[r]);
-        let (pl, pr) = (gas.pressure[l], gas.pressure[r]);
+        let (pl, pr) = (gas.p(l), gas.p(r));
         if ql[0] <= 0.0 || qr[0] <= 0.0 {
             // The surface. `vacuum`: no face pressure, no work. `literal` (energy
             // variable): the face pressure pushes the massive cell alone, so it gets the
@@ -552,7 +552,7 @@ fn face_heating(
                     // dissipative part in proportion to mass; a negative dissipative
                     // part (linear faces) goes with the pdV part. Both sums over the
                     // particles are exactly the cell's (`sum_p m W_pc u_p = E_c`).
-                    let e_c = volume * gas.pressure[i * slab + c] as f64 / (gamma as f64 - 1.0);
+                    let e_c = volume * gas.p(i * slab + c) as f64 / (gamma as f64 - 1.0);
                     let has_energy = e_c > 0.0;
                     if !has_energy {
                         diss += adia;
