@@ -211,6 +211,9 @@ pub(super) fn linear_face<const LITERAL: bool>(
     face_pressure::<false>(gamma, rl, pl, ul, rr, pr, ur)
 }
 
+/// Consecutive x-slabs per task of [`compute_field`] (their x faces are shared).
+const SLABS_PER_TASK: usize = 4;
+
 /// Writes the grid acceleration and potential `[a_x, a_y, a_z, Phi]` into `field`, in one
 /// pass: the gravity gradient by central differences, `-(Phi_{i+1} - Phi_{i-1}) / (2h)`
 /// (eq. 12), plus, with `gas`, the pressure acceleration
@@ -231,144 +234,196 @@ pub fn compute_field(
     let slab = shape.slab_len();
     let inv_h = 1.0 / shape.cell_size;
     let inv_2h = 0.5 * inv_h;
-    field.par_chunks_mut(slab).enumerate().for_each(|(i, out)| {
-        let ip = wrap(i as isize + 1, nx) * slab;
-        let im = wrap(i as isize - 1, nx) * slab;
-        let i0 = i * slab;
-        let here = &potential[i0..i0 + slab];
-        let xp = &potential[ip..ip + slab];
-        let xm = &potential[im..im + slab];
-        let mass = &density[i0..i0 + slab];
-        // Linear reconstruction: each y and z face is evaluated once and reused by the
-        // next cell (NaN: not evaluated, the cell before was empty). The reused value is
-        // the same bits the next cell would compute (same function, same four cells).
-        // The constant reconstruction reuses its y and z faces the same way (the upper
-        // face of a cell is `face_pressure` of the same arguments, in the same order, as
-        // the lower face of the next: the same bits, half the square roots).
-        let reuse = gas.is_some();
-        let mut upper_y = if reuse {
-            vec![f32::NAN; nz]
-        } else {
-            Vec::new()
-        };
-        for j in 0..ny {
-            let jp = wrap(j as isize + 1, ny) * nz;
-            let jm = wrap(j as isize - 1, ny) * nz;
-            let r = j * nz;
-            let mut upper_z = f32::NAN;
-            for k in 0..nz {
-                if mass[r + k] <= 0.0 {
-                    if reuse {
-                        upper_y[k] = f32::NAN;
-                        upper_z = f32::NAN;
-                    }
-                    continue;
+    // Each task does a run of consecutive slabs, so that the x faces, like the y and z
+    // faces below, are evaluated once: a slab's upper x faces are the next slab's
+    // lower ones (the same arguments in the same order: the same bits).
+    let reuse = gas.is_some();
+    field
+        .par_chunks_mut(slab * SLABS_PER_TASK)
+        .enumerate()
+        .for_each(|(t, outs)| {
+            let fresh = || {
+                if reuse {
+                    vec![f32::NAN; slab]
+                } else {
+                    Vec::new()
                 }
-                let kp = wrap(k as isize + 1, nz);
-                let km = wrap(k as isize - 1, nz);
-                let c = r + k;
-                let mut a = [
-                    -(xp[c] - xm[c]) * inv_2h,
-                    -(here[jp + k] - here[jm + k]) * inv_2h,
-                    -(here[r + kp] - here[r + km]) * inv_2h,
-                    here[c],
-                ];
-                if let Some(gas) = &gas {
-                    let g = gas.cells[i0 + c];
-                    let rho = g[0];
-                    if rho > 0.0 {
-                        let gamma = gas.eos.gamma();
-                        let literal = gas.surface == Surface::Literal;
-                        let [fx, fy, fz] = match gas.reconstruction {
-                            Reconstruction::Constant => {
-                                let p = gas.p(i0 + c);
-                                let face = |o: usize, d: usize, upper: bool| {
-                                    let n = gas.cells[o];
-                                    let pn = gas.p(o);
-                                    match (upper, literal) {
-                                        (true, false) => face_pressure::<false>(
-                                            gamma, rho, p, g[d], n[0], pn, n[d],
-                                        ),
-                                        (false, false) => face_pressure::<false>(
-                                            gamma, n[0], pn, n[d], rho, p, g[d],
-                                        ),
-                                        (true, true) => face_pressure::<true>(
-                                            gamma, rho, p, g[d], n[0], pn, n[d],
-                                        ),
-                                        (false, true) => face_pressure::<true>(
-                                            gamma, n[0], pn, n[d], rho, p, g[d],
-                                        ),
+            };
+            let (mut lower_x_next, mut upper_x) = (fresh(), fresh());
+            for (s, out) in outs.chunks_mut(slab).enumerate() {
+                let i = t * SLABS_PER_TASK + s;
+                std::mem::swap(&mut lower_x_next, &mut upper_x);
+                let lower_x_known = &lower_x_next;
+                let ip = wrap(i as isize + 1, nx) * slab;
+                let im = wrap(i as isize - 1, nx) * slab;
+                let i0 = i * slab;
+                let here = &potential[i0..i0 + slab];
+                let xp = &potential[ip..ip + slab];
+                let xm = &potential[im..im + slab];
+                let mass = &density[i0..i0 + slab];
+                // Linear reconstruction: each y and z face is evaluated once and reused by the
+                // next cell (NaN: not evaluated, the cell before was empty). The reused value is
+                // the same bits the next cell would compute (same function, same four cells).
+                // The constant reconstruction reuses its y and z faces the same way (the upper
+                // face of a cell is `face_pressure` of the same arguments, in the same order, as
+                // the lower face of the next: the same bits, half the square roots).
+                let mut upper_y = if reuse {
+                    vec![f32::NAN; nz]
+                } else {
+                    Vec::new()
+                };
+                for j in 0..ny {
+                    let jp = wrap(j as isize + 1, ny) * nz;
+                    let jm = wrap(j as isize - 1, ny) * nz;
+                    let r = j * nz;
+                    let mut upper_z = f32::NAN;
+                    for k in 0..nz {
+                        if mass[r + k] <= 0.0 {
+                            if reuse {
+                                upper_x[r + k] = f32::NAN;
+                                upper_y[k] = f32::NAN;
+                                upper_z = f32::NAN;
+                            }
+                            continue;
+                        }
+                        let kp = wrap(k as isize + 1, nz);
+                        let km = wrap(k as isize - 1, nz);
+                        let c = r + k;
+                        let mut a = [
+                            -(xp[c] - xm[c]) * inv_2h,
+                            -(here[jp + k] - here[jm + k]) * inv_2h,
+                            -(here[r + kp] - here[r + km]) * inv_2h,
+                            here[c],
+                        ];
+                        if let Some(gas) = &gas {
+                            let g = gas.cells[i0 + c];
+                            let rho = g[0];
+                            if rho > 0.0 {
+                                let gamma = gas.eos.gamma();
+                                let literal = gas.surface == Surface::Literal;
+                                let [fx, fy, fz] = match gas.reconstruction {
+                                    Reconstruction::Constant => {
+                                        let p = gas.p(i0 + c);
+                                        let face = |o: usize, d: usize, upper: bool| {
+                                            let n = gas.cells[o];
+                                            let pn = gas.p(o);
+                                            match (upper, literal) {
+                                                (true, false) => face_pressure::<false>(
+                                                    gamma, rho, p, g[d], n[0], pn, n[d],
+                                                ),
+                                                (false, false) => face_pressure::<false>(
+                                                    gamma, n[0], pn, n[d], rho, p, g[d],
+                                                ),
+                                                (true, true) => face_pressure::<true>(
+                                                    gamma, rho, p, g[d], n[0], pn, n[d],
+                                                ),
+                                                (false, true) => face_pressure::<true>(
+                                                    gamma, n[0], pn, n[d], rho, p, g[d],
+                                                ),
+                                            }
+                                        };
+                                        let lower_y = if j > 0 && !upper_y[k].is_nan() {
+                                            upper_y[k]
+                                        } else {
+                                            face(i0 + jm + k, 2, false)
+                                        };
+                                        let lower_z = if k > 0 && !upper_z.is_nan() {
+                                            upper_z
+                                        } else {
+                                            face(i0 + r + km, 3, false)
+                                        };
+                                        upper_y[k] = face(i0 + jp + k, 2, true);
+                                        upper_z = face(i0 + r + kp, 3, true);
+                                        let lower_x = if s > 0 && !lower_x_known[c].is_nan() {
+                                            lower_x_known[c]
+                                        } else {
+                                            face(im + c, 1, false)
+                                        };
+                                        upper_x[c] = face(ip + c, 1, true);
+                                        [
+                                            upper_x[c] - lower_x,
+                                            upper_y[k] - lower_y,
+                                            upper_z - lower_z,
+                                        ]
+                                    }
+                                    Reconstruction::Linear => {
+                                        // Four consecutive cells per face; both cells of a face
+                                        // pass the same four, so they compute the same bits and
+                                        // the face forces telescope.
+                                        let ip2 = wrap(i as isize + 2, nx) * slab;
+                                        let im2 = wrap(i as isize - 2, nx) * slab;
+                                        let jp2 = wrap(j as isize + 2, ny) * nz;
+                                        let jm2 = wrap(j as isize - 2, ny) * nz;
+                                        let kp2 = wrap(k as isize + 2, nz);
+                                        let km2 = wrap(k as isize - 2, nz);
+                                        let face = |cells: [usize; 4], d: usize| {
+                                            if literal {
+                                                linear_face::<true>(gas, gamma, cells, d)
+                                            } else {
+                                                linear_face::<false>(gas, gamma, cells, d)
+                                            }
+                                        };
+                                        let lower_y = if j > 0 && !upper_y[k].is_nan() {
+                                            upper_y[k]
+                                        } else {
+                                            face(
+                                                [
+                                                    i0 + jm2 + k,
+                                                    i0 + jm + k,
+                                                    i0 + r + k,
+                                                    i0 + jp + k,
+                                                ],
+                                                2,
+                                            )
+                                        };
+                                        let lower_z = if k > 0 && !upper_z.is_nan() {
+                                            upper_z
+                                        } else {
+                                            face(
+                                                [
+                                                    i0 + r + km2,
+                                                    i0 + r + km,
+                                                    i0 + r + k,
+                                                    i0 + r + kp,
+                                                ],
+                                                3,
+                                            )
+                                        };
+                                        upper_y[k] = face(
+                                            [i0 + jm + k, i0 + r + k, i0 + jp + k, i0 + jp2 + k],
+                                            2,
+                                        );
+                                        upper_z = face(
+                                            [i0 + r + km, i0 + r + k, i0 + r + kp, i0 + r + kp2],
+                                            3,
+                                        );
+                                        let lower_x = if s > 0 && !lower_x_known[c].is_nan() {
+                                            lower_x_known[c]
+                                        } else {
+                                            face([im2 + c, im + c, i0 + c, ip + c], 1)
+                                        };
+                                        upper_x[c] = face([im + c, i0 + c, ip + c, ip2 + c], 1);
+                                        [
+                                            upper_x[c] - lower_x,
+                                            upper_y[k] - lower_y,
+                                            upper_z - lower_z,
+                                        ]
                                     }
                                 };
-                                let lower_y = if j > 0 && !upper_y[k].is_nan() {
-                                    upper_y[k]
-                                } else {
-                                    face(i0 + jm + k, 2, false)
-                                };
-                                let lower_z = if k > 0 && !upper_z.is_nan() {
-                                    upper_z
-                                } else {
-                                    face(i0 + r + km, 3, false)
-                                };
-                                upper_y[k] = face(i0 + jp + k, 2, true);
-                                upper_z = face(i0 + r + kp, 3, true);
-                                [
-                                    face(ip + c, 1, true) - face(im + c, 1, false),
-                                    upper_y[k] - lower_y,
-                                    upper_z - lower_z,
-                                ]
+                                let s = -inv_h / rho;
+                                a[0] += s * fx;
+                                a[1] += s * fy;
+                                a[2] += s * fz;
+                            } else {
+                                // Not evaluated here (a NaN density): no face to hand on.
+                                upper_x[c] = f32::NAN;
+                                upper_y[k] = f32::NAN;
+                                upper_z = f32::NAN;
                             }
-                            Reconstruction::Linear => {
-                                // Four consecutive cells per face; both cells of a face
-                                // pass the same four, so they compute the same bits and
-                                // the face forces telescope.
-                                let ip2 = wrap(i as isize + 2, nx) * slab;
-                                let im2 = wrap(i as isize - 2, nx) * slab;
-                                let jp2 = wrap(j as isize + 2, ny) * nz;
-                                let jm2 = wrap(j as isize - 2, ny) * nz;
-                                let kp2 = wrap(k as isize + 2, nz);
-                                let km2 = wrap(k as isize - 2, nz);
-                                let face = |cells: [usize; 4], d: usize| {
-                                    if literal {
-                                        linear_face::<true>(gas, gamma, cells, d)
-                                    } else {
-                                        linear_face::<false>(gas, gamma, cells, d)
-                                    }
-                                };
-                                let lower_y = if j > 0 && !upper_y[k].is_nan() {
-                                    upper_y[k]
-                                } else {
-                                    face([i0 + jm2 + k, i0 + jm + k, i0 + r + k, i0 + jp + k], 2)
-                                };
-                                let lower_z = if k > 0 && !upper_z.is_nan() {
-                                    upper_z
-                                } else {
-                                    face([i0 + r + km2, i0 + r + km, i0 + r + k, i0 + r + kp], 3)
-                                };
-                                upper_y[k] =
-                                    face([i0 + jm + k, i0 + r + k, i0 + jp + k, i0 + jp2 + k], 2);
-                                upper_z =
-                                    face([i0 + r + km, i0 + r + k, i0 + r + kp, i0 + r + kp2], 3);
-                                [
-                                    face([im + c, i0 + c, ip + c, ip2 + c], 1)
-                                        - face([im2 + c, im + c, i0 + c, ip + c], 1),
-                                    upper_y[k] - lower_y,
-                                    upper_z - lower_z,
-                                ]
-                            }
-                        };
-                        let s = -inv_h / rho;
-                        a[0] += s * fx;
-                        a[1] += s * fy;
-                        a[2] += s * fz;
-                    } else {
-                        // Not evaluated here (a NaN density): no face to hand on.
-                        upper_y[k] = f32::NAN;
-                        upper_z = f32::NAN;
+                        }
+                        out[c] = a;
                     }
                 }
-                out[c] = a;
             }
-        }
-    });
+        });
 }
