@@ -11,13 +11,29 @@ the box (jaxpm's paint and read cost does not depend on where they are).
 """
 
 import argparse
+import importlib.metadata
 import statistics
 import time
 
 import jax
 import jax.numpy as jnp
-import jaxpm
-from jaxpm.pm import pm_forces
+from jaxpm.distributed import fft3d, ifft3d
+from jaxpm.kernels import fftk, gradient_kernel, invlaplace_kernel
+from jaxpm.painting import _cic_paint_impl, _cic_read_impl
+
+
+def pm_forces(positions, mesh_shape):
+    """jaxpm's `pm.pm_forces` (absolute positions, no long-range split) for a flat list
+    of particles: the public `cic_paint`/`cic_read` of jaxpm 0.1.6 reshape the positions
+    to the mesh shape (one particle per cell), so this calls their implementations,
+    which take any number of particles."""
+    delta_k = fft3d(_cic_paint_impl(jnp.zeros(mesh_shape), positions))
+    kvec = fftk(delta_k)
+    pot_k = delta_k * invlaplace_kernel(kvec)
+    return jnp.stack(
+        [_cic_read_impl(ifft3d(-gradient_kernel(kvec, i) * pot_k), positions) for i in range(3)],
+        axis=-1,
+    )
 
 
 def main():
@@ -48,7 +64,7 @@ def main():
         pos.block_until_ready()
         times.append((time.perf_counter() - t) * 1e3)
     print(
-        f"jaxpm {jaxpm.__version__ if hasattr(jaxpm, '__version__') else '?'} "
+        f"jaxpm {importlib.metadata.version('jaxpm')} "
         f"jax {jax.__version__}, {a.particles} particles, {g}^3, "
         f"{jax.device_count()} device(s) {jax.devices()[0].platform}: "
         f"median {statistics.median(times):.1f} ms per step over {a.steps} steps"
