@@ -258,8 +258,8 @@ impl KickDriftChunk<'_> {
                 lengths: l,
                 isolated: ISOLATED,
             };
-            // SAFETY: `BlockGrid` only where the CPU has AVX2 (`block::enabled`), and
-            // the field has the grid's cells (checked above).
+            // SAFETY: `block::enabled()` (checked above) only where the CPU has AVX2,
+            // and the field has the grid's cells (checked above).
             let max = unsafe { self.run_blocks::<W, ISOLATED>(shape, &grid, field, &k) };
             (v2max, a2max, finite) = max.get();
             done = n / block::LANES * block::LANES;
