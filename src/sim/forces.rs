@@ -51,20 +51,25 @@ impl Simulation {
                     for c in 0..g.len() {
                         let w = g[c][0];
                         let rho = w * to_density;
-                        let inv = if w > 0.0 { 1.0 / w } else { 0.0 };
-                        g[c] = [rho, g[c][1] * inv, g[c][2] * inv, g[c][3] * inv];
                         d[c] = rho;
                         let pc = eos.pressure(rho);
                         if !isothermal {
                             pr[c] = pc;
                         }
                         if w > 0.0 {
+                            let inv = 1.0 / w;
+                            g[c] = [rho, g[c][1] * inv, g[c][2] * inv, g[c][3] * inv];
                             mx = mx.max(rho as f64);
                             th += w as f64 * cell_mass * eos.specific_energy(rho);
                             c2 = c2.max((gamma * pc / rho) as f64);
                         } else if !rho.is_finite() {
+                            g[c] = [rho, g[c][1] * 0.0, g[c][2] * 0.0, g[c][3] * 0.0];
                             mx = f64::NAN;
                         }
+                        // (w = 0: no particle weight reached the cell, so its momentum
+                        // is +0 as well, and the cell already holds what the conversion
+                        // [0 to_density, 0 / 0 -> 0] would write: not storing it keeps
+                        // the cache line clean.)
                     }
                     (mx, th, c2)
                 })
