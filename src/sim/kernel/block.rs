@@ -472,19 +472,27 @@ pub(crate) unsafe fn kick_drift_block(
     use std::arch::x86_64::*;
     let kick = _mm256_set1_ps(k.kick);
     let drift = _mm256_set1_ps(k.drift);
-    let mut fa = [[0.0f32; LANES]; 3];
-    for lane in 0..LANES {
-        for d in 0..3 {
-            fa[d][lane] = f[lane][d];
-        }
-    }
+    // The field's components over the lanes: two 4 x 4 transposes (bit moves).
+    let fa: [__m256; 3] = {
+        // SAFETY: `f` is eight [f32; 4].
+        let row = |l: usize| unsafe { _mm_loadu_ps(f[l].as_ptr()) };
+        let (mut a0, mut a1, mut a2, mut a3) = (row(0), row(1), row(2), row(3));
+        let (mut b0, mut b1, mut b2, mut b3) = (row(4), row(5), row(6), row(7));
+        _MM_TRANSPOSE4_PS(&mut a0, &mut a1, &mut a2, &mut a3);
+        _MM_TRANSPOSE4_PS(&mut b0, &mut b1, &mut b2, &mut b3);
+        [
+            _mm256_set_m128(b0, a0),
+            _mm256_set_m128(b1, a1),
+            _mm256_set_m128(b2, a2),
+        ]
+    };
     let [px, py, pz] = pos;
     let [vx, vy, vz] = vel;
     let mut v2 = _mm256_setzero_ps();
     let mut a2 = _mm256_setzero_ps();
     for (d, (p, v)) in [px, py, pz].into_iter().zip([vx, vy, vz]).enumerate() {
         // SAFETY (loads and stores): arrays of eight lanes.
-        let fd = unsafe { _mm256_loadu_ps(fa[d].as_ptr()) };
+        let fd = fa[d];
         let u = _mm256_add_ps(
             unsafe { _mm256_loadu_ps(v.as_ptr()) },
             _mm256_mul_ps(kick, fd),
@@ -528,17 +536,15 @@ pub(crate) unsafe fn kick_drift_block(
     let abs = _mm256_andnot_ps(_mm256_set1_ps(-0.0), sum);
     let fin = _mm256_cmp_ps::<_CMP_LT_OQ>(abs, _mm256_set1_ps(f32::INFINITY));
     max.finite &= _mm256_movemask_ps(fin) == 0xff;
-    // `f32::max` per lane as the scalar fold does (NaN lanes make `finite` false, and
-    // then the maxima are not used).
-    let mut v2a = [0.0f32; LANES];
-    let mut a2a = [0.0f32; LANES];
+    // The running maxima, lane by lane. `maxps` and `f32::max` differ only where a lane
+    // is NaN, and then `finite` is false and the maxima are not used; on finite values
+    // (squares: never -0) both are exact.
+    // SAFETY: arrays of eight lanes.
     unsafe {
-        _mm256_storeu_ps(v2a.as_mut_ptr(), v2);
-        _mm256_storeu_ps(a2a.as_mut_ptr(), a2);
-    }
-    for lane in 0..LANES {
-        max.v2[lane] = max.v2[lane].max(v2a[lane]);
-        max.a2[lane] = max.a2[lane].max(a2a[lane]);
+        let m = _mm256_max_ps(_mm256_loadu_ps(max.v2.as_ptr()), v2);
+        _mm256_storeu_ps(max.v2.as_mut_ptr(), m);
+        let m = _mm256_max_ps(_mm256_loadu_ps(max.a2.as_ptr()), a2);
+        _mm256_storeu_ps(max.a2.as_mut_ptr(), m);
     }
 }
 
