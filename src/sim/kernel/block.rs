@@ -581,10 +581,39 @@ fn wrap8(v: std::arch::x86_64::__m256, len: f32) -> (std::arch::x86_64::__m256, 
     (_mm256_blendv_ps(shifted, v, inside), far)
 }
 
+/// A deposit group's window of x-slabs (`kernel/deposit.rs`): a lane whose first slab
+/// is `i` lies in it when `(i + offset) mod nx < last` (`offset = nx + b/2 - g b`,
+/// `last = 2 b - W + 1`: its `W` slabs inside the group's `2 b`).
+#[derive(Clone, Copy)]
+pub(crate) struct Window {
+    pub(crate) offset: i32,
+    pub(crate) nx: i32,
+    pub(crate) last: i32,
+}
+
+/// The mask of the lanes of `st` whose slabs lie in `w`, meaningful for the fast lanes
+/// (their first slab is in `[0, nx - W]`, so `i + offset < 3 nx` and two conditional
+/// subtractions give the remainder).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn in_window(st: &BlockStencil, w: &Window) -> u32 {
+    use std::arch::x86_64::*;
+    // SAFETY: `slab` is eight u32.
+    let i = unsafe { _mm256_loadu_si256(st.slab.as_ptr().cast()) };
+    let nx = _mm256_set1_epi32(w.nx);
+    let top = _mm256_set1_epi32(w.nx - 1);
+    let mut r = _mm256_add_epi32(i, _mm256_set1_epi32(w.offset));
+    r = _mm256_sub_epi32(r, _mm256_and_si256(_mm256_cmpgt_epi32(r, top), nx));
+    r = _mm256_sub_epi32(r, _mm256_and_si256(_mm256_cmpgt_epi32(r, top), nx));
+    let inside = _mm256_cmpgt_epi32(_mm256_set1_epi32(w.last), r);
+    _mm256_movemask_ps(_mm256_castsi256_ps(inside)) as u32
+}
+
 /// Deposits the particles `at(k)` for `k` in `range` (k: a position in the group's
 /// order; `at(k)` the particle) in that order: the fast lanes of each block of eight
-/// through `fast(p, stencil, lane)`, every other particle (and the last, partial block)
-/// through `slow(p)`.
+/// through `fast(p, stencil, lane)` (only lanes whose slabs lie in `window`, when one
+/// is given), every other particle (and the last, partial block) through `slow(p)`,
+/// which checks the window itself.
 ///
 /// # Safety
 /// The CPU must have AVX2 ([`enabled`]).
@@ -594,6 +623,7 @@ pub(crate) unsafe fn deposit_blocks<const W: usize>(
     grid: &BlockGrid,
     pos: [&[f32]; 3],
     streams: &[&[f32]],
+    window: Option<Window>,
     range: std::ops::Range<usize>,
     at: impl Fn(usize) -> usize,
     mut slow: impl FnMut(usize),
@@ -620,8 +650,12 @@ pub(crate) unsafe fn deposit_blocks<const W: usize>(
         }
         // SAFETY: AVX2 is present (this function's own contract).
         unsafe { stencils::<W>(grid, [&lanes[0], &lanes[1], &lanes[2]], &mut st) };
+        let fast_lanes = match &window {
+            Some(w) => st.fast & in_window(&st, w),
+            None => st.fast,
+        };
         for lane in 0..LANES {
-            if st.fast & (1 << lane) != 0 {
+            if fast_lanes & (1 << lane) != 0 {
                 fast(ids[lane], &st, lane);
             } else {
                 slow(ids[lane]);

@@ -307,20 +307,21 @@ impl DepositRun<'_> {
                 );
             }
         };
-        // A fast lane of a block (`kernel::block`): on the grid, no wrap, its first
-        // slab the unwrapped `slab`; the same window check, cells and order.
+        // A fast lane of a block (`kernel::block`): on the grid, no wrap, its slabs
+        // inside its group's window (`block::deposit_blocks` checks that, with the
+        // `block::Window` below, for all eight lanes at once; the others take `add`,
+        // which checks again and panics); the same cells and order.
         let blocks = block::enabled()
             .then(|| block::BlockGrid::new(shape, ISOLATED))
             .flatten();
-        let add_fast = |p: usize, g: usize, st: &block::BlockStencil, lane: usize| {
-            in_window(p, g, st.slab[lane] as usize, W - 1);
+        let add_fast = |p: usize, st: &block::BlockStencil, lane: usize| {
             let q = payload(p);
             let strides = [ny * nz, nz];
             #[cfg(target_arch = "x86_64")]
             if C == 1 {
                 // SAFETY: a fast lane (cells inside the grid of `len` cells, asserted
-                // before the phase), in its group's window (checked above), so no other
-                // thread touches its cells.
+                // before the phase), in its group's window (checked by
+                // `deposit_blocks`), so no other thread touches its cells.
                 unsafe { block::deposit_fast_1::<W>(st, lane, strides, ptr.get().cast(), q[0]) };
                 return;
             }
@@ -339,7 +340,13 @@ impl DepositRun<'_> {
                     #[cfg(target_arch = "x86_64")]
                     if let (Some(grid), 0) = (&blocks, distance) {
                         let slow = |p| add(p, g);
-                        let fast = |p, st: &block::BlockStencil, lane| add_fast(p, g, st, lane);
+                        let fast = |p, st: &block::BlockStencil, lane| add_fast(p, st, lane);
+                        // `in_window` as eight lanes; with one group there is no window.
+                        let window = (groups > 1).then(|| block::Window {
+                            offset: (nx + b / 2 - g * b) as i32,
+                            nx: nx as i32,
+                            last: (2 * b - W + 1) as i32,
+                        });
                         // SAFETY: `blocks` is only `Some` where the CPU has AVX2.
                         unsafe {
                             match self.order {
@@ -347,6 +354,7 @@ impl DepositRun<'_> {
                                     grid,
                                     pos,
                                     self.streams,
+                                    window,
                                     range,
                                     |k| order[k] as usize,
                                     slow,
@@ -356,6 +364,7 @@ impl DepositRun<'_> {
                                     grid,
                                     pos,
                                     self.streams,
+                                    window,
                                     range,
                                     |k| k,
                                     slow,
