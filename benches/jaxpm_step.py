@@ -2,7 +2,7 @@
 jaxpm (CIC paint, FFT Poisson, gradient, CIC read, kick, drift, periodic wrap) with the
 same particle count and grid as `vplanet bench`, on the same machine.
 
-    python3 -m venv /tmp/jaxenv && /tmp/jaxenv/bin/pip install jax jaxpm
+    python3 -m venv /tmp/jaxenv && /tmp/jaxenv/bin/pip install jax jaxpm packaging
     /tmp/jaxenv/bin/python benches/jaxpm_step.py [--particles 1000000] [--grid 128] [--steps 15]
 
 Prints the median milliseconds per step over `--steps` jitted steps (after the compile

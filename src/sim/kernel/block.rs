@@ -609,6 +609,16 @@ fn in_window(st: &BlockStencil, w: &Window) -> u32 {
     _mm256_movemask_ps(_mm256_castsi256_ps(inside)) as u32
 }
 
+/// What [`deposit_blocks`] reads: the grid facts, the positions, the arrays the payload
+/// reads (prefetch hints) and the group's window (none with one group).
+#[derive(Clone, Copy)]
+pub(crate) struct DepositInput<'a> {
+    pub(crate) grid: &'a BlockGrid,
+    pub(crate) pos: [&'a [f32]; 3],
+    pub(crate) streams: &'a [&'a [f32]],
+    pub(crate) window: Option<Window>,
+}
+
 /// Deposits the particles `at(k)` for `k` in `range` (k: a position in the group's
 /// order; `at(k)` the particle) in that order: the fast lanes of each block of eight
 /// through `fast(p, stencil, lane)` (only lanes whose slabs lie in `window`, when one
@@ -620,15 +630,18 @@ fn in_window(st: &BlockStencil, w: &Window) -> u32 {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 pub(crate) unsafe fn deposit_blocks<const W: usize>(
-    grid: &BlockGrid,
-    pos: [&[f32]; 3],
-    streams: &[&[f32]],
-    window: Option<Window>,
+    input: &DepositInput<'_>,
     range: std::ops::Range<usize>,
     at: impl Fn(usize) -> usize,
     mut slow: impl FnMut(usize),
     mut fast: impl FnMut(usize, &BlockStencil, usize),
 ) {
+    let DepositInput {
+        grid,
+        pos,
+        streams,
+        window,
+    } = *input;
     let mut st = BlockStencil::default();
     let mut k = range.start;
     let mut lanes = [[0.0f32; LANES]; 3];

@@ -347,29 +347,25 @@ impl DepositRun<'_> {
                             nx: nx as i32,
                             last: (2 * b - W + 1) as i32,
                         });
+                        let input = block::DepositInput {
+                            grid,
+                            pos,
+                            streams: self.streams,
+                            window,
+                        };
                         // SAFETY: `blocks` is only `Some` where the CPU has AVX2.
                         unsafe {
                             match self.order {
                                 Some(order) => block::deposit_blocks::<W>(
-                                    grid,
-                                    pos,
-                                    self.streams,
-                                    window,
+                                    &input,
                                     range,
                                     |k| order[k] as usize,
                                     slow,
                                     fast,
                                 ),
-                                None => block::deposit_blocks::<W>(
-                                    grid,
-                                    pos,
-                                    self.streams,
-                                    window,
-                                    range,
-                                    |k| k,
-                                    slow,
-                                    fast,
-                                ),
+                                None => {
+                                    block::deposit_blocks::<W>(&input, range, |k| k, slow, fast)
+                                }
                             }
                         }
                         return;
