@@ -79,19 +79,10 @@ pub(crate) fn stream_ahead() -> usize {
     })
 }
 
-/// Hints the CPU to fetch the cache line of `a[i]` (`i < a.len()`: the caller's check).
+/// Hints the CPU to fetch the cache line of `a[i]` (`lanes::prefetch` on a slice).
 #[inline(always)]
 pub(crate) fn prefetch_line(a: &[f32], i: usize) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        let p = a.as_ptr().wrapping_add(i) as *const i8;
-        // SAFETY: a prefetch is a hint: it reads nothing into the program and never
-        // faults. SSE is in the x86-64 baseline.
-        unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (a, i);
+    super::lanes::prefetch(a.as_ptr(), a.len(), i);
 }
 
 /// The stencils of a block of particles: `wt[lane][row * W' + c]` the weight of the

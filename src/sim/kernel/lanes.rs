@@ -101,7 +101,7 @@ pub fn prefetch_ahead() -> usize {
 /// because the deposit's grid is being written by other threads (no shared reference to
 /// it may exist); the address is only computed (`wrapping_add`), never dereferenced.
 #[inline(always)]
-fn prefetch<T>(base: *const T, len: usize, index: usize) {
+pub(super) fn prefetch<T>(base: *const T, len: usize, index: usize) {
     #[cfg(target_arch = "x86_64")]
     if len > 0 {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
