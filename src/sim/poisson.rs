@@ -14,6 +14,7 @@ use std::f64::consts::PI;
 use std::time::Duration;
 
 use rayon::prelude::*;
+use realfft::RealFftPlanner;
 
 mod fft;
 pub use fft::Fft3;
@@ -176,38 +177,34 @@ impl IsolatedFftSolver {
         let padded = shape.cells.map(|n| 2 * n);
         let [px, py, pz] = padded;
         let h = shape.cell_size as f64;
-        let mut fft = Fft3::padded(shape.cells);
-        let sep = |i: usize, n: usize| i.min(n - i) as f64;
-        let mut kernel = vec![0.0f32; px * py * pz];
-        kernel
-            .par_chunks_mut(py * pz)
+        let fft = Fft3::padded(shape.cells);
+        // The kernel is even in each axis (a cell separation i and 2n - i are the same
+        // distance), so it is one octant of separations 0..=n and its transform one
+        // octant of modes 0..=n, computed in f64 by even (cosine) line transforms.
+        let m = shape.cells.map(|n| n + 1);
+        let mut octant = vec![0.0f64; m[0] * m[1] * m[2]];
+        octant
+            .par_chunks_mut(m[1] * m[2])
             .enumerate()
             .for_each(|(i, slab)| {
-                let dx = sep(i, px);
-                for j in 0..py {
-                    let dy = sep(j, py);
-                    for k in 0..pz {
-                        let dz = sep(k, pz);
-                        let r = (dx * dx + dy * dy + dz * dz).sqrt();
-                        let inv = if r == 0.0 {
+                for j in 0..m[1] {
+                    for k in 0..m[2] {
+                        let r2 = (i * i + j * j + k * k) as f64;
+                        let inv = if r2 == 0.0 {
                             CUBE_SELF_POTENTIAL
                         } else {
-                            1.0 / r
+                            1.0 / r2.sqrt()
                         };
-                        slab[j * pz + k] = (-g * inv / h) as f32;
+                        slab[j * m[2] + k] = -g * inv / h;
                     }
                 }
             });
-        let spectrum = fft.spectrum(&kernel, padded);
-        // G is real and even, so its transform is real; fold in the cell volume (the
-        // density is a mass per h^3) and the 1/Ntot of the unnormalised inverse.
+        let spectrum = even_transform(octant, m);
+        // Fold in the cell volume (the density is a mass per h^3) and the 1/Ntot of the
+        // unnormalised inverse.
         let scale = h * h * h / (px * py * pz) as f64;
-        let table: Vec<f32> = spectrum
-            .par_iter()
-            .map(|c| (c.re as f64 * scale) as f32)
-            .collect();
-        // The padded transform works along x and y in pairs of half-length lines.
-        let table = fft.parity_order(&table);
+        let table = fft
+            .padded_table(|[mx, my, mz]| (spectrum[(mx * m[1] + my) * m[2] + mz] * scale) as f32);
         Self {
             convolution: GreenConvolution {
                 extent: shape.cells,
@@ -217,6 +214,57 @@ impl IsolatedFftSolver {
             },
         }
     }
+}
+
+/// The 3D discrete Fourier transform of a real sequence on a `2 (m - 1)` grid that is
+/// even in each axis, given and returned as its octant `[0, m)` (x-major, both): along
+/// each axis, every line is extended evenly to `2 (m - 1)` values and transformed by a
+/// real FFT, whose output is real (up to round-off, dropped) and even. In f64, so the
+/// table of the isolated solver carries one f32 rounding only.
+fn even_transform(mut values: Vec<f64>, m: [usize; 3]) -> Vec<f64> {
+    let mut planner = RealFftPlanner::<f64>::new();
+    let mut dims = m;
+    for _ in 0..3 {
+        // Transform along the last axis, then rotate the axes (x, y, z) -> (y, z, x),
+        // so that after three rounds every axis was transformed and the order is back.
+        let len = dims[2];
+        let r2c = planner.plan_fft_forward(2 * (len - 1).max(1));
+        values.par_chunks_mut(len).for_each_init(
+            || {
+                (
+                    r2c.make_input_vec(),
+                    r2c.make_output_vec(),
+                    r2c.make_scratch_vec(),
+                )
+            },
+            |(line, spectrum, scratch), v| {
+                let n = line.len();
+                for (i, l) in line.iter_mut().enumerate() {
+                    *l = v[i.min(n - i).min(len - 1)];
+                }
+                // Lengths match by construction; realfft fails only on a mismatch.
+                let _ = r2c.process_with_scratch(line, spectrum, scratch);
+                for (o, s) in v.iter_mut().zip(spectrum.iter()) {
+                    *o = s.re;
+                }
+            },
+        );
+        let [a, b, c] = dims;
+        let mut rotated = vec![0.0f64; values.len()];
+        rotated
+            .par_chunks_mut(c * a)
+            .enumerate()
+            .for_each(|(j, plane)| {
+                for k in 0..c {
+                    for i in 0..a {
+                        plane[k * a + i] = values[(i * b + j) * c + k];
+                    }
+                }
+            });
+        values = rotated;
+        dims = [b, c, a];
+    }
+    values
 }
 
 impl PoissonSolver for IsolatedFftSolver {

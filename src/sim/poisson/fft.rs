@@ -33,6 +33,9 @@ use rustfft::{Fft, FftPlanner};
 
 use super::PoissonTimes;
 
+mod cmul;
+mod padded;
+
 const ZERO: Complex32 = Complex32::new(0.0, 0.0);
 
 /// Side of the square blocks of the transposes: 8 complex f32 are one 64-byte cache line.
@@ -218,9 +221,7 @@ impl HalfLine {
     fn split(&self, rows: &mut [Complex32]) {
         for row in rows.chunks_exact_mut(2 * self.h) {
             let (even, odd) = row.split_at_mut(self.h);
-            for ((o, e), w) in odd.iter_mut().zip(even.iter()).zip(&self.twiddle) {
-                *o = *e * *w;
-            }
+            cmul::twiddle(even, &self.twiddle, odd);
         }
     }
 
@@ -228,9 +229,7 @@ impl HalfLine {
     fn merge(&self, rows: &mut [Complex32]) {
         for row in rows.chunks_exact_mut(2 * self.h) {
             let (even, odd) = row.split_at_mut(self.h);
-            for ((e, o), w) in even.iter_mut().zip(odd.iter()).zip(&self.twiddle) {
-                *e += *o * w.conj();
-            }
+            cmul::add_twiddled_conj(even, odd, &self.twiddle);
         }
     }
 }
@@ -276,6 +275,8 @@ struct Work {
     a: Vec<Complex32>,
     /// A plane `[y][x]`.
     c: Vec<Complex32>,
+    /// A padded transform's plane `[x][y]`, x below half the padded x (empty otherwise).
+    e: Vec<Complex32>,
     scratch: Vec<Complex32>,
 }
 
@@ -301,6 +302,22 @@ struct PassClock {
 impl PassClock {
     fn add(slot: &AtomicU64, from: Instant, to: Instant) {
         slot.fetch_add((to - from).as_nanos() as u64, Ordering::Relaxed);
+    }
+
+    /// The phases of a convolution whose passes A, B and C ran from `t[0]` to `t[1]`,
+    /// `t[2]` and `t[3]`: pass B's wall time is shared out among its three parts in
+    /// proportion to the time its threads spent in each.
+    fn times(&self, t: [Instant; 4]) -> PoissonTimes {
+        let parts = [&self.forward, &self.multiply, &self.inverse]
+            .map(|a| a.load(Ordering::Relaxed) as f64);
+        let total = parts.iter().sum::<f64>().max(1.0);
+        let pass_b = (t[2] - t[1]).as_secs_f64();
+        let share = |i: usize| Duration::from_secs_f64(pass_b * parts[i] / total);
+        PoissonTimes {
+            fft: (t[1] - t[0]) + share(0),
+            green: share(1),
+            inverse_fft: share(2) + (t[3] - t[2]),
+        }
     }
 }
 
@@ -362,22 +379,33 @@ impl Fft3 {
         fft
     }
 
-    /// A `[kz][ky][kx]` table reordered, for a padded transform, to the parity order of
-    /// its x and y axes (mode `2k + p` at `p h + k`); a copy for the others.
-    pub fn parity_order(&self, table: &[f32]) -> Vec<f32> {
+    /// The Green's function table of a padded transform (the layout its
+    /// [`Fft3::convolve`] wants), from `green([mx, my, mz])`, the multiplier of the modes
+    /// `±mx, ±my, ±mz` (`m_d <= n[d] / 2`: the kernels of the padded solver are even in
+    /// each axis, so one octant of modes holds them all). Layout `[kz][my][kx]`: kz below
+    /// `n[2]/2 + 1`, `my <= n[1]/2` (the y rows are folded, pass B picks row `|ky|`),
+    /// and kx in the parity order of the half lines along x (mode `2k + p` at `p h +
+    /// k`). Half the size of a `[kz][ky][kx]` spectrum, so pass B streams half as much.
+    pub fn padded_table(&self, green: impl Fn([usize; 3]) -> f32 + Sync) -> Vec<f32> {
         let [nx, ny, _] = self.n;
-        let Some([hx, hy]) = &self.half else {
-            return table.to_vec();
-        };
-        let at = |pos: usize, h: usize| 2 * (pos % h) + pos / h;
-        let mut out = Vec::with_capacity(table.len());
-        for plane in table.chunks_exact(nx * ny) {
-            for y in 0..ny {
-                let row = &plane[at(y, hy.h) * nx..][..nx];
-                out.extend((0..nx).map(|x| row[at(x, hx.h)]));
+        let hx = self.half.as_ref().expect("a padded transform")[0].h;
+        let mut table = vec![0.0f32; self.nzc * (ny / 2 + 1) * nx];
+        table.par_chunks_mut(nx).enumerate().for_each(|(row, out)| {
+            let (kz, my) = (row / (ny / 2 + 1), row % (ny / 2 + 1));
+            for (pos, o) in out.iter_mut().enumerate() {
+                let mx = 2 * (pos % hx) + pos / hx;
+                *o = green([mx.min(nx - mx), my, kz]);
             }
+        });
+        table
+    }
+
+    /// Length of the table [`Fft3::convolve`] wants.
+    pub fn table_len(&self) -> usize {
+        match self.half {
+            Some(_) => self.nzc * (self.n[1] / 2 + 1) * self.n[0],
+            None => self.spectrum_len(),
         }
-        out
     }
 
     /// Whether rustfft's planner chose its AVX kernels on this CPU (the planner
@@ -403,6 +431,7 @@ impl Fft3 {
                 line: vec![0.0; nz],
                 a: vec![ZERO; ny * self.nzc],
                 c: vec![ZERO; nx * ny],
+                e: vec![ZERO; if self.half.is_some() { nx / 2 * ny } else { 0 }],
                 scratch: vec![ZERO; scratch],
             });
         }
@@ -415,8 +444,7 @@ impl Fft3 {
 
     /// Pass A: real transform along z and transform along y of the `extent`-shaped
     /// x-major block `input` at the origin (zero elsewhere), into `b = [x][kz][y]`.
-    /// With `prune`, along y by the half transforms (`extent[1]` is then `n[1] / 2`).
-    fn forward_zy(&mut self, input: &[f32], extent: [usize; 3], prune: bool) {
+    fn forward_zy(&mut self, input: &[f32], extent: [usize; 3]) {
         let [nx, ny, nz] = self.n;
         let [ex, ey, ez] = extent;
         assert!(ex <= nx && ey <= ny && ez <= nz && input.len() == ex * ey * ez);
@@ -429,7 +457,6 @@ impl Fft3 {
         self.ensure_work(ex.div_ceil(group));
         let r2c = &self.r2c;
         let fft_y = &self.fft_y;
-        let half_y = self.half.as_ref().filter(|_| prune).map(|[_, hy]| hy);
         self.b[..ex * slab]
             .par_chunks_mut(group * slab)
             .zip(self.work.par_iter_mut())
@@ -448,11 +475,6 @@ impl Fft3 {
                         let _ = r2c.process_with_scratch(line, out, scratch);
                     }
                     transpose(a, nzc, ey, nzc, b, ny);
-                    if let Some(hy) = half_y {
-                        hy.split(b);
-                        hy.forward.process_with_scratch(b, scratch);
-                        continue;
-                    }
                     if ey < ny {
                         for kz in 0..nzc {
                             b[kz * ny + ey..(kz + 1) * ny].fill(ZERO);
@@ -479,33 +501,13 @@ impl Fft3 {
         }
     }
 
-    /// The unnormalised spectrum (`[kz][ky][kx]`) of the `extent`-shaped x-major block
-    /// `input` at the origin (zero elsewhere). Used once per grid, for Green's functions
-    /// given in real space; the work buffer is released afterwards.
-    pub fn spectrum(&mut self, input: &[f32], extent: [usize; 3]) -> Vec<Complex32> {
-        let [nx, ny, _] = self.n;
-        let nzc = self.nzc;
-        self.forward_zy(input, extent, false);
-        let mut spectrum = vec![ZERO; self.spectrum_len()];
-        let b = &self.b;
-        let fft_x = &self.fft_x;
-        spectrum.par_chunks_mut(nx * ny).enumerate().for_each_init(
-            || vec![ZERO; fft_x.get_inplace_scratch_len()],
-            |scratch, (kz, c)| {
-                Self::gather_plane(b, [nx, ny, nzc], extent[0], kz, c);
-                fft_x.process_with_scratch(c, scratch);
-            },
-        );
-        self.b = Vec::new();
-        spectrum
-    }
-
     /// The cyclic convolution of the `extent_in` block `input` (zero elsewhere) with the
     /// kernel whose unnormalised spectrum is the real `table` (`[kz][ky][kx]`, including
-    /// the 1/Ntot of the inverse): writes the `extent_out` block at the origin into
-    /// `output` (x-major). Returns the time of each phase; pass B interleaves the x
-    /// transforms with the multiplication, and its wall time is shared out among the
-    /// phases in proportion to the time its threads spent in each.
+    /// the 1/Ntot of the inverse; for a padded transform that of `padded_table`): writes the
+    /// `extent_out` block at the origin into `output` (x-major). Returns the time of each
+    /// phase; pass B interleaves the x transforms with the multiplication, and its wall
+    /// time is shared out among the phases in proportion to the time its threads spent
+    /// in each.
     pub fn convolve(
         &mut self,
         input: &[f32],
@@ -514,20 +516,17 @@ impl Fft3 {
         output: &mut [f32],
         extent_out: [usize; 3],
     ) -> PoissonTimes {
+        if self.half.is_some() {
+            return self.convolve_padded(input, extent_in, table, output, extent_out);
+        }
         let [nx, ny, nz] = self.n;
         let [ox, oy, oz] = extent_out;
         assert!(ox <= nx && oy <= ny && oz <= nz && output.len() == ox * oy * oz);
         assert_eq!(table.len(), self.spectrum_len());
         let nzc = self.nzc;
         let ex = extent_in[0];
-        if let Some([hx, hy]) = &self.half {
-            assert!(
-                ex == hx.h && extent_in[1] == hy.h && ox == hx.h && oy == hy.h,
-                "a padded transform convolves blocks of half its size"
-            );
-        }
         let t0 = Instant::now();
-        self.forward_zy(input, extent_in, true);
+        self.forward_zy(input, extent_in);
         let t1 = Instant::now();
 
         // Pass B, per kz-plane.
@@ -539,7 +538,6 @@ impl Fft3 {
         self.ensure_work(nzc.div_ceil(group));
         let b = &self.b;
         let (fft_x, ifft_x, ifft_y) = (&self.fft_x, &self.ifft_x, &self.ifft_y);
-        let half = self.half.as_ref();
         self.d[..nzc * ox * ny]
             .par_chunks_mut(group * ox * ny)
             .zip(table.par_chunks(group * nx * ny))
@@ -551,30 +549,14 @@ impl Fft3 {
                 for (j, (d, green)) in planes.zip(greens.chunks_exact(nx * ny)).enumerate() {
                     let kz = g * group + j;
                     let s0 = Instant::now();
-                    if let Some([hx, _]) = half {
-                        transpose(&b[kz * ny..], nzc * ny, ex, ny, c, nx);
-                        hx.split(c);
-                        hx.forward.process_with_scratch(c, scratch);
-                    } else {
-                        Self::gather_plane(b, [nx, ny, nzc], ex, kz, c);
-                        fft_x.process_with_scratch(c, scratch);
-                    }
+                    Self::gather_plane(b, [nx, ny, nzc], ex, kz, c);
+                    fft_x.process_with_scratch(c, scratch);
                     let s1 = Instant::now();
-                    for (v, &m) in c.iter_mut().zip(green) {
-                        *v *= m;
-                    }
+                    cmul::scale(c, green);
                     let s2 = Instant::now();
-                    if let Some([hx, hy]) = half {
-                        hx.inverse.process_with_scratch(c, scratch);
-                        hx.merge(c);
-                        transpose(c, nx, ny, ox, d, ny);
-                        hy.inverse.process_with_scratch(d, scratch);
-                        hy.merge(d);
-                    } else {
-                        ifft_x.process_with_scratch(c, scratch);
-                        transpose(c, nx, ny, ox, d, ny);
-                        ifft_y.process_with_scratch(d, scratch);
-                    }
+                    ifft_x.process_with_scratch(c, scratch);
+                    transpose(c, nx, ny, ox, d, ny);
+                    ifft_y.process_with_scratch(d, scratch);
                     let s3 = Instant::now();
                     PassClock::add(&clock.forward, s0, s1);
                     PassClock::add(&clock.multiply, s1, s2);
@@ -582,8 +564,17 @@ impl Fft3 {
                 }
             });
         let t2 = Instant::now();
+        self.inverse_z(ny, output, extent_out);
+        clock.times([t0, t1, t2, Instant::now()])
+    }
 
-        // Pass C, per x-slab of the output.
+    /// Pass C, per x-slab of the output: blocked transpose of `d = [kz][x][y]` (rows of
+    /// `row` values, x below `extent_out[0]`) to `[y][kz]`, inverse real transform along
+    /// z of the wanted lines, copy of the wanted block into `output`.
+    fn inverse_z(&mut self, row: usize, output: &mut [f32], extent_out: [usize; 3]) {
+        let nz = self.n[2];
+        let nzc = self.nzc;
+        let [ox, oy, oz] = extent_out;
         let group = group_len(ox);
         self.ensure_work(ox.div_ceil(group));
         let d = &self.d;
@@ -596,12 +587,12 @@ impl Fft3 {
                 for (j, out) in slabs.chunks_exact_mut(oy * oz).enumerate() {
                     let x = g * group + j;
                     let a = &mut w.a[..oy * nzc];
-                    transpose(&d[x * ny..], ox * ny, nzc, oy, a, nzc);
+                    transpose(&d[x * row..], ox * row, nzc, oy, a, nzc);
                     for (spec, o) in a.chunks_exact_mut(nzc).zip(out.chunks_exact_mut(oz)) {
                         // The DC and Nyquist bins of a real signal's spectrum are real;
                         // the round-off imaginary parts would make realfft refuse them.
                         spec[0].im = 0.0;
-                        if nz % 2 == 0 {
+                        if nz.is_multiple_of(2) {
                             spec[nzc - 1].im = 0.0;
                         }
                         let _ = c2r.process_with_scratch(spec, &mut w.line, &mut w.scratch);
@@ -609,17 +600,5 @@ impl Fft3 {
                     }
                 }
             });
-        let t3 = Instant::now();
-
-        let parts = [&clock.forward, &clock.multiply, &clock.inverse]
-            .map(|a| a.load(Ordering::Relaxed) as f64);
-        let total = parts.iter().sum::<f64>().max(1.0);
-        let pass_b = (t2 - t1).as_secs_f64();
-        let share = |i: usize| Duration::from_secs_f64(pass_b * parts[i] / total);
-        PoissonTimes {
-            fft: (t1 - t0) + share(0),
-            green: share(1),
-            inverse_fft: share(2) + (t3 - t2),
-        }
     }
 }

@@ -1,0 +1,144 @@
+//! The convolution of a zero-padded [`Fft3`] (the isolated solver): the same line
+//! transforms as the general path, in an order that keeps the arrays between the passes
+//! at the size of the unpadded block.
+//!
+//! The general path's pass A transforms along z and y, so its array `b` holds the padded
+//! y axis (`2h` rows per kz), and pass B hands pass C the padded y axis too. Here:
+//! - A, per x-slab (x < h_x): real transform along z of every line, blocked transpose
+//!   to `b = [x][kz][y]`, y < h_y: the non-zero half of the padded y axis only.
+//! - B, per kz-plane: gather `[x][y]` from `b` (contiguous rows), half-line transform
+//!   along y, transpose to `[y][x]`, half-line transform along x, multiply by the
+//!   Green's function, inverse along x, transpose back, inverse along y, keep y < h_y
+//!   into `d = [kz][x][y]`, x < h_x. Both transposes are in cache (the plane is 1 MB at
+//!   128^3).
+//! - C, per x-slab: as the general path (transpose to `[y][kz]`, inverse real
+//!   transform along z, the wanted block into the output).
+//!
+//! `b` and `d` are half the size of the general path's (17 MB each at 128^3, not
+//! 34 MB), so the solve moves 68 MB less through memory. Each line meets the same plan
+//! on the same values as before, so the bits are those of the general path's order.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::{Fft3, PassClock, PoissonTimes, cmul, group_len, huge_zeroed, transpose};
+
+impl Fft3 {
+    /// [`Fft3::convolve`] of a [`Fft3::padded`] transform: `input` and `output` are the
+    /// `h_x x h_y x extent[2]` blocks at the origin.
+    pub(super) fn convolve_padded(
+        &mut self,
+        input: &[f32],
+        extent_in: [usize; 3],
+        table: &[f32],
+        output: &mut [f32],
+        extent_out: [usize; 3],
+    ) -> PoissonTimes {
+        let [nx, ny, nz] = self.n;
+        let nzc = self.nzc;
+        let [ex, ey, ez] = extent_in;
+        let [ox, oy, oz] = extent_out;
+        let [hx, hy] = [0, 1].map(|d| self.half.as_ref().map_or(0, |half| half[d].h));
+        assert!(
+            hx > 0 && ex == hx && ey == hy && ox == hx && oy == hy,
+            "a padded transform convolves blocks of half its size"
+        );
+        assert!(ez <= nz && oz <= nz && input.len() == ex * ey * ez);
+        assert!(output.len() == ox * oy * oz && table.len() == self.table_len());
+        // Buffers for passes A and B (before `half` is borrowed); pass C makes its own.
+        let groups = [ex, nzc].map(|n| n.div_ceil(group_len(n)));
+        self.ensure_work(groups[0].max(groups[1]));
+        let t0 = Instant::now();
+
+        // Pass A, per x-slab: z, then the slab to [kz][y].
+        let slab = nzc * ey;
+        if self.b.len() < ex * slab {
+            self.b = huge_zeroed(ex * slab);
+        }
+        let group = group_len(ex);
+        let r2c = &self.r2c;
+        self.b[..ex * slab]
+            .par_chunks_mut(group * slab)
+            .zip(self.work.par_iter_mut())
+            .enumerate()
+            .for_each(|(g, (slabs, w))| {
+                for (j, b) in slabs.chunks_exact_mut(slab).enumerate() {
+                    let x = g * group + j;
+                    let (line, scratch) = (&mut w.line, &mut w.scratch);
+                    let a = &mut w.a[..ey * nzc];
+                    for (y, out) in a.chunks_exact_mut(nzc).enumerate() {
+                        let row = (x * ey + y) * ez;
+                        line[..ez].copy_from_slice(&input[row..row + ez]);
+                        // realfft uses its input as scratch: the padding is reset per line.
+                        line[ez..].fill(0.0);
+                        // Lengths match by construction; realfft fails only on a mismatch.
+                        let _ = r2c.process_with_scratch(line, out, scratch);
+                    }
+                    transpose(a, nzc, ey, nzc, b, ey);
+                }
+            });
+        let t1 = Instant::now();
+
+        // Pass B, per kz-plane: y, x, multiply, inverse x, inverse y.
+        let plane = ox * oy;
+        if self.d.len() < nzc * plane {
+            self.d = huge_zeroed(nzc * plane);
+        }
+        let clock = PassClock::default();
+        let group = group_len(nzc);
+        let b = &self.b;
+        let Some([half_x, half_y]) = self.half.as_ref() else {
+            unreachable!("checked above")
+        };
+        self.d[..nzc * plane]
+            .par_chunks_mut(group * plane)
+            .zip(table.par_chunks(group * (hy + 1) * nx))
+            .zip(self.work.par_iter_mut())
+            .enumerate()
+            .for_each(|(g, ((planes, greens), w))| {
+                let (c, e, scratch) = (&mut w.c, &mut w.e[..ex * ny], &mut w.scratch);
+                let planes = planes.chunks_exact_mut(plane);
+                let greens = greens.chunks_exact((hy + 1) * nx);
+                for (j, (d, green)) in planes.zip(greens).enumerate() {
+                    let kz = g * group + j;
+                    let s0 = Instant::now();
+                    for (x, row) in e.chunks_exact_mut(ny).enumerate() {
+                        let at = (x * nzc + kz) * ey;
+                        row[..ey].copy_from_slice(&b[at..at + ey]);
+                    }
+                    half_y.split(e);
+                    half_y.forward.process_with_scratch(e, scratch);
+                    transpose(e, ny, ex, ny, c, nx);
+                    half_x.split(c);
+                    half_x.forward.process_with_scratch(c, scratch);
+                    let s1 = Instant::now();
+                    for (pos, row) in c.chunks_exact_mut(nx).enumerate() {
+                        // Row `pos` holds mode ky = 2k + p (parity order); its
+                        // multipliers are those of |ky|.
+                        let ky = 2 * (pos % hy) + pos / hy;
+                        let my = ky.min(ny - ky);
+                        cmul::scale(row, &green[my * nx..(my + 1) * nx]);
+                    }
+                    let s2 = Instant::now();
+                    half_x.inverse.process_with_scratch(c, scratch);
+                    half_x.merge(c);
+                    transpose(c, nx, ny, ox, e, ny);
+                    half_y.inverse.process_with_scratch(e, scratch);
+                    half_y.merge(e);
+                    for (row, out) in e.chunks_exact(ny).zip(d.chunks_exact_mut(oy)) {
+                        out.copy_from_slice(&row[..oy]);
+                    }
+                    let s3 = Instant::now();
+                    PassClock::add(&clock.forward, s0, s1);
+                    PassClock::add(&clock.multiply, s1, s2);
+                    PassClock::add(&clock.inverse, s2, s3);
+                }
+            });
+
+        // Pass C, per x-slab of the output: as the general path, from the compact `d`.
+        let t2 = Instant::now();
+        self.inverse_z(oy, output, extent_out);
+        clock.times([t0, t1, t2, Instant::now()])
+    }
+}
