@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::eos_pass::EosPass;
 use super::integrator::deposit_grouping;
 use super::{Eos, Simulation, field, ideal};
 
@@ -37,42 +38,18 @@ impl Simulation {
                 |i| [1.0, vx[i], vy[i], vz[i]],
                 &mut self.gas,
             );
-            let gamma = eos.gamma();
+            let pass = EosPass {
+                eos,
+                to_density,
+                cell_mass,
+            };
             let slab = shape.slab_len();
-            // The isothermal pressure is recomputed where it is read (`GasGrid::p`).
-            let isothermal = matches!(eos, Eos::Isothermal { .. });
             let parts: Vec<(f64, f64, f64)> = self
                 .gas
                 .par_chunks_mut(slab)
                 .zip(self.density.par_chunks_mut(slab))
                 .zip(self.pressure.par_chunks_mut(slab))
-                .map(|((g, d), pr)| {
-                    let (mut mx, mut th, mut c2) = (0.0f64, 0.0f64, 0.0f64);
-                    for c in 0..g.len() {
-                        let w = g[c][0];
-                        let rho = w * to_density;
-                        d[c] = rho;
-                        let pc = eos.pressure(rho);
-                        if !isothermal {
-                            pr[c] = pc;
-                        }
-                        if w > 0.0 {
-                            let inv = 1.0 / w;
-                            g[c] = [rho, g[c][1] * inv, g[c][2] * inv, g[c][3] * inv];
-                            mx = mx.max(rho as f64);
-                            th += w as f64 * cell_mass * eos.specific_energy(rho);
-                            c2 = c2.max((gamma * pc / rho) as f64);
-                        } else if !rho.is_finite() {
-                            g[c] = [rho, g[c][1] * 0.0, g[c][2] * 0.0, g[c][3] * 0.0];
-                            mx = f64::NAN;
-                        }
-                        // (w = 0: no particle weight reached the cell, so its momentum
-                        // is +0 as well, and the cell already holds what the conversion
-                        // [0 to_density, 0 / 0 -> 0] would write: not storing it keeps
-                        // the cache line clean.)
-                    }
-                    (mx, th, c2)
-                })
+                .map(|((g, d), pr)| pass.slab(g, d, pr))
                 .collect();
             fold_grid_stats(&parts)
         } else {
