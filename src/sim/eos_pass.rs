@@ -21,6 +21,8 @@ pub(super) struct EosPass {
     pub to_density: f32,
     /// Mass per unit deposit weight (the particle mass).
     pub cell_mass: f64,
+    /// Cells per row (`nz`).
+    pub row_len: usize,
 }
 
 /// Running statistics of a slab.
@@ -35,25 +37,30 @@ struct Stats {
 
 impl EosPass {
     /// Converts the slab `gas` (`[w, w vx, w vy, w vz]` per cell) in place, writes the
-    /// density (and, unless isothermal, the pressure); returns the peak density (NaN
-    /// when a cell's density is not finite), the thermal energy and the peak `c^2`.
+    /// density (and, unless isothermal, the pressure), and sets `rows[r]` for every row
+    /// of the slab that holds a cell with a bit set afterwards (the next deposit then
+    /// zeroes only those: the others are all +0). Returns the peak density (NaN when a
+    /// cell's density is not finite), the thermal energy and the peak `c^2`.
     pub fn slab(
         &self,
         gas: &mut [[f32; 4]],
         density: &mut [f32],
         pressure: &mut [f32],
+        rows: &mut [bool],
     ) -> (f64, f64, f64) {
         let mut st = Stats::default();
+        rows.fill(false);
         let mut done = 0;
         #[cfg(target_arch = "x86_64")]
         if let Eos::Isothermal { temperature } = self.eos
             && std::arch::is_x86_feature_detected!("avx2")
         {
             // SAFETY: AVX2 is present (checked).
-            done = unsafe { self.isothermal_avx2(temperature, gas, density, &mut st) };
+            done = unsafe { self.isothermal_avx2(temperature, gas, density, rows, &mut st) };
         }
         for c in done..gas.len() {
             self.cell(&mut gas[c], &mut density[c], &mut pressure[c], &mut st);
+            self.mark(&gas[c..=c], c, rows);
         }
         let max_density = if st.bad { f64::NAN } else { st.max_density };
         (max_density, st.thermal, st.max_c2)
@@ -85,6 +92,24 @@ impl EosPass {
         // would write: not storing it keeps the cache line clean.)
     }
 
+    /// Sets the row flag of `cells` (starting at cell `first` of the slab) if any of
+    /// their bits is set.
+    #[inline]
+    fn mark(&self, cells: &[[f32; 4]], first: usize, rows: &mut [bool]) {
+        if cells.iter().flatten().any(|v| v.to_bits() != 0) {
+            self.mark_rows(first, cells.len(), rows);
+        }
+    }
+
+    /// Sets the flags of the rows that cells `first..first + n` of the slab lie in.
+    #[inline]
+    fn mark_rows(&self, first: usize, n: usize, rows: &mut [bool]) {
+        let last = (first + n - 1) / self.row_len;
+        for r in &mut rows[first / self.row_len..=last] {
+            *r = true;
+        }
+    }
+
     /// The isothermal pass over whole blocks of eight cells; returns the number of
     /// cells done (the rest is the caller's).
     ///
@@ -97,6 +122,7 @@ impl EosPass {
         temperature: f32,
         gas: &mut [[f32; 4]],
         density: &mut [f32],
+        rows: &mut [bool],
         st: &mut Stats,
     ) -> usize {
         use std::arch::x86_64::*;
@@ -144,14 +170,25 @@ impl EosPass {
                         let mut unused = 0.0;
                         self.cell(cell, &mut density[8 * k + c], &mut unused, st);
                     }
+                    self.mark(cells, 8 * k, rows);
                     continue;
                 }
                 let rho_natural = _mm256_permutevar8x32_ps(rho, natural);
                 _mm256_storeu_ps(density.as_mut_ptr().add(8 * k), rho_natural);
                 let mask = _mm256_movemask_ps(occupied);
                 if mask == 0 {
+                    // Nothing stored: the cells keep what was loaded.
+                    let bits = _mm256_castps_si256(_mm256_or_ps(
+                        _mm256_or_ps(r[0], r[1]),
+                        _mm256_or_ps(r[2], r[3]),
+                    ));
+                    if _mm256_testz_si256(bits, bits) == 0 {
+                        self.mark_rows(8 * k, 8, rows);
+                    }
                     continue;
                 }
+                // An occupied cell holds rho > 0.
+                self.mark_rows(8 * k, 8, rows);
                 // Occupied lanes: [rho, m / w] (m * (1 / w), as the scalar code).
                 let inv = _mm256_div_ps(one, w);
                 let lanes = [
@@ -227,7 +264,10 @@ mod tests {
                     (true, _) => -1.5,
                     _ => w,
                 };
-                if w > 0.0 || w.is_nan() {
+                if (600..900).contains(&i) || (1200..1300).contains(&i) && i != 1250 {
+                    // Empty stretches (whole rows), one with a lone -0 weight.
+                    [0.0, 0.0, 0.0, 0.0]
+                } else if w > 0.0 || w.is_nan() {
                     [w, m(3) * w, m(9) * w, m(17) * w]
                 } else {
                     [w, 0.0, 0.0, 0.0]
@@ -247,6 +287,8 @@ mod tests {
             eos: Eos::Isothermal { temperature: 0.37 },
             to_density: 12.5,
             cell_mass: 1.0e-6,
+            // Not a multiple of 8: blocks straddle rows.
+            row_len: 12,
         };
         for damaged in [false, true] {
             let n = 8 * 300 + 5;
@@ -254,11 +296,36 @@ mod tests {
             let mut want = gas.clone();
             let (mut d, mut dw) = (vec![0.0f32; n], vec![0.0f32; n]);
             let (mut pr, mut pw) = (vec![0.0f32; n], vec![0.0f32; n]);
-            let got = pass.slab(&mut gas, &mut d, &mut pr);
+            let mut rows = vec![true; n.div_ceil(12)];
+            gas[1250][0] = -0.0;
+            want[1250][0] = -0.0;
+            let got = pass.slab(&mut gas, &mut d, &mut pr, &mut rows);
             let mut st = Stats::default();
             for c in 0..n {
                 pass.cell(&mut want[c], &mut dw[c], &mut pw[c], &mut st);
             }
+            // Sound: every row with a bit set is flagged.
+            let nonzero = |c: &[[f32; 4]]| c.iter().flatten().any(|v| v.to_bits() != 0);
+            for (r, cells) in want.chunks(12).enumerate() {
+                assert!(!nonzero(cells) || rows[r], "row {r} is not flagged");
+            }
+            // Tight to the granularity of the pass: a row is flagged only when a block
+            // of eight it shares (or, in the tail, one of its cells) has a bit set.
+            let mut want_rows = vec![false; rows.len()];
+            let blocks = n / 8;
+            for k in 0..blocks {
+                if nonzero(&want[8 * k..8 * k + 8]) {
+                    want_rows[8 * k / 12..=(8 * k + 7) / 12].fill(true);
+                }
+            }
+            for c in 8 * blocks..n {
+                if nonzero(&want[c..=c]) {
+                    want_rows[c / 12] = true;
+                }
+            }
+            assert_eq!(rows, want_rows, "row flags, damaged: {damaged}");
+            let empty = want_rows.iter().filter(|r| !**r).count();
+            assert!(empty >= 30, "{empty} empty rows: the flags are not tested");
             let bits = |v: &[[f32; 4]]| -> Vec<[u32; 4]> {
                 v.iter().map(|c| c.map(f32::to_bits)).collect()
             };

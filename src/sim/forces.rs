@@ -8,6 +8,7 @@ use rayon::prelude::*;
 
 use super::eos_pass::EosPass;
 use super::integrator::deposit_grouping;
+use super::kernel::DepositArgs;
 use super::{Eos, Simulation, field, ideal};
 
 impl Simulation {
@@ -28,29 +29,41 @@ impl Simulation {
             self.ideal_gas_grid(gamma)
         } else if let Some(eos) = self.eos {
             let (vx, vy, vz) = (&p.vx, &p.vy, &p.vz);
-            self.gas_depositor.deposit(
-                &shape,
-                self.kernel,
+            // The rows the last EOS pass left non-zero (taken: while the deposit runs,
+            // and if it panics, no mask claims anything about the grid).
+            let rows = self.gas_rows.take();
+            let args = DepositArgs {
+                shape: &shape,
+                kind: self.kernel,
                 pos,
                 grouping,
-                self.isolated,
-                &[vx, vy, vz],
+                isolated: self.isolated,
+                streams: &[vx, vy, vz],
+            };
+            self.gas_depositor.deposit_rows(
+                args,
                 |i| [1.0, vx[i], vy[i], vz[i]],
+                rows.as_deref(),
                 &mut self.gas,
             );
             let pass = EosPass {
                 eos,
                 to_density,
                 cell_mass,
+                row_len: shape.cells[2],
             };
             let slab = shape.slab_len();
+            let mut rows = rows.unwrap_or_default();
+            rows.resize(shape.cells[0] * shape.cells[1], false);
             let parts: Vec<(f64, f64, f64)> = self
                 .gas
                 .par_chunks_mut(slab)
                 .zip(self.density.par_chunks_mut(slab))
                 .zip(self.pressure.par_chunks_mut(slab))
-                .map(|((g, d), pr)| pass.slab(g, d, pr))
+                .zip(rows.par_chunks_mut(shape.cells[1]))
+                .map(|(((g, d), pr), r)| pass.slab(g, d, pr, r))
                 .collect();
+            self.gas_rows = Some(rows);
             fold_grid_stats(&parts)
         } else {
             // The kinetic model deposits straight into the density grid.

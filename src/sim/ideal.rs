@@ -42,6 +42,8 @@ impl Simulation {
         let to_density = p.particle_mass / shape.cell_volume();
         let grouping = deposit_grouping(&self.sorter, self.drift_since_sort);
         let (vx, vy, vz) = (&p.vx, &p.vy, &p.vz);
+        // This writes `gas` without the isothermal row mask.
+        self.gas_rows = None;
         self.gas_depositor.deposit(
             &shape,
             self.kernel,

@@ -25,7 +25,7 @@ use super::grid::{GridShape, wrap};
 pub(crate) mod block;
 mod deposit;
 pub use block::{block_kernels_available, set_block_kernels};
-pub use deposit::{Depositor, Grouping, sorted_group_slabs};
+pub use deposit::{DepositArgs, Depositor, Grouping, sorted_group_slabs};
 mod lanes;
 pub use lanes::prefetch_ahead;
 pub(crate) use lanes::prefetch_stencil;

@@ -143,6 +143,10 @@ pub struct Simulation {
     mass_depositor: Depositor<1>,
     gas_depositor: Depositor<4>,
     gas: Vec<[f32; 4]>,
+    /// The rows (`x * ny + y`) of `gas` that may hold a non-zero cell, as the last
+    /// isothermal or adiabatic EOS pass left it (`None`: unknown). Whatever else
+    /// writes `gas` sets it to `None`.
+    gas_rows: Option<Vec<bool>>,
     density: Vec<f32>,
     pressure: Vec<f32>,
     potential: Vec<f32>,
@@ -253,6 +257,7 @@ impl Simulation {
             mass_depositor: Depositor::default(),
             gas_depositor: Depositor::default(),
             gas: vec![[0.0; 4]; gas_len],
+            gas_rows: None,
             density: vec![0.0; len],
             pressure: vec![0.0; gas_len],
             potential: vec![0.0; len],

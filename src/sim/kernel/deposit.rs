@@ -56,6 +56,24 @@ pub fn sorted_group_slabs(nx: usize, drift_slabs: usize) -> Option<usize> {
         .find(|&b| nx.is_multiple_of(2 * b) && nx / b >= 4 && drift_slabs <= (b - 2) / 2)
 }
 
+/// What a deposit deposits, besides the payload and the grid (see
+/// [`Depositor::deposit`]).
+#[derive(Clone, Copy)]
+pub struct DepositArgs<'a> {
+    /// The grid.
+    pub shape: &'a GridShape,
+    /// The assignment kernel.
+    pub kind: KernelKind,
+    /// Particle positions, in `[0, L)`.
+    pub pos: [&'a [f32]; 3],
+    /// The particle order.
+    pub grouping: Grouping<'a>,
+    /// Skip the particles off the grid.
+    pub isolated: bool,
+    /// Per-particle arrays the payload reads (prefetch hints).
+    pub streams: &'a [&'a [f32]],
+}
+
 /// Reusable buffers of the deterministic parallel deposit.
 #[derive(Default)]
 pub struct Depositor<const C: usize> {
@@ -90,8 +108,52 @@ impl<const C: usize> Depositor<C> {
     ) where
         F: Fn(usize) -> [f32; C] + Sync,
     {
-        grid.par_chunks_mut(shape.slab_len())
-            .for_each(|s| s.fill([0.0; C]));
+        let input = DepositArgs {
+            shape,
+            kind,
+            pos,
+            grouping,
+            isolated,
+            streams,
+        };
+        self.deposit_rows(input, payload, None, grid);
+    }
+
+    /// [`Depositor::deposit`], where the caller knows that `grid` is zero outside the
+    /// rows `nonzero_rows[x * ny + y]` (`None`: anything may be anywhere): only those
+    /// rows are zeroed before the deposit. A wrong mask gives wrong sums, never unsound
+    /// code; a mask of the wrong length is ignored (the whole grid is zeroed).
+    pub fn deposit_rows<F>(
+        &mut self,
+        args: DepositArgs<'_>,
+        payload: F,
+        nonzero_rows: Option<&[bool]>,
+        grid: &mut [[f32; C]],
+    ) where
+        F: Fn(usize) -> [f32; C] + Sync,
+    {
+        let DepositArgs {
+            shape,
+            kind,
+            pos,
+            grouping,
+            isolated,
+            streams,
+        } = args;
+        let [_, ny, nz] = shape.cells;
+        match nonzero_rows {
+            Some(rows) if rows.len() * nz == grid.len() && ny > 0 => grid
+                .par_chunks_mut(shape.slab_len())
+                .zip(rows.par_chunks(ny))
+                .for_each(|(slab, rows)| {
+                    for (row, _) in slab.chunks_mut(nz).zip(rows).filter(|(_, r)| **r) {
+                        row.fill([0.0; C]);
+                    }
+                }),
+            _ => grid
+                .par_chunks_mut(shape.slab_len())
+                .for_each(|s| s.fill([0.0; C])),
+        }
         let sorted = match grouping {
             Grouping::Sorted {
                 slab_starts,
