@@ -324,8 +324,9 @@ impl PassClock {
 /// A 3D real-to-complex FFT of an `n[0] x n[1] x n[2]` grid (x-major), parallel over
 /// slabs and planes, with reusable buffers (no allocation per transform after the first).
 ///
-/// Spectrum layout (of [`Fft3::spectrum`] and of the Green's function tables):
-/// `[kz][ky][kx]` with `kz < n[2]/2 + 1` (kx fastest).
+/// Spectrum layout (of the periodic Green's function table): `[kz][ky][kx]` with
+/// `kz < n[2]/2 + 1` (kx fastest); a padded transform's table is that of
+/// [`Fft3::padded_table`].
 pub struct Fft3 {
     n: [usize; 3],
     nzc: usize,
@@ -371,7 +372,7 @@ impl Fft3 {
     /// Plans the transforms of the zero-padded grid `2 cells` whose convolutions take
     /// and give `cells` blocks at the origin: along x and y by pairs of half-length
     /// transforms (see `HalfLine`), so that [`Fft3::convolve`] wants its table in the
-    /// parity order of [`Fft3::parity_order`]. [`Fft3::spectrum`] is unchanged.
+    /// layout of [`Fft3::padded_table`].
     pub fn padded(cells: [usize; 3]) -> Self {
         let mut fft = Self::new(cells.map(|c| 2 * c));
         let mut cp = FftPlanner::<f32>::new();
