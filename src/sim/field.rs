@@ -177,13 +177,42 @@ fn face_state(
     }
     let lim = gas.limiter;
     let half = 0.5;
-    let r = q[0] + half * limited_slope(lim, q[0] - qo[0], qn[0] - q[0]);
-    let u = q[dim] + half * limited_slope(lim, q[dim] - qo[dim], qn[dim] - q[dim]);
+    // The limited slope keeps `q + slope / 2` between q and qn in exact arithmetic; in
+    // f32 it can overshoot qn by a rounding of q when qn is many orders of magnitude
+    // smaller (a TSC tail cell next to a dense one): a pressure of -5e-23 next to
+    // +7e-24, and then the face's sound speed is the root of a negative number. The
+    // clamp changes nothing else (a value inside the interval is returned as it is,
+    // and a NaN stays NaN).
+    let r = between(
+        q[0] + half * limited_slope(lim, q[0] - qo[0], qn[0] - q[0]),
+        q[0],
+        qn[0],
+    );
+    let u = between(
+        q[dim] + half * limited_slope(lim, q[dim] - qo[dim], qn[dim] - q[dim]),
+        q[dim],
+        qn[dim],
+    );
     let pf = match gas.eos {
         Eos::Isothermal { temperature } => temperature * r,
-        Eos::Adiabatic { .. } | Eos::Ideal { .. } => p + half * limited_slope(lim, p - po, pn - p),
+        Eos::Adiabatic { .. } | Eos::Ideal { .. } => {
+            between(p + half * limited_slope(lim, p - po, pn - p), p, pn)
+        }
     };
     (r, u, pf)
+}
+
+/// `v` clamped to the interval between `a` and `b` (either order); NaN stays NaN.
+#[inline(always)]
+fn between(v: f32, a: f32, b: f32) -> f32 {
+    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+    if v < lo {
+        lo
+    } else if v > hi {
+        hi
+    } else {
+        v
+    }
 }
 
 /// Pressure at the face between cells `b` and `c` along axis `d` (1..=3 in `cells`) with
@@ -426,4 +455,64 @@ pub fn compute_field(
                 }
             }
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The face states of a dense cell, a TSC-tail cell and an empty one, along z, as
+    /// the adiabatic run of `tests/flux_order.rs` met them: before the clamp the tail
+    /// cell's face pressure was -5.3e-23 and the face pressure NaN.
+    #[test]
+    fn a_face_next_to_a_tail_cell_has_a_finite_pressure() {
+        let cells = [
+            [0.009829473, -0.6501342, 0.4830363, 1.3980694],
+            [3.1223992e-9, -0.51763153, 0.63675547, 0.91070706],
+            [5.2275787e-14, -0.51763153, 0.63675547, 0.91070706],
+            [0.0, 0.0, 0.0, 0.0],
+        ];
+        let pressure = [4.5104214e-5, 6.6703363e-16, 7.308611e-24, 0.0];
+        for limiter in [Limiter::Minmod, Limiter::VanLeer, Limiter::Mc] {
+            let gas = GasGrid {
+                eos: Eos::Adiabatic {
+                    entropy: 1.0,
+                    gamma: 5.0 / 3.0,
+                },
+                cells: &cells,
+                pressure: &pressure,
+                surface: Surface::Vacuum,
+                reconstruction: Reconstruction::Linear,
+                limiter,
+            };
+            let (r, u, p) = face_state(
+                &gas,
+                3,
+                [cells[0], cells[1], cells[2]],
+                [pressure[0], pressure[1], pressure[2]],
+            );
+            assert!(
+                p >= pressure[2] && p <= pressure[1],
+                "{limiter:?}: p = {p:e}"
+            );
+            assert!(
+                r >= cells[2][0] && r <= cells[1][0],
+                "{limiter:?}: rho = {r:e}"
+            );
+            assert!(u.is_finite());
+            let f = linear_face::<false>(&gas, 5.0 / 3.0, [0, 1, 2, 3], 3);
+            assert!(
+                f.is_finite() && f >= 0.0,
+                "{limiter:?}: face pressure {f:e}"
+            );
+        }
+    }
+
+    #[test]
+    fn between_clamps_either_order_and_keeps_nan() {
+        assert_eq!(between(-1.0, 0.0, 2.0), 0.0);
+        assert_eq!(between(3.0, 2.0, 0.0), 2.0);
+        assert_eq!(between(1.5, 2.0, 0.0).to_bits(), 1.5f32.to_bits());
+        assert!(between(f32::NAN, 0.0, 1.0).is_nan());
+    }
 }
