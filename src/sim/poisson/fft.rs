@@ -280,6 +280,32 @@ struct Work {
     scratch: Vec<Complex32>,
 }
 
+impl Work {
+    /// Real transform along z of the `ey` lines of x-slab `x` of the x-major block
+    /// `input` (`ey x ez` per slab, zero beyond `ez` up to the transform's length)
+    /// into `a = [y][kz]`; returns that part of `a`.
+    fn forward_z(
+        &mut self,
+        r2c: &dyn RealToComplex<f32>,
+        input: &[f32],
+        x: usize,
+        [ey, ez]: [usize; 2],
+        nzc: usize,
+    ) -> &mut [Complex32] {
+        let (line, scratch) = (&mut self.line, &mut self.scratch);
+        let a = &mut self.a[..ey * nzc];
+        for (y, out) in a.chunks_exact_mut(nzc).enumerate() {
+            let row = (x * ey + y) * ez;
+            line[..ez].copy_from_slice(&input[row..row + ez]);
+            // realfft uses its input as scratch: the padding is reset per line.
+            line[ez..].fill(0.0);
+            // Lengths match by construction; realfft fails only on a mismatch.
+            let _ = r2c.process_with_scratch(line, out, scratch);
+        }
+        a
+    }
+}
+
 /// Groups per rayon thread: more than one, so that a thread that the machine's load
 /// slows down leaves groups to the others.
 const GROUPS_PER_THREAD: usize = 4;
@@ -300,8 +326,14 @@ struct PassClock {
 }
 
 impl PassClock {
-    fn add(slot: &AtomicU64, from: Instant, to: Instant) {
-        slot.fetch_add((to - from).as_nanos() as u64, Ordering::Relaxed);
+    /// Adds a plane's forward (`s[0]..s[1]`), multiply and inverse times.
+    fn record(&self, s: [Instant; 4]) {
+        for (slot, w) in [&self.forward, &self.multiply, &self.inverse]
+            .iter()
+            .zip(s.windows(2))
+        {
+            slot.fetch_add((w[1] - w[0]).as_nanos() as u64, Ordering::Relaxed);
+        }
     }
 
     /// The phases of a convolution whose passes A, B and C ran from `t[0]` to `t[1]`,
@@ -443,14 +475,17 @@ impl Fft3 {
         self.nzc * self.n[0] * self.n[1]
     }
 
-    /// Pass A: real transform along z and transform along y of the `extent`-shaped
-    /// x-major block `input` at the origin (zero elsewhere), into `b = [x][kz][y]`.
-    fn forward_zy(&mut self, input: &[f32], extent: [usize; 3]) {
+    /// Pass A: real transform along z of the `extent`-shaped x-major block `input` at
+    /// the origin (zero elsewhere), into `b = [x][kz][y]` with rows of `row` values
+    /// (at least `extent[1]`); `along_y`: also the transform along y of every row (then
+    /// `row = n[1]`, zero beyond `extent[1]`).
+    fn forward_zy(&mut self, input: &[f32], extent: [usize; 3], row: usize, along_y: bool) {
         let [nx, ny, nz] = self.n;
         let [ex, ey, ez] = extent;
-        assert!(ex <= nx && ey <= ny && ez <= nz && input.len() == ex * ey * ez);
+        assert!(ex <= nx && ey <= row && row <= ny && ez <= nz && input.len() == ex * ey * ez);
+        assert!(!along_y || row == ny);
         let nzc = self.nzc;
-        let slab = nzc * ny;
+        let slab = nzc * row;
         if self.b.len() < ex * slab {
             self.b = huge_zeroed(ex * slab);
         }
@@ -465,23 +500,17 @@ impl Fft3 {
             .for_each(|(g, (slabs, w))| {
                 for (j, b) in slabs.chunks_exact_mut(slab).enumerate() {
                     let x = g * group + j;
-                    let (line, scratch) = (&mut w.line, &mut w.scratch);
-                    let a = &mut w.a[..ey * nzc];
-                    for (y, out) in a.chunks_exact_mut(nzc).enumerate() {
-                        let row = (x * ey + y) * ez;
-                        line[..ez].copy_from_slice(&input[row..row + ez]);
-                        // realfft uses its input as scratch: the padding is reset per line.
-                        line[ez..].fill(0.0);
-                        // Lengths match by construction; realfft fails only on a mismatch.
-                        let _ = r2c.process_with_scratch(line, out, scratch);
+                    let a = w.forward_z(r2c.as_ref(), input, x, [ey, ez], nzc);
+                    transpose(a, nzc, ey, nzc, b, row);
+                    if !along_y {
+                        continue;
                     }
-                    transpose(a, nzc, ey, nzc, b, ny);
                     if ey < ny {
                         for kz in 0..nzc {
                             b[kz * ny + ey..(kz + 1) * ny].fill(ZERO);
                         }
                     }
-                    fft_y.process_with_scratch(b, scratch);
+                    fft_y.process_with_scratch(b, &mut w.scratch);
                 }
             });
     }
@@ -527,7 +556,7 @@ impl Fft3 {
         let nzc = self.nzc;
         let ex = extent_in[0];
         let t0 = Instant::now();
-        self.forward_zy(input, extent_in);
+        self.forward_zy(input, extent_in, ny, true);
         let t1 = Instant::now();
 
         // Pass B, per kz-plane.
@@ -558,10 +587,7 @@ impl Fft3 {
                     ifft_x.process_with_scratch(c, scratch);
                     transpose(c, nx, ny, ox, d, ny);
                     ifft_y.process_with_scratch(d, scratch);
-                    let s3 = Instant::now();
-                    PassClock::add(&clock.forward, s0, s1);
-                    PassClock::add(&clock.multiply, s1, s2);
-                    PassClock::add(&clock.inverse, s2, s3);
+                    clock.record([s0, s1, s2, Instant::now()]);
                 }
             });
         let t2 = Instant::now();

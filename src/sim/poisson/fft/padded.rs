@@ -51,33 +51,8 @@ impl Fft3 {
         self.ensure_work(groups[0].max(groups[1]));
         let t0 = Instant::now();
 
-        // Pass A, per x-slab: z, then the slab to [kz][y].
-        let slab = nzc * ey;
-        if self.b.len() < ex * slab {
-            self.b = huge_zeroed(ex * slab);
-        }
-        let group = group_len(ex);
-        let r2c = &self.r2c;
-        self.b[..ex * slab]
-            .par_chunks_mut(group * slab)
-            .zip(self.work.par_iter_mut())
-            .enumerate()
-            .for_each(|(g, (slabs, w))| {
-                for (j, b) in slabs.chunks_exact_mut(slab).enumerate() {
-                    let x = g * group + j;
-                    let (line, scratch) = (&mut w.line, &mut w.scratch);
-                    let a = &mut w.a[..ey * nzc];
-                    for (y, out) in a.chunks_exact_mut(nzc).enumerate() {
-                        let row = (x * ey + y) * ez;
-                        line[..ez].copy_from_slice(&input[row..row + ez]);
-                        // realfft uses its input as scratch: the padding is reset per line.
-                        line[ez..].fill(0.0);
-                        // Lengths match by construction; realfft fails only on a mismatch.
-                        let _ = r2c.process_with_scratch(line, out, scratch);
-                    }
-                    transpose(a, nzc, ey, nzc, b, ey);
-                }
-            });
+        // Pass A, per x-slab: z, then the slab to [kz][y], y below h_y only.
+        self.forward_zy(input, extent_in, ey, false);
         let t1 = Instant::now();
 
         // Pass B, per kz-plane: y, x, multiply, inverse x, inverse y.
@@ -129,10 +104,7 @@ impl Fft3 {
                     for (row, out) in e.chunks_exact(ny).zip(d.chunks_exact_mut(oy)) {
                         out.copy_from_slice(&row[..oy]);
                     }
-                    let s3 = Instant::now();
-                    PassClock::add(&clock.forward, s0, s1);
-                    PassClock::add(&clock.multiply, s1, s2);
-                    PassClock::add(&clock.inverse, s2, s3);
+                    clock.record([s0, s1, s2, Instant::now()]);
                 }
             });
 
