@@ -232,6 +232,17 @@ impl HalfLine {
             cmul::add_twiddled_conj(even, odd, &self.twiddle);
         }
     }
+
+    /// [`HalfLine::merge`] into `out` (`h` values per `2h` row), `rows` unchanged.
+    fn merge_into(&self, rows: &[Complex32], out: &mut [Complex32]) {
+        for (row, out) in rows
+            .chunks_exact(2 * self.h)
+            .zip(out.chunks_exact_mut(self.h))
+        {
+            let (even, odd) = row.split_at(self.h);
+            cmul::sum_twiddled_conj(even, odd, &self.twiddle, out);
+        }
+    }
 }
 
 /// A zeroed buffer of `len` complex values on transparent huge pages where the kernel
@@ -415,28 +426,34 @@ impl Fft3 {
     /// The Green's function table of a padded transform (the layout its
     /// [`Fft3::convolve`] wants), from `green([mx, my, mz])`, the multiplier of the modes
     /// `±mx, ±my, ±mz` (`m_d <= n[d] / 2`: the kernels of the padded solver are even in
-    /// each axis, so one octant of modes holds them all). Layout `[kz][my][kx]`: kz below
-    /// `n[2]/2 + 1`, `my <= n[1]/2` (the y rows are folded, pass B picks row `|ky|`),
-    /// and kx in the parity order of the half lines along x (mode `2k + p` at `p h +
-    /// k`). Half the size of a `[kz][ky][kx]` spectrum, so pass B streams half as much.
+    /// each axis, so one octant of modes holds them all). Layout `[kz][my][x row]`: kz
+    /// below `n[2]/2 + 1`, `my <= n[1]/2` (pass B picks row `|ky|`), and an x row of
+    /// `h + 1` values (h = n[0] / 2): the even modes `0, 2, .., 2 floor(h/2)` then the
+    /// odd modes `1, 3, .., 2 ceil(h/2) - 1`, which pass B reads forwards and backwards
+    /// for the two halves of a parity-ordered line (see `fold_x`). A quarter of the
+    /// size of a `[kz][ky][kx]` spectrum, so pass B streams a quarter as much.
     pub fn padded_table(&self, green: impl Fn([usize; 3]) -> f32 + Sync) -> Vec<f32> {
-        let [nx, ny, _] = self.n;
+        let ny = self.n[1];
         let hx = self.half.as_ref().expect("a padded transform")[0].h;
-        let mut table = vec![0.0f32; self.nzc * (ny / 2 + 1) * nx];
-        table.par_chunks_mut(nx).enumerate().for_each(|(row, out)| {
-            let (kz, my) = (row / (ny / 2 + 1), row % (ny / 2 + 1));
-            for (pos, o) in out.iter_mut().enumerate() {
-                let mx = 2 * (pos % hx) + pos / hx;
-                *o = green([mx.min(nx - mx), my, kz]);
-            }
-        });
+        let even = hx / 2 + 1;
+        let mut table = vec![0.0f32; self.nzc * (ny / 2 + 1) * (hx + 1)];
+        table
+            .par_chunks_mut(hx + 1)
+            .enumerate()
+            .for_each(|(row, out)| {
+                let (kz, my) = (row / (ny / 2 + 1), row % (ny / 2 + 1));
+                for (j, o) in out.iter_mut().enumerate() {
+                    let mx = if j < even { 2 * j } else { 2 * (j - even) + 1 };
+                    *o = green([mx, my, kz]);
+                }
+            });
         table
     }
 
     /// Length of the table [`Fft3::convolve`] wants.
     pub fn table_len(&self) -> usize {
-        match self.half {
-            Some(_) => self.nzc * (self.n[1] / 2 + 1) * self.n[0],
+        match &self.half {
+            Some([hx, _]) => self.nzc * (self.n[1] / 2 + 1) * (hx.h + 1),
             None => self.spectrum_len(),
         }
     }

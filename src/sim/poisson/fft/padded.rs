@@ -68,13 +68,13 @@ impl Fft3 {
         };
         self.d[..nzc * plane]
             .par_chunks_mut(group * plane)
-            .zip(table.par_chunks(group * (hy + 1) * nx))
+            .zip(table.par_chunks(group * (hy + 1) * (hx + 1)))
             .zip(self.work.par_iter_mut())
             .enumerate()
             .for_each(|(g, ((planes, greens), w))| {
                 let (c, e, scratch) = (&mut w.c, &mut w.e[..ex * ny], &mut w.scratch);
                 let planes = planes.chunks_exact_mut(plane);
-                let greens = greens.chunks_exact((hy + 1) * nx);
+                let greens = greens.chunks_exact((hy + 1) * (hx + 1));
                 for (j, (d, green)) in planes.zip(greens).enumerate() {
                     let kz = g * group + j;
                     let s0 = Instant::now();
@@ -93,17 +93,15 @@ impl Fft3 {
                         // multipliers are those of |ky|.
                         let ky = 2 * (pos % hy) + pos / hy;
                         let my = ky.min(ny - ky);
-                        cmul::scale(row, &green[my * nx..(my + 1) * nx]);
+                        fold_x(row, &green[my * (hx + 1)..(my + 1) * (hx + 1)]);
                     }
                     let s2 = Instant::now();
                     half_x.inverse.process_with_scratch(c, scratch);
                     half_x.merge(c);
                     transpose(c, nx, ny, ox, e, ny);
                     half_y.inverse.process_with_scratch(e, scratch);
-                    half_y.merge(e);
-                    for (row, out) in e.chunks_exact(ny).zip(d.chunks_exact_mut(oy)) {
-                        out.copy_from_slice(&row[..oy]);
-                    }
+                    // The wanted y < h_y straight into `d` (oy = h_y).
+                    half_y.merge_into(e, d);
                     clock.record([s0, s1, s2, Instant::now()]);
                 }
             });
@@ -113,4 +111,20 @@ impl Fft3 {
         self.inverse_z(oy, output, extent_out);
         clock.times([t0, t1, t2, Instant::now()])
     }
+}
+
+/// Multiplies a parity-ordered line of `2h` modes (`[even | odd]`, mode `2k + p` at
+/// `p h + k`) by its folded table row (`Fft3::padded_table`: the even modes `2j`,
+/// `j <= h/2`, then the odd modes `2j + 1`, `j < ceil(h/2)`). Mode `2k` takes the
+/// multiplier of `2 min(k, h - k)` and mode `2k + 1` that of `2 min(k, h - 1 - k) + 1`:
+/// each half reads its part of the row forwards, then backwards.
+fn fold_x(line: &mut [rustfft::num_complex::Complex32], row: &[f32]) {
+    let h = line.len() / 2;
+    let (even, odd) = line.split_at_mut(h);
+    let (te, to) = row.split_at(h / 2 + 1);
+    let (fe, fo) = (te.len(), to.len());
+    cmul::scale(&mut even[..fe], te);
+    cmul::scale_reversed(&mut even[fe..], &te[1..h - fe + 1]);
+    cmul::scale(&mut odd[..fo], to);
+    cmul::scale_reversed(&mut odd[fo..], &to[..h - fo]);
 }
