@@ -228,7 +228,7 @@ fn even_transform(mut values: Vec<f64>, m: [usize; 3]) -> Vec<f64> {
         // Transform along the last axis, then rotate the axes (x, y, z) -> (y, z, x),
         // so that after three rounds every axis was transformed and the order is back.
         let len = dims[2];
-        let r2c = planner.plan_fft_forward(2 * (len - 1).max(1));
+        let r2c = planner.plan_fft_forward(2 * (len - 1));
         values.par_chunks_mut(len).for_each_init(
             || {
                 (
@@ -238,9 +238,10 @@ fn even_transform(mut values: Vec<f64>, m: [usize; 3]) -> Vec<f64> {
                 )
             },
             |(line, spectrum, scratch), v| {
+                // Separation i of the 2 (len - 1) ring is the octant's min(i, 2 (len - 1) - i).
                 let n = line.len();
                 for (i, l) in line.iter_mut().enumerate() {
-                    *l = v[i.min(n - i).min(len - 1)];
+                    *l = v[i.min(n - i)];
                 }
                 // Lengths match by construction; realfft fails only on a mismatch.
                 let _ = r2c.process_with_scratch(line, spectrum, scratch);

@@ -18,8 +18,11 @@
 //!
 //! The input may be a smaller block at the origin (zero elsewhere) and the output may be
 //! restricted to such a block: the zero lines are not transformed and the unwanted rows
-//! are not inverted, which is what makes the zero-padded isolated solver cost about 4x,
-//! not 8x, a periodic solve.
+//! are not inverted. A [`Fft3::padded`] transform (the isolated solver) goes its own way
+//! through the same pieces, `padded.rs`: pass A only along z, y and x per plane in pass
+//! B by half-length lines, so its arrays between the passes keep the unpadded y axis.
+//! Its full-length x and y plans are then unused (planned by `Fft3::new`, kept simple).
+//! The element-wise complex products of both paths are in `cmul.rs`.
 
 use std::f64::consts::PI;
 use std::sync::Arc;
