@@ -102,16 +102,28 @@ fn short_export_names_and_sizes() {
     );
 }
 
-/// A source that cancels the export (as a kill would stop it) once it reaches a frame.
+/// A source that cancels the export (as a kill would stop it) once it reaches a frame,
+/// after the frame before it is on disk (the stages are pipelined: without the wait, how
+/// many frames were written before the stop would depend on the threads' timing).
 struct KilledAt {
     inner: SyntheticSource,
     at_time: f64,
+    written_before: std::path::PathBuf,
     control: ExportControl,
 }
 
 impl FrameSource for KilledAt {
     fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
-        if time >= self.at_time {
+        if time >= self.at_time && !self.control.is_cancelled() {
+            let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+            while !self.written_before.is_file() {
+                assert!(
+                    std::time::Instant::now() < until,
+                    "{} was never written",
+                    self.written_before.display()
+                );
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
             self.control.cancel();
         }
         self.inner.advance_past(time)
@@ -137,30 +149,28 @@ fn killed_export_resumes_byte_identical() {
     let c2 = control.clone();
     let opts_b = options(&b, n);
     let kill_time = opts_b.frame_time(5);
+    let written_before = opts_b.frame_path(4);
     let first = run_export_with_source(&opts_b, false, &control, move || {
         Ok(KilledAt {
             inner: SyntheticSource::new(8_000, 42),
             at_time: kill_time,
+            written_before,
             control: c2,
         })
     })
     .unwrap();
     assert!(first.cancelled, "the first run should have been stopped");
+    // Frames 0-4 were on disk before the stop, and frame 5 was cancelled before its render.
     let complete = vplanet::export::first_missing_frame(&opts_b);
-    assert!(
-        complete < u64::from(n),
-        "the stopped run wrote everything ({complete})"
-    );
+    assert_eq!(complete, 5, "the stopped run wrote frames 0..{complete}");
     std::fs::write(opts_b.temp_path(complete), b"\x89PNG torn").unwrap();
 
     // Without --resume existing frames are refused.
-    if complete > 0 {
-        let refused = run_export_with_source(&opts_b, false, &ExportControl::new(), source);
-        assert!(
-            matches!(refused, Err(ExportError::FramesExist { .. })),
-            "{refused:?}"
-        );
-    }
+    let refused = run_export_with_source(&opts_b, false, &ExportControl::new(), source);
+    assert!(
+        matches!(refused, Err(ExportError::FramesExist { .. })),
+        "{refused:?}"
+    );
     let resumed = run_export_with_source(
         &ExportOptions {
             resume: true,

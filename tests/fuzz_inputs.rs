@@ -186,10 +186,13 @@ fn arbitrary_overrides_are_refused_with_the_flag_or_key_named() {
         Just("[1, 2]".to_string()),
         "[ -~]{0,10}",
     ];
+    let counter = std::sync::atomic::AtomicU64::new(0);
+    let refused = std::sync::atomic::AtomicU64::new(0);
     runner(1000)
         .run(
             &(keys, values, any::<bool>()),
             |(key, value, with_equals)| {
+                counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 let set = if with_equals {
                     format!("{key}={value}")
                 } else {
@@ -200,6 +203,7 @@ fn arbitrary_overrides_are_refused_with_the_flag_or_key_named() {
                     Preset::load("cold-collapse", &[arg]).map_err(|e| e.to_string())
                 });
                 if let Err(message) = result {
+                    refused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let leaf = key.rsplit('.').next().unwrap_or(key);
                     prop_assert!(
                         message.contains("--set") || (!leaf.is_empty() && message.contains(leaf)),
@@ -210,6 +214,7 @@ fn arbitrary_overrides_are_refused_with_the_flag_or_key_named() {
             },
         )
         .unwrap();
+    report("--set overrides", &counter, &refused);
 }
 
 #[test]

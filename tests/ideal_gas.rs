@@ -603,8 +603,11 @@ fn ideal_collapse_is_halted_by_its_own_heating() {
     assert!(peak_rho <= 20.0 * d0.max_density, "peak density {peak_rho}");
     // Heating: the thermal energy rises at least 5x (adiabatic compression plus shocks).
     assert!(peak_u >= 5.0 * d0.thermal, "U {} -> {peak_u}", d0.thermal);
-    // Energy to 5% with gravity and the energy variable at this coarse resolution.
-    assert!(max_de <= 0.05, "max |dE/E| = {max_de}");
+    // Energy with gravity and the energy variable at this coarse resolution: measured
+    // 2.0 % (above); 3 % is a 1.5x margin, and heating that is not paid for by gravity's
+    // work (a missing or doubled p dV term) gives tens of percent over the collapse.
+    println!("max |dE/E| = {max_de:.4}");
+    assert!(max_de <= 0.03, "max |dE/E| = {max_de}");
 }
 
 #[test]

@@ -64,8 +64,9 @@ fn point_mass_potential_is_minus_gm_over_r() {
     let cells = solve(&shape, &rho, [13.5, 16.5, 19.5]);
     let worst = error_table("point mass", &cells, |r| -mass / (r * h), 3.0);
     // The sampled Green's function is exactly -G/r at cell separations; what is left is
-    // f32 FFT round-off on a 64^3 transform (~1e-5): well inside the 1%.
-    assert!(worst < 1e-3, "worst relative error {worst:e}");
+    // f32 FFT round-off on a 64^3 transform: measured 1.1e-6 (at 8-10 cells). 1e-5 is a
+    // 10x margin; a wrong image or a misplaced padding gives 1e-2 or more.
+    assert!(worst < 1e-5, "worst relative error {worst:e}");
 }
 
 #[test]

@@ -32,6 +32,7 @@ fn listener(
         preset: "paper-delta-0.5".into(),
         fade: 0.5,
         show_time_s: None,
+        commands_applied: 3,
     }));
     // Port 0: a free port; the default address is loopback.
     let l = OscListener::spawn(parse_bind_address("0").unwrap(), tx, status.clone()).unwrap();
@@ -113,6 +114,9 @@ fn commands_arrive_typed_and_status_is_answered() {
             OscType::String("paper-delta-0.5".into()),
             OscType::Float(0.5),
             OscType::Float(12.0),
+            // Four commands delivered before the request; the app's count as published.
+            OscType::Int(4),
+            OscType::Int(3),
         ]
     );
     // The counter is bumped after the send returns: wait for it.
@@ -128,7 +132,9 @@ fn a_burst_of_malformed_packets_is_counted_and_survived() {
     let c = client();
     let to = l.local_addr();
     // 50 of each kind: not OSC, unknown address, wrong type tag, missing argument, out
-    // of range.
+    // of range. Sent five at a time, each group counted before the next is sent: a
+    // loopback socket's receive buffer (about 200 small datagrams by default) drops
+    // what an unscheduled listener has not read yet, and this test counts exactly.
     for k in 0..50u8 {
         c.send_to(&[0xff, k, 0x00, 0x13, 0x37], to).unwrap();
         send(&c, to, "/vplanet/warp/speed", vec![OscType::Float(1.0)]);
@@ -144,6 +150,12 @@ fn a_burst_of_malformed_packets_is_counted_and_survived() {
             to,
             "/vplanet/dome/fade",
             vec![OscType::Float(2.0 + f32::from(k))],
+        );
+        let sent = 5 * (u64::from(k) + 1);
+        assert!(
+            eventually(|| l.counts().malformed() == sent),
+            "group {k}: counts {:?}",
+            l.counts()
         );
     }
     // The listener still works afterwards.

@@ -63,7 +63,9 @@ fn send(client: &UdpSocket, to: SocketAddr, addr: &str, args: Vec<OscType>) {
     client.send_to(&bytes, to).expect("send");
 }
 
-/// The status reply's arguments: simulation time, paused, preset, fade, show time.
+/// The status reply's arguments: simulation time, paused, preset, fade, show time, the
+/// commands the listener had delivered when it answered, and the commands the show had
+/// carried out when it published the status.
 #[derive(Debug)]
 struct Status {
     sim_time: f32,
@@ -71,6 +73,15 @@ struct Status {
     preset: String,
     fade: f32,
     show_time: f32,
+    delivered: i32,
+    applied: i32,
+}
+
+impl Status {
+    /// Whether the reply reflects every command the listener had delivered.
+    fn acknowledged(&self) -> bool {
+        self.applied >= self.delivered
+    }
 }
 
 /// Asks for the status until a reply comes (UDP may lose a datagram; the show may be
@@ -93,6 +104,8 @@ fn status(client: &UdpSocket, to: SocketAddr, deadline: Duration) -> Status {
                     OscType::String(preset),
                     OscType::Float(fade),
                     OscType::Float(show),
+                    OscType::Int(delivered),
+                    OscType::Int(applied),
                 ] => {
                     return Status {
                         sim_time: *t,
@@ -100,9 +113,11 @@ fn status(client: &UdpSocket, to: SocketAddr, deadline: Duration) -> Status {
                         preset: preset.clone(),
                         fade: *fade,
                         show_time: *show,
+                        delivered: *delivered,
+                        applied: *applied,
                     };
                 }
-                other => panic!("status arguments must be f i s f f, got {other:?}"),
+                other => panic!("status arguments must be f i s f f i i, got {other:?}"),
             }
         }
         assert!(
@@ -112,7 +127,8 @@ fn status(client: &UdpSocket, to: SocketAddr, deadline: Duration) -> Status {
     }
 }
 
-/// Polls the status until `f` holds, within `deadline`.
+/// Polls the status until `f` holds, within `deadline`, looking only at replies that
+/// reflect every command delivered before them.
 fn status_until(
     client: &UdpSocket,
     to: SocketAddr,
@@ -122,7 +138,7 @@ fn status_until(
     let until = Instant::now() + DEADLINE;
     loop {
         let s = status(client, to, DEADLINE);
-        if f(&s) {
+        if s.acknowledged() && f(&s) {
             return s;
         }
         assert!(
@@ -131,6 +147,16 @@ fn status_until(
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+/// The first status that answers a request sent after everything sent since `earlier`
+/// (whose delivered count it exceeds: `marker` is a command sent last, which changes
+/// nothing the caller checks) and reflects all of it.
+fn status_after(client: &UdpSocket, to: SocketAddr, earlier: &Status, marker: &str) -> Status {
+    send(client, to, marker, vec![]);
+    status_until(client, to, &format!("the commands before {marker}"), |s| {
+        s.delivered > earlier.delivered
+    })
 }
 
 /// The show's stderr, line by line, read on a thread (so the pipe never fills).
@@ -261,7 +287,9 @@ fn osc_drives_a_real_show_status_pause_malformed_burst_fade_quit_under_xvfb() {
         send(&client, to, "/vplanet/resume", vec![OscType::Int(1)]);
         send(&client, to, "/vplanet/show/go", vec![]);
     }
-    let after = status(&client, to, DEADLINE);
+    // Pause again (the show is paused: no change) and read a status that reflects the
+    // whole burst.
+    let after = status_after(&client, to, &paused, "/vplanet/pause");
     assert!(after.paused, "malformed input must not resume: {after:?}");
     assert_eq!(
         after.fade, 1.0,
@@ -485,7 +513,7 @@ fn osc_show_commands_act_on_a_loaded_show_under_xvfb() {
     let cued = status_until(&client, to, "cue 2", |s| s.show_time == 7.25);
     assert!(cued.paused, "a jump keeps the show standing by: {cued:?}");
     send(&client, to, "/vplanet/show/cue", vec![OscType::Int(3)]);
-    let refused = status(&client, to, DEADLINE);
+    let refused = status_after(&client, to, &cued, "/vplanet/show/pause");
     assert_eq!(
         refused.show_time, 7.25,
         "cue 3 (no such key) changes nothing"

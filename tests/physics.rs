@@ -54,9 +54,12 @@ fn poisson_single_mode_is_exactly_the_discrete_green_function() {
         let mut solver = PeriodicFftSolver::new(shape, GreenKind::Paper27, 1.0);
         let mut phi = vec![0.0; shape.len()];
         solver.solve(&rho, &mut phi);
-        // The solver's own multiplier for this mode, times Ntot (the forward DFT of a cosine
-        // of amplitude A is A Ntot / 2 at +k and -k).
-        let expected = 0.05 * solver.green_at(mode[0], mode[1], mode[2]) * shape.len() as f64;
+        // The multiplier of eq. (27) for this mode, from the stencil's definition (not the
+        // solver's table), times Ntot (the forward DFT of a cosine of amplitude A is
+        // A Ntot / 2 at +k and -k).
+        let expected = 0.05
+            * common::green_multiplier(GreenKind::Paper27, &shape, 1.0, mode)
+            * shape.len() as f64;
         let err = mode_error(&shape, &phi, mode, expected);
         // f32 transforms of 32^3 points: round-off about log2(N) * 6e-8 relative per pass,
         // and the mean density 0.7 (14x the amplitude) is removed exactly; 1e-5 leaves a
@@ -71,6 +74,74 @@ fn poisson_single_mode_is_exactly_the_discrete_green_function() {
             "an overdensity must sit in a potential well"
         );
     }
+}
+
+#[test]
+fn the_paper_stencil_applied_to_the_solved_potential_returns_four_pi_g_rho() {
+    // Eq. (27) is the inverse of the 27-point Laplacian (1/36h^2)[-152 centre, 16 per
+    // face, 4 per edge, 1 per corner]. Applied here in real space, in f64, to the
+    // solver's potential of a density with structure on every scale, it must give back
+    // 4 pi G (rho - mean rho): an oracle that shares nothing with the solver but the grid.
+    let shape = GridShape {
+        cells: [16, 12, 20],
+        cell_size: 0.1,
+    };
+    let [nx, ny, nz] = shape.cells;
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let rho: Vec<f32> = (0..shape.len())
+        .map(|c| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let (i, j) = (c / (ny * nz), c / nz % ny);
+            let clump = (-((i as f64 - 5.0).powi(2) + (j as f64 - 7.0).powi(2)) / 4.0).exp();
+            (2.0 * clump + (state >> 40) as f64 / (1u64 << 24) as f64) as f32
+        })
+        .collect();
+    let g = 1.7;
+    let mut solver = PeriodicFftSolver::new(shape, GreenKind::Paper27, g);
+    let mut phi = vec![0.0f32; shape.len()];
+    solver.solve(&rho, &mut phi);
+    let mean = rho.iter().map(|&r| r as f64).sum::<f64>() / shape.len() as f64;
+    let h = shape.cell_size as f64;
+    let at = |i: isize, j: isize, k: isize| {
+        let w = |a: isize, n: usize| a.rem_euclid(n as isize) as usize;
+        phi[shape.index(w(i, nx), w(j, ny), w(k, nz))] as f64
+    };
+    let (mut worst, mut scale) = (0.0f64, 0.0f64);
+    for i in 0..nx as isize {
+        for j in 0..ny as isize {
+            for k in 0..nz as isize {
+                let mut lap = 0.0;
+                for a in -1..=1isize {
+                    for b in -1..=1isize {
+                        for c in -1..=1isize {
+                            let weight = match a.abs() + b.abs() + c.abs() {
+                                0 => -152.0,
+                                1 => 16.0,
+                                2 => 4.0,
+                                _ => 1.0,
+                            };
+                            lap += weight * at(i + a, j + b, k + c);
+                        }
+                    }
+                }
+                lap /= 36.0 * h * h;
+                let want = 4.0
+                    * PI
+                    * g
+                    * (rho[shape.index(i as usize, j as usize, k as usize)] as f64 - mean);
+                worst = worst.max((lap - want).abs());
+                scale = scale.max(want.abs());
+            }
+        }
+    }
+    let err = worst / scale;
+    println!("27-point Laplacian of Phi vs 4 pi G (rho - mean): {err:.2e} of max");
+    // Measured 9.2e-7: the potential's f32 round-off, amplified by the stencil's
+    // cancellation (weights up to 152/36 over h^2). 1e-5 is a 10x margin; a wrong stencil
+    // weight or Green's factor is O(1e-2) or more.
+    assert!(err < 1e-5, "{err:e}");
 }
 
 #[test]
@@ -244,11 +315,14 @@ fn isothermal_sound_wave_travels_at_c() {
     // The tolerance: 1%. The scheme's dispersion error at 64 cells per wavelength
     // is about 8 (h / lambda)^2 = 0.2% (docs/method.md).
     assert!((speed / c - 1.0).abs() < 0.01, "speed {speed} vs c {c}");
-    // The flux's velocity term damps the wave (numerical viscosity); it must damp, and not
-    // by more than a few times the c h k^2 / 4 estimate.
+    // The flux's velocity term damps the wave (numerical viscosity) at the leading-order
+    // rate c h k^2 / 4 (docs/method.md). Measured 1.016 of it at 64 cells per
+    // wavelength; 10 % leaves room for the higher-order terms, and a factor 2 in the
+    // viscous term (the tau/(2h) of eq. 15) fails.
+    let estimate = c * h * k * k / 4.0;
     assert!(
-        decay < 0.0 && -decay < 4.0 * c * h * k * k / 4.0,
-        "decay rate {decay}"
+        (-decay / estimate - 1.0).abs() < 0.1,
+        "decay rate {decay} vs c h k^2 / 4 = {estimate}"
     );
 }
 
@@ -310,7 +384,7 @@ fn jeans_stable_mode_oscillates_at_the_reduced_frequency() {
 }
 
 #[test]
-fn same_seed_gives_identical_runs_on_one_and_two_threads() {
+fn same_seed_gives_identical_runs_on_one_two_three_and_eight_threads() {
     let p = preset(
         "paper-delta-0.5",
         &[
@@ -336,13 +410,20 @@ fn same_seed_gives_identical_runs_on_one_and_two_threads() {
         })
     };
     let one = run(1);
-    let two = run(2);
-    // Bit-identical, not close: every reduction uses fixed chunks summed in order.
-    assert!(one.0 == two.0, "diagnostics differ between 1 and 2 threads");
-    assert!(
-        one.1 == two.1 && one.2 == two.2,
-        "particles differ between 1 and 2 threads"
-    );
+    // Bit-identical, not close: every reduction uses fixed chunks summed in order. Three
+    // and eight threads oversubscribe this 2-core machine: the split of work between
+    // threads changes, the bits must not.
+    for threads in [2, 3, 8] {
+        let other = run(threads);
+        assert!(
+            one.0 == other.0,
+            "diagnostics differ between 1 and {threads} threads"
+        );
+        assert!(
+            one.1 == other.1 && one.2 == other.2,
+            "particles differ between 1 and {threads} threads"
+        );
+    }
 }
 
 #[test]

@@ -1,7 +1,8 @@
-//! The FFT Poisson solvers against the sums they stand for, computed directly in f64
-//! (issue 16: the transforms were reorganised; these pin what they must compute), on
+//! The FFT Poisson solvers against the sums they stand for, computed directly in f64, on
 //! small grids whose sizes are not multiples of the transposes' 8x8 tiles, with odd and
-//! even z lengths; and the same bits on one and two threads.
+//! even z lengths; and the same bits on 1, 2, 3 and 8 threads.
+
+mod common;
 
 use std::f64::consts::PI;
 
@@ -107,15 +108,9 @@ fn periodic_solve_is_the_green_function_applied_to_the_direct_dft() {
                 + 2.0 * PI * (a[1] * k[1]) as f64 / ny as f64
                 + 2.0 * PI * (a[2] * k[2]) as f64 / nz as f64
         };
-        // The solver's multiplier of every mode; modes with kz beyond the stored half
-        // are the mirror images (the Green's function is real and even).
-        let multiplier = |k: [usize; 3]| {
-            if 2 * k[2] <= nz {
-                solver.green_at(k[0], k[1], k[2])
-            } else {
-                solver.green_at((nx - k[0]) % nx, (ny - k[1]) % ny, nz - k[2])
-            }
-        };
+        // Every mode's multiplier, from the Laplacian's definition (tests/common), not
+        // from the solver's table.
+        let multiplier = |k: [usize; 3]| common::green_multiplier(green, &shape, 1.0, k);
         let spectrum: Vec<(f64, f64)> = (0..n)
             .map(|m| {
                 let k = pos(m);
@@ -151,7 +146,7 @@ fn periodic_solve_is_the_green_function_applied_to_the_direct_dft() {
 }
 
 #[test]
-fn solves_are_bit_identical_on_one_and_two_threads() {
+fn solves_are_bit_identical_on_one_two_three_and_eight_threads() {
     let shape = GridShape {
         cells: [24, 20, 18],
         cell_size: 0.1,
@@ -176,6 +171,13 @@ fn solves_are_bit_identical_on_one_and_two_threads() {
     for isolated in [false, true] {
         let one = run(1, isolated);
         assert!(one.iter().any(|&b| b != 0), "the potential is not all zero");
-        assert_eq!(one, run(2, isolated), "isolated: {isolated}");
+        // Three and eight threads oversubscribe two cores and split the lines differently.
+        for threads in [2, 3, 8] {
+            assert_eq!(
+                one,
+                run(threads, isolated),
+                "isolated: {isolated}, {threads} threads"
+            );
+        }
     }
 }

@@ -1,4 +1,4 @@
-//! A checkpoint (from a restart file) is untrusted input (issue 13): every invariant the
+//! A checkpoint (from a restart file) is untrusted input: every invariant the
 //! step relies on is checked before the first step, and a contradiction is an error that
 //! names the field. The parallel deposit also asserts its own write window, so a wrong sort
 //! state handed to it directly panics instead of racing (undefined behaviour).
@@ -41,14 +41,19 @@ fn refused(preset: &Preset, c: Checkpoint) -> String {
 
 #[test]
 fn a_consistent_checkpoint_restores_and_continues_bit_identically() {
-    let (preset, c) = sorted_checkpoint();
-    let mut a = Simulation::restore(&preset, c.clone()).expect("valid checkpoint");
-    let mut b = Simulation::restore(&preset, c).expect("valid checkpoint");
+    // The uninterrupted run is the reference: a restore of its checkpoint after two steps
+    // must take the same next three steps, bit for bit.
+    let preset = preset();
+    let mut uninterrupted = Simulation::new(&preset).expect("simulation");
+    uninterrupted.step().expect("step");
+    uninterrupted.step().expect("step");
+    let c = uninterrupted.checkpoint();
+    let mut restored = Simulation::restore(&preset, c).expect("valid checkpoint");
     for _ in 0..3 {
-        a.step().expect("step");
-        b.step().expect("step");
+        uninterrupted.step().expect("step");
+        restored.step().expect("step");
     }
-    assert_eq!(a.checkpoint(), b.checkpoint());
+    assert_eq!(restored.checkpoint(), uninterrupted.checkpoint());
 }
 
 #[test]

@@ -37,6 +37,7 @@ pub fn apply(link: &OscLink, console: &mut Console, display_time: f64, window: &
         preset: settings.console.preset.clone(),
         fade: settings.dome.fade,
         show_time_s: console.show_time_s().map(|t| t as f32),
+        commands_applied: 0, // set by `publish`
     });
     window.osc = Some(OscPanel {
         address: link.local_addr().to_string(),

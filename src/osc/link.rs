@@ -8,6 +8,8 @@ pub struct OscLink {
     listener: OscListener,
     commands: crossbeam_channel::Receiver<OscCommand>,
     board: StatusBoard,
+    /// Commands handed out by [`OscLink::drain`] so far.
+    drained: AtomicU64,
 }
 
 impl OscLink {
@@ -21,16 +23,26 @@ impl OscLink {
             listener,
             commands,
             board,
+            drained: AtomicU64::new(0),
         })
     }
 
-    /// The commands received since the last call (never waits).
+    /// The commands received since the last call (never waits). The caller carries out
+    /// (or refuses) each before its next [`OscLink::publish`].
     pub fn drain(&self) -> Vec<OscCommand> {
-        self.commands.try_iter().collect()
+        let commands: Vec<OscCommand> = self.commands.try_iter().collect();
+        self.drained
+            .fetch_add(commands.len() as u64, Ordering::Relaxed);
+        commands
     }
 
-    /// Replaces what `/vplanet/status` answers.
+    /// Replaces what `/vplanet/status` answers; its `commands_applied` is the count of
+    /// commands drained so far.
     pub fn publish(&self, status: OscStatus) {
+        let status = OscStatus {
+            commands_applied: self.drained.load(Ordering::Relaxed),
+            ..status
+        };
         if let Ok(mut s) = self.board.lock() {
             *s = status;
         }

@@ -116,8 +116,9 @@ fn listen(
                     continue;
                 }
                 let snapshot = status.lock().map(|s| s.clone()).unwrap_or_default();
+                let delivered = counters.accepted.load(Ordering::Relaxed);
                 if let Ok(bytes) =
-                    rosc::encoder::encode(&OscPacket::Message(status_message(&snapshot)))
+                    rosc::encoder::encode(&OscPacket::Message(status_message(&snapshot, delivered)))
                     && socket.send_to(&bytes, from).is_ok()
                 {
                     counters.status_replies.fetch_add(1, Ordering::Relaxed);

@@ -289,6 +289,10 @@ pub struct OscStatus {
     pub fade: f32,
     /// Show time, seconds, or `None` without a show.
     pub show_time_s: Option<f32>,
+    /// Commands the app had carried out (or refused) when it published this status:
+    /// the reply sets it beside the listener's delivered count, so a client knows
+    /// whether the reply reflects every command it sent before asking.
+    pub commands_applied: u64,
 }
 
 impl Default for OscStatus {
@@ -299,6 +303,7 @@ impl Default for OscStatus {
             preset: String::new(),
             fade: 1.0,
             show_time_s: None,
+            commands_applied: 0,
         }
     }
 }
@@ -527,8 +532,12 @@ pub fn is_status_request(msg: &OscMessage) -> bool {
     msg.addr == "/vplanet/status"
 }
 
-/// The status reply message.
-pub fn status_message(s: &OscStatus) -> OscMessage {
+/// The status reply message. `delivered` is the listener's count of commands handed to
+/// the app when the request arrived (every command in an earlier packet from the same
+/// client is in it, as one thread reads the socket in order): the reply reflects all of
+/// them once `commands_applied >= delivered`.
+pub fn status_message(s: &OscStatus, delivered: u64) -> OscMessage {
+    let count = |n: u64| OscType::Int(i32::try_from(n).unwrap_or(i32::MAX));
     OscMessage {
         addr: "/vplanet/status".into(),
         args: vec![
@@ -537,6 +546,8 @@ pub fn status_message(s: &OscStatus) -> OscMessage {
             OscType::String(s.preset.clone()),
             OscType::Float(s.fade),
             OscType::Float(s.show_time_s.unwrap_or(-1.0)),
+            count(delivered),
+            count(s.commands_applied),
         ],
     }
 }

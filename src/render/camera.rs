@@ -362,8 +362,17 @@ mod tests {
                 flattening: 0.5,
             };
             let pose = camera_pose(&s, &scene, Some(&c));
-            let angle = (r90 / pose.distance()).asin().to_degrees();
+            // The angular radius of the sphere of radius r90 as the eye sees it, from the
+            // eye's position and the cloud's centre (not from the pose's own distance).
+            let angle = (r90 / (c.centre - pose.eye).length()).asin().to_degrees();
             assert!((angle - s.framing_radius_deg).abs() < 1e-3, "{angle}");
+            // And the camera looks at the cloud: its centre lies on the forward axis.
+            let forward = (pose.target - pose.eye).normalize();
+            let to_cloud = (c.centre - pose.eye).normalize();
+            assert!(
+                forward.dot(to_cloud) > 1.0 - 1e-6,
+                "{forward} vs {to_cloud}"
+            );
         }
     }
 }

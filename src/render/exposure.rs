@@ -68,15 +68,40 @@ mod tests {
     use super::*;
 
     #[test]
-    fn weight_is_one_minus_exp() {
+    fn smoothing_relaxes_as_exp_minus_t_over_tau_at_any_frame_rate() {
+        // The reference is the continuous relaxation v(t) = 1 - e^(-t/tau) toward a step
+        // from 0 to 1: frames of any length must follow it, so the exposure settles in
+        // the same seconds at 30 Hz as at 144 Hz. Each frame is exact (the weight is
+        // 1 - e^(-dt/tau), and (1 - w1)(1 - w2) = e^(-(dt1+dt2)/tau)); f32 round-off
+        // over up to 720 frames leaves ~1e-5.
         let s = LiveSmoothing::default();
-        assert!((s.weight(1.0) - (1.0 - (-1.0f32).exp())).abs() < 1e-6);
-        assert_eq!(s.weight(0.0), 0.0);
-        // After 5 τ of frames at 60 Hz the new value has 99.3 % of the weight.
-        let mut v = 0.0f32;
-        for _ in 0..300 {
-            v += (1.0 - v) * s.weight(1.0 / 60.0);
+        for fps in [30.0f32, 60.0, 144.0] {
+            for seconds in [0.5f32, 1.0, 5.0] {
+                let frames = (seconds * fps).round() as usize;
+                let mut v = 0.0f32;
+                for _ in 0..frames {
+                    v += (1.0 - v) * s.weight(1.0 / fps);
+                }
+                let want = 1.0 - (-f64::from(seconds) / f64::from(s.time_constant_s)).exp();
+                assert!(
+                    (f64::from(v) - want).abs() < 5e-5,
+                    "{fps} Hz, {seconds} s: {v} vs {want}"
+                );
+            }
         }
-        assert!(v > 0.99 && v < 0.995, "{v}");
+        assert_eq!(s.weight(0.0), 0.0);
+        assert_eq!(
+            s.weight(-1.0),
+            0.0,
+            "a clock that steps back changes nothing"
+        );
+        let instant = LiveSmoothing {
+            time_constant_s: 0.0,
+        };
+        assert_eq!(
+            instant.weight(0.01),
+            1.0,
+            "tau = 0 takes the new value at once"
+        );
     }
 }

@@ -254,6 +254,65 @@ mod tests {
         }
     }
 
+    /// The assignment function of `kind` for a particle at `s` (cell units) and a cell
+    /// centred at `centre`: NGP the cell that holds the particle, CIC the tent
+    /// 1 - |d|, TSC 3/4 - d^2 within half a cell and (3/2 - |d|)^2 / 2 out to 3/2.
+    fn assignment_weight(kind: KernelKind, s: f64, centre: f64) -> f64 {
+        let d = (s - centre).abs();
+        match kind {
+            KernelKind::Ngp => f64::from(s.floor() + 0.5 == centre),
+            KernelKind::Cic => (1.0 - d).max(0.0),
+            KernelKind::Tsc if d < 0.5 => 0.75 - d * d,
+            KernelKind::Tsc if d < 1.5 => 0.5 * (1.5 - d) * (1.5 - d),
+            KernelKind::Tsc => 0.0,
+        }
+    }
+
+    #[test]
+    fn stencil_weights_are_the_assignment_functions_with_their_moments() {
+        // Against the definitions: each weight is the kernel at its cell centre, the
+        // weights sum to 1, their first moment is the particle and their second moment
+        // about it is the kernel's: NGP (s - centre)^2, CIC d (1 - d) for the fraction
+        // d = s - 1/2 - floor(s - 1/2), TSC 1/4 for every position. f32 weights of
+        // values O(1): 1e-6 is a few ulps.
+        for kind in [KernelKind::Ngp, KernelKind::Cic, KernelKind::Tsc] {
+            for k in 0..200 {
+                let s = 3.0 + k as f32 * 0.005 + 0.0013;
+                let (first, w) = stencil_of(kind, s);
+                let sd = f64::from(s);
+                let (mut sum, mut m1, mut m2) = (0.0f64, 0.0f64, 0.0f64);
+                for a in 0..width(kind) {
+                    let centre = (first + a as isize) as f64 + 0.5;
+                    let wa = f64::from(w[a]);
+                    let want = assignment_weight(kind, sd, centre);
+                    assert!(
+                        (wa - want).abs() < 1e-6,
+                        "{kind:?} s={s} cell {a}: {wa} vs {want}"
+                    );
+                    sum += wa;
+                    m1 += wa * centre;
+                    m2 += wa * (centre - sd) * (centre - sd);
+                }
+                let second = match kind {
+                    KernelKind::Ngp => (sd.floor() + 0.5 - sd).powi(2),
+                    KernelKind::Cic => {
+                        let d = sd - 0.5 - (sd - 0.5).floor();
+                        d * (1.0 - d)
+                    }
+                    KernelKind::Tsc => 0.25,
+                };
+                assert!((sum - 1.0).abs() < 1e-6, "{kind:?} s={s}: sum {sum}");
+                if kind != KernelKind::Ngp {
+                    assert!((m1 - sd).abs() < 1e-5, "{kind:?} s={s}: first moment {m1}");
+                }
+                assert!(
+                    (m2 - second).abs() < 1e-5,
+                    "{kind:?} s={s}: second moment {m2} vs {second}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn parallel_deposit_matches_a_serial_sum() {
         let shape = GridShape {
@@ -280,21 +339,29 @@ mod tests {
             })
             .collect();
         for kind in [KernelKind::Ngp, KernelKind::Cic, KernelKind::Tsc] {
+            // The reference weights come from the assignment functions' definitions
+            // (Hockney & Eastwood), not from `stencil_of`: every cell within two cells of
+            // the particle, weighted by the kernel at its centre's distance.
             let mut serial = vec![0.0f64; shape.len()];
-            let w = width(kind);
             for i in 0..n {
-                let st: Vec<(isize, [f32; 3])> = [x[i], y[i], z[i]]
-                    .iter()
-                    .map(|&v| stencil_of(kind, v / shape.cell_size))
-                    .collect();
-                for a in 0..w {
-                    for b in 0..w {
-                        for c in 0..w {
-                            let ci = wrap(st[0].0 + a as isize, 16);
-                            let cj = wrap(st[1].0 + b as isize, 8);
-                            let ck = wrap(st[2].0 + c as isize, 12);
-                            serial[shape.index(ci, cj, ck)] +=
-                                (st[0].1[a] * st[1].1[b] * st[2].1[c]) as f64;
+                let s = [x[i], y[i], z[i]].map(|v| f64::from(v / shape.cell_size));
+                for a in -2..=2isize {
+                    for b in -2..=2isize {
+                        for c in -2..=2isize {
+                            let cell = [a, b, c];
+                            let wt: f64 = (0..3)
+                                .map(|d| {
+                                    let centre = (s[d].floor() as isize + cell[d]) as f64 + 0.5;
+                                    assignment_weight(kind, s[d], centre)
+                                })
+                                .product();
+                            if wt == 0.0 {
+                                continue;
+                            }
+                            let ci = wrap(s[0].floor() as isize + a, 16);
+                            let cj = wrap(s[1].floor() as isize + b, 8);
+                            let ck = wrap(s[2].floor() as isize + c, 12);
+                            serial[shape.index(ci, cj, ck)] += wt;
                         }
                     }
                 }

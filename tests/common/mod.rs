@@ -118,3 +118,60 @@ pub fn xvfb_run(screen: &str) -> std::process::Command {
     c.args(["-a", "-s", &format!("-screen 0 {screen}")]);
     c
 }
+
+/// The Green's function multiplier of discrete mode `k` (including the 1/Ntot of an
+/// unnormalised inverse DFT), computed here from its definition and not from the solver:
+/// 4 pi G / lambda(k), with lambda(k) the eigenvalue of the Laplacian the solver inverts.
+/// `Paper27`: the paper's 27-point stencil (1/36h^2)[-152 centre, 16 per face, 4 per edge,
+/// 1 per corner] (eq. 27), summed over its 27 offsets; `Continuous`: -|k|^2 with the
+/// signed wavenumbers 2 pi k_d / L_d. Zero for the mean (k = 0).
+pub fn green_multiplier(
+    green: vplanet::sim::config::GreenKind,
+    shape: &vplanet::sim::GridShape,
+    g: f64,
+    k: [usize; 3],
+) -> f64 {
+    use std::f64::consts::PI;
+    if k == [0, 0, 0] {
+        return 0.0;
+    }
+    let h = shape.cell_size as f64;
+    let n = shape.cells;
+    let theta: [f64; 3] = std::array::from_fn(|d| 2.0 * PI * k[d] as f64 / n[d] as f64);
+    let lambda = match green {
+        vplanet::sim::config::GreenKind::Paper27 => {
+            let mut sum = 0.0;
+            for a in -1i32..=1 {
+                for b in -1i32..=1 {
+                    for c in -1i32..=1 {
+                        let weight = match a.abs() + b.abs() + c.abs() {
+                            0 => -152.0,
+                            1 => 16.0,
+                            2 => 4.0,
+                            _ => 1.0,
+                        };
+                        let phase = theta[0] * a as f64 + theta[1] * b as f64 + theta[2] * c as f64;
+                        sum += weight * phase.cos();
+                    }
+                }
+            }
+            sum / (36.0 * h * h)
+        }
+        vplanet::sim::config::GreenKind::Continuous => {
+            let k2: f64 = (0..3)
+                .map(|d| {
+                    let signed = if 2 * k[d] <= n[d] {
+                        k[d] as f64
+                    } else {
+                        k[d] as f64 - n[d] as f64
+                    };
+                    let kd = 2.0 * PI * signed / (n[d] as f64 * h);
+                    kd * kd
+                })
+                .sum();
+            -k2
+        }
+    };
+    let ntot = (n[0] * n[1] * n[2]) as f64;
+    4.0 * PI * g / lambda / ntot
+}
