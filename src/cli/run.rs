@@ -9,7 +9,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use vplanet::sim::config::{Boundary, DEFAULT_PRESET};
-use vplanet::sim::{CSV_HEADER, CSV_HEADER_ISOLATED, Diagnostics, Simulation};
+use vplanet::sim::{CSV_HEADER, CSV_HEADER_ISOLATED, CSV_HEADER_NESTED, Diagnostics, Simulation};
 
 use super::SimArgs;
 use super::snapshots::{Restart, SnapshotPlan};
@@ -54,11 +54,20 @@ struct CsvOut {
     partial: PathBuf,
     target: PathBuf,
     writer: BufWriter<File>,
-    isolated: bool,
+    columns: Columns,
+}
+
+/// The diagnostics columns of a run: the isolated boundary adds `off_grid`, coarse
+/// levels also `off_levels`.
+#[derive(Clone, Copy)]
+enum Columns {
+    Periodic,
+    Isolated,
+    Nested,
 }
 
 impl CsvOut {
-    fn create(target: &Path, isolated: bool) -> Result<Self> {
+    fn create(target: &Path, columns: Columns) -> Result<Self> {
         let mut partial = target.as_os_str().to_owned();
         partial.push(".partial");
         let partial = PathBuf::from(partial);
@@ -73,25 +82,25 @@ impl CsvOut {
         writeln!(
             writer,
             "{}",
-            if isolated {
-                CSV_HEADER_ISOLATED
-            } else {
-                CSV_HEADER
+            match columns {
+                Columns::Periodic => CSV_HEADER,
+                Columns::Isolated => CSV_HEADER_ISOLATED,
+                Columns::Nested => CSV_HEADER_NESTED,
             }
         )?;
         Ok(Self {
             partial,
             target: target.to_path_buf(),
             writer,
-            isolated,
+            columns,
         })
     }
 
     fn row(&mut self, d: &Diagnostics) -> Result<()> {
-        let row = if self.isolated {
-            d.csv_row_isolated()
-        } else {
-            d.csv_row()
+        let row = match self.columns {
+            Columns::Periodic => d.csv_row(),
+            Columns::Isolated => d.csv_row_isolated(),
+            Columns::Nested => d.csv_row_nested(),
         };
         writeln!(self.writer, "{row}")?;
         Ok(())
@@ -140,11 +149,15 @@ pub fn run(a: &RunArgs) -> Result<()> {
     }
     let mut plan = SnapshotPlan::from_args(a.snapshot_every, a.snapshots.as_deref())?;
     let pool = a.sim.pool()?;
-    let isolated = preset.simulation.boundary == Boundary::Isolated;
+    let columns = match (preset.simulation.boundary, preset.simulation.levels) {
+        (Boundary::Periodic, _) => Columns::Periodic,
+        (Boundary::Isolated, 0) => Columns::Isolated,
+        (Boundary::Isolated, _) => Columns::Nested,
+    };
     let mut csv = a
         .diagnostics
         .as_deref()
-        .map(|p| CsvOut::create(p, isolated))
+        .map(|p| CsvOut::create(p, columns))
         .transpose()?;
 
     pool.install(|| -> Result<()> {

@@ -209,6 +209,14 @@ pub struct SimulationConfig {
     pub boundary: Boundary,
     /// Gravity on or off (default: true; off for pure sound waves).
     pub gravity: bool,
+    /// Isolated runs only: coarser grids around the simulation grid, each twice the side
+    /// of the one inside it with half the simulation grid's cells per axis, so that gas
+    /// leaving the box keeps its gravity (default: 0 = none: a particle off the grid
+    /// coasts; allowed 0 ..= 3, every grid side a multiple of 8; `docs/method.md`).
+    pub levels: i64,
+    /// Cells per side of each coarse level (default: 0 = a quarter of `grid`; otherwise a
+    /// multiple of 4, at least 16, that divides twice `grid`).
+    pub level_grid: i64,
     /// Pressure at a face touching an empty cell (default: `vacuum`, zero; `literal`: the
     /// paper's eq. (14) with the empty side at rho = u = p = 0).
     pub surface: Surface,
@@ -258,6 +266,8 @@ impl Default for SimulationConfig {
             green: GreenKind::Paper27,
             boundary: Boundary::Periodic,
             gravity: true,
+            levels: 0,
+            level_grid: 0,
             surface: Surface::Vacuum,
             reconstruction: Reconstruction::Constant,
             limiter: Limiter::VanLeer,
@@ -478,6 +488,15 @@ impl Preset {
     pub fn grid_cells(&self) -> [usize; 3] {
         let s = self.simulation.grid.sides();
         [s[0] as usize, s[1] as usize, s[2] as usize]
+    }
+
+    /// Cells per side of each coarse level (`simulation.level_grid`, 0 = a quarter of
+    /// the grid).
+    pub fn level_cells(&self) -> usize {
+        match self.simulation.level_grid {
+            0 => self.grid_cells()[0] / 4,
+            c => c as usize,
+        }
     }
 
     /// Cell size h = box_size / nx.

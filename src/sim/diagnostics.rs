@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 
 use super::particles::Particles;
-use super::{Simulation, kernel};
+use super::{Simulation, kernel, nested};
 
 /// Particles per reduction chunk (fixed: results must not depend on the thread count).
 pub(crate) const CHUNK: usize = 16384;
@@ -18,6 +18,9 @@ pub const CSV_HEADER: &str = "step,time,dt,kinetic,potential,thermal,total_energ
 /// Header of the diagnostics CSV with isolated boundaries: one more column, the number
 /// of particles off the grid.
 pub const CSV_HEADER_ISOLATED: &str = "step,time,dt,kinetic,potential,thermal,total_energy,momentum_x,momentum_y,momentum_z,angular_momentum_z,max_density,r10,r50,r90,a2,off_grid";
+/// [`CSV_HEADER_ISOLATED`] with coarse levels: also the number of particles off every
+/// level.
+pub const CSV_HEADER_NESTED: &str = "step,time,dt,kinetic,potential,thermal,total_energy,momentum_x,momentum_y,momentum_z,angular_momentum_z,max_density,r10,r50,r90,a2,off_grid,off_levels";
 
 /// One row of diagnostics.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -57,9 +60,17 @@ pub struct Diagnostics {
     /// Isolated boundaries: particles off the grid (not deposited, no grid force,
     /// moving ballistically; still in every sum above). Always 0 when periodic.
     pub off_grid: u64,
+    /// Coarse levels (`simulation.levels`): particles off every level, which feel the
+    /// outermost level's monopole and quadrupole.
+    pub off_levels: u64,
 }
 
 impl Diagnostics {
+    /// The CSV row matching [`CSV_HEADER_NESTED`].
+    pub fn csv_row_nested(&self) -> String {
+        format!("{},{}", self.csv_row_isolated(), self.off_levels)
+    }
+
     /// The CSV row matching [`CSV_HEADER_ISOLATED`].
     pub fn csv_row_isolated(&self) -> String {
         format!("{},{}", self.csv_row(), self.off_grid)
@@ -205,6 +216,7 @@ impl Simulation {
         let field = &self.field;
         let half = half_kick;
         let p = &self.particles;
+        let levels = self.nested.as_ref();
         let parts: Vec<[f64; 7]> = (0..p.len().div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
@@ -213,6 +225,13 @@ impl Simulation {
                 let (vx, vy, vz) = (&p.vx[r.clone()], &p.vy[r.clone()], &p.vz[r.clone()]);
                 let mut s = [0.0f64; 7];
                 kernel::for_each_interpolated(&shape, kernel, isolated, field, pos, |i, f| {
+                    let f = if levels.is_some() {
+                        let outer =
+                            Simulation::outer_field(levels, pos[0][i], pos[1][i], pos[2][i]);
+                        std::array::from_fn(|q| f[q] + outer[q])
+                    } else {
+                        f
+                    };
                     let ux = (vx[i] + half * f[0]) as f64;
                     let uy = (vy[i] + half * f[1]) as f64;
                     let uz = (vz[i] + half * f[2]) as f64;
@@ -251,6 +270,12 @@ impl Simulation {
                 .into_par_iter()
                 .filter(|&i| !kernel::on_grid(&shape, p.x[i], p.y[i], p.z[i]))
                 .count() as u64;
+            if let Some(n) = &self.nested {
+                d.off_levels = (0..p.len())
+                    .into_par_iter()
+                    .filter(|&i| n.home([p.x[i], p.y[i], p.z[i]]) == nested::Home::Beyond)
+                    .count() as u64;
+            }
         }
         d.max_density = if self.stats.max_density.is_nan() {
             self.density

@@ -99,6 +99,13 @@ impl Simulation {
             self.times.fft = pt.fft;
             self.times.green = pt.green;
             self.times.inverse_fft = pt.inverse_fft;
+            if let Some(nested) = &mut self.nested {
+                let t = Instant::now();
+                let p = &self.particles;
+                let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
+                nested.solve(&self.density, pos, p.particle_mass, &mut self.potential);
+                self.times.levels = t.elapsed();
+            }
         } else {
             self.potential.fill(0.0);
         }

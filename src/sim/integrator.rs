@@ -75,8 +75,13 @@ impl Simulation {
             // The flux's dissipation over the same kick, at the same positions.
             self.heat_particles(kick as f32, gamma);
         }
+        let outer_accel = self.kick_outer(kick as f32);
         self.kick_drift(kick as f32, dt as f32)
             .map_err(|q| self.non_finite(q))?;
+        if !outer_accel.is_finite() {
+            return Err(self.non_finite("particle acceleration off the grid"));
+        }
+        self.stats.max_accel = self.stats.max_accel.max(outer_accel);
         self.times.kick_drift = t.elapsed();
 
         self.drift_since_sort += self.stats.max_speed * dt / self.shape.cell_size as f64;
@@ -110,6 +115,42 @@ impl Simulation {
         Ok(())
     }
 
+    /// With coarse levels: the kick of the particles off the grid, from their level's
+    /// field (the fused pass then gives them no grid force and drifts them with the
+    /// kicked velocity, as it does every other particle). Returns their max |a| (0
+    /// without levels; NaN if one is not finite).
+    fn kick_outer(&mut self, kick: f32) -> f64 {
+        let Some(nested) = self.nested.as_ref() else {
+            return 0.0;
+        };
+        let p = &self.particles;
+        let kicks: Vec<(usize, [f32; 3], f32)> = nested
+            .outside()
+            .par_iter()
+            .map(|&i| {
+                let i = i as usize;
+                let f = nested.field_at([p.x[i], p.y[i], p.z[i]]);
+                (
+                    i,
+                    [f[0], f[1], f[2]],
+                    f[0] * f[0] + f[1] * f[1] + f[2] * f[2],
+                )
+            })
+            .collect();
+        let p = &mut self.particles;
+        let mut a2 = 0.0f32;
+        for &(i, a, q) in &kicks {
+            p.vx[i] += kick * a[0];
+            p.vy[i] += kick * a[1];
+            p.vz[i] += kick * a[2];
+            a2 = if q.is_finite() { a2.max(q) } else { f32::NAN };
+            if a2.is_nan() {
+                break;
+            }
+        }
+        (a2 as f64).sqrt()
+    }
+
     /// max |v| and max |a| (forces interpolated from the current field).
     pub(super) fn scan_speeds(&self) -> (f64, f64) {
         let p = &self.particles;
@@ -140,7 +181,15 @@ impl Simulation {
         if !finite {
             return (f64::NAN, f64::NAN);
         }
-        (v2.sqrt() as f64, a2.sqrt() as f64)
+        let nested = self.nested.as_ref();
+        let outer = (0..p.len())
+            .into_par_iter()
+            .map(|i| {
+                let f = Self::outer_field(nested, p.x[i], p.y[i], p.z[i]);
+                f[0] * f[0] + f[1] * f[1] + f[2] * f[2]
+            })
+            .reduce(|| 0.0f32, f32::max);
+        (v2.sqrt() as f64, a2.max(outer).sqrt() as f64)
     }
 
     /// Sorts the particles by cell.

@@ -131,6 +131,19 @@ pub fn on_grid(shape: &GridShape, x: f32, y: f32, z: f32) -> bool {
     inside(x, nx) && inside(y, ny) && inside(z, nz)
 }
 
+/// [`on_grid`] with `&` in place of `&&` (the same comparisons, the same answer), for
+/// scans over many particles.
+#[inline(always)]
+pub fn on_grid_branchless(shape: &GridShape, x: f32, y: f32, z: f32) -> bool {
+    let inv_h = 1.0 / shape.cell_size;
+    let [nx, ny, nz] = shape.cells;
+    let inside = |v: f32, n: usize| {
+        let s = v * inv_h;
+        (s >= 2.0) & (s < (n - 2) as f32)
+    };
+    inside(x, nx) & inside(y, ny) & inside(z, nz)
+}
+
 /// Interpolates a 4-component grid field to the position `(x, y, z)` with the kernel
 /// of width `W`.
 #[inline(always)]

@@ -38,6 +38,7 @@ pub mod initial;
 pub mod initial_ideal;
 mod integrator;
 pub mod kernel;
+mod nested;
 mod output;
 pub mod particles;
 pub mod poisson;
@@ -50,7 +51,7 @@ use rayon::prelude::*;
 
 pub use checkpoint::Checkpoint;
 pub use config::{KernelKind, Model, Preset};
-pub use diagnostics::{CSV_HEADER, CSV_HEADER_ISOLATED, Diagnostics};
+pub use diagnostics::{CSV_HEADER, CSV_HEADER_ISOLATED, CSV_HEADER_NESTED, Diagnostics};
 pub use error::{ConfigError, SimError};
 pub use field::Eos;
 pub use grid::GridShape;
@@ -75,6 +76,9 @@ pub struct PhaseTimes {
     pub green: Duration,
     /// Inverse FFT.
     pub inverse_fft: Duration,
+    /// The coarse levels (`simulation.levels`): their deposit, restriction, solves and
+    /// the fine grid's share of their potential (zero without levels).
+    pub levels: Duration,
     /// Grid accelerations: central-difference gravity gradient plus, for gas, the
     /// pressure flux (one pass).
     pub field: Duration,
@@ -87,7 +91,7 @@ pub struct PhaseTimes {
 impl PhaseTimes {
     /// The phases in the order of a step, with the names the console and
     /// `vplanet bench` print, the whole step last.
-    pub fn named(&self) -> [(&'static str, Duration); 8] {
+    pub fn named(&self) -> [(&'static str, Duration); 9] {
         [
             ("interp+kick+drift", self.kick_drift),
             ("sort", self.sort),
@@ -95,6 +99,7 @@ impl PhaseTimes {
             ("FFT", self.fft),
             ("Green", self.green),
             ("inverse FFT", self.inverse_fft),
+            ("coarse levels", self.levels),
             ("gradient+pressure", self.field),
             ("total", self.total),
         ]
@@ -140,6 +145,8 @@ pub struct Simulation {
     step: u64,
     last_time_step: f64,
     solver: Box<dyn PoissonSolver>,
+    /// Coarse levels around the grid (`simulation.levels`; isolated runs only).
+    nested: Option<nested::NestedLevels>,
     mass_depositor: Depositor<1>,
     gas_depositor: Depositor<4>,
     gas: Vec<[f32; 4]>,
@@ -254,6 +261,9 @@ impl Simulation {
                 config::Boundary::Periodic => Box::new(PeriodicFftSolver::new(shape, s.green, G)),
                 config::Boundary::Isolated => Box::new(IsolatedFftSolver::new(shape, G)),
             },
+            nested: (s.levels > 0).then(|| {
+                nested::NestedLevels::new(shape, s.levels as usize, preset.level_cells(), G)
+            }),
             mass_depositor: Depositor::default(),
             gas_depositor: Depositor::default(),
             gas: vec![[0.0; 4]; gas_len],
@@ -358,16 +368,27 @@ impl Simulation {
         Ok(())
     }
 
-    /// Writes, for each particle, the density of the grid cell it is in.
+    /// Writes, for each particle, the density of the grid cell it is in (with coarse
+    /// levels, of its level's cell for a particle off the grid).
     pub fn particle_cell_density(&self, out: &mut Vec<f32>) {
         let p = &self.particles;
         let (shape, density) = (&self.shape, &self.density);
+        let nested = self.nested.as_ref();
         out.clear();
-        out.par_extend(
-            (0..p.len())
-                .into_par_iter()
-                .map(|i| density[shape.cell_of(p.x[i], p.y[i], p.z[i])]),
-        );
+        out.par_extend((0..p.len()).into_par_iter().map(|i| {
+            let (x, y, z) = (p.x[i], p.y[i], p.z[i]);
+            match nested {
+                Some(n) if !kernel::on_grid(shape, x, y, z) => n.density_at([x, y, z]),
+                _ => density[shape.cell_of(x, y, z)],
+            }
+        }));
+    }
+
+    /// `[a_x, a_y, a_z, Phi]` from the coarse levels at a particle off the grid (zero
+    /// without levels, or on the grid).
+    #[inline]
+    fn outer_field(nested: Option<&nested::NestedLevels>, x: f32, y: f32, z: f32) -> [f32; 4] {
+        nested.map_or([0.0; 4], |n| n.field_at([x, y, z]))
     }
 }
 

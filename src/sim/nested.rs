@@ -1,0 +1,569 @@
+//! Nested particle-mesh levels around the isolated fine grid (`simulation.levels`), so
+//! that gas leaving the fine box keeps feeling gravity and keeps pulling on the cloud.
+//!
+//! Level 0 is the simulation grid (its cells, its pressure flux, its speed). Level k >= 1
+//! is a cube of 2^k times the fine box's side, centred on it, with half the fine grid's
+//! cells per axis (cell 2^(k+1) h), solved with isolated boundaries by the same
+//! zero-padded FFT. A particle belongs to the finest level it is "on" (at least two cells
+//! inside every face, as on the fine grid).
+//!
+//! The combination is the standard nested-PM one (as in zoom PM codes): the potential on
+//! level k is the level's own solve of all the mass it holds, plus the potential of the
+//! mass outside it, taken from the next coarser level and interpolated (trilinear) onto
+//! level k's cells. Each coarse level k therefore solves twice: `all_k`, the mass on it
+//! (what the particles that live there feel), and `out_k`, the mass on it that is not on
+//! level k-1 (what level k-1 adds to its own solve). The finer level's mass reaches a
+//! coarser level by restriction (block averages of its density), so nothing is counted
+//! twice and nothing is left out. Beyond the outermost level a particle feels the
+//! monopole and quadrupole of the outermost level's mass about its centre of mass
+//! (a test particle: the grids do not feel it back).
+//!
+//! Pressure acts on level 0 only: gas off the fine grid is pressureless (its density is
+//! at most a few percent of the cloud's; `docs/method.md`).
+
+use rayon::prelude::*;
+
+use super::grid::GridShape;
+use super::kernel;
+use super::poisson::{IsolatedFftSolver, PoissonSolver};
+
+/// The largest `simulation.levels`.
+pub const MAX_LEVELS: usize = 3;
+
+/// One coarse level.
+struct Level {
+    shape: GridShape,
+    /// Position of the level's corner in the simulation's coordinates (the fine box spans
+    /// `[0, L)`).
+    origin: [f32; 3],
+    /// Cells of the next finer level per cell of this one, along each axis (4 for
+    /// level 1, 2 beyond).
+    block: usize,
+    /// Index of the finer level's corner cell on this level.
+    offset: [usize; 3],
+    solver: IsolatedFftSolver,
+    /// Density of the particles whose finest level this is.
+    out: Vec<f32>,
+    /// `out` plus the restriction of the finer level's `all`.
+    all: Vec<f32>,
+    /// Potential of `out`, plus the coarser levels' outside mass.
+    potential_out: Vec<f32>,
+    /// Potential of `all`, plus the coarser levels' outside mass.
+    potential_all: Vec<f32>,
+    /// `[-dPhi/dx, -dPhi/dy, -dPhi/dz, Phi]` of `potential_all` per cell.
+    field: Vec<[f32; 4]>,
+}
+
+/// Monopole and quadrupole of a mass distribution about its centre of mass.
+#[derive(Clone, Copy, Debug, Default)]
+struct Multipole {
+    mass: f64,
+    centre: [f64; 3],
+    /// Traceless quadrupole sum m (3 x_i x_j - r^2 delta_ij) about `centre`.
+    quadrupole: [[f64; 3]; 3],
+}
+
+impl Multipole {
+    /// `[a_x, a_y, a_z, Phi]` at `p`: Phi = -G (M / r + x.Q.x / (2 r^5)).
+    fn field_at(&self, g: f64, p: [f32; 3]) -> [f32; 4] {
+        let x: [f64; 3] = std::array::from_fn(|d| p[d] as f64 - self.centre[d]);
+        let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+        if r2 == 0.0 || self.mass == 0.0 {
+            return [0.0; 4];
+        }
+        let r = r2.sqrt();
+        let q = &self.quadrupole;
+        let qx: [f64; 3] = std::array::from_fn(|i| (0..3).map(|j| q[i][j] * x[j]).sum());
+        let xqx: f64 = (0..3).map(|i| x[i] * qx[i]).sum();
+        let (r3, r5, r7) = (r2 * r, r2 * r2 * r, r2 * r2 * r2 * r);
+        let a: [f64; 3] = std::array::from_fn(|i| {
+            g * (-self.mass * x[i] / r3 + qx[i] / r5 - 2.5 * xqx * x[i] / r7)
+        });
+        let phi = -g * (self.mass / r + 0.5 * xqx / r5);
+        [a[0] as f32, a[1] as f32, a[2] as f32, phi as f32]
+    }
+}
+
+/// The coarse levels of an isolated run.
+pub(crate) struct NestedLevels {
+    fine: GridShape,
+    levels: Vec<Level>,
+    g: f64,
+    multipole: Multipole,
+    /// The fine grid's share: the potential of the mass off the fine grid, on its cells.
+    correction: Vec<f32>,
+    /// Indices of the particles off the fine grid at the last solve (in the particles'
+    /// order then, which holds until the next drift).
+    outside: Vec<u32>,
+}
+
+/// Which part of the hierarchy holds a particle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Home {
+    /// The fine grid.
+    Fine,
+    /// Coarse level `k` (1-based).
+    Level(usize),
+    /// Off every level.
+    Beyond,
+}
+
+/// Whether `s` (cell units) is at least two cells inside `[0, n)`.
+#[inline(always)]
+fn inside(s: f32, n: usize) -> bool {
+    s >= 2.0 && s < (n - 2) as f32
+}
+
+impl Level {
+    fn cell_units(&self, p: [f32; 3]) -> [f32; 3] {
+        let inv = 1.0 / self.shape.cell_size;
+        std::array::from_fn(|d| (p[d] - self.origin[d]) * inv)
+    }
+
+    fn holds(&self, p: [f32; 3]) -> bool {
+        let s = self.cell_units(p);
+        (0..3).all(|d| inside(s[d], self.shape.cells[d]))
+    }
+
+    /// CIC stencil of `p` (on the level: every index in range).
+    fn cic(&self, p: [f32; 3]) -> ([usize; 3], [[f32; 2]; 3]) {
+        let s = self.cell_units(p);
+        let mut first = [0usize; 3];
+        let mut w = [[0.0f32; 2]; 3];
+        for d in 0..3 {
+            let t = s[d] - 0.5;
+            let f = t.floor();
+            let frac = t - f;
+            first[d] = f as usize;
+            w[d] = [1.0 - frac, frac];
+        }
+        (first, w)
+    }
+}
+
+impl NestedLevels {
+    /// `count` coarse levels of `cells` cells per axis around the cubic fine grid
+    /// `fine` (`cells` a multiple of 4 that divides twice the fine grid's; checked by the
+    /// preset's validation).
+    pub(crate) fn new(fine: GridShape, count: usize, cells: usize, g: f64) -> Self {
+        let lengths = fine.box_lengths();
+        let levels = (1..=count)
+            .map(|k| {
+                let scale = (1usize << k) as f32;
+                let shape = GridShape {
+                    cells: [cells; 3],
+                    cell_size: lengths[0] * scale / cells as f32,
+                };
+                let len = shape.len();
+                Level {
+                    shape,
+                    origin: std::array::from_fn(|d| -(scale - 1.0) * 0.5 * lengths[d]),
+                    block: if k == 1 { 2 * fine.cells[0] / cells } else { 2 },
+                    offset: [cells / 4; 3],
+                    solver: IsolatedFftSolver::new(shape, g),
+                    out: vec![0.0; len],
+                    all: vec![0.0; len],
+                    potential_out: vec![0.0; len],
+                    potential_all: vec![0.0; len],
+                    field: vec![[0.0; 4]; len],
+                }
+            })
+            .collect();
+        Self {
+            fine,
+            levels,
+            g,
+            multipole: Multipole::default(),
+            correction: vec![0.0; fine.len()],
+            outside: Vec::new(),
+        }
+    }
+
+    /// The finest part of the hierarchy that holds `p`.
+    #[inline]
+    pub(crate) fn home(&self, p: [f32; 3]) -> Home {
+        if kernel::on_grid(&self.fine, p[0], p[1], p[2]) {
+            return Home::Fine;
+        }
+        match self.levels.iter().position(|l| l.holds(p)) {
+            Some(k) => Home::Level(k + 1),
+            None => Home::Beyond,
+        }
+    }
+
+    /// Solves every level for the fine density `fine_density` (the mass on the fine
+    /// grid) and the particles at `pos` of mass `particle_mass` off it, and adds the
+    /// potential of the mass off the fine grid to `fine_potential`.
+    pub(crate) fn solve(
+        &mut self,
+        fine_density: &[f32],
+        pos: [&[f32]; 3],
+        particle_mass: f32,
+        fine_potential: &mut [f32],
+    ) {
+        self.deposit_outside(pos, particle_mass);
+        self.restrict_all(fine_density);
+        self.solve_levels();
+        self.multipole = self.outermost_multipole();
+        for level in &mut self.levels {
+            gradient(&level.shape, &level.potential_all, &mut level.field);
+        }
+        // Nothing off the fine grid: no outside mass, nothing to add.
+        if self.outside.is_empty() {
+            return;
+        }
+        if let Some(first) = self.levels.first() {
+            prolong(
+                first,
+                &first.potential_out,
+                &self.fine,
+                [0.0; 3],
+                &mut self.correction,
+            );
+            fine_potential
+                .par_iter_mut()
+                .zip(self.correction.par_iter())
+                .for_each(|(p, c)| *p += c);
+        }
+    }
+
+    /// Deposits (CIC, serially: one fixed order) each particle off the fine grid on
+    /// its finest level, and keeps their indices.
+    fn deposit_outside(&mut self, pos: [&[f32]; 3], particle_mass: f32) {
+        let fine = self.fine;
+        const CHUNK: usize = 16384;
+        let parts: Vec<Vec<u32>> = (0..pos[0].len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let r = c * CHUNK..((c + 1) * CHUNK).min(pos[0].len());
+                let mut off = Vec::new();
+                let (x, y, z) = (&pos[0][r.clone()], &pos[1][r.clone()], &pos[2][r.clone()]);
+                for i in 0..x.len() {
+                    // `on_grid` without its branches, so the common case stays a
+                    // straight run of comparisons.
+                    if !kernel::on_grid_branchless(&fine, x[i], y[i], z[i]) {
+                        off.push((r.start + i) as u32);
+                    }
+                }
+                off
+            })
+            .collect();
+        self.outside.clear();
+        for p in parts {
+            self.outside.extend(p);
+        }
+        for level in &mut self.levels {
+            level.out.fill(0.0);
+        }
+        for &i in &self.outside {
+            let i = i as usize;
+            let p = [pos[0][i], pos[1][i], pos[2][i]];
+            let Some(k) = self.levels.iter().position(|l| l.holds(p)) else {
+                continue;
+            };
+            let level = &mut self.levels[k];
+            let to_density = particle_mass / level.shape.cell_volume();
+            let (first, w) = level.cic(p);
+            let [_, ny, nz] = level.shape.cells;
+            for a in 0..2 {
+                for b in 0..2 {
+                    for c in 0..2 {
+                        let cell = ((first[0] + a) * ny + first[1] + b) * nz + first[2] + c;
+                        level.out[cell] += to_density * w[0][a] * w[1][b] * w[2][c];
+                    }
+                }
+            }
+        }
+    }
+
+    /// The particles off the fine grid at the last [`NestedLevels::solve`].
+    pub(crate) fn outside(&self) -> &[u32] {
+        &self.outside
+    }
+
+    /// `all_k = out_k + restriction of all_(k-1)` (the fine density for level 1).
+    fn restrict_all(&mut self, fine_density: &[f32]) {
+        for k in 0..self.levels.len() {
+            let (finer, rest) = self.levels.split_at_mut(k);
+            let level = &mut rest[0];
+            let (source, source_shape) = match finer.last() {
+                Some(f) => (f.all.as_slice(), f.shape),
+                None => (fine_density, self.fine),
+            };
+            level.all.copy_from_slice(&level.out);
+            restrict(&source_shape, source, level);
+        }
+    }
+
+    /// Top down: each level's two solves, plus the potential of the mass outside it
+    /// (from the coarser level's `potential_out`).
+    fn solve_levels(&mut self) {
+        for k in (0..self.levels.len()).rev() {
+            let (head, coarser) = self.levels.split_at_mut(k + 1);
+            let level = &mut head[k];
+            level.solver.solve(&level.all, &mut level.potential_all);
+            if level.out.iter().any(|&v| v != 0.0) {
+                level.solver.solve(&level.out, &mut level.potential_out);
+            } else {
+                level.potential_out.fill(0.0);
+            }
+            if let Some(c) = coarser.first() {
+                let mut outside = vec![0.0f32; level.shape.len()];
+                prolong(
+                    c,
+                    &c.potential_out,
+                    &level.shape,
+                    level.origin,
+                    &mut outside,
+                );
+                for (p, o) in level.potential_all.iter_mut().zip(&outside) {
+                    *p += o;
+                }
+                for (p, o) in level.potential_out.iter_mut().zip(&outside) {
+                    *p += o;
+                }
+            }
+        }
+    }
+
+    /// The monopole and quadrupole of the outermost level's mass.
+    fn outermost_multipole(&self) -> Multipole {
+        let Some(level) = self.levels.last() else {
+            return Multipole::default();
+        };
+        let h = level.shape.cell_size as f64;
+        let volume = h * h * h;
+        let [nx, ny, nz] = level.shape.cells;
+        let centre_of = |i: usize, j: usize, k: usize| -> [f64; 3] {
+            [
+                level.origin[0] as f64 + (i as f64 + 0.5) * h,
+                level.origin[1] as f64 + (j as f64 + 0.5) * h,
+                level.origin[2] as f64 + (k as f64 + 0.5) * h,
+            ]
+        };
+        let (mut mass, mut first) = (0.0f64, [0.0f64; 3]);
+        for i in 0..nx {
+            for j in 0..ny {
+                for k in 0..nz {
+                    let m = level.all[level.shape.index(i, j, k)] as f64 * volume;
+                    let c = centre_of(i, j, k);
+                    mass += m;
+                    for d in 0..3 {
+                        first[d] += m * c[d];
+                    }
+                }
+            }
+        }
+        if mass <= 0.0 {
+            return Multipole::default();
+        }
+        let centre = first.map(|f| f / mass);
+        let mut quadrupole = [[0.0f64; 3]; 3];
+        for i in 0..nx {
+            for j in 0..ny {
+                for k in 0..nz {
+                    let m = level.all[level.shape.index(i, j, k)] as f64 * volume;
+                    if m == 0.0 {
+                        continue;
+                    }
+                    let c = centre_of(i, j, k);
+                    let x: [f64; 3] = std::array::from_fn(|d| c[d] - centre[d]);
+                    let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            let delta = if a == b { r2 } else { 0.0 };
+                            quadrupole[a][b] += m * (3.0 * x[a] * x[b] - delta);
+                        }
+                    }
+                }
+            }
+        }
+        Multipole {
+            mass,
+            centre,
+            quadrupole,
+        }
+    }
+
+    /// `[a_x, a_y, a_z, Phi]` at `p` for a particle off the fine grid: CIC from its
+    /// level's field, or the multipole beyond every level. Zero on the fine grid (the
+    /// fine field applies there).
+    pub(crate) fn field_at(&self, p: [f32; 3]) -> [f32; 4] {
+        match self.home(p) {
+            Home::Fine => [0.0; 4],
+            Home::Beyond => self.multipole.field_at(self.g, p),
+            Home::Level(k) => {
+                let level = &self.levels[k - 1];
+                let (first, w) = level.cic(p);
+                let [_, ny, nz] = level.shape.cells;
+                let mut f = [0.0f32; 4];
+                for a in 0..2 {
+                    for b in 0..2 {
+                        for c in 0..2 {
+                            let cell = ((first[0] + a) * ny + first[1] + b) * nz + first[2] + c;
+                            let wt = w[0][a] * w[1][b] * w[2][c];
+                            for (q, v) in f.iter_mut().zip(level.field[cell]) {
+                                *q += wt * v;
+                            }
+                        }
+                    }
+                }
+                f
+            }
+        }
+    }
+
+    /// The density of the cell that holds `p` on its level (0 beyond every level and on
+    /// the fine grid, whose own density applies).
+    pub(crate) fn density_at(&self, p: [f32; 3]) -> f32 {
+        match self.home(p) {
+            Home::Level(k) => {
+                let level = &self.levels[k - 1];
+                let s = level.cell_units(p);
+                let [i, j, k] = std::array::from_fn(|d| s[d] as usize);
+                level.all[level.shape.index(i, j, k)]
+            }
+            Home::Fine | Home::Beyond => 0.0,
+        }
+    }
+}
+
+/// Adds to `coarse.all` the block averages of the finer level's density `source`
+/// (shape `source_shape`), at `coarse.offset`.
+fn restrict(source_shape: &GridShape, source: &[f32], coarse: &mut Level) {
+    let b = coarse.block;
+    let inv = 1.0 / (b * b * b) as f32;
+    let [sx, sy, sz] = source_shape.cells;
+    let [_, ny, nz] = coarse.shape.cells;
+    let o = coarse.offset;
+    let slab = ny * nz;
+    coarse
+        .all
+        .par_chunks_mut(slab)
+        .enumerate()
+        .filter(|(i, _)| *i >= o[0] && *i < o[0] + sx / b)
+        .for_each(|(i, plane)| {
+            let fi = (i - o[0]) * b;
+            for j in 0..sy / b {
+                for k in 0..sz / b {
+                    let mut sum = 0.0f32;
+                    for a in 0..b {
+                        for c in 0..b {
+                            let row = ((fi + a) * sy + j * b + c) * sz + k * b;
+                            sum += source[row..row + b].iter().sum::<f32>();
+                        }
+                    }
+                    plane[(o[1] + j) * nz + o[2] + k] += sum * inv;
+                }
+            }
+        });
+}
+
+/// Writes into `out` (cells of `target`, whose corner is at `origin`) the trilinear
+/// interpolation of `potential` (on `coarse`) at the target's cell centres: per target
+/// x-plane, the two coarse planes are blended first, then each target cell reads four
+/// values of that plane.
+fn prolong(
+    coarse: &Level,
+    potential: &[f32],
+    target: &GridShape,
+    origin: [f32; 3],
+    out: &mut [f32],
+) {
+    let [_, ty, tz] = target.cells;
+    let [_, cy, cz] = coarse.shape.cells;
+    let inv = 1.0 / coarse.shape.cell_size;
+    let h = target.cell_size;
+    let axis = |n: usize, d: usize| -> Vec<(usize, f32)> {
+        (0..n)
+            .map(|i| {
+                let x = origin[d] + (i as f32 + 0.5) * h;
+                let t = (x - coarse.origin[d]) * inv - 0.5;
+                let f = t.floor();
+                (f as usize, t - f)
+            })
+            .collect()
+    };
+    let (ax, ay, az) = (axis(target.cells[0], 0), axis(ty, 1), axis(tz, 2));
+    let coarse_slab = cy * cz;
+    out.par_chunks_mut(ty * tz)
+        .zip(ax.par_iter())
+        .for_each_init(
+            || vec![0.0f32; coarse_slab],
+            |plane, (row, &(ci, fx))| {
+                let (p0, p1) = (
+                    &potential[ci * coarse_slab..(ci + 1) * coarse_slab],
+                    &potential[(ci + 1) * coarse_slab..(ci + 2) * coarse_slab],
+                );
+                for ((q, a), b) in plane.iter_mut().zip(p0).zip(p1) {
+                    *q = a + (b - a) * fx;
+                }
+                for (j, &(cj, fy)) in ay.iter().enumerate() {
+                    let (r0, r1) = (&plane[cj * cz..], &plane[(cj + 1) * cz..]);
+                    for (k, &(ck, fz)) in az.iter().enumerate() {
+                        let z0 = r0[ck] + (r0[ck + 1] - r0[ck]) * fz;
+                        let z1 = r1[ck] + (r1[ck + 1] - r1[ck]) * fz;
+                        row[j * tz + k] = z0 + (z1 - z0) * fy;
+                    }
+                }
+            },
+        );
+}
+
+/// `[-dPhi/dx, -dPhi/dy, -dPhi/dz, Phi]` by central differences (zero force in the
+/// outer layer of cells, which no particle on the level reads).
+fn gradient(shape: &GridShape, potential: &[f32], field: &mut [[f32; 4]]) {
+    let [nx, ny, nz] = shape.cells;
+    let inv2h = 0.5 / shape.cell_size;
+    field
+        .par_chunks_mut(ny * nz)
+        .enumerate()
+        .for_each(|(i, plane)| {
+            for j in 0..ny {
+                for k in 0..nz {
+                    let c = shape.index(i, j, k);
+                    let phi = potential[c];
+                    let edge =
+                        i == 0 || j == 0 || k == 0 || i + 1 == nx || j + 1 == ny || k + 1 == nz;
+                    plane[j * nz + k] = if edge {
+                        [0.0, 0.0, 0.0, phi]
+                    } else {
+                        [
+                            -(potential[c + ny * nz] - potential[c - ny * nz]) * inv2h,
+                            -(potential[c + nz] - potential[c - nz]) * inv2h,
+                            -(potential[c + 1] - potential[c - 1]) * inv2h,
+                            phi,
+                        ]
+                    };
+                }
+            }
+        });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_quadrupole_field_is_minus_the_gradient_of_its_potential() {
+        let m = Multipole {
+            mass: 1.3,
+            centre: [0.1, -0.2, 0.3],
+            quadrupole: [[0.4, 0.1, -0.05], [0.1, -0.1, 0.2], [-0.05, 0.2, -0.3]],
+        };
+        let p = [2.0f32, 1.5, -1.0];
+        let f = m.field_at(1.0, p);
+        for d in 0..3 {
+            let e = 1e-2f32;
+            let (mut a, mut b) = (p, p);
+            a[d] += e;
+            b[d] -= e;
+            let numeric = -(m.field_at(1.0, a)[3] - m.field_at(1.0, b)[3]) / (2.0 * e);
+            assert!(
+                (numeric - f[d]).abs() < 1e-4 * f[d].abs().max(1e-2),
+                "{d}: {numeric} vs {}",
+                f[d]
+            );
+        }
+    }
+}

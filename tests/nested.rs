@@ -1,0 +1,307 @@
+//! Nested grids (`simulation.levels`): the coarse levels around the isolated grid give
+//! particles that leave it the gravity of the whole mass. Against references outside the
+//! code: direct summation of G m / r^2 over every particle, and Kepler's third law for a
+//! test particle whose orbit reaches three times the fine box's half-width (run in
+//! release: `cargo test --release --test nested`).
+
+mod common;
+
+use std::f64::consts::PI;
+
+use common::preset;
+use vplanet::sim::{Particles, Preset, Simulation};
+
+/// A small deterministic generator (xorshift64*), uniform in [0, 1).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn unit_vector(&mut self) -> [f64; 3] {
+        let z = 2.0 * self.next() - 1.0;
+        let phi = 2.0 * PI * self.next();
+        let s = (1.0 - z * z).sqrt();
+        [s * phi.cos(), s * phi.sin(), z]
+    }
+}
+
+/// A Plummer sphere of scale `a` and unit mass (G = 1) at `centre`, truncated at
+/// `r_max`, with velocities from its distribution function (Aarseth, Henon & Wielen
+/// 1974) limited to energies below the potential at `r_max`, so that no orbit of the
+/// static model leaves the sphere: the mass stays inside `r_max` to within the grid's
+/// softening of the potential.
+fn plummer(n: usize, a: f64, r_max: f64, centre: [f64; 3], rng: &mut Rng) -> Vec<[f64; 6]> {
+    let phi = |r: f64| -1.0 / (r * r + a * a).sqrt();
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let x = rng.next().max(1e-12);
+        let r = a / (x.powf(-2.0 / 3.0) - 1.0).sqrt();
+        if r >= r_max {
+            continue;
+        }
+        let v_esc = (-2.0 * phi(r)).sqrt();
+        let v = loop {
+            let q = rng.next();
+            let g = q * q * (1.0 - q * q).powf(3.5);
+            if 0.1 * rng.next() < g && 0.5 * (q * v_esc).powi(2) + phi(r) < phi(r_max) {
+                break q * v_esc;
+            }
+        };
+        let (p, u) = (rng.unit_vector(), rng.unit_vector());
+        out.push([
+            centre[0] + r * p[0],
+            centre[1] + r * p[1],
+            centre[2] + r * p[2],
+            v * u[0],
+            v * u[1],
+            v * u[2],
+        ]);
+    }
+    // At rest at `centre`: the sample's own mean position and velocity (of order
+    // r / sqrt(n) and v / sqrt(n)) removed, or the sphere drifts away from the orbit's
+    // focus.
+    for k in 0..6 {
+        let mean = out.iter().map(|b| b[k]).sum::<f64>() / n as f64;
+        let target = if k < 3 { centre[k] } else { 0.0 };
+        out.iter_mut().for_each(|b| b[k] += target - mean);
+    }
+    out
+}
+
+/// A kinetic (pressureless), isolated preset on a 32^3 grid of h = 0.1 with `levels`
+/// coarse levels of 32 cells (twice the side each: cells 0.2, 0.4, 0.8).
+fn nested_preset(levels: u32) -> Preset {
+    preset(
+        "cold-collapse",
+        &[
+            "simulation.boundary=isolated",
+            "simulation.grid=32",
+            "simulation.model=kinetic",
+            "simulation.kernel=cic",
+            "simulation.cfl=0.5",
+            &format!("simulation.levels={levels}"),
+            "simulation.level_grid=32",
+        ],
+    )
+}
+
+fn particles(bodies: &[[f64; 6]]) -> Particles {
+    let col = |k: usize| bodies.iter().map(|b| b[k] as f32).collect::<Vec<f32>>();
+    Particles::from_arrays(
+        [col(0), col(1), col(2)],
+        [col(3), col(4), col(5)],
+        1.0 / bodies.len() as f32,
+    )
+}
+
+#[test]
+fn forces_off_the_grid_match_direct_summation_on_every_level() {
+    let centre = [1.6; 3];
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut bodies = plummer(20_000, 0.25, 0.8, centre, &mut rng);
+    // Test particles at rest at radii from 1 (inside the fine box, beyond the sphere) to
+    // 20 (six times the box's side, beyond the outermost level), logarithmically.
+    let tracers = 240;
+    for k in 0..tracers {
+        let r = 1.0 * 20f64.powf(k as f64 / (tracers - 1) as f64);
+        let u = rng.unit_vector();
+        bodies.push([
+            centre[0] + r * u[0],
+            centre[1] + r * u[1],
+            centre[2] + r * u[2],
+            0.0,
+            0.0,
+            0.0,
+        ]);
+    }
+    let p = nested_preset(3);
+    let mut sim = Simulation::from_particles(&p, particles(&bodies), 0.0).unwrap();
+    sim.step().unwrap();
+    // The first kick is half the first step: a = v / (dt / 2) for a particle at rest.
+    let half = 0.5 * sim.last_time_step();
+    let q = sim.particles();
+    let m = q.particle_mass as f64;
+    let first = bodies.len() - tracers;
+    // Errors by where the particle is: fine grid (|x - c| < 1.4 on every axis), levels 1-3
+    // (half-widths less their two-cell margins: 2.8, 5.6, 11.2), beyond.
+    let bounds = [1.4, 2.8, 5.6, 11.2, f64::INFINITY];
+    let names = [
+        "fine grid",
+        "level 1",
+        "level 2",
+        "level 3",
+        "beyond (multipole)",
+    ];
+    let mut sums = [(0.0f64, 0usize, 0.0f64); 5];
+    for i in 0..q.len() {
+        let id = q.id[i] as usize;
+        if id < first {
+            continue;
+        }
+        let x = bodies[id];
+        let mut direct = [0.0f64; 3];
+        for (j, b) in bodies.iter().enumerate() {
+            if j == id {
+                continue;
+            }
+            let d = [b[0] - x[0], b[1] - x[1], b[2] - x[2]];
+            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let s = m / (r2 * r2.sqrt());
+            for a in 0..3 {
+                direct[a] += s * d[a];
+            }
+        }
+        let got = [
+            q.vx[i] as f64 / half,
+            q.vy[i] as f64 / half,
+            q.vz[i] as f64 / half,
+        ];
+        let err = (0..3)
+            .map(|a| (got[a] - direct[a]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            / (0..3).map(|a| direct[a].powi(2)).sum::<f64>().sqrt();
+        let reach = (0..3).map(|a| (x[a] - centre[a]).abs()).fold(0.0, f64::max);
+        let level = bounds.iter().position(|&b| reach < b).unwrap();
+        sums[level].0 += err * err;
+        sums[level].1 += 1;
+        sums[level].2 = sums[level].2.max(err);
+    }
+    for (k, (sq, n, worst)) in sums.iter().enumerate() {
+        let rms = (sq / *n.max(&1) as f64).sqrt();
+        println!(
+            "{:>20}: {n:>3} test particles, rms error {rms:.2e}, worst {worst:.2e}",
+            names[k]
+        );
+        assert!(*n >= 10, "{}: too few test particles ({n})", names[k]);
+        // Measured rms 4.2e-3 (fine), 5.3e-3, 5.7e-3, 6.0e-3 (levels 1-3), 1.2e-3
+        // (multipole). 1 %: the bound for particles beyond two fine cells of the mass. Every
+        // test particle is at least 2 fine cells beyond the sphere's edge (r >= 1 > 0.8 +
+        // 0.2); the coarse levels' cells are 2-8 fine cells, so their CIC softening stays
+        // below 1 % at the 4+ coarse cells from the sphere that each level starts at.
+        assert!(rms < 0.01, "{}: rms force error {rms:e}", names[k]);
+    }
+}
+
+#[test]
+fn an_orbit_reaching_three_box_half_widths_returns_with_the_kepler_period() {
+    // A test particle on a Kepler ellipse about a unit mass at the box centre: pericentre
+    // 1.5 (inside the fine box, whose half-width is 1.6), apocentre 4.8 (three times it,
+    // on level 2). Without levels it leaves the grid and never returns.
+    let centre = [1.6; 3];
+    let (r_peri, r_apo) = (1.5f64, 4.8f64);
+    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    let mut bodies = plummer(10_000, 0.25, 0.8, centre, &mut rng);
+    let v_peri = (2.0 * r_apo / (r_peri * (r_apo + r_peri))).sqrt();
+    bodies.push([centre[0] + r_peri, centre[1], centre[2], 0.0, v_peri, 0.0]);
+    let tracer = bodies.len() - 1;
+    let semi_major = 0.5 * (r_peri + r_apo);
+    // The sphere's mass is everything but the tracer (1 / 10001 of the total).
+    let mass = 1.0 - 1.0 / bodies.len() as f64;
+    let period = 2.0 * PI * (semi_major.powi(3) / mass).sqrt();
+
+    let run = |levels: u32| -> Vec<(f64, f64)> {
+        let p = nested_preset(levels);
+        let mut sim = Simulation::from_particles(&p, particles(&bodies), 0.0).unwrap();
+        let mut track = vec![];
+        while sim.time() < 1.1 * period {
+            sim.step().unwrap();
+            let q = sim.particles();
+            let i = q.id.iter().position(|&id| id as usize == tracer).unwrap();
+            let r = ((q.x[i] as f64 - centre[0]).powi(2)
+                + (q.y[i] as f64 - centre[1]).powi(2)
+                + (q.z[i] as f64 - centre[2]).powi(2))
+            .sqrt();
+            track.push((sim.time(), r));
+        }
+        track
+    };
+    let track = run(2);
+    // Apocentre: the largest radius; the return: the smallest radius after it (each to
+    // within a step, refined by a parabola through the three samples around it).
+    let extremum = |range: &[(f64, f64)], largest: bool| -> (f64, f64) {
+        let k = (1..range.len() - 1)
+            .max_by(|&a, &b| {
+                let (x, y) = (range[a].1, range[b].1);
+                if largest {
+                    x.total_cmp(&y)
+                } else {
+                    y.total_cmp(&x)
+                }
+            })
+            .unwrap();
+        let ((t0, r0), (t1, r1), (t2, r2)) = (range[k - 1], range[k], range[k + 1]);
+        let denom = r0 - 2.0 * r1 + r2;
+        let shift = if denom != 0.0 {
+            0.5 * (r0 - r2) / denom
+        } else {
+            0.0
+        };
+        let dt = 0.5 * (t2 - t0);
+        (t1 + shift * dt, r1 - 0.25 * (r0 - r2) * shift)
+    };
+    let (t_apo, apo) = extremum(&track, true);
+    let after: Vec<(f64, f64)> = track.iter().copied().filter(|&(t, _)| t > t_apo).collect();
+    let (t_return, peri) = extremum(&after, false);
+    println!(
+        "apocentre {apo:.4} at t = {t_apo:.3} (Kepler {r_apo}, {:.3}); back at {peri:.4} at t = {t_return:.3} (period {period:.3})",
+        0.5 * period
+    );
+    // Measured: apocentre 4.807 (+0.15 %), period 35.06 (-0.2 %), back at 1.5003. The
+    // bound is 1 %: the sphere's grid-softened field and the levels' CIC forces are
+    // well inside it at these distances (the force test above measures them).
+    assert!(
+        (apo / r_apo - 1.0).abs() < 0.01,
+        "apocentre {apo} vs {r_apo}"
+    );
+    assert!(
+        (t_return / period - 1.0).abs() < 0.01,
+        "period {t_return} vs Kepler {period}"
+    );
+    assert!(
+        (peri / r_peri - 1.0).abs() < 0.01,
+        "pericentre {peri} vs {r_peri}"
+    );
+
+    // Without levels the tracer leaves the grid at r ~ 1.4 and coasts for ever.
+    let free = run(0);
+    let last = free.last().unwrap().1;
+    assert!(
+        last > 2.0 * r_apo,
+        "without levels the particle coasts away: r = {last}"
+    );
+}
+
+#[test]
+fn levels_are_refused_where_they_cannot_apply() {
+    for (sets, needle) in [
+        (vec!["simulation.levels=1"], "isolated"),
+        (
+            vec!["simulation.levels=4", "simulation.boundary=isolated"],
+            "0 ..= 3",
+        ),
+        (
+            vec![
+                "simulation.levels=1",
+                "simulation.boundary=isolated",
+                "simulation.level_grid=24",
+            ],
+            "level_grid",
+        ),
+    ] {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let e = Preset::load("paper-delta-0.5", &sets)
+            .map(|_| ())
+            .expect_err("refused");
+        let msg = e.to_string();
+        assert!(
+            msg.contains(needle) && msg.contains("simulation.level"),
+            "{msg}"
+        );
+    }
+}
