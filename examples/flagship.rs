@@ -2,13 +2,13 @@
 //!
 //! `cargo run --release --example flagship -- simulate [OUT_DIR]` runs the `two-arms`
 //! preset (1M particles, 128³, isolated gravity, relative delta = 0.5) and writes the
-//! full states at t = 0, 2, 4, 6 to OUT_DIR (default `target/flagship`) and a
+//! full states at t = 0, 2, 4, 6, 8 to OUT_DIR (default `target/flagship`) and a
 //! subsample (every 10th particle by id, 100k) of t = 6 to
 //! `tests/fixtures/two_arms_t6.bin`, the fixture of `tests/render_flagship.rs`.
 //!
 //! `cargo run --release --example flagship -- render [OUT_DIR] [SIZE]` renders those
 //! states as dome frames (default framing and face-on, SIZE² pixels, default 1024) into
-//! `docs/img/flagship_<view>_t<T>.png` and a 4 × 2 montage `docs/img/flagship_montage.png`.
+//! `docs/img/flagship_<view>_t<T>.png` and a 5 × 2 montage `docs/img/flagship_montage.png`.
 //!
 //! Particles are sorted by cell during the run, so the subsample picks by the stable id.
 
@@ -53,11 +53,16 @@ fn simulate(out: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(out)?;
     let preset = Preset::load("two-arms", &[])?;
     let mut sim = Simulation::new(&preset)?;
-    for t in [0.0, 2.0, 4.0, 6.0] {
+    for t in [0.0, 2.0, 4.0, 6.0, 8.0] {
         let began = std::time::Instant::now();
         sim.advance_past(t)?;
         let path = out.join(format!("state_t{t}.bin"));
         state_of(&sim, t, |_| true)?.write(&path)?;
+        if t == 6.0 {
+            let fixture = PathBuf::from("tests/fixtures/two_arms_t6.bin");
+            state_of(&sim, 6.0, |id| id % FIXTURE_EVERY == 0)?.write(&fixture)?;
+            println!("wrote {}", fixture.display());
+        }
         println!(
             "t = {t}: {} steps, {:.0} s, wrote {}",
             sim.step_count(),
@@ -65,9 +70,6 @@ fn simulate(out: &Path) -> anyhow::Result<()> {
             path.display()
         );
     }
-    let fixture = PathBuf::from("tests/fixtures/two_arms_t6.bin");
-    state_of(&sim, 6.0, |id| id % FIXTURE_EVERY == 0)?.write(&fixture)?;
-    println!("wrote {}", fixture.display());
     Ok(())
 }
 
@@ -112,10 +114,11 @@ fn render(states: &Path, size: u32) -> anyhow::Result<()> {
     use vplanet::render::{DomeSettings, ViewAxis};
     let gpu = support::gpu();
     let img = PathBuf::from("docs/img");
-    let times = [0.0, 2.0, 4.0, 6.0];
+    let times = [0.0, 2.0, 4.0, 6.0, 8.0];
+    let columns = times.len() as u32;
     let views = [("default", ViewAxis::Orbit), ("face-on", ViewAxis::FaceOn)];
     let half = size / 2;
-    let mut montage = vec![0u8; (4 * half * 2 * half * 4) as usize];
+    let mut montage = vec![0u8; (columns * half * 2 * half * 4) as usize];
     for (col, t) in times.iter().enumerate() {
         let file = states.join(format!("state_t{t}.bin"));
         if !file.exists() {
@@ -136,8 +139,9 @@ fn render(states: &Path, size: u32) -> anyhow::Result<()> {
             // for a thumbnail).
             for j in 0..half {
                 for i in 0..half {
-                    let o =
-                        ((row as u32 * half + j) * 4 * half + col as u32 * half + i) as usize * 4;
+                    let o = ((row as u32 * half + j) * columns * half + col as u32 * half + i)
+                        as usize
+                        * 4;
                     for c in 0..4 {
                         let at = |di: u32, dj: u32| {
                             u32::from(px[(((2 * j + dj) * size + 2 * i + di) * 4) as usize + c])
@@ -150,7 +154,7 @@ fn render(states: &Path, size: u32) -> anyhow::Result<()> {
         }
     }
     let path = img.join("flagship_montage.png");
-    support::save_rgba8(&path, [4 * half, 2 * half], &montage);
+    support::save_rgba8(&path, [columns * half, 2 * half], &montage);
     println!("wrote {}", path.display());
     Ok(())
 }

@@ -305,3 +305,47 @@ fn levels_are_refused_where_they_cannot_apply() {
         );
     }
 }
+
+#[test]
+fn nested_runs_are_bit_identical_on_any_thread_count_and_across_a_restart() {
+    // The flagship at 32^3 and 20k particles: by t = 1.5 part of its halo is off the fine
+    // grid, on the levels.
+    let p = preset(
+        "two-arms",
+        &[
+            "simulation.grid=32",
+            "simulation.particles=20000",
+            "simulation.levels=2",
+            "simulation.level_grid=16",
+        ],
+    );
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = Simulation::new(&p).unwrap();
+            sim.advance_past(1.5).unwrap();
+            let d = sim.diagnostics();
+            (common::state_hash(&mut sim), d.off_grid, sim.checkpoint())
+        })
+    };
+    let (one, off_grid, checkpoint) = run(1);
+    assert!(
+        off_grid > 100,
+        "the test needs particles off the grid ({off_grid})"
+    );
+    for threads in [2, 3] {
+        assert_eq!(run(threads).0, one, "{threads} threads");
+    }
+    // A restore of the checkpoint continues as the uninterrupted run.
+    let mut restored = Simulation::restore(&p, checkpoint).unwrap();
+    let mut reference = Simulation::new(&p).unwrap();
+    reference.advance_past(1.5).unwrap();
+    for _ in 0..5 {
+        restored.step().unwrap();
+        reference.step().unwrap();
+    }
+    assert_eq!(restored.checkpoint(), reference.checkpoint());
+}

@@ -61,6 +61,8 @@ pub struct RunSpec {
     pub box_size: f64,
     /// Isolated (vacuum) gravity boundaries instead of the paper's periodic box.
     pub isolated: bool,
+    /// `simulation.levels`: coarse levels around the isolated grid (0 = none).
+    pub levels: u32,
     /// `simulation.surface`: vacuum (the default) or literal.
     pub surface: Surface,
     /// `simulation.reconstruction`: constant (the paper's) or linear.
@@ -200,6 +202,9 @@ impl RunSpec {
         if self.reconstruction == Reconstruction::Linear {
             t.push_str("-lin");
         }
+        if self.levels > 0 {
+            t.push_str(&format!("-lv{}", self.levels));
+        }
         t
     }
 
@@ -221,6 +226,7 @@ impl RunSpec {
                 format!("simulation.boundary={boundary}"),
                 format!("simulation.surface={}", self.surface_name()),
                 format!("simulation.reconstruction={}", self.reconstruction_name()),
+                format!("simulation.levels={}", self.levels),
                 format!("initial.dispersion_mode={}", self.reading_name()),
             ],
         )
@@ -549,6 +555,14 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
     let kernel = parse_kernel(it.next()?)?;
     let grid = it.next()?.strip_prefix('g')?.parse().ok()?;
     let mut rest: Vec<&str> = it.collect();
+    let levels = match rest.last().and_then(|t| t.strip_prefix("lv")) {
+        Some(n) => {
+            let n = n.parse().ok()?;
+            rest.pop();
+            n
+        }
+        None => 0,
+    };
     let mut take = |suffix: &str| {
         let found = rest.last() == Some(&suffix);
         if found {
@@ -572,6 +586,7 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
         grid,
         box_size,
         isolated,
+        levels,
         surface: if literal {
             Surface::Literal
         } else {

@@ -45,6 +45,10 @@ pub struct ReproduceArgs {
     /// Gravity boundary: periodic (the paper) or isolated (a cloud alone in vacuum).
     #[arg(long, value_name = "BOUNDARY", default_value = "periodic")]
     boundary: String,
+    /// Coarse levels around the isolated grid (`simulation.levels`, 0 ..= 3; needs
+    /// `--boundary isolated`).
+    #[arg(long, value_name = "N", default_value = "0")]
+    levels: String,
     /// Pressure at a face touching an empty cell: vacuum (zero; momentum conserved) or
     /// literal (the paper's eq. 14 with the empty side at rho = u = 0).
     #[arg(long, value_name = "RULE", default_value = "vacuum")]
@@ -125,6 +129,7 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
         "isolated" => true,
         _ => bail!("--boundary {}: allowed periodic or isolated", a.boundary),
     };
+    let levels = parse_int("--levels", &a.levels, 0, 3)? as u32;
     let Some(surface) = study::parse_surface(&a.surface) else {
         bail!("--surface {}: allowed vacuum or literal", a.surface);
     };
@@ -191,6 +196,7 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
                 grid,
                 box_size,
                 isolated,
+                levels,
                 surface,
                 reconstruction,
                 until,
