@@ -10,6 +10,8 @@
 //! states as dome frames (default framing and face-on, SIZE² pixels, default 1024) into
 //! `docs/img/flagship_<view>_t<T>.png` and a 5 × 2 montage `docs/img/flagship_montage.png`.
 //!
+//! `simulate` also writes the diagnostics every 10 steps to OUT_DIR/diagnostics.csv.
+//!
 //! Particles are sorted by cell during the run, so the subsample picks by the stable id.
 
 #[path = "../tests/common/flagship_fixture.rs"]
@@ -53,9 +55,21 @@ fn simulate(out: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(out)?;
     let preset = Preset::load("two-arms", &[])?;
     let mut sim = Simulation::new(&preset)?;
+    let mut csv = std::io::BufWriter::new(std::fs::File::create(out.join("diagnostics.csv"))?);
+    {
+        use std::io::Write;
+        writeln!(csv, "{}", vplanet::sim::CSV_HEADER_NESTED)?;
+        writeln!(csv, "{}", sim.diagnostics().csv_row_nested())?;
+    }
     for t in [0.0, 2.0, 4.0, 6.0, 8.0] {
         let began = std::time::Instant::now();
-        sim.advance_past(t)?;
+        while sim.time() < t {
+            use std::io::Write;
+            sim.step()?;
+            if sim.step_count() % 10 == 0 {
+                writeln!(csv, "{}", sim.diagnostics().csv_row_nested())?;
+            }
+        }
         let path = out.join(format!("state_t{t}.bin"));
         state_of(&sim, t, |_| true)?.write(&path)?;
         if t == 6.0 {

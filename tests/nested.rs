@@ -280,10 +280,17 @@ fn an_orbit_reaching_three_box_half_widths_returns_with_the_kepler_period() {
 #[test]
 fn levels_are_refused_where_they_cannot_apply() {
     for (sets, needle) in [
-        (vec!["simulation.levels=1"], "isolated"),
         (
-            vec!["simulation.levels=4", "simulation.boundary=isolated"],
-            "0 ..= 3",
+            vec![
+                "simulation.levels=1",
+                "simulation.boundary=isolated",
+                "simulation.grid=[32, 32, 16]",
+            ],
+            "cubic",
+        ),
+        (
+            vec!["simulation.levels=6", "simulation.boundary=isolated"],
+            "0 ..= 5",
         ),
         (
             vec![

@@ -45,7 +45,7 @@ pub struct ReproduceArgs {
     /// Gravity boundary: periodic (the paper) or isolated (a cloud alone in vacuum).
     #[arg(long, value_name = "BOUNDARY", default_value = "periodic")]
     boundary: String,
-    /// Coarse levels around the isolated grid (`simulation.levels`, 0 ..= 3; needs
+    /// Coarse levels around the isolated grid (`simulation.levels`, 0 ..= 5; needs
     /// `--boundary isolated`).
     #[arg(long, value_name = "N", default_value = "0")]
     levels: String,
@@ -129,7 +129,7 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
         "isolated" => true,
         _ => bail!("--boundary {}: allowed periodic or isolated", a.boundary),
     };
-    let levels = parse_int("--levels", &a.levels, 0, 3)? as u32;
+    let levels = parse_int("--levels", &a.levels, 0, 5)? as u32;
     let Some(surface) = study::parse_surface(&a.surface) else {
         bail!("--surface {}: allowed vacuum or literal", a.surface);
     };

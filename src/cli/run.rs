@@ -149,10 +149,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
     }
     let mut plan = SnapshotPlan::from_args(a.snapshot_every, a.snapshots.as_deref())?;
     let pool = a.sim.pool()?;
-    let columns = match (preset.simulation.boundary, preset.simulation.levels) {
-        (Boundary::Periodic, _) => Columns::Periodic,
-        (Boundary::Isolated, 0) => Columns::Isolated,
-        (Boundary::Isolated, _) => Columns::Nested,
+    let columns = match preset.simulation.boundary {
+        Boundary::Periodic => Columns::Periodic,
+        Boundary::Isolated if preset.uses_levels() => Columns::Nested,
+        Boundary::Isolated => Columns::Isolated,
     };
     let mut csv = a
         .diagnostics

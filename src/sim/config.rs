@@ -209,13 +209,14 @@ pub struct SimulationConfig {
     pub boundary: Boundary,
     /// Gravity on or off (default: true; off for pure sound waves).
     pub gravity: bool,
-    /// Isolated runs only: coarser grids around the simulation grid, each twice the side
-    /// of the one inside it with half the simulation grid's cells per axis, so that gas
-    /// leaving the box keeps its gravity (default: 0 = none: a particle off the grid
-    /// coasts; allowed 0 ..= 3, every grid side a multiple of 8; `docs/method.md`).
+    /// Isolated gravity only (ignored in a periodic box): coarser grids around the
+    /// simulation grid, each twice the side of the one inside it, so that gas leaving the
+    /// box keeps its gravity (default: 0 = none: a particle off the grid coasts; allowed
+    /// 0 ..= 5, with a cubic grid; `docs/method.md`).
     pub levels: i64,
-    /// Cells per side of each coarse level (default: 0 = a quarter of `grid`; otherwise a
-    /// multiple of 4, at least 16, that divides twice `grid`).
+    /// Cells per side of each coarse level (default: 0 = automatic, a quarter of `grid`
+    /// but at least 16: 32 for 128 cells; otherwise a multiple of 4, at least 16, that
+    /// divides twice `grid`).
     pub level_grid: i64,
     /// Pressure at a face touching an empty cell (default: `vacuum`, zero; `literal`: the
     /// paper's eq. (14) with the empty side at rho = u = p = 0).
@@ -490,11 +491,22 @@ impl Preset {
         [s[0] as usize, s[1] as usize, s[2] as usize]
     }
 
-    /// Cells per side of each coarse level (`simulation.level_grid`, 0 = a quarter of
-    /// the grid).
+    /// Whether the coarse levels apply: `levels > 0` with isolated gravity (they are
+    /// ignored in a periodic box, as `green` is ignored with isolated gravity).
+    pub fn uses_levels(&self) -> bool {
+        let s = &self.simulation;
+        s.levels > 0 && s.boundary == Boundary::Isolated && s.gravity
+    }
+
+    /// Cells per side of each coarse level: `simulation.level_grid`, or for 0 the
+    /// smallest multiple of 4 of at least 16 and a quarter of the grid that divides twice
+    /// the grid (32 for 128 cells, 16 for 16-64); 0 when none does.
     pub fn level_cells(&self) -> usize {
+        let n = self.grid_cells()[0];
         match self.simulation.level_grid {
-            0 => self.grid_cells()[0] / 4,
+            0 => (16.max(n / 4)..=2 * n)
+                .find(|c| c % 4 == 0 && (2 * n) % c == 0)
+                .unwrap_or(0),
             c => c as usize,
         }
     }

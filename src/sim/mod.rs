@@ -261,7 +261,7 @@ impl Simulation {
                 config::Boundary::Periodic => Box::new(PeriodicFftSolver::new(shape, s.green, G)),
                 config::Boundary::Isolated => Box::new(IsolatedFftSolver::new(shape, G)),
             },
-            nested: (s.levels > 0).then(|| {
+            nested: preset.uses_levels().then(|| {
                 nested::NestedLevels::new(shape, s.levels as usize, preset.level_cells(), G)
             }),
             mass_depositor: Depositor::default(),

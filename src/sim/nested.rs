@@ -28,7 +28,7 @@ use super::kernel;
 use super::poisson::{IsolatedFftSolver, PoissonSolver};
 
 /// The largest `simulation.levels`.
-pub const MAX_LEVELS: usize = 3;
+pub const MAX_LEVELS: usize = 5;
 
 /// One coarse level.
 struct Level {

@@ -241,53 +241,58 @@ impl Preset {
 }
 
 impl Preset {
-    /// `simulation.levels`: 0 ..= 3, isolated gravity only, every grid side a multiple of
-    /// 8 (so each coarse level's cells cover whole blocks of the level inside it).
+    /// `simulation.levels`: 0 ..= 5; with isolated gravity (where the levels apply) a
+    /// cubic grid and a valid `level_grid` ([`Preset::level_cells`]).
     fn validate_levels(&self) -> Result<(), ConfigError> {
         let s = &self.simulation;
-        let refuse = |allowed: String| ConfigError::Range {
+        let refuse = |key: &str, value: String, allowed: String| ConfigError::Range {
             source_name: self.source_name.clone(),
-            key: "simulation.levels".into(),
-            value: s.levels.to_string(),
+            key: key.into(),
+            value,
             allowed,
         };
         let max = super::nested::MAX_LEVELS as i64;
         if !(0..=max).contains(&s.levels) {
-            return Err(refuse(format!("0 ..= {max} (0 = no coarse levels)")));
-        }
-        if s.levels == 0 {
-            return Ok(());
-        }
-        if s.boundary != super::config::Boundary::Isolated || !s.gravity {
             return Err(refuse(
-                "0 unless simulation.boundary = \"isolated\" with gravity (coarse levels solve isolated gravity)"
-                    .into(),
+                "simulation.levels",
+                s.levels.to_string(),
+                format!("0 ..= {max} (0 = no coarse levels)"),
             ));
         }
-        let cells = self.grid_cells();
-        if cells[0] != cells[1] || cells[0] != cells[2] || cells[0] < 16 {
-            return Err(refuse(format!(
-                "0 for the grid {cells:?}: coarse levels need a cubic grid of at least 16 cells per side"
-            )));
+        if !self.uses_levels() {
+            return Ok(());
         }
+        let cells = self.grid_cells();
         let n = cells[0] as i64;
+        if cells[0] != cells[1] || cells[0] != cells[2] {
+            return Err(refuse(
+                "simulation.levels",
+                s.levels.to_string(),
+                format!("0 for the grid {cells:?}: coarse levels need a cubic grid"),
+            ));
+        }
         let c = s.level_grid;
-        if c != 0 && (c < 16 || c % 4 != 0 || c > n || (2 * n) % c != 0) {
-            return Err(ConfigError::Range {
-                source_name: self.source_name.clone(),
-                key: "simulation.level_grid".into(),
-                value: c.to_string(),
-                allowed: format!(
-                    "0 (= grid / 4) or a multiple of 4 in 16 ..= {n} that divides {}",
+        let valid = |c: i64| c >= 16 && c % 4 == 0 && c <= 2 * n && (2 * n) % c == 0;
+        if c != 0 && !valid(c) {
+            return Err(refuse(
+                "simulation.level_grid",
+                c.to_string(),
+                format!(
+                    "0 (automatic) or a multiple of 4 in 16 ..= {} that divides {}",
+                    2 * n,
                     2 * n
                 ),
-            });
+            ));
         }
-        if c == 0 && (n / 4 < 16 || (n / 4) % 4 != 0) {
-            return Err(refuse(format!(
-                "0 for grid = {n} with level_grid = 0 (a quarter of the grid, {}, must be a multiple of 4 and at least 16): set simulation.level_grid",
-                n / 4
-            )));
+        if c == 0 && self.level_cells() == 0 {
+            return Err(refuse(
+                "simulation.levels",
+                s.levels.to_string(),
+                format!(
+                    "0 for grid = {n}: no level_grid fits (a multiple of 4, at least 16, dividing {})",
+                    2 * n
+                ),
+            ));
         }
         Ok(())
     }
