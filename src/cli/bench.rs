@@ -28,6 +28,10 @@ pub struct BenchArgs {
     /// instead of the table.
     #[arg(long)]
     json: bool,
+    /// Run the simulation (untimed) to this simulation time first: the cost of a step
+    /// depends on the state (the collapsed disk, the gas off the grid).
+    #[arg(long, value_name = "T", default_value_t = 0.0)]
+    after: f64,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -72,6 +76,8 @@ struct Report {
     threads: usize,
     steps: usize,
     repeat: usize,
+    /// Simulation time reached before the timed steps.
+    after: f64,
     machine: Machine,
     /// Medians of the runs' medians, ms, by phase name ("total" is the whole step).
     phases_ms: serde_json::Map<String, serde_json::Value>,
@@ -164,6 +170,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if !(1..=1000).contains(&a.repeat) {
         bail!("--repeat {}: allowed 1 ..= 1000", a.repeat);
     }
+    if !(a.after.is_finite() && (0.0..=1e6).contains(&a.after)) {
+        bail!("--after {}: allowed 0 ..= 1e6 (simulation time)", a.after);
+    }
     let preset = a.sim.preset()?;
     let pool = a.sim.pool()?;
     pool.install(|| -> Result<()> {
@@ -172,6 +181,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         let mut grid = [0; 3];
         for r in 0..a.repeat {
             let mut sim = Simulation::new(&preset)?;
+            sim.advance_past(a.after)?;
             particles = sim.particles().len();
             grid = sim.shape().cells;
             if r == 0 && !a.json {
@@ -204,6 +214,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                 threads: rayon::current_num_threads(),
                 steps: a.steps,
                 repeat: a.repeat,
+                after: a.after,
                 machine: Machine {
                     cores: std::thread::available_parallelism().map_or(0, |n| n.get()),
                     load_average: load_average(),
