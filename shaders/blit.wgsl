@@ -20,3 +20,17 @@ fn vs_main(@builtin(vertex_index) i: u32) -> VsOut {
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     return vec4<f32>(textureSample(src, src_sampler, in.uv).rgb, 1.0);
 }
+
+// For a non-sRGB target when the raw view is missing (no view formats, GL): `src` is
+// the sRGB view, so the sample is linear; encode it back to the image's sRGB bytes.
+fn srgb_encode(c: vec3<f32>) -> vec3<f32> {
+    let lo = c * 12.92;
+    let hi = 1.055 * pow(max(c, vec3<f32>(0.0031308)), vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(hi, lo, c <= vec3<f32>(0.0031308));
+}
+
+@fragment
+fn fs_encode(in: VsOut) -> @location(0) vec4<f32> {
+    let c = clamp(textureSample(src, src_sampler, in.uv).rgb, vec3<f32>(0.0), vec3<f32>(1.0));
+    return vec4<f32>(srgb_encode(c), 1.0);
+}

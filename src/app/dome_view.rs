@@ -100,7 +100,11 @@ impl DomeView {
             return Ok(out);
         }
         if self.image.as_ref().is_none_or(|i| i.size_px != size) {
-            self.image = Some(DomeImage::new(&gpu.device, size));
+            self.image = Some(DomeImage::new(
+                &gpu.device,
+                size,
+                super::gpu::has_view_formats(&gpu.adapter),
+            ));
             out.new_image = true;
         }
         let settings_changed = self.rendered_settings.as_ref() != Some(&settings);

@@ -32,6 +32,18 @@ pub enum AppError {
     /// The preset could not be loaded.
     #[error(transparent)]
     Config(#[from] crate::sim::ConfigError),
+    /// The GPU reported errors while the show ran (the dome output may have been
+    /// black or wrong).
+    #[error(
+        "the GPU reported {count} error(s) during the show; the dome output may have been \
+         black or wrong. Last: {last}. `vplanet adapters` lists what runs on which adapter"
+    )]
+    GpuErrors {
+        /// How many.
+        count: u64,
+        /// The last one's message.
+        last: String,
+    },
     /// A feature this build lacks was asked for.
     #[error("{0}")]
     Unsupported(String),

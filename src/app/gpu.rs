@@ -21,15 +21,23 @@ pub struct DomeImage {
     pub texture: wgpu::Texture,
     /// sRGB view (egui preview, sRGB surfaces).
     pub view: wgpu::TextureView,
-    /// Raw-bytes view (non-sRGB surfaces).
-    pub raw_view: wgpu::TextureView,
+    /// Raw-bytes view (non-sRGB surfaces), where the adapter has view formats
+    /// (`DownlevelFlags::VIEW_FORMATS`; GL has not): without it the blit reads the sRGB
+    /// view and encodes sRGB itself.
+    pub raw_view: Option<wgpu::TextureView>,
     /// Size, pixels.
     pub size_px: [u32; 2],
 }
 
 impl DomeImage {
-    /// A new image of `size_px`.
-    pub fn new(device: &wgpu::Device, size_px: [u32; 2]) -> Self {
+    /// A new image of `size_px`; `view_formats`: whether the adapter has
+    /// `DownlevelFlags::VIEW_FORMATS` (a texture may then be viewed in another format).
+    pub fn new(device: &wgpu::Device, size_px: [u32; 2], view_formats: bool) -> Self {
+        let raw_formats: &[wgpu::TextureFormat] = if view_formats {
+            &[DOME_IMAGE_RAW_FORMAT]
+        } else {
+            &[]
+        };
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("dome image"),
             size: wgpu::Extent3d {
@@ -44,12 +52,14 @@ impl DomeImage {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[DOME_IMAGE_RAW_FORMAT],
+            view_formats: raw_formats,
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let raw_view = texture.create_view(&wgpu::TextureViewDescriptor {
-            format: Some(DOME_IMAGE_RAW_FORMAT),
-            ..Default::default()
+        let raw_view = view_formats.then(|| {
+            texture.create_view(&wgpu::TextureViewDescriptor {
+                format: Some(DOME_IMAGE_RAW_FORMAT),
+                ..Default::default()
+            })
         });
         Self {
             texture,
@@ -60,13 +70,23 @@ impl DomeImage {
     }
 }
 
+/// Whether `adapter` lets a texture be viewed in another format (the dome image's raw
+/// view).
+pub fn has_view_formats(adapter: &wgpu::Adapter) -> bool {
+    adapter
+        .get_downlevel_capabilities()
+        .flags
+        .contains(wgpu::DownlevelFlags::VIEW_FORMATS)
+}
+
 /// Draws a texture over a whole render target (one pipeline per target format).
 pub struct Blitter {
     module: wgpu::ShaderModule,
     layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
     sampler: wgpu::Sampler,
-    pipelines: HashMap<wgpu::TextureFormat, wgpu::RenderPipeline>,
+    /// By target format and whether the shader encodes sRGB (`fs_encode`).
+    pipelines: HashMap<(wgpu::TextureFormat, bool), wgpu::RenderPipeline>,
 }
 
 impl Blitter {
@@ -112,8 +132,9 @@ impl Blitter {
         &mut self,
         device: &wgpu::Device,
         format: wgpu::TextureFormat,
+        encode: bool,
     ) -> &wgpu::RenderPipeline {
-        self.pipelines.entry(format).or_insert_with(|| {
+        self.pipelines.entry((format, encode)).or_insert_with(|| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("blit"),
                 layout: Some(&self.pipeline_layout),
@@ -125,7 +146,7 @@ impl Blitter {
                 },
                 fragment: Some(wgpu::FragmentState {
                     module: &self.module,
-                    entry_point: Some("fs_main"),
+                    entry_point: Some(if encode { "fs_encode" } else { "fs_main" }),
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
                         format,
@@ -152,11 +173,12 @@ impl Blitter {
         format: wgpu::TextureFormat,
     ) {
         // sRGB target: sample the sRGB view (decode, re-encode: identity); otherwise
-        // pass the encoded bytes through.
-        let src = if format.is_srgb() {
-            &image.view
-        } else {
-            &image.raw_view
+        // pass the encoded bytes through the raw view, or, without view formats, decode
+        // through the sRGB view and encode in the shader.
+        let (src, encode) = match (&image.raw_view, format.is_srgb()) {
+            (_, true) => (&image.view, false),
+            (Some(raw), false) => (raw, false),
+            (None, false) => (&image.view, true),
         };
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("blit bind group"),
@@ -172,7 +194,7 @@ impl Blitter {
                 },
             ],
         });
-        let pipeline = self.pipeline(device, format).clone();
+        let pipeline = self.pipeline(device, format, encode).clone();
         let mut pass = binding::clear_pass(encoder, "blit", target);
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind_group, &[]);

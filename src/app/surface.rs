@@ -9,6 +9,7 @@ use winit::event_loop::ActiveEventLoop;
 use winit::window::Window;
 
 use super::AppError;
+use crate::render::gpu::GpuErrorLog;
 use crate::render::{GpuContext, RenderError};
 
 /// Instance, adapter, device and queue of the show: a [`GpuContext`], so it is torn
@@ -30,34 +31,36 @@ pub struct AdapterSummary {
 pub fn open_for_window(
     event_loop: &ActiveEventLoop,
     window: Arc<Window>,
-) -> Result<(Gpu, wgpu::Surface<'static>), AppError> {
+) -> Result<(Gpu, wgpu::Surface<'static>, Arc<GpuErrorLog>), AppError> {
     let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle_from_env(
         Box::new(event_loop.owned_display_handle()),
     ));
     let surface = create_surface(&instance, window)?;
-    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-        compatible_surface: Some(&surface),
-        ..Default::default()
-    }))
-    .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
+    let adapter = match crate::render::gpu::adapter_choice() {
+        Some(choice) => crate::render::gpu::select_adapter(&instance, choice, Some(&surface))?,
+        None => pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            compatible_surface: Some(&surface),
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::NoAdapter(e.to_string()))?,
+    };
     let gpu = GpuContext::open(
         instance,
         adapter,
         "vplanet show device",
-        wgpu::Features::FLOAT32_BLENDABLE,
+        crate::render::caps::WANTED_FEATURES,
     )?;
-    // Validation errors are logged, not panics: a show must keep running.
-    gpu.device.on_uncaptured_error(Arc::new(|e: wgpu::Error| {
-        eprintln!("GPU error: {e}");
-    }));
-    Ok((gpu, surface))
+    // Validation errors are counted and shown, not panics: a show must keep running,
+    // and the operator must be told (the console's banner, the exit status).
+    let errors = GpuErrorLog::install(&gpu.device);
+    Ok((gpu, surface, errors))
 }
 
 /// Adapter name, backend and whether it is a software rasteriser.
 pub fn adapter_summary(gpu: &Gpu) -> AdapterSummary {
     let info = gpu.adapter.get_info();
     AdapterSummary {
-        name: format!("{} ({:?})", info.name, info.backend),
+        name: crate::render::gpu::describe_adapter(&gpu.adapter),
         software: info.device_type == wgpu::DeviceType::Cpu,
     }
 }

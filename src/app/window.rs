@@ -47,6 +47,8 @@ struct Show {
     options: ShowOptions,
     settings_path: Option<PathBuf>,
     gpu: Option<Gpu>,
+    /// The show device's uncaptured GPU errors (counted; shown in the console).
+    gpu_errors: Option<Arc<crate::render::gpu::GpuErrorLog>>,
     dome: Option<WindowSurface>,
     console_window: Option<WindowSurface>,
     egui: Option<EguiLayer>,
@@ -112,6 +114,7 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
         options,
         settings_path,
         gpu: None,
+        gpu_errors: None,
         dome: None,
         console_window: None,
         egui: None,
@@ -142,6 +145,8 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
     });
     show.save_settings();
     let error = show.error.take();
+    let gpu_error_count = show.gpu_errors.as_ref().map_or(0, |l| l.count());
+    let gpu_error_last = show.gpu_errors.as_ref().and_then(|l| l.last());
     // Joins the simulation thread (and its pool) and any export started from the console;
     // the GPU side went in `exiting`, or never existed when the loop failed early.
     show.release_gpu();
@@ -149,6 +154,10 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
     ran?;
     match error {
         Some(e) => Err(e),
+        None if gpu_error_count > 0 => Err(AppError::GpuErrors {
+            count: gpu_error_count,
+            last: gpu_error_last.unwrap_or_default(),
+        }),
         None => Ok(()),
     }
 }
@@ -271,8 +280,10 @@ impl Show {
                 )
                 .map_err(window_error("opening the console window"))?,
         );
-        let (gpu, surface) = open_for_window(event_loop, console_window.clone())?;
+        let (gpu, surface, gpu_errors) = open_for_window(event_loop, console_window.clone())?;
+        self.gpu_errors = Some(gpu_errors);
         let adapter = adapter_summary(&gpu);
+        eprintln!("vplanet show: adapter {}", adapter.name);
         self.console.on_adapter(adapter.software);
         let frame = &mut self.window_state.frame;
         frame.adapter = adapter.name;
@@ -548,6 +559,16 @@ impl Show {
             self.export.status = job.status();
         }
         self.window_state.export = self.export.status.clone();
+        if let Some(log) = &self.gpu_errors {
+            let f = &mut self.window_state.frame;
+            let count = log.count();
+            if count != f.gpu_errors {
+                f.gpu_errors = count;
+                f.gpu_error_frame = self.frame_index;
+                f.last_gpu_error = log.last();
+            }
+            f.frame_index = self.frame_index;
+        }
         self.console.set_window_state(self.window_state.clone());
         if let Err(e) = self.draw_console(last) {
             self.console.notify(e.to_string());

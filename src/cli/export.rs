@@ -129,9 +129,8 @@ pub fn run(a: &ExportArgs) -> Result<()> {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("--dome {}: cannot read", path.display()))?;
-            toml::from_str(&text).map_err(|e| {
-                anyhow::anyhow!("--dome {}: {}", path.display(), e.to_string().trim_end())
-            })?
+            DomeSettings::from_toml_strict(&text)
+                .map_err(|e| anyhow::anyhow!("--dome {}: {e}", path.display()))?
         }
     };
     let mut settings = settings;

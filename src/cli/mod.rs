@@ -5,6 +5,7 @@ use clap::{Args, Parser, Subcommand};
 
 use vplanet::sim::config::{DEFAULT_PRESET, builtin};
 
+mod adapters;
 mod bench;
 mod export;
 mod ics;
@@ -20,6 +21,11 @@ mod warp_mesh;
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// The GPU adapter of `show`, `export` and `bench-render`: its index or part of its
+    /// name as `vplanet adapters` lists them (default: wgpu's choice; WGPU_BACKEND=
+    /// vulkan|gl narrows the backends).
+    #[arg(long, global = true, value_name = "NAME|INDEX")]
+    adapter: Option<String>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -45,6 +51,8 @@ enum Command {
     Ics(ics::IcsArgs),
     /// Time writing and reading one snapshot (median wall times).
     BenchSnapshots(snapshots::BenchSnapshotsArgs),
+    /// List every GPU adapter, its backend and driver, and which outputs run there.
+    Adapters(adapters::AdaptersArgs),
     /// Write a spherical-mirror warp mesh (Paul Bourke's .data format) for a set-up.
     WarpMesh(warp_mesh::WarpMeshArgs),
 }
@@ -101,7 +109,11 @@ impl SimArgs {
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
+    if let Some(a) = &cli.adapter {
+        vplanet::render::gpu::set_adapter_choice(vplanet::render::AdapterChoice::parse(a));
+    }
     match cli.command {
+        Some(Command::Adapters(a)) => adapters::run(&a),
         Some(Command::Run(a)) => run::run(&a),
         Some(Command::Presets) => {
             print_presets();

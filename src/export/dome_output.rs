@@ -1,7 +1,7 @@
 //! What the export's render stage draws after the dome renderer: the domemaster as it is,
 //! warped through a spherical-mirror mesh, or resampled into a 360° frame (issue 12).
 
-use crate::render::panorama::{FACE_FORMAT, PanoramaPass};
+use crate::render::panorama::{FACE_FORMAT, PanoramaKind, PanoramaPass};
 use crate::render::warp::{WarpPass, load_mesh};
 use crate::render::{DomeRenderer, GpuContext, OffscreenTarget, RenderError};
 
@@ -34,6 +34,15 @@ impl DomeOutput {
         opts: &ExportOptions,
         format: wgpu::TextureFormat,
     ) -> Result<(DomeRenderer, Self), ExportError> {
+        use crate::render::caps::Output;
+        // Refused here, before any frame: the output's capabilities on this adapter.
+        gpu.require(match (opts.panorama, &opts.warp) {
+            (Some(PanoramaKind::Equirect), _) => Output::Equirect,
+            (Some(PanoramaKind::Cubemap), _) => Output::Cubemap,
+            (None, Some(_)) => Output::Warp,
+            (None, None) if opts.bit_depth > 8 => Output::Export16,
+            (None, None) => Output::Export8,
+        })?;
         if let Some(kind) = opts.panorama {
             let renderer = DomeRenderer::new(&gpu.device, &gpu.queue, FACE_FORMAT)?;
             let pass = PanoramaPass::new(&gpu.device, kind, format)?;

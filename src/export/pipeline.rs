@@ -149,7 +149,10 @@ where
     }
     let gpu = GpuContext::new_headless()?;
     let adapter = gpu.adapter_summary();
-    let format = format_for_bit_depth(&gpu.adapter, &gpu.device, opts.bit_depth);
+    if progress {
+        eprintln!("vplanet export: adapter {adapter}");
+    }
+    let format = format_for_bit_depth(&gpu.adapter, &gpu.device, opts.bit_depth)?;
     let size = opts.frame_size_px();
     let target = OffscreenTarget::new(&gpu.device, size, format)?;
     // The dome renderer and what draws after it (warp, 360° resampling; issue 12).

@@ -12,6 +12,30 @@ pub enum RenderError {
          libgl1-mesa-dri for GL llvmpipe). WGPU_BACKEND=vulkan|gl selects a backend."
     )]
     NoAdapter(String),
+    /// `--adapter` names no adapter there is.
+    #[error(
+        "no adapter matches --adapter {choice}; adapters found: {found} (see `vplanet adapters`)"
+    )]
+    NoSuchAdapter {
+        /// The choice.
+        choice: String,
+        /// The adapters there are, one per entry.
+        found: String,
+    },
+    /// An output needs a capability the adapter lacks.
+    #[error(
+        "the {output} output cannot run on {adapter}: it needs {missing}. Choose another \
+         adapter (`vplanet adapters` lists what runs where; `--adapter NAME|INDEX` or \
+         WGPU_BACKEND=vulkan|gl) or another output"
+    )]
+    Unsupported {
+        /// The output (`vplanet adapters`' name).
+        output: &'static str,
+        /// The adapter.
+        adapter: String,
+        /// The missing capability.
+        missing: String,
+    },
     /// The adapter refused to open a device.
     #[error("could not open the GPU device: {0}")]
     RequestDevice(#[from] wgpu::RequestDeviceError),

@@ -9,6 +9,7 @@
 
 pub mod binding;
 pub mod camera;
+pub mod caps;
 pub mod caption;
 pub mod caption_text;
 pub mod colormap;
@@ -31,7 +32,7 @@ pub use camera::{CameraPose, CloudFrame};
 pub use caption::{CaptionFrame, CaptionSpec};
 pub use error::RenderError;
 pub use exposure::{ColumnRange, LiveSmoothing};
-pub use gpu::GpuContext;
+pub use gpu::{AdapterChoice, GpuContext};
 pub use particles::ParticleSet;
 pub use projection::{Scene, ViewGeometry};
 pub use renderer::{DomeRenderer, preferred_hdr_format};

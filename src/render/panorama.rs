@@ -55,6 +55,14 @@ struct PanoramaGlobals {
 /// [`PanoramaPass::render`] with this output format.
 pub const FACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
+/// Layers of the face texture: the six faces and one that is never drawn. wgpu's GL
+/// backend makes every square texture of exactly six layers a GL cube map (its target
+/// is fixed at creation), which the `texture_2d_array` of `shaders/panorama.wgsl` then
+/// samples as nothing: every equirect and cube-map frame came out black on GL llvmpipe.
+/// A seventh layer keeps it a 2D array on every backend (one path everywhere, one face
+/// more of memory).
+const FACE_LAYERS: u32 = 7;
+
 struct Faces {
     side_px: u32,
     layers: Vec<wgpu::TextureView>,
@@ -157,7 +165,7 @@ impl PanoramaPass {
             size: wgpu::Extent3d {
                 width: side_px,
                 height: side_px,
-                depth_or_array_layers: 6,
+                depth_or_array_layers: FACE_LAYERS,
             },
             mip_level_count: 1,
             sample_count: 1,
@@ -181,6 +189,7 @@ impl PanoramaPass {
         let array = texture.create_view(&wgpu::TextureViewDescriptor {
             label: Some("panorama faces array"),
             dimension: Some(wgpu::TextureViewDimension::D2Array),
+            array_layer_count: Some(6),
             ..Default::default()
         });
         self.faces = Some(Faces {

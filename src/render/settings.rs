@@ -254,6 +254,41 @@ pub struct SettingError {
 }
 
 impl DomeSettings {
+    /// The keys a dome settings file may have (the serialised field names, in order).
+    pub fn keys() -> Vec<String> {
+        match toml::Table::try_from(Self::default()) {
+            Ok(t) => t.keys().cloned().collect(),
+            Err(_) => Vec::new(),
+        }
+    }
+
+    /// Keys of the TOML table `text` that are not dome settings (none when `text` does
+    /// not parse as a table: the typed parse then reports the error).
+    pub fn unknown_keys(text: &str) -> Vec<String> {
+        let allowed = Self::keys();
+        match text.parse::<toml::Table>() {
+            Ok(t) => t.keys().filter(|k| !allowed.contains(k)).cloned().collect(),
+            Err(_) => Vec::new(),
+        }
+    }
+
+    /// Parses a dome settings file (`--dome FILE.toml`) strictly: a key that is no dome
+    /// setting (a misspelling such as `tilt_degg`) is refused with the allowed keys, as
+    /// presets and show files are; missing keys take their defaults; values are range
+    /// checked. The error names neither the file nor the flag (the caller adds them).
+    pub fn from_toml_strict(text: &str) -> Result<Self, String> {
+        if let Some(key) = Self::unknown_keys(text).first() {
+            return Err(format!(
+                "unknown key `{key}`; allowed keys: {}",
+                Self::keys().join(", ")
+            ));
+        }
+        let settings: Self =
+            toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
+        settings.validate().map_err(|e| e.to_string())?;
+        Ok(settings)
+    }
+
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<(), SettingError> {
         fn check(

@@ -15,36 +15,36 @@ pub struct OffscreenTarget {
 
 /// Output format for a PNG bit depth: 8 -> `Rgba8UnormSrgb`; 16 -> the first of
 /// `Rgba16Unorm` (exact 16 bit), `Rgba32Float` (24-bit mantissa) and `Rgba16Float`
-/// (11 significant bits, still above 8) that `adapter` can render to and the device
-/// has enabled.
+/// (11 significant bits, still above 8) that the device can render to and copy out of,
+/// as the adapter reports it ([`super::caps::sixteen_bit_format`]; on GL `Rgba32Float`
+/// is not a render target). Refuses, naming the adapter, when none can.
 pub fn format_for_bit_depth(
     adapter: &wgpu::Adapter,
     device: &wgpu::Device,
     bits: u8,
-) -> wgpu::TextureFormat {
-    use wgpu::TextureFormat as F;
-    if bits <= 8 {
-        return F::Rgba8UnormSrgb;
-    }
-    let usages = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-    let renderable = |f: F| {
-        // Without TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES the device allows only the
-        // guaranteed usages, whatever the adapter could do.
-        let features = if device
-            .features()
-            .contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES)
-        {
-            adapter.get_texture_format_features(f)
-        } else {
-            f.guaranteed_format_features(device.features())
-        };
-        features.allowed_usages.contains(usages)
-            && device.features().contains(f.required_features())
+) -> Result<wgpu::TextureFormat, RenderError> {
+    use super::caps::{Output, is_render_target, sixteen_bit_format};
+    let (output, found) = if bits <= 8 {
+        let f = wgpu::TextureFormat::Rgba8UnormSrgb;
+        (
+            Output::Export8,
+            is_render_target(adapter, device.features(), f).then_some(f),
+        )
+    } else {
+        (
+            Output::Export16,
+            sixteen_bit_format(adapter, device.features()),
+        )
     };
-    [F::Rgba16Unorm, F::Rgba32Float]
-        .into_iter()
-        .find(|&f| renderable(f))
-        .unwrap_or(F::Rgba16Float)
+    found.ok_or_else(|| RenderError::Unsupported {
+        output: output.name(),
+        adapter: super::gpu::describe_adapter(adapter),
+        missing: if bits <= 8 {
+            "Rgba8UnormSrgb as a render target that can be copied out".into()
+        } else {
+            "a 16-bit render target (Rgba16Unorm, Rgba32Float or Rgba16Float)".into()
+        },
+    })
 }
 
 fn bytes_per_pixel(format: wgpu::TextureFormat) -> Result<u32, RenderError> {

@@ -123,6 +123,14 @@ pub struct FrameStats {
     pub adapter: String,
     /// Whether the adapter is a software rasteriser.
     pub software: bool,
+    /// Uncaptured GPU errors (validation, out of memory) since the show started.
+    pub gpu_errors: u64,
+    /// The last GPU error's message.
+    pub last_gpu_error: Option<String>,
+    /// The frame in which the error count last grew.
+    pub gpu_error_frame: u64,
+    /// The current frame's number.
+    pub frame_index: u64,
     /// Monitor names (for the dome monitor picker).
     pub monitors: Vec<String>,
     /// Whether the dome window is open.
@@ -570,6 +578,16 @@ impl Console {
                     );
                 });
             });
+            if self.window.frame.gpu_errors > 0 {
+                ui.horizontal(|ui| {
+                    ui.label(
+                        RichText::new(gpu_error_banner(&self.window.frame))
+                            .strong()
+                            .color(Color32::WHITE)
+                            .background_color(Color32::from_rgb(170, 30, 30)),
+                    );
+                });
+            }
             if let Some(m) = self.messages.last().cloned() {
                 ui.horizontal(|ui| {
                     ui.label(RichText::new(m).color(Color32::from_rgb(240, 190, 60)));
@@ -689,4 +707,20 @@ pub fn run_label(p: &Preset) -> String {
             .unwrap_or_else(|| source.to_string()),
     };
     format!("{name}, δ = {:.2}", p.initial.dispersion)
+}
+
+/// The console's banner for GPU errors: how many, the dome output's state (failing now,
+/// or how many frames since the last error) and the last message.
+pub fn gpu_error_banner(f: &FrameStats) -> String {
+    let since = f.frame_index.saturating_sub(f.gpu_error_frame);
+    let state = if since <= 1 {
+        "dome output: FAILING (errors this frame; it may be black)".to_string()
+    } else {
+        format!("dome output: no new error for {since} frames")
+    };
+    format!(
+        "GPU errors: {} — {state} — last: {}",
+        f.gpu_errors,
+        f.last_gpu_error.as_deref().unwrap_or("?")
+    )
 }
