@@ -230,9 +230,17 @@ impl PanoramaPass {
         face_settings.look = Look::Emission;
         renderer.set_settings(face_settings)?;
         let mut result = Ok(());
+        // On wgpu's GL backend (llvmpipe, measured) the faces submitted back to back
+        // lose their captions (of a caption straddling two faces at 1024 × 512, half
+        // the ink, at 2048 × 1024 all of it), while each face drawn alone is right:
+        // there each face is finished before the next one's constants are written.
+        let finish_each_face = device.adapter_info().backend == wgpu::Backend::Gl;
         for (k, face) in CUBE_FACES.iter().enumerate() {
             renderer.set_view_rotation(Some(glam::Mat4::from_mat3(face.face_from_camera())));
             result = renderer.render(device, queue, &faces.layers[k], [side, side]);
+            if finish_each_face {
+                let _ = device.poll(wgpu::PollType::wait_indefinitely());
+            }
             if result.is_err() {
                 break;
             }
