@@ -207,7 +207,7 @@ impl PictureMeaning {
         let rim = cx.min(cy);
         let mut total = 0.0;
         let (mut sx, mut sy, mut sxx) = (0.0, 0.0, 0.0);
-        let mut rings = vec![0.0; RINGS];
+        let mut rings = [0.0; RINGS];
         let mut quadrants = [0.0; 4];
         for (i, p) in rgba.chunks_exact(4).enumerate() {
             let l = f64::from(luminance(p));
