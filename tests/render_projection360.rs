@@ -359,3 +359,85 @@ fn uniform_sky_is_as_bright_as_the_fisheye() {
         }
     }
 }
+
+/// The column-density look on the 360° outputs: one range for the six faces, from one
+/// histogram over all of them. A cloud in front of the camera (the default follow
+/// camera) gives the equirect and cube-map frames the range of the fisheye domemaster
+/// of the same moment to within 0.15 decades (the faces sample the sky with other pixel
+/// sizes than the fisheye: a percentile of their pixels moves by a few hundredths of a
+/// decade), the faces that miss the cloud draw nothing, and the cloud's pixels are lit
+/// with the domemaster's colours: the frame's brightest pixel within 10 % of the
+/// fisheye's in linear luminance.
+#[test]
+fn column_density_range_is_shared_across_the_faces() {
+    use vplanet::render::synthetic::SyntheticCloud;
+    let gpu = support::gpu();
+    let cloud = SyntheticCloud::new(20_000, 3, 0.5, 3.2);
+    let settings = DomeSettings {
+        look: Look::ColumnDensity,
+        ..DomeSettings::default()
+    };
+    let peak = |px: &[u8]| {
+        px.chunks_exact(4)
+            .map(support::luminance)
+            .fold(0.0f32, f32::max)
+    };
+
+    let mut fisheye =
+        DomeRenderer::new(&gpu.device, &gpu.queue, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+    fisheye.set_scene(Scene::from_box_size([3.2; 3]));
+    fisheye.set_settings(settings.clone()).unwrap();
+    fisheye
+        .upload_particles(&gpu.device, &gpu.queue, &cloud.particle_set())
+        .unwrap();
+    let dome = support::render_rgba8(&gpu, &mut fisheye, [512, 512]);
+    let dome_range = fisheye.read_column_range(&gpu.device, &gpu.queue).unwrap();
+    let dome_peak = peak(&dome);
+
+    for kind in [PanoramaKind::Equirect, PanoramaKind::Cubemap] {
+        let mut r = DomeRenderer::new(&gpu.device, &gpu.queue, FACE_FORMAT).unwrap();
+        r.set_scene(Scene::from_box_size([3.2; 3]));
+        r.set_settings(settings.clone()).unwrap();
+        r.upload_particles(&gpu.device, &gpu.queue, &cloud.particle_set())
+            .unwrap();
+        let size = kind.frame_size(512);
+        let mut pass =
+            PanoramaPass::new(&gpu.device, kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+        let target =
+            OffscreenTarget::new(&gpu.device, size, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+        pass.render(&gpu.device, &gpu.queue, &mut r, target.view(), size)
+            .unwrap();
+        let px = target.read_rgba8(&gpu.device, &gpu.queue).unwrap();
+        support::save_rgba8(
+            &support::out_dir().join(format!("360-column-{kind:?}.png")),
+            size,
+            &px,
+        );
+        let range = r.read_column_range(&gpu.device, &gpu.queue).unwrap();
+        eprintln!("{kind:?}: range {range:?}, fisheye {dome_range:?}");
+        assert!(range.lit_samples > 0, "{kind:?}: no lit samples");
+        assert!(
+            (range.log10_max - dome_range.log10_max).abs() < 0.15,
+            "{kind:?}: top {} vs the fisheye's {}",
+            range.log10_max,
+            dome_range.log10_max
+        );
+        assert_eq!(r.settings().look, Look::ColumnDensity, "settings restored");
+        let frame_peak = peak(&px);
+        eprintln!("{kind:?}: peak {frame_peak} vs fisheye {dome_peak}");
+        assert!(
+            (frame_peak / dome_peak - 1.0).abs() < 0.10,
+            "{kind:?}: peak {frame_peak} vs the fisheye's {dome_peak}"
+        );
+        // Faces that miss the cloud stay black: the cube map's back face (the left of
+        // the bottom row) has no lit pixel.
+        if kind == PanoramaKind::Cubemap {
+            let f = size[1] / 2;
+            let lit = (f..2 * f)
+                .flat_map(|y| (0..f).map(move |x| (x, y)))
+                .filter(|&(x, y)| px[((y * size[0] + x) * 4) as usize] > 8)
+                .count();
+            assert_eq!(lit, 0, "the back face is lit");
+        }
+    }
+}

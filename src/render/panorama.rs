@@ -6,7 +6,7 @@ use super::binding;
 use bytemuck::{Pod, Zeroable};
 
 use super::projection360::CUBE_FACES;
-use super::settings::{Look, Projection};
+use super::settings::Projection;
 use super::{DomeRenderer, RenderError};
 
 /// Which 360° frame.
@@ -223,29 +223,20 @@ impl PanoramaPass {
         let mut face_settings = saved.clone();
         face_settings.projection = Projection::Perspective;
         face_settings.perspective_fov_deg = 90.0;
-        // The column-density look takes its range from each frame's own histogram: six
-        // faces would get six ranges (seams, and black faces that miss the cloud). Until
-        // the range is shared across the faces, 360° frames use the emission look, whose
-        // brightness is the same on every face (docs/rendering.md).
-        face_settings.look = Look::Emission;
         renderer.set_settings(face_settings)?;
-        let mut result = Ok(());
+        // One column-density range for the six faces (one histogram over all of
+        // them), so the frame has the domemaster's look, without seams.
         // On wgpu's GL backend (llvmpipe, measured) the faces submitted back to back
-        // lose their captions (of a caption straddling two faces at 1024 × 512, half
-        // the ink, at 2048 × 1024 all of it), while each face drawn alone is right:
+        // lost their captions (of a caption straddling two faces at 1024 × 512, half
+        // the ink, at 2048 × 1024 all of it), while each face drawn alone was right:
         // there each face is finished before the next one's constants are written.
         let finish_each_face = device.adapter_info().backend == wgpu::Backend::Gl;
-        for (k, face) in CUBE_FACES.iter().enumerate() {
-            renderer.set_view_rotation(Some(glam::Mat4::from_mat3(face.face_from_camera())));
-            result = renderer.render(device, queue, &faces.layers[k], [side, side]);
-            if finish_each_face {
-                let _ = device.poll(wgpu::PollType::wait_indefinitely());
-            }
-            if result.is_err() {
-                break;
-            }
-        }
-        renderer.set_view_rotation(None);
+        let views: Vec<(&wgpu::TextureView, Option<glam::Mat4>)> = CUBE_FACES
+            .iter()
+            .zip(&faces.layers)
+            .map(|(face, layer)| (layer, Some(glam::Mat4::from_mat3(face.face_from_camera()))))
+            .collect();
+        let result = renderer.render_shared(device, queue, &views, [side, side], finish_each_face);
         renderer.set_settings(saved)?;
         result?;
 

@@ -237,7 +237,7 @@ impl DomeRenderer {
             sprite_bind_group,
             lut,
             lut_colormap: None,
-            hdr: None,
+            hdr: Vec::new(),
             instances: None,
             instance_count: 0,
             staging: Vec::new(),
