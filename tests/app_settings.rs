@@ -91,3 +91,21 @@ fn settings_saved_with_the_old_speed_name_still_load() {
     assert!(text.contains("sim_seconds_per_second = 0.8"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A saved settings file with a dome key this version does not know (another version's)
+/// still loads, its known keys kept, and the unknown key is named for the warning.
+#[test]
+fn settings_with_an_unknown_dome_key_load_and_name_it() {
+    let dir = temp_dir("unknown-dome-key");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("show.toml");
+    std::fs::write(&path, "[dome]\ntilt_deg = 10.0\ntilt_degg = 30.0\n").unwrap();
+    let (s, err) = ShowSettings::load(&path);
+    assert!(err.is_none(), "{err:?}");
+    assert_eq!(s.dome.tilt_deg, 10.0);
+    assert_eq!(
+        ShowSettings::unknown_dome_keys(&path),
+        vec!["tilt_degg".to_string()]
+    );
+    assert!(path.exists(), "the file was set aside");
+}

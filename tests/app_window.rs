@@ -113,6 +113,17 @@ fn show_smoke_under_xvfb_saves_a_fisheye_dome_and_the_console() {
     let (ok, text) = run_with_deadline("smoke", cmd, Duration::from_secs(300));
     assert!(ok, "vplanet show failed:\n{text}");
     assert!(!text.contains("GPU error"), "{text}");
+    // The show names its adapter, on the backend WGPU_BACKEND asks for (CI runs this
+    // on Vulkan and on GL).
+    let adapter = text
+        .lines()
+        .find(|l| l.starts_with("vplanet show: adapter "))
+        .unwrap_or_else(|| panic!("no adapter line:\n{text}"));
+    match std::env::var("WGPU_BACKEND").as_deref() {
+        Ok("gl") => assert!(adapter.contains("(Gl, "), "{adapter}"),
+        Ok("vulkan") => assert!(adapter.contains("(Vulkan, "), "{adapter}"),
+        _ => {}
+    }
 
     // Dome: a domemaster fisheye, particles inside the circle, black outside.
     let (w, h, dome) = read_png(&dir.join("dome.png"));

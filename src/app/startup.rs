@@ -32,7 +32,7 @@ impl ShowSettings {
 
 /// The settings a show starts with: the file's (unless `--no-settings`) with the flags
 /// over them. Returns the file to save to, the settings, and messages for the operator
-/// (a malformed file; also printed on stderr).
+/// (a malformed file, unknown dome keys; the show prints them after its adapter line).
 pub fn load_settings(options: &ShowOptions) -> (Option<PathBuf>, ShowSettings, Vec<String>) {
     let path = if options.no_settings {
         None
@@ -44,8 +44,16 @@ pub fn load_settings(options: &ShowOptions) -> (Option<PathBuf>, ShowSettings, V
         Some(p) => {
             let (s, err) = ShowSettings::load(p);
             if let Some(e) = err {
-                eprintln!("warning: {e}");
                 messages.push(e.to_string());
+            }
+            for key in ShowSettings::unknown_dome_keys(p) {
+                let m = format!(
+                    "settings file {}: unknown dome setting `{key}` ignored (saved by another \
+                     version?); allowed: {}",
+                    p.display(),
+                    crate::render::DomeSettings::keys().join(", ")
+                );
+                messages.push(m);
             }
             s
         }

@@ -49,6 +49,8 @@ struct Show {
     gpu: Option<Gpu>,
     /// The show device's uncaptured GPU errors (counted; shown in the console).
     gpu_errors: Option<Arc<crate::render::gpu::GpuErrorLog>>,
+    /// Warnings of the start (settings file), printed after the adapter line.
+    startup_warnings: Vec<String>,
     dome: Option<WindowSurface>,
     console_window: Option<WindowSurface>,
     egui: Option<EguiLayer>,
@@ -98,6 +100,8 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
         options.preset.clone(),
     )
     .for_show(options.single_window, options.snapshots.is_some());
+    // Said on stderr after the adapter line (the show's first), and in the console.
+    let startup_warnings = messages.clone();
     for m in messages {
         console.notify(m);
     }
@@ -115,6 +119,7 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
         settings_path,
         gpu: None,
         gpu_errors: None,
+        startup_warnings,
         dome: None,
         console_window: None,
         egui: None,
@@ -284,6 +289,9 @@ impl Show {
         self.gpu_errors = Some(gpu_errors);
         let adapter = adapter_summary(&gpu);
         eprintln!("vplanet show: adapter {}", adapter.name);
+        for w in self.startup_warnings.drain(..) {
+            eprintln!("warning: {w}");
+        }
         self.console.on_adapter(adapter.software);
         let frame = &mut self.window_state.frame;
         frame.adapter = adapter.name;

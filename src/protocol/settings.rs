@@ -141,6 +141,28 @@ impl ShowSettings {
         }
     }
 
+    /// Keys of the `[dome]` table of the settings file at `path` that are no dome
+    /// setting (a file saved by another version): loading ignores them, and the show
+    /// says which (a `--dome` file with such a key is refused instead).
+    pub fn unknown_dome_keys(path: &Path) -> Vec<String> {
+        let Ok(text) = std::fs::read_to_string(path) else {
+            return Vec::new();
+        };
+        let Ok(table) = text.parse::<toml::Table>() else {
+            return Vec::new();
+        };
+        match table.get("dome").and_then(|d| d.as_table()) {
+            Some(dome) => {
+                let allowed = DomeSettings::keys();
+                dome.keys()
+                    .filter(|k| !allowed.contains(k))
+                    .cloned()
+                    .collect()
+            }
+            None => Vec::new(),
+        }
+    }
+
     /// Writes `path` atomically (temporary file in the same directory, then rename),
     /// creating the directory.
     pub fn save(&self, path: &Path) -> Result<(), SettingsError> {
