@@ -177,6 +177,59 @@ fn show_smoke_under_xvfb_saves_a_fisheye_dome_and_the_console() {
         preview_lit > 200,
         "the preview shows the dome image: {preview_lit} lit pixels"
     );
+    // No GPU error, no red banner.
+    assert_eq!(
+        banner_pixels(&console),
+        0,
+        "a GPU error banner without an error"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Pixels of the GPU error banner's red (170, 30, 30), give or take the rounding of
+/// the console's rendering.
+fn banner_pixels(image: &[[u8; 3]]) -> usize {
+    image
+        .iter()
+        .filter(|p| p[0].abs_diff(170) <= 6 && p[1].abs_diff(30) <= 6 && p[2].abs_diff(30) <= 6)
+        .count()
+}
+
+/// A GPU error in the live show reaches the operator: a deliberate validation error
+/// (hidden `--debug-gpu-error-at-frame`) puts the red banner in the console and makes
+/// the show exit non-zero, naming the count and the error.
+#[test]
+fn a_gpu_error_shows_a_banner_and_fails_the_show() {
+    let dir = out_dir("gpu-error");
+    let mut cmd = common::xvfb_run("1280x800x24");
+    cmd.arg(BIN).args([
+        "show",
+        "--windowed",
+        "--no-config",
+        "--particles",
+        "5000",
+        "--dome-size",
+        "256x256",
+        "--console-size",
+        "1280x800",
+        "--exit-after-frames",
+        "10",
+        "--debug-gpu-error-at-frame",
+        "3",
+        "--screenshot-dir",
+    ]);
+    cmd.arg(&dir);
+    let (ok, text) = run_with_deadline("gpu-error", cmd, Duration::from_secs(300));
+    assert!(!ok, "the show exited 0 after a GPU error:\n{text}");
+    assert!(text.contains("GPU error: "), "{text}");
+    assert!(text.contains("the GPU reported 1 error(s)"), "{text}");
+    let (w, h, console) = read_png(&dir.join("console.png"));
+    assert_eq!((w, h), (1280, 800));
+    let red = banner_pixels(&console);
+    assert!(
+        red > 2000,
+        "no GPU error banner in the console: {red} red pixels"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

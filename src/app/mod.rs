@@ -102,6 +102,9 @@ pub struct ShowOptions {
     pub osc: Option<std::net::SocketAddr>,
     /// `--show FILE|NAME`: a show script to play live (loaded and checked).
     pub show: Option<LiveShowOptions>,
+    /// Testing: one deliberate GPU validation error in this frame (hidden
+    /// `--debug-gpu-error-at-frame`).
+    pub debug_gpu_error_at_frame: Option<u64>,
 }
 
 /// `vplanet show --snapshots`: what to play (validated by the command line).

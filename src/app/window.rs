@@ -543,6 +543,11 @@ impl Show {
             super::remote::apply(link, &mut self.console, t, &mut self.window_state);
         }
 
+        if self.options.debug_gpu_error_at_frame == Some(self.frame_index)
+            && let Some(gpu) = &self.gpu
+        {
+            deliberate_gpu_error(&gpu.device);
+        }
         // The dome image, rendered once.
         let dome_start = Instant::now();
         let rendered = self.render_dome().unwrap_or_else(|e| {
@@ -714,4 +719,23 @@ impl ApplicationHandler for Show {
         self.sim.control.send(SimCommand::Shutdown);
         self.release_gpu();
     }
+}
+
+/// A texture of zero width: a validation error, caught by the device's error log
+/// (hidden `--debug-gpu-error-at-frame`, the test that the operator is told).
+fn deliberate_gpu_error(device: &wgpu::Device) {
+    let _ = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("deliberately invalid (--debug-gpu-error-at-frame)"),
+        size: wgpu::Extent3d {
+            width: 0,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    });
 }

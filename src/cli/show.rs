@@ -117,6 +117,10 @@ pub struct ShowArgs {
     /// frame's --screenshot-dir images).
     #[arg(long, value_name = "SECONDS", hide = true)]
     pub exit_after_show_s: Option<f64>,
+    /// Testing (hidden): make one deliberate GPU validation error in frame N, to check
+    /// that the operator is told (console banner, non-zero exit; `tests/app_window.rs`).
+    #[arg(long, value_name = "N", hide = true)]
+    pub debug_gpu_error_at_frame: Option<u64>,
 }
 
 /// `--projection` values of the live show.
@@ -392,6 +396,7 @@ pub fn run(a: &ShowArgs) -> Result<()> {
         projection,
         osc,
         show: live,
+        debug_gpu_error_at_frame: a.debug_gpu_error_at_frame,
     };
     Ok(vplanet::app::run(options)?)
 }

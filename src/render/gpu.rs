@@ -239,12 +239,16 @@ impl GpuErrorLog {
         self.count.load(std::sync::atomic::Ordering::Relaxed)
     }
 
-    /// The last error's message (its first line), if any.
+    /// The last error's message on one line (wgpu's "Caused by" chain joined with
+    /// ": ", at most 300 characters), if any.
     pub fn last(&self) -> Option<String> {
-        self.last
-            .lock()
-            .ok()
-            .and_then(|l| l.clone())
-            .map(|m| m.lines().next().unwrap_or_default().to_string())
+        let message = self.last.lock().ok().and_then(|l| l.clone())?;
+        let line = message
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && *l != "Caused by:")
+            .collect::<Vec<_>>()
+            .join(": ");
+        Some(line.chars().take(300).collect())
     }
 }
