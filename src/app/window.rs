@@ -47,6 +47,10 @@ struct Show {
     options: ShowOptions,
     settings_path: Option<PathBuf>,
     gpu: Option<Gpu>,
+    /// The show device's uncaptured GPU errors (counted; shown in the console).
+    gpu_errors: Option<Arc<crate::render::gpu::GpuErrorLog>>,
+    /// Warnings of the start (settings file), printed after the adapter line.
+    startup_warnings: Vec<String>,
     dome: Option<WindowSurface>,
     console_window: Option<WindowSurface>,
     egui: Option<EguiLayer>,
@@ -96,6 +100,8 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
         options.preset.clone(),
     )
     .for_show(options.single_window, options.snapshots.is_some());
+    // Said on stderr after the adapter line (the show's first), and in the console.
+    let startup_warnings = messages.clone();
     for m in messages {
         console.notify(m);
     }
@@ -112,6 +118,8 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
         options,
         settings_path,
         gpu: None,
+        gpu_errors: None,
+        startup_warnings,
         dome: None,
         console_window: None,
         egui: None,
@@ -142,6 +150,8 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
     });
     show.save_settings();
     let error = show.error.take();
+    let gpu_error_count = show.gpu_errors.as_ref().map_or(0, |l| l.count());
+    let gpu_error_last = show.gpu_errors.as_ref().and_then(|l| l.last());
     // Joins the simulation thread (and its pool) and any export started from the console;
     // the GPU side went in `exiting`, or never existed when the loop failed early.
     show.release_gpu();
@@ -149,6 +159,10 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
     ran?;
     match error {
         Some(e) => Err(e),
+        None if gpu_error_count > 0 => Err(AppError::GpuErrors {
+            count: gpu_error_count,
+            last: gpu_error_last.unwrap_or_default(),
+        }),
         None => Ok(()),
     }
 }
@@ -271,8 +285,13 @@ impl Show {
                 )
                 .map_err(window_error("opening the console window"))?,
         );
-        let (gpu, surface) = open_for_window(event_loop, console_window.clone())?;
+        let (gpu, surface, gpu_errors) = open_for_window(event_loop, console_window.clone())?;
+        self.gpu_errors = Some(gpu_errors);
         let adapter = adapter_summary(&gpu);
+        eprintln!("vplanet show: adapter {}", adapter.name);
+        for w in self.startup_warnings.drain(..) {
+            eprintln!("warning: {w}");
+        }
         self.console.on_adapter(adapter.software);
         let frame = &mut self.window_state.frame;
         frame.adapter = adapter.name;
@@ -524,6 +543,11 @@ impl Show {
             super::remote::apply(link, &mut self.console, t, &mut self.window_state);
         }
 
+        if self.options.debug_gpu_error_at_frame == Some(self.frame_index)
+            && let Some(gpu) = &self.gpu
+        {
+            deliberate_gpu_error(&gpu.device);
+        }
         // The dome image, rendered once.
         let dome_start = Instant::now();
         let rendered = self.render_dome().unwrap_or_else(|e| {
@@ -548,6 +572,16 @@ impl Show {
             self.export.status = job.status();
         }
         self.window_state.export = self.export.status.clone();
+        if let Some(log) = &self.gpu_errors {
+            let f = &mut self.window_state.frame;
+            let count = log.count();
+            if count != f.gpu_errors {
+                f.gpu_errors = count;
+                f.gpu_error_frame = self.frame_index;
+                f.last_gpu_error = log.last();
+            }
+            f.frame_index = self.frame_index;
+        }
         self.console.set_window_state(self.window_state.clone());
         if let Err(e) = self.draw_console(last) {
             self.console.notify(e.to_string());
@@ -685,4 +719,23 @@ impl ApplicationHandler for Show {
         self.sim.control.send(SimCommand::Shutdown);
         self.release_gpu();
     }
+}
+
+/// A texture of zero width: a validation error, caught by the device's error log
+/// (hidden `--debug-gpu-error-at-frame`, the test that the operator is told).
+fn deliberate_gpu_error(device: &wgpu::Device) {
+    let _ = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("deliberately invalid (--debug-gpu-error-at-frame)"),
+        size: wgpu::Extent3d {
+            width: 0,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    });
 }

@@ -6,7 +6,7 @@ use super::binding;
 use bytemuck::{Pod, Zeroable};
 
 use super::projection360::CUBE_FACES;
-use super::settings::{Look, Projection};
+use super::settings::Projection;
 use super::{DomeRenderer, RenderError};
 
 /// Which 360° frame.
@@ -54,6 +54,14 @@ struct PanoramaGlobals {
 /// values in half floats; filterable everywhere). Create the [`DomeRenderer`] passed to
 /// [`PanoramaPass::render`] with this output format.
 pub const FACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
+/// Layers of the face texture: the six faces and one that is never drawn. wgpu's GL
+/// backend makes every square texture of exactly six layers a GL cube map (its target
+/// is fixed at creation), which the `texture_2d_array` of `shaders/panorama.wgsl` then
+/// samples as nothing: every equirect and cube-map frame came out black on GL llvmpipe.
+/// A seventh layer keeps it a 2D array on every backend (one path everywhere, one face
+/// more of memory).
+const FACE_LAYERS: u32 = 7;
 
 struct Faces {
     side_px: u32,
@@ -157,7 +165,7 @@ impl PanoramaPass {
             size: wgpu::Extent3d {
                 width: side_px,
                 height: side_px,
-                depth_or_array_layers: 6,
+                depth_or_array_layers: FACE_LAYERS,
             },
             mip_level_count: 1,
             sample_count: 1,
@@ -181,6 +189,7 @@ impl PanoramaPass {
         let array = texture.create_view(&wgpu::TextureViewDescriptor {
             label: Some("panorama faces array"),
             dimension: Some(wgpu::TextureViewDimension::D2Array),
+            array_layer_count: Some(6),
             ..Default::default()
         });
         self.faces = Some(Faces {
@@ -214,21 +223,20 @@ impl PanoramaPass {
         let mut face_settings = saved.clone();
         face_settings.projection = Projection::Perspective;
         face_settings.perspective_fov_deg = 90.0;
-        // The column-density look takes its range from each frame's own histogram: six
-        // faces would get six ranges (seams, and black faces that miss the cloud). Until
-        // the range is shared across the faces, 360° frames use the emission look, whose
-        // brightness is the same on every face (docs/rendering.md).
-        face_settings.look = Look::Emission;
         renderer.set_settings(face_settings)?;
-        let mut result = Ok(());
-        for (k, face) in CUBE_FACES.iter().enumerate() {
-            renderer.set_view_rotation(Some(glam::Mat4::from_mat3(face.face_from_camera())));
-            result = renderer.render(device, queue, &faces.layers[k], [side, side]);
-            if result.is_err() {
-                break;
-            }
-        }
-        renderer.set_view_rotation(None);
+        // One column-density range for the six faces (one histogram over all of
+        // them), so the frame has the domemaster's look, without seams.
+        // On wgpu's GL backend (llvmpipe, measured) the faces submitted back to back
+        // lost their captions (of a caption straddling two faces at 1024 × 512, half
+        // the ink, at 2048 × 1024 all of it), while each face drawn alone was right:
+        // there each face is finished before the next one's constants are written.
+        let finish_each_face = device.adapter_info().backend == wgpu::Backend::Gl;
+        let views: Vec<(&wgpu::TextureView, Option<glam::Mat4>)> = CUBE_FACES
+            .iter()
+            .zip(&faces.layers)
+            .map(|(face, layer)| (layer, Some(glam::Mat4::from_mat3(face.face_from_camera()))))
+            .collect();
+        let result = renderer.render_shared(device, queue, &views, [side, side], finish_each_face);
         renderer.set_settings(saved)?;
         result?;
 
