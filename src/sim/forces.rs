@@ -110,9 +110,6 @@ impl Simulation {
             self.potential.fill(0.0);
         }
         let t = Instant::now();
-        if let (Some(nested), Some(eos)) = (&mut self.nested, self.eos) {
-            nested.fill_ghosts(eos, &mut self.gas, &mut self.pressure);
-        }
         let gas = self.eos.map(|eos| field::GasGrid {
             eos,
             cells: &self.gas,
@@ -126,9 +123,6 @@ impl Simulation {
             let variable = self.preset.simulation.ideal_variable;
             self.stats.heating_rate =
                 ideal::compute_heating(&shape, &gas, gamma, variable, &mut self.heat);
-        }
-        if let Some(nested) = &mut self.nested {
-            nested.clear_ghosts(&mut self.gas, &mut self.pressure);
         }
         self.times.field = t.elapsed();
         Ok(())

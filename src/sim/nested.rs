@@ -23,7 +23,6 @@
 
 use rayon::prelude::*;
 
-use super::field::{self, Eos};
 use super::grid::GridShape;
 use super::kernel;
 use super::poisson::{IsolatedFftSolver, PoissonSolver};
@@ -96,8 +95,6 @@ pub(crate) struct NestedLevels {
     /// Indices of the particles off the fine grid at the last solve (in the particles'
     /// order then, which holds until the next drift).
     outside: Vec<u32>,
-    /// The fine grid's outer-layer cells [`NestedLevels::fill_ghosts`] wrote.
-    ghosts: Vec<u32>,
 }
 
 /// Which part of the hierarchy holds a particle.
@@ -118,18 +115,6 @@ fn inside(s: f32, n: usize) -> bool {
 }
 
 impl Level {
-    /// The field of `potential_all`: gravity by central differences
-    /// (`field::compute_field` without gas: the gas off the fine grid is pressureless).
-    fn compute_field(&mut self) {
-        field::compute_field(
-            &self.shape,
-            &self.potential_all,
-            &self.all,
-            None,
-            &mut self.field,
-        );
-    }
-
     fn cell_units(&self, p: [f32; 3]) -> [f32; 3] {
         let inv = 1.0 / self.shape.cell_size;
         std::array::from_fn(|d| (p[d] - self.origin[d]) * inv)
@@ -138,23 +123,6 @@ impl Level {
     fn holds(&self, p: [f32; 3]) -> bool {
         let s = self.cell_units(p);
         (0..3).all(|d| inside(s[d], self.shape.cells[d]))
-    }
-
-    /// Trilinear interpolation of a field of this level at `p` (inside the level's
-    /// cells' centres).
-    fn interpolate(&self, values: &[f32], p: [f32; 3]) -> f32 {
-        let (first, w) = self.cic(p);
-        let [_, ny, nz] = self.shape.cells;
-        let mut v = 0.0f32;
-        for a in 0..2 {
-            for b in 0..2 {
-                for c in 0..2 {
-                    let cell = ((first[0] + a) * ny + first[1] + b) * nz + first[2] + c;
-                    v += w[0][a] * w[1][b] * w[2][c] * values[cell];
-                }
-            }
-        }
-        v
     }
 
     /// CIC stencil of `p` (on the level: every index in range).
@@ -208,7 +176,6 @@ impl NestedLevels {
             multipole: Multipole::default(),
             correction: vec![0.0; fine.len()],
             outside: Vec::new(),
-            ghosts: Vec::new(),
         }
     }
 
@@ -239,7 +206,7 @@ impl NestedLevels {
         self.solve_levels();
         self.multipole = self.outermost_multipole();
         for level in &mut self.levels {
-            level.compute_field();
+            gradient(&level.shape, &level.potential_all, &mut level.field);
         }
         // Nothing off the fine grid: no outside mass, nothing to add.
         if self.outside.is_empty() {
@@ -446,73 +413,6 @@ impl NestedLevels {
         }
     }
 
-    /// Gives the fine grid's gas a state in its outer empty layer (the two cells along
-    /// each face that no particle on the grid reaches): the density of the gas off the
-    /// grid there (level 1's `out`, trilinear), at the velocity of the grid cell inside
-    /// it, with its pressure for the adiabatic gas. The face at the box's edge then
-    /// carries the outside gas's pressure instead of the vacuum rule's zero, so gas
-    /// crossing it meets no surface that is not there. [`NestedLevels::clear_ghosts`]
-    /// empties the layer again after the field pass. Isothermal and adiabatic gas only.
-    pub(crate) fn fill_ghosts(&mut self, eos: Eos, gas: &mut [[f32; 4]], pressure: &mut [f32]) {
-        self.ghosts.clear();
-        let Some(level) = self.levels.first() else {
-            return;
-        };
-        if self.outside.is_empty() || !matches!(eos, Eos::Isothermal { .. } | Eos::Adiabatic { .. })
-        {
-            return;
-        }
-        let shape = self.fine;
-        let [nx, ny, nz] = shape.cells;
-        let n = [nx, ny, nz];
-        let h = shape.cell_size;
-        for d in 0..3 {
-            let (a, b) = ((d + 1) % 3, (d + 2) % 3);
-            for side in [false, true] {
-                // The two layer cells and the grid cell inside them, along axis d.
-                let (layer, inner) = if side {
-                    ([n[d] - 2, n[d] - 1], n[d] - 3)
-                } else {
-                    ([1, 0], 2)
-                };
-                for ia in 2..n[a] - 2 {
-                    for ib in 2..n[b] - 2 {
-                        let mut at = [0usize; 3];
-                        at[a] = ia;
-                        at[b] = ib;
-                        at[d] = inner;
-                        let inside = gas[shape.index(at[0], at[1], at[2])];
-                        for &g in &layer {
-                            at[d] = g;
-                            let centre = at.map(|i| (i as f32 + 0.5) * h);
-                            let rho = level.interpolate(&level.out, centre);
-                            if rho <= 0.0 {
-                                continue;
-                            }
-                            let c = shape.index(at[0], at[1], at[2]);
-                            gas[c] = [rho, inside[1], inside[2], inside[3]];
-                            if let Eos::Adiabatic { .. } = eos {
-                                pressure[c] = eos.pressure(rho);
-                            }
-                            self.ghosts.push(c as u32);
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    /// Empties the cells [`NestedLevels::fill_ghosts`] wrote.
-    pub(crate) fn clear_ghosts(&mut self, gas: &mut [[f32; 4]], pressure: &mut [f32]) {
-        for &c in &self.ghosts {
-            gas[c as usize] = [0.0; 4];
-            if let Some(p) = pressure.get_mut(c as usize) {
-                *p = 0.0;
-            }
-        }
-        self.ghosts.clear();
-    }
-
     /// The density of the cell that holds `p` on its level (0 beyond every level and on
     /// the fine grid, whose own density applies).
     pub(crate) fn density_at(&self, p: [f32; 3]) -> f32 {
@@ -608,6 +508,36 @@ fn prolong(
                 }
             },
         );
+}
+
+/// `[-dPhi/dx, -dPhi/dy, -dPhi/dz, Phi]` by central differences (zero force in the
+/// outer layer of cells, which no particle on the level reads).
+fn gradient(shape: &GridShape, potential: &[f32], field: &mut [[f32; 4]]) {
+    let [nx, ny, nz] = shape.cells;
+    let inv2h = 0.5 / shape.cell_size;
+    field
+        .par_chunks_mut(ny * nz)
+        .enumerate()
+        .for_each(|(i, plane)| {
+            for j in 0..ny {
+                for k in 0..nz {
+                    let c = shape.index(i, j, k);
+                    let phi = potential[c];
+                    let edge =
+                        i == 0 || j == 0 || k == 0 || i + 1 == nx || j + 1 == ny || k + 1 == nz;
+                    plane[j * nz + k] = if edge {
+                        [0.0, 0.0, 0.0, phi]
+                    } else {
+                        [
+                            -(potential[c + ny * nz] - potential[c - ny * nz]) * inv2h,
+                            -(potential[c + nz] - potential[c - nz]) * inv2h,
+                            -(potential[c + 1] - potential[c - 1]) * inv2h,
+                            phi,
+                        ]
+                    };
+                }
+            }
+        });
 }
 
 #[cfg(test)]
