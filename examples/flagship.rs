@@ -2,13 +2,13 @@
 //!
 //! `cargo run --release --example flagship -- simulate [OUT_DIR]` runs the `two-arms`
 //! preset (1M particles, 128³, isolated gravity, relative delta = 0.5) and writes the
-//! full states at t = 0, 2, 4, 6, 8 to OUT_DIR (default `target/flagship`) and a
+//! full states at t = 0, 2, 4, 6 to OUT_DIR (default `target/flagship`) and a
 //! subsample (every 10th particle by id, 100k) of t = 6 to
 //! `tests/fixtures/two_arms_t6.bin`, the fixture of `tests/render_flagship.rs`.
 //!
 //! `cargo run --release --example flagship -- render [OUT_DIR] [SIZE]` renders those
 //! states as dome frames (default framing and face-on, SIZE² pixels, default 1024) into
-//! `docs/img/flagship_<view>_t<T>.png` and a 5 × 2 montage `docs/img/flagship_montage.png`.
+//! `docs/img/flagship_<view>_t<T>.png` and a 4 × 2 montage `docs/img/flagship_montage.png`.
 //!
 //! `simulate` also writes the diagnostics every 10 steps to OUT_DIR/diagnostics.csv.
 //!
@@ -61,7 +61,7 @@ fn simulate(out: &Path) -> anyhow::Result<()> {
         writeln!(csv, "{}", vplanet::sim::CSV_HEADER_NESTED)?;
         writeln!(csv, "{}", sim.diagnostics().csv_row_nested())?;
     }
-    for t in [0.0, 2.0, 4.0, 6.0, 8.0] {
+    for t in [0.0, 2.0, 4.0, 6.0] {
         let began = std::time::Instant::now();
         while sim.time() < t {
             use std::io::Write;
@@ -128,7 +128,7 @@ fn render(states: &Path, size: u32) -> anyhow::Result<()> {
     use vplanet::render::{DomeSettings, ViewAxis};
     let gpu = support::gpu();
     let img = PathBuf::from("docs/img");
-    let times = [0.0, 2.0, 4.0, 6.0, 8.0];
+    let times = [0.0, 2.0, 4.0, 6.0];
     let columns = times.len() as u32;
     let views = [("default", ViewAxis::Orbit), ("face-on", ViewAxis::FaceOn)];
     let half = size / 2;

@@ -10,8 +10,8 @@ use vplanet::sim::Simulation;
 
 #[test]
 fn the_rotating_cloud_in_vacuum_keeps_its_angular_momentum_to_t_6() {
-    // The flagship (isolated gravity with its coarse levels, vacuum surface, NGP,
-    // relative delta = 0.5) at 64^3 cells and 100k particles, to t = 6, when the
+    // The flagship (isolated gravity, vacuum surface, NGP, relative delta = 0.5) at
+    // 64^3 cells and 100k particles, to t = 6, when the
     // two arms have formed. Gravity by the zero-padded FFT and the vacuum surface's
     // pressure both act along grid axes, so L_z is not conserved to round-off: the
     // torques of the grid's anisotropy make it drift, and this bounds that drift. A
@@ -37,9 +37,9 @@ fn the_rotating_cloud_in_vacuum_keeps_its_angular_momentum_to_t_6() {
         "L_z {l0:.5}: max |dL_z| / L_z = {worst:.2e} at t = {at_worst:.2} ({} steps)",
         sim.step_count()
     );
-    // Measured 5.1e-3 at this resolution with the preset's four coarse levels (5.6e-3
-    // without them; 2.0e-3 at the flagship's 128^3 and 1M particles), largest at the end:
-    // the drift accumulates. 1e-2 is a 2x margin. A torque from a sign error in one axis of the flux or of the
+    // Measured 5.6e-3 at this resolution (5.1e-3 with four coarse levels; 2.0e-3 at
+    // the flagship's 128^3 and 1M particles), largest at the end: the drift
+    // accumulates. 1e-2 is a 1.8x margin. A torque from a sign error in one axis of the flux or of the
     // gradient gives percents within a rotation (t ~ 6 is one turn of the cloud).
     assert!(worst < 1e-2, "L_z drifted by {worst:e} of its start");
 }
