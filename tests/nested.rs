@@ -327,11 +327,7 @@ fn nested_runs_are_bit_identical_on_any_thread_count_and_across_a_restart() {
         ],
     );
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        common::on_threads(threads, || {
             let mut sim = Simulation::new(&p).unwrap();
             sim.advance_past(1.5).unwrap();
             let d = sim.diagnostics();

@@ -395,11 +395,7 @@ fn same_seed_gives_identical_runs_on_one_two_three_and_eight_threads() {
         ],
     );
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        common::on_threads(threads, || {
             let mut sim = Simulation::new(&p).unwrap();
             let mut rows = vec![sim.diagnostics()];
             for _ in 0..30 {

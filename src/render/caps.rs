@@ -63,10 +63,25 @@ pub fn is_blendable_target(
     device_features: wgpu::Features,
     format: wgpu::TextureFormat,
 ) -> bool {
+    is_sampled_target_with(
+        adapter,
+        device_features,
+        format,
+        wgpu::TextureFormatFeatureFlags::BLENDABLE,
+    )
+}
+
+/// Whether `format` can be drawn into and sampled, with the feature flags `flags`.
+fn is_sampled_target_with(
+    adapter: &wgpu::Adapter,
+    device_features: wgpu::Features,
+    format: wgpu::TextureFormat,
+    flags: wgpu::TextureFormatFeatureFlags,
+) -> bool {
     let f = format_features(adapter, device_features, format);
     f.allowed_usages
         .contains(wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING)
-        && f.flags.contains(wgpu::TextureFormatFeatureFlags::BLENDABLE)
+        && f.flags.contains(flags)
 }
 
 /// Whether `format` can be drawn into and then sampled with a linear filter (the faces
@@ -76,11 +91,12 @@ pub fn is_filterable_target(
     device_features: wgpu::Features,
     format: wgpu::TextureFormat,
 ) -> bool {
-    let f = format_features(adapter, device_features, format);
-    f.allowed_usages
-        .contains(wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING)
-        && f.flags
-            .contains(wgpu::TextureFormatFeatureFlags::FILTERABLE)
+    is_sampled_target_with(
+        adapter,
+        device_features,
+        format,
+        wgpu::TextureFormatFeatureFlags::FILTERABLE,
+    )
 }
 
 /// The 16-bit export target for a device: the first of `Rgba16Unorm` (exact 16 bit),

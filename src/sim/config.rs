@@ -505,7 +505,7 @@ impl Preset {
         let n = self.grid_cells()[0];
         match self.simulation.level_grid {
             0 => (16.max(n / 4)..=2 * n)
-                .find(|c| c % 4 == 0 && (2 * n) % c == 0)
+                .find(|c| c.is_multiple_of(4) && (2 * n).is_multiple_of(*c))
                 .unwrap_or(0),
             c => c as usize,
         }

@@ -119,22 +119,11 @@ fn visit_cells<const W: usize>(
 /// layer of cells, so the outer layer stays empty and the central differences of the
 /// cells that carry mass never reach across the box (which would break momentum
 /// conservation). Particles outside that region are off the grid: they are not
-/// deposited and feel no grid force (they move ballistically).
+/// deposited and feel no grid force (they move ballistically). The comparisons are
+/// joined with `&`, not `&&`: the same answer without branches, so scans over many
+/// particles stay straight runs of comparisons.
 #[inline(always)]
 pub fn on_grid(shape: &GridShape, x: f32, y: f32, z: f32) -> bool {
-    let inv_h = 1.0 / shape.cell_size;
-    let [nx, ny, nz] = shape.cells;
-    let inside = |v: f32, n: usize| {
-        let s = v * inv_h;
-        s >= 2.0 && s < (n - 2) as f32
-    };
-    inside(x, nx) && inside(y, ny) && inside(z, nz)
-}
-
-/// [`on_grid`] with `&` in place of `&&` (the same comparisons, the same answer), for
-/// scans over many particles.
-#[inline(always)]
-pub fn on_grid_branchless(shape: &GridShape, x: f32, y: f32, z: f32) -> bool {
     let inv_h = 1.0 / shape.cell_size;
     let [nx, ny, nz] = shape.cells;
     let inside = |v: f32, n: usize| {

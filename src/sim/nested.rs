@@ -239,9 +239,7 @@ impl NestedLevels {
                 let mut off = Vec::new();
                 let (x, y, z) = (&pos[0][r.clone()], &pos[1][r.clone()], &pos[2][r.clone()]);
                 for i in 0..x.len() {
-                    // `on_grid` without its branches, so the common case stays a
-                    // straight run of comparisons.
-                    if !kernel::on_grid_branchless(&fine, x[i], y[i], z[i]) {
+                    if !kernel::on_grid(&fine, x[i], y[i], z[i]) {
                         off.push((r.start + i) as u32);
                     }
                 }

@@ -175,3 +175,13 @@ pub fn green_multiplier(
     let ntot = (n[0] * n[1] * n[2]) as f64;
     4.0 * PI * g / lambda / ntot
 }
+
+/// Runs `f` in a pool of `threads` worker threads (the determinism tests: the bits of a
+/// run must not depend on how many threads share it).
+pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+        .install(f)
+}

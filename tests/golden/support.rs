@@ -117,20 +117,16 @@ pub fn render_linear(
 /// than 16 code values in some channel. `BLESS=1` rewrites the reference; a missing
 /// reference is written and the test fails (commit it). On failure writes
 /// `target/test-images/NAME.actual.png` and `NAME.difference.png` (|diff| × 8).
-pub fn compare_golden(
-    name: &str,
-    size: [u32; 2],
-    actual: &[u8],
-    max_mean: f64,
-    max_bad_fraction: f64,
-) {
+/// The reference image `tests/golden/NAME.png` (of `size`), or `None` after `BLESS=1`
+/// rewrote it with `actual`. A missing reference is written and the test fails.
+fn reference_image(name: &str, size: [u32; 2], actual: &[u8]) -> Option<Vec<u8>> {
     let reference = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/golden")
         .join(format!("{name}.png"));
     if std::env::var_os("BLESS").is_some() {
         save_rgba8(&reference, size, actual);
         eprintln!("blessed {}", reference.display());
-        return;
+        return None;
     }
     if !reference.exists() {
         save_rgba8(&reference, size, actual);
@@ -141,6 +137,19 @@ pub fn compare_golden(
     }
     let (ref_size, expected) = load_rgba8(&reference);
     assert_eq!(ref_size, size, "reference {name} has another size");
+    Some(expected)
+}
+
+pub fn compare_golden(
+    name: &str,
+    size: [u32; 2],
+    actual: &[u8],
+    max_mean: f64,
+    max_bad_fraction: f64,
+) {
+    let Some(expected) = reference_image(name, size, actual) else {
+        return;
+    };
     let mut sum = 0u64;
     let mut bad = 0usize;
     let mut diff = Vec::with_capacity(actual.len());
@@ -327,23 +336,9 @@ impl PictureTolerance {
 /// written beside it. `BLESS=1` rewrites the reference; a missing reference is written
 /// and the test fails (commit it).
 pub fn compare_meaning(name: &str, size: [u32; 2], actual: &[u8], tol: &PictureTolerance) {
-    let reference = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/golden")
-        .join(format!("{name}.png"));
-    if std::env::var_os("BLESS").is_some() {
-        save_rgba8(&reference, size, actual);
-        eprintln!("blessed {}", reference.display());
+    let Some(expected) = reference_image(name, size, actual) else {
         return;
-    }
-    if !reference.exists() {
-        save_rgba8(&reference, size, actual);
-        panic!(
-            "no reference image {}: written now, look at it and commit it",
-            reference.display()
-        );
-    }
-    let (ref_size, expected) = load_rgba8(&reference);
-    assert_eq!(ref_size, size, "reference {name} has another size");
+    };
     let got = PictureMeaning::of(size, actual);
     let want = PictureMeaning::of(size, &expected);
     eprintln!("golden {name}: {got:?}\n  reference {want:?}");
