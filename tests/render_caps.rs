@@ -61,20 +61,7 @@ fn gpu_errors_are_counted_and_named() {
     let log = GpuErrorLog::install(&gpu.device);
     assert_eq!(log.count(), 0);
     // A texture of zero width is a validation error.
-    let _bad = gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("deliberately invalid"),
-        size: wgpu::Extent3d {
-            width: 0,
-            height: 4,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba8Unorm,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING,
-        view_formats: &[],
-    });
+    vplanet::render::gpu::provoke_validation_error(&gpu.device);
     let _ = gpu.device.poll(wgpu::PollType::wait_indefinitely());
     assert_eq!(log.count(), 1);
     let last = log.last().expect("a message");

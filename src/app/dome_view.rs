@@ -85,7 +85,7 @@ impl DomeView {
     }
 
     /// Interpolates, uploads and renders into the dome image of `size` when anything
-    /// changed: the image size, the settings, the caption (a show's, issue 11) or the
+    /// changed: the image size, the settings, the caption (a show's) or the
     /// particles ([`UploadKey`]).
     pub fn render(
         &mut self,

@@ -212,3 +212,19 @@ pub fn save_png(path: &Path, size_px: [u32; 2], rgba: Vec<u8>) -> Result<(), App
         &bytes,
     )?)
 }
+
+/// Hands the console the device's GPU errors: the count, the frame in which it last grew
+/// and the last message (shown by `ui::gpu_error_banner`).
+pub fn record_gpu_errors(
+    log: &crate::render::gpu::GpuErrorLog,
+    frame: &mut crate::ui::FrameStats,
+    frame_index: u64,
+) {
+    let count = log.count();
+    if count != frame.gpu_errors {
+        frame.gpu_errors = count;
+        frame.gpu_error_frame = frame_index;
+        frame.last_gpu_error = log.last();
+    }
+    frame.frame_index = frame_index;
+}

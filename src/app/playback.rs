@@ -143,7 +143,7 @@ pub fn lerp_periodic(a: f32, b: f32, s: f32, box_side: f32) -> f32 {
 
 /// Positions at time `t` between keyframes `a` (earlier) and `b` (later). When `t` lies
 /// inside the step that produced `b` ([`Keyframe::spans`]) they are predicted along
-/// that step's drift, exactly as the simulation's outputs are (issue 13). Otherwise
+/// that step's drift, exactly as the simulation's outputs are. Otherwise
 /// (states of snapshot playback, or states skipped between `a` and `b`): linear
 /// interpolation, exact for particles that move in straight lines at constant speed
 /// between them (minimum image across the periodic box; a particle can move at most

@@ -175,7 +175,7 @@ fn window_error(context: &'static str) -> impl FnOnce(winit::error::OsError) -> 
 }
 
 impl Show {
-    /// The GPU half of the orderly end of the show (issue 20), run from winit's
+    /// The GPU half of the orderly end of the show, run from winit's
     /// `exiting` while the event loop and its display connection still exist: every GPU
     /// resource, then the surfaces with their windows, and last the device, adapter and
     /// instance (the context waits for the device first). Nothing GPU-side is left to
@@ -478,7 +478,7 @@ impl Show {
         };
         // The operator's settings (a show writes into them), dimmed by Blackout.
         let settings = self.console.dome_to_render();
-        // The current show frame's caption (issue 11); the renderer multiplies its
+        // The current show frame's caption; the renderer multiplies its
         // opacity by `settings.fade`, so Blackout hides it too.
         let caption = self
             .console
@@ -546,7 +546,7 @@ impl Show {
         if self.options.debug_gpu_error_at_frame == Some(self.frame_index)
             && let Some(gpu) = &self.gpu
         {
-            deliberate_gpu_error(&gpu.device);
+            crate::render::gpu::provoke_validation_error(&gpu.device);
         }
         // The dome image, rendered once.
         let dome_start = Instant::now();
@@ -573,14 +573,7 @@ impl Show {
         }
         self.window_state.export = self.export.status.clone();
         if let Some(log) = &self.gpu_errors {
-            let f = &mut self.window_state.frame;
-            let count = log.count();
-            if count != f.gpu_errors {
-                f.gpu_errors = count;
-                f.gpu_error_frame = self.frame_index;
-                f.last_gpu_error = log.last();
-            }
-            f.frame_index = self.frame_index;
+            super::gpu::record_gpu_errors(log, &mut self.window_state.frame, self.frame_index);
         }
         self.console.set_window_state(self.window_state.clone());
         if let Err(e) = self.draw_console(last) {
@@ -719,23 +712,4 @@ impl ApplicationHandler for Show {
         self.sim.control.send(SimCommand::Shutdown);
         self.release_gpu();
     }
-}
-
-/// A texture of zero width: a validation error, caught by the device's error log
-/// (hidden `--debug-gpu-error-at-frame`, the test that the operator is told).
-fn deliberate_gpu_error(device: &wgpu::Device) {
-    let _ = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("deliberately invalid (--debug-gpu-error-at-frame)"),
-        size: wgpu::Extent3d {
-            width: 0,
-            height: 1,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba8Unorm,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING,
-        view_formats: &[],
-    });
 }

@@ -57,7 +57,7 @@ pub trait FrameSource {
     /// `advance_past(request.time)`) into `frame`: positions, box, the colour
     /// `request.quantity`, densities.
     fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError>;
-    /// Applies a show's simulation action at a key (issue 11): a restart (time goes
+    /// Applies a show's simulation action at a key: a restart (time goes
     /// back to 0) or a temperature change. Sources that are not a simulation refuse.
     fn act(&mut self, action: &SimAction) -> Result<(), ExportError> {
         Err(ExportError::Source(format!(

@@ -252,3 +252,22 @@ impl GpuErrorLog {
         Some(line.chars().take(300).collect())
     }
 }
+
+/// Creates a texture of zero width: a validation error, for checking that GPU errors
+/// reach the operator (the show's hidden `--debug-gpu-error-at-frame`, and the tests).
+pub fn provoke_validation_error(device: &wgpu::Device) {
+    let _ = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("deliberately invalid (zero width)"),
+        size: wgpu::Extent3d {
+            width: 0,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    });
+}

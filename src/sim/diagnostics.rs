@@ -226,8 +226,8 @@ impl Simulation {
                 let mut s = [0.0f64; 7];
                 kernel::for_each_interpolated(&shape, kernel, isolated, field, pos, |i, f| {
                     let f = if levels.is_some() {
-                        let outer =
-                            Simulation::outer_field(levels, pos[0][i], pos[1][i], pos[2][i]);
+                        let outer = levels
+                            .map_or([0.0; 4], |n| n.field_at([pos[0][i], pos[1][i], pos[2][i]]));
                         std::array::from_fn(|q| f[q] + outer[q])
                     } else {
                         f

@@ -181,14 +181,17 @@ impl Simulation {
         if !finite {
             return (f64::NAN, f64::NAN);
         }
-        let nested = self.nested.as_ref();
-        let outer = (0..p.len())
-            .into_par_iter()
-            .map(|i| {
-                let f = Self::outer_field(nested, p.x[i], p.y[i], p.z[i]);
-                f[0] * f[0] + f[1] * f[1] + f[2] * f[2]
-            })
-            .reduce(|| 0.0f32, f32::max);
+        let outer = self.nested.as_ref().map_or(0.0, |nested| {
+            nested
+                .outside()
+                .par_iter()
+                .map(|&i| {
+                    let i = i as usize;
+                    let f = nested.field_at([p.x[i], p.y[i], p.z[i]]);
+                    f[0] * f[0] + f[1] * f[1] + f[2] * f[2]
+                })
+                .reduce(|| 0.0f32, f32::max)
+        });
         (v2.sqrt() as f64, a2.max(outer).sqrt() as f64)
     }
 

@@ -383,13 +383,6 @@ impl Simulation {
             }
         }));
     }
-
-    /// `[a_x, a_y, a_z, Phi]` from the coarse levels at a particle off the grid (zero
-    /// without levels, or on the grid).
-    #[inline]
-    fn outer_field(nested: Option<&nested::NestedLevels>, x: f32, y: f32, z: f32) -> [f32; 4] {
-        nested.map_or([0.0; 4], |n| n.field_at([x, y, z]))
-    }
 }
 
 #[cfg(test)]

@@ -23,6 +23,7 @@
 
 use rayon::prelude::*;
 
+use super::field;
 use super::grid::GridShape;
 use super::kernel;
 use super::poisson::{IsolatedFftSolver, PoissonSolver};
@@ -206,7 +207,16 @@ impl NestedLevels {
         self.solve_levels();
         self.multipole = self.outermost_multipole();
         for level in &mut self.levels {
-            gradient(&level.shape, &level.potential_all, &mut level.field);
+            // Gravity only (the gas off the fine grid is pressureless). The pass fills
+            // the cells that hold mass, which are every cell a particle on the level
+            // reads (its own CIC deposit reaches them).
+            field::compute_field(
+                &level.shape,
+                &level.potential_all,
+                &level.all,
+                None,
+                &mut level.field,
+            );
         }
         // Nothing off the fine grid: no outside mass, nothing to add.
         if self.outside.is_empty() {
@@ -506,36 +516,6 @@ fn prolong(
                 }
             },
         );
-}
-
-/// `[-dPhi/dx, -dPhi/dy, -dPhi/dz, Phi]` by central differences (zero force in the
-/// outer layer of cells, which no particle on the level reads).
-fn gradient(shape: &GridShape, potential: &[f32], field: &mut [[f32; 4]]) {
-    let [nx, ny, nz] = shape.cells;
-    let inv2h = 0.5 / shape.cell_size;
-    field
-        .par_chunks_mut(ny * nz)
-        .enumerate()
-        .for_each(|(i, plane)| {
-            for j in 0..ny {
-                for k in 0..nz {
-                    let c = shape.index(i, j, k);
-                    let phi = potential[c];
-                    let edge =
-                        i == 0 || j == 0 || k == 0 || i + 1 == nx || j + 1 == ny || k + 1 == nz;
-                    plane[j * nz + k] = if edge {
-                        [0.0, 0.0, 0.0, phi]
-                    } else {
-                        [
-                            -(potential[c + ny * nz] - potential[c - ny * nz]) * inv2h,
-                            -(potential[c + nz] - potential[c - nz]) * inv2h,
-                            -(potential[c + 1] - potential[c - 1]) * inv2h,
-                            phi,
-                        ]
-                    };
-                }
-            }
-        });
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! The show panel of the console (`vplanet show --show`, issue 11; docs/shows.md
+//! The show panel of the console (`vplanet show --show`; docs/shows.md
 //! "Live"): the cue list with the current key highlighted, Go / Pause, jump to a key,
 //! Blackout, the fields held by hand with Release, and authoring (Add key here, key
 //! times, recording the camera, Save). The show itself is [`crate::show::LiveShow`]
