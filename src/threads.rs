@@ -4,8 +4,8 @@
 //! own, after `drop` has returned. When that happens at the end of a command, `main` can
 //! return and the C runtime start its exit handlers (`_dl_fini`, unloading Mesa) while a
 //! worker is still inside glibc's thread teardown (`__nptl_deallocate_tsd`): a race that
-//! shows as `double free or corruption` or a segmentation fault after all work is done
-//! (issue 20). A [`JoinedPool`] spawns the workers itself (`spawn_handler`), keeps their
+//! shows as `double free or corruption` or a segmentation fault after all work is done.
+//! A [`JoinedPool`] spawns the workers itself (`spawn_handler`), keeps their
 //! join handles, and on drop terminates the pool and joins every worker, so no thread of
 //! ours is alive, or half-dead, when the process exits.
 

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use super::plot::{
     DensityPanel, LinePlot, Series, density_figure, line_plot, line_plot_grid, palette,
 };
-use super::spectrum::{MODES, mode_noise_floor};
+use super::spectrum::{AzimuthalSpectrum, MODES, mode_noise_floor};
 use super::study::{MIN_BIN_COUNT, PANEL_LETTERS, PAPER_DELTAS, RunRecord, StudyError};
 use crate::sim::config::DispersionMode;
 
@@ -233,69 +233,82 @@ pub fn write_all(
         path: fig_dir.clone(),
         source: e,
     })?;
+    for (name, text) in combined_tables(records, opt.figure_time) {
+        let path = out.join(name);
+        write(&path, &text)?;
+        written.push(path);
+    }
+    for reading in &opt.readings {
+        let runs: Vec<&RunRecord> = records
+            .iter()
+            .filter(|r| r.spec.reading_name() == reading)
+            .collect();
+        if runs.is_empty() {
+            continue;
+        }
+        let family = Family {
+            reading,
+            setup: setup_label(&runs[0].spec),
+            runs,
+            dir: &fig_dir,
+        };
+        family.density_figures(opt.figure_time, &mut written)?;
+        family.time_series(&mut written)?;
+        family.radial_profiles(opt.figure_time, &mut written)?;
+        family.power_excess(&mut written)?;
+    }
+    Ok(written)
+}
 
-    // Combined CSVs.
-    let prefix = |r: &RunRecord| {
-        format!(
-            "{},{},{},{},{},{},{},{},{}",
-            r.spec.reading_name(),
-            r.spec.delta,
-            r.spec.particles,
-            r.spec.kernel_name(),
-            r.spec.grid,
-            r.spec.box_size,
-            if r.spec.isolated {
-                "isolated"
-            } else {
-                "periodic"
-            },
-            r.spec.surface_name(),
-            r.spec.reconstruction_name()
-        )
-    };
+/// The leading columns of every combined CSV: what the run was.
+fn run_columns(r: &RunRecord) -> String {
+    format!(
+        "{},{},{},{},{},{},{},{},{}",
+        r.spec.reading_name(),
+        r.spec.delta,
+        r.spec.particles,
+        r.spec.kernel_name(),
+        r.spec.grid,
+        r.spec.box_size,
+        if r.spec.isolated {
+            "isolated"
+        } else {
+            "periodic"
+        },
+        r.spec.surface_name(),
+        r.spec.reconstruction_name()
+    )
+}
+
+/// Header of [`run_columns`].
+const RUN_COLUMNS_HEADER: &str =
+    "reading,delta,particles,kernel,grid,box_size,boundary,surface,reconstruction";
+
+/// The combined CSVs of every run: diagnostics, spectra, mode summaries and the per-run
+/// summary at `figure_time`, as (file name, contents).
+fn combined_tables(records: &[RunRecord], figure_time: f64) -> [(&'static str, String); 4] {
     let mut diag = String::new();
     let mut spec = String::new();
-    let mut modes = String::from(
-        "reading,delta,particles,kernel,grid,box_size,boundary,surface,reconstruction,time,bins_used,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,dominant_m,a2,a2_floor,r50\n",
+    let mut modes = format!(
+        "{RUN_COLUMNS_HEADER},time,bins_used,Z1,Z2,Z3,Z4,C1,C2,C3,C4,sig1,sig2,sig3,sig4,dominant_m,a2,a2_floor,r50\n",
     );
     let mut summary = format!("{SUMMARY_HEADER}\n");
     for (k, r) in records.iter().enumerate() {
         if k == 0 {
-            let _ = writeln!(
-                diag,
-                "reading,delta,particles,kernel,grid,box_size,boundary,surface,reconstruction,{}",
-                r.columns.join(",")
-            );
+            let _ = writeln!(diag, "{RUN_COLUMNS_HEADER},{}", r.columns.join(","));
             let _ = writeln!(
                 spec,
-                "reading,delta,particles,kernel,grid,box_size,boundary,surface,reconstruction,{}",
+                "{RUN_COLUMNS_HEADER},{}",
                 super::study::SPECTRUM_HEADER
             );
         }
-        let p = prefix(r);
+        let p = run_columns(r);
         for row in &r.rows {
             let vals: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
             let _ = writeln!(diag, "{p},{}", vals.join(","));
         }
         for sp in &r.spectra {
-            for (i, b) in sp.bins.iter().enumerate() {
-                let _ = write!(
-                    spec,
-                    "{p},{:.6},{i},{:.4},{:.4},{},{:.6e}",
-                    sp.time,
-                    b.r_in,
-                    b.r_out,
-                    b.count,
-                    b.floor()
-                );
-                for m in 0..MODES {
-                    let _ = write!(spec, ",{:.6e}", b.amplitude[m]);
-                }
-                for m in 0..MODES {
-                    let _ = write!(spec, ",{:.6}", b.phase[m]);
-                }
-                spec.push('\n');
-            }
+            write_spectrum_rows(&mut spec, &p, sp);
             let s = sp.summary(MIN_BIN_COUNT);
             let _ = write!(modes, "{p},{:.4},{}", sp.time, s.bins_used);
             write_mode_columns(
@@ -313,40 +326,71 @@ pub fn write_all(
                 r.at("r50", sp.time)
             );
         }
-        let _ = writeln!(summary, "{}", summarise(r, opt.figure_time).csv_row());
+        let _ = writeln!(summary, "{}", summarise(r, figure_time).csv_row());
     }
-    for (name, text) in [
-        ("diagnostics_all.csv", &diag),
-        ("spectra_all.csv", &spec),
-        ("modes.csv", &modes),
-        ("summary.csv", &summary),
-    ] {
-        let path = out.join(name);
-        write(&path, text)?;
-        written.push(path);
-    }
+    [
+        ("diagnostics_all.csv", diag),
+        ("spectra_all.csv", spec),
+        ("modes.csv", modes),
+        ("summary.csv", summary),
+    ]
+}
 
-    for reading in &opt.readings {
-        let runs: Vec<&RunRecord> = records
-            .iter()
-            .filter(|r| r.spec.reading_name() == reading)
-            .collect();
-        if runs.is_empty() {
-            continue;
-        }
-        let s0 = &runs[0].spec;
-        let setup = format!(
-            "{} particles, {}^3, L = {}, {}{}",
-            s0.particles,
-            s0.grid,
-            s0.box_size,
-            s0.kernel_name().to_uppercase(),
-            s0.flux_label()
+/// One row per radial bin of one spectrum, after the run's leading columns `p`.
+fn write_spectrum_rows(spec: &mut String, p: &str, sp: &AzimuthalSpectrum) {
+    for (i, b) in sp.bins.iter().enumerate() {
+        let _ = write!(
+            spec,
+            "{p},{:.6},{i},{:.4},{:.4},{},{:.6e}",
+            sp.time,
+            b.r_in,
+            b.r_out,
+            b.count,
+            b.floor()
         );
-        // 2x2 at the figure time, one colour scale.
-        let maps: Vec<_> = runs
+        for m in 0..MODES {
+            let _ = write!(spec, ",{:.6e}", b.amplitude[m]);
+        }
+        for m in 0..MODES {
+            let _ = write!(spec, ",{:.6}", b.phase[m]);
+        }
+        spec.push('\n');
+    }
+}
+
+/// The figures' subtitle: what the runs of one reading share.
+fn setup_label(s0: &super::study::RunSpec) -> String {
+    format!(
+        "{} particles, {}^3, L = {}, {}{}",
+        s0.particles,
+        s0.grid,
+        s0.box_size,
+        s0.kernel_name().to_uppercase(),
+        s0.flux_label()
+    )
+}
+
+/// The runs of one reading of delta, and where their figures go.
+struct Family<'a> {
+    reading: &'a str,
+    setup: String,
+    runs: Vec<&'a RunRecord>,
+    dir: &'a Path,
+}
+
+impl Family<'_> {
+    /// The 2x2 density figure at `figure_time` (one colour scale) and the sequence of
+    /// them (one colour scale over the whole sequence).
+    fn density_figures(
+        &self,
+        figure_time: f64,
+        written: &mut Vec<PathBuf>,
+    ) -> Result<(), StudyError> {
+        let (reading, setup) = (self.reading, &self.setup);
+        let maps: Vec<_> = self
+            .runs
             .iter()
-            .filter_map(|r| r.map_at(opt.figure_time).map(|m| (r, m)))
+            .filter_map(|r| r.map_at(figure_time).map(|m| (r, m)))
             .collect();
         let (lo, hi) = colour_range(maps.iter().map(|(_, m)| *m));
         let panels: Vec<DensityPanel<'_>> = maps
@@ -356,45 +400,56 @@ pub fn write_all(
                 label: delta_label(r.spec.delta),
             })
             .collect();
-        let t_fig = maps.first().map(|(_, m)| m.time).unwrap_or(opt.figure_time);
-        let path = fig_dir.join(format!("density_{reading}_t{t_fig:.1}.png"));
-        let title = face_on_title(reading, t_fig, &setup);
+        let t_fig = maps.first().map(|(_, m)| m.time).unwrap_or(figure_time);
+        let path = self.dir.join(format!("density_{reading}_t{t_fig:.1}.png"));
+        let title = face_on_title(reading, t_fig, setup);
         density_figure(&panels, &title, SHOW_HALF_WIDTH, lo, hi, &path)?;
         written.push(path);
 
-        // Sequence: one colour scale over the whole sequence.
-        let all_maps = runs.iter().flat_map(|r| r.maps.iter());
+        let all_maps = self.runs.iter().flat_map(|r| r.maps.iter());
         let (lo, hi) = colour_range(all_maps);
-        let n_snap = runs.iter().map(|r| r.maps.len()).min().unwrap_or(0);
+        let n_snap = self.runs.iter().map(|r| r.maps.len()).min().unwrap_or(0);
         for i in 0..n_snap {
-            let panels: Vec<DensityPanel<'_>> = runs
+            let panels: Vec<DensityPanel<'_>> = self
+                .runs
                 .iter()
                 .map(|r| DensityPanel {
                     map: &r.maps[i],
                     label: delta_label(r.spec.delta),
                 })
                 .collect();
-            let t = runs[0].maps[i].time;
-            let path = fig_dir
+            let t = self.runs[0].maps[i].time;
+            let path = self
+                .dir
                 .join("sequence")
                 .join(format!("density_{reading}_{i:03}.png"));
-            let title = face_on_title(reading, t, &setup);
+            let title = face_on_title(reading, t, setup);
             density_figure(&panels, &title, SHOW_HALF_WIDTH, lo, hi, &path)?;
             written.push(path);
         }
+        Ok(())
+    }
 
-        // A2(t) with its noise floor.
-        let floor = mode_noise_floor(0.9 * s0.particles as f64);
-        let mut series: Vec<Series> = runs
+    /// One line per run of `column` against time.
+    fn series_of(&self, column: &str) -> Vec<Series> {
+        self.runs
             .iter()
             .enumerate()
             .map(|(i, r)| Series {
                 label: format!("δ = {}", r.spec.delta),
-                points: r.column("time").into_iter().zip(r.column("a2")).collect(),
+                points: r.column("time").into_iter().zip(r.column(column)).collect(),
                 colour: palette(i),
                 dashed: false,
             })
-            .collect();
+            .collect()
+    }
+
+    /// A2(t) with its noise floor, then r50, sigma_z and the largest cell density.
+    fn time_series(&self, written: &mut Vec<PathBuf>) -> Result<(), StudyError> {
+        let (reading, setup) = (self.reading, &self.setup);
+        let s0 = &self.runs[0].spec;
+        let floor = mode_noise_floor(0.9 * s0.particles as f64);
+        let mut series = self.series_of("a2");
         let t_end = s0.until;
         series.push(Series {
             label: format!("noise floor sqrt(π/4N) = {floor:.1e}"),
@@ -408,7 +463,7 @@ pub fn write_all(
             colour: palette(6),
             dashed: true,
         });
-        let path = fig_dir.join(format!("a2_{reading}.png"));
+        let path = self.dir.join(format!("a2_{reading}.png"));
         line_plot(
             &LinePlot {
                 title: format!("m = 2 amplitude A2 within r90, {reading} δ ({setup})"),
@@ -426,34 +481,32 @@ pub fn write_all(
             ("sigma_z", "sigma_z", "log10 σ_z (v_z - a z residual)", true),
             ("max_density", "max_density", "log10 max cell density", true),
         ] {
-            let series = runs
-                .iter()
-                .enumerate()
-                .map(|(i, r)| Series {
-                    label: format!("δ = {}", r.spec.delta),
-                    points: r.column("time").into_iter().zip(r.column(col)).collect(),
-                    colour: palette(i),
-                    dashed: false,
-                })
-                .collect();
-            let path = fig_dir.join(format!("{name}_{reading}.png"));
+            let path = self.dir.join(format!("{name}_{reading}.png"));
             line_plot(
                 &LinePlot {
                     title: format!("{ylab}, {reading} δ ({setup})"),
                     x_label: "time t".into(),
                     y_label: ylab.into(),
                     log_y: log,
-                    series,
+                    series: self.series_of(col),
                 },
                 &path,
             )?;
             written.push(path);
         }
+        Ok(())
+    }
 
-        // A_m(R) / floor(R) at the figure time, one panel per delta.
-        let plots: Vec<LinePlot> = runs
+    /// A_m(R) / floor(R) at `figure_time`, one panel per delta.
+    fn radial_profiles(
+        &self,
+        figure_time: f64,
+        written: &mut Vec<PathBuf>,
+    ) -> Result<(), StudyError> {
+        let plots: Vec<LinePlot> = self
+            .runs
             .iter()
-            .filter_map(|r| r.spectrum_at(opt.figure_time).map(|sp| (r, sp)))
+            .filter_map(|r| r.spectrum_at(figure_time).map(|sp| (r, sp)))
             .map(|(r, sp)| {
                 let bins: Vec<_> = sp
                     .bins
@@ -487,7 +540,8 @@ pub fn write_all(
                 }
             })
             .collect();
-        let path = fig_dir.join(format!("radial_{reading}.png"));
+        let (reading, setup) = (self.reading, &self.setup);
+        let path = self.dir.join(format!("radial_{reading}.png"));
         line_plot_grid(
             &plots,
             2,
@@ -496,9 +550,13 @@ pub fn write_all(
             &path,
         )?;
         written.push(path);
+        Ok(())
+    }
 
-        // Power excess Z_m(t), one panel per delta.
-        let plots: Vec<LinePlot> = runs
+    /// Power excess Z_m(t), one panel per delta.
+    fn power_excess(&self, written: &mut Vec<PathBuf>) -> Result<(), StudyError> {
+        let plots: Vec<LinePlot> = self
+            .runs
             .iter()
             .map(|r| {
                 let mut series: Vec<Series> = (0..MODES)
@@ -524,7 +582,8 @@ pub fn write_all(
                 }
             })
             .collect();
-        let path = fig_dir.join(format!("modes_{reading}.png"));
+        let (reading, setup) = (self.reading, &self.setup);
+        let path = self.dir.join(format!("modes_{reading}.png"));
         line_plot_grid(
             &plots,
             2,
@@ -533,8 +592,8 @@ pub fn write_all(
             &path,
         )?;
         written.push(path);
+        Ok(())
     }
-    Ok(written)
 }
 
 /// Compares finished runs from several studies (particle counts, kernels): writes

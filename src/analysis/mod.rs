@@ -1,4 +1,4 @@
-//! Headless analysis of a run, for the reproduction of the paper's delta sweep (issue 5).
+//! Headless analysis of a run, for the reproduction of the paper's delta sweep.
 //!
 //! - [`projection`]: face-on (x-y) projected surface density maps of the particles.
 //! - [`spectrum`]: the azimuthal Fourier spectrum (m = 1..4) of the face-on projected

@@ -18,6 +18,7 @@ use std::time::Instant;
 
 use crate::sim::config::{DispersionMode, KernelKind, Reconstruction, Surface};
 use crate::sim::{CSV_HEADER, Diagnostics, Particles, Preset, SimError, Simulation};
+use strum::VariantArray;
 
 use super::projection::{ProjectedMap, centre_of_mass, project_face_on};
 use super::spectrum::vertical_dispersion;
@@ -75,66 +76,58 @@ pub struct RunSpec {
     pub diag_every: u64,
 }
 
+// The names below are the ones serde reads in presets (`snake_case`, the same rule strum
+// applies to the same variants; `tests` below checks the two agree for every variant).
+
 /// The name of a reading of delta in run tags, CSVs, flags and preset overrides.
 pub fn reading_name(reading: DispersionMode) -> &'static str {
-    match reading {
-        DispersionMode::Absolute => "absolute",
-        DispersionMode::Relative => "relative",
-    }
+    reading.into()
 }
 
-/// The reading named `name` (as [`reading_name`] writes it).
+/// The reading named `name` (as [`reading_name`] writes it; case-insensitive).
 pub fn parse_reading(name: &str) -> Option<DispersionMode> {
-    [DispersionMode::Absolute, DispersionMode::Relative]
-        .into_iter()
-        .find(|&r| reading_name(r) == name)
+    name.trim().parse().ok()
 }
 
 /// The name of a kernel in run tags, CSVs, flags and preset overrides.
 pub fn kernel_name(kernel: KernelKind) -> &'static str {
-    match kernel {
-        KernelKind::Ngp => "ngp",
-        KernelKind::Cic => "cic",
-        KernelKind::Tsc => "tsc",
-    }
+    kernel.into()
 }
 
 /// The name of a surface flux, as `simulation.surface` spells it.
 pub fn surface_name(surface: Surface) -> &'static str {
-    match surface {
-        Surface::Vacuum => "vacuum",
-        Surface::Literal => "literal",
-    }
+    surface.into()
 }
 
 /// The surface flux named `name` (as [`surface_name`] writes it; case-insensitive).
 pub fn parse_surface(name: &str) -> Option<Surface> {
-    [Surface::Vacuum, Surface::Literal]
-        .into_iter()
-        .find(|s| name.trim().eq_ignore_ascii_case(surface_name(*s)))
+    name.trim().parse().ok()
 }
 
 /// The name of a reconstruction, as `simulation.reconstruction` spells it.
 pub fn reconstruction_name(r: Reconstruction) -> &'static str {
-    match r {
-        Reconstruction::Constant => "constant",
-        Reconstruction::Linear => "linear",
-    }
+    r.into()
 }
 
 /// The reconstruction named `name` (as [`reconstruction_name`] writes it;
 /// case-insensitive).
 pub fn parse_reconstruction(name: &str) -> Option<Reconstruction> {
-    [Reconstruction::Constant, Reconstruction::Linear]
-        .into_iter()
-        .find(|r| name.trim().eq_ignore_ascii_case(reconstruction_name(*r)))
+    name.trim().parse().ok()
 }
 
-/// The kernel named `name` (as [`kernel_name`] writes it).
+/// The kernel named `name` (as [`kernel_name`] writes it; case-insensitive).
 pub fn parse_kernel(name: &str) -> Option<KernelKind> {
-    [KernelKind::Ngp, KernelKind::Cic, KernelKind::Tsc]
-        .into_iter()
-        .find(|&k| kernel_name(k) == name)
+    name.trim().parse().ok()
+}
+
+/// The allowed names of an enum's variants, for error messages: "a, b or c".
+pub fn allowed_names<T: VariantArray + Copy + Into<&'static str>>() -> String {
+    let names: Vec<&'static str> = T::VARIANTS.iter().map(|&v| v.into()).collect();
+    match names.split_last() {
+        Some((last, [])) => (*last).to_string(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
+    }
 }
 
 impl RunSpec {

@@ -1,4 +1,4 @@
-//! `vplanet reproduce`: the paper's delta sweep (issue 5) for both readings of delta, with
+//! `vplanet reproduce`: the paper's delta sweep for both readings of delta, with
 //! figures, plots and CSVs.
 
 use std::path::PathBuf;
@@ -9,6 +9,7 @@ use clap::Args;
 
 use vplanet::analysis::figures::{self, FigureOptions};
 use vplanet::analysis::study::{self, PAPER_DELTAS, RunSpec};
+use vplanet::sim::config::{KernelKind, Reconstruction, Surface};
 
 /// Arguments of `vplanet reproduce`.
 #[derive(Debug, Args)]
@@ -119,8 +120,12 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
         Some(v) => parse_f64("--until", v, 0.0, 50.0, true)?,
         None => 6.0,
     };
-    let Some(kernel) = study::parse_kernel(&a.kernel.trim().to_ascii_lowercase()) else {
-        bail!("--kernel {}: allowed ngp, cic or tsc", a.kernel);
+    let Some(kernel) = study::parse_kernel(&a.kernel) else {
+        bail!(
+            "--kernel {}: allowed {}",
+            a.kernel,
+            study::allowed_names::<KernelKind>()
+        );
     };
     let grid = parse_int("--grid", &a.grid, 8, 512)?;
     let box_size = parse_f64("--box-size", &a.box_size, 2.5, 12.8, false)?;
@@ -131,12 +136,17 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
     };
     let levels = parse_int("--levels", &a.levels, 0, 5)? as u32;
     let Some(surface) = study::parse_surface(&a.surface) else {
-        bail!("--surface {}: allowed vacuum or literal", a.surface);
+        bail!(
+            "--surface {}: allowed {}",
+            a.surface,
+            study::allowed_names::<Surface>()
+        );
     };
     let Some(reconstruction) = study::parse_reconstruction(&a.reconstruction) else {
         bail!(
-            "--reconstruction {}: allowed constant or linear",
-            a.reconstruction
+            "--reconstruction {}: allowed {}",
+            a.reconstruction,
+            study::allowed_names::<Reconstruction>()
         );
     };
     let snapshot_every = parse_f64("--snapshot-every", &a.snapshot_every, 0.0, until, true)

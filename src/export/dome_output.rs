@@ -1,5 +1,5 @@
 //! What the export's render stage draws after the dome renderer: the domemaster as it is,
-//! warped through a spherical-mirror mesh, or resampled into a 360° frame (issue 12).
+//! warped through a spherical-mirror mesh, or resampled into a 360° frame.
 
 use crate::render::panorama::{FACE_FORMAT, PanoramaKind, PanoramaPass};
 use crate::render::warp::{WarpPass, load_mesh};

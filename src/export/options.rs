@@ -69,7 +69,7 @@ pub struct ExportOptions {
     pub warp: Option<String>,
     /// Projector frame size with `--warp` (`--projector-size WxH`).
     pub projector_size_px: Option<[u32; 2]>,
-    /// A show's frames (`--show`, issue 11): per frame the dome settings, the
+    /// A show's frames (`--show`): per frame the dome settings, the
     /// simulation time and the simulation actions, instead of the fixed orbit and time
     /// scale. One entry per frame. Not part of settings files.
     #[serde(skip)]
@@ -316,7 +316,7 @@ impl ExportOptions {
         Ok(())
     }
 
-    /// The 360° and warp options (issue 12): exclusive, a projector size with a warp
+    /// The 360° and warp options: exclusive, a projector size with a warp
     /// only, and a mesh that reads and fits the projector's aspect.
     fn validate_dome_output(&self) -> Result<(), ExportError> {
         if self.panorama.is_some() && self.warp.is_some() {

@@ -104,7 +104,7 @@ pub fn run_export(opts: &ExportOptions, progress: bool) -> Result<ExportSummary,
     run_export_of(opts, preset, progress)
 }
 
-/// [`run_export`] of an already loaded preset (a show's first preset, issue 11).
+/// [`run_export`] of an already loaded preset (a show's first preset).
 pub fn run_export_of(
     opts: &ExportOptions,
     preset: Preset,
@@ -131,22 +131,7 @@ where
 {
     opts.validate_values()?;
     let total = opts.frame_count();
-    let start = if opts.resume {
-        first_missing_frame(opts)
-    } else {
-        if let Some(k) = (0..total).find(|&k| opts.frame_path(k).exists()) {
-            return Err(ExportError::FramesExist {
-                path: opts.out_dir.clone(),
-                first: opts.frame_name(k),
-            });
-        }
-        0
-    };
-    opts.validate(start)?;
-    // Temp files of a killed run are incomplete by construction: remove them.
-    for k in start..total {
-        let _ = std::fs::remove_file(opts.temp_path(k));
-    }
+    let start = first_frame_to_write(opts)?;
     let gpu = GpuContext::new_headless()?;
     let adapter = gpu.adapter_summary();
     if progress {
@@ -155,196 +140,40 @@ where
     let format = format_for_bit_depth(&gpu.adapter, &gpu.device, opts.bit_depth)?;
     let size = opts.frame_size_px();
     let target = OffscreenTarget::new(&gpu.device, size, format)?;
-    // The dome renderer and what draws after it (warp, 360° resampling; issue 12).
-    let (mut renderer, mut output) = DomeOutput::new(&gpu, opts, format)?;
+    // The dome renderer and what draws after it (warp, 360° resampling).
+    let (mut renderer, output) = DomeOutput::new(&gpu, opts, format)?;
     renderer.set_settings(opts.settings.clone())?;
+    let bar = progress_bar(progress, total, start);
 
-    let bar = if progress {
-        indicatif::ProgressBar::new(total)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{elapsed_precise} [{bar:40.cyan/blue}] {pos}/{len} frames  {per_sec}  ETA {eta}",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar.set_position(start);
-    bar.reset_eta();
-
-    let stop = control.clone();
     let (frame_tx, frame_rx) = bounded::<FrameData>(QUEUE_DEPTH);
     let (pixel_tx, pixel_rx) = bounded::<(u64, Pixels)>(QUEUE_DEPTH);
-    let (done_tx, done_rx) = bounded::<Result<(u64, u64), ExportError>>(QUEUE_DEPTH * 4);
+    let (done_tx, done_rx) = bounded::<StageResult>(QUEUE_DEPTH * 4);
     let began = Instant::now();
-
-    let spawn = |name: String, f: Box<dyn FnOnce() -> Duration + Send>| {
-        std::thread::Builder::new()
-            .name(name.clone())
-            .spawn(f)
-            .map_err(|_| ExportError::Thread(name))
-    };
-
-    // Stage 1: simulation.
-    let sim_opts = opts.clone();
-    let sim_done = done_tx.clone();
-    let sim_stop = stop.clone();
-    let quantity = opts.settings.color_quantity;
-    let sim_threads = opts.sim_threads;
-    let sim = spawn(
-        "vplanet-export-sim".into(),
-        Box::new(move || {
-            // The simulation runs in a pool of its own, joined when this thread ends.
-            let pool = match JoinedPool::new("sim-worker", sim_threads, |_| {}) {
-                Ok(pool) => pool,
-                Err(e) => {
-                    let _ = sim_done.send(Err(ExportError::Thread(e.to_string())));
-                    return Duration::ZERO;
-                }
-            };
-            pool.install(move || {
-                let mut busy = Duration::ZERO;
-                let t0 = Instant::now();
-                let mut source = match make_source() {
-                    Ok(s) => s,
-                    Err(e) => {
-                        let _ = sim_done.send(Err(e));
-                        return t0.elapsed();
-                    }
-                };
-                busy += t0.elapsed();
-                for k in 0..total {
-                    if sim_stop.is_cancelled() {
-                        break;
-                    }
-                    let t0 = Instant::now();
-                    let frame_time = sim_opts.frame_time(k);
-                    if let Err(e) = apply_show_events(&mut source, sim_opts.frame_events(k))
-                        .and_then(|()| source.advance_past(frame_time))
-                    {
-                        let _ = sim_done.send(Err(e));
-                        break;
-                    }
-                    if k < start {
-                        busy += t0.elapsed();
-                        continue;
-                    }
-                    let mut frame = FrameData {
-                        index: k,
-                        time: frame_time,
-                        ..FrameData::default()
-                    };
-                    let quantity = match sim_opts.plan {
-                        Some(_) => sim_opts.frame_settings(k).color_quantity,
-                        None => quantity,
-                    };
-                    let request = FrameRequest {
-                        time: frame_time,
-                        quantity,
-                    };
-                    if let Err(e) = source.fill(request, &mut frame) {
-                        let _ = sim_done.send(Err(e));
-                        break;
-                    }
-                    busy += t0.elapsed();
-                    if frame_tx.send(frame).is_err() {
-                        break; // the render stage stopped (and reported why)
-                    }
-                }
-                busy
-            })
-        }),
-    )?;
-
-    // Stage 2: render + readback.
-    let render_done = done_tx.clone();
-    let render_stop = stop.clone();
-    let render_opts = opts.clone();
-    let render = spawn(
-        "vplanet-export-render".into(),
-        Box::new(move || {
-            let mut busy = Duration::ZERO;
-            for frame in frame_rx.iter() {
-                if render_stop.is_cancelled() {
-                    break;
-                }
-                let t0 = Instant::now();
-                let result = render_frame(
-                    &gpu,
-                    &mut renderer,
-                    &mut output,
-                    &target,
-                    &render_opts,
-                    &frame,
-                );
-                busy += t0.elapsed();
-                match result {
-                    Ok(pixels) => {
-                        if pixel_tx.send((frame.index, pixels)).is_err() {
-                            break;
-                        }
-                    }
-                    Err(e) => {
-                        let _ = render_done.send(Err(e));
-                        break;
-                    }
-                }
-            }
-            // GPU teardown on this thread, in dependency order, before it is joined:
-            // resources first, then the context (device, adapter, instance).
-            drop(output);
-            drop(renderer);
-            drop(target);
-            drop(gpu);
-            busy
-        }),
-    )?;
-
-    // Stage 3: PNG encoders in parallel.
+    let sim = spawn_stage("vplanet-export-sim".into(), {
+        let (opts, done, stop) = (opts.clone(), done_tx.clone(), control.clone());
+        move || simulation_stage(&opts, start, make_source, &frame_tx, &done, &stop)
+    })?;
+    let render = spawn_stage("vplanet-export-render".into(), {
+        let stage = RenderStage {
+            gpu,
+            renderer,
+            output,
+            target,
+        };
+        let (opts, done, stop) = (opts.clone(), done_tx.clone(), control.clone());
+        move || stage.run(&opts, &frame_rx, &pixel_tx, &done, &stop)
+    })?;
     let mut encoders = Vec::new();
     for i in 0..opts.encoder_threads.max(1) {
-        let rx: Receiver<(u64, Pixels)> = pixel_rx.clone();
-        let tx: Sender<_> = done_tx.clone();
-        let enc_opts = opts.clone();
-        encoders.push(spawn(
-            format!("vplanet-export-png-{i}"),
-            Box::new(move || {
-                let mut busy = Duration::ZERO;
-                for (k, pixels) in rx.iter() {
-                    let t0 = Instant::now();
-                    let result = encode_png(k + 1, size, &pixels).and_then(|bytes| {
-                        write_atomically(&enc_opts.temp_path(k), &enc_opts.frame_path(k), &bytes)
-                            .map(|()| (k, bytes.len() as u64))
-                    });
-                    busy += t0.elapsed();
-                    let failed = result.is_err();
-                    if tx.send(result).is_err() || failed {
-                        break;
-                    }
-                }
-                busy
-            }),
-        )?);
+        let (rx, tx, opts) = (pixel_rx.clone(), done_tx.clone(), opts.clone());
+        encoders.push(spawn_stage(format!("vplanet-export-png-{i}"), move || {
+            encode_stage(&opts, size, &rx, &tx)
+        })?);
     }
     drop(pixel_rx);
     drop(done_tx);
 
-    let mut first_error = None;
-    let mut written = 0u64;
-    let mut bytes = 0u64;
-    for result in done_rx.iter() {
-        match result {
-            Ok((_, b)) => {
-                written += 1;
-                bytes += b;
-                bar.inc(1);
-            }
-            Err(e) => {
-                stop.cancel();
-                first_error.get_or_insert(e);
-            }
-        }
-    }
+    let (written, bytes, first_error) = collect_results(&done_rx, &bar, control);
     let join = |h: std::thread::JoinHandle<Duration>, name: &str| {
         h.join().map_err(|_| ExportError::Thread(name.to_owned()))
     };
@@ -386,7 +215,253 @@ where
     })
 }
 
-/// A show's simulation actions before a frame (issue 11): each at its own simulation
+/// What a stage reports for each frame it finishes: the frame index and the bytes
+/// written (encoders), or the error that stopped it.
+type StageResult = Result<(u64, u64), ExportError>;
+
+/// The first frame this run writes: after the last complete frame with `--resume`
+/// (the temp files of a killed run are incomplete by construction and are removed),
+/// else 0, refusing a directory that already holds frames of this export.
+fn first_frame_to_write(opts: &ExportOptions) -> Result<u64, ExportError> {
+    let total = opts.frame_count();
+    let start = if opts.resume {
+        first_missing_frame(opts)
+    } else {
+        if let Some(k) = (0..total).find(|&k| opts.frame_path(k).exists()) {
+            return Err(ExportError::FramesExist {
+                path: opts.out_dir.clone(),
+                first: opts.frame_name(k),
+            });
+        }
+        0
+    };
+    opts.validate(start)?;
+    for k in start..total {
+        let _ = std::fs::remove_file(opts.temp_path(k));
+    }
+    Ok(start)
+}
+
+/// Frames, frames/s and ETA on stderr (hidden without `progress`).
+fn progress_bar(progress: bool, total: u64, start: u64) -> indicatif::ProgressBar {
+    let bar = if progress {
+        indicatif::ProgressBar::new(total)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:40.cyan/blue}] {pos}/{len} frames  {per_sec}  ETA {eta}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_position(start);
+    bar.reset_eta();
+    bar
+}
+
+/// A named stage thread; it returns the time it was busy.
+fn spawn_stage(
+    name: String,
+    f: impl FnOnce() -> Duration + Send + 'static,
+) -> Result<std::thread::JoinHandle<Duration>, ExportError> {
+    std::thread::Builder::new()
+        .name(name.clone())
+        .spawn(f)
+        .map_err(|_| ExportError::Thread(name))
+}
+
+/// Stage 1: the simulation, in a pool of its own (joined when this stage ends), every
+/// frame's particles sent to the render stage in order. Frames before `start` are
+/// simulated (the same bits as an uninterrupted run) but not sent.
+fn simulation_stage<S, F>(
+    opts: &ExportOptions,
+    start: u64,
+    make_source: F,
+    frames: &Sender<FrameData>,
+    done: &Sender<StageResult>,
+    stop: &ExportControl,
+) -> Duration
+where
+    S: FrameSource,
+    F: FnOnce() -> Result<S, ExportError> + Send,
+{
+    let pool = match JoinedPool::new("sim-worker", opts.sim_threads, |_| {}) {
+        Ok(pool) => pool,
+        Err(e) => {
+            let _ = done.send(Err(ExportError::Thread(e.to_string())));
+            return Duration::ZERO;
+        }
+    };
+    pool.install(move || {
+        let mut busy = Duration::ZERO;
+        if let Err(e) = simulate_frames(opts, start, make_source, frames, stop, &mut busy) {
+            let _ = done.send(Err(e));
+        }
+        busy
+    })
+}
+
+/// The loop of [`simulation_stage`]; `busy` gathers the time spent simulating.
+fn simulate_frames<S, F>(
+    opts: &ExportOptions,
+    start: u64,
+    make_source: F,
+    frames: &Sender<FrameData>,
+    stop: &ExportControl,
+    busy: &mut Duration,
+) -> Result<(), ExportError>
+where
+    S: FrameSource,
+    F: FnOnce() -> Result<S, ExportError>,
+{
+    let t0 = Instant::now();
+    let source = make_source();
+    *busy += t0.elapsed();
+    let mut source = source?;
+    for k in 0..opts.frame_count() {
+        if stop.is_cancelled() {
+            break;
+        }
+        let t0 = Instant::now();
+        let frame_time = opts.frame_time(k);
+        apply_show_events(&mut source, opts.frame_events(k))?;
+        source.advance_past(frame_time)?;
+        if k < start {
+            *busy += t0.elapsed();
+            continue;
+        }
+        let mut frame = FrameData {
+            index: k,
+            time: frame_time,
+            ..FrameData::default()
+        };
+        let quantity = match opts.plan {
+            Some(_) => opts.frame_settings(k).color_quantity,
+            None => opts.settings.color_quantity,
+        };
+        let request = FrameRequest {
+            time: frame_time,
+            quantity,
+        };
+        source.fill(request, &mut frame)?;
+        *busy += t0.elapsed();
+        if frames.send(frame).is_err() {
+            break; // the render stage stopped (and reported why)
+        }
+    }
+    Ok(())
+}
+
+/// Stage 2's GPU state, owned by the render thread and dropped there.
+struct RenderStage {
+    gpu: GpuContext,
+    renderer: DomeRenderer,
+    output: DomeOutput,
+    target: OffscreenTarget,
+}
+
+impl RenderStage {
+    /// Renders and reads back every frame the simulation sends, in order.
+    fn run(
+        mut self,
+        opts: &ExportOptions,
+        frames: &Receiver<FrameData>,
+        pixels: &Sender<(u64, Pixels)>,
+        done: &Sender<StageResult>,
+        stop: &ExportControl,
+    ) -> Duration {
+        let mut busy = Duration::ZERO;
+        for frame in frames.iter() {
+            if stop.is_cancelled() {
+                break;
+            }
+            let t0 = Instant::now();
+            let result = render_frame(
+                &self.gpu,
+                &mut self.renderer,
+                &mut self.output,
+                &self.target,
+                opts,
+                &frame,
+            );
+            busy += t0.elapsed();
+            match result {
+                Ok(p) => {
+                    if pixels.send((frame.index, p)).is_err() {
+                        break;
+                    }
+                }
+                Err(e) => {
+                    let _ = done.send(Err(e));
+                    break;
+                }
+            }
+        }
+        // GPU teardown on this thread, in dependency order, before it is joined:
+        // resources first, then the context (device, adapter, instance).
+        let Self {
+            gpu,
+            renderer,
+            output,
+            target,
+        } = self;
+        drop(output);
+        drop(renderer);
+        drop(target);
+        drop(gpu);
+        busy
+    }
+}
+
+/// Stage 3 (one of several threads): PNG encode and atomic write.
+fn encode_stage(
+    opts: &ExportOptions,
+    size: [u32; 2],
+    pixels: &Receiver<(u64, Pixels)>,
+    done: &Sender<StageResult>,
+) -> Duration {
+    let mut busy = Duration::ZERO;
+    for (k, p) in pixels.iter() {
+        let t0 = Instant::now();
+        let result = encode_png(k + 1, size, &p).and_then(|bytes| {
+            write_atomically(&opts.temp_path(k), &opts.frame_path(k), &bytes)
+                .map(|()| (k, bytes.len() as u64))
+        });
+        busy += t0.elapsed();
+        let failed = result.is_err();
+        if done.send(result).is_err() || failed {
+            break;
+        }
+    }
+    busy
+}
+
+/// Counts the frames written and their bytes until every stage has ended; the first
+/// error cancels the export and is returned.
+fn collect_results(
+    done: &Receiver<StageResult>,
+    bar: &indicatif::ProgressBar,
+    control: &ExportControl,
+) -> (u64, u64, Option<ExportError>) {
+    let mut first_error = None;
+    let (mut written, mut bytes) = (0u64, 0u64);
+    for result in done.iter() {
+        match result {
+            Ok((_, b)) => {
+                written += 1;
+                bytes += b;
+                bar.inc(1);
+            }
+            Err(e) => {
+                control.cancel();
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    (written, bytes, first_error)
+}
+
+/// A show's simulation actions before a frame: each at its own simulation
 /// time, in key order.
 fn apply_show_events<S: FrameSource>(
     source: &mut S,

@@ -9,6 +9,7 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use strum::{EnumString, IntoStaticStr, VariantArray};
 
 use super::error::ConfigError;
 
@@ -28,13 +29,25 @@ pub enum Model {
     /// Adiabatic gas, p = S rho^gamma.
     Adiabatic,
     /// Ideal gas with an energy equation: every particle carries its entropy function
-    /// A = p / rho^gamma, the flux's dissipation heats it (issue 18, `docs/method.md`).
+    /// A = p / rho^gamma, the flux's dissipation heats it (`docs/method.md`).
     Ideal,
 }
 
 /// Mass-assignment kernel; forces are interpolated back with the same kernel.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    IntoStaticStr,
+    EnumString,
+    VariantArray,
+)]
 #[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case", ascii_case_insensitive)]
 pub enum KernelKind {
     /// Nearest grid point (the paper's eq. 5).
     Ngp,
@@ -66,8 +79,20 @@ pub enum Boundary {
 }
 
 /// Pressure at a face with an empty cell on one side (the cloud's surface).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    IntoStaticStr,
+    EnumString,
+    VariantArray,
+)]
 #[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case", ascii_case_insensitive)]
 pub enum Surface {
     /// No pressure through a face touching an empty cell: the face forces telescope and
     /// momentum is conserved to round-off.
@@ -79,8 +104,20 @@ pub enum Surface {
 }
 
 /// How the gas state is carried from cell centres to faces for the pressure flux.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    IntoStaticStr,
+    EnumString,
+    VariantArray,
+)]
 #[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case", ascii_case_insensitive)]
 pub enum Reconstruction {
     /// Piecewise constant: the cell values themselves (the paper's first-order flux).
     Constant,
@@ -144,8 +181,20 @@ pub enum Rotation {
 }
 
 /// How the dispersion `delta` is read.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    IntoStaticStr,
+    EnumString,
+    VariantArray,
+)]
 #[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case", ascii_case_insensitive)]
 pub enum DispersionMode {
     /// 1D Gaussian sigma = delta (code velocity units; the circular speed at the
     /// edge of the paper's sphere is 1).
@@ -584,6 +633,28 @@ fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), ConfigError
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The names strum gives (run tags, CSV columns, CLI flags) are serde's (presets).
+    fn names_agree<T>()
+    where
+        T: VariantArray + Copy + Into<&'static str> + Serialize + std::str::FromStr,
+    {
+        for &v in T::VARIANTS {
+            let serde_name = serde_json::to_string(&v).unwrap();
+            let strum_name: &'static str = v.into();
+            assert_eq!(serde_name, format!("\"{strum_name}\""));
+            let parsed: T = strum_name.to_ascii_uppercase().parse::<T>().ok().unwrap();
+            assert_eq!(serde_json::to_string(&parsed).unwrap(), serde_name);
+        }
+    }
+
+    #[test]
+    fn enum_names_are_serdes() {
+        names_agree::<KernelKind>();
+        names_agree::<Surface>();
+        names_agree::<Reconstruction>();
+        names_agree::<DispersionMode>();
+    }
 
     #[test]
     fn every_builtin_preset_parses_and_validates() {

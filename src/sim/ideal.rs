@@ -1,4 +1,4 @@
-//! The ideal gas (`model = "ideal"`, issue 18). Every particle carries its thermal state,
+//! The ideal gas (`model = "ideal"`). Every particle carries its thermal state,
 //! by `ideal_variable`:
 //! - `energy`: its specific internal energy u; the grid's pressure is
 //!   `p = (gamma - 1) rho ubar` with `ubar` the mass-weighted cell mean (the velocity

@@ -1,4 +1,4 @@
-//! Initial conditions of the ideal gas (issue 18): the shock tube and the Sedov blast,
+//! Initial conditions of the ideal gas: the shock tube and the Sedov blast,
 //! and the particles' entropy function `A = p / rho^gamma` for every kind.
 
 use super::config::{IdealVariable, InitialKind, Model, Preset};

@@ -1,5 +1,5 @@
 //! The invariants a restored run relies on, checked against a [`Checkpoint`] before the
-//! first step (issue 13): a restart file is untrusted input.
+//! first step: a restart file is untrusted input.
 //!
 //! The step trusts, beyond the preset: equal-length finite particle arrays; positions
 //! inside the box when the boundary is periodic; no particle faster than the recorded

@@ -1,8 +1,8 @@
 //! [`Fft3`]: the parallel 3D real-to-complex transform of the Poisson solvers, and the
 //! convolution with a real Green's function table that both solvers are.
 //!
-//! A convolution is three passes over memory (issue 16; before it was five, with the
-//! transposes scattering across whole arrays):
+//! A convolution is three passes over memory (fewer passes than one per axis and
+//! transform, whose transposes would scatter across whole arrays):
 //! - A, per x-slab (in cache): real transform along z of the non-zero lines, blocked
 //!   transpose of the slab to `[kz][y]`, transform along y. Writes `b = [x][kz][y]`.
 //! - B, per kz-plane (in cache): gather the plane `[y][x]` from `b` (blocked), transform
@@ -12,9 +12,8 @@
 //! - C, per x-slab: blocked transpose of `d` to `[y][kz]`, inverse real transform along
 //!   z of the wanted lines, copy of the wanted block into the output.
 //!
-//! Each line is transformed by the same rustfft/realfft plan as before, in the same
-//! arithmetic, so a periodic solve gives the same bits as the old code, on any number of
-//! threads (the work per line does not depend on how the lines are shared out).
+//! Each line is transformed by one rustfft/realfft plan in one arithmetic, so a solve
+//! gives the same bits on one thread or on any number of threads (the work per line does not depend on how the lines are shared out).
 //!
 //! The input may be a smaller block at the origin (zero elsewhere) and the output may be
 //! restricted to such a block: the zero lines are not transformed and the unwanted rows
