@@ -26,6 +26,8 @@
 //! - `snapshot` (feature `snapshots`, on by default): GADGET-4/SWIFT HDF5 snapshots:
 //!   restart files, and playback of snapshot sequences from other codes.
 
+#![warn(clippy::too_many_lines)]
+
 pub mod analysis;
 pub mod app;
 pub mod export;

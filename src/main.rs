@@ -1,5 +1,7 @@
 //! `vplanet`: the command-line front end of Virtual Planetarium.
 
+#![warn(clippy::too_many_lines)]
+
 use std::process::ExitCode;
 
 use clap::Parser;

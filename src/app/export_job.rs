@@ -19,12 +19,12 @@ use crate::ui::ExportStatus;
 
 /// A simulation continued from a snapshot of the live run: export time 0 is the
 /// snapshot's time.
-pub struct SnapshotSource {
+pub struct LiveCopySource {
     sim: Simulation,
     start_time: f64,
 }
 
-impl SnapshotSource {
+impl LiveCopySource {
     /// Rebuilds a simulation from `snapshot` (forces are recomputed; the half-step
     /// velocities are taken as they are, an error of half a time step in velocity).
     pub fn new(snapshot: LiveCopy) -> Result<Self, ExportError> {
@@ -36,7 +36,7 @@ impl SnapshotSource {
     }
 }
 
-impl FrameSource for SnapshotSource {
+impl FrameSource for LiveCopySource {
     fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
         Ok(self.sim.advance_past(time + self.start_time)?)
     }
@@ -88,7 +88,7 @@ impl ExportJob {
                     ExportStart::FromNow(rx) => {
                         run_export_with_source(&opts, false, &ctl, move || {
                             match rx.recv_timeout(Duration::from_secs(30)) {
-                                Ok(s) => SnapshotSource::new(s),
+                                Ok(s) => LiveCopySource::new(s),
                                 Err(_) => Err(ExportError::Thread(
                                     "no snapshot of the live run arrived".into(),
                                 )),

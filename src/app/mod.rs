@@ -138,15 +138,20 @@ impl ShowOptions {
     }
 }
 
-/// Whether a display server is reachable (by the environment); `Err` says why not.
-pub fn display_available() -> Result<(), String> {
+/// No display server is named by the environment.
+#[derive(Debug, thiserror::Error)]
+#[error("neither DISPLAY nor WAYLAND_DISPLAY is set")]
+pub struct NoDisplayServer;
+
+/// Whether a display server is reachable (by the environment).
+pub fn display_available() -> Result<(), NoDisplayServer> {
     let set = |k: &str| std::env::var_os(k).is_some_and(|v| !v.is_empty());
     if cfg!(target_os = "linux")
         && !set("DISPLAY")
         && !set("WAYLAND_DISPLAY")
         && !set("WAYLAND_SOCKET")
     {
-        return Err("neither DISPLAY nor WAYLAND_DISPLAY is set".into());
+        return Err(NoDisplayServer);
     }
     Ok(())
 }
@@ -155,7 +160,7 @@ pub fn display_available() -> Result<(), String> {
 pub fn run(options: ShowOptions) -> Result<(), AppError> {
     if let Err(reason) = display_available() {
         return Err(AppError::NoDisplay {
-            reason,
+            reason: reason.to_string(),
             export_args: options.export_hint(),
         });
     }

@@ -120,20 +120,7 @@ impl CsvOut {
 }
 
 pub fn run(a: &RunArgs) -> Result<()> {
-    let restart = match &a.restart {
-        None => None,
-        Some(path) => {
-            if !a.sim.set.is_empty() || a.sim.particles.is_some() || a.sim.preset != DEFAULT_PRESET
-            {
-                bail!(
-                    "--restart {}: the preset comes from the snapshot; --preset, --set and \
-                     --particles are not allowed with it",
-                    path.display()
-                );
-            }
-            Some(Restart::read(path)?)
-        }
-    };
+    let restart = restart_of(a)?;
     let preset = match &restart {
         Some(r) => r.preset().clone(),
         None => a.sim.preset()?,
@@ -166,15 +153,21 @@ pub fn run(a: &RunArgs) -> Result<()> {
         // The last output time of the run so far: a restart file's snapshot time (its
         // integrator may be up to one step later).
         let output_time = restart.as_ref().map_or(0.0, |r| r.output_time());
-        // No snapshot after --until (the last step may pass it); --steps: all reached.
-        let last_output = if a.steps.is_some() { f64::INFINITY } else { until };
         let mut sim = match restart {
             Some(r) => r.into_simulation()?,
             None => Simulation::new(&preset)?,
         };
-        if let Some(p) = &mut plan {
+        let mut stepper = Stepper {
+            steps: a.steps,
+            until,
+            // No snapshot after --until (the last step may pass it); --steps: all reached.
+            last_output: if a.steps.is_some() { f64::INFINITY } else { until },
+            plan: plan.as_mut(),
+            csv: csv.as_mut(),
+        };
+        if let Some(p) = &mut stepper.plan {
             p.prepare(output_time, fresh)?;
-            p.write_due(&sim, last_output)?;
+            p.write_due(&sim, stepper.last_output)?;
         }
         eprintln!(
             "{}: {} particles, grid {:?}, set up in {:.2} s",
@@ -183,51 +176,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
             sim.shape().cells,
             started.elapsed().as_secs_f64()
         );
-        let bar = match a.steps {
-            Some(n) => ProgressBar::new(n as u64),
-            None => ProgressBar::new(1000),
-        };
-        bar.set_style(
-            ProgressStyle::with_template("{bar:40} {msg} [{elapsed_precise}, eta {eta}]")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        if let Some(c) = &mut csv {
-            c.row(&sim.diagnostics())?;
-        }
-        let result = loop {
-            let done = match a.steps {
-                Some(n) => sim.step_count() >= n as u64,
-                None => sim.time() >= until,
-            };
-            if done {
-                break Ok(());
-            }
-            // The run takes its own Courant steps only; snapshots due within the step
-            // are predicted at their times (SnapshotPlan::write_due), so writing them
-            // never changes the trajectory.
-            if let Err(e) = sim.step() {
-                break Err(e.into());
-            }
-            if let Some(p) = &mut plan
-                && let Err(e) = p.write_due(&sim, last_output)
-            {
-                break Err(e);
-            }
-            if let Some(c) = &mut csv {
-                c.row(&sim.diagnostics())?;
-            }
-            bar.set_position(match a.steps {
-                Some(_) => sim.step_count(),
-                None => (sim.time() / until * 1000.0) as u64,
-            });
-            bar.set_message(format!(
-                "t = {:.4} step {} dt = {:.2e}",
-                sim.time(),
-                sim.step_count(),
-                sim.last_time_step()
-            ));
-        };
-        bar.finish_and_clear();
+        let result = stepper.run(&mut sim)?;
         if let Some(c) = csv.take() {
             c.finish()?;
         }
@@ -250,4 +199,83 @@ pub fn run(a: &RunArgs) -> Result<()> {
         );
         Ok(())
     })
+}
+
+/// `--restart FILE` read, refusing the preset flags that would contradict it.
+fn restart_of(a: &RunArgs) -> Result<Option<Restart>> {
+    let Some(path) = &a.restart else {
+        return Ok(None);
+    };
+    if !a.sim.set.is_empty() || a.sim.particles.is_some() || a.sim.preset != DEFAULT_PRESET {
+        bail!(
+            "--restart {}: the preset comes from the snapshot; --preset, --set and \
+             --particles are not allowed with it",
+            path.display()
+        );
+    }
+    Ok(Some(Restart::read(path)?))
+}
+
+/// The run's own steps to `--until` or `--steps`, with its snapshots, diagnostics rows
+/// and progress bar.
+struct Stepper<'a> {
+    steps: Option<i64>,
+    until: f64,
+    last_output: f64,
+    plan: Option<&'a mut SnapshotPlan>,
+    csv: Option<&'a mut CsvOut>,
+}
+
+impl Stepper<'_> {
+    /// Steps `sim` to the end. The outer error is a failed diagnostics row (the CSV is
+    /// then left unfinished, never renamed into place); the inner one a failed step or
+    /// snapshot (the rows so far are complete: the CSV is finished).
+    fn run(&mut self, sim: &mut Simulation) -> Result<Result<()>> {
+        let bar = match self.steps {
+            Some(n) => ProgressBar::new(n as u64),
+            None => ProgressBar::new(1000),
+        };
+        bar.set_style(
+            ProgressStyle::with_template("{bar:40} {msg} [{elapsed_precise}, eta {eta}]")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        if let Some(c) = &mut self.csv {
+            c.row(&sim.diagnostics())?;
+        }
+        let result = loop {
+            let done = match self.steps {
+                Some(n) => sim.step_count() >= n as u64,
+                None => sim.time() >= self.until,
+            };
+            if done {
+                break Ok(());
+            }
+            // The run takes its own Courant steps only; snapshots due within the step
+            // are predicted at their times (SnapshotPlan::write_due), so writing them
+            // never changes the trajectory.
+            if let Err(e) = sim.step() {
+                break Err(e.into());
+            }
+            if let Some(p) = &mut self.plan
+                && let Err(e) = p.write_due(sim, self.last_output)
+            {
+                break Err(e);
+            }
+            if let Some(c) = &mut self.csv {
+                c.row(&sim.diagnostics())?;
+            }
+            bar.set_position(match self.steps {
+                Some(_) => sim.step_count(),
+                None => (sim.time() / self.until * 1000.0) as u64,
+            });
+            bar.set_message(format!(
+                "t = {:.4} step {} dt = {:.2e}",
+                sim.time(),
+                sim.step_count(),
+                sim.last_time_step()
+            ));
+        };
+        bar.finish_and_clear();
+        Ok(result)
+    }
 }

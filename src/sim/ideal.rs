@@ -458,49 +458,14 @@ fn face_heating(
     let [nx, ny, nz] = shape.cells;
     let slab = shape.slab_len();
     let h = shape.cell_size as f64;
-    let area = h * h;
-    let volume = h * h * h;
-    let linear = gas.reconstruction == Reconstruction::Linear;
-    let literal = gas.surface == Surface::Literal;
-    // The heat of the face between cells `l` and `r` (`a, l, r, b` consecutive along the
-    // axis `d`).
-    // The heat of the face between cells `l` and `r` (`a, l, r, b` consecutive along the
-    // axis `d`) for one of its cells (`left`: the cell is `l`).
-    let face = |[a, l, r, b]: [usize; 4], d: usize, left: bool| -> (f64, f64) {
-        let (ql, qr) = (gas.cells[l], gas.cells[r]);
-        let (pl, pr) = (gas.p(l), gas.p(r));
-        if ql[0] <= 0.0 || qr[0] <= 0.0 {
-            // The surface. `vacuum`: no face pressure, no work. `literal` (energy
-            // variable): the face pressure pushes the massive cell alone, so it gets the
-            // whole work back as heat, `P_f w` (left) or `-P_f w` (right), as the
-            // adiabatic part (expansion into vacuum cools in proportion to u).
-            return match &work {
-                Some(w) if literal => {
-                    let p_face = face_pressure::<true>(gamma, ql[0], pl, ql[d], qr[0], pr, qr[d]);
-                    let (wl, wr) = (w.velocities[l][d], w.velocities[r][d]);
-                    let work = if left { wl } else { -wr };
-                    (0.0, p_face as f64 * work as f64)
-                }
-                _ => (0.0, 0.0),
-            };
-        }
-        let p_face = if linear {
-            linear_face::<false>(gas, gamma, [a, l, r, b], d)
-        } else {
-            face_pressure::<false>(gamma, ql[0], pl, ql[d], qr[0], pr, qr[d])
-        };
-        match &work {
-            Some(w) => {
-                let (wl, wr) = (w.velocities[l][d], w.velocities[r][d]);
-                energy_face_heat(gamma, p_face, [ql[0], pl, wl], [qr[0], pr, wr], left)
-            }
-            None => {
-                // Half of the face's heat to each cell (exact in f64: the sum of the
-                // halves is the half of the sum).
-                let (d, a) = face_heat(p_face, pl, ql[d], pr, qr[d]);
-                (0.5 * d, 0.5 * a)
-            }
-        }
+    let faces = FaceHeat {
+        gas,
+        gamma,
+        linear: gas.reconstruction == Reconstruction::Linear,
+        literal: gas.surface == Surface::Literal,
+        work: work.as_ref(),
+        area: h * h,
+        volume: h * h * h,
     };
     let parts: Vec<f64> = heat
         .par_chunks_mut(slab)
@@ -513,8 +478,7 @@ fn face_heating(
                 for k in 0..nz {
                     let zk = |o: isize| wrap(k as isize + o, nz);
                     let c = j * nz + k;
-                    let rho = gas.cells[i * slab + c][0];
-                    if rho <= 0.0 {
+                    if gas.cells[i * slab + c][0] <= 0.0 {
                         out[c] = [0.0; 4];
                         continue;
                     }
@@ -528,53 +492,122 @@ fn face_heating(
                     // The lower face (`lo = -2`: the cell is its right one), then the
                     // upper face (the cell is its left one), on each axis.
                     for (lo, left) in [(-2isize, false), (-1, true)] {
-                        add(face([0, 1, 2, 3].map(|s| at(xi(lo + s), y0, z0)), 1, left));
+                        add(faces.of([0, 1, 2, 3].map(|s| at(xi(lo + s), y0, z0)), 1, left));
                     }
                     for (lo, left) in [(-2isize, false), (-1, true)] {
-                        add(face([0, 1, 2, 3].map(|s| at(x0, yj(lo + s), z0)), 2, left));
+                        add(faces.of([0, 1, 2, 3].map(|s| at(x0, yj(lo + s), z0)), 2, left));
                     }
                     for (lo, left) in [(-2isize, false), (-1, true)] {
-                        add(face([0, 1, 2, 3].map(|s| at(x0, y0, zk(lo + s))), 3, left));
+                        add(faces.of([0, 1, 2, 3].map(|s| at(x0, y0, zk(lo + s))), 3, left));
                     }
-                    let (mut diss, mut adia) = (area * diss, area * adia);
-                    let g = gas.cells[i * slab + c];
-                    let u2 = g[1] * g[1] + g[2] * g[2] + g[3] * g[3];
-                    if let Some(w) = &work {
-                        // What the relaxation frees in this cell, as a rate over the kick:
-                        // `(eps - eps^2/2) sum_p m W_pc |v_p - u_c|^2 >= 0` (docs/method.md).
-                        let m = rho as f64 * volume;
-                        let spread = w.velocities[i * slab + c][0] as f64 - m * u2 as f64;
-                        diss += w.relax * spread.max(0.0) * w.inv_kick;
-                    }
-                    total += diss + adia;
-                    let m = rho as f64 * volume;
-                    // Energy: the cell's internal energy `E_c = h^3 p_c / (gamma - 1)`
-                    // (`M_c ubar_c`, the deposit's). The pdV part goes to the particles in
-                    // proportion to their u (`u_p += kick u_p adia / E_c`), the
-                    // dissipative part in proportion to mass; a negative dissipative
-                    // part (linear faces) goes with the pdV part. Both sums over the
-                    // particles are exactly the cell's (`sum_p m W_pc u_p = E_c`).
-                    let e_c = volume * gas.p(i * slab + c) as f64 / (gamma as f64 - 1.0);
-                    let has_energy = e_c > 0.0;
-                    if !has_energy {
-                        diss += adia;
-                        adia = 0.0;
-                    } else if diss < 0.0 {
-                        adia += diss;
-                        diss = 0.0;
-                    }
-                    let per_energy = if has_energy { adia / e_c } else { 0.0 };
-                    // `|u_c|^2` for the relaxation's per-particle part (energy variable).
-                    out[c] = [
-                        (diss / m) as f32,
-                        rho.powf(gamma - 1.0),
-                        per_energy as f32,
-                        if work.is_some() { u2 } else { 0.0 },
-                    ];
+                    let (cell, rate) = faces.cell(i * slab + c, diss, adia);
+                    out[c] = cell;
+                    total += rate;
                 }
             }
             total
         })
         .collect();
     parts.iter().sum()
+}
+
+/// What [`face_heating`] reads for every face and cell.
+struct FaceHeat<'a, 'g> {
+    gas: &'a GasGrid<'g>,
+    gamma: f32,
+    linear: bool,
+    literal: bool,
+    /// The energy variable's time-centred velocities and relaxation; `None`: entropy.
+    work: Option<&'a Work<'a>>,
+    /// Face area and cell volume, h^2 and h^3.
+    area: f64,
+    volume: f64,
+}
+
+impl FaceHeat<'_, '_> {
+    /// The heat of the face between cells `l` and `r` (`a, l, r, b` consecutive along
+    /// the axis `d`) for one of its cells (`left`: the cell is `l`), as (dissipative,
+    /// adiabatic) parts.
+    #[inline(always)]
+    fn of(&self, [a, l, r, b]: [usize; 4], d: usize, left: bool) -> (f64, f64) {
+        let (gas, gamma) = (self.gas, self.gamma);
+        let (ql, qr) = (gas.cells[l], gas.cells[r]);
+        let (pl, pr) = (gas.p(l), gas.p(r));
+        if ql[0] <= 0.0 || qr[0] <= 0.0 {
+            // The surface. `vacuum`: no face pressure, no work. `literal` (energy
+            // variable): the face pressure pushes the massive cell alone, so it gets the
+            // whole work back as heat, `P_f w` (left) or `-P_f w` (right), as the
+            // adiabatic part (expansion into vacuum cools in proportion to u).
+            return match self.work {
+                Some(w) if self.literal => {
+                    let p_face = face_pressure::<true>(gamma, ql[0], pl, ql[d], qr[0], pr, qr[d]);
+                    let (wl, wr) = (w.velocities[l][d], w.velocities[r][d]);
+                    let work = if left { wl } else { -wr };
+                    (0.0, p_face as f64 * work as f64)
+                }
+                _ => (0.0, 0.0),
+            };
+        }
+        let p_face = if self.linear {
+            linear_face::<false>(gas, gamma, [a, l, r, b], d)
+        } else {
+            face_pressure::<false>(gamma, ql[0], pl, ql[d], qr[0], pr, qr[d])
+        };
+        match self.work {
+            Some(w) => {
+                let (wl, wr) = (w.velocities[l][d], w.velocities[r][d]);
+                energy_face_heat(gamma, p_face, [ql[0], pl, wl], [qr[0], pr, wr], left)
+            }
+            None => {
+                // Half of the face's heat to each cell (exact in f64: the sum of the
+                // halves is the half of the sum).
+                let (d, a) = face_heat(p_face, pl, ql[d], pr, qr[d]);
+                (0.5 * d, 0.5 * a)
+            }
+        }
+    }
+
+    /// The cell `c`'s `[q_c, rho_c^(gamma-1), e_c, |u_c|^2 or 0]` from the sums of its
+    /// six faces' (dissipative, adiabatic) parts, and its heating rate.
+    #[inline(always)]
+    fn cell(&self, c: usize, diss: f64, adia: f64) -> ([f32; 4], f64) {
+        let (gas, gamma, volume) = (self.gas, self.gamma, self.volume);
+        let rho = gas.cells[c][0];
+        let (mut diss, mut adia) = (self.area * diss, self.area * adia);
+        let g = gas.cells[c];
+        let u2 = g[1] * g[1] + g[2] * g[2] + g[3] * g[3];
+        if let Some(w) = self.work {
+            // What the relaxation frees in this cell, as a rate over the kick:
+            // `(eps - eps^2/2) sum_p m W_pc |v_p - u_c|^2 >= 0` (docs/method.md).
+            let m = rho as f64 * volume;
+            let spread = w.velocities[c][0] as f64 - m * u2 as f64;
+            diss += w.relax * spread.max(0.0) * w.inv_kick;
+        }
+        let rate = diss + adia;
+        let m = rho as f64 * volume;
+        // Energy: the cell's internal energy `E_c = h^3 p_c / (gamma - 1)`
+        // (`M_c ubar_c`, the deposit's). The pdV part goes to the particles in
+        // proportion to their u (`u_p += kick u_p adia / E_c`), the
+        // dissipative part in proportion to mass; a negative dissipative
+        // part (linear faces) goes with the pdV part. Both sums over the
+        // particles are exactly the cell's (`sum_p m W_pc u_p = E_c`).
+        let e_c = volume * gas.p(c) as f64 / (gamma as f64 - 1.0);
+        let has_energy = e_c > 0.0;
+        if !has_energy {
+            diss += adia;
+            adia = 0.0;
+        } else if diss < 0.0 {
+            adia += diss;
+            diss = 0.0;
+        }
+        let per_energy = if has_energy { adia / e_c } else { 0.0 };
+        // `|u_c|^2` for the relaxation's per-particle part (energy variable).
+        let cell = [
+            (diss / m) as f32,
+            rho.powf(gamma - 1.0),
+            per_energy as f32,
+            if self.work.is_some() { u2 } else { 0.0 },
+        ];
+        (cell, rate)
+    }
 }

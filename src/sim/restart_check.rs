@@ -13,6 +13,18 @@ use super::Checkpoint;
 use super::grid::GridShape;
 use super::kernel::on_grid;
 
+/// Why a checkpoint cannot be restored: the field (and particle index), its value and
+/// what is allowed.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub(crate) struct CheckpointMismatch(String);
+
+type Checked = Result<(), CheckpointMismatch>;
+
+fn refuse(message: String) -> Checked {
+    Err(CheckpointMismatch(message))
+}
+
 /// Checks `c` against the grid `shape` (periodic or `isolated`). The error names the
 /// checkpoint field (and particle index) and the value, and says what was allowed.
 pub(crate) fn check_checkpoint(
@@ -20,7 +32,16 @@ pub(crate) fn check_checkpoint(
     shape: &GridShape,
     isolated: bool,
     ideal: bool,
-) -> Result<(), String> {
+) -> Checked {
+    check_particle_arrays(c, shape, isolated)?;
+    check_clock(c)?;
+    check_thermal(c, ideal)?;
+    check_max_speed(c)?;
+    check_sort_state(c, shape, isolated)
+}
+
+/// Equal lengths, a positive mass, finite values, and positions inside a periodic box.
+fn check_particle_arrays(c: &Checkpoint, shape: &GridShape, isolated: bool) -> Checked {
     let p = &c.particles;
     let n = p.x.len();
     for (name, len) in [
@@ -32,14 +53,14 @@ pub(crate) fn check_checkpoint(
         ("id", p.id.len()),
     ] {
         if len != n {
-            return Err(format!(
+            return refuse(format!(
                 "particles.{name} has {len} entries, particles.x has {n}: \
                  particle arrays of different lengths"
             ));
         }
     }
     if !(p.particle_mass.is_finite() && p.particle_mass > 0.0) {
-        return Err(format!(
+        return refuse(format!(
             "particle_mass = {}: allowed a finite value > 0",
             p.particle_mass
         ));
@@ -59,17 +80,22 @@ pub(crate) fn check_checkpoint(
             } else {
                 format!("allowed 0 <= {name} < {len} (periodic box)")
             };
-            return Err(format!("particles.{name}[{i}] = {}: {allowed}", v[i]));
+            return refuse(format!("particles.{name}[{i}] = {}: {allowed}", v[i]));
         }
     }
     for (name, v) in [("vx", &p.vx), ("vy", &p.vy), ("vz", &p.vz)] {
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(format!(
+            return refuse(format!(
                 "particles.{name}[{i}] = {}: allowed a finite value",
                 v[i]
             ));
         }
     }
+    Ok(())
+}
+
+/// The clock and the step's recorded bounds: finite and non-negative.
+fn check_clock(c: &Checkpoint) -> Checked {
     for (name, v) in [
         ("time", c.time),
         ("last_time_step", c.last_time_step),
@@ -77,38 +103,48 @@ pub(crate) fn check_checkpoint(
         ("max_accel", c.max_accel),
     ] {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(format!("{name} = {v}: allowed a finite value >= 0"));
+            return refuse(format!("{name} = {v}: allowed a finite value >= 0"));
         }
     }
-    // The ideal gas's thermal state (u or A): one per particle, finite and >= 0 (the
-    // pressure `(gamma - 1) rho u` or `A rho^gamma` and the sound speed need it); the
-    // other models carry none.
-    let t = &p.thermal;
+    Ok(())
+}
+
+/// The ideal gas's thermal state (u or A): one per particle, finite and >= 0 (the
+/// pressure `(gamma - 1) rho u` or `A rho^gamma` and the sound speed need it); the
+/// other models carry none.
+fn check_thermal(c: &Checkpoint, ideal: bool) -> Checked {
+    let n = c.particles.x.len();
+    let t = &c.particles.thermal;
     if ideal && t.len() != n {
-        return Err(format!(
+        return refuse(format!(
             "particles.thermal has {} entries, particles.x has {n}: allowed one thermal \
              state (u or A) per particle for model = \"ideal\"",
             t.len()
         ));
     }
     if !ideal && !t.is_empty() {
-        return Err(format!(
+        return refuse(format!(
             "particles.thermal has {} entries: only model = \"ideal\" carries a thermal \
              state per particle (allowed: none)",
             t.len()
         ));
     }
     if let Some(i) = t.iter().position(|&v| !(v.is_finite() && v >= 0.0)) {
-        return Err(format!(
+        return refuse(format!(
             "particles.thermal[{i}] = {}: allowed a finite value >= 0",
             t[i]
         ));
     }
-    // `max_speed` is the largest |v| of these velocities (the f32 reduction of the kick):
-    // the next Courant step and the sort's drift bound rely on it, so a faster particle
-    // (a damaged velocity) would move further in one step than both allow.
+    Ok(())
+}
+
+/// `max_speed` is the largest |v| of these velocities (the f32 reduction of the kick):
+/// the next Courant step and the sort's drift bound rely on it, so a faster particle
+/// (a damaged velocity) would move further in one step than both allow.
+fn check_max_speed(c: &Checkpoint) -> Checked {
+    let p = &c.particles;
     let mut fastest = (0usize, 0.0f32);
-    for i in 0..n {
+    for i in 0..p.x.len() {
         let (vx, vy, vz) = (p.vx[i], p.vy[i], p.vz[i]);
         let v2 = vx * vx + vy * vy + vz * vz;
         if v2 > fastest.1 {
@@ -119,15 +155,24 @@ pub(crate) fn check_checkpoint(
     let speed = (v2.sqrt()) as f64;
     // The relative slack only absorbs rounding (the recorded value is this very number).
     if speed > c.max_speed * (1.0 + 1e-6) {
-        return Err(format!(
+        return refuse(format!(
             "particles.v[{i}] = ({}, {}, {}): |v| = {speed} exceeds max_speed = {}, the \
              largest speed the checkpoint records: the velocities do not match it",
             p.vx[i], p.vy[i], p.vz[i], c.max_speed
         ));
     }
+    Ok(())
+}
+
+/// When the checkpoint says the particles are sorted: slab starts that describe their
+/// order, every particle within the drift allowance of the slab it is listed in (what
+/// the deposit's slab groups are built on).
+fn check_sort_state(c: &Checkpoint, shape: &GridShape, isolated: bool) -> Checked {
+    let p = &c.particles;
+    let n = p.x.len();
     let drift = c.drift_since_sort;
     if drift.is_nan() || drift < 0.0 {
-        return Err(format!(
+        return refuse(format!(
             "drift_since_sort = {drift}: allowed >= 0 (infinite: never sorted)"
         ));
     }
@@ -141,14 +186,12 @@ pub(crate) fn check_checkpoint(
         || starts.last() != Some(&n)
         || starts.windows(2).any(|w| w[0] > w[1])
     {
-        return Err(format!(
+        return refuse(format!(
             "slab_starts ({} entries) must be {} non-decreasing particle indices from 0 to {n}",
             starts.len(),
             nx + 1
         ));
     }
-    // Every particle within the drift allowance of the slab it is listed in: what the
-    // deposit's slab groups are built on.
     let allowance = drift.ceil();
     if allowance >= nx as f64 {
         return Ok(()); // no slab group can use so old a sort: the deposit re-groups
@@ -164,7 +207,7 @@ pub(crate) fn check_checkpoint(
             let d = now.abs_diff(s);
             let d = if isolated { d } else { d.min(nx - d) };
             if d > allowance {
-                return Err(format!(
+                return refuse(format!(
                     "slab_starts: particle {i} is listed in x-slab {s} but is in slab {now} \
                      (x = {}), more than the {allowance} slab(s) drift_since_sort = {drift} \
                      allows: the particle order does not match the sort state",

@@ -26,7 +26,7 @@ use super::write::{
 };
 use super::{SnapshotError, Units};
 use crate::sim::Simulation;
-use crate::sim::config::{Boundary, IdealVariable, Model};
+use crate::sim::config::{Boundary, IdealVariable, Model, SimulationConfig};
 
 /// The code the initial conditions are for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -566,17 +566,40 @@ pub fn readme(sim: &Simulation, opts: &IcOptions, dir: &Path) -> String {
         u.velocity_cm_per_s,
         u.time_s()
     );
+    t.push_str(&thermal_note(s, opts.code));
+    let _ = writeln!(
+        t,
+        "The velocity dispersion delta is in the velocities themselves (no parameter).\n\
+         Softening: one vplanet cell, {}. SmoothingLength: a first guess, the code iterates it.\n",
+        softening(sim)
+    );
+    t.push_str(&run_commands(s, opts.code, &here));
+    let out = format!("{here}/output");
+    let _ = writeln!(
+        t,
+        "Bring the snapshots back (every {} time units):\n  vplanet show --snapshots {out}\n  \
+         vplanet export --snapshots {out} --out frames/\n(ics.hdf5 itself plays too: it is a \
+         snapshot at time 0.)",
+        opts.snapshot_every
+    );
+    t
+}
+
+/// README.txt's line on the thermal state: how vplanet's temperature or entropy maps to
+/// the code's InternalEnergy (empty for the pressureless model).
+fn thermal_note(s: &SimulationConfig, code: IcCode) -> String {
+    let mut t = String::new();
     match s.model {
         Model::Isothermal => {
             let _ = writeln!(
                 t,
                 "Temperature: vplanet's T = c^2 = {} (p = T rho). InternalEnergy = {} here: {}.",
                 s.temperature,
-                match opts.code {
+                match code {
                     IcCode::Swift => s.temperature / (SWIFT_ISOTHERMAL_GAMMA - 1.0),
                     IcCode::Gadget4 => s.temperature,
                 },
-                match opts.code {
+                match code {
                     IcCode::Swift =>
                         "SWIFT's isothermal EoS has p = (gamma - 1) u rho, gamma = 5/3",
                     IcCode::Gadget4 => "GADGET-4's ISOTHERM_EQS has p = u rho",
@@ -606,13 +629,13 @@ pub fn readme(sim: &Simulation, opts: &IcOptions, dir: &Path) -> String {
         }
         Model::Kinetic => {}
     }
-    let _ = writeln!(
-        t,
-        "The velocity dispersion delta is in the velocities themselves (no parameter).\n\
-         Softening: one vplanet cell, {}. SmoothingLength: a first guess, the code iterates it.\n",
-        softening(sim)
-    );
-    match opts.code {
+    t
+}
+
+/// README.txt's build and run commands for `code` in the directory `here`.
+fn run_commands(s: &SimulationConfig, code: IcCode, here: &str) -> String {
+    let mut t = String::new();
+    match code {
         IcCode::Swift => {
             let eos = match s.model {
                 Model::Isothermal => " --with-equation-of-state=isothermal-gas",
@@ -649,13 +672,5 @@ pub fn readme(sim: &Simulation, opts: &IcOptions, dir: &Path) -> String {
             );
         }
     }
-    let out = format!("{here}/output");
-    let _ = writeln!(
-        t,
-        "Bring the snapshots back (every {} time units):\n  vplanet show --snapshots {out}\n  \
-         vplanet export --snapshots {out} --out frames/\n(ics.hdf5 itself plays too: it is a \
-         snapshot at time 0.)",
-        opts.snapshot_every
-    );
     t
 }

@@ -223,8 +223,24 @@ pub(crate) unsafe fn stencils<const W: usize>(
         _mm256_storeu_si256(out.slab.as_mut_ptr().cast(), first[0]);
     }
     out.fast = _mm256_movemask_ps(_mm256_castsi256_ps(ok)) as u32;
-    // The cell weights (w_x * w_y) * w_z, one vector per cell over the lanes, then
-    // transposed to one row per lane.
+    // SAFETY: this function's own AVX2 requirement.
+    unsafe { store_cell_weights::<W>(&w, out) };
+}
+
+/// The cell weights (w_x * w_y) * w_z of the per-axis weights `w[d][0..W]`, one vector per
+/// cell over the lanes, transposed to one row per lane into `out.wt`.
+///
+/// # Safety
+/// The CPU must have AVX2 ([`enabled`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn store_cell_weights<const W: usize>(
+    w: &[[std::arch::x86_64::__m256; 3]; 3],
+    out: &mut BlockStencil,
+) {
+    use std::arch::x86_64::*;
+    let zero = _mm256_setzero_ps();
     match W {
         1 => {
             for lane in 0..LANES {

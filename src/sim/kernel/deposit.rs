@@ -273,6 +273,14 @@ struct DepositRun<'a> {
 }
 
 impl DepositRun<'_> {
+    /// Deposits `payload(p)` of every particle with the kernel of width `W`, group by
+    /// group, same-parity groups in parallel.
+    ///
+    /// One function on purpose: the soundness of the unchecked writes in `put` rests on
+    /// the window check in `in_window`, the parity schedule of the loop at the end and
+    /// the block path's own window (`block::Window`), all over the same `ptr`; keeping
+    /// them in one body keeps that argument in one place.
+    #[expect(clippy::too_many_lines, reason = "one safety argument; see the doc")]
     fn deposit<const W: usize, const ISOLATED: bool, const C: usize, F>(
         &self,
         payload: F,

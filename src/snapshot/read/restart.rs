@@ -36,6 +36,66 @@ impl RestartState {
 
 /// Reads a snapshot written by [`super::write_snapshot`] as a restart file.
 pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
+    let stored = read_run_group(path)?;
+    let snap = read_snapshot(
+        path,
+        &ReadOptions {
+            types: vec![0],
+            subsample: Subsample::ALL,
+            velocities: true,
+            extras: false,
+        },
+    )?;
+    let gas = snap.part(0).cloned().unwrap_or_default();
+    let particles = restart_particles(path, &gas, &stored)?;
+    let StoredRun {
+        preset,
+        slab_starts,
+        time,
+        step,
+        last_time_step,
+        drift_since_sort,
+        max_speed,
+        max_accel,
+        ..
+    } = stored;
+    Ok(RestartState {
+        file: path.to_path_buf(),
+        preset,
+        checkpoint: Checkpoint {
+            particles,
+            time,
+            step,
+            last_time_step,
+            drift_since_sort,
+            slab_starts,
+            max_speed,
+            max_accel,
+        },
+        header: snap.header,
+    })
+}
+
+/// What the file's vplanet group stores beyond the particles.
+struct StoredRun {
+    preset: Preset,
+    slab_starts: Vec<usize>,
+    time: f64,
+    step: u64,
+    last_time_step: f64,
+    drift_since_sort: f64,
+    max_speed: f64,
+    max_accel: f64,
+    particle_mass: f32,
+    /// The step's own positions (object name, values) where the snapshot's are predicted.
+    step_coordinates: Option<(String, Vec<f32>)>,
+    /// The ideal gas's per-particle thermal state (empty for the other models).
+    thermal: Vec<f32>,
+}
+
+/// Reads the vplanet group: the format version, the preset, the sort state, the clock
+/// and the particles' mass, step positions and thermal state.
+fn read_run_group(path: &Path) -> Result<StoredRun, SnapshotError> {
     let file = open(path)?;
     if !has_group(&file, path, VPLANET_GROUP)? {
         return Err(SnapshotError::Invalid {
@@ -115,17 +175,28 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
     let thermal = read_thermal_state(path, &g, &a, &names, &preset)?;
     drop(g);
     drop(file);
+    Ok(StoredRun {
+        preset,
+        slab_starts,
+        time,
+        step,
+        last_time_step,
+        drift_since_sort,
+        max_speed,
+        max_accel,
+        particle_mass,
+        step_coordinates,
+        thermal,
+    })
+}
 
-    let snap = read_snapshot(
-        path,
-        &ReadOptions {
-            types: vec![0],
-            subsample: Subsample::ALL,
-            velocities: true,
-            extras: false,
-        },
-    )?;
-    let gas = snap.part(0).cloned().unwrap_or_default();
+/// The gas particles of the snapshot as the simulation stores them: 32-bit IDs, the
+/// step's positions where the file has them, the thermal state one per particle.
+fn restart_particles(
+    path: &Path,
+    gas: &super::PartTypeData,
+    stored: &StoredRun,
+) -> Result<Particles, SnapshotError> {
     let n = gas.len();
     let mut ids = Vec::with_capacity(n);
     for &id in &gas.ids {
@@ -136,7 +207,7 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
         })?);
     }
     let axis = |v: &[f64], k: usize| -> Vec<f32> { (0..n).map(|i| v[3 * i + k] as f32).collect() };
-    let [x, y, z] = match &step_coordinates {
+    let [x, y, z] = match &stored.step_coordinates {
         None => [0, 1, 2].map(|k| axis(&gas.coordinates, k)),
         Some((object, v)) => {
             if v.len() != 3 * n {
@@ -152,6 +223,7 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
             [0, 1, 2].map(|k| (0..n).map(|i| v[3 * i + k]).collect())
         }
     };
+    let thermal = &stored.thermal;
     if !thermal.is_empty() && thermal.len() != n {
         return Err(SnapshotError::Invalid {
             file: path.to_path_buf(),
@@ -162,7 +234,7 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
             ),
         });
     }
-    let particles = Particles {
+    Ok(Particles {
         x,
         y,
         z,
@@ -170,23 +242,8 @@ pub fn read_restart(path: &Path) -> Result<RestartState, SnapshotError> {
         vy: axis(&gas.velocities, 1),
         vz: axis(&gas.velocities, 2),
         id: ids,
-        thermal,
-        particle_mass,
-    };
-    Ok(RestartState {
-        file: path.to_path_buf(),
-        preset,
-        checkpoint: Checkpoint {
-            particles,
-            time,
-            step,
-            last_time_step,
-            drift_since_sort,
-            slab_starts,
-            max_speed,
-            max_accel,
-        },
-        header: snap.header,
+        thermal: thermal.clone(),
+        particle_mass: stored.particle_mass,
     })
 }
 
