@@ -119,10 +119,10 @@ impl Simulation {
             limiter: self.preset.simulation.limiter,
         });
         field::compute_field(&shape, &self.potential, &self.density, gas, &mut self.field);
-        if let (Some(gamma), Some(gas)) = (ideal_gamma, gas) {
+        if let (Some(gamma), Some(gas), Some(grids)) = (ideal_gamma, gas, &mut self.ideal) {
             let variable = self.preset.simulation.ideal_variable;
             self.stats.heating_rate =
-                ideal::compute_heating(&shape, &gas, gamma, variable, &mut self.heat);
+                ideal::compute_heating(&shape, &gas, gamma, variable, &mut grids.heat);
         }
         self.times.field = t.elapsed();
         Ok(())

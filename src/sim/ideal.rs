@@ -152,10 +152,13 @@ impl Simulation {
         if energy {
             self.centred_heating(kick, keep, gamma);
         }
+        let Some(grids) = &self.ideal else {
+            return; // not the ideal gas: no thermal state to heat
+        };
         let step = HeatStep {
             shape,
             isolated,
-            heat: &self.heat,
+            heat: &grids.heat,
             gas: &self.gas,
             kick,
             gamma_1: gamma - 1.0,
@@ -227,6 +230,9 @@ impl Simulation {
     /// exact, where the deposited `v_(n-1/2)` missed `kick^2 sum m a . a / 2` per step.
     fn centred_heating(&mut self, kick: f32, keep: f32, gamma: f32) -> f64 {
         let (shape, kernel, isolated) = (self.shape, self.kernel, self.isolated);
+        let Some(grids) = &mut self.ideal else {
+            return 0.0; // not the ideal gas: no face work to give as heat
+        };
         let p = &self.particles;
         let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
         let grouping = deposit_grouping(&self.sorter, self.drift_since_sort);
@@ -260,12 +266,13 @@ impl Simulation {
                     v[2] + half * f[2],
                 ]
             },
-            &mut self.centred,
+            &mut grids.centred,
         );
         // Per cell: [sum_p m W_pc |v_p|^2, w_c] (the weight sum is rho_c / to_density).
         let to_density = p.particle_mass / shape.cell_volume();
         let mass = p.particle_mass;
-        self.centred
+        grids
+            .centred
             .par_chunks_mut(shape.slab_len())
             .zip(self.gas.par_chunks(shape.slab_len()))
             .for_each(|(w, g)| {
@@ -284,11 +291,11 @@ impl Simulation {
         };
         let eps = 1.0 - keep as f64;
         let work = Work {
-            velocities: &self.centred,
+            velocities: &grids.centred,
             inv_kick: 1.0 / kick as f64,
             relax: eps - 0.5 * eps * eps,
         };
-        face_heating(&shape, &gas, gamma, Some(work), &mut self.heat)
+        face_heating(&shape, &gas, gamma, Some(work), &mut grids.heat)
     }
 }
 
@@ -371,6 +378,25 @@ impl HeatStep<'_> {
 /// The time-centred velocities of a kick, for the energy variable's face work, and what
 /// the relaxation frees: `[sum_p m W_pc |v_p|^2, w_x, w_y, w_z]` per cell and
 /// `relax = eps - eps^2 / 2` (`eps = 1 - keep`).
+/// The ideal gas's own grids, one entry per cell.
+pub(super) struct IdealGrids {
+    /// `[q_c, rho_c^(gamma-1), e_c, |u_c|^2 or 0]` ([`face_heating`]).
+    pub(super) heat: Vec<[f32; 4]>,
+    /// Energy variable: `[freed energy, time-centred velocity]` of the current kick
+    /// ([`Simulation::centred_heating`]).
+    pub(super) centred: Vec<[f32; 4]>,
+}
+
+impl IdealGrids {
+    /// Zeroed grids of `cells` cells.
+    pub(super) fn new(cells: usize) -> Self {
+        Self {
+            heat: vec![[0.0; 4]; cells],
+            centred: vec![[0.0; 4]; cells],
+        }
+    }
+}
+
 struct Work<'a> {
     velocities: &'a [[f32; 4]],
     inv_kick: f64,

@@ -158,12 +158,8 @@ pub struct Simulation {
     pressure: Vec<f32>,
     potential: Vec<f32>,
     field: Vec<[f32; 4]>,
-    /// Ideal gas: `[specific heating rate, rho^(gamma-1), 0, 0]` per cell (`ideal.rs`);
-    /// empty for the other models.
-    heat: Vec<[f32; 4]>,
-    /// Ideal gas, `energy`: `[freed energy, time-centred velocity]` per cell of the
-    /// current kick (`ideal.rs`); empty otherwise.
-    centred: Vec<[f32; 4]>,
+    /// The ideal gas's own grids (`model = "ideal"` only).
+    ideal: Option<ideal::IdealGrids>,
     sorter: CellSorter,
     /// Bound on the distance (in cells) any particle has moved since the last sort
     /// (infinite before the first).
@@ -246,7 +242,6 @@ impl Simulation {
         }
         let len = shape.len();
         let gas_len = if eos.is_some() { len } else { 0 };
-        let heat_len = if s.model == Model::Ideal { len } else { 0 };
         let sim = Self {
             preset: preset.clone(),
             shape,
@@ -272,8 +267,7 @@ impl Simulation {
             pressure: vec![0.0; gas_len],
             potential: vec![0.0; len],
             field: vec![[0.0; 4]; len],
-            heat: vec![[0.0; 4]; heat_len],
-            centred: vec![[0.0; 4]; heat_len],
+            ideal: (s.model == Model::Ideal).then(|| ideal::IdealGrids::new(len)),
             sorter: CellSorter::default(),
             drift_since_sort: f64::INFINITY,
             stats: ForceStats::default(),
