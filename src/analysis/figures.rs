@@ -11,7 +11,7 @@ use super::plot::{
 };
 use super::spectrum::{AzimuthalSpectrum, MODES, mode_noise_floor};
 use super::study::{MIN_BIN_COUNT, PANEL_LETTERS, PAPER_DELTAS, RunRecord, StudyError};
-use crate::sim::config::DispersionMode;
+use crate::sim::config::{DispersionMode, KernelKind, Reconstruction, Surface};
 
 /// What to draw.
 #[derive(Clone, Debug)]
@@ -32,15 +32,15 @@ pub struct RunSummary {
     /// Particles.
     pub particles: usize,
     /// Kernel.
-    pub kernel: String,
+    pub kernel: KernelKind,
     /// Grid cells per side.
     pub grid: usize,
     /// Box side.
     pub box_size: f64,
     /// Surface rule of the pressure flux (`vacuum` or `literal`).
-    pub surface: String,
+    pub surface: Surface,
     /// Reconstruction of the pressure flux (`constant` or `linear`).
-    pub reconstruction: String,
+    pub reconstruction: Reconstruction,
     /// Isolated gravity boundaries.
     pub isolated: bool,
     /// End time.
@@ -101,7 +101,7 @@ impl RunSummary {
             self.reading,
             self.delta,
             self.particles,
-            self.kernel,
+            <&str>::from(self.kernel),
             self.grid,
             self.box_size,
             if self.isolated {
@@ -109,8 +109,8 @@ impl RunSummary {
             } else {
                 "periodic"
             },
-            self.surface,
-            self.reconstruction,
+            <&str>::from(self.surface),
+            <&str>::from(self.reconstruction),
             self.until,
             self.steps,
             self.wall_s,
@@ -149,11 +149,11 @@ pub fn summarise(r: &RunRecord, figure_time: f64) -> RunSummary {
         reading: r.spec.reading_name().to_string(),
         delta: r.spec.delta,
         particles: r.spec.particles,
-        kernel: r.spec.kernel_name().to_string(),
+        kernel: r.spec.kernel,
         grid: r.spec.grid,
         box_size: r.spec.box_size,
-        surface: r.spec.surface_name().into(),
-        reconstruction: r.spec.reconstruction_name().into(),
+        surface: r.spec.surface,
+        reconstruction: r.spec.reconstruction,
         isolated: r.spec.isolated,
         until: r.spec.until,
         steps: r.cost.steps,

@@ -67,13 +67,13 @@ pub struct ExportJob {
     frames_seen: u64,
     last_scan: Option<Instant>,
     /// The outcome once finished.
-    pub outcome: Option<Result<ExportSummary, String>>,
+    pub outcome: Option<Result<ExportSummary, ExportError>>,
 }
 
 impl ExportJob {
     /// Starts the export on a thread named `vplanet-export`.
-    pub fn start(options: ExportOptions, start: ExportStart) -> Result<Self, String> {
-        options.validate_values().map_err(|e| e.to_string())?;
+    pub fn start(options: ExportOptions, start: ExportStart) -> Result<Self, ExportError> {
+        options.validate_values()?;
         let control = ExportControl::new();
         let (tx, result) = bounded(1);
         let opts = options.clone();
@@ -98,7 +98,7 @@ impl ExportJob {
                 };
                 let _ = tx.send(r);
             })
-            .map_err(|e| format!("could not start the export thread: {e}"))?;
+            .map_err(|e| ExportError::Thread(format!("could not start the export thread: {e}")))?;
         Ok(Self {
             options,
             control,
@@ -117,7 +117,7 @@ impl ExportJob {
         let total = self.options.frame_count();
         if self.outcome.is_none() {
             if let Ok(r) = self.result.try_recv() {
-                self.outcome = Some(r.map_err(|e| e.to_string()));
+                self.outcome = Some(r);
                 if let Some(j) = self.join.take() {
                     let _ = j.join();
                 }

@@ -255,7 +255,7 @@ pub const MAX_KEYFRAMES: usize = 4;
 
 /// The render side's keyframes and clock together.
 #[derive(Debug)]
-pub struct Playback {
+pub struct DisplayPlayback {
     /// Keyframes of the current run, oldest first (times increasing).
     keyframes: std::collections::VecDeque<Keyframe>,
     /// Allocations of dropped keyframes, reused.
@@ -264,7 +264,7 @@ pub struct Playback {
     pub clock: PlaybackClock,
 }
 
-impl Playback {
+impl DisplayPlayback {
     /// Empty, with the given speed.
     pub fn new(speed: f64) -> Self {
         Self {

@@ -37,6 +37,7 @@ pub enum Model {
 #[derive(
     Clone,
     Copy,
+    Default,
     Debug,
     PartialEq,
     Eq,
@@ -50,6 +51,7 @@ pub enum Model {
 #[strum(serialize_all = "snake_case", ascii_case_insensitive)]
 pub enum KernelKind {
     /// Nearest grid point (the paper's eq. 5).
+    #[default]
     Ngp,
     /// Cloud in cell (linear).
     Cic,
@@ -82,6 +84,7 @@ pub enum Boundary {
 #[derive(
     Clone,
     Copy,
+    Default,
     Debug,
     PartialEq,
     Eq,
@@ -96,6 +99,7 @@ pub enum Boundary {
 pub enum Surface {
     /// No pressure through a face touching an empty cell: the face forces telescope and
     /// momentum is conserved to round-off.
+    #[default]
     Vacuum,
     /// The paper's eq. (14) as printed, with the empty cell entering as rho = 0, u = 0,
     /// p = 0: the face carries p_L / 2 plus a velocity term that drags the edge gas.
@@ -107,6 +111,7 @@ pub enum Surface {
 #[derive(
     Clone,
     Copy,
+    Default,
     Debug,
     PartialEq,
     Eq,
@@ -120,6 +125,7 @@ pub enum Surface {
 #[strum(serialize_all = "snake_case", ascii_case_insensitive)]
 pub enum Reconstruction {
     /// Piecewise constant: the cell values themselves (the paper's first-order flux).
+    #[default]
     Constant,
     /// Piecewise linear with a slope limiter (`limiter`), second order in smooth flow.
     Linear,
