@@ -7,7 +7,8 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
-use vplanet::osc::{DomeField, OscCommand, OscListener, OscStatus, parse_bind_address};
+use vplanet::osc::{OscCommand, OscListener, OscStatus, parse_bind_address};
+use vplanet::render::settings::DomeNumber;
 
 fn send(client: &UdpSocket, to: std::net::SocketAddr, addr: &str, args: Vec<OscType>) {
     let bytes = rosc::encoder::encode(&OscPacket::Message(OscMessage {
@@ -87,7 +88,7 @@ fn commands_arrive_typed_and_status_is_answered() {
         got,
         vec![
             OscCommand::Pause,
-            OscCommand::Dome(DomeField::Exposure, 2.0),
+            OscCommand::Dome(DomeNumber::Exposure, 2.0),
             OscCommand::Fade {
                 level: 0.0,
                 seconds: 2.5

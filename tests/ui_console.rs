@@ -290,7 +290,8 @@ fn flux_reconstruction_and_limiter_reach_the_simulation() {
 /// are refused as "no show loaded". A fade with seconds ramps linearly.
 #[test]
 fn remote_commands_use_the_consoles_intents() {
-    use vplanet::osc::{DomeField, OscCommand, OscRejection};
+    use vplanet::osc::{OscCommand, OscRejection};
+    use vplanet::render::settings::DomeNumber;
     use vplanet::ui::WindowAction;
     let (mut c, rx) = console();
     for cmd in [
@@ -325,7 +326,7 @@ fn remote_commands_use_the_consoles_intents() {
     assert_eq!(c.settings().console.sim_seconds_per_second, 2.0);
     assert!(!c.paused);
 
-    c.apply_remote(OscCommand::Dome(DomeField::TiltDeg, 30.0))
+    c.apply_remote(OscCommand::Dome(DomeNumber::TiltDeg, 30.0))
         .unwrap();
     assert_eq!(c.settings().dome.tilt_deg, 30.0);
     c.apply_remote(OscCommand::Blackout).unwrap();

@@ -8,7 +8,8 @@ use crossbeam_channel::Receiver;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
-use vplanet::osc::{DomeField, OscCommand};
+use vplanet::osc::OscCommand;
+use vplanet::render::settings::DomeNumber;
 use vplanet::protocol::{ShowSettings, SimCommand, SimControl};
 use vplanet::show::{Base, LiveShow, Show, parse::parse};
 use vplanet::ui::Console;
@@ -89,7 +90,7 @@ fn go_jump_release_blackout_and_add_key_from_the_panel() {
     // The heading moved by hand (OSC, as a slider would): held, shown with Release.
     h.state_mut().advance_show(0.1, true);
     h.state_mut()
-        .apply_remote(OscCommand::Dome(DomeField::HeadingDeg, 10.0))
+        .apply_remote(OscCommand::Dome(DomeNumber::HeadingDeg, 10.0))
         .unwrap();
     h.state_mut().advance_show(0.1, true);
     h.run();

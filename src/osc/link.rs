@@ -1,7 +1,13 @@
 //! What the live show holds of OSC: the listener, the receiving end of its bounded
 //! command channel (drained once per frame) and the status board it answers from.
 
-use super::*;
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::{
+    CHANNEL_DEPTH, OscCommand, OscCounts, OscError, OscListener, OscRejection, OscStatus,
+    StatusBoard,
+};
 
 /// The show's side of the OSC listener.
 pub struct OscLink {

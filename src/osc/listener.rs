@@ -1,7 +1,17 @@
 //! The OSC listener thread: binds the UDP socket, receives packets, hands typed commands
 //! to the app through the bounded channel and answers status requests.
 
-use super::*;
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use rosc::{OscMessage, OscPacket};
+
+use super::{
+    OscCommand, OscCounters, OscCounts, OscRejection, POLL_MS, StatusBoard, is_status_request,
+    parse_message, status_message,
+};
 
 /// The listener: a named thread bound to a UDP socket. Dropping it stops and joins the
 /// thread (within [`POLL_MS`] ms).

@@ -6,14 +6,13 @@
 //! UI): the app owns a [`OscListener`], drains its bounded command channel in its frame
 //! loop, and keeps the [`StatusBoard`] up to date.
 
-use std::net::{SocketAddr, UdpSocket};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
 
-use rosc::{OscMessage, OscPacket, OscType};
+use rosc::{OscMessage, OscType};
 
-use crate::render::DomeSettings;
+use crate::render::settings::DomeNumber;
 use crate::sim::Preset;
 
 mod link;
@@ -35,81 +34,6 @@ pub const SPEED_RANGE: std::ops::RangeInclusive<f32> = 0.01..=5.0;
 pub const FADE_SECONDS_RANGE: std::ops::RangeInclusive<f32> = 0.0..=600.0;
 /// How often the listener looks at its stop flag while no packet comes, milliseconds.
 const POLL_MS: u64 = 100;
-
-/// A numeric dome setting addressable as `/vplanet/dome/<field>`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DomeField {
-    /// `aperture_deg`.
-    ApertureDeg,
-    /// `perspective_fov_deg`.
-    PerspectiveFovDeg,
-    /// `tilt_deg`.
-    TiltDeg,
-    /// `heading_deg`.
-    HeadingDeg,
-    /// `orbit_yaw_deg`.
-    OrbitYawDeg,
-    /// `orbit_pitch_deg`.
-    OrbitPitchDeg,
-    /// `distance_box_sides`.
-    DistanceBoxSides,
-    /// `exposure`.
-    Exposure,
-    /// `gamma`.
-    Gamma,
-    /// `sprite_size_deg`.
-    SpriteSizeDeg,
-    /// `fade`.
-    Fade,
-}
-
-impl DomeField {
-    /// Every field with its name in [`DomeSettings`] (and in the OSC address).
-    pub const ALL: [(&'static str, DomeField); 11] = [
-        ("aperture_deg", DomeField::ApertureDeg),
-        ("perspective_fov_deg", DomeField::PerspectiveFovDeg),
-        ("tilt_deg", DomeField::TiltDeg),
-        ("heading_deg", DomeField::HeadingDeg),
-        ("orbit_yaw_deg", DomeField::OrbitYawDeg),
-        ("orbit_pitch_deg", DomeField::OrbitPitchDeg),
-        ("distance_box_sides", DomeField::DistanceBoxSides),
-        ("exposure", DomeField::Exposure),
-        ("gamma", DomeField::Gamma),
-        ("sprite_size_deg", DomeField::SpriteSizeDeg),
-        ("fade", DomeField::Fade),
-    ];
-
-    /// The field called `name`.
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.iter().find(|(n, _)| *n == name).map(|(_, f)| *f)
-    }
-
-    /// Its name.
-    pub fn name(self) -> &'static str {
-        Self::ALL
-            .iter()
-            .find(|(_, f)| *f == self)
-            .map_or("?", |(n, _)| n)
-    }
-
-    /// Sets the field of `settings`.
-    pub fn set(self, settings: &mut DomeSettings, value: f32) {
-        let slot = match self {
-            DomeField::ApertureDeg => &mut settings.aperture_deg,
-            DomeField::PerspectiveFovDeg => &mut settings.perspective_fov_deg,
-            DomeField::TiltDeg => &mut settings.tilt_deg,
-            DomeField::HeadingDeg => &mut settings.heading_deg,
-            DomeField::OrbitYawDeg => &mut settings.orbit_yaw_deg,
-            DomeField::OrbitPitchDeg => &mut settings.orbit_pitch_deg,
-            DomeField::DistanceBoxSides => &mut settings.distance_box_sides,
-            DomeField::Exposure => &mut settings.exposure,
-            DomeField::Gamma => &mut settings.gamma,
-            DomeField::SpriteSizeDeg => &mut settings.sprite_size_deg,
-            DomeField::Fade => &mut settings.fade,
-        };
-        *slot = value;
-    }
-}
 
 /// One command, parsed and range-checked.
 #[derive(Clone, Debug, PartialEq)]
@@ -143,8 +67,8 @@ pub enum OscCommand {
     ShowPause,
     /// `/vplanet/show/cue i`: jump to cue `i` (0-based).
     ShowCue(u32),
-    /// `/vplanet/dome/<field> f`.
-    Dome(DomeField, f32),
+    /// `/vplanet/dome/<field> f`: any numeric dome setting of the field table.
+    Dome(DomeNumber, f32),
     /// `/vplanet/quit`: a clean exit, settings saved.
     Quit,
 }
@@ -311,17 +235,24 @@ impl Default for OscStatus {
 /// The status snapshot shared between the app (writer) and the listener (reader).
 pub type StatusBoard = Arc<Mutex<OscStatus>>;
 
+/// An `--osc` argument that is neither `PORT` nor `ADDR:PORT`.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("--osc {given}: expected PORT or ADDR:PORT (e.g. 9000 or 0.0.0.0:9000, [::1]:9000)")]
+pub struct BindAddressError {
+    /// The argument as given (trimmed).
+    pub given: String,
+}
+
 /// Parses `[ADDR:]PORT`: a bare port binds [`DEFAULT_ADDRESS`].
-pub fn parse_bind_address(s: &str) -> Result<SocketAddr, String> {
+pub fn parse_bind_address(s: &str) -> Result<SocketAddr, BindAddressError> {
     let s = s.trim();
     let full = if s.parse::<u16>().is_ok() {
         format!("{DEFAULT_ADDRESS}:{s}")
     } else {
         s.to_owned()
     };
-    full.parse::<SocketAddr>().map_err(|_| {
-        format!("--osc {s}: expected PORT or ADDR:PORT (e.g. 9000 or 0.0.0.0:9000, [::1]:9000)")
-    })
+    full.parse::<SocketAddr>()
+        .map_err(|_| BindAddressError { given: s.into() })
 }
 
 fn float_arg(address: &str, args: &[OscType], index: usize) -> Result<f64, OscRejection> {
@@ -414,31 +345,7 @@ pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
         "quit" => none(OscCommand::Quit),
         "show/go" => none(OscCommand::ShowGo),
         "show/pause" => none(OscCommand::ShowPause),
-        "preset" => {
-            count(a, args, 1..=1, "one string")?;
-            match &args[0] {
-                OscType::String(name) => {
-                    if crate::sim::config::builtin().iter().any(|b| b.name == name) {
-                        Ok(OscCommand::Preset(name.clone()))
-                    } else {
-                        let names: Vec<&str> = crate::sim::config::builtin()
-                            .iter()
-                            .map(|b| b.name)
-                            .collect();
-                        Err(out_of_range(
-                            a,
-                            format!("no built-in preset {name:?}; allowed: {}", names.join(", ")),
-                        ))
-                    }
-                }
-                other => Err(OscRejection::WrongType {
-                    address: a.into(),
-                    index: 1,
-                    found: type_tag(other),
-                    expected: "s",
-                }),
-            }
-        }
+        "preset" => parse_preset(a, args),
         "delta" => {
             count(a, args, 1..=1, "one float")?;
             let v = float_arg(a, args, 0)?;
@@ -451,80 +358,112 @@ pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
             check_preset(a, |p| p.simulation.temperature = v)?;
             Ok(OscCommand::Temperature(v))
         }
-        "speed" => {
-            count(a, args, 1..=1, "one float")?;
-            let v = float_arg(a, args, 0)? as f32;
-            if v.is_finite() && SPEED_RANGE.contains(&v) {
-                Ok(OscCommand::Speed(v))
-            } else {
-                Err(out_of_range(
-                    a,
-                    format!(
-                        "speed {v} outside {}..={}",
-                        SPEED_RANGE.start(),
-                        SPEED_RANGE.end()
-                    ),
-                ))
-            }
-        }
-        "fade" => {
-            count(a, args, 1..=2, "a level and optionally seconds")?;
-            let level = float_arg(a, args, 0)? as f32;
-            let seconds = if args.len() == 2 {
-                float_arg(a, args, 1)? as f32
-            } else {
-                0.0
-            };
-            let s = DomeSettings {
-                fade: level,
-                ..DomeSettings::default()
-            };
-            s.validate().map_err(|e| out_of_range(a, e.to_string()))?;
-            if !(seconds.is_finite() && FADE_SECONDS_RANGE.contains(&seconds)) {
-                return Err(out_of_range(
-                    a,
-                    format!(
-                        "fade seconds {seconds} outside {}..={}",
-                        FADE_SECONDS_RANGE.start(),
-                        FADE_SECONDS_RANGE.end()
-                    ),
-                ));
-            }
-            Ok(OscCommand::Fade { level, seconds })
-        }
-        "show/cue" => {
-            count(a, args, 1..=1, "one int")?;
-            let cue = match &args[0] {
-                OscType::Int(i) => i64::from(*i),
-                OscType::Float(f) if f.fract() == 0.0 && f.is_finite() => *f as i64,
-                other => {
-                    return Err(OscRejection::WrongType {
-                        address: a.into(),
-                        index: 1,
-                        found: type_tag(other),
-                        expected: "i (or a whole f)",
-                    });
-                }
-            };
-            u32::try_from(cue)
-                .map(OscCommand::ShowCue)
-                .map_err(|_| out_of_range(a, format!("cue {cue} must be >= 0")))
-        }
-        _ => {
-            if let Some(field) = rest.strip_prefix("dome/") {
-                let f = DomeField::from_name(field)
-                    .ok_or_else(|| OscRejection::UnknownAddress(a.into()))?;
-                count(a, args, 1..=1, "one float")?;
-                let v = float_arg(a, args, 0)? as f32;
-                let mut s = DomeSettings::default();
-                f.set(&mut s, v);
-                s.validate().map_err(|e| out_of_range(a, e.to_string()))?;
-                Ok(OscCommand::Dome(f, v))
-            } else {
-                Err(OscRejection::UnknownAddress(a.into()))
-            }
-        }
+        "speed" => parse_speed(a, args),
+        "fade" => parse_fade(a, args),
+        "show/cue" => parse_cue(a, args),
+        _ => match rest.strip_prefix("dome/") {
+            Some(field) => parse_dome(a, field, args),
+            None => Err(OscRejection::UnknownAddress(a.into())),
+        },
     }
+}
+
+/// `/vplanet/preset s`: a built-in preset's name.
+fn parse_preset(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
+    count(a, args, 1..=1, "one string")?;
+    let builtin = crate::sim::config::builtin();
+    match &args[0] {
+        OscType::String(name) if builtin.iter().any(|b| b.name == name) => {
+            Ok(OscCommand::Preset(name.clone()))
+        }
+        OscType::String(name) => {
+            let names: Vec<&str> = builtin.iter().map(|b| b.name).collect();
+            Err(out_of_range(
+                a,
+                format!("no built-in preset {name:?}; allowed: {}", names.join(", ")),
+            ))
+        }
+        other => Err(OscRejection::WrongType {
+            address: a.into(),
+            index: 1,
+            found: type_tag(other),
+            expected: "s",
+        }),
+    }
+}
+
+/// `/vplanet/speed f`, inside [`SPEED_RANGE`].
+fn parse_speed(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
+    count(a, args, 1..=1, "one float")?;
+    let v = float_arg(a, args, 0)? as f32;
+    if v.is_finite() && SPEED_RANGE.contains(&v) {
+        Ok(OscCommand::Speed(v))
+    } else {
+        Err(out_of_range(
+            a,
+            format!(
+                "speed {v} outside {}..={}",
+                SPEED_RANGE.start(),
+                SPEED_RANGE.end()
+            ),
+        ))
+    }
+}
+
+/// `/vplanet/fade f [seconds f]`: the level checked as the `fade` field, the seconds
+/// inside [`FADE_SECONDS_RANGE`].
+fn parse_fade(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
+    count(a, args, 1..=2, "a level and optionally seconds")?;
+    let level = float_arg(a, args, 0)? as f32;
+    let seconds = if args.len() == 2 {
+        float_arg(a, args, 1)? as f32
+    } else {
+        0.0
+    };
+    DomeNumber::Fade
+        .check(level)
+        .map_err(|e| out_of_range(a, e.to_string()))?;
+    if !(seconds.is_finite() && FADE_SECONDS_RANGE.contains(&seconds)) {
+        return Err(out_of_range(
+            a,
+            format!(
+                "fade seconds {seconds} outside {}..={}",
+                FADE_SECONDS_RANGE.start(),
+                FADE_SECONDS_RANGE.end()
+            ),
+        ));
+    }
+    Ok(OscCommand::Fade { level, seconds })
+}
+
+/// `/vplanet/show/cue i`: a cue number >= 0 (an int, or a whole float).
+fn parse_cue(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
+    count(a, args, 1..=1, "one int")?;
+    let cue = match &args[0] {
+        OscType::Int(i) => i64::from(*i),
+        OscType::Float(f) if f.fract() == 0.0 && f.is_finite() => *f as i64,
+        other => {
+            return Err(OscRejection::WrongType {
+                address: a.into(),
+                index: 1,
+                found: type_tag(other),
+                expected: "i (or a whole f)",
+            });
+        }
+    };
+    u32::try_from(cue)
+        .map(OscCommand::ShowCue)
+        .map_err(|_| out_of_range(a, format!("cue {cue} must be >= 0")))
+}
+
+/// `/vplanet/dome/<field> f`: a numeric field of the dome settings' table, checked
+/// against its allowed values.
+fn parse_dome(a: &str, field: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
+    let f = DomeNumber::by_name(field).ok_or_else(|| OscRejection::UnknownAddress(a.into()))?;
+    count(a, args, 1..=1, "one float")?;
+    let v = float_arg(a, args, 0)? as f32;
+    f.check(v).map_err(|e| out_of_range(a, e.to_string()))?;
+    Ok(OscCommand::Dome(f, v))
 }
 
 /// Whether `msg` asks for the status (`/vplanet/status`, no arguments).

@@ -1,6 +1,8 @@
 //! Unit tests of the OSC parser (the listener is tested in tests/osc.rs).
 
 use super::*;
+use crate::render::DomeSettings;
+use crate::render::settings::DomeNumber;
 
 fn msg(addr: &str, args: Vec<OscType>) -> OscMessage {
     OscMessage {
@@ -55,12 +57,13 @@ fn the_address_space_parses_typed() {
     );
     assert_eq!(
         ok("/vplanet/dome/tilt_deg", vec![Float(30.0)]),
-        OscCommand::Dome(DomeField::TiltDeg, 30.0)
+        OscCommand::Dome(DomeNumber::TiltDeg, 30.0)
     );
     assert_eq!(ok("/vplanet/quit", vec![]), OscCommand::Quit);
-    for (name, f) in DomeField::ALL {
-        assert_eq!(DomeField::from_name(name), Some(f));
-        assert_eq!(f.name(), name);
+    for &f in DomeNumber::ALL {
+        let address = format!("/vplanet/dome/{}", f.name());
+        let v = f.get(&DomeSettings::default());
+        assert_eq!(ok(&address, vec![Float(v)]), OscCommand::Dome(f, v));
     }
 }
 

@@ -276,20 +276,20 @@ impl DomeSettings {
     /// setting (a misspelling such as `tilt_degg`) is refused with the allowed keys, as
     /// presets and show files are; missing keys take their defaults; values are range
     /// checked. The error names neither the file nor the flag (the caller adds them).
-    pub fn from_toml_strict(text: &str) -> Result<Self, String> {
+    pub fn from_toml_strict(text: &str) -> Result<Self, DomeFileError> {
         if let Some(key) = Self::unknown_keys(text).first() {
-            return Err(format!(
-                "unknown key `{key}`; allowed keys: {}",
-                Self::keys().join(", ")
-            ));
+            return Err(DomeFileError::UnknownKey {
+                key: key.clone(),
+                allowed: Self::keys().join(", "),
+            });
         }
-        let settings: Self =
-            toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
-        settings.validate().map_err(|e| e.to_string())?;
+        let settings: Self = toml::from_str(text).map_err(DomeFileError::Toml)?;
+        settings.validate()?;
         Ok(settings)
     }
 
-    /// Checks every field against its documented range.
+    /// Checks every field against its documented range: the numbers by the table
+    /// ([`DomeNumber::spec`]), then the colour.
     pub fn validate(&self) -> Result<(), SettingError> {
         fn check(
             name: &'static str,
@@ -307,54 +307,11 @@ impl DomeSettings {
                 })
             }
         }
-        let a = self.aperture_deg;
-        check("aperture_deg", a, (90.0..=360.0).contains(&a), "90..=360")?;
-        let f = self.perspective_fov_deg;
-        check(
-            "perspective_fov_deg",
-            f,
-            (10.0..=150.0).contains(&f),
-            "10..=150",
-        )?;
-        let t = self.tilt_deg;
-        check("tilt_deg", t, (-90.0..=90.0).contains(&t), "-90..=90")?;
-        check("heading_deg", self.heading_deg, true, "any finite angle")?;
-        check(
-            "orbit_yaw_deg",
-            self.orbit_yaw_deg,
-            true,
-            "any finite angle",
-        )?;
-        let p = self.orbit_pitch_deg;
-        check(
-            "orbit_pitch_deg",
-            p,
-            (-89.0..=89.0).contains(&p),
-            "-89..=89",
-        )?;
-        let d = self.distance_box_sides;
-        check("distance_box_sides", d, d > 0.0, "> 0")?;
-        check("exposure", self.exposure, self.exposure > 0.0, "> 0")?;
-        check("gamma", self.gamma, self.gamma > 0.0, "> 0")?;
-        let hi = self.range_high_percentile;
-        check(
-            "range_high_percentile",
-            hi,
-            (50.0..=100.0).contains(&hi),
-            "50..=100",
-        )?;
-        let dex = self.range_decades;
-        check("range_decades", dex, (0.5..=8.0).contains(&dex), "0.5..=8")?;
-        let fr = self.framing_radius_deg;
-        check(
-            "framing_radius_deg",
-            fr,
-            (2.0..=80.0).contains(&fr),
-            "2..=80",
-        )?;
-        let s = self.sprite_size_deg;
-        check("sprite_size_deg", s, s > 0.0 && s <= 10.0, "(0, 10]")?;
-        check("fade", self.fade, (0.0..=1.0).contains(&self.fade), "0..=1")?;
+        for &field in DomeNumber::ALL {
+            let spec = field.spec();
+            let v = field.get(self);
+            check(spec.name, v, spec.allowed.contains(v), spec.words)?;
+        }
         for c in self.fixed_color {
             check("fixed_color", c, c >= 0.0, ">= 0 per channel")?;
         }
@@ -365,3 +322,25 @@ impl DomeSettings {
         Ok(())
     }
 }
+
+/// Why a dome settings file (`--dome FILE.toml`) is refused.
+#[derive(Debug, thiserror::Error)]
+pub enum DomeFileError {
+    /// A key that is no dome setting.
+    #[error("unknown key `{key}`; allowed keys: {allowed}")]
+    UnknownKey {
+        /// The key as written.
+        key: String,
+        /// Every dome setting's key, comma-separated.
+        allowed: String,
+    },
+    /// Not TOML, or a value of the wrong type.
+    #[error("{}", .0.to_string().trim_end())]
+    Toml(#[source] toml::de::Error),
+    /// A value outside its range.
+    #[error(transparent)]
+    Range(#[from] SettingError),
+}
+
+mod table;
+pub use table::{Allowed, ChoiceValue, DomeChoice, DomeNumber, NumberSpec, Slider, Variants};

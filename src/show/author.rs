@@ -7,19 +7,20 @@
 use std::io::Write;
 use std::path::Path;
 
-use super::fields::{DISCRETE_FIELDS, DOME_FIELDS, Target};
-use super::live::{LiveShow, discrete_value};
+use super::fields::Target;
+use super::live::LiveShow;
 use super::parse::{Key, ShowFile, parse};
 use super::timeline::{Arc, Ease};
 use crate::render::DomeSettings;
+use crate::render::settings::{ChoiceValue, DomeChoice, DomeNumber};
 
 /// The camera fields a recording writes (the "camera" of "Add key here" too).
-pub const CAMERA_FIELDS: [&str; 5] = [
-    "orbit_yaw_deg",
-    "orbit_pitch_deg",
-    "distance_box_sides",
-    "heading_deg",
-    "tilt_deg",
+pub const CAMERA_FIELDS: [DomeNumber; 5] = [
+    DomeNumber::OrbitYawDeg,
+    DomeNumber::OrbitPitchDeg,
+    DomeNumber::DistanceBoxSides,
+    DomeNumber::HeadingDeg,
+    DomeNumber::TiltDeg,
 ];
 
 /// Recording rates offered, keys per show second.
@@ -91,7 +92,7 @@ fn empty_key(t_s: f64) -> Key {
 
 impl LiveShow {
     /// Sets `target` to `value` in the key at `t_s` (a new key where none is).
-    fn set_at(&mut self, t_s: f64, values: &[(Target, f64)], discrete: &[(usize, String)]) {
+    fn set_at(&mut self, t_s: f64, values: &[(Target, f64)], discrete: &[ChoiceValue]) {
         let keys = &mut self.show.file.keys;
         let i = keys.partition_point(|k| k.t_s < t_s);
         if keys.get(i).is_none_or(|k| k.t_s != t_s) {
@@ -105,10 +106,10 @@ impl LiveShow {
                 None => key.numbers.push((target, v)),
             }
         }
-        for (f, v) in discrete {
-            match key.discrete.iter_mut().find(|(g, _)| g == f) {
-                Some(slot) => slot.1 = v.clone(),
-                None => key.discrete.push((*f, v.clone())),
+        for &v in discrete {
+            match key.discrete.iter_mut().find(|g| g.field() == v.field()) {
+                Some(slot) => *slot = v,
+                None => key.discrete.push(v),
             }
         }
         self.dirty = true;
@@ -120,15 +121,15 @@ impl LiveShow {
     /// into the key at that time if there is one. Returns the key's index.
     pub fn add_key_here(&mut self, dome: &DomeSettings) -> usize {
         let t = self.clock.time_s;
-        let numbers: Vec<(Target, f64)> = DOME_FIELDS
+        let numbers: Vec<(Target, f64)> = DomeNumber::ALL
             .iter()
-            .enumerate()
-            .filter(|(_, f)| f.name != "fade")
-            .map(|(i, f)| (Target::Dome(i), f64::from((f.get)(dome))))
+            .filter(|&&f| f != DomeNumber::Fade)
+            .map(|&f| (Target::Dome(f), f64::from(f.get(dome))))
             .collect();
-        let discrete: Vec<(usize, String)> = (0..DISCRETE_FIELDS.len())
-            .filter(|&i| DISCRETE_FIELDS[i].name != "projection")
-            .map(|i| (i, discrete_value(dome, i)))
+        let discrete: Vec<ChoiceValue> = DomeChoice::ALL
+            .iter()
+            .filter(|&&f| f != DomeChoice::Projection)
+            .map(|f| f.get(dome))
             .collect();
         self.set_at(t, &numbers, &discrete);
         self.show.file.keys.partition_point(|k| k.t_s < t)
@@ -197,13 +198,7 @@ impl LiveShow {
         }
         let values: Vec<(Target, f64)> = CAMERA_FIELDS
             .iter()
-            .filter_map(|name| Target::by_name(name))
-            .map(|target| {
-                let Target::Dome(i) = target else {
-                    unreachable!("camera fields are dome fields")
-                };
-                (target, f64::from((DOME_FIELDS[i].get)(dome)))
-            })
+            .map(|&f| (Target::Dome(f), f64::from(f.get(dome))))
             .collect();
         self.set_at(t, &values, &[]);
         // The next key one period on (a slow frame never writes a burst).
@@ -295,13 +290,8 @@ pub fn to_toml(file: &ShowFile) -> String {
         for (target, v) in &k.numbers {
             out.push_str(&format!("{} = {v:?}\n", target.name()));
         }
-        for (i, v) in &k.discrete {
-            let f = &DISCRETE_FIELDS[*i];
-            if f.boolean {
-                out.push_str(&format!("{} = {v}\n", f.name));
-            } else {
-                out.push_str(&format!("{} = {}\n", f.name, quote(v)));
-            }
+        for v in &k.discrete {
+            out.push_str(&format!("{} = {}\n", v.field().name(), v.to_toml()));
         }
         if k.restart {
             out.push_str("restart = true\n");

@@ -10,9 +10,10 @@
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
-use super::fields::{DISCRETE_FIELDS, DOME_FIELDS, Target};
+use super::fields::Target;
 use super::{Base, Show, ShowFrame, ShowPresets, SimAction, SimEvent};
 use crate::render::DomeSettings;
+use crate::render::settings::{ChoiceValue, DomeChoice, DomeNumber};
 
 /// How fast Blackout fades to black (and back): brightness per second of wall time,
 /// so a full blackout takes 0.25 s (fast, but not a cut that flashes the audience).
@@ -41,10 +42,10 @@ impl ShowClock {
 /// over by hand.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum LiveField {
-    /// A numeric dome field (index into [`DOME_FIELDS`]).
-    Dome(usize),
-    /// A discrete dome field (index into [`DISCRETE_FIELDS`]).
-    Discrete(usize),
+    /// A numeric dome field.
+    Dome(DomeNumber),
+    /// A discrete dome field.
+    Discrete(DomeChoice),
     /// The time scale (the console's simulation speed).
     TimeScale,
 }
@@ -53,8 +54,8 @@ impl LiveField {
     /// The field's name (as in show files).
     pub fn name(self) -> &'static str {
         match self {
-            LiveField::Dome(i) => DOME_FIELDS[i].name,
-            LiveField::Discrete(i) => DISCRETE_FIELDS[i].name,
+            LiveField::Dome(f) => f.name(),
+            LiveField::Discrete(f) => f.name(),
             LiveField::TimeScale => "time_scale",
         }
     }
@@ -91,8 +92,8 @@ pub struct LiveTick {
 /// What the show wrote last frame (to see what the operator changed since).
 #[derive(Clone, Debug, Default, PartialEq)]
 struct Written {
-    numbers: Vec<(usize, f32)>,
-    discrete: Vec<(usize, String)>,
+    numbers: Vec<(DomeNumber, f32)>,
+    discrete: Vec<ChoiceValue>,
     time_scale: Option<f64>,
 }
 
@@ -166,13 +167,13 @@ impl LiveShow {
         for key in &self.show.file.keys {
             for (target, _) in &key.numbers {
                 match target {
-                    Target::Dome(i) => driven.insert(LiveField::Dome(*i)),
+                    Target::Dome(f) => driven.insert(LiveField::Dome(*f)),
                     Target::TimeScale => driven.insert(LiveField::TimeScale),
                     _ => false,
                 };
             }
-            for (i, _) in &key.discrete {
-                driven.insert(LiveField::Discrete(*i));
+            for v in &key.discrete {
+                driven.insert(LiveField::Discrete(v.field()));
             }
         }
         self.driven = driven.into_iter().collect();
@@ -330,15 +331,15 @@ impl LiveShow {
                 continue;
             }
             match field {
-                LiveField::Dome(i) => {
-                    let v = (DOME_FIELDS[i].get)(&frame.settings);
-                    (DOME_FIELDS[i].set)(dome, v);
-                    written.numbers.push((i, v));
+                LiveField::Dome(f) => {
+                    let v = f.get(&frame.settings);
+                    f.set(dome, v);
+                    written.numbers.push((f, v));
                 }
-                LiveField::Discrete(i) => {
-                    let v = discrete_value(&frame.settings, i);
-                    (DISCRETE_FIELDS[i].apply)(dome, &v);
-                    written.discrete.push((i, v));
+                LiveField::Discrete(f) => {
+                    let v = f.get(&frame.settings);
+                    v.apply(dome);
+                    written.discrete.push(v);
                 }
                 LiveField::TimeScale => {
                     time_scale = Some(frame.time_scale);
@@ -374,12 +375,8 @@ impl LiveShow {
                 continue;
             }
             match field {
-                LiveField::Dome(i) => {
-                    (DOME_FIELDS[i].set)(&mut d, (DOME_FIELDS[i].get)(&base.settings))
-                }
-                LiveField::Discrete(i) => {
-                    (DISCRETE_FIELDS[i].apply)(&mut d, &discrete_value(&base.settings, i));
-                }
+                LiveField::Dome(f) => f.set(&mut d, f.get(&base.settings)),
+                LiveField::Discrete(f) => f.get(&base.settings).apply(&mut d),
                 LiveField::TimeScale => speed = base.time_scale,
             }
         }
@@ -392,18 +389,14 @@ impl LiveShow {
         let Some(w) = self.written.take() else {
             return;
         };
-        for &(i, v) in &w.numbers {
-            if (DOME_FIELDS[i].get)(dome) != v {
-                self.held.insert(LiveField::Dome(i));
+        for &(f, v) in &w.numbers {
+            if f.get(dome) != v {
+                self.held.insert(LiveField::Dome(f));
             }
         }
-        for (i, v) in &w.discrete {
-            // Writing the show's value again changes the settings only if the operator
-            // switched the field.
-            let mut probe = dome.clone();
-            (DISCRETE_FIELDS[*i].apply)(&mut probe, v);
-            if probe != *dome {
-                self.held.insert(LiveField::Discrete(*i));
+        for &v in &w.discrete {
+            if v.field().get(dome) != v {
+                self.held.insert(LiveField::Discrete(v.field()));
             }
         }
         if let Some(ts) = w.time_scale
@@ -411,18 +404,6 @@ impl LiveShow {
         {
             self.held.insert(LiveField::TimeScale);
         }
-    }
-}
-
-/// The settings-file string of discrete field `i` in `s` (`"true"`/`"false"` for the
-/// switches), as show files write it.
-pub fn discrete_value(s: &DomeSettings, i: usize) -> String {
-    let name = DISCRETE_FIELDS[i].name;
-    let table = toml::Value::try_from(s).ok();
-    match table.as_ref().and_then(|t| t.get(name)) {
-        Some(toml::Value::String(v)) => v.clone(),
-        Some(toml::Value::Boolean(b)) => b.to_string(),
-        _ => String::new(),
     }
 }
 
@@ -514,7 +495,7 @@ mod tests {
         dome.view_axis = crate::render::ViewAxis::EdgeOn;
         let t = s.tick(0.25, &mut dome, 0.3); // and the speed slider
         assert_eq!(dome.fade, 0.9, "held: the show no longer writes it");
-        assert!(s.held().contains(&LiveField::Dome(13)), "{:?}", s.held());
+        assert!(s.held().contains(&LiveField::Dome(DomeNumber::Fade)), "{:?}", s.held());
         assert!(s.held().contains(&LiveField::TimeScale));
         assert_eq!(t.time_scale, None);
         assert_eq!(dome.gamma, 1.7, "not keyed: left alone");
@@ -525,10 +506,10 @@ mod tests {
             "switched by hand before the key: held through it"
         );
         assert_eq!(dome.heading_deg, 90.0, "other fields follow the show");
-        s.release(LiveField::Dome(13));
+        s.release(LiveField::Dome(DomeNumber::Fade));
         s.tick(0.1, &mut dome, 0.3);
         assert_eq!(dome.fade, 1.0, "released: the show's value again");
-        assert!(!s.held().contains(&LiveField::Dome(13)));
+        assert!(!s.held().contains(&LiveField::Dome(DomeNumber::Fade)));
         s.release_all();
         let t = s.tick(0.1, &mut dome, 0.3);
         assert_eq!(dome.view_axis, crate::render::ViewAxis::FaceOn);

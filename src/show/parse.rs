@@ -6,9 +6,8 @@ use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
 use super::ShowError;
-use super::fields::{
-    DISCRETE_FIELDS, TEMPERATURE_RANGE, Target, discrete_by_name, known_key_fields,
-};
+use super::fields::{TEMPERATURE_RANGE, Target, known_key_fields};
+use crate::render::settings::{ChoiceValue, DomeChoice};
 use super::timeline::{Arc, Ease};
 
 /// One `[[key]]` of a show: what it sets at its time `t_s`.
@@ -24,9 +23,8 @@ pub struct Key {
     pub arc: Arc,
     /// Numeric fields set by this key.
     pub numbers: Vec<(Target, f64)>,
-    /// Discrete fields set by this key (index into [`DISCRETE_FIELDS`], value;
-    /// booleans as `"true"`/`"false"`).
-    pub discrete: Vec<(usize, String)>,
+    /// Discrete fields set by this key, each value typed (one per field).
+    pub discrete: Vec<ChoiceValue>,
     /// `restart = true`: the simulation starts again (current preset).
     pub restart: bool,
     /// `preset = "..."`: restart with this preset (name or path), which stays current.
@@ -288,24 +286,12 @@ fn parse_key(
             _ => {
                 if let Some(target) = Target::by_name(field) {
                     let x = ctx.number(v, field)?;
-                    if let Err(allowed) = target.check(x) {
-                        return Err(ctx.field_error(v, field, "out of range", allowed));
+                    if let Err(e) = target.check(x) {
+                        return Err(ctx.field_error(v, field, "out of range", e.allowed));
                     }
                     key.numbers.push((target, x));
-                } else if let Some((i, f)) = discrete_by_name(field) {
-                    let value = if f.boolean {
-                        v.get_ref()
-                            .as_bool()
-                            .map(|b| b.to_string())
-                            .ok_or_else(|| ctx.field_error(v, field, "wrong type", f.allowed))?
-                    } else {
-                        ctx.string(v, field)?
-                    };
-                    let mut probe = crate::render::DomeSettings::default();
-                    if !(DISCRETE_FIELDS[i].apply)(&mut probe, &value) {
-                        return Err(ctx.field_error(v, field, "unknown value", f.allowed));
-                    }
-                    key.discrete.push((i, value));
+                } else if let Some(choice) = DomeChoice::by_name(field) {
+                    key.discrete.push(parse_choice(ctx, v, choice)?);
                 } else {
                     return Err(ShowError::Field {
                         file: ctx.file.to_string(),
@@ -330,6 +316,24 @@ fn parse_key(
         });
     }
     Ok(key)
+}
+
+/// The value of a discrete field: a TOML boolean for a switch, else one of the enum's
+/// names.
+fn parse_choice(
+    ctx: &Ctx<'_>,
+    v: &Spanned<DeValue<'_>>,
+    choice: DomeChoice,
+) -> Result<ChoiceValue, ShowError> {
+    let field = choice.name();
+    let wrong = |reason| ctx.field_error(v, field, reason, choice.allowed_words());
+    if choice.is_switch() {
+        let on = v.get_ref().as_bool().ok_or_else(|| wrong("wrong type"))?;
+        choice.switch(on).ok_or_else(|| wrong("wrong type"))
+    } else {
+        let name = ctx.string(v, field)?;
+        choice.parse(&name).ok_or_else(|| wrong("unknown value"))
+    }
 }
 
 #[cfg(test)]

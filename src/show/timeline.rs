@@ -2,9 +2,10 @@
 //! between the keys that set it, the base value before its first key), and the
 //! simulation time reached, ∫ time_scale ds from the last restart.
 
-use super::fields::{DISCRETE_FIELDS, DOME_FIELDS, Target};
+use super::fields::Target;
 use super::parse::ShowFile;
 use crate::render::DomeSettings;
+use crate::render::settings::{ChoiceValue, DomeNumber};
 
 /// How a value moves over the segment that starts at a key.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -228,8 +229,9 @@ pub struct Show {
     /// Values before their first key.
     pub base: Base,
     tracks: Vec<(Target, Track)>,
-    /// Per discrete field: (key time, value) by time.
-    discrete: Vec<Vec<(f64, String)>>,
+    /// Every value a key gives a discrete field, as (key time, value) by time (each
+    /// field's values in the order of its keys).
+    discrete: Vec<(f64, ChoiceValue)>,
     captions: Vec<(f64, String)>,
     restarts: Vec<f64>,
 }
@@ -238,7 +240,7 @@ impl Show {
     /// Builds the tracks of `file` over `base`.
     pub fn new(file: ShowFile, base: Base) -> Self {
         let mut tracks: Vec<(Target, Track)> = Vec::new();
-        let mut discrete = vec![Vec::new(); DISCRETE_FIELDS.len()];
+        let mut discrete = Vec::new();
         let mut captions = Vec::new();
         let mut restarts = Vec::new();
         for key in &file.keys {
@@ -260,8 +262,8 @@ impl Show {
                     )),
                 }
             }
-            for (i, v) in &key.discrete {
-                discrete[*i].push((key.t_s, v.clone()));
+            for &v in &key.discrete {
+                discrete.push((key.t_s, v));
             }
             if let Some(c) = &key.caption {
                 captions.push((key.t_s, c.clone()));
@@ -326,17 +328,15 @@ impl Show {
     /// Everything the show decides at show time `t_s`.
     pub fn sample(&self, t_s: f64) -> ShowFrame {
         let mut settings = self.base.settings.clone();
-        for (i, f) in DOME_FIELDS.iter().enumerate() {
-            let base = f64::from((f.get)(&settings));
-            let v = self.number(Target::Dome(i), base, t_s);
-            (f.set)(&mut settings, v as f32);
+        for &f in DomeNumber::ALL {
+            let base = f64::from(f.get(&settings));
+            let v = self.number(Target::Dome(f), base, t_s);
+            f.set(&mut settings, v as f32);
         }
-        for (i, values) in self.discrete.iter().enumerate() {
-            let n = values.partition_point(|(t, _)| *t <= t_s);
-            if n > 0 {
-                // Values were checked when the file was read.
-                (DISCRETE_FIELDS[i].apply)(&mut settings, &values[n - 1].1);
-            }
+        // Keys are by time, so the last value at or before `t_s` is written last.
+        let n = self.discrete.partition_point(|(t, _)| *t <= t_s);
+        for (_, v) in &self.discrete[..n] {
+            v.apply(&mut settings);
         }
         let n = self.captions.partition_point(|(t, _)| *t <= t_s);
         let caption = (n > 0 && !self.captions[n - 1].1.is_empty()).then(|| Caption {

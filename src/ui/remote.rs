@@ -136,7 +136,7 @@ impl Console {
                     })?
             }
             OscCommand::Dome(field, v) => {
-                if field == crate::osc::DomeField::Fade {
+                if field == crate::render::settings::DomeNumber::Fade {
                     // A value set by hand stops a fade in progress (as the slider does
                     // not, but a remote desk expects the value it sent).
                     self.fade_target = None;

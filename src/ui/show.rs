@@ -35,7 +35,7 @@ fn key_summary(key: &crate::show::Key) -> String {
     parts.extend(
         key.discrete
             .iter()
-            .map(|(i, v)| format!("{} {v}", crate::show::fields::DISCRETE_FIELDS[*i].name)),
+            .map(|v| format!("{} {v}", v.field().name())),
     );
     if let Some(p) = &key.preset {
         parts.push(format!("preset {p}"));
