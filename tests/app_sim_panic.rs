@@ -98,7 +98,7 @@ fn a_panic_in_a_step_is_reported_and_the_operator_can_restart() {
         generation: 1,
         message: message.clone(),
     });
-    assert_eq!(console.status.error.as_deref(), Some(message.as_str()));
+    assert_eq!(console.status().error.as_deref(), Some(message.as_str()));
 
     // The operator restarts: a new run on the same thread, which steps again.
     h.control.send(SimCommand::Restart(Box::new(preset())));

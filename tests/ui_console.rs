@@ -61,7 +61,7 @@ fn changing_delta_and_pressing_restart_reaches_the_simulation() {
         "δ sent {}",
         after_slider[0]
     );
-    assert!((h.state().draft.initial.dispersion - 0.2).abs() < 1e-9);
+    assert!((h.state().draft().initial.dispersion - 0.2).abs() < 1e-9);
 
     // Restart button: the same δ again.
     h.get_by_label("Restart").click();
@@ -74,7 +74,7 @@ fn changing_delta_and_pressing_restart_reaches_the_simulation() {
     );
     assert!((after_button[0] - 0.2).abs() < 1e-9);
     assert!(
-        h.state().status.generating,
+        h.state().status().generating,
         "the console shows the new run is being built"
     );
 }
@@ -101,7 +101,7 @@ fn pause_step_and_live_temperature_are_sent() {
         })
         .collect();
     assert_eq!(got, ["pause true", "step", "T 0.250"]);
-    assert!(h.state().paused);
+    assert!(h.state().paused());
 }
 
 #[test]
@@ -130,7 +130,7 @@ fn keys_space_and_r_pause_and_restart() {
 #[test]
 fn closing_asks_before_quitting() {
     let (mut c, _rx) = console();
-    c.confirm_quit = true;
+    c.ask_quit();
     let mut h = harness(c);
     h.run();
     assert!(h.state_mut().take_actions().is_empty());
@@ -147,8 +147,8 @@ fn playing_snapshots_shows_the_sequence_and_disables_simulation_controls() {
     use egui_kittest::kittest::NodeT;
     use vplanet::protocol::{PlaybackInfo, SimEvent};
 
-    let (mut c, rx) = console();
-    c.snapshot_mode = true;
+    let (c, rx) = console();
+    let mut c = c.for_show(false, true);
     c.on_sim_event(SimEvent::Playback {
         generation: 1,
         info: Box::new(PlaybackInfo {
@@ -166,8 +166,8 @@ fn playing_snapshots_shows_the_sequence_and_disables_simulation_controls() {
     c.on_sim_event(SimEvent::Warning(
         "skipping snapshot: run/snap_002.hdf5".into(),
     ));
-    assert!(!c.status.generating);
-    assert_eq!(c.status.particles, 260);
+    assert!(!c.status().generating);
+    assert_eq!(c.status().particles, 260);
     let mut h = harness(c);
     h.run();
 
@@ -324,7 +324,7 @@ fn remote_commands_use_the_consoles_intents() {
         ]
     );
     assert_eq!(c.settings().console.sim_seconds_per_second, 2.0);
-    assert!(!c.paused);
+    assert!(!c.paused());
 
     c.apply_remote(OscCommand::Dome(DomeNumber::TiltDeg, 30.0))
         .unwrap();

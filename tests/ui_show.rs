@@ -9,8 +9,8 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
 use vplanet::osc::OscCommand;
-use vplanet::render::settings::DomeNumber;
 use vplanet::protocol::{ShowSettings, SimCommand, SimControl};
+use vplanet::render::settings::DomeNumber;
 use vplanet::show::{Base, LiveShow, Show, parse::parse};
 use vplanet::ui::Console;
 

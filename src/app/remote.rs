@@ -33,7 +33,7 @@ pub fn apply(link: &OscLink, console: &mut Console, display_time: f64, window: &
     let settings = console.settings();
     link.publish(OscStatus {
         sim_time: display_time as f32,
-        paused: console.paused,
+        paused: console.paused(),
         preset: settings.console.preset.clone(),
         fade: settings.dome.fade,
         show_time_s: console.show_time_s().map(|t| t as f32),

@@ -1,4 +1,4 @@
-//! Authoring a show live (issue 11; docs/shows.md "Authoring"): "Add key here" (the
+//! Authoring a show live (docs/shows.md "Authoring"): "Add key here" (the
 //! current camera and look at the current show time), editing a key's time (times stay
 //! strictly increasing), recording the operator's camera as keys at a chosen rate, and
 //! saving the file atomically as TOML that [`super::parse::parse`] reads back to the

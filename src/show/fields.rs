@@ -143,7 +143,10 @@ mod tests {
         assert_eq!(allowed(tilt, 90.0), Ok(()));
         let fade = Target::by_name("fade").unwrap();
         assert_eq!(allowed(fade, 1.5), Err("0..=1".into()));
-        assert_eq!(allowed(Target::by_name("heading_deg").unwrap(), 720.0), Ok(()));
+        assert_eq!(
+            allowed(Target::by_name("heading_deg").unwrap(), 720.0),
+            Ok(())
+        );
         assert!(Target::TimeScale.check(-1.0).is_err());
         assert!(Target::TimeScale.check(0.0).is_ok());
         let size = Target::by_name("caption_size_deg").unwrap();

@@ -1,4 +1,4 @@
-//! The live show player (issue 11, `vplanet show --show`; docs/shows.md "Live"): a show
+//! The live show player (`vplanet show --show`; docs/shows.md "Live"): a show
 //! clock (show seconds, playing or standing by), the fields the show writes into the
 //! operator's settings every frame, the simulation actions fired as the clock passes
 //! their keys, jumps to a key, blackout, and the operator's take-over of any field.
@@ -18,6 +18,16 @@ use crate::render::settings::{ChoiceValue, DomeChoice, DomeNumber};
 /// How fast Blackout fades to black (and back): brightness per second of wall time,
 /// so a full blackout takes 0.25 s (fast, but not a cut that flashes the audience).
 pub const BLACKOUT_PER_S: f32 = 4.0;
+
+/// A jump to a key the show does not have.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("cue {index}: no such key (allowed: 0..={last})")]
+pub struct NoSuchCue {
+    /// The cue asked for.
+    pub index: usize,
+    /// The show's last key.
+    pub last: usize,
+}
 
 /// The show clock: show seconds, advancing with wall time while playing.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -240,13 +250,13 @@ impl LiveShow {
     /// with the last temperature of that run up to the key. The simulation does not
     /// fast-forward: it runs from simulation time 0 at the key (docs/shows.md).
     /// Returns the actions to carry out; `Err` for an index past the last key.
-    pub fn jump(&mut self, index: usize) -> Result<Vec<SimEvent>, String> {
+    pub fn jump(&mut self, index: usize) -> Result<Vec<SimEvent>, NoSuchCue> {
         let keys = &self.show.file.keys;
         let Some(key) = keys.get(index) else {
-            return Err(format!(
-                "cue {index}: no such key (allowed: 0..={})",
-                keys.len().saturating_sub(1)
-            ));
+            return Err(NoSuchCue {
+                index,
+                last: keys.len().saturating_sub(1),
+            });
         };
         let t = key.t_s;
         let upto = self.events.partition_point(|e| e.show_time_s <= t);
@@ -495,7 +505,11 @@ mod tests {
         dome.view_axis = crate::render::ViewAxis::EdgeOn;
         let t = s.tick(0.25, &mut dome, 0.3); // and the speed slider
         assert_eq!(dome.fade, 0.9, "held: the show no longer writes it");
-        assert!(s.held().contains(&LiveField::Dome(DomeNumber::Fade)), "{:?}", s.held());
+        assert!(
+            s.held().contains(&LiveField::Dome(DomeNumber::Fade)),
+            "{:?}",
+            s.held()
+        );
         assert!(s.held().contains(&LiveField::TimeScale));
         assert_eq!(t.time_scale, None);
         assert_eq!(dome.gamma, 1.7, "not keyed: left alone");
@@ -552,7 +566,12 @@ mod tests {
             2,
             "the restart at 2 and temperature at 3 again"
         );
-        assert!(s.jump(4).unwrap_err().contains("allowed: 0..=3"));
+        assert!(
+            s.jump(4)
+                .unwrap_err()
+                .to_string()
+                .contains("allowed: 0..=3")
+        );
     }
 
     /// What is saved: the show's values put back to the base, held fields kept.

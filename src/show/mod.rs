@@ -1,4 +1,4 @@
-//! Show scripts (issue 11; docs/shows.md): keyframed TOML files that drive the dome
+//! Show scripts (docs/shows.md): keyframed TOML files that drive the dome
 //! settings, a caption, and the simulation itself (time scale, restarts, temperature).
 //!
 //! - [`parse`]: the file, checked before any work (errors name file:line, the field,
@@ -25,7 +25,7 @@ pub mod timeline;
 use std::path::Path;
 
 pub use author::{AuthorError, Recording};
-pub use live::{LiveField, LiveShow, LiveTick, PassedKey, ShowClock};
+pub use live::{LiveField, LiveShow, LiveTick, NoSuchCue, PassedKey, ShowClock};
 pub use parse::{Key, ShowFile};
 pub use plan::{FramePlan, ShowPresets, SimAction, SimEvent};
 pub use timeline::{Arc, Base, Caption, Ease, Show, ShowFrame};

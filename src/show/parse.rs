@@ -7,8 +7,8 @@ use toml::de::{DeTable, DeValue};
 
 use super::ShowError;
 use super::fields::{TEMPERATURE_RANGE, Target, known_key_fields};
-use crate::render::settings::{ChoiceValue, DomeChoice};
 use super::timeline::{Arc, Ease};
+use crate::render::settings::{ChoiceValue, DomeChoice};
 
 /// One `[[key]]` of a show: what it sets at its time `t_s`.
 #[derive(Clone, Debug, PartialEq)]

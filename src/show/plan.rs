@@ -25,7 +25,7 @@ pub enum SimAction {
 pub struct SimEvent {
     /// The key's show time, seconds.
     pub show_time_s: f64,
-    /// Reach or pass this simulation time first, on the run's own steps (issue 13): a
+    /// Reach or pass this simulation time first, on the run's own steps: a
     /// temperature change happens after the step that reaches its key's simulation
     /// time; `None` for a restart.
     pub advance_past: Option<f64>,

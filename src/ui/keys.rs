@@ -77,3 +77,37 @@ pub fn action_for(name: &str) -> Option<KeyAction> {
             pitch_deg: pitch * ORBIT_STEP_DEG,
         })
 }
+
+/// The console's keys this frame (none while a text field has focus), read with the
+/// same table as the dome window ([`KEY_BINDINGS`]); held arrows orbit continuously at
+/// [`ORBIT_DEG_PER_S`].
+pub fn read_keys(ctx: &egui::Context) -> Vec<super::Intent> {
+    if ctx.egui_wants_keyboard_input() {
+        return Vec::new();
+    }
+    let (pressed, held, dt) = ctx.input(|i| {
+        let down = |name: &str| egui::Key::from_name(name).is_some_and(|k| i.key_down(k));
+        let pressed: Vec<KeyAction> = KEY_BINDINGS
+            .iter()
+            .filter(|(name, _)| egui::Key::from_name(name).is_some_and(|k| i.key_pressed(k)))
+            .map(|(_, a)| *a)
+            .collect();
+        let mut held = [0.0f32; 2];
+        for (name, dir) in ORBIT_KEYS {
+            if down(name) {
+                held[0] += dir[0];
+                held[1] += dir[1];
+            }
+        }
+        (pressed, held, i.stable_dt.min(0.1))
+    });
+    let mut intents: Vec<super::Intent> = pressed.into_iter().map(super::Intent::Key).collect();
+    if held != [0.0, 0.0] {
+        intents.push(super::Intent::Key(KeyAction::Orbit {
+            yaw_deg: held[0] * ORBIT_DEG_PER_S * dt,
+            pitch_deg: held[1] * ORBIT_DEG_PER_S * dt,
+        }));
+        ctx.request_repaint();
+    }
+    intents
+}

@@ -6,9 +6,8 @@
 
 use egui::RichText;
 
-use super::{Console, WindowAction, dome::FADE_PER_S};
+use super::{Console, Intent, ShowCommandError, View, WindowAction, dome::FADE_PER_S};
 use crate::osc::{OscCommand, OscCounts, OscRejection};
-use crate::protocol::SimCommand;
 
 /// What the console shows of the OSC listener (handed in with the window state).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -43,13 +42,13 @@ impl Console {
     /// Fades to `level` (0..=1) over `seconds` (0: at once), as the fade buttons do but
     /// with the duration given.
     pub fn fade_to(&mut self, level: f32, seconds: f32) {
-        let f = &mut self.settings.dome.fade;
+        let f = &mut self.view.settings.dome.fade;
         let distance = (level - *f).abs();
         if seconds <= 0.0 || distance == 0.0 {
             *f = level;
-            self.fade_target = None;
+            self.view.fade = None;
         } else {
-            self.fade_target = Some(Fade {
+            self.view.fade = Some(Fade {
                 level,
                 per_s: distance / seconds,
             });
@@ -58,10 +57,10 @@ impl Console {
 
     /// Advances the fade in progress by `dt_s` seconds. Returns whether one is running.
     pub fn advance_fade(&mut self, dt_s: f32) -> bool {
-        let Some(Fade { level, per_s }) = self.fade_target else {
+        let Some(Fade { level, per_s }) = self.view.fade else {
             return false;
         };
-        let f = &mut self.settings.dome.fade;
+        let f = &mut self.view.settings.dome.fade;
         let step = per_s * dt_s;
         *f = if *f < level {
             (*f + step).min(level)
@@ -69,7 +68,7 @@ impl Console {
             (*f - step).max(level)
         };
         if *f == level {
-            self.fade_target = None;
+            self.view.fade = None;
         }
         true
     }
@@ -80,78 +79,79 @@ impl Console {
     /// snapshots (as keys 1-4 are), show commands without a show (`vplanet show
     /// --show`), and a cue past the show's last key.
     pub fn apply_remote(&mut self, cmd: OscCommand) -> Result<(), OscRejection> {
+        let show_error = |address: &str, e: ShowCommandError| match e {
+            ShowCommandError::NoShow => OscRejection::NoShow(address.into()),
+            ShowCommandError::Cue(e) => OscRejection::OutOfRange {
+                address: address.into(),
+                reason: e.to_string(),
+            },
+        };
+        let intent = match cmd {
+            OscCommand::ShowGo => {
+                return self
+                    .show_go()
+                    .map_err(|e| show_error("/vplanet/show/go", e));
+            }
+            OscCommand::ShowPause => {
+                return self
+                    .show_pause()
+                    .map_err(|e| show_error("/vplanet/show/pause", e));
+            }
+            OscCommand::ShowCue(i) => {
+                return self
+                    .show_cue(i as usize)
+                    .map_err(|e| show_error("/vplanet/show/cue", e));
+            }
+            cmd => self.remote_intents(cmd)?,
+        };
+        self.apply_all(intent);
+        Ok(())
+    }
+
+    /// The intents of a command other than the show's; the simulation's parameters are
+    /// refused while playing snapshots.
+    fn remote_intents(&self, cmd: OscCommand) -> Result<Vec<Intent>, OscRejection> {
         let snapshots_refuse = |address: &str| OscRejection::OutOfRange {
             address: address.into(),
             reason: "playing snapshots: the simulation's parameters do not apply".into(),
         };
-        match cmd {
-            OscCommand::Pause => self.set_paused(true),
-            OscCommand::Resume => self.set_paused(false),
-            OscCommand::Restart => self.restart(),
-            OscCommand::Preset(_) if self.snapshot_mode => {
-                return Err(snapshots_refuse("/vplanet/preset"));
-            }
-            OscCommand::Preset(name) => self.load_preset(&name),
-            OscCommand::Delta(_) if self.snapshot_mode => {
-                return Err(snapshots_refuse("/vplanet/delta"));
-            }
+        let snapshots = self.view.snapshot_mode;
+        Ok(match cmd {
+            OscCommand::Pause => vec![Intent::SetPaused(true)],
+            OscCommand::Resume => vec![Intent::SetPaused(false)],
+            OscCommand::Restart => vec![Intent::Restart],
+            OscCommand::Preset(_) if snapshots => return Err(snapshots_refuse("/vplanet/preset")),
+            OscCommand::Preset(name) => vec![Intent::LoadPreset(name)],
+            OscCommand::Delta(_) if snapshots => return Err(snapshots_refuse("/vplanet/delta")),
             OscCommand::Delta(v) => {
                 // As the δ slider: a new dispersion restarts the run.
-                self.draft.initial.dispersion = v;
-                self.restart();
+                let mut draft = self.view.draft.clone();
+                draft.initial.dispersion = v;
+                vec![Intent::Draft(Box::new(draft)), Intent::Restart]
             }
-            OscCommand::Temperature(_) if self.snapshot_mode => {
+            OscCommand::Temperature(_) if snapshots => {
                 return Err(snapshots_refuse("/vplanet/temperature"));
             }
-            OscCommand::Temperature(v) => {
-                // As the T / S slider with "change live": the running model reads it (T,
-                // or S for an adiabatic run).
-                match self.draft.simulation.model {
-                    crate::sim::Model::Adiabatic => self.draft.simulation.entropy = v,
-                    _ => self.draft.simulation.temperature = v,
-                }
-                self.control.send(SimCommand::SetTemperature(v));
-            }
-            OscCommand::Speed(v) => {
-                self.settings.console.sim_seconds_per_second = f64::from(v);
-                self.control
-                    .send(SimCommand::SetSimSecondsPerSecond(f64::from(v)));
-            }
-            OscCommand::Fade { level, seconds } => self.fade_to(level, seconds),
-            OscCommand::Blackout => self.fade_to(0.0, 0.0),
-            OscCommand::ShowGo => self
-                .show_go()
-                .map_err(|_| OscRejection::NoShow("/vplanet/show/go".into()))?,
-            OscCommand::ShowPause => self
-                .show_pause()
-                .map_err(|_| OscRejection::NoShow("/vplanet/show/pause".into()))?,
-            OscCommand::ShowCue(_) if self.show.is_none() => {
-                return Err(OscRejection::NoShow("/vplanet/show/cue".into()));
-            }
-            OscCommand::ShowCue(i) => {
-                self.show_cue(i as usize)
-                    .map_err(|reason| OscRejection::OutOfRange {
-                        address: "/vplanet/show/cue".into(),
-                        reason,
-                    })?
-            }
-            OscCommand::Dome(field, v) => {
-                if field == crate::render::settings::DomeNumber::Fade {
-                    // A value set by hand stops a fade in progress (as the slider does
-                    // not, but a remote desk expects the value it sent).
-                    self.fade_target = None;
-                }
-                field.set(&mut self.settings.dome, v);
-            }
-            OscCommand::Quit => self.actions.push(WindowAction::Quit),
-        }
-        Ok(())
+            // As the T / S slider with "change live": the running model reads it (T, or
+            // S for an adiabatic run).
+            OscCommand::Temperature(v) => vec![Intent::Temperature(v)],
+            OscCommand::Speed(v) => vec![Intent::Speed(f64::from(v))],
+            OscCommand::Fade { level, seconds } => vec![Intent::FadeTo { level, seconds }],
+            OscCommand::Blackout => vec![Intent::FadeTo {
+                level: 0.0,
+                seconds: 0.0,
+            }],
+            OscCommand::Dome(field, v) => vec![Intent::DomeNumber(field, v)],
+            OscCommand::Quit => vec![Intent::Window(WindowAction::Quit)],
+            // Carried out by `apply_remote` through the show panel.
+            OscCommand::ShowGo | OscCommand::ShowPause | OscCommand::ShowCue(_) => Vec::new(),
+        })
     }
 }
 
 /// The OSC section of the dome panel (only with `--osc`).
-pub fn osc_ui(c: &Console, ui: &mut egui::Ui) {
-    let Some(osc) = &c.window.osc else {
+pub fn osc_ui(view: &View, ui: &mut egui::Ui) {
+    let Some(osc) = &view.window.osc else {
         return;
     };
     let n = &osc.counts;

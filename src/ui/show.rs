@@ -6,15 +6,26 @@
 
 use egui::{Color32, RichText};
 
-use super::Console;
+use super::{Console, Intent, View};
 use crate::protocol::SimCommand;
 use crate::render::DomeSettings;
-use crate::show::{Base, LiveShow, LiveTick, SimAction, SimEvent};
+use crate::show::{Base, LiveShow, LiveTick, NoSuchCue, SimAction, SimEvent};
 
-/// The console's side of a live show.
+/// A show command the console cannot carry out.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ShowCommandError {
+    /// No show is loaded (`vplanet show --show` loads one).
+    #[error("no show loaded")]
+    NoShow,
+    /// A jump past the show's last key.
+    #[error(transparent)]
+    Cue(#[from] NoSuchCue),
+}
+
+/// The show panel: the console's side of a live show, which it owns.
 pub struct ShowPanel {
     /// The show.
-    pub live: LiveShow,
+    live: LiveShow,
     /// Go as soon as the simulation shows its first state (`vplanet show --go`).
     go_when_ready: bool,
     /// The last frame's decisions (the caption, the show time shown).
@@ -55,14 +66,13 @@ fn key_summary(key: &crate::show::Key) -> String {
     s
 }
 
-impl Console {
-    /// Loads a show: standing by at show time 0, its base the operator's settings now;
-    /// the simulation is paused until Go (or, with `go`, Go comes by itself as soon as
-    /// the first simulation state is shown).
-    pub fn load_show(&mut self, mut live: LiveShow, go: bool) {
+impl ShowPanel {
+    /// The panel of `live`, its base the operator's settings now; with `go`, Go comes
+    /// by itself as soon as the first simulation state is shown.
+    fn new(mut live: LiveShow, settings: &crate::protocol::ShowSettings, go: bool) -> Self {
         live.set_base(Base {
-            settings: self.settings.dome.clone(),
-            time_scale: self.settings.console.sim_seconds_per_second,
+            settings: settings.dome.clone(),
+            time_scale: settings.console.sim_seconds_per_second,
             ..Base::default()
         });
         let save_path = live
@@ -70,13 +80,239 @@ impl Console {
             .as_ref()
             .map(|p| p.display().to_string())
             .unwrap_or_else(|| "show.toml".into());
-        self.show = Some(Box::new(ShowPanel {
+        Self {
             live,
             go_when_ready: go,
             last: None,
             save_path,
             record_rate: 4.0,
-        }));
+        }
+    }
+
+    /// Go: the show clock runs and the simulation with it.
+    fn go(&mut self) -> Vec<Intent> {
+        self.live.go();
+        self.go_when_ready = false;
+        vec![Intent::SetPaused(false)]
+    }
+
+    /// Pause: the show clock stands and the simulation pauses.
+    fn pause(&mut self) -> Vec<Intent> {
+        self.live.pause();
+        self.go_when_ready = false;
+        vec![Intent::SetPaused(true)]
+    }
+
+    /// Jumps to key `index` (see [`LiveShow::jump`]).
+    fn cue(&mut self, index: usize) -> Result<Vec<Intent>, NoSuchCue> {
+        Ok(sim_intents(self.live.jump(index)?))
+    }
+
+    /// Draws the panel.
+    pub fn ui(&mut self, ui: &mut egui::Ui, view: &View) -> Vec<Intent> {
+        let mut intents = Vec::new();
+        self.status_ui(ui);
+        ui.horizontal(|ui| {
+            if ui.button("Go").clicked() {
+                intents.extend(self.go());
+            }
+            if ui.button("Pause").clicked() {
+                intents.extend(self.pause());
+            }
+            let label = if self.live.blackout {
+                RichText::new("Blackout (on)").color(Color32::from_rgb(230, 80, 70))
+            } else {
+                RichText::new("Blackout")
+            };
+            if ui.button(label).clicked() {
+                self.live.blackout = !self.live.blackout;
+            }
+        });
+        ui.add_space(4.0);
+        ui.label(RichText::new("Cues").strong());
+        intents.extend(self.cues_ui(ui));
+        ui.add_space(4.0);
+        self.held_ui(ui);
+        ui.add_space(4.0);
+        ui.label(RichText::new("Authoring").strong());
+        intents.extend(self.authoring_ui(ui, view));
+        ui.add_space(8.0);
+        intents
+    }
+
+    /// Title, playing or standing by, show time.
+    fn status_ui(&self, ui: &mut egui::Ui) {
+        let live = &self.live;
+        ui.heading(match &live.show.file.title {
+            Some(t) => format!("Show: {t}"),
+            None => "Show".to_string(),
+        });
+        ui.separator();
+        ui.horizontal(|ui| {
+            let (text, colour) = if live.clock.playing {
+                ("PLAYING", Color32::from_rgb(90, 200, 120))
+            } else {
+                ("STANDING BY", Color32::from_rgb(120, 170, 240))
+            };
+            ui.label(RichText::new(text).strong().color(colour));
+            ui.monospace(format!(
+                "{:7.2} / {:.2} s",
+                live.clock.time_s,
+                live.show.duration_s()
+            ));
+            if live.dirty {
+                ui.label(
+                    RichText::new("edited")
+                        .small()
+                        .color(Color32::from_rgb(240, 190, 60)),
+                );
+            }
+        });
+    }
+
+    /// The cue list: the current key highlighted, each key's time (editable) and Jump.
+    fn cues_ui(&mut self, ui: &mut egui::Ui) -> Vec<Intent> {
+        let current = self.live.current_key();
+        let keys = &self.live.show.file.keys;
+        let times: Vec<f64> = keys.iter().map(|k| k.t_s).collect();
+        let summaries: Vec<String> = keys.iter().map(key_summary).collect();
+        let mut moved: Option<(usize, f64)> = None;
+        let mut jump: Option<usize> = None;
+        egui::ScrollArea::vertical()
+            .id_salt("cue list")
+            .max_height(220.0)
+            .show(ui, |ui| {
+                egui::Grid::new("cues")
+                    .num_columns(4)
+                    .spacing([6.0, 3.0])
+                    .show(ui, |ui| {
+                        for (i, t) in times.iter().enumerate() {
+                            let here = current == Some(i);
+                            let label = format!("{}{i}", if here { "▶ " } else { "  " });
+                            let text = RichText::new(label).monospace();
+                            ui.label(if here {
+                                text.strong().color(Color32::from_rgb(240, 190, 60))
+                            } else {
+                                text
+                            });
+                            let mut edited = *t;
+                            let r = ui.add(
+                                egui::DragValue::new(&mut edited)
+                                    .speed(0.02)
+                                    .range(0.0..=1e6)
+                                    .max_decimals(3)
+                                    .suffix(" s"),
+                            );
+                            if r.changed() && edited != *t {
+                                moved = Some((i, edited));
+                            }
+                            if ui.small_button("Jump").clicked() {
+                                jump = Some(i);
+                            }
+                            ui.label(RichText::new(&summaries[i]).small());
+                            ui.end_row();
+                        }
+                    });
+            });
+        let mut intents = Vec::new();
+        if let Some((i, t)) = moved
+            && let Err(e) = self.live.set_key_time(i, t)
+        {
+            intents.push(Intent::Notify(e.to_string()));
+        }
+        if let Some(i) = jump {
+            match self.cue(i) {
+                Ok(more) => intents.extend(more),
+                Err(e) => intents.push(Intent::Notify(e.to_string())),
+            }
+        }
+        intents
+    }
+
+    /// The fields held by hand, each with its Release button.
+    fn held_ui(&mut self, ui: &mut egui::Ui) {
+        let held: Vec<_> = self.live.held().iter().copied().collect();
+        if held.is_empty() {
+            ui.label(RichText::new("No field held by hand").small().weak());
+            return;
+        }
+        ui.label(RichText::new("Held by hand").strong());
+        ui.horizontal_wrapped(|ui| {
+            for f in &held {
+                if ui.small_button(format!("Release {}", f.name())).clicked() {
+                    self.live.release(*f);
+                }
+            }
+            if ui.button("Release all").clicked() {
+                self.live.release_all();
+            }
+        });
+    }
+
+    /// Add key here, the recording rate, Record camera, the save path and Save.
+    fn authoring_ui(&mut self, ui: &mut egui::Ui, view: &View) -> Vec<Intent> {
+        let mut messages: Vec<String> = Vec::new();
+        ui.horizontal(|ui| {
+            if ui.button("Add key here").clicked() {
+                let i = self.live.add_key_here(&view.settings.dome);
+                messages.push(format!("key {i} stored at {:.2} s", self.live.clock.time_s));
+            }
+            ui.add(
+                egui::Slider::new(&mut self.record_rate, 1.0..=10.0)
+                    .step_by(1.0)
+                    .suffix(" keys/s"),
+            );
+        });
+        ui.horizontal(|ui| {
+            if self.live.recording().is_some() {
+                if ui
+                    .button(RichText::new("Stop recording").color(Color32::from_rgb(230, 80, 70)))
+                    .clicked()
+                {
+                    self.live.stop_recording();
+                }
+            } else if ui.button("Record camera").clicked()
+                && let Err(e) = self.live.start_recording(self.record_rate)
+            {
+                messages.push(e.to_string());
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.save_path).desired_width(180.0));
+            if ui.button("Save").clicked() {
+                let path = std::path::PathBuf::from(self.save_path.trim());
+                match self.live.save(&path) {
+                    Ok(()) => messages.push(format!("show saved to {}", path.display())),
+                    Err(e) => messages.push(e.to_string()),
+                }
+            }
+        });
+        messages.into_iter().map(Intent::Notify).collect()
+    }
+}
+
+/// The show's simulation actions as the console's intents: a restart as Restart with
+/// the key's preset (which becomes the draft), a temperature as the live T / S slider.
+fn sim_intents(actions: Vec<SimEvent>) -> Vec<Intent> {
+    let mut intents = Vec::new();
+    for e in actions {
+        match e.action {
+            SimAction::Restart(p) => {
+                intents.push(Intent::Draft(Box::new((*p).clone())));
+                intents.push(Intent::Restart);
+            }
+            SimAction::Temperature(v) => intents.push(Intent::Temperature(v)),
+        }
+    }
+    intents
+}
+
+impl Console {
+    /// Loads a show: standing by at show time 0, its base the operator's settings now;
+    /// the simulation is paused until Go (or, with `go`, Go comes by itself as soon as
+    /// the first simulation state is shown).
+    pub fn load_show(&mut self, live: LiveShow, go: bool) {
+        self.show = Some(Box::new(ShowPanel::new(live, &self.view.settings, go)));
         self.set_paused(true);
     }
 
@@ -96,50 +332,27 @@ impl Console {
     }
 
     /// Go: the show clock runs and the simulation with it.
-    pub fn show_go(&mut self) -> Result<(), String> {
-        let s = self.show.as_mut().ok_or("no show loaded")?;
-        s.live.go();
-        s.go_when_ready = false;
-        self.set_paused(false);
+    pub fn show_go(&mut self) -> Result<(), ShowCommandError> {
+        let s = self.show.as_mut().ok_or(ShowCommandError::NoShow)?;
+        let intents = s.go();
+        self.apply_all(intents);
         Ok(())
     }
 
     /// Pause: the show clock stands and the simulation pauses.
-    pub fn show_pause(&mut self) -> Result<(), String> {
-        let s = self.show.as_mut().ok_or("no show loaded")?;
-        s.live.pause();
-        s.go_when_ready = false;
-        self.set_paused(true);
+    pub fn show_pause(&mut self) -> Result<(), ShowCommandError> {
+        let s = self.show.as_mut().ok_or(ShowCommandError::NoShow)?;
+        let intents = s.pause();
+        self.apply_all(intents);
         Ok(())
     }
 
     /// Jumps to key `index` (see [`LiveShow::jump`]).
-    pub fn show_cue(&mut self, index: usize) -> Result<(), String> {
-        let s = self.show.as_mut().ok_or("no show loaded")?;
-        let actions = s.live.jump(index)?;
-        self.carry_out(actions);
+    pub fn show_cue(&mut self, index: usize) -> Result<(), ShowCommandError> {
+        let s = self.show.as_mut().ok_or(ShowCommandError::NoShow)?;
+        let intents = s.cue(index)?;
+        self.apply_all(intents);
         Ok(())
-    }
-
-    /// Carries out the show's simulation actions through the console's intents: a
-    /// restart as Restart with the key's preset (which becomes the draft), a
-    /// temperature as the live T / S slider.
-    fn carry_out(&mut self, actions: Vec<SimEvent>) {
-        for e in actions {
-            match e.action {
-                SimAction::Restart(p) => {
-                    self.draft = (*p).clone();
-                    self.restart();
-                }
-                SimAction::Temperature(v) => {
-                    match self.draft.simulation.model {
-                        crate::sim::Model::Adiabatic => self.draft.simulation.entropy = v,
-                        _ => self.draft.simulation.temperature = v,
-                    }
-                    self.control.send(SimCommand::SetTemperature(v));
-                }
-            }
-        }
     }
 
     /// One frame of the show (called by the window before the dome is drawn): records
@@ -156,29 +369,29 @@ impl Console {
             let _ = self.show_go();
         }
         let s = self.show.as_mut()?;
-        s.live.record(&self.settings.dome);
-        let speed = self.settings.console.sim_seconds_per_second;
-        let tick = s.live.tick(wall_s, &mut self.settings.dome, speed);
+        let settings = &mut self.view.settings;
+        s.live.record(&settings.dome);
+        let speed = settings.console.sim_seconds_per_second;
+        let tick = s.live.tick(wall_s, &mut settings.dome, speed);
         if let Some(ts) = tick.time_scale
             && ts != speed
         {
-            self.settings.console.sim_seconds_per_second = ts;
+            settings.console.sim_seconds_per_second = ts;
             if ts > 0.0 {
                 self.control.send(SimCommand::SetSimSecondsPerSecond(ts));
             }
         }
-        let actions = tick.events.clone();
-        self.carry_out(actions);
-        let s = self.show.as_mut()?;
+        let intents = sim_intents(tick.events.clone());
         s.last = Some(tick);
-        s.last.as_ref()
+        self.apply_all(intents);
+        self.show.as_ref()?.last.as_ref()
     }
 
     /// The settings to save in the settings file: the operator's, where a show is
     /// loaded with the values it writes put back to what they were when it started
     /// (fields held by hand keep the operator's values).
     pub fn settings_to_save(&self) -> crate::protocol::ShowSettings {
-        let mut s = self.settings.clone();
+        let mut s = self.view.settings.clone();
         if let Some(panel) = &self.show {
             let (dome, speed) = panel
                 .live
@@ -191,201 +404,10 @@ impl Console {
 
     /// The dome settings to draw with: the operator's, dimmed by Blackout.
     pub fn dome_to_render(&self) -> DomeSettings {
-        let mut d = self.settings.dome.clone();
+        let mut d = self.view.settings.dome.clone();
         if let Some(s) = &self.show {
             d.fade *= s.live.blackout_level();
         }
         d
     }
-}
-
-/// Draws the show panel (only with a show loaded).
-pub fn show_ui(c: &mut Console, ui: &mut egui::Ui) {
-    let Some(panel) = c.show.as_mut() else {
-        return;
-    };
-    let mut messages: Vec<String> = Vec::new();
-    let mut intent: Option<Intent> = None;
-    let live = &mut panel.live;
-    let file = &live.show.file;
-    ui.heading(match &file.title {
-        Some(t) => format!("Show: {t}"),
-        None => "Show".to_string(),
-    });
-    ui.separator();
-    ui.horizontal(|ui| {
-        let (text, colour) = if live.clock.playing {
-            ("PLAYING", Color32::from_rgb(90, 200, 120))
-        } else {
-            ("STANDING BY", Color32::from_rgb(120, 170, 240))
-        };
-        ui.label(RichText::new(text).strong().color(colour));
-        ui.monospace(format!(
-            "{:7.2} / {:.2} s",
-            live.clock.time_s,
-            live.show.duration_s()
-        ));
-        if live.dirty {
-            ui.label(
-                RichText::new("edited")
-                    .small()
-                    .color(Color32::from_rgb(240, 190, 60)),
-            );
-        }
-    });
-    ui.horizontal(|ui| {
-        if ui.button("Go").clicked() {
-            intent = Some(Intent::Go);
-        }
-        if ui.button("Pause").clicked() {
-            intent = Some(Intent::Pause);
-        }
-        let label = if live.blackout {
-            RichText::new("Blackout (on)").color(Color32::from_rgb(230, 80, 70))
-        } else {
-            RichText::new("Blackout")
-        };
-        if ui.button(label).clicked() {
-            live.blackout = !live.blackout;
-        }
-    });
-
-    ui.add_space(4.0);
-    ui.label(RichText::new("Cues").strong());
-    let current = live.current_key();
-    let times: Vec<f64> = file.keys.iter().map(|k| k.t_s).collect();
-    let summaries: Vec<String> = file.keys.iter().map(key_summary).collect();
-    egui::ScrollArea::vertical()
-        .id_salt("cue list")
-        .max_height(220.0)
-        .show(ui, |ui| {
-            egui::Grid::new("cues")
-                .num_columns(4)
-                .spacing([6.0, 3.0])
-                .show(ui, |ui| {
-                    for (i, t) in times.iter().enumerate() {
-                        let here = current == Some(i);
-                        let label = format!("{}{i}", if here { "▶ " } else { "  " });
-                        let text = RichText::new(label).monospace();
-                        ui.label(if here {
-                            text.strong().color(Color32::from_rgb(240, 190, 60))
-                        } else {
-                            text
-                        });
-                        let mut edited = *t;
-                        let r = ui.add(
-                            egui::DragValue::new(&mut edited)
-                                .speed(0.02)
-                                .range(0.0..=1e6)
-                                .max_decimals(3)
-                                .suffix(" s"),
-                        );
-                        if r.changed() && edited != *t {
-                            intent = Some(Intent::KeyTime(i, edited));
-                        }
-                        if ui.small_button("Jump").clicked() {
-                            intent = Some(Intent::Cue(i));
-                        }
-                        ui.label(RichText::new(&summaries[i]).small());
-                        ui.end_row();
-                    }
-                });
-        });
-
-    ui.add_space(4.0);
-    let held: Vec<_> = live.held().iter().copied().collect();
-    if held.is_empty() {
-        ui.label(RichText::new("No field held by hand").small().weak());
-    } else {
-        ui.label(RichText::new("Held by hand").strong());
-        ui.horizontal_wrapped(|ui| {
-            for f in &held {
-                if ui.small_button(format!("Release {}", f.name())).clicked() {
-                    live.release(*f);
-                }
-            }
-            if ui.button("Release all").clicked() {
-                live.release_all();
-            }
-        });
-    }
-
-    ui.add_space(4.0);
-    ui.label(RichText::new("Authoring").strong());
-    ui.horizontal(|ui| {
-        if ui.button("Add key here").clicked() {
-            intent = Some(Intent::AddKey);
-        }
-        ui.add(
-            egui::Slider::new(&mut panel.record_rate, 1.0..=10.0)
-                .step_by(1.0)
-                .suffix(" keys/s"),
-        );
-    });
-    ui.horizontal(|ui| {
-        if panel.live.recording().is_some() {
-            if ui
-                .button(RichText::new("Stop recording").color(Color32::from_rgb(230, 80, 70)))
-                .clicked()
-            {
-                panel.live.stop_recording();
-            }
-        } else if ui.button("Record camera").clicked()
-            && let Err(e) = panel.live.start_recording(panel.record_rate)
-        {
-            messages.push(e.to_string());
-        }
-    });
-    ui.horizontal(|ui| {
-        ui.add(egui::TextEdit::singleline(&mut panel.save_path).desired_width(180.0));
-        if ui.button("Save").clicked() {
-            let path = std::path::PathBuf::from(panel.save_path.trim());
-            match panel.live.save(&path) {
-                Ok(()) => messages.push(format!("show saved to {}", path.display())),
-                Err(e) => messages.push(e.to_string()),
-            }
-        }
-    });
-    ui.add_space(8.0);
-
-    match intent {
-        Some(Intent::Go) => {
-            let _ = c.show_go();
-        }
-        Some(Intent::Pause) => {
-            let _ = c.show_pause();
-        }
-        Some(Intent::Cue(i)) => {
-            if let Err(e) = c.show_cue(i) {
-                messages.push(e);
-            }
-        }
-        Some(Intent::KeyTime(i, t)) => {
-            if let Some(s) = c.show.as_mut()
-                && let Err(e) = s.live.set_key_time(i, t)
-            {
-                messages.push(e.to_string());
-            }
-        }
-        Some(Intent::AddKey) => {
-            let dome = c.settings.dome.clone();
-            if let Some(s) = c.show.as_mut() {
-                let i = s.live.add_key_here(&dome);
-                messages.push(format!("key {i} stored at {:.2} s", s.live.clock.time_s));
-            }
-        }
-        None => {}
-    }
-    for m in messages {
-        c.notify(m);
-    }
-}
-
-/// What a click in the panel asks for (carried out after drawing).
-enum Intent {
-    Go,
-    Pause,
-    Cue(usize),
-    KeyTime(usize, f64),
-    AddKey,
 }

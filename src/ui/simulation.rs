@@ -2,10 +2,9 @@
 
 use egui::{Color32, RichText};
 
-use super::Console;
-use crate::protocol::SimCommand;
+use super::{Intent, View};
 use crate::sim::config::{
-    DispersionMode, GridCells, InitialKind, Limiter, Model, Reconstruction, Surface,
+    DispersionMode, GridCells, InitialKind, Limiter, Model, Reconstruction, Surface, builtin,
 };
 use crate::sim::initial::edge_dispersion;
 
@@ -80,188 +79,267 @@ fn choice<T: Copy + PartialEq>(ui: &mut egui::Ui, value: &mut T, options: &[(T, 
     *value != before
 }
 
-/// Draws the simulation panel.
-pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
-    ui.heading("Simulation");
-    ui.separator();
-    let mut restart = false;
-    let snapshots = c.snapshot_mode;
-    if snapshots {
-        snapshot_info_ui(c, ui);
-        ui.add_space(4.0);
-        ui.label(
-            RichText::new("Simulation parameters do not apply while playing snapshots.")
-                .small()
-                .color(Color32::GRAY),
-        );
+/// The simulation panel: preset, parameters of the next run, run controls, speed,
+/// readings (or the snapshot sequence being played).
+pub struct SimulationPanel {
+    /// Apply temperature changes live (no restart).
+    temperature_live: bool,
+    /// Presets the picker offers: the built-in ones, then `./presets/*.toml` that are
+    /// not built in.
+    preset_names: Vec<String>,
+}
+
+impl SimulationPanel {
+    /// The panel, its preset picker listing the built-in presets and `./presets`.
+    pub fn new() -> Self {
+        Self {
+            temperature_live: true,
+            preset_names: preset_names(),
+        }
     }
 
-    ui.add_enabled_ui(!snapshots, |ui| {
-        egui::Grid::new("sim params")
-            .num_columns(2)
-            .spacing([10.0, 6.0])
-            .show(ui, |ui| {
-                ui.label("Preset");
-                let current = c.settings.console.preset.clone();
-                let mut chosen: Option<String> = None;
-                egui::ComboBox::from_id_salt("preset picker")
-                    .selected_text(&current)
-                    .width(190.0)
-                    .show_ui(ui, |ui| {
-                        for name in &c.preset_names {
-                            if ui.selectable_label(*name == current, name).clicked() {
-                                chosen = Some(name.clone());
-                            }
-                        }
-                    });
-                ui.end_row();
-                if let Some(name) = chosen {
-                    c.load_preset(&name);
-                }
-
-                let sphere = c.draft.initial.kind == InitialKind::RotatingSphere;
-                let label = ui.label("Dispersion δ");
-                ui.add_enabled_ui(sphere, |ui| {
-                    let r = ui
-                        .add(
-                            egui::Slider::new(&mut c.draft.initial.dispersion, 0.0..=1.0)
-                                .step_by(0.01)
-                                .fixed_decimals(2),
-                        )
-                        .labelled_by(label.id);
-                    // Restart when the operator lets go of the slider (or types a value).
-                    if r.drag_stopped() || (r.changed() && !r.dragged()) {
-                        restart = true;
-                    }
-                });
-                ui.end_row();
-
-                ui.label("δ reading");
-                restart |= choice(ui, &mut c.draft.initial.dispersion_mode, &READINGS);
-                ui.end_row();
-
-                let gas = c.draft.simulation.model != Model::Kinetic;
-                // The ideal gas starts from the same S (then each particle carries its own).
-                let adiabatic = matches!(c.draft.simulation.model, Model::Adiabatic | Model::Ideal);
-                let label = ui.label(if adiabatic {
-                    "Entropy S"
-                } else {
-                    "Temperature T"
-                });
-                ui.add_enabled_ui(gas, |ui| {
-                    let value = if adiabatic {
-                        &mut c.draft.simulation.entropy
-                    } else {
-                        &mut c.draft.simulation.temperature
-                    };
-                    let r = ui
-                        .add(
-                            egui::Slider::new(value, 0.0..=1.0)
-                                .step_by(0.005)
-                                .fixed_decimals(3),
-                        )
-                        .labelled_by(label.id);
-                    let value = *value;
-                    let done = r.drag_stopped() || (r.changed() && !r.dragged());
-                    if c.temperature_live && r.changed() {
-                        c.control.send(SimCommand::SetTemperature(value));
-                    } else if !c.temperature_live && done {
-                        restart = true;
-                    }
-                });
-                ui.end_row();
-                ui.label("");
-                ui.checkbox(&mut c.temperature_live, "change T / S live (no restart)");
-                ui.end_row();
-
-                ui.label("Particles");
-                let n = c.draft.simulation.particles;
-                egui::ComboBox::from_id_salt("particles picker")
-                    .selected_text(count_label(n))
-                    .show_ui(ui, |ui| {
-                        for choice in PARTICLE_CHOICES {
-                            if ui
-                                .selectable_value(
-                                    &mut c.draft.simulation.particles,
-                                    choice,
-                                    count_label(choice),
-                                )
-                                .clicked()
-                            {
-                                restart = true;
-                            }
-                        }
-                    });
-                ui.end_row();
-
-                ui.label("Grid");
-                let cube = match c.draft.simulation.grid {
-                    GridCells::Cube(n) => Some(n),
-                    GridCells::Cells(_) => None,
-                };
-                let label = match c.draft.simulation.grid {
-                    GridCells::Cube(n) => format!("{n}³"),
-                    GridCells::Cells([a, b, d]) => format!("{a}×{b}×{d}"),
-                };
-                egui::ComboBox::from_id_salt("grid picker")
-                    .selected_text(label)
-                    .show_ui(ui, |ui| {
-                        for g in GRID_CHOICES {
-                            if ui
-                                .selectable_label(cube == Some(g), format!("{g}³"))
-                                .clicked()
-                            {
-                                c.draft.simulation.grid = GridCells::Cube(g);
-                                restart = true;
-                            }
-                        }
-                    });
-                ui.end_row();
-
-                ui.label("Model");
-                restart |= choice(ui, &mut c.draft.simulation.model, &MODELS);
-                ui.end_row();
-
-                // The pressure flux only exists for the gas models.
-                let gas = c.draft.simulation.model != Model::Kinetic;
-                let linear = c.draft.simulation.reconstruction == Reconstruction::Linear;
-                ui.label("Flux").on_hover_text(
-                    "Reconstruction to the faces: constant is the paper's first-order flux, \
-                     linear the second-order one (docs/method.md)",
-                );
-                ui.add_enabled_ui(gas, |ui| {
-                    restart |= choice(ui, &mut c.draft.simulation.reconstruction, &RECONSTRUCTIONS);
-                });
-                ui.end_row();
-                ui.label("Limiter");
-                ui.add_enabled_ui(gas && linear, |ui| {
-                    restart |= choice(ui, &mut c.draft.simulation.limiter, &LIMITERS);
-                });
-                ui.end_row();
-                ui.label("Surface").on_hover_text(
-                    "Faces touching an empty cell: vacuum carries no pressure, literal is \
-                     the paper's eq. (14) as printed",
-                );
-                ui.add_enabled_ui(gas, |ui| {
-                    restart |= choice(ui, &mut c.draft.simulation.surface, &SURFACES);
-                });
-                ui.end_row();
-
-                ui.label("Seed");
-                let r =
-                    ui.add(egui::DragValue::new(&mut c.draft.simulation.seed).range(0..=i64::MAX));
-                if r.drag_stopped() || r.lost_focus() {
-                    restart = true;
-                }
-                ui.end_row();
-            })
-    });
-    if snapshots {
+    /// Draws the panel.
+    pub fn ui(&mut self, ui: &mut egui::Ui, view: &View) -> Vec<Intent> {
+        ui.heading("Simulation");
+        ui.separator();
+        let snapshots = view.snapshot_mode;
+        if snapshots {
+            snapshot_info_ui(view, ui);
+            ui.add_space(4.0);
+            ui.label(
+                RichText::new("Simulation parameters do not apply while playing snapshots.")
+                    .small()
+                    .color(Color32::GRAY),
+            );
+        }
+        let mut edit = Edit {
+            draft: view.draft.clone(),
+            live_temperature: None,
+            restart: false,
+            intents: Vec::new(),
+        };
+        ui.add_enabled_ui(!snapshots, |ui| {
+            egui::Grid::new("sim params")
+                .num_columns(2)
+                .spacing([10.0, 6.0])
+                .show(ui, |ui| self.params_ui(ui, view, &mut edit));
+        });
         // Nothing in the disabled grid restarts anything.
-        restart = false;
+        edit.restart &= !snapshots;
+        ui.add_space(6.0);
+        controls_ui(ui, view, &mut edit);
+        // The live temperature goes first: the draft as the slider left it (T, or S for
+        // the adiabatic and ideal gas) then replaces the whole draft.
+        let mut intents: Vec<Intent> = edit
+            .live_temperature
+            .map(Intent::Temperature)
+            .into_iter()
+            .collect();
+        if edit.draft != view.draft {
+            intents.push(Intent::Draft(Box::new(edit.draft)));
+        }
+        intents.append(&mut edit.intents);
+        if edit.restart {
+            intents.push(Intent::Restart);
+        }
+        ui.add_space(4.0);
+        intents.extend(speed_ui(ui, view));
+        if !snapshots {
+            ui.add_space(6.0);
+            readings_ui(ui, view);
+        }
+        if let Some(e) = &view.status.error {
+            ui.label(RichText::new(e).color(Color32::from_rgb(230, 80, 70)));
+        }
+        intents
     }
 
-    ui.add_space(6.0);
+    /// The grid of the next run's parameters.
+    fn params_ui(&mut self, ui: &mut egui::Ui, view: &View, edit: &mut Edit) {
+        self.preset_row_ui(ui, view, edit);
+        dispersion_rows_ui(ui, edit);
+        self.temperature_rows_ui(ui, edit);
+        size_rows_ui(ui, edit);
+        ui.label("Model");
+        edit.restart |= choice(ui, &mut edit.draft.simulation.model, &MODELS);
+        ui.end_row();
+        flux_rows_ui(ui, edit);
+        ui.label("Seed");
+        let r = ui.add(egui::DragValue::new(&mut edit.draft.simulation.seed).range(0..=i64::MAX));
+        if r.drag_stopped() || r.lost_focus() {
+            edit.restart = true;
+        }
+        ui.end_row();
+    }
+
+    /// The preset picker: a preset chosen loads and restarts (the draft's other edits
+    /// this frame give way to it).
+    fn preset_row_ui(&self, ui: &mut egui::Ui, view: &View, edit: &mut Edit) {
+        ui.label("Preset");
+        let current = &view.settings.console.preset;
+        egui::ComboBox::from_id_salt("preset picker")
+            .selected_text(current)
+            .width(190.0)
+            .show_ui(ui, |ui| {
+                for name in &self.preset_names {
+                    if ui.selectable_label(name == current, name).clicked() {
+                        edit.intents.push(Intent::LoadPreset(name.clone()));
+                    }
+                }
+            });
+        ui.end_row();
+    }
+
+    /// T (or S for the adiabatic and ideal gas), live or at the next restart.
+    fn temperature_rows_ui(&mut self, ui: &mut egui::Ui, edit: &mut Edit) {
+        let gas = edit.draft.simulation.model != Model::Kinetic;
+        // The ideal gas starts from the same S (then each particle carries its own).
+        let adiabatic = matches!(edit.draft.simulation.model, Model::Adiabatic | Model::Ideal);
+        let label = ui.label(if adiabatic {
+            "Entropy S"
+        } else {
+            "Temperature T"
+        });
+        ui.add_enabled_ui(gas, |ui| {
+            let value = if adiabatic {
+                &mut edit.draft.simulation.entropy
+            } else {
+                &mut edit.draft.simulation.temperature
+            };
+            let r = ui
+                .add(
+                    egui::Slider::new(value, 0.0..=1.0)
+                        .step_by(0.005)
+                        .fixed_decimals(3),
+                )
+                .labelled_by(label.id);
+            let value = *value;
+            let done = r.drag_stopped() || (r.changed() && !r.dragged());
+            if self.temperature_live && r.changed() {
+                edit.live_temperature = Some(value);
+            } else if !self.temperature_live && done {
+                edit.restart = true;
+            }
+        });
+        ui.end_row();
+        ui.label("");
+        ui.checkbox(&mut self.temperature_live, "change T / S live (no restart)");
+        ui.end_row();
+    }
+}
+
+impl Default for SimulationPanel {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// What the parameter widgets did this frame: the draft as they left it, a temperature
+/// to apply live, whether the run restarts, and other intents in the order raised.
+struct Edit {
+    draft: crate::sim::Preset,
+    live_temperature: Option<f64>,
+    restart: bool,
+    intents: Vec<Intent>,
+}
+
+/// δ (restarts when the slider is let go) and how it is read.
+fn dispersion_rows_ui(ui: &mut egui::Ui, edit: &mut Edit) {
+    let sphere = edit.draft.initial.kind == InitialKind::RotatingSphere;
+    let label = ui.label("Dispersion δ");
+    ui.add_enabled_ui(sphere, |ui| {
+        let r = ui
+            .add(
+                egui::Slider::new(&mut edit.draft.initial.dispersion, 0.0..=1.0)
+                    .step_by(0.01)
+                    .fixed_decimals(2),
+            )
+            .labelled_by(label.id);
+        // Restart when the operator lets go of the slider (or types a value).
+        if r.drag_stopped() || (r.changed() && !r.dragged()) {
+            edit.restart = true;
+        }
+    });
+    ui.end_row();
+    ui.label("δ reading");
+    edit.restart |= choice(ui, &mut edit.draft.initial.dispersion_mode, &READINGS);
+    ui.end_row();
+}
+
+/// Particle count and grid.
+fn size_rows_ui(ui: &mut egui::Ui, edit: &mut Edit) {
+    ui.label("Particles");
+    let sim = &mut edit.draft.simulation;
+    egui::ComboBox::from_id_salt("particles picker")
+        .selected_text(count_label(sim.particles))
+        .show_ui(ui, |ui| {
+            for choice in PARTICLE_CHOICES {
+                if ui
+                    .selectable_value(&mut sim.particles, choice, count_label(choice))
+                    .clicked()
+                {
+                    edit.restart = true;
+                }
+            }
+        });
+    ui.end_row();
+
+    ui.label("Grid");
+    let cube = match sim.grid {
+        GridCells::Cube(n) => Some(n),
+        GridCells::Cells(_) => None,
+    };
+    let label = match sim.grid {
+        GridCells::Cube(n) => format!("{n}³"),
+        GridCells::Cells([a, b, d]) => format!("{a}×{b}×{d}"),
+    };
+    egui::ComboBox::from_id_salt("grid picker")
+        .selected_text(label)
+        .show_ui(ui, |ui| {
+            for g in GRID_CHOICES {
+                if ui
+                    .selectable_label(cube == Some(g), format!("{g}³"))
+                    .clicked()
+                {
+                    sim.grid = GridCells::Cube(g);
+                    edit.restart = true;
+                }
+            }
+        });
+    ui.end_row();
+}
+
+/// The pressure flux (only for the gas models): reconstruction, limiter, surface.
+fn flux_rows_ui(ui: &mut egui::Ui, edit: &mut Edit) {
+    let sim = &mut edit.draft.simulation;
+    let gas = sim.model != Model::Kinetic;
+    let linear = sim.reconstruction == Reconstruction::Linear;
+    ui.label("Flux").on_hover_text(
+        "Reconstruction to the faces: constant is the paper's first-order flux, \
+         linear the second-order one (docs/method.md)",
+    );
+    ui.add_enabled_ui(gas, |ui| {
+        edit.restart |= choice(ui, &mut sim.reconstruction, &RECONSTRUCTIONS);
+    });
+    ui.end_row();
+    ui.label("Limiter");
+    ui.add_enabled_ui(gas && linear, |ui| {
+        edit.restart |= choice(ui, &mut sim.limiter, &LIMITERS);
+    });
+    ui.end_row();
+    ui.label("Surface").on_hover_text(
+        "Faces touching an empty cell: vacuum carries no pressure, literal is \
+         the paper's eq. (14) as printed",
+    );
+    ui.add_enabled_ui(gas, |ui| {
+        edit.restart |= choice(ui, &mut sim.surface, &SURFACES);
+    });
+    ui.end_row();
+}
+
+/// Restart, Pause / Resume, Step.
+fn controls_ui(ui: &mut egui::Ui, view: &View, edit: &mut Edit) {
+    let snapshots = view.snapshot_mode;
     ui.horizontal(|ui| {
         if ui
             .add(egui::Button::new(RichText::new("Restart").strong()).min_size([90.0, 26.0].into()))
@@ -272,19 +350,19 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
             })
             .clicked()
         {
-            restart = true;
+            edit.restart = true;
         }
-        let label = if c.paused { "Resume" } else { "Pause" };
+        let label = if view.paused { "Resume" } else { "Pause" };
         if ui
             .add(egui::Button::new(label).min_size([90.0, 26.0].into()))
             .on_hover_text("Space")
             .clicked()
         {
-            c.set_paused(!c.paused);
+            edit.intents.push(Intent::TogglePause);
         }
         if ui
             .add_enabled(
-                c.paused,
+                view.paused,
                 egui::Button::new("Step").min_size([60.0, 26.0].into()),
             )
             .on_hover_text(if snapshots {
@@ -294,46 +372,39 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
             })
             .clicked()
         {
-            c.control.send(SimCommand::Step);
+            edit.intents.push(Intent::Step);
         }
     });
-    if restart {
-        c.restart();
-    }
+}
 
-    ui.add_space(4.0);
+/// The speed slider (simulation or snapshot time per real second).
+fn speed_ui(ui: &mut egui::Ui, view: &View) -> Option<Intent> {
+    let mut speed = view.settings.console.sim_seconds_per_second;
+    let mut changed = false;
     ui.horizontal(|ui| {
         ui.label("Speed");
         let r = ui.add(
-            egui::Slider::new(&mut c.settings.console.sim_seconds_per_second, 0.01..=5.0)
+            egui::Slider::new(&mut speed, 0.01..=5.0)
                 .logarithmic(true)
                 // A show's time scale (0 ..= 1000) is shown, not clamped by drawing it.
                 .clamping(egui::SliderClamping::Edits)
                 .suffix(" t/s"),
         );
-        if r.changed() {
-            c.control.send(SimCommand::SetSimSecondsPerSecond(
-                c.settings.console.sim_seconds_per_second,
-            ));
-        }
+        changed = r.changed();
     })
     .response
-    .on_hover_text(if snapshots {
+    .on_hover_text(if view.snapshot_mode {
         "Snapshot time per real second"
     } else {
         "Simulation time per real second"
     });
+    changed.then_some(Intent::Speed(speed))
+}
 
-    if snapshots {
-        if let Some(e) = &c.status.error {
-            ui.label(RichText::new(e).color(Color32::from_rgb(230, 80, 70)));
-        }
-        return;
-    }
-    ui.add_space(6.0);
+/// The running simulation's readings and its phase timings.
+fn readings_ui(ui: &mut egui::Ui, view: &View) {
     ui.label(RichText::new("Readings").strong());
-    let s = &c.status;
-    let running = s.running.as_ref();
+    let s = &view.status;
     readings_grid(ui, "sim readings", |ui| {
         row(ui, "sim time", format!("{:.4}", s.time));
         row(ui, "steps", s.step.to_string());
@@ -345,33 +416,8 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
             "grid",
             format!("{}×{}×{}", s.grid[0], s.grid[1], s.grid[2]),
         );
-        if let Some(p) = running {
-            row(
-                ui,
-                "δ (running)",
-                format!(
-                    "{:.3} {}",
-                    p.initial.dispersion,
-                    match p.initial.dispersion_mode {
-                        DispersionMode::Absolute => "abs",
-                        DispersionMode::Relative => "rel",
-                    }
-                ),
-            );
-            // Both readings of σ at the edge, as the initial conditions use it.
-            let (abs, rel) = edge_dispersion(p);
-            let rel = rel.map_or_else(|| "–".to_string(), |r| format!("{r:.3}"));
-            row(ui, "σ(edge) abs / rel", format!("{abs:.3} / {rel}"));
-            match p.simulation.model {
-                Model::Kinetic => {}
-                Model::Isothermal => row(
-                    ui,
-                    "T (running)",
-                    format!("{:.3}", p.simulation.temperature),
-                ),
-                Model::Adiabatic => row(ui, "S (running)", format!("{:.3}", p.simulation.entropy)),
-                Model::Ideal => row(ui, "γ (ideal)", format!("{:.3}", p.simulation.gamma)),
-            }
+        if let Some(p) = s.running.as_ref() {
+            running_rows(ui, p);
         }
         row(ui, "generate", format!("{:.0} ms", s.generate_ms));
         row(ui, "publish", format!("{:.1} ms", s.stats.publish_ms));
@@ -381,34 +427,78 @@ pub fn simulation_ui(c: &mut Console, ui: &mut egui::Ui) {
             .num_columns(2)
             .striped(true)
             .show(ui, |ui| {
-                for (name, t) in c.status.stats.phases.named() {
+                for (name, t) in s.stats.phases.named() {
                     ui.label(name);
                     ui.monospace(format!("{:8.2}", t.as_secs_f64() * 1e3));
                     ui.end_row();
                 }
             });
     });
-    if let Some(e) = &c.status.error {
-        ui.label(RichText::new(e).color(Color32::from_rgb(230, 80, 70)));
+}
+
+/// The running preset's δ, σ at the edge and thermal parameter.
+fn running_rows(ui: &mut egui::Ui, p: &crate::sim::Preset) {
+    let mode = match p.initial.dispersion_mode {
+        DispersionMode::Absolute => "abs",
+        DispersionMode::Relative => "rel",
+    };
+    row(
+        ui,
+        "δ (running)",
+        format!("{:.3} {mode}", p.initial.dispersion),
+    );
+    // Both readings of σ at the edge, as the initial conditions use it.
+    let (abs, rel) = edge_dispersion(p);
+    let rel = rel.map_or_else(|| "–".to_string(), |r| format!("{r:.3}"));
+    row(ui, "σ(edge) abs / rel", format!("{abs:.3} / {rel}"));
+    match p.simulation.model {
+        Model::Kinetic => {}
+        Model::Isothermal => row(
+            ui,
+            "T (running)",
+            format!("{:.3}", p.simulation.temperature),
+        ),
+        Model::Adiabatic => row(ui, "S (running)", format!("{:.3}", p.simulation.entropy)),
+        Model::Ideal => row(ui, "γ (ideal)", format!("{:.3}", p.simulation.gamma)),
     }
 }
 
+/// The built-in presets' names, then the files in `./presets` that are not built in.
+fn preset_names() -> Vec<String> {
+    let mut names: Vec<String> = builtin().iter().map(|b| b.name.to_string()).collect();
+    if let Ok(dir) = std::fs::read_dir("presets") {
+        let mut extra: Vec<String> = dir
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .filter(|p| {
+                p.file_stem()
+                    .is_some_and(|s| !names.iter().any(|n| n.as_str() == s))
+            })
+            .map(|p| p.display().to_string())
+            .collect();
+        extra.sort();
+        names.extend(extra);
+    }
+    names
+}
+
 /// The snapshot sequence being played: files, time range, particle counts, units.
-fn snapshot_info_ui(c: &Console, ui: &mut egui::Ui) {
+fn snapshot_info_ui(view: &View, ui: &mut egui::Ui) {
     ui.label(
         RichText::new("PLAYING SNAPSHOTS")
             .strong()
             .color(Color32::from_rgb(90, 200, 120)),
     );
-    let Some(p) = &c.playback else {
-        ui.label(if c.status.error.is_some() {
+    let Some(p) = &view.playback else {
+        ui.label(if view.status.error.is_some() {
             "no usable snapshot (see the message)"
         } else {
             "opening the sequence…"
         });
         return;
     };
-    let shown = c.window.frame.display_time;
+    let shown = view.window.frame.display_time;
     readings_grid(ui, "snapshot readings", |ui| {
         row(ui, "snapshots", p.times.len().to_string());
         let first = p.files.first().map_or("", String::as_str);

@@ -7,7 +7,9 @@
 
 use serde::Serialize;
 
-use super::{CameraMode, ColorQuantity, Colormap, DomeSettings, Look, Projection, SettingError, ViewAxis};
+use super::{
+    CameraMode, ColorQuantity, Colormap, DomeSettings, Look, Projection, SettingError, ViewAxis,
+};
 /// The values a numeric dome field accepts (always finite).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Allowed {
@@ -465,7 +467,8 @@ mod tests {
             assert_eq!(back, Some(v), "{}", c.name());
             let text = toml::to_string(&s).unwrap();
             assert!(
-                text.lines().any(|l| l == format!("{} = {}", c.name(), v.to_toml())),
+                text.lines()
+                    .any(|l| l == format!("{} = {}", c.name(), v.to_toml())),
                 "{} not written as the settings file does",
                 c.name()
             );
