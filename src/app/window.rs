@@ -1,4 +1,4 @@
-//! The winit application of `vplanet show` ([`ShowApp`]): the dome output window, the
+//! The winit application of `vplanet show` (`ShowApp`): the dome output window, the
 //! operator console window (or one window with both), and the frame loop that ties the
 //! simulation, the renderer and egui together on the main thread.
 //!
@@ -8,12 +8,12 @@
 //! its state and draw it (its preview shows the same image) → carry out the console's
 //! intents ([`WindowAction`]) → present.
 //!
-//! The application is made of parts, one job each: [`screens::Screens`] (device,
-//! dome image, windows, the console's egui layer), [`sim_link::SimLink`] (the thread
-//! that feeds the show, keyframes and display clock), [`console_export::ConsoleExport`]
-//! (the export panel's job), [`settings_file::SettingsFile`] (saving the settings),
-//! [`Frames`] (frame counts and `--frame-log`) and [`Ending`] (quit, signals, the
-//! first error); the console itself ([`Console`]) and the `--osc` and `--show` hooks.
+//! The application is made of parts, one job each: `Screens` (device, dome image,
+//! windows, the console's egui layer), `SimLink` (the thread that feeds the show,
+//! keyframes and display clock), `ConsoleExport` (the export panel's job),
+//! `SettingsFile` (saving the settings), `Frames` (frame counts and `--frame-log`) and
+//! `Ending` (quit, signals, the first error); the console itself ([`Console`]) and the
+//! `--osc` and `--show` hooks.
 
 mod console_export;
 mod screens;

@@ -14,7 +14,7 @@ use super::{
 };
 
 /// The listener: a named thread bound to a UDP socket. Dropping it stops and joins the
-/// thread (within [`POLL_MS`] ms).
+/// thread (within `POLL_MS` ms).
 pub struct OscListener {
     local: SocketAddr,
     counters: Arc<OscCounters>,
