@@ -4,7 +4,7 @@
 
 use super::AppError;
 use super::gpu::{DOME_IMAGE_FORMAT, DomeImage};
-use super::playback::{DisplayFrame, Playback};
+use super::playback::{DisplayFrame, DisplayPlayback};
 use super::surface::Gpu;
 use crate::render::output::{OutputKind, OutputStage};
 use crate::render::{CaptionSpec, ColorQuantity, DomeRenderer, DomeSettings, ParticleSet, Scene};
@@ -93,7 +93,7 @@ impl DomeView {
         size: [u32; 2],
         settings: DomeSettings,
         caption: Option<CaptionSpec>,
-        playback: &Playback,
+        playback: &DisplayPlayback,
     ) -> Result<Rendered, AppError> {
         let mut out = Rendered::default();
         if size[0] == 0 || size[1] == 0 {
