@@ -15,9 +15,10 @@
 
 use std::path::PathBuf;
 
-use vplanet::analysis::figures::{FigureOptions, summarise, write_all};
+use vplanet::analysis::figures::{FigureOptions, write_all};
 use vplanet::analysis::spectrum::mode_noise_floor;
 use vplanet::analysis::study::{self, MIN_BIN_COUNT, RunSpec};
+use vplanet::analysis::summary::summarise;
 use vplanet::sim::config::{DispersionMode, KernelKind, Reconstruction, Surface};
 
 fn out_dir(name: &str) -> PathBuf {

@@ -6,6 +6,7 @@
 //!   radial phase coherence; the residual vertical velocity dispersion.
 //! - [`study`]: one run of the study (simulation, diagnostics rows, maps, spectra) and the
 //!   files it writes; reading them back.
+//! - [`summary`]: the per-run summary table.
 //! - [`plot`]: PNG figures (2x2 log density panels with one colour bar, line plots),
 //!   rendered on the CPU with `plotters` and a bundled font.
 //!
@@ -16,6 +17,7 @@ pub mod plot;
 pub mod projection;
 pub mod spectrum;
 pub mod study;
+pub mod summary;
 
 pub use projection::{ProjectedMap, centre_of_mass, project_face_on};
 pub use spectrum::{

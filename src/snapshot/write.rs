@@ -8,7 +8,7 @@ use hdf5_pure::{AttrValue, FileBuilder, GroupBuilder, H5Element};
 
 use super::{FORMAT_VERSION, NUM_TYPES, SnapshotError, Units, VPLANET_GROUP};
 use crate::sim::config::{Boundary, IdealVariable, Model};
-use crate::sim::{OutputState, Simulation};
+use crate::sim::{Checkpoint, OutputState, Simulation};
 
 /// How snapshots are written (default: 1 pc / 1 Msun units, uncompressed).
 #[derive(Clone, Debug, Default)]
@@ -109,11 +109,6 @@ fn write_contents(
     out: &OutputState,
     opts: &WriteOptions,
 ) -> Result<(), SnapshotError> {
-    let cp = sim.checkpoint();
-    let preset = sim.preset();
-    let p = &cp.particles;
-    let q = &out.particles;
-    let n = p.len();
     let mut file = FileBuilder::new();
 
     // Header (GADGET-4 names and types).
@@ -123,11 +118,29 @@ fn write_contents(
         &HeaderValues::of(sim, out.time, opts.units, None),
     );
     file.add_group(header.finish());
-
-    // Gas particles, in the simulation's current order (the order is part of the state).
-    let mut gas = file.create_group("PartType0");
+    let cp = sim.checkpoint();
     let mut density = Vec::new();
     sim.particle_cell_density(&mut density);
+    gas_group(&mut file, sim, &cp, out, &density, opts);
+    restart_group(&mut file, sim, &cp, out, opts);
+    write_file(tmp, file)
+}
+
+/// `PartType0`: the gas particles under GADGET-4's names, in the simulation's current
+/// order (the order is part of the state).
+fn gas_group(
+    file: &mut FileBuilder,
+    sim: &Simulation,
+    cp: &Checkpoint,
+    out: &OutputState,
+    density: &[f32],
+    opts: &WriteOptions,
+) {
+    let preset = sim.preset();
+    let p = &cp.particles;
+    let q = &out.particles;
+    let n = p.len();
+    let mut gas = file.create_group("PartType0");
     let masses = vec![p.particle_mass; n];
     let c = opts.compress;
     dataset_rows(&mut gas, "Coordinates", &interleave(&q.x, &q.y, &q.z), 3, c);
@@ -140,16 +153,12 @@ fn write_contents(
     );
     dataset_rows(&mut gas, "Masses", &masses, 1, c);
     dataset_rows(&mut gas, "ParticleIDs", &p.id, 1, c);
-    dataset_rows(&mut gas, "Density", &density, 1, c);
+    dataset_rows(&mut gas, "Density", density, 1, c);
     // The ideal gas: each particle's specific internal energy under GADGET's name, for
     // other codes (u itself with `ideal_variable = "energy"`; with "entropy",
     // `A rho^(gamma-1) / (gamma - 1)` at the cell density above). The restart reads the
     // exact state from the restart group instead.
     let ideal = preset.simulation.model == Model::Ideal;
-    let variable = match preset.simulation.ideal_variable {
-        IdealVariable::Energy => "energy",
-        IdealVariable::Entropy => "entropy",
-    };
     if ideal {
         let u: Vec<f32> = match preset.simulation.ideal_variable {
             IdealVariable::Energy => p.thermal.clone(),
@@ -157,7 +166,7 @@ fn write_contents(
                 let g = preset.simulation.gamma as f32;
                 p.thermal
                     .iter()
-                    .zip(&density)
+                    .zip(density)
                     .map(|(&a, &rho)| a * rho.powf(g - 1.0) / (g - 1.0))
                     .collect()
             }
@@ -165,8 +174,26 @@ fn write_contents(
         dataset_rows(&mut gas, "InternalEnergy", &u, 1, c);
     }
     file.add_group(gas.finish());
+}
 
-    // This project's restart data.
+/// This project's restart group: the preset, the integrator's state and conventions,
+/// and (ideal gas) each particle's exact thermal state.
+fn restart_group(
+    file: &mut FileBuilder,
+    sim: &Simulation,
+    cp: &Checkpoint,
+    out: &OutputState,
+    opts: &WriteOptions,
+) {
+    let preset = sim.preset();
+    let p = &cp.particles;
+    let q = &out.particles;
+    let c = opts.compress;
+    let ideal = preset.simulation.model == Model::Ideal;
+    let variable = match preset.simulation.ideal_variable {
+        IdealVariable::Energy => "energy",
+        IdealVariable::Entropy => "entropy",
+    };
     let mut vp = file.create_group(VPLANET_GROUP);
     let text = |s: &str| AttrValue::VarLenString(s.to_string());
     vp.set_attr("FormatVersion", AttrValue::U32(FORMAT_VERSION));
@@ -227,7 +254,6 @@ fn write_contents(
     let slabs: Vec<u64> = cp.slab_starts.iter().map(|&s| s as u64).collect();
     vp.create_dataset("SlabStarts").with_u64_data(&slabs);
     file.add_group(vp.finish());
-    write_file(tmp, file)
 }
 
 /// Serialises `file` onto `path` (created or truncated) and flushes it to the OS; the
