@@ -40,3 +40,4 @@ pub mod sim;
 pub mod snapshot;
 pub mod threads;
 pub mod ui;
+pub mod words;

@@ -123,11 +123,7 @@ pub fn parse_kernel(name: &str) -> Option<KernelKind> {
 /// The allowed names of an enum's variants, for error messages: "a, b or c".
 pub fn allowed_names<T: VariantArray + Copy + Into<&'static str>>() -> String {
     let names: Vec<&'static str> = T::VARIANTS.iter().map(|&v| v.into()).collect();
-    match names.split_last() {
-        Some((last, [])) => (*last).to_string(),
-        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
-        None => String::new(),
-    }
+    crate::words::or_list(&names)
 }
 
 impl RunSpec {

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use super::ExportError;
 use crate::render::panorama::PanoramaKind;
 use crate::render::{CaptionSpec, DomeSettings};
-use crate::show::{FramePlan, SimEvent};
+use crate::show::{FramePlan, ScheduledAction};
 
 /// Smallest and largest frame side, pixels.
 pub const SIZE_RANGE: std::ops::RangeInclusive<u32> = 512..=8192;
@@ -135,7 +135,7 @@ impl ExportOptions {
     }
 
     /// The show's simulation actions to apply before frame `index` (none without one).
-    pub fn frame_events(&self, index: u64) -> &[SimEvent] {
+    pub fn frame_events(&self, index: u64) -> &[ScheduledAction] {
         self.plan_of(index).map_or(&[], |p| &p.events)
     }
 

@@ -465,7 +465,7 @@ fn collect_results(
 /// time, in key order.
 fn apply_show_events<S: FrameSource>(
     source: &mut S,
-    events: &[crate::show::SimEvent],
+    events: &[crate::show::ScheduledAction],
 ) -> Result<(), ExportError> {
     for event in events {
         if let Some(time) = event.advance_past {

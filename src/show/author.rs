@@ -10,7 +10,7 @@ use std::path::Path;
 use super::fields::Target;
 use super::live::LiveShow;
 use super::parse::{Key, ShowFile, parse};
-use super::timeline::{Arc, Ease};
+use super::timeline::{AngleArc, Ease};
 use crate::render::DomeSettings;
 use crate::render::settings::{ChoiceValue, DomeChoice, DomeNumber};
 
@@ -79,7 +79,7 @@ fn empty_key(t_s: f64) -> Key {
         t_s,
         line: 0,
         ease: Ease::Linear,
-        arc: Arc::Auto,
+        arc: AngleArc::Auto,
         numbers: Vec::new(),
         discrete: Vec::new(),
         restart: false,
@@ -275,17 +275,9 @@ pub fn to_toml(file: &ShowFile) -> String {
     }
     for k in &file.keys {
         out.push_str(&format!("\n[[key]]\nt = {:?}\n", k.t_s));
-        let ease = match k.ease {
-            Ease::Linear => "linear",
-            Ease::Smooth => "smooth",
-            Ease::Step => "step",
-        };
+        let ease: &str = k.ease.into();
         out.push_str(&format!("ease = \"{ease}\"\n"));
-        let arc = match k.arc {
-            Arc::Auto => "auto",
-            Arc::Shortest => "shortest",
-            Arc::Literal => "literal",
-        };
+        let arc: &str = k.arc.into();
         out.push_str(&format!("arc = \"{arc}\"\n"));
         for (target, v) in &k.numbers {
             out.push_str(&format!("{} = {v:?}\n", target.name()));

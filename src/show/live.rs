@@ -5,13 +5,13 @@
 //!
 //! Plain data: the console (`src/ui/show.rs`) owns a [`LiveShow`], calls
 //! [`LiveShow::tick`] once per frame with the settings it holds, and carries out the
-//! returned [`SimEvent`]s through its own simulation intents.
+//! returned [`ScheduledAction`]s through its own simulation intents.
 
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 use super::fields::Target;
-use super::{Base, Show, ShowFrame, ShowPresets, SimAction, SimEvent};
+use super::{Base, ScheduledAction, Show, ShowFrame, ShowPresets, SimAction};
 use crate::render::DomeSettings;
 use crate::render::settings::{ChoiceValue, DomeChoice, DomeNumber};
 
@@ -92,7 +92,7 @@ pub struct LiveTick {
     /// The show's values at the frame's show time.
     pub frame: ShowFrame,
     /// Simulation actions to carry out now, in key order.
-    pub events: Vec<SimEvent>,
+    pub events: Vec<ScheduledAction>,
     /// Keys passed this frame.
     pub passed: Vec<PassedKey>,
     /// The simulation speed the show asks for (`None`: not keyed, or held by hand).
@@ -123,7 +123,7 @@ pub struct LiveShow {
     /// Blackout is on (the picture fades to black at [`BLACKOUT_PER_S`]).
     pub blackout: bool,
     blackout_level: f32,
-    events: Vec<SimEvent>,
+    events: Vec<ScheduledAction>,
     next_event: usize,
     next_key: usize,
     previous_time_s: f64,
@@ -250,7 +250,7 @@ impl LiveShow {
     /// with the last temperature of that run up to the key. The simulation does not
     /// fast-forward: it runs from simulation time 0 at the key (docs/shows.md).
     /// Returns the actions to carry out; `Err` for an index past the last key.
-    pub fn jump(&mut self, index: usize) -> Result<Vec<SimEvent>, NoSuchCue> {
+    pub fn jump(&mut self, index: usize) -> Result<Vec<ScheduledAction>, NoSuchCue> {
         let keys = &self.show.file.keys;
         let Some(key) = keys.get(index) else {
             return Err(NoSuchCue {
@@ -270,7 +270,7 @@ impl LiveShow {
             },
             None => self.presets.initial.clone(),
         };
-        let mut out = vec![SimEvent {
+        let mut out = vec![ScheduledAction {
             show_time_s: t,
             advance_past: None,
             action: SimAction::Restart(preset),

@@ -27,8 +27,8 @@ use std::path::Path;
 pub use author::{AuthorError, Recording};
 pub use live::{LiveField, LiveShow, LiveTick, NoSuchCue, PassedKey, ShowClock};
 pub use parse::{Key, ShowFile};
-pub use plan::{FramePlan, ShowPresets, SimAction, SimEvent};
-pub use timeline::{Arc, Base, Caption, Ease, Show, ShowFrame};
+pub use plan::{FramePlan, ScheduledAction, ShowPresets, SimAction};
+pub use timeline::{AngleArc, Base, Caption, Ease, Show, ShowFrame};
 
 use crate::sim::ConfigError;
 

@@ -7,8 +7,9 @@ use toml::de::{DeTable, DeValue};
 
 use super::ShowError;
 use super::fields::{TEMPERATURE_RANGE, Target, known_key_fields};
-use super::timeline::{Arc, Ease};
+use super::timeline::{AngleArc, Ease};
 use crate::render::settings::{ChoiceValue, DomeChoice};
+use crate::words::quoted_variants;
 
 /// One `[[key]]` of a show: what it sets at its time `t_s`.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,7 +21,7 @@ pub struct Key {
     /// Ease of the segments that start at this key.
     pub ease: Ease,
     /// Arc rule of the angle segments that start at this key.
-    pub arc: Arc,
+    pub arc: AngleArc,
     /// Numeric fields set by this key.
     pub numbers: Vec<(Target, f64)>,
     /// Discrete fields set by this key, each value typed (one per field).
@@ -209,13 +210,9 @@ pub fn parse(text: &str, file: &str) -> Result<ShowFile, ShowError> {
 }
 
 fn parse_ease(ctx: &Ctx<'_>, v: &Spanned<DeValue<'_>>) -> Result<Ease, ShowError> {
-    let allowed = "\"linear\", \"smooth\" or \"step\"";
-    match ctx.string(v, "ease")?.as_str() {
-        "linear" => Ok(Ease::Linear),
-        "smooth" => Ok(Ease::Smooth),
-        "step" => Ok(Ease::Step),
-        _ => Err(ctx.field_error(v, "ease", "unknown ease", allowed)),
-    }
+    ctx.string(v, "ease")?
+        .parse()
+        .map_err(|_| ctx.field_error(v, "ease", "unknown ease", quoted_variants::<Ease>()))
 }
 
 fn parse_key(
@@ -228,7 +225,7 @@ fn parse_key(
         t_s: f64::NAN,
         line,
         ease,
-        arc: Arc::Auto,
+        arc: AngleArc::Auto,
         numbers: Vec::new(),
         discrete: Vec::new(),
         restart: false,
@@ -252,19 +249,9 @@ fn parse_key(
             }
             "ease" => key.ease = parse_ease(ctx, v)?,
             "arc" => {
-                key.arc = match ctx.string(v, "arc")?.as_str() {
-                    "auto" => Arc::Auto,
-                    "shortest" => Arc::Shortest,
-                    "literal" => Arc::Literal,
-                    _ => {
-                        return Err(ctx.field_error(
-                            v,
-                            "arc",
-                            "unknown arc rule",
-                            "\"auto\", \"shortest\" or \"literal\"",
-                        ));
-                    }
-                }
+                key.arc = ctx.string(v, "arc")?.parse().map_err(|_| {
+                    ctx.field_error(v, "arc", "unknown arc rule", quoted_variants::<AngleArc>())
+                })?;
             }
             "restart" => match v.get_ref().as_bool() {
                 Some(true) => key.restart = true,

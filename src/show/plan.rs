@@ -22,7 +22,7 @@ pub enum SimAction {
 
 /// A simulation action at a key's time.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SimEvent {
+pub struct ScheduledAction {
     /// The key's show time, seconds.
     pub show_time_s: f64,
     /// Reach or pass this simulation time first, on the run's own steps: a
@@ -42,7 +42,7 @@ pub struct FramePlan {
     pub frame: ShowFrame,
     /// Actions of the keys in (previous frame's time, this frame's time], in key order,
     /// applied before the simulation is advanced to `frame.sim_time`.
-    pub events: Vec<SimEvent>,
+    pub events: Vec<ScheduledAction>,
 }
 
 /// The presets a show uses, loaded (and validated) before any work.
@@ -109,7 +109,7 @@ impl Show {
     }
 
     /// The simulation actions of every key, by time.
-    pub fn events(&self, presets: &ShowPresets) -> Vec<SimEvent> {
+    pub fn events(&self, presets: &ShowPresets) -> Vec<ScheduledAction> {
         let mut current = presets.initial.clone();
         let mut out = Vec::new();
         for (key, preset) in self.file.keys.iter().zip(&presets.keys) {
@@ -117,14 +117,14 @@ impl Show {
                 current = p.clone();
             }
             if key.restart || preset.is_some() {
-                out.push(SimEvent {
+                out.push(ScheduledAction {
                     show_time_s: key.t_s,
                     advance_past: None,
                     action: SimAction::Restart(current.clone()),
                 });
             }
             if let Some(t) = key.temperature {
-                out.push(SimEvent {
+                out.push(ScheduledAction {
                     show_time_s: key.t_s,
                     advance_past: Some(self.sim_time(key.t_s)),
                     action: SimAction::Temperature(t),

@@ -8,7 +8,18 @@ use crate::render::DomeSettings;
 use crate::render::settings::{ChoiceValue, DomeNumber};
 
 /// How a value moves over the segment that starts at a key.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    strum::IntoStaticStr,
+    strum::EnumString,
+    strum::VariantArray,
+)]
+#[strum(serialize_all = "snake_case")]
 pub enum Ease {
     /// Constant rate.
     #[default]
@@ -46,8 +57,19 @@ impl Ease {
 }
 
 /// How an angle segment from `a` to `b` is travelled (docs/shows.md, "Angles").
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Arc {
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    strum::IntoStaticStr,
+    strum::EnumString,
+    strum::VariantArray,
+)]
+#[strum(serialize_all = "snake_case")]
+pub enum AngleArc {
     /// Literally when |b − a| >= 360 (the author wrote at least a whole turn: the
     /// values wind on purpose), else by the shortest arc.
     #[default]
@@ -58,7 +80,7 @@ pub enum Arc {
     Literal,
 }
 
-impl Arc {
+impl AngleArc {
     /// The signed change of an angle segment from `a` to `b`, degrees.
     pub fn delta(self, a: f64, b: f64) -> f64 {
         let d = b - a;
@@ -67,10 +89,10 @@ impl Arc {
             if r > 180.0 { r - 360.0 } else { r }
         };
         match self {
-            Arc::Literal => d,
-            Arc::Shortest => shortest(),
-            Arc::Auto if d.abs() >= 360.0 => d,
-            Arc::Auto => shortest(),
+            AngleArc::Literal => d,
+            AngleArc::Shortest => shortest(),
+            AngleArc::Auto if d.abs() >= 360.0 => d,
+            AngleArc::Auto => shortest(),
         }
     }
 }
@@ -81,7 +103,7 @@ struct Point {
     t_s: f64,
     value: f64,
     ease: Ease,
-    arc: Arc,
+    arc: AngleArc,
 }
 
 /// The keys that set one numeric value, by time.
@@ -438,11 +460,11 @@ mod tests {
         );
         let az = s.sample(0.5).caption;
         assert!(az.is_none(), "no caption text yet");
-        assert_eq!(Arc::Auto.delta(0.0, 270.0), -90.0);
-        assert_eq!(Arc::Auto.delta(0.0, 720.0), 720.0);
-        assert_eq!(Arc::Auto.delta(0.0, 180.0), 180.0);
-        assert_eq!(Arc::Auto.delta(0.0, -180.0), 180.0);
-        assert_eq!(Arc::Shortest.delta(0.0, 720.0), 0.0);
+        assert_eq!(AngleArc::Auto.delta(0.0, 270.0), -90.0);
+        assert_eq!(AngleArc::Auto.delta(0.0, 720.0), 720.0);
+        assert_eq!(AngleArc::Auto.delta(0.0, 180.0), 180.0);
+        assert_eq!(AngleArc::Auto.delta(0.0, -180.0), 180.0);
+        assert_eq!(AngleArc::Shortest.delta(0.0, 720.0), 0.0);
     }
 
     /// Simulation time is ∫ time_scale ds: 1 per second before the first key, a

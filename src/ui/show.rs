@@ -9,7 +9,7 @@ use egui::{Color32, RichText};
 use super::{Console, Intent, View};
 use crate::protocol::SimCommand;
 use crate::render::DomeSettings;
-use crate::show::{Base, LiveShow, LiveTick, NoSuchCue, SimAction, SimEvent};
+use crate::show::{Base, LiveShow, LiveTick, NoSuchCue, ScheduledAction, SimAction};
 
 /// A show command the console cannot carry out.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -293,7 +293,7 @@ impl ShowPanel {
 
 /// The show's simulation actions as the console's intents: a restart as Restart with
 /// the key's preset (which becomes the draft), a temperature as the live T / S slider.
-fn sim_intents(actions: Vec<SimEvent>) -> Vec<Intent> {
+fn sim_intents(actions: Vec<ScheduledAction>) -> Vec<Intent> {
     let mut intents = Vec::new();
     for e in actions {
         match e.action {

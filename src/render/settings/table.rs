@@ -230,11 +230,7 @@ pub trait Variants: Copy + PartialEq + Serialize + 'static {
             .iter()
             .map(|v| format!("\"{}\"", v.file_name()))
             .collect();
-        match names.split_last() {
-            Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
-            Some((last, _)) => last.clone(),
-            None => String::new(),
-        }
+        crate::words::or_list(&names)
     }
 }
 
