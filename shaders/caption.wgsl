@@ -1,11 +1,12 @@
-// Captions (issue 11; src/render/caption.rs), included by tonemap.wgsl: a flat sign in
+// Captions (src/render/caption.rs), included by tonemap.wgsl: a flat sign in
 // the sky, the rectangle centre + u·right + v·up (u, v in -1..1) of the plane tangent to
 // the unit sphere at `centre`. Per pixel, the pixel's direction (the inverse projection)
 // is intersected with that plane; the sign's texture holds (text coverage, halo alpha).
 // NOTE: keep `caption_texture_coordinates` in sync with
 // `CaptionPlane::texture_coordinates` in src/render/caption.rs.
 
-// NOTE: keep in sync with `CaptionGlobals` in src/render/caption.rs.
+// `CaptionGlobals` in src/render/pass/caption.rs is its Rust twin (the uniform layout
+// test in src/render/gpu/uniforms.rs compares the two).
 struct CaptionGlobals {
     // unit direction of the sign's centre (projection frame), alpha (0: no caption)
     centre: vec4<f32>,
@@ -16,7 +17,7 @@ struct CaptionGlobals {
 }
 
 // Read-only storage, not uniform: Mesa 22.3 lavapipe recompiles a shader that branches
-// on uniform values at every bind (docs/rendering.md, issue 13).
+// on uniform values at every bind (docs/rendering.md).
 @group(0) @binding(5) var<storage, read> caption: CaptionGlobals;
 @group(0) @binding(6) var caption_text: texture_2d<f32>;
 @group(0) @binding(7) var caption_sampler: sampler;

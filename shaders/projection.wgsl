@@ -53,14 +53,3 @@ fn fisheye_relative_pixel_solid_angle(theta: f32) -> f32 {
 fn perspective_relative_pixel_solid_angle(cos_off_axis: f32) -> f32 {
     return max(cos_off_axis * cos_off_axis * cos_off_axis, 1e-3);
 }
-
-// Solid angle of the pixel centred at `pixel` relative to the centre pixel, from the
-// globals' `frame` (size, centre) and `proj` (mode, radius, theta_max, focal) vectors.
-fn pixel_solid_angle(pixel: vec2<f32>, frame: vec4<f32>, proj: vec4<f32>) -> f32 {
-    let d = length(pixel - frame.zw);
-    if (proj.x < 0.5) {
-        return fisheye_relative_pixel_solid_angle(d / proj.y * proj.z);
-    }
-    let f = proj.w;
-    return perspective_relative_pixel_solid_angle(f / sqrt(f * f + d * d));
-}

@@ -43,41 +43,41 @@ fn vs_sprite(
 ) -> VsOut {
     let p = (g.dome_from_world * vec4<f32>(particle.xyz, 1.0)).xyz;
     let dist = length(p);
-    let near = g.color.w;
+    let near = g.near_cull;
     if (dist < near) {
         return culled();
     }
     // Negative size: the particle's cell is empty (off the grid of an isolated run).
     // Column density leaves such gas out (it would pile up as sheets and specks far
     // from the cloud); emission draws it at |size|.
-    if (size < 0.0 && g.look.x > 0.5) {
+    if (size < 0.0 && g.look == LOOK_COLUMN_DENSITY) {
         return culled();
     }
     let dir = p / dist;
-    let centre = g.frame.zw;
-    let sigma = g.sprite.x * abs(size);
+    let centre = g.centre_px;
+    let sigma = g.sprite_sigma_rad * abs(size);
 
     var pixel: vec2<f32>;
     var k_radial: f32;     // pixels per radian along the radial direction
     var k_tangential: f32; // pixels per radian across it
-    if (g.proj.x < 0.5) {
-        let theta_max = g.proj.z;
-        let pt = fisheye_pixel_from_direction(dir, centre, g.proj.y, theta_max);
+    if (g.projection == PROJECTION_FISHEYE) {
+        let theta_max = g.theta_max_rad;
+        let pt = fisheye_pixel_from_direction(dir, centre, g.radius_px, theta_max);
         if (pt.z > theta_max + EXTENT * sigma + 0.01) {
             return culled();
         }
         pixel = pt.xy;
-        k_radial = g.proj.y / theta_max;
+        k_radial = g.radius_px / theta_max;
         let stretch = min(1.0 / fisheye_relative_pixel_solid_angle(pt.z), MAX_STRETCH);
         k_tangential = k_radial * stretch;
     } else {
-        let pt = perspective_pixel_from_direction(dir, centre, g.proj.w);
+        let pt = perspective_pixel_from_direction(dir, centre, g.focal_px);
         if (pt.z < 0.5 || dir.z < 0.02) {
             return culled();
         }
         pixel = pt.xy;
-        k_radial = g.proj.w / (dir.z * dir.z);
-        k_tangential = g.proj.w / dir.z;
+        k_radial = g.focal_px / (dir.z * dir.z);
+        k_tangential = g.focal_px / dir.z;
     }
 
     var e_r = pixel - centre;
@@ -88,7 +88,7 @@ fn vs_sprite(
         e_r = vec2<f32>(1.0, 0.0);
     }
     let e_t = vec2<f32>(-e_r.y, e_r.x);
-    let min_px = g.sprite.y;
+    let min_px = g.min_sigma_px;
     let s_r = max(k_radial * sigma, min_px);
     let s_t = max(k_tangential * sigma, min_px);
 
@@ -103,24 +103,24 @@ fn vs_sprite(
     // Emission: inverse-square flux, relative to a particle at the orbit centre.
     // Column density: the particle's mass spread over its footprint (mass per steradian),
     // whatever its distance; the colour comes later, in the tone-map pass.
-    let column = g.look.x > 0.5;
-    var rel = g.sprite.w / max(dist, g.fixed_color.w);
+    let column = g.look == LOOK_COLUMN_DENSITY;
+    var rel = g.reference_distance / max(dist, g.near_clamp);
     if (column) {
         rel = 1.0;
     }
-    let flux = g.sprite.z * rel * rel;
+    let flux = g.flux * rel * rel;
     let peak = flux / (GAUSS_NORM * s_r * s_t);
 
-    var colour = g.fixed_color.rgb;
+    var colour = g.fixed_rgb;
     if (column) {
         colour = vec3<f32>(1.0);
-    } else if (g.color.x < 0.5) {
-        let t = clamp((particle.w - g.color.y) / max(g.color.z - g.color.y, 1e-20), 0.0, 1.0);
+    } else if (g.colour_mode == COLOUR_COLORMAP) {
+        let t = clamp((particle.w - g.colour_lo) / max(g.colour_hi - g.colour_lo, 1e-20), 0.0, 1.0);
         colour = textureSampleLevel(colormap_lut, colormap_sampler, vec2<f32>(t, 0.5), 0.0).rgb;
     }
 
     var out: VsOut;
-    out.clip = vec4<f32>(at.x / g.frame.x * 2.0 - 1.0, 1.0 - at.y / g.frame.y * 2.0, 0.0, 1.0);
+    out.clip = vec4<f32>(at.x / g.size_px.x * 2.0 - 1.0, 1.0 - at.y / g.size_px.y * 2.0, 0.0, 1.0);
     out.local = corner;
     out.radiance = colour * peak;
     return out;

@@ -53,55 +53,55 @@ fn fs_tonemap(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let pixel = pos.xy;
     let texel = vec2<i32>(pixel);
     let sum = textureLoad(hdr, texel, 0).rgb;
-    let centre = g.frame.zw;
+    let centre = g.centre_px;
 
     var omega = 1.0;
     var coverage = 1.0;
     var dir: vec3<f32>;
-    if (g.proj.x < 0.5) {
+    if (g.projection == PROJECTION_FISHEYE) {
         let r = length(pixel - centre);
-        let radius = g.proj.y;
-        omega = fisheye_relative_pixel_solid_angle(r / radius * g.proj.z);
+        let radius = g.radius_px;
+        omega = fisheye_relative_pixel_solid_angle(r / radius * g.theta_max_rad);
         coverage = clamp(radius - r + 0.5, 0.0, 1.0);
-        dir = fisheye_direction_from_pixel(pixel, centre, radius, g.proj.z).xyz;
+        dir = fisheye_direction_from_pixel(pixel, centre, radius, g.theta_max_rad).xyz;
     } else {
         let d = length(pixel - centre);
-        let f = g.proj.w;
+        let f = g.focal_px;
         omega = perspective_relative_pixel_solid_angle(f / sqrt(f * f + d * d));
         dir = perspective_direction_from_pixel(pixel, centre, f);
     }
 
     var y: vec3<f32>;
-    if (g.look.x > 0.5) {
+    if (g.look == LOOK_COLUMN_DENSITY) {
         // Column density: log10 Sigma through the colormap over the automatic range.
         let sigma = sum.r / omega;
         let lo = range[0];
         let hi = range[1];
         var t = -1.0;
         if (sigma > 0.0) {
-            t = (log2(sigma) * 0.30103 + g.auto_range.z - lo) / max(hi - lo, 1e-3);
+            t = (log2(sigma) * 0.30103 + g.log10_exposure - lo) / max(hi - lo, 1e-3);
         }
         let tc = clamp(t, 0.0, 1.0);
         let c = textureSampleLevel(colormap_lut, colormap_sampler, vec2<f32>(tc, 0.5), 0.0).rgb;
         y = c * smoothstep(0.0, FADE_IN, t);
     } else {
-        let x = max(sum / omega, vec3<f32>(0.0)) * g.tone.x;
-        if (g.tone.z > 0.5) {
+        let x = max(sum / omega, vec3<f32>(0.0)) * g.exposure;
+        if (g.log_scaling != 0u) {
             y = log(vec3<f32>(1.0) + x) / log(1.0 + LOG_RANGE);
         } else {
             y = vec3<f32>(1.0) - exp(-x);
         }
-        y = pow(clamp(y, vec3<f32>(0.0), vec3<f32>(1.0)), vec3<f32>(1.0 / g.tone.y));
+        y = pow(clamp(y, vec3<f32>(0.0), vec3<f32>(1.0)), vec3<f32>(1.0 / g.gamma));
     }
-    y = y * (g.tone.w * coverage);
+    y = y * (g.fade * coverage);
 
     // Dither in the encoded domain (where quantisation happens), never on black.
     var encoded = srgb_from_linear(y);
     let lit = select(0.0, 1.0, max(max(y.r, y.g), y.b) > 1e-5);
     let n = hash(vec2<u32>(texel)) - 0.5;
-    encoded = clamp(encoded + vec3<f32>(n * g.encode.y * lit), vec3<f32>(0.0), vec3<f32>(1.0));
+    encoded = clamp(encoded + vec3<f32>(n * g.dither * lit), vec3<f32>(0.0), vec3<f32>(1.0));
     encoded = caption_over(encoded, dir, coverage);
-    if (g.encode.x > 0.5) {
+    if (g.encode_srgb != 0u) {
         return vec4<f32>(encoded, 1.0);
     }
     // sRGB render target: the hardware encodes, so hand it linear values.

@@ -1,4 +1,4 @@
-//! Captions on the dome (issue 11) on the real GPU pipeline (Mesa's lavapipe): where
+//! Captions on the dome on the real GPU pipeline (Mesa's lavapipe): where
 //! the caption lights pixels against the CPU model of its geometry, its curvature near
 //! the horizon, opacity / fade 0, and a show export that shows it from its key on.
 

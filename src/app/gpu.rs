@@ -2,8 +2,7 @@
 //! (rendered once per frame, shown in the dome window and the console preview), the
 //! blit onto window surfaces, and writing screenshots.
 
-use crate::render::binding;
-use std::collections::HashMap;
+use crate::render::pass::blit::{BlitImage, BlitPass};
 use std::path::Path;
 
 use super::AppError;
@@ -12,8 +11,6 @@ use super::AppError;
 /// a plain `Rgba8Unorm` view passes the encoded bytes to non-sRGB surfaces unchanged.
 pub const DOME_IMAGE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DOME_IMAGE_RAW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-/// The blit shader (`shaders/blit.wgsl`, validated with the others by naga).
-const BLIT_WGSL: &str = include_str!("../../shaders/blit.wgsl");
 
 /// The texture the dome renderer draws into each frame.
 pub struct DomeImage {
@@ -79,91 +76,19 @@ pub fn has_view_formats(adapter: &wgpu::Adapter) -> bool {
         .contains(wgpu::DownlevelFlags::VIEW_FORMATS)
 }
 
-/// Draws a texture over a whole render target (one pipeline per target format).
+/// Draws the dome image over whole window surfaces: one [`BlitPass`] per surface format.
 pub struct Blitter {
-    module: wgpu::ShaderModule,
-    layout: wgpu::BindGroupLayout,
-    pipeline_layout: wgpu::PipelineLayout,
-    sampler: wgpu::Sampler,
-    /// By target format and whether the shader encodes sRGB (`fs_encode`).
-    pipelines: HashMap<(wgpu::TextureFormat, bool), wgpu::RenderPipeline>,
+    passes: Vec<BlitPass>,
 }
 
 impl Blitter {
-    /// Compiles the blit shader.
-    pub fn new(device: &wgpu::Device) -> Self {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("blit.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(BLIT_WGSL.into()),
-        });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("blit layout"),
-            entries: &[
-                binding::texture_entry(
-                    0,
-                    wgpu::ShaderStages::FRAGMENT,
-                    wgpu::TextureViewDimension::D2,
-                    true,
-                ),
-                binding::sampler_entry(1, wgpu::ShaderStages::FRAGMENT),
-            ],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("blit pipeline layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("blit sampler"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            ..Default::default()
-        });
-        Self {
-            module,
-            layout,
-            pipeline_layout,
-            sampler,
-            pipelines: HashMap::new(),
-        }
+    /// No pass yet (each comes with the first blit into its format).
+    pub fn new(_device: &wgpu::Device) -> Self {
+        Self { passes: Vec::new() }
     }
 
-    fn pipeline(
-        &mut self,
-        device: &wgpu::Device,
-        format: wgpu::TextureFormat,
-        encode: bool,
-    ) -> &wgpu::RenderPipeline {
-        self.pipelines.entry((format, encode)).or_insert_with(|| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("blit"),
-                layout: Some(&self.pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &self.module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: &self.module,
-                    entry_point: Some(if encode { "fs_encode" } else { "fs_main" }),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                primitive: wgpu::PrimitiveState::default(),
-                depth_stencil: None,
-                multisample: wgpu::MultisampleState::default(),
-                multiview_mask: None,
-                cache: None,
-            })
-        })
-    }
-
-    /// Records a pass that covers `target` (of `format`) with `image`.
+    /// Records a pass that covers `target` (of `format`) with `image` (nothing, and a
+    /// line on stderr, when the pass cannot be built).
     pub fn blit(
         &mut self,
         device: &wgpu::Device,
@@ -172,33 +97,24 @@ impl Blitter {
         target: &wgpu::TextureView,
         format: wgpu::TextureFormat,
     ) {
-        // sRGB target: sample the sRGB view (decode, re-encode: identity); otherwise
-        // pass the encoded bytes through the raw view, or, without view formats, decode
-        // through the sRGB view and encode in the shader.
-        let (src, encode) = match (&image.raw_view, format.is_srgb()) {
-            (_, true) => (&image.view, false),
-            (Some(raw), false) => (raw, false),
-            (None, false) => (&image.view, true),
+        let index = match self.passes.iter().position(|p| p.format() == format) {
+            Some(i) => i,
+            None => match BlitPass::new(device, format) {
+                Ok(pass) => {
+                    self.passes.push(pass);
+                    self.passes.len() - 1
+                }
+                Err(e) => {
+                    eprintln!("blit: {e}");
+                    return;
+                }
+            },
         };
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("blit bind group"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(src),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::Sampler(&self.sampler),
-                },
-            ],
-        });
-        let pipeline = self.pipeline(device, format, encode).clone();
-        let mut pass = binding::clear_pass(encoder, "blit", target);
-        pass.set_pipeline(&pipeline);
-        pass.set_bind_group(0, &bind_group, &[]);
-        pass.draw(0..3, 0..1);
+        let image = BlitImage {
+            srgb: &image.view,
+            raw: image.raw_view.as_ref(),
+        };
+        self.passes[index].record(device, encoder, image, target);
     }
 }
 

@@ -1,5 +1,5 @@
 //! What the export's render stage draws after the dome renderer: the domemaster as it is,
-//! warped through a spherical-mirror mesh, or resampled into a 360° frame (issue 12).
+//! warped through a spherical-mirror mesh, or resampled into a 360° frame.
 
 use crate::render::panorama::{FACE_FORMAT, PanoramaKind, PanoramaPass};
 use crate::render::warp::{WarpPass, load_mesh};
@@ -15,7 +15,7 @@ pub enum DomeOutput {
     /// onto the projector-sized frame.
     Warp {
         /// The pass.
-        pass: WarpPass,
+        pass: Box<WarpPass>,
         /// The domemaster texture (kept alive for its view).
         _texture: wgpu::Texture,
         /// Its view.
@@ -51,9 +51,9 @@ impl DomeOutput {
         if let Some(name) = &opts.warp {
             let mesh = load_mesh(name)?;
             let renderer = DomeRenderer::new(&gpu.device, &gpu.queue, FACE_FORMAT)?;
-            let pass = WarpPass::new(&gpu.device, &mesh, FACE_FORMAT, format)?;
+            let pass = Box::new(WarpPass::new(&gpu.device, &mesh, FACE_FORMAT, format)?);
             let size_px = [opts.size_px, opts.size_px];
-            let texture = crate::render::binding::texture_2d(
+            let texture = crate::render::target::texture_2d(
                 &gpu.device,
                 "export domemaster",
                 size_px,

@@ -176,6 +176,11 @@ impl Output {
     }
 }
 
+/// The capability an output needs and the adapter lacks, in words.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct Missing(pub String);
+
 /// Whether one output runs on an adapter.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Support {
@@ -183,7 +188,7 @@ pub struct Support {
     pub output: Output,
     /// `Ok(note)` when it runs (the note says how, e.g. the format used), `Err(missing)`
     /// naming the missing capability.
-    pub result: Result<String, String>,
+    pub result: Result<String, Missing>,
 }
 
 /// Whether every output runs on an adapter (computed from the adapter alone, for the
@@ -207,7 +212,7 @@ impl OutputSupport {
         let limits = adapter.limits();
         // What every dome frame needs: the histogram's compute pass, the pass constants
         // as storage buffers read in the vertex and fragment stages, an HDR target.
-        let mut base: Result<String, String> = Ok(String::new());
+        let mut base: Result<String, Missing> = Ok(String::new());
         let flags = [
             (wgpu::DownlevelFlags::COMPUTE_SHADERS, "compute shaders"),
             (
@@ -221,23 +226,25 @@ impl OutputSupport {
         ];
         for (flag, name) in flags {
             if base.is_ok() && !downlevel.flags.contains(flag) {
-                base = Err(format!("downlevel capability {name} ({flag:?})"));
+                base = Err(Missing(format!("downlevel capability {name} ({flag:?})")));
             }
         }
         if base.is_ok() && limits.max_storage_buffers_per_shader_stage < 3 {
-            base = Err(format!(
+            base = Err(Missing(format!(
                 "3 storage buffers per shader stage (the adapter allows {})",
                 limits.max_storage_buffers_per_shader_stage
-            ));
+            )));
         }
         let hdr = hdr_format(adapter, device_features);
         if base.is_ok() {
             base = match hdr {
                 Some(f) => Ok(format!("HDR {f:?}")),
-                None => Err("a blendable Rgba16Float or Rgba32Float render target".into()),
+                None => Err(Missing(
+                    "a blendable Rgba16Float or Rgba32Float render target".into(),
+                )),
             };
         }
-        let with = |extra: Result<String, String>| match (&base, extra) {
+        let with = |extra: Result<String, Missing>| match (&base, extra) {
             (Err(e), _) => Err(e.clone()),
             (Ok(_), Err(e)) => Err(e),
             (Ok(b), Ok(x)) if x.is_empty() => Ok(b.clone()),
@@ -247,16 +254,18 @@ impl OutputSupport {
             if is_render_target(adapter, device_features, f) {
                 Ok(format!("{f:?} target"))
             } else {
-                Err(format!("{f:?} as a render target that can be copied out"))
+                Err(Missing(format!(
+                    "{f:?} as a render target that can be copied out"
+                )))
             }
         };
         let faces = || {
             if is_filterable_target(adapter, device_features, FACE_FORMAT) {
                 Ok(format!("{FACE_FORMAT:?} faces"))
             } else {
-                Err(format!(
+                Err(Missing(format!(
                     "{FACE_FORMAT:?} as a render target that is sampled with a linear filter"
-                ))
+                )))
             }
         };
         let outputs =
@@ -274,10 +283,10 @@ impl OutputSupport {
                     Output::Export8 => with(target(F::Rgba8UnormSrgb)),
                     Output::Export16 => with(match sixteen_bit_format(adapter, device_features) {
                         Some(f) => Ok(format!("{f:?} target")),
-                        None => Err(
+                        None => Err(Missing(
                             "a 16-bit render target (Rgba16Unorm, Rgba32Float or Rgba16Float)"
                                 .into(),
-                        ),
+                        )),
                     }),
                     Output::Warp | Output::Equirect | Output::Cubemap => with(faces()),
                     Output::Captions => {
@@ -286,7 +295,7 @@ impl OutputSupport {
                             if f.flags.contains(wgpu::TextureFormatFeatureFlags::FILTERABLE) {
                                 Ok(String::new())
                             } else {
-                                Err("a filterable Rg8Unorm texture".into())
+                                Err(Missing("a filterable Rg8Unorm texture".into()))
                             },
                         )
                     }

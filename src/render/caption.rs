@@ -1,4 +1,4 @@
-//! Captions on the dome (issue 11): text drawn as a flat sign in the sky.
+//! Captions on the dome: text drawn as a flat sign in the sky.
 //!
 //! Geometry (docs/rendering.md, "Captions"): the caption is a rectangle in the plane
 //! tangent to the unit sphere at its centre direction (altitude, azimuth), with its
@@ -18,17 +18,14 @@
 //! camera's forward direction (perspective, 360°) place a dome-fixed caption where the
 //! fisheye would show it relative to the forward direction.
 //!
-//! The text is rasterised on the CPU ([`super::caption_text`]) only when it changes,
+//! The text is rasterised on the CPU ([`super::caption_text`]) only when it changes
+//! (the GPU side, [`crate::render::pass::caption`]),
 //! composited after the tone map and dither, in the sRGB-encoded output values (LDR,
 //! white with a soft dark halo), alpha = opacity × fade: no blending of the output
 //! target is needed, so every output format (16-bit ones too) gets the same caption.
 
-use bytemuck::{Pod, Zeroable};
-use glam::{Mat3, Mat4, Vec3};
+use glam::{Mat3, Vec3};
 
-use super::RenderError;
-use super::binding;
-use super::caption_text::{CaptionBitmap, mip_chain, rasterise};
 #[cfg(doc)]
 use super::projection::ViewGeometry;
 use super::settings::{DomeSettings, Projection, SettingError};
@@ -182,222 +179,6 @@ pub fn caption_plane(
         centre: to_view * centre,
         right: to_view * right * hw,
         up: to_view * up * hh,
-    }
-}
-
-/// Uniforms of `shaders/caption.wgsl` (keep in sync with `CaptionGlobals` there).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct CaptionGlobals {
-    centre: [f32; 4],
-    right: [f32; 4],
-    up: [f32; 4],
-}
-
-struct CaptionTexture {
-    text: String,
-    size_px: [u32; 2],
-    cap_px: f32,
-    view: wgpu::TextureView,
-}
-
-/// The caption of the [`super::DomeRenderer`]: the current caption, its texture
-/// (rebuilt only when the text changes) and its uniforms, bound to the tone-map pass
-/// at bindings [`FIRST_BINDING`]`..+3`, which composites it per pixel.
-pub struct CaptionLayer {
-    sampler: wgpu::Sampler,
-    globals: wgpu::Buffer,
-    spec: Option<CaptionSpec>,
-    texture: CaptionTexture,
-    generation: u64,
-}
-
-/// The tone-map binding of the caption's uniforms (then its texture and sampler).
-pub const FIRST_BINDING: u32 = 5;
-
-/// What the pass needs to know about the frame being drawn.
-pub struct CaptionView<'a> {
-    /// The frame's settings (projection, tilt, heading, fade).
-    pub settings: &'a DomeSettings,
-    /// The 360° face rotation, if any.
-    pub view_rotation: Option<Mat4>,
-}
-
-fn text_texture(
-    device: &wgpu::Device,
-    queue: &wgpu::Queue,
-    text: &str,
-    bitmap: &CaptionBitmap,
-) -> CaptionTexture {
-    let levels = mip_chain(bitmap);
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("caption text"),
-        size: wgpu::Extent3d {
-            width: bitmap.size_px[0],
-            height: bitmap.size_px[1],
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: levels.len() as u32,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rg8Unorm,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
-    for (level, ([w, h], texels)) in levels.iter().enumerate() {
-        queue.write_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture: &texture,
-                mip_level: level as u32,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            bytemuck::cast_slice(texels),
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(w * 2),
-                rows_per_image: Some(*h),
-            },
-            wgpu::Extent3d {
-                width: *w,
-                height: *h,
-                depth_or_array_layers: 1,
-            },
-        );
-    }
-    CaptionTexture {
-        text: text.to_owned(),
-        size_px: bitmap.size_px,
-        cap_px: bitmap.cap_px,
-        view: texture.create_view(&wgpu::TextureViewDescriptor::default()),
-    }
-}
-
-impl CaptionLayer {
-    /// No caption yet (a 1 × 1 empty texture bound).
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> Self {
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("caption sampler"),
-            address_mode_u: wgpu::AddressMode::ClampToEdge,
-            address_mode_v: wgpu::AddressMode::ClampToEdge,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
-        let globals = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("caption globals"),
-            size: std::mem::size_of::<CaptionGlobals>() as u64,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        queue.write_buffer(&globals, 0, bytemuck::bytes_of(&CaptionGlobals::zeroed()));
-        let empty = CaptionBitmap {
-            size_px: [1, 1],
-            cap_px: 1.0,
-            texels: vec![[0, 0]],
-        };
-        let texture = text_texture(device, queue, "", &empty);
-        Self {
-            sampler,
-            globals,
-            spec: None,
-            texture,
-            generation: 0,
-        }
-    }
-
-    /// The tone-map layout's entries for the caption (uniforms, texture, sampler).
-    pub fn layout_entries() -> [wgpu::BindGroupLayoutEntry; 3] {
-        let f = wgpu::ShaderStages::FRAGMENT;
-        [
-            binding::constants_entry(FIRST_BINDING, f),
-            binding::texture_entry(FIRST_BINDING + 1, f, wgpu::TextureViewDimension::D2, true),
-            binding::sampler_entry(FIRST_BINDING + 2, f),
-        ]
-    }
-
-    /// The resources of [`Self::layout_entries`], in order.
-    pub fn resources(&self) -> [wgpu::BindingResource<'_>; 3] {
-        [
-            self.globals.as_entire_binding(),
-            wgpu::BindingResource::TextureView(&self.texture.view),
-            wgpu::BindingResource::Sampler(&self.sampler),
-        ]
-    }
-
-    /// Changes whenever the texture is replaced (the bind group must be rebuilt).
-    pub fn generation(&self) -> u64 {
-        self.generation
-    }
-
-    /// The caption to draw from the next frame on (`None`: none). Checked first;
-    /// nothing changes on error.
-    pub fn set(&mut self, spec: Option<&CaptionSpec>) -> Result<(), RenderError> {
-        if let Some(s) = spec {
-            s.validate()?;
-        }
-        self.spec = spec.filter(|s| !s.text.is_empty()).cloned();
-        Ok(())
-    }
-
-    /// The caption set.
-    pub fn spec(&self) -> Option<&CaptionSpec> {
-        self.spec.as_ref()
-    }
-
-    /// The sign of the current caption for `settings` (rasterising on the CPU to learn
-    /// its size when the GPU texture is not built yet), for tests and previews.
-    pub fn plane(&self, settings: &DomeSettings) -> Option<CaptionPlane> {
-        let spec = self.spec.as_ref()?;
-        let (size, cap) = if self.texture.text == spec.text {
-            (self.texture.size_px, self.texture.cap_px)
-        } else {
-            let b = rasterise(&spec.text, 8192);
-            (b.size_px, b.cap_px)
-        };
-        Some(caption_plane(spec, size, cap, settings))
-    }
-
-    /// Before a frame: rasterises a changed text, writes the uniforms (alpha 0 draws
-    /// nothing: no caption, opacity or fade 0).
-    pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, view: &CaptionView<'_>) {
-        let alpha = self
-            .spec
-            .as_ref()
-            .map_or(0.0, |s| s.opacity * view.settings.fade.clamp(0.0, 1.0));
-        let Some(spec) = self.spec.as_ref().filter(|_| alpha > 0.0) else {
-            queue.write_buffer(
-                &self.globals,
-                0,
-                bytemuck::bytes_of(&CaptionGlobals::zeroed()),
-            );
-            return;
-        };
-        if self.texture.text != spec.text {
-            let max = device.limits().max_texture_dimension_2d;
-            let bitmap = rasterise(&spec.text, max);
-            self.texture = text_texture(device, queue, &spec.text, &bitmap);
-            self.generation += 1;
-        }
-        let plane = caption_plane(
-            spec,
-            self.texture.size_px,
-            self.texture.cap_px,
-            view.settings,
-        );
-        let rot = view.view_rotation.unwrap_or(Mat4::IDENTITY);
-        // Unit vectors with the inverse half-extent in w.
-        let v = |p: Vec3, w: f32| {
-            let q = rot.transform_vector3(p);
-            [q.x, q.y, q.z, w]
-        };
-        let globals = CaptionGlobals {
-            centre: v(plane.centre, alpha),
-            right: v(plane.right.normalize(), 1.0 / plane.right.length()),
-            up: v(plane.up.normalize(), 1.0 / plane.up.length()),
-        };
-        queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
     }
 }
 

@@ -1,4 +1,4 @@
-//! Caption text rasterised on the CPU (issue 11): the embedded Ubuntu Light font (egui's
+//! Caption text rasterised on the CPU: the embedded Ubuntu Light font (egui's
 //! default proportional font, from `epaint_default_fonts`; Latin, Greek and Cyrillic),
 //! laid out by `ab_glyph`, into a two-channel bitmap: R the text's coverage, G a soft
 //! dark halo around it (the outline that keeps white text legible on bright gas).

@@ -7,7 +7,6 @@
 //! [`DomeRenderer::render`] with any texture view. Conventions are in
 //! `docs/rendering.md`.
 
-pub mod binding;
 pub mod camera;
 pub mod caps;
 pub mod caption;
@@ -17,8 +16,8 @@ pub mod error;
 pub mod exposure;
 pub mod gpu;
 pub mod output;
-pub mod panorama;
 pub mod particles;
+pub mod pass;
 pub mod projection;
 pub mod projection360;
 pub mod renderer;
@@ -27,6 +26,8 @@ pub mod shaders;
 pub mod synthetic;
 pub mod target;
 pub mod warp;
+
+pub use pass::panorama;
 
 pub use camera::{CameraPose, CloudFrame};
 pub use caption::{CaptionFrame, CaptionSpec};

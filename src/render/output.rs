@@ -1,6 +1,6 @@
 //! What a frame is drawn as after the dome renderer, at any target size (the live
 //! show's dome window): the domemaster as it is, warped through a spherical-mirror mesh
-//! onto the target, or resampled into a 360° frame (issue 12).
+//! onto the target, or resampled into a 360° frame.
 
 use super::panorama::{FACE_FORMAT, PanoramaKind, PanoramaPass};
 use super::warp::{WarpMesh, WarpPass};
@@ -31,7 +31,7 @@ struct WarpSource {
 enum Stage {
     Direct,
     Warp {
-        pass: WarpPass,
+        pass: Box<WarpPass>,
         source: Option<WarpSource>,
     },
     Panorama(PanoramaPass),
@@ -58,7 +58,7 @@ impl OutputStage {
             OutputKind::Warp(mesh) => (
                 FACE_FORMAT,
                 Stage::Warp {
-                    pass: WarpPass::new(device, mesh, FACE_FORMAT, format)?,
+                    pass: Box::new(WarpPass::new(device, mesh, FACE_FORMAT, format)?),
                     source: None,
                 },
             ),
@@ -101,7 +101,7 @@ impl OutputStage {
 }
 
 fn warp_source(device: &wgpu::Device, side_px: u32) -> WarpSource {
-    let texture = super::binding::texture_2d(
+    let texture = super::target::texture_2d(
         device,
         "warp domemaster",
         [side_px, side_px],

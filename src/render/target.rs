@@ -1,6 +1,7 @@
 //! An offscreen render target with CPU readback (export, tests, benchmarks).
 
 use super::RenderError;
+use super::gpu::scoped;
 
 /// A texture [`crate::render::DomeRenderer::render`] can draw into, plus the buffer to
 /// read it back.
@@ -72,27 +73,25 @@ impl OffscreenTarget {
         }
         let padded_bytes_per_row =
             (width * bpp).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
-        let scope = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let texture = super::binding::texture_2d(
-            device,
-            "offscreen target",
-            size_px,
-            format,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        );
-        let readback = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("offscreen readback"),
-            size: u64::from(padded_bytes_per_row) * u64::from(height),
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        if let Some(e) = pollster::block_on(validation.pop()) {
-            return Err(RenderError::Gpu(e.to_string()));
-        }
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(RenderError::Gpu(e.to_string()));
-        }
+        let make = || {
+            let texture = texture_2d(
+                device,
+                "offscreen target",
+                size_px,
+                format,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            );
+            let readback = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("offscreen readback"),
+                size: u64::from(padded_bytes_per_row) * u64::from(height),
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
+            Ok((texture, readback))
+        };
+        let (texture, readback) = scoped(device, wgpu::ErrorFilter::OutOfMemory, || {
+            scoped(device, wgpu::ErrorFilter::Validation, make)
+        })?;
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
         Ok(Self {
             texture,
@@ -280,6 +279,30 @@ fn f32_from_f16(h: u16) -> f32 {
         }
         _ => sign * (1.0 + frac / 1024.0) * 2f32.powi(exp - 15),
     }
+}
+
+/// A single-sample 2D texture of `size_px` (one layer, one mip level).
+pub fn texture_2d(
+    device: &wgpu::Device,
+    label: &str,
+    size_px: [u32; 2],
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: size_px[0],
+            height: size_px[1],
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
 }
 
 #[cfg(test)]

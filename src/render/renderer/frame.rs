@@ -1,14 +1,12 @@
-//! One frame of the dome renderer, pass by pass: the constants, the sprites into the HDR
-//! target, the column-density histogram and range, and the tone map into the output
-//! view ([`DomeRenderer::render`], and [`DomeRenderer::render_shared`] for the six
-//! faces of a 360° frame with one range).
+//! One frame of the dome renderer: the HDR targets, the view constants, and the passes
+//! phase by phase ([`DomeRenderer::render`], and [`DomeRenderer::render_shared`] for
+//! the six faces of a 360° frame with one range).
 
-use super::{DomeRenderer, HISTOGRAM_SIDE, check_gpu};
+use super::DomeRenderer;
 use crate::render::RenderError;
-use crate::render::binding;
-use crate::render::caption::CaptionView;
-use crate::render::particles::INSTANCE_STRIDE;
-use crate::render::settings::Look;
+use crate::render::gpu::{Gpu, scoped};
+use crate::render::pass::{Frame, HdrTarget, Phase};
+use crate::render::target::texture_2d;
 
 impl DomeRenderer {
     /// Draws the uploaded particles with the current settings into `view`, a
@@ -23,21 +21,18 @@ impl DomeRenderer {
         view: &wgpu::TextureView,
         size_px: [u32; 2],
     ) -> Result<(), RenderError> {
+        let gpu = Gpu::new(device, queue);
         self.ensure_hdr(device, size_px, 1)?;
         let range_weight = self.begin_frame(queue);
-        self.write_constants(device, queue, size_px, range_weight)?;
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("dome frame"),
-        });
-        self.encode_sprites(&mut encoder, 0);
-        if self.settings.look == Look::ColumnDensity {
-            self.encode_histogram(&mut encoder, 0, size_px, true);
-            self.encode_range(&mut encoder);
-        }
-        self.encode_tonemap(&mut encoder, 0, view);
-        queue.submit([encoder.finish()]);
-        check_gpu(scope)
+        self.write_constants(&gpu, size_px, range_weight)?;
+        gpu.scoped(wgpu::ErrorFilter::Validation, || {
+            let mut encoder = gpu.encoder("dome frame");
+            for phase in [Phase::Accumulate, Phase::Resolve, Phase::Output] {
+                self.record(&mut encoder, phase, 0, view, size_px);
+            }
+            gpu.submit(encoder);
+            Ok(())
+        })
     }
 
     /// Draws several views of the same particles that share one column-density range:
@@ -57,79 +52,93 @@ impl DomeRenderer {
         finish_each: bool,
     ) -> Result<(), RenderError> {
         let saved_rotation = self.view_rotation;
-        let result = self.render_shared_inner(device, queue, views, size_px, finish_each);
+        let gpu = Gpu::new(device, queue);
+        let result = self.render_shared_inner(&gpu, views, size_px, finish_each);
         self.view_rotation = saved_rotation;
         result
     }
 
     fn render_shared_inner(
         &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
+        gpu: &Gpu<'_>,
         views: &[(&wgpu::TextureView, Option<glam::Mat4>)],
         size_px: [u32; 2],
         finish_each: bool,
     ) -> Result<(), RenderError> {
-        self.ensure_hdr(device, size_px, views.len())?;
-        let range_weight = self.begin_frame(queue);
-        let column = self.settings.look == Look::ColumnDensity;
-        let finish = || {
+        let Some(&(first_view, _)) = views.first() else {
+            return Ok(());
+        };
+        self.ensure_hdr(gpu.device, size_px, views.len())?;
+        let range_weight = self.begin_frame(gpu.queue);
+        let submit = |encoder: wgpu::CommandEncoder| {
+            gpu.submit(encoder);
             if finish_each {
-                let _ = device.poll(wgpu::PollType::wait_indefinitely());
+                let _ = gpu.device.poll(wgpu::PollType::wait_indefinitely());
             }
         };
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        // Accumulate every view, and (column density) one histogram over all of them.
-        for (k, (_, rotation)) in views.iter().enumerate() {
-            self.view_rotation = *rotation;
-            self.write_constants(device, queue, size_px, range_weight)?;
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("shared view: sprites"),
-            });
-            self.encode_sprites(&mut encoder, k);
-            if column {
-                self.encode_histogram(&mut encoder, k, size_px, k == 0);
+        gpu.scoped(wgpu::ErrorFilter::Validation, || {
+            // Accumulate every view (and, column density, one histogram over all).
+            for (k, (view, rotation)) in views.iter().enumerate() {
+                self.view_rotation = *rotation;
+                self.write_constants(gpu, size_px, range_weight)?;
+                let mut encoder = gpu.encoder("shared view: sprites");
+                self.record(&mut encoder, Phase::Accumulate, k, view, size_px);
+                submit(encoder);
             }
-            queue.submit([encoder.finish()]);
-            finish();
+            // The range of all of them.
+            let mut encoder = gpu.encoder("shared view: range");
+            self.record(&mut encoder, Phase::Resolve, 0, first_view, size_px);
+            submit(encoder);
+            // Every view's output with that range (the caption per view).
+            for (k, (view, rotation)) in views.iter().enumerate() {
+                self.view_rotation = *rotation;
+                self.write_constants(gpu, size_px, range_weight)?;
+                let mut encoder = gpu.encoder("shared view: tone map");
+                self.record(&mut encoder, Phase::Output, k, view, size_px);
+                submit(encoder);
+            }
+            Ok(())
+        })
+    }
+
+    /// Records every pass's work of `phase` for view `slot` (output `view`).
+    fn record(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        phase: Phase,
+        slot: usize,
+        view: &wgpu::TextureView,
+        size_px: [u32; 2],
+    ) {
+        let frame = Frame {
+            settings: &self.settings,
+            particles: &self.particles.buffer,
+            slot,
+            size_px,
+            targets: &self.hdr,
+            output: view,
+        };
+        for pass in &self.passes {
+            pass.record(encoder, phase, &frame);
         }
-        if column {
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("shared view: range"),
-            });
-            self.encode_range(&mut encoder);
-            queue.submit([encoder.finish()]);
-            finish();
-        }
-        // Tone-map every view with that range (the caption per view).
-        for (k, (view, rotation)) in views.iter().enumerate() {
-            self.view_rotation = *rotation;
-            self.write_constants(device, queue, size_px, range_weight)?;
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("shared view: tone map"),
-            });
-            self.encode_tonemap(&mut encoder, k, view);
-            queue.submit([encoder.finish()]);
-            finish();
-        }
-        check_gpu(scope)
     }
 
     /// Starts a frame: the colour table, live smoothing's clock and framing. Returns
     /// the weight of this frame's column-density range (0 with the range frozen).
     fn begin_frame(&mut self, queue: &wgpu::Queue) -> f32 {
-        self.write_lut(queue);
+        self.shared.lut.write(queue, self.settings.colormap);
         // Live smoothing: the weight of this frame's range and framing, from the time
         // since the last render; without smoothing (export) this frame alone.
+        let framing = &mut self.framing;
         let now = std::time::Instant::now();
-        let weight = match (self.smoothing, self.last_render) {
+        let weight = match (framing.smoothing, framing.last_render) {
             (Some(sm), Some(last)) => sm.weight((now - last).as_secs_f32()),
             _ => 1.0,
         };
-        if self.smoothing.is_some() {
-            self.last_render = Some(now);
+        if framing.smoothing.is_some() {
+            framing.last_render = Some(now);
         }
-        self.view_cloud = match (self.view_cloud, self.cloud) {
+        framing.view_cloud = match (framing.view_cloud, framing.cloud) {
             (Some(v), Some(c)) if weight < 1.0 => {
                 Some(crate::render::exposure::blend_frames(&v, &c, weight))
             }
@@ -142,117 +151,61 @@ impl DomeRenderer {
         }
     }
 
-    /// Writes the pass constants and the caption's for the current settings and view
-    /// rotation, and rebinds a changed caption texture.
+    /// Writes the view constants and the caption's for the current settings and view
+    /// rotation, and binds the passes anew over changed targets or caption texture.
     fn write_constants(
         &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
+        gpu: &Gpu<'_>,
         size_px: [u32; 2],
         range_weight: f32,
     ) -> Result<(), RenderError> {
         let globals = self.globals(size_px, range_weight)?;
-        queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
-        self.caption.prepare(
-            device,
-            queue,
-            &CaptionView {
-                settings: &self.settings,
-                view_rotation: self.view_rotation,
-            },
-        );
-        let generation = self.caption.generation();
-        for k in 0..self.hdr.len() {
-            if self.hdr[k].caption_generation != generation {
-                let bind_group = self.tonemap_bind_group(device, &self.hdr[k].view);
-                self.hdr[k].bind_group = bind_group;
-                self.hdr[k].caption_generation = generation;
+        self.shared.constants.write(gpu.queue, &globals);
+        self.shared
+            .caption
+            .prepare(gpu.device, gpu.queue, &self.settings, self.view_rotation);
+        let generation = self.shared.caption.generation();
+        if self.bound_caption != Some(generation) {
+            for pass in &mut self.passes {
+                pass.bind(gpu, &self.shared, &self.hdr);
             }
+            self.bound_caption = Some(generation);
         }
         Ok(())
     }
 
-    /// The sprite pass into HDR target `slot`.
-    fn encode_sprites(&self, encoder: &mut wgpu::CommandEncoder, slot: usize) {
-        let hdr = &self.hdr[slot];
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("sprites"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &hdr.view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        if let (Some(instances), true) = (&self.instances, self.instance_count > 0) {
-            pass.set_pipeline(&self.sprite_pipeline);
-            pass.set_bind_group(0, &self.sprite_bind_group, &[]);
-            pass.set_vertex_buffer(
-                0,
-                instances.slice(..u64::from(self.instance_count) * INSTANCE_STRIDE),
-            );
-            pass.draw(0..6, 0..self.instance_count);
-        }
-    }
-
-    /// Adds HDR target `slot`'s sample to the column-density histogram (cleared first
-    /// when `clear`).
-    fn encode_histogram(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        slot: usize,
+    /// At least `slots` HDR targets of `size_px` (all of them of that size).
+    fn ensure_hdr(
+        &mut self,
+        device: &wgpu::Device,
         size_px: [u32; 2],
-        clear: bool,
-    ) {
-        if clear {
-            encoder.clear_buffer(&self.histogram, 0, None);
+        slots: usize,
+    ) -> Result<(), RenderError> {
+        if self.hdr.first().is_some_and(|h| h.size_px != size_px) {
+            self.hdr.clear();
         }
-        let stride = (size_px[0].min(size_px[1]) / HISTOGRAM_SIDE).max(1);
-        let (gx, gy) = (
-            size_px[0].div_ceil(stride).div_ceil(16),
-            size_px[1].div_ceil(stride).div_ceil(16),
-        );
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("column-density histogram"),
-            timestamp_writes: None,
-        });
-        pass.set_bind_group(0, &self.hdr[slot].exposure_bind_group, &[]);
-        pass.set_pipeline(&self.exposure_pipeline);
-        pass.dispatch_workgroups(gx, gy, 1);
-    }
-
-    /// The column-density range from the histogram (blended into the last one by the
-    /// frame's range weight).
-    fn encode_range(&self, encoder: &mut wgpu::CommandEncoder) {
-        let Some(hdr) = self.hdr.first() else {
-            return;
-        };
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("column-density range"),
-            timestamp_writes: None,
-        });
-        pass.set_bind_group(0, &hdr.exposure_bind_group, &[]);
-        pass.set_pipeline(&self.range_pipeline);
-        pass.dispatch_workgroups(1, 1, 1);
-    }
-
-    /// The tone map of HDR target `slot` into `view`.
-    fn encode_tonemap(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        slot: usize,
-        view: &wgpu::TextureView,
-    ) {
-        let mut pass = binding::clear_pass(encoder, "tonemap", view);
-        pass.set_pipeline(&self.tonemap_pipeline);
-        pass.set_bind_group(0, &self.hdr[slot].bind_group, &[]);
-        pass.draw(0..3, 0..1);
+        if self.hdr.len() >= slots {
+            return Ok(());
+        }
+        let max = device.limits().max_texture_dimension_2d;
+        let [width, height] = size_px;
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(RenderError::TargetTooLarge { width, height, max });
+        }
+        while self.hdr.len() < slots {
+            let texture = scoped(device, wgpu::ErrorFilter::OutOfMemory, || {
+                Ok(texture_2d(
+                    device,
+                    "hdr accumulation",
+                    size_px,
+                    self.formats.hdr,
+                    wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                ))
+            })?;
+            let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+            self.hdr.push(HdrTarget { size_px, view });
+        }
+        self.bound_caption = None;
+        Ok(())
     }
 }

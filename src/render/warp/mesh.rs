@@ -115,7 +115,7 @@ impl WarpMesh {
             .next()
             .ok_or_else(|| err(1, "empty file: expected the mesh type (2) on line 1".into()))?;
         let kind: i64 = parse_fields::<i64>(l, 1, "the mesh type")
-            .map_err(|w| err(n, w))?
+            .map_err(|w| err(n, w.to_string()))?
             .remove(0);
         match kind {
             2 => {}
@@ -138,7 +138,7 @@ impl WarpMesh {
         let (n, l) = lines
             .next()
             .ok_or_else(|| err(end_line, "missing the line `nx ny`".into()))?;
-        let dims = parse_fields::<i64>(l, 2, "`nx ny`").map_err(|w| err(n, w))?;
+        let dims = parse_fields::<i64>(l, 2, "`nx ny`").map_err(|w| err(n, w.to_string()))?;
         let side = |name: &str, v: i64| -> Result<usize, MeshError> {
             let ok = usize::try_from(v)
                 .ok()
@@ -166,7 +166,7 @@ impl WarpMesh {
                     format!("wrong node count: more node lines than nx·ny = {nx}·{ny} = {count}"),
                 ));
             }
-            let f = parse_fields::<f32>(l, 5, "`x y u v i`").map_err(|w| err(n, w))?;
+            let f = parse_fields::<f32>(l, 5, "`x y u v i`").map_err(|w| err(n, w.to_string()))?;
             let node = WarpNode {
                 x: f[0],
                 y: f[1],
@@ -174,7 +174,7 @@ impl WarpMesh {
                 v: f[3],
                 intensity: f[4],
             };
-            check_node(&node).map_err(|w| err(n, w))?;
+            check_node(&node).map_err(|w| err(n, w.to_string()))?;
             nodes.push(node);
         }
         if nodes.len() != count {
@@ -258,55 +258,91 @@ impl WarpMesh {
     }
 }
 
+/// What is wrong with one line of a mesh file (the text of [`MeshError::Line`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+enum LineError {
+    /// Not the number of fields the line must have.
+    #[error("expected {want} number(s) {what}, found {found} field(s): {line:?}")]
+    FieldCount {
+        want: usize,
+        what: &'static str,
+        found: usize,
+        line: String,
+    },
+    /// A field that is not a number.
+    #[error("field {index} of {what} is not a number: {word:?}")]
+    NotANumber {
+        index: usize,
+        what: &'static str,
+        word: String,
+    },
+    /// A node value that is infinite or NaN.
+    #[error("{name} = {value} is not a finite number")]
+    NotFinite { name: &'static str, value: f32 },
+    /// A node value outside its range.
+    #[error("{name} = {value} is out of range; allowed {allowed}")]
+    OutOfRange {
+        name: &'static str,
+        value: f32,
+        allowed: &'static str,
+    },
+}
+
 /// Splits `line` into exactly `want` numbers, or says what is wrong.
 fn parse_fields<T: std::str::FromStr>(
     line: &str,
     want: usize,
-    what: &str,
-) -> Result<Vec<T>, String> {
+    what: &'static str,
+) -> Result<Vec<T>, LineError> {
     let words: Vec<&str> = line.split_whitespace().collect();
     if words.len() != want {
-        return Err(format!(
-            "expected {want} number(s) {what}, found {} field(s): {line:?}",
-            words.len()
-        ));
+        return Err(LineError::FieldCount {
+            want,
+            what,
+            found: words.len(),
+            line: line.to_owned(),
+        });
     }
     words
         .iter()
         .enumerate()
         .map(|(k, w)| {
-            w.parse::<T>()
-                .map_err(|_| format!("field {} of {what} is not a number: {w:?}", k + 1))
+            w.parse::<T>().map_err(|_| LineError::NotANumber {
+                index: k + 1,
+                what,
+                word: (*w).to_owned(),
+            })
         })
         .collect()
 }
 
-fn check_node(p: &WarpNode) -> Result<(), String> {
-    for (name, v) in [
+fn check_node(p: &WarpNode) -> Result<(), LineError> {
+    for (name, value) in [
         ("x", p.x),
         ("y", p.y),
         ("u", p.u),
         ("v", p.v),
         ("i", p.intensity),
     ] {
-        if !v.is_finite() {
-            return Err(format!("{name} = {v} is not a finite number"));
+        if !value.is_finite() {
+            return Err(LineError::NotFinite { name, value });
         }
     }
+    let out_of_range = |name, value, allowed| {
+        Err(LineError::OutOfRange {
+            name,
+            value,
+            allowed,
+        })
+    };
     if p.x.abs() > MAX_ABS_X {
-        return Err(format!(
-            "x = {} is out of range; allowed [-aspect, aspect] with aspect <= 4",
-            p.x
-        ));
+        return out_of_range("x", p.x, "[-aspect, aspect] with aspect <= 4");
     }
     if p.y.abs() > MAX_ABS_Y {
-        return Err(format!("y = {} is out of range; allowed [-1, 1]", p.y));
+        return out_of_range("y", p.y, "[-1, 1]");
     }
     if p.intensity > MAX_INTENSITY {
-        return Err(format!(
-            "i = {} is out of range; allowed <= 1 (i < 0 marks a node not drawn)",
-            p.intensity
-        ));
+        return out_of_range("i", p.intensity, "<= 1 (i < 0 marks a node not drawn)");
     }
     Ok(())
 }

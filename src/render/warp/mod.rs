@@ -3,18 +3,17 @@
 //!
 //! - [`mesh`]: the `.data` file format, parsed and checked (file:line errors).
 //! - [`mirror`]: a mesh computed from the mirror set-up's geometry.
-//! - [`pass`]: the GPU pass (`shaders/warp.wgsl`).
+//! - the GPU pass, [`WarpPass`], is [`crate::render::pass::warp`].
 //!
 //! The standard 16:9 set-up ([`mirror::MirrorSetup::default`], 1920x1080-shaped) ships
 //! as `assets/warp/mirror-16x9.data`, embedded ([`STANDARD_16X9`]).
 
 pub mod mesh;
 pub mod mirror;
-pub mod pass;
 
+pub use crate::render::pass::warp::WarpPass;
 pub use mesh::{MeshError, WarpMesh, WarpNode};
 pub use mirror::{MirrorSetup, MirrorSetupError};
-pub use pass::WarpPass;
 
 /// The standard 16:9 spherical-mirror mesh (`assets/warp/mirror-16x9.data`), written by
 /// `vplanet warp-mesh --nodes 64x36 --aspect 16:9` with the default set-up.

@@ -1,13 +1,14 @@
 //! Opening a GPU device without a window (export, tests, benchmarks).
 
-use super::RenderError;
+use crate::render::RenderError;
+use crate::render::caps;
 
 /// An instance with its adapter, device and queue, torn down in dependency order.
 ///
 /// The fields are declared (and so dropped) queue, device, adapter, instance; [`Drop`]
 /// first waits for the device to finish its work. Everything GPU-side a command opened is
 /// released before the command returns, never left to the process's exit handlers, where
-/// Mesa's own teardown would race with it (issue 20). Drop every buffer, texture and
+/// Mesa's own teardown would race with it (docs/shutdown.md). Drop every buffer, texture and
 /// pipeline made with `device` before the context: they keep the device alive.
 pub struct GpuContext {
     /// Its queue.
@@ -127,7 +128,7 @@ impl GpuContext {
     /// with a message naming the software drivers to install when there is none.
     ///
     /// Requests the adapter's own limits (large textures and readback buffers for 8192²
-    /// frames) and those of [`super::caps::WANTED_FEATURES`] it has.
+    /// frames) and those of [`caps::WANTED_FEATURES`] it has.
     pub fn new_headless() -> Result<Self, RenderError> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
@@ -142,7 +143,7 @@ impl GpuContext {
             instance,
             adapter,
             "vplanet headless device",
-            super::caps::WANTED_FEATURES,
+            caps::WANTED_FEATURES,
         )
     }
 
@@ -175,19 +176,19 @@ impl GpuContext {
         describe_adapter(&self.adapter)
     }
 
-    /// What the outputs need that this device lacks (see [`super::caps`]).
-    pub fn output_support(&self) -> super::caps::OutputSupport {
-        super::caps::OutputSupport::for_device(&self.adapter, self.device.features())
+    /// What the outputs need that this device lacks (see [`caps`]).
+    pub fn output_support(&self) -> caps::OutputSupport {
+        caps::OutputSupport::for_device(&self.adapter, self.device.features())
     }
 
     /// `Ok` when `output` runs on this device, else [`RenderError::Unsupported`]
     /// naming the adapter, the missing capability and what to do instead.
-    pub fn require(&self, output: super::caps::Output) -> Result<(), RenderError> {
+    pub fn require(&self, output: caps::Output) -> Result<(), RenderError> {
         match self.output_support().get(output).map(|s| &s.result) {
             Some(Err(missing)) => Err(RenderError::Unsupported {
                 output: output.name(),
                 adapter: self.adapter_summary(),
-                missing: missing.clone(),
+                missing: missing.to_string(),
             }),
             _ => Ok(()),
         }

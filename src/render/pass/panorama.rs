@@ -2,12 +2,16 @@
 //! equirectangular (2:1) or a 3 × 2 cube-map frame. Geometry in
 //! [`crate::render::projection360`]; shader `shaders/panorama.wgsl`.
 
-use super::binding;
 use bytemuck::{Pod, Zeroable};
 
-use super::projection360::CUBE_FACES;
-use super::settings::Projection;
-use super::{DomeRenderer, RenderError};
+use crate::render::gpu::format::{OutputEncoding, SrgbBy, output_encoding, source_decoding};
+use crate::render::gpu::layout::{self, bind_group, linear_clamp_sampler, sequential};
+use crate::render::gpu::pipeline::{RenderPipelineDesc, clear_pass, render_pipeline};
+use crate::render::gpu::scoped;
+use crate::render::gpu::uniforms::{Uniform, UniformBuffer};
+use crate::render::projection360::CUBE_FACES;
+use crate::render::settings::Projection;
+use crate::render::{DomeRenderer, RenderError};
 
 /// Which 360° frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -42,12 +46,35 @@ impl PanoramaKind {
     }
 }
 
-/// NOTE: keep in sync with `PanoramaGlobals` in shaders/panorama.wgsl.
+/// Constants of `shaders/panorama.wgsl` (members described there).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct PanoramaGlobals {
-    frame: [f32; 4],
-    codec: [f32; 4],
+pub(crate) struct PanoramaGlobals {
+    size_px: [f32; 2],
+    kind: u32,
+    face_side_px: f32,
+    decode_srgb: u32,
+    encode_srgb: u32,
+}
+
+/// Values of [`PanoramaGlobals`]' `kind` (the WGSL constants of the same names).
+const PANORAMA_EQUIRECT: u32 = 0;
+const PANORAMA_CUBEMAP: u32 = 1;
+
+impl Uniform for PanoramaGlobals {
+    const WGSL_STRUCT: &'static str = "PanoramaGlobals";
+    const SHADER: &'static str = "panorama.wgsl";
+    const MEMBERS: &'static [(&'static str, usize)] = crate::uniform_members!(PanoramaGlobals {
+        size_px,
+        kind,
+        face_side_px,
+        decode_srgb,
+        encode_srgb
+    });
+    const CONSTANTS: &'static [(&'static str, u32)] = &[
+        ("PANORAMA_EQUIRECT", PANORAMA_EQUIRECT),
+        ("PANORAMA_CUBEMAP", PANORAMA_CUBEMAP),
+    ];
 }
 
 /// The format of the faces: what the dome renderer writes for the panorama (sRGB-encoded
@@ -63,10 +90,12 @@ pub const FACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 /// more of memory).
 const FACE_LAYERS: u32 = 7;
 
+/// The face texture's views: one per face to draw into, the array to sample, and the
+/// pass's bind group over it.
 struct Faces {
     side_px: u32,
     layers: Vec<wgpu::TextureView>,
-    array: wgpu::TextureView,
+    bind_group: wgpu::BindGroup,
 }
 
 /// Renders 360° frames with a [`DomeRenderer`] (created with [`FACE_FORMAT`]).
@@ -75,16 +104,10 @@ pub struct PanoramaPass {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
-    globals: wgpu::Buffer,
-    encode_output: bool,
+    globals: UniformBuffer<PanoramaGlobals>,
+    decoding: SrgbBy,
+    encoding: OutputEncoding,
     faces: Option<Faces>,
-}
-
-fn check_gpu(scope: wgpu::ErrorScopeGuard) -> Result<(), RenderError> {
-    match pollster::block_on(scope.pop()) {
-        None => Ok(()),
-        Some(e) => Err(RenderError::Gpu(e.to_string())),
-    }
 }
 
 impl PanoramaPass {
@@ -94,54 +117,41 @@ impl PanoramaPass {
         kind: PanoramaKind,
         output_format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
-        let encode_output = binding::shader_encodes_output(output_format)?;
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = binding::shader_module(device, "panorama.wgsl")?;
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("panorama layout"),
-            entries: &[
-                binding::constants_entry(0, wgpu::ShaderStages::FRAGMENT),
-                binding::texture_entry(
-                    1,
-                    wgpu::ShaderStages::FRAGMENT,
-                    wgpu::TextureViewDimension::D2Array,
-                    true,
-                ),
-                binding::sampler_entry(2, wgpu::ShaderStages::FRAGMENT),
-            ],
-        });
-        let pipeline = binding::render_pipeline(
-            device,
-            &binding::PipelineSpec {
+        let decoding = source_decoding(FACE_FORMAT)?;
+        let encoding = output_encoding(output_format)?;
+        scoped(device, wgpu::ErrorFilter::Validation, || {
+            // Constants, the faces, their sampler.
+            let layout = sequential(
+                device,
+                "panorama layout",
+                wgpu::ShaderStages::FRAGMENT,
+                &[
+                    layout::constants(),
+                    layout::texture(wgpu::TextureViewDimension::D2Array, true),
+                    layout::sampler(),
+                ],
+            );
+            let desc = RenderPipelineDesc {
                 label: "panorama pipeline",
-                layout: &layout,
-                module: &module,
+                shader: "panorama.wgsl",
                 vertex: "vs_fullscreen",
                 fragment: "fs_panorama",
                 buffers: &[],
                 format: output_format,
                 blend: None,
-            },
-        );
-        let sampler = binding::linear_clamp_sampler(device, "panorama sampler");
-        let globals = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("panorama globals"),
-            size: std::mem::size_of::<PanoramaGlobals>() as u64,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        check_gpu(scope)?;
-        Ok(Self {
-            kind,
-            pipeline,
-            layout,
-            sampler,
-            globals,
-            encode_output,
-            faces: None,
+            };
+            Ok(Self {
+                kind,
+                pipeline: render_pipeline(device, &desc, &layout)?,
+                layout,
+                sampler: linear_clamp_sampler(device, "panorama sampler"),
+                globals: UniformBuffer::new(device, "panorama globals"),
+                decoding,
+                encoding,
+                faces: None,
+            })
         })
     }
-
     /// Which frame this pass makes.
     pub fn kind(&self) -> PanoramaKind {
         self.kind
@@ -159,22 +169,23 @@ impl PanoramaPass {
                 max,
             });
         }
-        let scope = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("panorama faces"),
-            size: wgpu::Extent3d {
-                width: side_px,
-                height: side_px,
-                depth_or_array_layers: FACE_LAYERS,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: FACE_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        check_gpu(scope)?;
+        let texture = scoped(device, wgpu::ErrorFilter::OutOfMemory, || {
+            Ok(device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("panorama faces"),
+                size: wgpu::Extent3d {
+                    width: side_px,
+                    height: side_px,
+                    depth_or_array_layers: FACE_LAYERS,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: FACE_FORMAT,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            }))
+        })?;
         let layers = (0..6)
             .map(|k| {
                 texture.create_view(&wgpu::TextureViewDescriptor {
@@ -192,10 +203,20 @@ impl PanoramaPass {
             array_layer_count: Some(6),
             ..Default::default()
         });
+        let bind_group = bind_group(
+            device,
+            "panorama bind group",
+            &self.layout,
+            &[
+                self.globals.binding(),
+                wgpu::BindingResource::TextureView(&array),
+                wgpu::BindingResource::Sampler(&self.sampler),
+            ],
+        );
         self.faces = Some(Faces {
             side_px,
             layers,
-            array,
+            bind_group,
         });
         Ok(())
     }
@@ -216,6 +237,40 @@ impl PanoramaPass {
         }
         let side = self.kind.face_side(size_px);
         self.ensure_faces(device, side)?;
+        self.draw_faces(device, queue, renderer, side)?;
+        self.globals.write(
+            queue,
+            &PanoramaGlobals {
+                size_px: [size_px[0] as f32, size_px[1] as f32],
+                kind: match self.kind {
+                    PanoramaKind::Equirect => PANORAMA_EQUIRECT,
+                    PanoramaKind::Cubemap => PANORAMA_CUBEMAP,
+                },
+                face_side_px: side as f32,
+                decode_srgb: self.decoding.shader_flag(),
+                encode_srgb: self.encoding.srgb.shader_flag(),
+            },
+        );
+        scoped(device, wgpu::ErrorFilter::Validation, || {
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("panorama"),
+            });
+            self.record(&mut encoder, target);
+            queue.submit([encoder.finish()]);
+            Ok(())
+        })
+    }
+
+    /// The six faces of side `side` drawn by `renderer` with one column-density range
+    /// (one histogram over all of them), so the frame has the domemaster's look,
+    /// without seams.
+    fn draw_faces(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        renderer: &mut DomeRenderer,
+        side: u32,
+    ) -> Result<(), RenderError> {
         let Some(faces) = &self.faces else {
             return Err(RenderError::Gpu("panorama faces missing".into()));
         };
@@ -224,8 +279,6 @@ impl PanoramaPass {
         face_settings.projection = Projection::Perspective;
         face_settings.perspective_fov_deg = 90.0;
         renderer.set_settings(face_settings)?;
-        // One column-density range for the six faces (one histogram over all of
-        // them), so the frame has the domemaster's look, without seams.
         // On wgpu's GL backend (llvmpipe, measured) the faces submitted back to back
         // lost their captions (of a caption straddling two faces at 1024 × 512, half
         // the ink, at 2048 × 1024 all of it), while each face drawn alone was right:
@@ -238,42 +291,17 @@ impl PanoramaPass {
             .collect();
         let result = renderer.render_shared(device, queue, &views, [side, side], finish_each_face);
         renderer.set_settings(saved)?;
-        result?;
+        result
+    }
 
-        let g = PanoramaGlobals {
-            frame: [
-                size_px[0] as f32,
-                size_px[1] as f32,
-                match self.kind {
-                    PanoramaKind::Equirect => 0.0,
-                    PanoramaKind::Cubemap => 1.0,
-                },
-                side as f32,
-            ],
-            codec: [1.0, if self.encode_output { 1.0 } else { 0.0 }, 0.0, 0.0],
-        };
-        queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let bind_group = binding::bind_group(
-            device,
-            "panorama bind group",
-            &self.layout,
-            &[
-                self.globals.as_entire_binding(),
-                wgpu::BindingResource::TextureView(&faces.array),
-                wgpu::BindingResource::Sampler(&self.sampler),
-            ],
-        );
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("panorama"),
-        });
-        {
-            let mut pass = binding::clear_pass(&mut encoder, "panorama", target);
+    /// Records the resampling of the faces drawn last into `target` (nothing before the
+    /// first [`Self::render`]).
+    pub fn record(&self, encoder: &mut wgpu::CommandEncoder, target: &wgpu::TextureView) {
+        let mut pass = clear_pass(encoder, "panorama", target);
+        if let Some(faces) = &self.faces {
             pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &bind_group, &[]);
+            pass.set_bind_group(0, &faces.bind_group, &[]);
             pass.draw(0..3, 0..1);
         }
-        queue.submit([encoder.finish()]);
-        check_gpu(scope)
     }
 }

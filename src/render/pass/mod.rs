@@ -1,0 +1,22 @@
+//! The renderer's passes, one file each. A pass owns its pipeline, bind-group layout,
+//! bind groups and constants; it is built for its target format (`new(&Gpu, formats)`
+//! for the dome passes, `new(&wgpu::Device, …, format)` for those after the renderer)
+//! and records its work into a command encoder (`record(&self, encoder, …)`).
+//!
+//! The dome passes ([`DomePass`]: [`sprites`], [`exposure`], [`tonemap`]) run inside
+//! [`crate::render::DomeRenderer`] over its HDR targets, in the order of its pass list,
+//! phase by phase ([`Phase`]); [`caption`] is the caption layer the tone map composites.
+//! The passes after the renderer take its output image: [`warp`] (a spherical-mirror
+//! mesh), [`panorama`] (360° frames from six faces) and [`blit`] (the dome image onto a
+//! window surface).
+
+pub mod blit;
+pub mod caption;
+pub mod exposure;
+mod frame;
+pub mod panorama;
+pub mod sprites;
+pub mod tonemap;
+pub mod warp;
+
+pub use frame::{ColormapLut, DomePass, Formats, Frame, HdrTarget, ParticleBuffer, Phase, Shared};
