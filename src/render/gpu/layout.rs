@@ -9,8 +9,8 @@
 /// WGSL, not a uniform buffer. Mesa 22.3's lavapipe recompiles a shader whose branches
 /// test uniform-buffer values ("inlined uniforms") every time its pipeline is bound and
 /// never frees the code: 0.3 MiB per frame drawn (docs/reliability.md, "Live soak"). It
-/// inlines only uniform-buffer loads; the values and layout (all `vec4<f32>` and
-/// `mat4x4<f32>`) are the same in a storage buffer.
+/// inlines only uniform-buffer loads. The structs' layout in a storage buffer follows
+/// WGSL's rules, which `tests/render_uniforms.rs` holds the Rust twins to.
 pub fn constants() -> wgpu::BindingType {
     wgpu::BindingType::Buffer {
         ty: wgpu::BufferBindingType::Storage { read_only: true },
