@@ -191,7 +191,7 @@ fn the_equirect_frame_shows_the_caption_across_a_face_edge() {
     let kind = PanoramaKind::Equirect;
     let size = kind.frame_size(512);
     let mut pass =
-        PanoramaPass::new(&gpu.device, kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+        PanoramaPass::new(&gpu.gpu(), kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
     let target = vplanet::render::OffscreenTarget::new(
         &gpu.device,
         size,

@@ -188,7 +188,7 @@ fn render360(
 ) -> ([u32; 2], Vec<f32>) {
     let size = kind.frame_size(height);
     let mut pass =
-        PanoramaPass::new(&gpu.device, kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+        PanoramaPass::new(&gpu.gpu(), kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
     let target =
         OffscreenTarget::new(&gpu.device, size, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
     pass.render(&gpu.device, &gpu.queue, r, target.view(), size)
@@ -402,7 +402,7 @@ fn column_density_range_is_shared_across_the_faces() {
             .unwrap();
         let size = kind.frame_size(512);
         let mut pass =
-            PanoramaPass::new(&gpu.device, kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+            PanoramaPass::new(&gpu.gpu(), kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
         let target =
             OffscreenTarget::new(&gpu.device, size, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
         pass.render(&gpu.device, &gpu.queue, &mut r, target.view(), size)

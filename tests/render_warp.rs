@@ -53,7 +53,7 @@ fn domemaster(gpu: &GpuContext) -> (Vec<u8>, wgpu::Texture) {
 }
 
 fn warp(gpu: &GpuContext, mesh: &WarpMesh, source: &wgpu::Texture, size: [u32; 2]) -> Vec<u8> {
-    let pass = WarpPass::new(&gpu.device, mesh, FORMAT, FORMAT).unwrap();
+    let pass = WarpPass::new(&gpu.gpu(), mesh, FORMAT, FORMAT).unwrap();
     let target = OffscreenTarget::new(&gpu.device, size, FORMAT).unwrap();
     let view = source.create_view(&Default::default());
     pass.render(&gpu.device, &gpu.queue, &view, target.view(), size)

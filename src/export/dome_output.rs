@@ -45,13 +45,13 @@ impl DomeOutput {
         })?;
         if let Some(kind) = opts.panorama {
             let renderer = DomeRenderer::new(&gpu.device, &gpu.queue, FACE_FORMAT)?;
-            let pass = PanoramaPass::new(&gpu.device, kind, format)?;
+            let pass = PanoramaPass::new(&gpu.gpu(), kind, format)?;
             return Ok((renderer, DomeOutput::Panorama(pass)));
         }
         if let Some(name) = &opts.warp {
             let mesh = load_mesh(name)?;
             let renderer = DomeRenderer::new(&gpu.device, &gpu.queue, FACE_FORMAT)?;
-            let pass = Box::new(WarpPass::new(&gpu.device, &mesh, FACE_FORMAT, format)?);
+            let pass = Box::new(WarpPass::new(&gpu.gpu(), &mesh, FACE_FORMAT, format)?);
             let size_px = [opts.size_px, opts.size_px];
             let texture = crate::render::target::texture_2d(
                 &gpu.device,

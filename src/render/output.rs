@@ -2,6 +2,7 @@
 //! show's dome window): the domemaster as it is, warped through a spherical-mirror mesh
 //! onto the target, or resampled into a 360° frame.
 
+use super::gpu::Gpu;
 use super::panorama::{FACE_FORMAT, PanoramaKind, PanoramaPass};
 use super::warp::{WarpMesh, WarpPass};
 use super::{DomeRenderer, RenderError};
@@ -53,18 +54,19 @@ impl OutputStage {
         kind: &OutputKind,
         format: wgpu::TextureFormat,
     ) -> Result<(DomeRenderer, Self), RenderError> {
+        let gpu = Gpu::new(device, queue);
         let (renderer_format, stage) = match kind {
             OutputKind::Direct => (format, Stage::Direct),
             OutputKind::Warp(mesh) => (
                 FACE_FORMAT,
                 Stage::Warp {
-                    pass: Box::new(WarpPass::new(device, mesh, FACE_FORMAT, format)?),
+                    pass: Box::new(WarpPass::new(&gpu, mesh, FACE_FORMAT, format)?),
                     source: None,
                 },
             ),
             OutputKind::Panorama(k) => (
                 FACE_FORMAT,
-                Stage::Panorama(PanoramaPass::new(device, *k, format)?),
+                Stage::Panorama(PanoramaPass::new(&gpu, *k, format)?),
             ),
         };
         let renderer = DomeRenderer::new(device, queue, renderer_format)?;

@@ -171,6 +171,11 @@ impl GpuContext {
         })
     }
 
+    /// The device and queue, borrowed, as the passes take them.
+    pub fn gpu(&self) -> super::Gpu<'_> {
+        super::Gpu::new(&self.device, &self.queue)
+    }
+
     /// One line naming the adapter and backend, for logs and benchmark reports.
     pub fn adapter_summary(&self) -> String {
         describe_adapter(&self.adapter)

@@ -1,7 +1,7 @@
 //! The renderer's passes, one file each. A pass owns its pipeline, bind-group layout,
-//! bind groups and constants; it is built for its target format (`new(&Gpu, formats)`
-//! for the dome passes, `new(&wgpu::Device, …, format)` for those after the renderer)
-//! and records its work into a command encoder (`record(&self, encoder, …)`).
+//! bind groups and constants; it is built for its target format (`new(&Gpu, …,
+//! format)`; the blit, which the window builds per surface format, from the device
+//! alone) and records its work into a command encoder (`record(&self, encoder, …)`).
 //!
 //! The dome passes ([`DomePass`]: [`sprites`], [`exposure`], [`tonemap`]) run inside
 //! [`crate::render::DomeRenderer`] over its HDR targets, in the order of its pass list,

@@ -7,8 +7,8 @@ use bytemuck::{Pod, Zeroable};
 use crate::render::gpu::format::{OutputEncoding, SrgbBy, output_encoding, source_decoding};
 use crate::render::gpu::layout::{self, bind_group, linear_clamp_sampler, sequential};
 use crate::render::gpu::pipeline::{RenderPipelineDesc, clear_pass, render_pipeline};
-use crate::render::gpu::scoped;
 use crate::render::gpu::uniforms::{Uniform, UniformBuffer};
+use crate::render::gpu::{Gpu, scoped};
 use crate::render::projection360::CUBE_FACES;
 use crate::render::settings::Projection;
 use crate::render::{DomeRenderer, RenderError};
@@ -113,10 +113,11 @@ pub struct PanoramaPass {
 impl PanoramaPass {
     /// Builds the resampling pipeline for views of `output_format`.
     pub fn new(
-        device: &wgpu::Device,
+        gpu: &Gpu<'_>,
         kind: PanoramaKind,
         output_format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
+        let device = gpu.device;
         let decoding = source_decoding(FACE_FORMAT)?;
         let encoding = output_encoding(output_format)?;
         scoped(device, wgpu::ErrorFilter::Validation, || {

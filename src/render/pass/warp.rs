@@ -8,8 +8,8 @@ use crate::render::RenderError;
 use crate::render::gpu::format::{SrgbBy, output_encoding, source_decoding};
 use crate::render::gpu::layout::{self, bind_group, linear_clamp_sampler, sequential};
 use crate::render::gpu::pipeline::{RenderPipelineDesc, clear_pass, render_pipeline};
-use crate::render::gpu::scoped;
 use crate::render::gpu::uniforms::{Uniform, UniformBuffer};
+use crate::render::gpu::{Gpu, scoped};
 use crate::render::warp::WarpMesh;
 
 /// Constants of `shaders/warp.wgsl` (members described there).
@@ -104,11 +104,12 @@ pub struct WarpPass {
 impl WarpPass {
     /// Uploads `mesh` and builds the pipeline for `source_format` -> `output_format`.
     pub fn new(
-        device: &wgpu::Device,
+        gpu: &Gpu<'_>,
         mesh: &WarpMesh,
         source_format: wgpu::TextureFormat,
         output_format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
+        let device = gpu.device;
         let decoding = source_decoding(source_format)?;
         let encoding = output_encoding(output_format)?.srgb;
         scoped(device, wgpu::ErrorFilter::Validation, || {
