@@ -1,4 +1,4 @@
-//! Captions on the dome (issue 11) on the real GPU pipeline (Mesa's lavapipe): where
+//! Captions on the dome on the real GPU pipeline (Mesa's lavapipe): where
 //! the caption lights pixels against the CPU model of its geometry, its curvature near
 //! the horizon, opacity / fade 0, and a show export that shows it from its key on.
 
@@ -191,7 +191,7 @@ fn the_equirect_frame_shows_the_caption_across_a_face_edge() {
     let kind = PanoramaKind::Equirect;
     let size = kind.frame_size(512);
     let mut pass =
-        PanoramaPass::new(&gpu.device, kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+        PanoramaPass::new(&gpu.gpu(), kind, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
     let target = vplanet::render::OffscreenTarget::new(
         &gpu.device,
         size,

@@ -1,7 +1,8 @@
 //! What a frame is drawn as after the dome renderer, at any target size (the live
 //! show's dome window): the domemaster as it is, warped through a spherical-mirror mesh
-//! onto the target, or resampled into a 360° frame (issue 12).
+//! onto the target, or resampled into a 360° frame.
 
+use super::gpu::Gpu;
 use super::panorama::{FACE_FORMAT, PanoramaKind, PanoramaPass};
 use super::warp::{WarpMesh, WarpPass};
 use super::{DomeRenderer, RenderError};
@@ -31,7 +32,7 @@ struct WarpSource {
 enum Stage {
     Direct,
     Warp {
-        pass: WarpPass,
+        pass: Box<WarpPass>,
         source: Option<WarpSource>,
     },
     Panorama(PanoramaPass),
@@ -53,18 +54,19 @@ impl OutputStage {
         kind: &OutputKind,
         format: wgpu::TextureFormat,
     ) -> Result<(DomeRenderer, Self), RenderError> {
+        let gpu = Gpu::new(device, queue);
         let (renderer_format, stage) = match kind {
             OutputKind::Direct => (format, Stage::Direct),
             OutputKind::Warp(mesh) => (
                 FACE_FORMAT,
                 Stage::Warp {
-                    pass: WarpPass::new(device, mesh, FACE_FORMAT, format)?,
+                    pass: Box::new(WarpPass::new(&gpu, mesh, FACE_FORMAT, format)?),
                     source: None,
                 },
             ),
             OutputKind::Panorama(k) => (
                 FACE_FORMAT,
-                Stage::Panorama(PanoramaPass::new(device, *k, format)?),
+                Stage::Panorama(PanoramaPass::new(&gpu, *k, format)?),
             ),
         };
         let renderer = DomeRenderer::new(device, queue, renderer_format)?;
@@ -101,7 +103,7 @@ impl OutputStage {
 }
 
 fn warp_source(device: &wgpu::Device, side_px: u32) -> WarpSource {
-    let texture = super::binding::texture_2d(
+    let texture = super::target::texture_2d(
         device,
         "warp domemaster",
         [side_px, side_px],
