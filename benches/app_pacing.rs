@@ -11,7 +11,7 @@
 
 use std::time::{Duration, Instant};
 
-use vplanet::app::playback::{DisplayFrame, Playback};
+use vplanet::app::playback::{DisplayFrame, DisplayPlayback};
 use vplanet::app::sim_thread::{SimHandle, SimThreadOptions};
 use vplanet::protocol::SimCommand;
 use vplanet::sim::Preset;
@@ -26,7 +26,7 @@ fn seconds() -> f64 {
 
 /// One render-loop "frame" without the GPU every 16 ms for `secs`, against `sim`;
 /// returns each frame's work and the states seen.
-fn drive(sim: &mut SimHandle, playback: &mut Playback, secs: f64) -> (Vec<Duration>, usize) {
+fn drive(sim: &mut SimHandle, playback: &mut DisplayPlayback, secs: f64) -> (Vec<Duration>, usize) {
     let mut out = DisplayFrame::default();
     let (mut work, mut states) = (Vec::new(), 0);
     let mut last = Instant::now();
@@ -71,7 +71,7 @@ fn render_side_work(secs: f64) {
         },
     )
     .expect("spawn");
-    let mut playback = Playback::new(1.0);
+    let mut playback = DisplayPlayback::new(1.0);
     let (mut work, states) = drive(&mut sim, &mut playback, secs);
     sim.control.send(SimCommand::Shutdown);
     work.sort();
@@ -98,7 +98,7 @@ fn playback_rate(secs: f64) {
         free_run: false,
     })
     .expect("spawn");
-    let mut render = Playback::new(speed);
+    let mut render = DisplayPlayback::new(speed);
     let mut start = None;
     let mut last = Instant::now();
     let until = Instant::now() + Duration::from_secs_f64(secs.min(3.0));

@@ -7,7 +7,8 @@ use std::time::{Duration, Instant};
 
 use vplanet::app::exchange::{SimState, state_exchange};
 use vplanet::app::playback::{
-    DisplayFrame, Keyframe, Playback, PlaybackClock, interpolate, lerp_periodic, subsample_index,
+    DisplayFrame, DisplayPlayback, Keyframe, PlaybackClock, interpolate, lerp_periodic,
+    subsample_index,
 };
 use vplanet::app::sim_thread::{SimHandle, SimTestHooks, SimThreadOptions};
 use vplanet::protocol::{SimCommand, SimEvent};
@@ -210,7 +211,7 @@ fn display_clock_never_passes_the_newest_state_and_follows_a_slow_simulation() {
 
 #[test]
 fn playback_interpolates_between_the_keyframes_that_bracket_the_display_time() {
-    let mut p = Playback::new(1.0);
+    let mut p = DisplayPlayback::new(1.0);
     let now = Instant::now();
     for (k, t) in [0.0, 0.1, 0.2].into_iter().enumerate() {
         let mut s = state(1, t, vec![0.25 + t as f32]);
@@ -314,7 +315,7 @@ fn restart_command_takes_effect_with_the_new_parameters() {
 
 /// Waits (a liveness bound only, not a threshold) for the state of step `step` and
 /// hands it to `playback` as arrived at the logical time `now`.
-fn wait_for_step(sim: &mut SimHandle, playback: &mut Playback, now: Instant, step: u64) {
+fn wait_for_step(sim: &mut SimHandle, playback: &mut DisplayPlayback, now: Instant, step: u64) {
     let until = Instant::now() + Duration::from_secs(60);
     loop {
         assert!(Instant::now() < until, "no state for step {step}");
@@ -355,7 +356,7 @@ fn render_side_work_per_frame_does_not_depend_on_a_slow_simulation() {
         },
     )
     .expect("spawn");
-    let mut playback = Playback::new(1.0);
+    let mut playback = DisplayPlayback::new(1.0);
     let mut out = DisplayFrame::default();
     let frame_dt = 1.0 / 60.0;
     let t0 = Instant::now();

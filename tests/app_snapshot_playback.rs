@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use vplanet::app::exchange::SimState;
-use vplanet::app::playback::{Playback as RenderPlayback, lerp_periodic};
+use vplanet::app::playback::{DisplayPlayback, lerp_periodic};
 use vplanet::app::sim_thread::SimHandle;
 use vplanet::app::snapshot_thread::{PUBLISH_EVERY_S, PlaybackThreadOptions, spawn_playback};
 use vplanet::protocol::{PlaybackInfo, SimCommand, SimEvent};
@@ -246,7 +246,7 @@ fn the_shown_time_advances_at_the_requested_speed() {
     let frame_dt = 1.0 / 60.0;
     let frames = 60;
     let mut h = spawn_playback(options(inputs, speed, false)).expect("spawn");
-    let mut render = RenderPlayback::new(speed);
+    let mut render = DisplayPlayback::new(speed);
     let mut now = Instant::now();
     let first = next_state(&mut h, Duration::from_secs(30)).expect("a state arrived");
     render.receive(&first, 0, now);
