@@ -212,7 +212,8 @@ fn malformed_mesh_files_are_refused() {
     for (name, text, line, what) in cases {
         let path = dir.join(name);
         std::fs::write(&path, text).unwrap();
-        let e = warp::load_mesh(path.to_str().unwrap())
+        let e = warp::WarpSource::File(path.clone())
+            .load()
             .unwrap_err()
             .to_string();
         assert!(
@@ -220,7 +221,8 @@ fn malformed_mesh_files_are_refused() {
             "{name}: {e}"
         );
     }
-    let e = warp::load_mesh("/nonexistent/m.data")
+    let e = warp::WarpSource::from_arg("/nonexistent/m.data")
+        .load()
         .unwrap_err()
         .to_string();
     assert!(
@@ -235,7 +237,9 @@ fn malformed_mesh_files_are_refused() {
 #[test]
 fn shipped_mirror_mesh_draws_the_zenith_where_it_says() {
     let gpu = support::gpu();
-    let mesh = warp::load_mesh(warp::STANDARD_16X9_NAME).unwrap();
+    let mesh = warp::WarpSource::from_arg(warp::STANDARD_16X9_NAME)
+        .load()
+        .unwrap();
     // A domemaster with one lit disc at the zenith (radius 6 texels).
     let side = 256u32;
     let mut px = vec![0u8; (side * side * 4) as usize];

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use super::plot::{
     DensityPanel, LinePlot, Series, density_figure, line_plot, line_plot_grid, palette,
 };
-use super::spectrum::{AzimuthalSpectrum, MODES, mode_noise_floor};
+use super::spectrum::{MODES, mode_noise_floor};
 use super::study::{MIN_BIN_COUNT, PANEL_LETTERS, PAPER_DELTAS, RunRecord, StudyError};
 use super::summary::{SUMMARY_HEADER, summarise, write_mode_columns};
 use crate::sim::config::DispersionMode;
@@ -128,12 +128,13 @@ fn combined_tables(records: &[RunRecord], figure_time: f64) -> [(&'static str, S
             );
         }
         let p = run_columns(r);
+        let leading = format!("{p},");
         for row in &r.rows {
             let vals: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
             let _ = writeln!(diag, "{p},{}", vals.join(","));
         }
         for sp in &r.spectra {
-            write_spectrum_rows(&mut spec, &p, sp);
+            super::study::spectrum_rows(sp, &leading, &mut spec);
             let s = sp.summary(MIN_BIN_COUNT);
             let _ = write!(modes, "{p},{:.4},{}", sp.time, s.bins_used);
             write_mode_columns(
@@ -159,28 +160,6 @@ fn combined_tables(records: &[RunRecord], figure_time: f64) -> [(&'static str, S
         ("modes.csv", modes),
         ("summary.csv", summary),
     ]
-}
-
-/// One row per radial bin of one spectrum, after the run's leading columns `p`.
-fn write_spectrum_rows(spec: &mut String, p: &str, sp: &AzimuthalSpectrum) {
-    for (i, b) in sp.bins.iter().enumerate() {
-        let _ = write!(
-            spec,
-            "{p},{:.6},{i},{:.4},{:.4},{},{:.6e}",
-            sp.time,
-            b.r_in,
-            b.r_out,
-            b.count,
-            b.floor()
-        );
-        for m in 0..MODES {
-            let _ = write!(spec, ",{:.6e}", b.amplitude[m]);
-        }
-        for m in 0..MODES {
-            let _ = write!(spec, ",{:.6}", b.phase[m]);
-        }
-        spec.push('\n');
-    }
 }
 
 /// The figures' subtitle: what the runs of one reading share.

@@ -251,11 +251,13 @@ pub fn diagnostics_header() -> String {
 /// Header of a run's spectrum CSV.
 pub const SPECTRUM_HEADER: &str = "time,bin,r_in,r_out,count,floor,A1,A2,A3,A4,psi1,psi2,psi3,psi4";
 
-fn spectrum_rows(s: &AzimuthalSpectrum, out: &mut String) {
+/// One CSV row per radial bin of a spectrum ([`SPECTRUM_HEADER`]), each after `leading`
+/// (empty, or the combined tables' run columns with their comma).
+pub(super) fn spectrum_rows(s: &AzimuthalSpectrum, leading: &str, out: &mut String) {
     for (i, b) in s.bins.iter().enumerate() {
         let _ = write!(
             out,
-            "{:.6},{},{:.4},{:.4},{},{:.6e}",
+            "{leading}{:.6},{},{:.4},{:.4},{},{:.6e}",
             s.time,
             i,
             b.r_in,
@@ -348,6 +350,7 @@ pub fn run(
         fs::write(&path, map.to_bytes()).map_err(|e| StudyError::io(&path, e))?;
         spectrum_rows(
             &azimuthal_spectrum(p, [com[0], com[1]], &edges, t),
+            "",
             &mut spec_csv,
         );
         progress(t, sim.step_count());

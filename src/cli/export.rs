@@ -71,7 +71,7 @@ pub struct ExportArgs {
     /// Spherical-mirror warp: a Paul Bourke .data mesh, or `mirror-16x9` (built in). The
     /// --size domemaster is drawn through it onto --projector-size frames.
     #[arg(long, value_name = "FILE.data")]
-    warp: Option<String>,
+    warp: Option<vplanet::render::warp::WarpSource>,
     /// Projector frame size with --warp, WxH (e.g. 1920x1080).
     #[arg(long, value_name = "WxH")]
     projector_size: Option<String>,

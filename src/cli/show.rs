@@ -86,7 +86,7 @@ pub struct ShowArgs {
     /// `mirror-16x9` (built in). The window shows the warped image at its own
     /// resolution (a projector-shaped window, e.g. 1920x1080 fullscreen).
     #[arg(long, value_name = "FILE.data")]
-    pub warp: Option<String>,
+    pub warp: Option<vplanet::render::warp::WarpSource>,
     /// Dome window projection: fisheye (domemaster), perspective, equirect (the full
     /// sphere, best in a 2:1 window) or cubemap (3x2 faces, best in a 3:2 window).
     /// Default: the saved choice (fisheye or perspective).
@@ -163,8 +163,7 @@ fn output_options(a: &ShowArgs) -> Result<(OutputKind, Option<vplanet::render::P
                      projection (allowed: --projection fisheye with --warp)"
                 );
             }
-            let mesh =
-                vplanet::render::warp::load_mesh(w).map_err(|e| anyhow::anyhow!("--warp: {e}"))?;
+            let mesh = w.load().map_err(|e| anyhow::anyhow!("--warp: {e}"))?;
             OutputKind::Warp(mesh)
         }
         (None, Some(k)) => OutputKind::Panorama(k),

@@ -2,7 +2,7 @@
 //! warped through a spherical-mirror mesh, or resampled into a 360° frame.
 
 use crate::render::panorama::{FACE_FORMAT, PanoramaKind, PanoramaPass};
-use crate::render::warp::{WarpPass, load_mesh};
+use crate::render::warp::WarpPass;
 use crate::render::{DomeRenderer, GpuContext, OffscreenTarget, RenderError};
 
 use super::{ExportError, ExportOptions};
@@ -48,8 +48,8 @@ impl DomeOutput {
             let pass = PanoramaPass::new(&gpu.gpu(), kind, format)?;
             return Ok((renderer, DomeOutput::Panorama(pass)));
         }
-        if let Some(name) = &opts.warp {
-            let mesh = load_mesh(name)?;
+        if let Some(source) = &opts.warp {
+            let mesh = source.load()?;
             let renderer = DomeRenderer::new(&gpu.device, &gpu.queue, FACE_FORMAT)?;
             let pass = Box::new(WarpPass::new(&gpu.gpu(), &mesh, FACE_FORMAT, format)?);
             let size_px = [opts.size_px, opts.size_px];
@@ -128,7 +128,7 @@ mod tests {
     #[test]
     fn warp_and_360_options_are_checked_before_work() {
         let ok = ExportOptions {
-            warp: Some("mirror-16x9".into()),
+            warp: Some(crate::render::warp::WarpSource::Standard16x9),
             projector_size_px: Some([1920, 1080]),
             ..opts()
         };
@@ -158,7 +158,7 @@ mod tests {
         let bad = dir.join("bad.data");
         std::fs::write(&bad, "2\n2 2\n0 0 0 0 1\n0 0 0 0 x\n").unwrap();
         let msg = e(ExportOptions {
-            warp: Some(bad.to_string_lossy().into_owned()),
+            warp: Some(crate::render::warp::WarpSource::File(bad.clone())),
             ..ok.clone()
         });
         assert!(

@@ -20,9 +20,11 @@ pub enum ExportError {
         /// The allowed range, in words.
         allowed: String,
     },
-    /// The `--warp` mesh is malformed or unreadable (file:line and what is wrong).
+    /// The `--warp` mesh is malformed or unreadable (file:line and what is wrong). The
+    /// mesh error's text, cause included, is this error's whole message (not also its
+    /// source, so a printed chain names the cause once).
     #[error("--warp: {0}")]
-    Warp(#[from] crate::render::warp::MeshError),
+    Warp(crate::render::warp::MeshError),
     /// The output directory cannot be created or written.
     #[error("--out {}: cannot write there", path.display())]
     OutputNotWritable {
@@ -91,4 +93,10 @@ pub enum ExportError {
     /// A pipeline thread could not be started or panicked.
     #[error("export thread {0} failed")]
     Thread(String),
+}
+
+impl From<crate::render::warp::MeshError> for ExportError {
+    fn from(e: crate::render::warp::MeshError) -> Self {
+        Self::Warp(e)
+    }
 }

@@ -8,6 +8,7 @@ use std::sync::Arc;
 
 use super::ExportError;
 use crate::render::panorama::PanoramaKind;
+use crate::render::warp::WarpSource;
 use crate::render::{CaptionSpec, DomeSettings};
 use crate::show::{FramePlan, ScheduledAction};
 
@@ -66,7 +67,7 @@ pub struct ExportOptions {
     pub panorama: Option<PanoramaKind>,
     /// Spherical-mirror warp mesh (`--warp`): a `.data` file or the built-in
     /// `mirror-16x9`; the `--size` domemaster is drawn through it.
-    pub warp: Option<String>,
+    pub warp: Option<WarpSource>,
     /// Projector frame size with `--warp` (`--projector-size WxH`).
     pub projector_size_px: Option<[u32; 2]>,
     /// A show's frames (`--show`): per frame the dome settings, the
@@ -322,7 +323,10 @@ impl ExportOptions {
         if self.panorama.is_some() && self.warp.is_some() {
             return Err(invalid(
                 "--warp",
-                self.warp.as_deref().unwrap_or_default(),
+                self.warp
+                    .as_ref()
+                    .map(ToString::to_string)
+                    .unwrap_or_default(),
                 "a warp needs the dome projection",
                 "--projection fisheye with --warp",
             ));
@@ -336,7 +340,7 @@ impl ExportOptions {
             )),
             (Some(name), None) => Err(invalid(
                 "--warp",
-                name,
+                name.to_string(),
                 "needs the projector's frame size",
                 "--projector-size WxH, e.g. 1920x1080",
             )),
@@ -349,7 +353,7 @@ impl ExportOptions {
                         "256..=8192 pixels per side",
                     ));
                 }
-                let mesh = crate::render::warp::load_mesh(name)?;
+                let mesh = name.load()?;
                 let mesh_aspect = mesh.aspect();
                 let aspect = w as f32 / h as f32;
                 if (mesh_aspect / aspect - 1.0).abs() > MESH_ASPECT_TOLERANCE {

@@ -252,6 +252,14 @@ const SLABS_PER_TASK: usize = 4;
 /// particle reads them: interpolation uses the same kernel and positions as the deposit,
 /// so every cell a particle reads holds (a positive weight of) that particle's own mass,
 /// and a cell with weight exactly zero contributes zero times a finite value.
+///
+/// The per-cell loop is one body on purpose: split into a per-slab pass with its face
+/// carry in a struct (the faces handed on through `&mut`), it measured 10-15 % slower
+/// (`vplanet bench --threads 1`, the flagship's gradient+pressure phase, 7.9 -> 8.7 ms).
+#[expect(
+    clippy::too_many_lines,
+    reason = "one hot loop; split, it measured slower (see the doc)"
+)]
 pub fn compute_field(
     shape: &GridShape,
     potential: &[f32],
@@ -259,7 +267,10 @@ pub fn compute_field(
     gas: Option<GasGrid<'_>>,
     field: &mut [[f32; 4]],
 ) {
+    let [nx, ny, nz] = shape.cells;
     let slab = shape.slab_len();
+    let inv_h = 1.0 / shape.cell_size;
+    let inv_2h = 0.5 * inv_h;
     // Each task does a run of consecutive slabs, so that the x faces, like the y and z
     // faces below, are evaluated once: a slab's upper x faces are the next slab's
     // lower ones (the same arguments in the same order: the same bits).
@@ -277,280 +288,181 @@ pub fn compute_field(
             };
             let (mut lower_x_next, mut upper_x) = (fresh(), fresh());
             for (s, out) in outs.chunks_mut(slab).enumerate() {
+                let i = t * SLABS_PER_TASK + s;
                 std::mem::swap(&mut lower_x_next, &mut upper_x);
-                let slab_pass = SlabPass {
-                    shape,
-                    potential,
-                    density,
-                    gas: gas.as_ref(),
-                    i: t * SLABS_PER_TASK + s,
-                    first_of_task: s == 0,
+                let lower_x_known = &lower_x_next;
+                let ip = wrap(i as isize + 1, nx) * slab;
+                let im = wrap(i as isize - 1, nx) * slab;
+                let i0 = i * slab;
+                let here = &potential[i0..i0 + slab];
+                let xp = &potential[ip..ip + slab];
+                let xm = &potential[im..im + slab];
+                let mass = &density[i0..i0 + slab];
+                // Linear reconstruction: each y and z face is evaluated once and reused by the
+                // next cell (NaN: not evaluated, the cell before was empty). The reused value is
+                // the same bits the next cell would compute (same function, same four cells).
+                // The constant reconstruction reuses its y and z faces the same way (the upper
+                // face of a cell is `face_pressure` of the same arguments, in the same order, as
+                // the lower face of the next: the same bits, half the square roots).
+                let mut upper_y = if reuse {
+                    vec![f32::NAN; nz]
+                } else {
+                    Vec::new()
                 };
-                slab_pass.run(&lower_x_next, &mut upper_x, out);
+                for j in 0..ny {
+                    let jp = wrap(j as isize + 1, ny) * nz;
+                    let jm = wrap(j as isize - 1, ny) * nz;
+                    let r = j * nz;
+                    let mut upper_z = f32::NAN;
+                    for k in 0..nz {
+                        if mass[r + k] <= 0.0 {
+                            if reuse {
+                                upper_x[r + k] = f32::NAN;
+                                upper_y[k] = f32::NAN;
+                                upper_z = f32::NAN;
+                            }
+                            continue;
+                        }
+                        let kp = wrap(k as isize + 1, nz);
+                        let km = wrap(k as isize - 1, nz);
+                        let c = r + k;
+                        let mut a = [
+                            -(xp[c] - xm[c]) * inv_2h,
+                            -(here[jp + k] - here[jm + k]) * inv_2h,
+                            -(here[r + kp] - here[r + km]) * inv_2h,
+                            here[c],
+                        ];
+                        if let Some(gas) = &gas {
+                            let g = gas.cells[i0 + c];
+                            let rho = g[0];
+                            if rho > 0.0 {
+                                let gamma = gas.eos.gamma();
+                                let literal = gas.surface == Surface::Literal;
+                                let [fx, fy, fz] = match gas.reconstruction {
+                                    Reconstruction::Constant => {
+                                        let p = gas.p(i0 + c);
+                                        let face = |o: usize, d: usize, upper: bool| {
+                                            let n = gas.cells[o];
+                                            let pn = gas.p(o);
+                                            match (upper, literal) {
+                                                (true, false) => face_pressure::<false>(
+                                                    gamma, rho, p, g[d], n[0], pn, n[d],
+                                                ),
+                                                (false, false) => face_pressure::<false>(
+                                                    gamma, n[0], pn, n[d], rho, p, g[d],
+                                                ),
+                                                (true, true) => face_pressure::<true>(
+                                                    gamma, rho, p, g[d], n[0], pn, n[d],
+                                                ),
+                                                (false, true) => face_pressure::<true>(
+                                                    gamma, n[0], pn, n[d], rho, p, g[d],
+                                                ),
+                                            }
+                                        };
+                                        let lower_y = if j > 0 && !upper_y[k].is_nan() {
+                                            upper_y[k]
+                                        } else {
+                                            face(i0 + jm + k, 2, false)
+                                        };
+                                        let lower_z = if k > 0 && !upper_z.is_nan() {
+                                            upper_z
+                                        } else {
+                                            face(i0 + r + km, 3, false)
+                                        };
+                                        upper_y[k] = face(i0 + jp + k, 2, true);
+                                        upper_z = face(i0 + r + kp, 3, true);
+                                        let lower_x = if s > 0 && !lower_x_known[c].is_nan() {
+                                            lower_x_known[c]
+                                        } else {
+                                            face(im + c, 1, false)
+                                        };
+                                        upper_x[c] = face(ip + c, 1, true);
+                                        [
+                                            upper_x[c] - lower_x,
+                                            upper_y[k] - lower_y,
+                                            upper_z - lower_z,
+                                        ]
+                                    }
+                                    Reconstruction::Linear => {
+                                        // Four consecutive cells per face; both cells of a face
+                                        // pass the same four, so they compute the same bits and
+                                        // the face forces telescope.
+                                        let ip2 = wrap(i as isize + 2, nx) * slab;
+                                        let im2 = wrap(i as isize - 2, nx) * slab;
+                                        let jp2 = wrap(j as isize + 2, ny) * nz;
+                                        let jm2 = wrap(j as isize - 2, ny) * nz;
+                                        let kp2 = wrap(k as isize + 2, nz);
+                                        let km2 = wrap(k as isize - 2, nz);
+                                        let face = |cells: [usize; 4], d: usize| {
+                                            if literal {
+                                                linear_face::<true>(gas, gamma, cells, d)
+                                            } else {
+                                                linear_face::<false>(gas, gamma, cells, d)
+                                            }
+                                        };
+                                        let lower_y = if j > 0 && !upper_y[k].is_nan() {
+                                            upper_y[k]
+                                        } else {
+                                            face(
+                                                [
+                                                    i0 + jm2 + k,
+                                                    i0 + jm + k,
+                                                    i0 + r + k,
+                                                    i0 + jp + k,
+                                                ],
+                                                2,
+                                            )
+                                        };
+                                        let lower_z = if k > 0 && !upper_z.is_nan() {
+                                            upper_z
+                                        } else {
+                                            face(
+                                                [
+                                                    i0 + r + km2,
+                                                    i0 + r + km,
+                                                    i0 + r + k,
+                                                    i0 + r + kp,
+                                                ],
+                                                3,
+                                            )
+                                        };
+                                        upper_y[k] = face(
+                                            [i0 + jm + k, i0 + r + k, i0 + jp + k, i0 + jp2 + k],
+                                            2,
+                                        );
+                                        upper_z = face(
+                                            [i0 + r + km, i0 + r + k, i0 + r + kp, i0 + r + kp2],
+                                            3,
+                                        );
+                                        let lower_x = if s > 0 && !lower_x_known[c].is_nan() {
+                                            lower_x_known[c]
+                                        } else {
+                                            face([im2 + c, im + c, i0 + c, ip + c], 1)
+                                        };
+                                        upper_x[c] = face([im + c, i0 + c, ip + c, ip2 + c], 1);
+                                        [
+                                            upper_x[c] - lower_x,
+                                            upper_y[k] - lower_y,
+                                            upper_z - lower_z,
+                                        ]
+                                    }
+                                };
+                                let s = -inv_h / rho;
+                                a[0] += s * fx;
+                                a[1] += s * fy;
+                                a[2] += s * fz;
+                            } else {
+                                // Not evaluated here (a NaN density): no face to hand on.
+                                upper_x[c] = f32::NAN;
+                                upper_y[k] = f32::NAN;
+                                upper_z = f32::NAN;
+                            }
+                        }
+                        out[c] = a;
+                    }
+                }
             }
         });
-}
-
-/// One x-slab of [`compute_field`].
-struct SlabPass<'a, 'g> {
-    shape: &'a GridShape,
-    potential: &'a [f32],
-    density: &'a [f32],
-    gas: Option<&'a GasGrid<'g>>,
-    /// The slab's x index.
-    i: usize,
-    /// The first slab of its task: its lower x faces were not evaluated by this task.
-    first_of_task: bool,
-}
-
-/// Where one cell sits: the flat offsets of its own and its neighbours' slabs, rows and
-/// columns.
-#[derive(Clone, Copy)]
-struct CellAt {
-    /// Indices along y and z.
-    j: usize,
-    k: usize,
-    /// Offsets of the slabs x, x + 1 and x - 1.
-    i0: usize,
-    ip: usize,
-    im: usize,
-    /// Offsets within a slab of the rows y, y + 1 and y - 1.
-    r: usize,
-    jp: usize,
-    jm: usize,
-    /// Columns z + 1 and z - 1.
-    kp: usize,
-    km: usize,
-    /// The cell within its slab (`r + k`).
-    c: usize,
-}
-
-/// Face pressures evaluated once and handed on to the next cell along each axis (NaN:
-/// not evaluated, the cell before was empty). A handed-on value is the same bits the
-/// next cell would compute (same function, same cells, same order).
-struct FaceCarry<'a> {
-    /// The previous slab's upper x faces (this slab's lower ones).
-    lower_x: &'a [f32],
-    /// This slab's upper x faces.
-    upper_x: &'a mut [f32],
-    /// The previous row's upper y faces, per z.
-    upper_y: &'a mut [f32],
-    /// The previous cell's upper z face.
-    upper_z: f32,
-}
-
-impl FaceCarry<'_> {
-    /// Forgets the faces of an empty or unevaluated cell.
-    #[inline(always)]
-    fn clear(&mut self, at: &CellAt) {
-        self.upper_x[at.c] = f32::NAN;
-        self.upper_y[at.k] = f32::NAN;
-        self.upper_z = f32::NAN;
-    }
-}
-
-impl SlabPass<'_, '_> {
-    /// Writes `[a_x, a_y, a_z, Phi]` of every cell with mass in this slab into `out`.
-    fn run(&self, lower_x: &[f32], upper_x: &mut [f32], out: &mut [[f32; 4]]) {
-        let [nx, ny, nz] = self.shape.cells;
-        let slab = self.shape.slab_len();
-        let inv_h = 1.0 / self.shape.cell_size;
-        let inv_2h = 0.5 * inv_h;
-        let i = self.i;
-        let ip = wrap(i as isize + 1, nx) * slab;
-        let im = wrap(i as isize - 1, nx) * slab;
-        let i0 = i * slab;
-        let here = &self.potential[i0..i0 + slab];
-        let xp = &self.potential[ip..ip + slab];
-        let xm = &self.potential[im..im + slab];
-        let mass = &self.density[i0..i0 + slab];
-        let mut upper_y = if self.gas.is_some() {
-            vec![f32::NAN; nz]
-        } else {
-            Vec::new()
-        };
-        let mut carry = FaceCarry {
-            lower_x,
-            upper_x,
-            upper_y: &mut upper_y,
-            upper_z: f32::NAN,
-        };
-        for j in 0..ny {
-            let jp = wrap(j as isize + 1, ny) * nz;
-            let jm = wrap(j as isize - 1, ny) * nz;
-            let r = j * nz;
-            carry.upper_z = f32::NAN;
-            for k in 0..nz {
-                let c = r + k;
-                let at = CellAt {
-                    j,
-                    k,
-                    i0,
-                    ip,
-                    im,
-                    r,
-                    jp,
-                    jm,
-                    kp: wrap(k as isize + 1, nz),
-                    km: wrap(k as isize - 1, nz),
-                    c,
-                };
-                if mass[c] <= 0.0 {
-                    if self.gas.is_some() {
-                        carry.clear(&at);
-                    }
-                    continue;
-                }
-                let mut a = [
-                    -(xp[c] - xm[c]) * inv_2h,
-                    -(here[jp + k] - here[jm + k]) * inv_2h,
-                    -(here[r + at.kp] - here[r + at.km]) * inv_2h,
-                    here[c],
-                ];
-                if let Some(gas) = self.gas {
-                    let rho = gas.cells[i0 + c][0];
-                    if rho > 0.0 {
-                        let [fx, fy, fz] = match gas.reconstruction {
-                            Reconstruction::Constant => self.constant_faces(gas, &at, &mut carry),
-                            Reconstruction::Linear => self.linear_faces(gas, &at, &mut carry),
-                        };
-                        let s = -inv_h / rho;
-                        a[0] += s * fx;
-                        a[1] += s * fy;
-                        a[2] += s * fz;
-                    } else {
-                        // Not evaluated here (a NaN density): no face to hand on.
-                        carry.clear(&at);
-                    }
-                }
-                out[c] = a;
-            }
-        }
-    }
-
-    /// The face pressure differences (upper minus lower, per axis) of the cell `at` with
-    /// piecewise-constant face states. Its upper face is `face_pressure` of the same
-    /// arguments, in the same order, as the lower face of the next cell: handed on, the
-    /// same bits at half the square roots.
-    #[inline(always)]
-    fn constant_faces(
-        &self,
-        gas: &GasGrid<'_>,
-        at: &CellAt,
-        carry: &mut FaceCarry<'_>,
-    ) -> [f32; 3] {
-        let CellAt {
-            j,
-            k,
-            i0,
-            ip,
-            im,
-            r,
-            jp,
-            jm,
-            kp,
-            km,
-            c,
-        } = *at;
-        let gamma = gas.eos.gamma();
-        let literal = gas.surface == Surface::Literal;
-        let g = gas.cells[i0 + c];
-        let rho = g[0];
-        let p = gas.p(i0 + c);
-        let face = |o: usize, d: usize, upper: bool| {
-            let n = gas.cells[o];
-            let pn = gas.p(o);
-            match (upper, literal) {
-                (true, false) => face_pressure::<false>(gamma, rho, p, g[d], n[0], pn, n[d]),
-                (false, false) => face_pressure::<false>(gamma, n[0], pn, n[d], rho, p, g[d]),
-                (true, true) => face_pressure::<true>(gamma, rho, p, g[d], n[0], pn, n[d]),
-                (false, true) => face_pressure::<true>(gamma, n[0], pn, n[d], rho, p, g[d]),
-            }
-        };
-        let lower_y = if j > 0 && !carry.upper_y[k].is_nan() {
-            carry.upper_y[k]
-        } else {
-            face(i0 + jm + k, 2, false)
-        };
-        let lower_z = if k > 0 && !carry.upper_z.is_nan() {
-            carry.upper_z
-        } else {
-            face(i0 + r + km, 3, false)
-        };
-        carry.upper_y[k] = face(i0 + jp + k, 2, true);
-        carry.upper_z = face(i0 + r + kp, 3, true);
-        let lower_x = if !self.first_of_task && !carry.lower_x[c].is_nan() {
-            carry.lower_x[c]
-        } else {
-            face(im + c, 1, false)
-        };
-        carry.upper_x[c] = face(ip + c, 1, true);
-        [
-            carry.upper_x[c] - lower_x,
-            carry.upper_y[k] - lower_y,
-            carry.upper_z - lower_z,
-        ]
-    }
-
-    /// [`Self::constant_faces`] with limited-linear face states: four consecutive cells
-    /// per face; both cells of a face pass the same four, so they compute the same bits
-    /// and the face forces telescope.
-    #[inline(always)]
-    fn linear_faces(&self, gas: &GasGrid<'_>, at: &CellAt, carry: &mut FaceCarry<'_>) -> [f32; 3] {
-        let [nx, ny, nz] = self.shape.cells;
-        let CellAt {
-            j,
-            k,
-            i0,
-            ip,
-            im,
-            r,
-            jp,
-            jm,
-            kp,
-            km,
-            c,
-        } = *at;
-        let (i, slab) = (self.i, self.shape.slab_len());
-        let gamma = gas.eos.gamma();
-        let literal = gas.surface == Surface::Literal;
-        let ip2 = wrap(i as isize + 2, nx) * slab;
-        let im2 = wrap(i as isize - 2, nx) * slab;
-        let jp2 = wrap(j as isize + 2, ny) * nz;
-        let jm2 = wrap(j as isize - 2, ny) * nz;
-        let kp2 = wrap(k as isize + 2, nz);
-        let km2 = wrap(k as isize - 2, nz);
-        let face = |cells: [usize; 4], d: usize| {
-            if literal {
-                linear_face::<true>(gas, gamma, cells, d)
-            } else {
-                linear_face::<false>(gas, gamma, cells, d)
-            }
-        };
-        let lower_y = if j > 0 && !carry.upper_y[k].is_nan() {
-            carry.upper_y[k]
-        } else {
-            face([i0 + jm2 + k, i0 + jm + k, i0 + r + k, i0 + jp + k], 2)
-        };
-        let lower_z = if k > 0 && !carry.upper_z.is_nan() {
-            carry.upper_z
-        } else {
-            face([i0 + r + km2, i0 + r + km, i0 + r + k, i0 + r + kp], 3)
-        };
-        carry.upper_y[k] = face([i0 + jm + k, i0 + r + k, i0 + jp + k, i0 + jp2 + k], 2);
-        carry.upper_z = face([i0 + r + km, i0 + r + k, i0 + r + kp, i0 + r + kp2], 3);
-        let lower_x = if !self.first_of_task && !carry.lower_x[c].is_nan() {
-            carry.lower_x[c]
-        } else {
-            face([im2 + c, im + c, i0 + c, ip + c], 1)
-        };
-        carry.upper_x[c] = face([im + c, i0 + c, ip + c, ip2 + c], 1);
-        [
-            carry.upper_x[c] - lower_x,
-            carry.upper_y[k] - lower_y,
-            carry.upper_z - lower_z,
-        ]
-    }
 }
 
 #[cfg(test)]
