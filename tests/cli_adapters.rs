@@ -33,6 +33,25 @@ fn text(o: &Output) -> (String, String) {
     )
 }
 
+/// A quarter-second export of 1000 particles at 512 px into `out`, with `flags` added.
+fn tiny_export(flags: &[&str], out: &std::path::Path) -> Output {
+    let mut args = vec!["export"];
+    args.extend_from_slice(flags);
+    args.extend_from_slice(&[
+        "--particles",
+        "1000",
+        "--size",
+        "512",
+        "--duration",
+        "0.25",
+        "--fps",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    vplanet(&args)
+}
+
 /// The backend `WGPU_BACKEND` asks for, as wgpu's `Debug` names it.
 fn wanted_backend() -> Option<&'static str> {
     match std::env::var("WGPU_BACKEND").ok()?.to_lowercase().as_str() {
@@ -80,21 +99,7 @@ fn unknown_adapter_is_refused_with_the_list() {
     let root = fresh_dir("unknown");
     let out = root.join("frames");
     for choice in ["99", "no-such-gpu"] {
-        let o = vplanet(&[
-            "export",
-            "--adapter",
-            choice,
-            "--particles",
-            "1000",
-            "--size",
-            "512",
-            "--duration",
-            "0.25",
-            "--fps",
-            "4",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let o = tiny_export(&["--adapter", choice], &out);
         let (_, err) = text(&o);
         assert!(!o.status.success(), "--adapter {choice} accepted: {err}");
         assert!(err.contains("no adapter matches --adapter"), "{err}");
@@ -160,21 +165,7 @@ fn dome_file_with_unknown_key_is_refused() {
     ] {
         let file = root.join(name);
         std::fs::write(&file, body).unwrap();
-        let o = vplanet(&[
-            "export",
-            "--dome",
-            file.to_str().unwrap(),
-            "--particles",
-            "1000",
-            "--size",
-            "512",
-            "--duration",
-            "0.25",
-            "--fps",
-            "4",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let o = tiny_export(&["--dome", file.to_str().unwrap()], &out);
         let (_, err) = text(&o);
         assert!(!o.status.success(), "{name} accepted");
         assert!(err.contains(file.to_str().unwrap()), "no file named: {err}");

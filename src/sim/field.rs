@@ -253,9 +253,11 @@ const SLABS_PER_TASK: usize = 4;
 /// so every cell a particle reads holds (a positive weight of) that particle's own mass,
 /// and a cell with weight exactly zero contributes zero times a finite value.
 ///
-/// The per-cell loop is one body on purpose: split into a per-slab pass with its face
-/// carry in a struct (the faces handed on through `&mut`), it measured 10-15 % slower
-/// (`vplanet bench --threads 1`, the flagship's gradient+pressure phase, 7.9 -> 8.7 ms).
+/// The per-cell loop is one body on purpose. Split two ways it measured slower in the
+/// flagship's gradient+pressure phase (`vplanet bench --threads 1 --repeat 3`, medians
+/// 7.9-8.1 ms whole): a per-slab pass with the handed-on faces in a struct behind
+/// `&mut`, 8.7-8.9 ms; a per-slab function with the faces of a cell in free functions
+/// (handed-on faces in locals), 8.8-9.1 ms.
 #[expect(
     clippy::too_many_lines,
     reason = "one hot loop; split, it measured slower (see the doc)"
