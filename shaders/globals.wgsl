@@ -1,4 +1,5 @@
-// The view constants of sprites.wgsl, exposure.wgsl and tonemap.wgsl.
+// The view constants of the sprite (sprites.wgsl, splat.wgsl), exposure and tone-map
+// shaders.
 // `Globals` in src/render/renderer/constants.rs is its Rust twin: tests/render_uniforms.rs
 // compares the two (size, members, offsets) and the enum constants below.
 struct Globals {
@@ -60,6 +61,15 @@ struct Globals {
     // Cosine of the framed cloud's angular radius (-2: no cloud, every pixel counts in
     // the histogram).
     cloud_cos: f32,
+    // Particles uploaded (the compute splat's thread count).
+    particle_count: u32,
+    // Channels of the compute splat's fixed-point sums: 1 (column density, fixed colour:
+    // the colour is applied when resolved) or 3 (a colour per particle).
+    splat_channels: u32,
+    // Fixed-point units per unit of accumulated flux, and its inverse
+    // (src/render/pass/splat.rs: no pixel's sum can reach 2^62 units).
+    splat_scale: f32,
+    splat_unscale: f32,
 }
 
 const PROJECTION_FISHEYE: u32 = 0u;

@@ -19,6 +19,7 @@ use support::{PictureMeaning, PictureTolerance};
 use vplanet::render::synthetic::SyntheticCloud;
 use vplanet::render::{
     CameraMode, Colormap, DomeRenderer, DomeSettings, GpuContext, Look, Projection, Scene,
+    SpritePath,
 };
 
 const SIZE: [u32; 2] = [256, 256];
@@ -26,6 +27,15 @@ const SIZE: [u32; 2] = [256, 256];
 /// Renders the golden cloud with `settings`; `hdr`: force this HDR accumulation format
 /// (`None`: the renderer's choice for the device).
 fn render(gpu: &GpuContext, settings: DomeSettings, hdr: Option<wgpu::TextureFormat>) -> Vec<u8> {
+    render_by(gpu, settings, hdr).0
+}
+
+/// As [`render`], with the sprite path that drew it.
+fn render_by(
+    gpu: &GpuContext,
+    settings: DomeSettings,
+    hdr: Option<wgpu::TextureFormat>,
+) -> (Vec<u8>, SpritePath) {
     let cloud = SyntheticCloud::new(20_000, 3, 0.5, 3.2);
     let output = wgpu::TextureFormat::Rgba8UnormSrgb;
     let mut r = match hdr {
@@ -39,7 +49,8 @@ fn render(gpu: &GpuContext, settings: DomeSettings, hdr: Option<wgpu::TextureFor
     r.set_settings(settings).unwrap();
     r.upload_particles(&gpu.device, &gpu.queue, &cloud.particle_set())
         .unwrap();
-    support::render_rgba8(gpu, &mut r, SIZE)
+    let path = r.sprites_in_use(&gpu.device, SIZE).path;
+    (support::render_rgba8(gpu, &mut r, SIZE), path)
 }
 
 fn fisheye() -> DomeSettings {
@@ -63,20 +74,22 @@ fn perspective() -> DomeSettings {
     }
 }
 
-/// The reference of `name` for an HDR format: `NAME.png` (f32 accumulation) or
-/// `NAME-f16.png` (f16). The two paths draw measurably different pictures in the
-/// column-density look (`f16_accumulation_stays_near_f32`), so each has its own
-/// reference, and any rasteriser must match the one of the path it runs.
-fn reference_name(name: &str, hdr: wgpu::TextureFormat) -> String {
-    match hdr {
-        wgpu::TextureFormat::Rgba16Float => format!("{name}-f16"),
+/// The reference of `name` for an HDR format and sprite path: `NAME-f16.png` for the
+/// triangles blended in f16, `NAME.png` for everything else (the triangles in f32; the
+/// compute and CPU paths, whose fixed-point sums are rounded once into any format).
+/// Blending in f16 draws a measurably different picture in the column-density look
+/// (`f16_accumulation_stays_near_f32`), so it has its own reference, and any rasteriser
+/// must match the one of the path it runs.
+fn reference_name(name: &str, hdr: wgpu::TextureFormat, path: SpritePath) -> String {
+    match (hdr, path) {
+        (wgpu::TextureFormat::Rgba16Float, SpritePath::Triangles) => format!("{name}-f16"),
         _ => name.to_string(),
     }
 }
 
 fn golden(name: &str, settings: DomeSettings, hdr: Option<wgpu::TextureFormat>) {
     let gpu = support::gpu();
-    let a = render(&gpu, settings.clone(), hdr);
+    let (a, path) = render_by(&gpu, settings.clone(), hdr);
     // Byte identity where it holds: the same adapter, twice.
     let b = render(&gpu, settings, hdr);
     assert!(
@@ -86,7 +99,7 @@ fn golden(name: &str, settings: DomeSettings, hdr: Option<wgpu::TextureFormat>) 
     );
     let format = hdr.unwrap_or_else(|| vplanet::render::preferred_hdr_format(&gpu.device));
     support::compare_meaning(
-        &reference_name(name, format),
+        &reference_name(name, format, path),
         SIZE,
         &a,
         &PictureTolerance::CONFORMING,
@@ -112,11 +125,35 @@ fn f16_accumulation_stays_near_f32() {
         share: 0.03,
     };
     for (name, settings) in [("fisheye", fisheye()), ("perspective", perspective())] {
+        let settings = triangles(settings);
         let f16 = render(&gpu, settings, Some(wgpu::TextureFormat::Rgba16Float));
         let got = PictureMeaning::of(SIZE, &f16);
         let want = support::reference_meaning(name, SIZE);
         let d = got.differences(&want, &tol);
         assert!(d.is_empty(), "{name}, f16 against f32: {d:?}");
+    }
+}
+
+/// `settings` drawn by the triangles (the f16 references are theirs).
+fn triangles(settings: DomeSettings) -> DomeSettings {
+    DomeSettings {
+        sprites: SpritePath::Triangles,
+        ..settings
+    }
+}
+
+/// The compute and CPU paths into an f16 target: their sums are rounded once, so they
+/// draw the f32 picture, not the f16 triangles' one.
+#[test]
+fn sums_into_f16_draw_the_f32_reference() {
+    for path in [SpritePath::Compute, SpritePath::Cpu] {
+        for (name, settings) in [("fisheye", fisheye()), ("perspective", perspective())] {
+            let settings = DomeSettings {
+                sprites: path,
+                ..settings
+            };
+            golden(name, settings, Some(wgpu::TextureFormat::Rgba16Float));
+        }
     }
 }
 
@@ -135,14 +172,18 @@ fn golden_perspective() {
 /// references within the same tolerances.
 #[test]
 fn golden_fisheye_f16_accumulation() {
-    golden("fisheye", fisheye(), Some(wgpu::TextureFormat::Rgba16Float));
+    golden(
+        "fisheye",
+        triangles(fisheye()),
+        Some(wgpu::TextureFormat::Rgba16Float),
+    );
 }
 
 #[test]
 fn golden_perspective_f16_accumulation() {
     golden(
         "perspective",
-        perspective(),
+        triangles(perspective()),
         Some(wgpu::TextureFormat::Rgba16Float),
     );
 }

@@ -2,9 +2,10 @@
 //!
 //! Measures, on whatever adapter `GpuContext::new_headless` opens (lavapipe here):
 //! median ms per frame (render + readback) for N particles at each size, in the default
-//! column-density look and in the earlier default (emission look, box camera), PNG encode ms
-//! per frame at the largest size, and the export pipeline's frames/s end to end against
-//! the slowest stage.
+//! column-density look and in the earlier default (emission look, box camera), each drawn
+//! by both sprite paths (compute and triangles, interleaved so both see the same machine
+//! load), PNG encode ms per frame at the largest size, and the export pipeline's
+//! frames/s end to end against the slowest stage (with the sprite path `auto` picks).
 
 use std::time::Instant;
 
@@ -12,7 +13,7 @@ use super::png_out::{Pixels, encode_png};
 use super::{ExportControl, ExportError, ExportOptions, SyntheticSource, run_export_with_source};
 use crate::render::synthetic::SyntheticCloud;
 use crate::render::{
-    CameraMode, DomeRenderer, DomeSettings, GpuContext, Look, OffscreenTarget, Scene,
+    CameraMode, DomeRenderer, DomeSettings, GpuContext, Look, OffscreenTarget, Scene, SpritePath,
 };
 
 /// What to measure.
@@ -45,18 +46,35 @@ impl Default for BenchOptions {
     }
 }
 
+/// Median render + readback times of one look by both sprite paths, milliseconds.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PathTiming {
+    /// The compute path.
+    pub compute_ms: f64,
+    /// The triangle path.
+    pub triangles_ms: f64,
+}
+
+impl PathTiming {
+    /// How many times faster the compute path is.
+    pub fn compute_speedup(&self) -> f64 {
+        self.triangles_ms / self.compute_ms.max(1e-9)
+    }
+}
+
 /// Timings of one size.
 #[derive(Clone, Debug)]
 pub struct SizeTiming {
     /// Frame side, pixels.
     pub size_px: u32,
-    /// Median render + readback time, milliseconds.
-    pub median_ms: f64,
+    /// The default column-density look.
+    pub column: PathTiming,
+    /// The earlier default view (emission look, box camera, tilt 0).
+    pub emission: PathTiming,
     /// Median readback share, milliseconds.
     pub readback_median_ms: f64,
-    /// Median render + readback time of the earlier default view (emission look, box
-    /// camera, tilt 0), timed interleaved with the default, milliseconds.
-    pub emission_median_ms: f64,
+    /// The path `auto` picks here, and why.
+    pub auto_path: String,
 }
 
 /// Benchmark results.
@@ -87,13 +105,18 @@ impl std::fmt::Display for BenchReport {
         for s in &self.sizes {
             writeln!(
                 f,
-                "render {0}x{0}: median {1:.1} ms/frame (of which readback {2:.1} ms); \
-                 emission look (earlier default) {3:.1} ms: column density costs {4:.2}x",
+                "render {0}x{0} column density: compute {1:.1} ms/frame, triangles {2:.1} ms \
+                 ({3:.2}x); emission: compute {4:.1} ms, triangles {5:.1} ms ({6:.2}x); \
+                 readback {7:.1} ms; auto draws {8}",
                 s.size_px,
-                s.median_ms,
+                s.column.compute_ms,
+                s.column.triangles_ms,
+                s.column.compute_speedup(),
+                s.emission.compute_ms,
+                s.emission.triangles_ms,
+                s.emission.compute_speedup(),
                 s.readback_median_ms,
-                s.emission_median_ms,
-                s.median_ms / s.emission_median_ms.max(1e-9)
+                s.auto_path
             )?;
         }
         writeln!(
@@ -108,7 +131,7 @@ impl std::fmt::Display for BenchReport {
             f,
             "export {0}x{0}, {1} frames: {2:.2} frames/s end to end; stages: sim {3:.1} ms, \
              render {4:.1} ms, PNG {5:.1} ms x{6} threads per frame -> slowest stage allows \
-             {7:.2} frames/s ({8:.0} % of it reached)",
+             {7:.2} frames/s ({8:.0} % of it reached); sprites {9}",
             self.export_size_px,
             e.frames_written,
             e.frames_per_s,
@@ -117,7 +140,8 @@ impl std::fmt::Display for BenchReport {
             e.encode_ms_per_frame,
             e.encoder_threads,
             e.slowest_stage_frames_per_s(),
-            100.0 * e.frames_per_s / e.slowest_stage_frames_per_s().max(1e-9)
+            100.0 * e.frames_per_s / e.slowest_stage_frames_per_s().max(1e-9),
+            e.sprites
         )
     }
 }
@@ -147,39 +171,54 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
     };
     let mut sizes = Vec::new();
     let mut last_pixels = None;
+    let with_path = |base: &DomeSettings, sprites: SpritePath| DomeSettings {
+        sprites,
+        ..base.clone()
+    };
     for &size in &opts.sizes_px {
         let target = OffscreenTarget::new(&gpu.device, [size, size], format)?;
-        let mut total = Vec::new();
+        // Per (look, path): render + readback times; and the readback alone.
+        let mut times: [Vec<f64>; 4] = Default::default();
         let mut readback = Vec::new();
-        let mut emission = Vec::new();
         for rep in 0..=opts.repeats.max(1) {
-            // The earlier default, interleaved so both see the same machine load.
-            renderer.set_settings(emission_settings.clone())?;
-            let t0 = Instant::now();
-            renderer.render(&gpu.device, &gpu.queue, target.view(), [size, size])?;
-            let _ = target.read_rgba8(&gpu.device, &gpu.queue)?;
-            if rep > 0 {
-                emission.push(t0.elapsed().as_secs_f64() * 1e3);
+            let runs = [
+                with_path(&emission_settings, SpritePath::Compute),
+                with_path(&emission_settings, SpritePath::Triangles),
+                with_path(&DomeSettings::default(), SpritePath::Triangles),
+                with_path(&DomeSettings::default(), SpritePath::Compute),
+            ];
+            for (k, settings) in runs.into_iter().enumerate() {
+                renderer.set_settings(settings)?;
+                let t0 = Instant::now();
+                renderer.render(&gpu.device, &gpu.queue, target.view(), [size, size])?;
+                // Wait for the GPU so the readback is timed on its own.
+                let _ = gpu.device.poll(wgpu::PollType::wait_indefinitely());
+                let t1 = Instant::now();
+                let px = target.read_rgba8(&gpu.device, &gpu.queue)?;
+                let t2 = Instant::now();
+                if rep > 0 {
+                    times[k].push((t2 - t0).as_secs_f64() * 1e3);
+                    readback.push((t2 - t1).as_secs_f64() * 1e3);
+                }
+                last_pixels = Some((size, px));
             }
-            renderer.set_settings(DomeSettings::default())?;
-            let t0 = Instant::now();
-            renderer.render(&gpu.device, &gpu.queue, target.view(), [size, size])?;
-            // Wait for the GPU so the readback is timed on its own.
-            let _ = gpu.device.poll(wgpu::PollType::wait_indefinitely());
-            let t1 = Instant::now();
-            let px = target.read_rgba8(&gpu.device, &gpu.queue)?;
-            let t2 = Instant::now();
-            if rep > 0 {
-                total.push((t2 - t0).as_secs_f64() * 1e3);
-                readback.push((t2 - t1).as_secs_f64() * 1e3);
-            }
-            last_pixels = Some((size, px));
         }
+        renderer.set_settings(DomeSettings::default())?;
+        let [e_compute, e_triangles, c_triangles, c_compute] = times.map(median);
         sizes.push(SizeTiming {
             size_px: size,
-            median_ms: median(total),
+            column: PathTiming {
+                compute_ms: c_compute,
+                triangles_ms: c_triangles,
+            },
+            emission: PathTiming {
+                compute_ms: e_compute,
+                triangles_ms: e_triangles,
+            },
             readback_median_ms: median(readback),
-            emission_median_ms: median(emission),
+            auto_path: renderer
+                .sprites_in_use(&gpu.device, [size, size])
+                .to_string(),
         });
     }
     let (png_size_px, png_encode_median_ms, png_bytes) = match last_pixels {

@@ -49,6 +49,8 @@ pub struct ExportSummary {
     pub cancelled: bool,
     /// The GPU adapter used.
     pub adapter: String,
+    /// The sprite path that drew the frames, and why.
+    pub sprites: String,
 }
 
 impl ExportSummary {
@@ -143,6 +145,10 @@ where
     // The dome renderer and what draws after it (warp, 360° resampling).
     let (mut renderer, output) = DomeOutput::new(&gpu, opts, format)?;
     renderer.set_settings(opts.settings.clone())?;
+    let sprites = renderer.sprites_in_use(&gpu.device, size).to_string();
+    if progress {
+        eprintln!("vplanet export: sprites {sprites}");
+    }
     let bar = progress_bar(progress, total, start);
 
     let (frame_tx, frame_rx) = bounded::<FrameData>(QUEUE_DEPTH);
@@ -212,6 +218,7 @@ where
         encoder_threads: opts.encoder_threads.max(1),
         cancelled: control.is_cancelled() && start + written < total,
         adapter,
+        sprites,
     })
 }
 

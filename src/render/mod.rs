@@ -36,9 +36,9 @@ pub use exposure::{ColumnRange, LiveSmoothing};
 pub use gpu::{AdapterChoice, GpuContext};
 pub use particles::ParticleSet;
 pub use projection::{Scene, ViewGeometry};
-pub use renderer::{DomeRenderer, preferred_hdr_format};
+pub use renderer::{DomeRenderer, SpritesInUse, preferred_hdr_format};
 pub use settings::{
     CameraMode, ColorQuantity, ColorRange, Colormap, DomeSettings, Look, Projection, SettingError,
-    ViewAxis,
+    SpritePath, ViewAxis,
 };
 pub use target::{OffscreenTarget, format_for_bit_depth, read_texture_rgba8};

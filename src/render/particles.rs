@@ -10,7 +10,7 @@ use super::settings::{ColorQuantity, DomeSettings};
 /// One particle as the vertex shader sees it.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub(super) struct Instance {
+pub(crate) struct Instance {
     /// World position.
     pub(super) position: [f32; 3],
     /// Colour coordinate (scaled quantity).

@@ -58,6 +58,30 @@ pub enum Look {
     Emission,
 }
 
+/// How the sprites reach the HDR target. Both draw the same gaussian footprint
+/// (`shaders/footprint.wgsl`) with the same normalisation; they differ in speed, and
+/// in the last bits of the sums (docs/rendering.md, "Two sprite paths").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpritePath {
+    /// The compute path on a GPU, the CPU path on a software adapter (lavapipe,
+    /// llvmpipe), where the compute shaders measured slower than the rasteriser and the
+    /// CPU path several times faster (docs/performance.md).
+    #[default]
+    Auto,
+    /// Compute shaders visit each footprint's pixels and add into 64-bit fixed-point
+    /// sums: the cost is the pixels covered, not triangles, and a frame is identical to
+    /// the bit from run to run. Where the device cannot hold the sums for a frame the
+    /// triangles draw it (`DomeRenderer::sprites_in_use` says why).
+    Compute,
+    /// The same footprints and fixed-point sums computed on the CPU (all cores, bands
+    /// of rows), uploaded and resolved by the GPU: for adapters that are CPUs anyway.
+    Cpu,
+    /// Two triangles per particle through the rasteriser, blended additively in the
+    /// HDR format: the reference the other paths are tested against.
+    Triangles,
+}
+
 /// Where the camera points and how far it stands.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -207,6 +231,9 @@ pub struct DomeSettings {
     pub color_range: ColorRange,
     /// Brightness multiplier for fades, 0 (black) ..= 1 (default: 1).
     pub fade: f32,
+    /// How the sprites are drawn: `"auto"` (default), `"compute"`, `"cpu"` or
+    /// `"triangles"`.
+    pub sprites: SpritePath,
 }
 
 impl Default for DomeSettings {
@@ -237,6 +264,7 @@ impl Default for DomeSettings {
             colormap: Colormap::Inferno,
             color_range: ColorRange::Auto,
             fade: 1.0,
+            sprites: SpritePath::Auto,
         }
     }
 }

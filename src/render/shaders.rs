@@ -2,7 +2,7 @@
 //!
 //! A shader file may start with lines `//!include other.wgsl`; [`compose`] replaces each
 //! with that file's text (once per file, recursively). Library files (`globals.wgsl`,
-//! `projection.wgsl`) are valid WGSL modules on their own.
+//! `projection.wgsl`, `footprint.wgsl`) are valid WGSL modules on their own.
 
 use super::RenderError;
 
@@ -10,6 +10,10 @@ use super::RenderError;
 pub const SOURCES: &[(&str, &str)] = &[
     ("blit.wgsl", include_str!("../../shaders/blit.wgsl")),
     ("caption.wgsl", include_str!("../../shaders/caption.wgsl")),
+    (
+        "footprint.wgsl",
+        include_str!("../../shaders/footprint.wgsl"),
+    ),
     ("globals.wgsl", include_str!("../../shaders/globals.wgsl")),
     ("panorama.wgsl", include_str!("../../shaders/panorama.wgsl")),
     (
@@ -19,6 +23,11 @@ pub const SOURCES: &[(&str, &str)] = &[
     (
         "projection360.wgsl",
         include_str!("../../shaders/projection360.wgsl"),
+    ),
+    ("splat.wgsl", include_str!("../../shaders/splat.wgsl")),
+    (
+        "splat_resolve.wgsl",
+        include_str!("../../shaders/splat_resolve.wgsl"),
     ),
     ("sprites.wgsl", include_str!("../../shaders/sprites.wgsl")),
     ("tonemap.wgsl", include_str!("../../shaders/tonemap.wgsl")),
@@ -33,6 +42,11 @@ pub fn source(name: &str) -> Option<&'static str> {
 
 /// Resolves `//!include` lines of the embedded shader `name`.
 pub fn compose(name: &str) -> Result<String, RenderError> {
+    if let Ok(dir) = std::env::var("XXX_SHADER_DIR") {
+        return compose_with(name, &|n: &str| {
+            std::fs::read_to_string(format!("{dir}/{n}")).ok()
+        });
+    }
     compose_with(name, &|n: &str| source(n).map(str::to_owned))
 }
 

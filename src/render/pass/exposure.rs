@@ -4,7 +4,7 @@
 //! [`Shared::column_range`], which the tone map reads. The range's meaning and its live
 //! smoothing are in [`crate::render::exposure`]. Other looks skip this pass.
 
-use super::frame::{DomePass, Formats, Frame, HdrTarget, Phase, Shared};
+use super::frame::{Bindings, DomePass, Formats, Frame, Phase};
 use crate::render::RenderError;
 use crate::render::gpu::Gpu;
 use crate::render::gpu::layout::{self, bind_group, sequential};
@@ -114,8 +114,10 @@ impl ExposurePass {
 }
 
 impl DomePass for ExposurePass {
-    fn bind(&mut self, gpu: &Gpu<'_>, shared: &Shared, targets: &[HdrTarget]) {
-        self.bind_groups = targets
+    fn bind(&mut self, gpu: &Gpu<'_>, b: &Bindings<'_>) -> Result<(), RenderError> {
+        let shared = b.shared;
+        self.bind_groups = b
+            .targets
             .iter()
             .map(|t| {
                 bind_group(
@@ -131,6 +133,7 @@ impl DomePass for ExposurePass {
                 )
             })
             .collect();
+        Ok(())
     }
 
     fn record(&self, encoder: &mut wgpu::CommandEncoder, phase: Phase, frame: &Frame<'_>) {

@@ -7,6 +7,7 @@ use crate::render::colormap::{LUT_SIZE, lut_rgba8};
 use crate::render::gpu::Gpu;
 use crate::render::gpu::layout::linear_clamp_sampler;
 use crate::render::gpu::uniforms::UniformBuffer;
+use crate::render::particles::Instance;
 use crate::render::pass::caption::CaptionLayer;
 use crate::render::renderer::constants::Globals;
 use crate::render::settings::{Colormap, DomeSettings};
@@ -51,12 +52,45 @@ pub struct Frame<'a> {
     pub output: &'a wgpu::TextureView,
 }
 
+/// What a dome pass binds: the shared resources, every HDR target, the particles, and
+/// the settings the bindings depend on.
+pub struct Bindings<'a> {
+    /// The shared resources.
+    pub shared: &'a Shared,
+    /// The HDR targets (all of one size).
+    pub targets: &'a [HdrTarget],
+    /// The particles uploaded.
+    pub particles: &'a ParticleBuffer,
+    /// The settings of the frames to come.
+    pub settings: &'a DomeSettings,
+}
+
+/// What a dome pass may use for CPU work before a view's commands
+/// ([`DomePass::prepare`]).
+pub struct Prepare<'a> {
+    /// The view's constants, as written for the shaders.
+    pub globals: &'a Globals,
+    /// The particles as packed for the GPU (at least `particles.count`).
+    pub(crate) instances: &'a [Instance],
+    /// The particles uploaded.
+    pub particles: &'a ParticleBuffer,
+    /// The frame's settings.
+    pub settings: &'a DomeSettings,
+    /// The view's size, pixels.
+    pub size_px: [u32; 2],
+}
+
 /// A pass of the dome renderer's list (`renderer/build.rs`). `Send`: the exporter
 /// renders on its own thread.
 pub trait DomePass: Send {
-    /// Makes the bind groups over `shared` and every HDR target in `targets` (called
-    /// when the targets are made anew and when the caption's texture changes).
-    fn bind(&mut self, gpu: &Gpu<'_>, shared: &Shared, targets: &[HdrTarget]);
+    /// Makes the bind groups (and any buffers sized by them) over `bindings`: called
+    /// when the targets are made anew, when the caption's texture or the particle
+    /// buffer changes, and when the settings change what the sprites need.
+    fn bind(&mut self, gpu: &Gpu<'_>, bindings: &Bindings<'_>) -> Result<(), RenderError>;
+
+    /// CPU work for a view about to accumulate, queued before its commands (default:
+    /// none).
+    fn prepare(&mut self, _gpu: &Gpu<'_>, _p: &Prepare<'_>) {}
 
     /// Records this pass's work of `phase` for `frame` (nothing in phases it has no part
     /// in).
@@ -74,10 +108,13 @@ pub struct HdrTarget {
 /// The particles as sprite instances on the GPU.
 #[derive(Default)]
 pub struct ParticleBuffer {
-    /// Instance buffer (at least `count` instances; `None` before the first upload).
+    /// Instance buffer (at least `count` instances; `None` before the first upload): a
+    /// vertex buffer for the triangles, a storage buffer for the compute splat.
     pub instances: Option<wgpu::Buffer>,
     /// Instances uploaded.
     pub count: u32,
+    /// Counts the instance buffers made (the bind groups follow it).
+    pub generation: u64,
 }
 
 /// The colour table (a 1-D texture of [`LUT_SIZE`] texels) and its sampler.

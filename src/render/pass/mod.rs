@@ -3,7 +3,8 @@
 //! format)`; the blit, which the window builds per surface format, from the device
 //! alone) and records its work into a command encoder (`record(&self, encoder, …)`).
 //!
-//! The dome passes ([`DomePass`]: [`sprites`], [`exposure`], [`tonemap`]) run inside
+//! The dome passes ([`DomePass`]: [`sprites`] (triangles, or the compute path of
+//! [`splat`]), [`exposure`], [`tonemap`]) run inside
 //! [`crate::render::DomeRenderer`] over its HDR targets, in the order of its pass list,
 //! phase by phase ([`Phase`]); [`caption`] is the caption layer the tone map composites.
 //! The passes after the renderer take its output image: [`warp`] (a spherical-mirror
@@ -15,8 +16,13 @@ pub mod caption;
 pub mod exposure;
 mod frame;
 pub mod panorama;
+pub mod splat;
+mod splat_cpu;
 pub mod sprites;
 pub mod tonemap;
 pub mod warp;
 
-pub use frame::{ColormapLut, DomePass, Formats, Frame, HdrTarget, ParticleBuffer, Phase, Shared};
+pub use frame::{
+    Bindings, ColormapLut, DomePass, Formats, Frame, HdrTarget, ParticleBuffer, Phase, Prepare,
+    Shared,
+};

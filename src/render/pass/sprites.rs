@@ -1,8 +1,12 @@
-//! The sprite pass: every particle a camera-facing gaussian billboard through the
-//! projection, added into the HDR target (`shaders/sprites.wgsl`). The target is cleared
-//! first, so this pass starts each view's accumulation.
+//! The sprite pass: every particle a gaussian footprint through the projection
+//! (`shaders/footprint.wgsl`), added into the HDR target. It starts each view's
+//! accumulation: the target is written whole. Two ways, by
+//! [`DomeSettings::sprites`](crate::render::DomeSettings::sprites): the compute path
+//! ([`super::splat`], the default) or two triangles per particle through the rasteriser
+//! (`shaders/sprites.wgsl`), which also draws any frame the compute path cannot.
 
-use super::frame::{DomePass, Formats, Frame, HdrTarget, Phase, Shared};
+use super::frame::{Bindings, DomePass, Formats, Frame, Phase, Prepare};
+use super::splat::ComputeSplat;
 use crate::render::RenderError;
 use crate::render::gpu::Gpu;
 use crate::render::gpu::layout::{self, bind_group, sequential};
@@ -44,6 +48,7 @@ pub struct SpritePass {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
     bind_group: Option<wgpu::BindGroup>,
+    splat: ComputeSplat,
 }
 
 impl SpritePass {
@@ -65,12 +70,19 @@ impl SpritePass {
             pipeline,
             layout,
             bind_group: None,
+            splat: ComputeSplat::new(gpu, formats.hdr)?,
         })
+    }
+
+    /// The compute path (its limits say which frames it can draw).
+    pub fn compute(&self) -> &ComputeSplat {
+        &self.splat
     }
 }
 
 impl DomePass for SpritePass {
-    fn bind(&mut self, gpu: &Gpu<'_>, shared: &Shared, _targets: &[HdrTarget]) {
+    fn bind(&mut self, gpu: &Gpu<'_>, b: &Bindings<'_>) -> Result<(), RenderError> {
+        let shared = b.shared;
         self.bind_group = Some(bind_group(
             gpu.device,
             "sprite bind group",
@@ -81,6 +93,11 @@ impl DomePass for SpritePass {
                 wgpu::BindingResource::Sampler(&shared.lut.sampler),
             ],
         ));
+        self.splat.bind(gpu, b)
+    }
+
+    fn prepare(&mut self, gpu: &Gpu<'_>, p: &Prepare<'_>) {
+        self.splat.prepare(gpu, p);
     }
 
     fn record(&self, encoder: &mut wgpu::CommandEncoder, phase: Phase, frame: &Frame<'_>) {
@@ -90,6 +107,10 @@ impl DomePass for SpritePass {
         let Some(hdr) = frame.targets.get(frame.slot) else {
             return;
         };
+        if self.splat.serves(frame) {
+            self.splat.record(encoder, frame, hdr);
+            return;
+        }
         let mut pass = begin_pass(encoder, "sprites", &hdr.view, wgpu::Color::TRANSPARENT);
         let particles = frame.particles;
         if let (Some(instances), Some(bind_group), true) =

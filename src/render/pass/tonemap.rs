@@ -5,7 +5,7 @@
 //! over it ([`super::caption`]).
 
 use super::caption::CaptionLayer;
-use super::frame::{DomePass, Formats, Frame, HdrTarget, Phase, Shared};
+use super::frame::{Bindings, DomePass, Formats, Frame, Phase};
 use crate::render::RenderError;
 use crate::render::gpu::Gpu;
 use crate::render::gpu::layout::{self, bind_group, sequential};
@@ -59,8 +59,10 @@ impl ToneMapPass {
 }
 
 impl DomePass for ToneMapPass {
-    fn bind(&mut self, gpu: &Gpu<'_>, shared: &Shared, targets: &[HdrTarget]) {
-        self.bind_groups = targets
+    fn bind(&mut self, gpu: &Gpu<'_>, b: &Bindings<'_>) -> Result<(), RenderError> {
+        let shared = b.shared;
+        self.bind_groups = b
+            .targets
             .iter()
             .map(|t| {
                 let [c0, c1, c2] = shared.caption.resources();
@@ -81,6 +83,7 @@ impl DomePass for ToneMapPass {
                 )
             })
             .collect();
+        Ok(())
     }
 
     fn record(&self, encoder: &mut wgpu::CommandEncoder, phase: Phase, frame: &Frame<'_>) {

@@ -67,7 +67,7 @@ impl DomeRenderer {
             shared,
             passes,
             hdr: Vec::new(),
-            bound_caption: None,
+            bound: None,
             particles: Default::default(),
             framing: Framing::default(),
             view_rotation: None,

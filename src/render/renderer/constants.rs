@@ -9,6 +9,7 @@ use crate::render::RenderError;
 use crate::render::gpu::format::output_encoding;
 use crate::render::gpu::uniforms::Uniform;
 use crate::render::pass::exposure::{HIST_BINS, histogram_stride};
+use crate::render::pass::splat;
 use crate::render::projection::ViewGeometry;
 use crate::render::settings::{ColorQuantity, Look, Projection};
 
@@ -23,46 +24,50 @@ const NEAR_CLAMP_BOX_SIDES: f32 = 0.05;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct Globals {
-    dome_from_world: [[f32; 4]; 4],
-    size_px: [f32; 2],
-    centre_px: [f32; 2],
-    projection: u32,
-    radius_px: f32,
-    theta_max_rad: f32,
-    focal_px: f32,
-    sprite_sigma_rad: f32,
-    min_sigma_px: f32,
-    flux: f32,
-    reference_distance: f32,
-    colour_mode: u32,
-    colour_lo: f32,
-    colour_hi: f32,
-    near_cull: f32,
-    fixed_rgb: [f32; 3],
-    near_clamp: f32,
-    exposure: f32,
-    gamma: f32,
-    log_scaling: u32,
-    fade: f32,
-    encode_srgb: u32,
-    dither: f32,
-    look: u32,
-    high_percentile: f32,
-    range_decades: f32,
-    histogram_stride: u32,
-    range_weight: f32,
-    log10_exposure: f32,
-    cloud_dir: [f32; 3],
-    cloud_cos: f32,
+    pub(crate) dome_from_world: [[f32; 4]; 4],
+    pub(crate) size_px: [f32; 2],
+    pub(crate) centre_px: [f32; 2],
+    pub(crate) projection: u32,
+    pub(crate) radius_px: f32,
+    pub(crate) theta_max_rad: f32,
+    pub(crate) focal_px: f32,
+    pub(crate) sprite_sigma_rad: f32,
+    pub(crate) min_sigma_px: f32,
+    pub(crate) flux: f32,
+    pub(crate) reference_distance: f32,
+    pub(crate) colour_mode: u32,
+    pub(crate) colour_lo: f32,
+    pub(crate) colour_hi: f32,
+    pub(crate) near_cull: f32,
+    pub(crate) fixed_rgb: [f32; 3],
+    pub(crate) near_clamp: f32,
+    pub(crate) exposure: f32,
+    pub(crate) gamma: f32,
+    pub(crate) log_scaling: u32,
+    pub(crate) fade: f32,
+    pub(crate) encode_srgb: u32,
+    pub(crate) dither: f32,
+    pub(crate) look: u32,
+    pub(crate) high_percentile: f32,
+    pub(crate) range_decades: f32,
+    pub(crate) histogram_stride: u32,
+    pub(crate) range_weight: f32,
+    pub(crate) log10_exposure: f32,
+    pub(crate) cloud_dir: [f32; 3],
+    pub(crate) cloud_cos: f32,
+    pub(crate) particle_count: u32,
+    pub(crate) splat_channels: u32,
+    pub(crate) splat_scale: f32,
+    pub(crate) splat_unscale: f32,
 }
 
 /// Values of [`Globals`]' enum members (the WGSL constants of the same names).
-const PROJECTION_FISHEYE: u32 = 0;
+pub(crate) const PROJECTION_FISHEYE: u32 = 0;
 const PROJECTION_PERSPECTIVE: u32 = 1;
-const COLOUR_COLORMAP: u32 = 0;
+pub(crate) const COLOUR_COLORMAP: u32 = 0;
 const COLOUR_FIXED: u32 = 1;
 const LOOK_EMISSION: u32 = 0;
-const LOOK_COLUMN_DENSITY: u32 = 1;
+pub(crate) const LOOK_COLUMN_DENSITY: u32 = 1;
 
 impl Uniform for Globals {
     const WGSL_STRUCT: &'static str = "Globals";
@@ -99,6 +104,10 @@ impl Uniform for Globals {
         log10_exposure,
         cloud_dir,
         cloud_cos,
+        particle_count,
+        splat_channels,
+        splat_scale,
+        splat_unscale,
     });
     const CONSTANTS: &'static [(&'static str, u32)] = &[
         ("PROJECTION_FISHEYE", PROJECTION_FISHEYE),
@@ -147,7 +156,18 @@ impl DomeRenderer {
             4.0 * std::f32::consts::PI / n * BRIGHTNESS * px_per_rad * px_per_rad
         };
         let box_side = self.scene.box_side;
+        let near_clamp = NEAR_CLAMP_BOX_SIDES * box_side;
         let cone = self.cloud_cone(&geo);
+        let count = self.particles.buffer.count;
+        // The brightest a particle can be: at the near clamp (emission), with the
+        // narrowest sprite.
+        let brightest = if column {
+            flux
+        } else {
+            flux * (geo.camera_distance / near_clamp).powi(2)
+        };
+        let channels = splat::channels(s);
+        let fixed = splat::FixedPoint::for_frame(brightest, MIN_SIGMA_PX);
         Ok(Globals {
             dome_from_world: (self.view_rotation.unwrap_or(glam::Mat4::IDENTITY)
                 * geo.dome_from_world)
@@ -174,7 +194,7 @@ impl DomeRenderer {
             colour_hi: hi,
             near_cull: NEAR_CULL_BOX_SIDES * box_side,
             fixed_rgb: s.fixed_color,
-            near_clamp: NEAR_CLAMP_BOX_SIDES * box_side,
+            near_clamp,
             exposure: s.exposure,
             gamma: s.gamma,
             log_scaling: u32::from(s.log_scaling),
@@ -193,6 +213,10 @@ impl DomeRenderer {
             log10_exposure: s.exposure.log10(),
             cloud_dir: cone.dir,
             cloud_cos: cone.cos,
+            particle_count: count,
+            splat_channels: channels,
+            splat_scale: fixed.scale,
+            splat_unscale: fixed.unscale,
         })
     }
 

@@ -2,10 +2,12 @@
 //! phase by phase ([`DomeRenderer::render`], and [`DomeRenderer::render_shared`] for
 //! the six faces of a 360° frame with one range).
 
-use super::DomeRenderer;
+use super::constants::Globals;
+use super::{BindKey, DomeRenderer};
 use crate::render::RenderError;
 use crate::render::gpu::{Gpu, scoped};
-use crate::render::pass::{Frame, HdrTarget, Phase};
+use crate::render::pass::splat;
+use crate::render::pass::{Bindings, Frame, HdrTarget, Phase, Prepare};
 use crate::render::target::texture_2d;
 
 impl DomeRenderer {
@@ -24,7 +26,8 @@ impl DomeRenderer {
         let gpu = Gpu::new(device, queue);
         self.ensure_hdr(device, size_px, 1)?;
         let range_weight = self.begin_frame(queue);
-        self.write_constants(&gpu, size_px, range_weight)?;
+        let globals = self.write_constants(&gpu, size_px, range_weight)?;
+        self.prepare(&gpu, &globals, size_px);
         gpu.scoped(wgpu::ErrorFilter::Validation, || {
             let mut encoder = gpu.encoder("dome frame");
             for phase in [Phase::Accumulate, Phase::Resolve, Phase::Output] {
@@ -80,7 +83,8 @@ impl DomeRenderer {
             // Accumulate every view (and, column density, one histogram over all).
             for (k, (view, rotation)) in views.iter().enumerate() {
                 self.view_rotation = *rotation;
-                self.write_constants(gpu, size_px, range_weight)?;
+                let globals = self.write_constants(gpu, size_px, range_weight)?;
+                self.prepare(gpu, &globals, size_px);
                 let mut encoder = gpu.encoder("shared view: sprites");
                 self.record(&mut encoder, Phase::Accumulate, k, view, size_px);
                 submit(encoder);
@@ -123,6 +127,20 @@ impl DomeRenderer {
         }
     }
 
+    /// The passes' CPU work for a view about to accumulate with `globals`.
+    fn prepare(&mut self, gpu: &Gpu<'_>, globals: &Globals, size_px: [u32; 2]) {
+        let p = Prepare {
+            globals,
+            instances: &self.particles.staging,
+            particles: &self.particles.buffer,
+            settings: &self.settings,
+            size_px,
+        };
+        for pass in &mut self.passes {
+            pass.prepare(gpu, &p);
+        }
+    }
+
     /// Starts a frame: the colour table, live smoothing's clock and framing. Returns
     /// the weight of this frame's column-density range (0 with the range frozen).
     fn begin_frame(&mut self, queue: &wgpu::Queue) -> f32 {
@@ -153,25 +171,37 @@ impl DomeRenderer {
 
     /// Writes the view constants and the caption's for the current settings and view
     /// rotation, and binds the passes anew over changed targets or caption texture.
+    /// Returns the constants.
     fn write_constants(
         &mut self,
         gpu: &Gpu<'_>,
         size_px: [u32; 2],
         range_weight: f32,
-    ) -> Result<(), RenderError> {
+    ) -> Result<Globals, RenderError> {
         let globals = self.globals(size_px, range_weight)?;
         self.shared.constants.write(gpu.queue, &globals);
         self.shared
             .caption
             .prepare(gpu.device, gpu.queue, &self.settings, self.view_rotation);
-        let generation = self.shared.caption.generation();
-        if self.bound_caption != Some(generation) {
+        let key = BindKey {
+            caption: self.shared.caption.generation(),
+            particles: self.particles.buffer.generation,
+            sprites: self.settings.sprites,
+            splat_channels: splat::channels(&self.settings),
+        };
+        if self.bound != Some(key) {
+            let bindings = Bindings {
+                shared: &self.shared,
+                targets: &self.hdr,
+                particles: &self.particles.buffer,
+                settings: &self.settings,
+            };
             for pass in &mut self.passes {
-                pass.bind(gpu, &self.shared, &self.hdr);
+                pass.bind(gpu, &bindings)?;
             }
-            self.bound_caption = Some(generation);
+            self.bound = Some(key);
         }
-        Ok(())
+        Ok(globals)
     }
 
     /// At least `slots` HDR targets of `size_px` (all of them of that size).
@@ -205,7 +235,7 @@ impl DomeRenderer {
             let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
             self.hdr.push(HdrTarget { size_px, view });
         }
-        self.bound_caption = None;
+        self.bound = None;
         Ok(())
     }
 }

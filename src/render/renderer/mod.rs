@@ -11,9 +11,10 @@ use crate::render::RenderError;
 use crate::render::camera::CloudFrame;
 use crate::render::caption::{CaptionPlane, CaptionSpec};
 use crate::render::exposure::{ColumnRange, LiveSmoothing};
+use crate::render::pass::splat;
 use crate::render::pass::{DomePass, Formats, HdrTarget, Shared};
 use crate::render::projection::{Scene, ViewGeometry};
-use crate::render::settings::DomeSettings;
+use crate::render::settings::{DomeSettings, SpritePath};
 
 mod build;
 pub mod constants;
@@ -58,6 +59,50 @@ struct Framing {
     last_render: Option<std::time::Instant>,
 }
 
+/// Which sprite path draws a frame ([`SpritePath::Compute`], [`SpritePath::Cpu`] or
+/// [`SpritePath::Triangles`]) and why, in words for the log.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SpritesInUse {
+    /// The path.
+    pub path: SpritePath,
+    /// Why: the settings asked for it, the adapter decided `auto`, or the compute path
+    /// cannot draw the frame (and what it lacks).
+    pub why: String,
+}
+
+impl SpritesInUse {
+    fn new(path: SpritePath, why: &str) -> Self {
+        Self {
+            path,
+            why: why.to_string(),
+        }
+    }
+}
+
+impl std::fmt::Display for SpritesInUse {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let name = match self.path {
+            SpritePath::Triangles => "triangles",
+            SpritePath::Cpu => "cpu",
+            SpritePath::Auto | SpritePath::Compute => "compute",
+        };
+        write!(f, "{name} ({})", self.why)
+    }
+}
+
+/// What the passes' bind groups depend on besides the HDR targets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct BindKey {
+    /// The caption texture's generation.
+    caption: u64,
+    /// The instance buffer's generation.
+    particles: u64,
+    /// The sprite path asked for.
+    sprites: SpritePath,
+    /// The compute splat's channels.
+    splat_channels: u32,
+}
+
 /// Draws a particle cloud as a domemaster fisheye or a perspective view.
 ///
 /// One entry point, [`DomeRenderer::render`], draws into any texture view of the output
@@ -73,9 +118,8 @@ pub struct DomeRenderer {
     passes: Vec<Box<dyn DomePass>>,
     /// HDR targets: one for [`Self::render`], one per view for [`Self::render_shared`].
     hdr: Vec<HdrTarget>,
-    /// The caption texture generation the passes' bind groups were made for (`None`:
-    /// the targets changed since).
-    bound_caption: Option<u64>,
+    /// What the passes' bind groups were made for (`None`: the targets changed since).
+    bound: Option<BindKey>,
     particles: upload::Particles,
     framing: Framing,
     /// An extra rotation after `dome_from_world` (the 360° faces).
@@ -88,6 +132,35 @@ impl DomeRenderer {
     /// The format of the views [`Self::render`] draws into.
     pub fn output_format(&self) -> wgpu::TextureFormat {
         self.formats.output
+    }
+
+    /// How the sprites of a frame of `size_px` are drawn with the current settings and
+    /// particles, and why.
+    pub fn sprites_in_use(&self, device: &wgpu::Device, size_px: [u32; 2]) -> SpritesInUse {
+        let asked = self.settings.sprites;
+        let software = splat::is_software(device);
+        let Some(by) = splat::sums_by(asked, software) else {
+            return SpritesInUse::new(SpritePath::Triangles, "asked for");
+        };
+        let path = match by {
+            splat::SumsBy::Compute => SpritePath::Compute,
+            splat::SumsBy::Cpu => SpritePath::Cpu,
+        };
+        let instances = self.particles.buffer.instances.as_ref();
+        match splat::check(
+            &device.limits(),
+            size_px,
+            splat::channels(&self.settings),
+            instances.map_or(0, wgpu::Buffer::size),
+        ) {
+            Ok(()) if asked != SpritePath::Auto => SpritesInUse::new(path, "asked for"),
+            Ok(()) if software => SpritesInUse::new(path, "auto: a software adapter"),
+            Ok(()) => SpritesInUse::new(path, "auto: a GPU adapter"),
+            Err(e) => SpritesInUse::new(
+                SpritePath::Triangles,
+                &format!("the fixed-point sums cannot be used for this frame: {e}"),
+            ),
+        }
     }
 
     /// The HDR accumulation format in use.

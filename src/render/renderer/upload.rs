@@ -14,8 +14,9 @@ use crate::render::settings::{ColorQuantity, ColorRange};
 pub(super) struct Particles {
     /// The instances on the GPU.
     pub(super) buffer: ParticleBuffer,
-    /// The packed instances (kept to reuse the allocation).
-    staging: Vec<Instance>,
+    /// The packed instances (kept to reuse the allocation; the CPU sprite path reads
+    /// them).
+    pub(super) staging: Vec<Instance>,
     /// The automatic colour range (scaled unit).
     auto_range: (f32, f32),
     /// Coloured by particle type (`ParticleSet::particle_type`).
@@ -81,10 +82,13 @@ impl DomeRenderer {
                 Ok(device.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("particle instances"),
                     size: needed.next_power_of_two().max(256),
-                    usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                    usage: wgpu::BufferUsages::VERTEX
+                        | wgpu::BufferUsages::STORAGE
+                        | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 }))
             })?);
+            p.buffer.generation += 1;
         }
         if let Some(buffer) = &p.buffer.instances {
             queue.write_buffer(buffer, 0, bytes);
