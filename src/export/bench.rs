@@ -3,7 +3,7 @@
 //! Measures, on whatever adapter `GpuContext::new_headless` opens (lavapipe here):
 //! median ms per frame (render + readback) for N particles at each size, in the default
 //! column-density look and in the earlier default (emission look, box camera), each drawn
-//! by both sprite paths (compute and triangles, interleaved so both see the same machine
+//! by every sprite path (compute, CPU, triangles, interleaved so all see the same machine
 //! load), PNG encode ms per frame at the largest size, and the export pipeline's
 //! frames/s end to end against the slowest stage (with the sprite path `auto` picks).
 
@@ -46,19 +46,31 @@ impl Default for BenchOptions {
     }
 }
 
-/// Median render + readback times of one look by both sprite paths, milliseconds.
+/// Median render + readback times of one look by each sprite path, milliseconds.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PathTiming {
     /// The compute path.
     pub compute_ms: f64,
+    /// The CPU path.
+    pub cpu_ms: f64,
     /// The triangle path.
     pub triangles_ms: f64,
 }
 
-impl PathTiming {
-    /// How many times faster the compute path is.
-    pub fn compute_speedup(&self) -> f64 {
-        self.triangles_ms / self.compute_ms.max(1e-9)
+impl std::fmt::Display for PathTiming {
+    /// `compute X ms (Nx), cpu Y ms (Mx), triangles Z ms`: each path's time and how many
+    /// times faster than the triangles it is.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let speedup = |ms: f64| self.triangles_ms / ms.max(1e-9);
+        write!(
+            f,
+            "compute {:.1} ms ({:.2}x), cpu {:.1} ms ({:.2}x), triangles {:.1} ms",
+            self.compute_ms,
+            speedup(self.compute_ms),
+            self.cpu_ms,
+            speedup(self.cpu_ms),
+            self.triangles_ms
+        )
     }
 }
 
@@ -105,18 +117,9 @@ impl std::fmt::Display for BenchReport {
         for s in &self.sizes {
             writeln!(
                 f,
-                "render {0}x{0} column density: compute {1:.1} ms/frame, triangles {2:.1} ms \
-                 ({3:.2}x); emission: compute {4:.1} ms, triangles {5:.1} ms ({6:.2}x); \
-                 readback {7:.1} ms; auto draws {8}",
-                s.size_px,
-                s.column.compute_ms,
-                s.column.triangles_ms,
-                s.column.compute_speedup(),
-                s.emission.compute_ms,
-                s.emission.triangles_ms,
-                s.emission.compute_speedup(),
-                s.readback_median_ms,
-                s.auto_path
+                "render {0}x{0} (ms/frame with readback, {1:.1} ms of it readback; auto draws \
+                 {2}):\n  column density: {3}\n  emission:       {4}",
+                s.size_px, s.readback_median_ms, s.auto_path, s.column, s.emission
             )?;
         }
         writeln!(
@@ -178,14 +181,17 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
     for &size in &opts.sizes_px {
         let target = OffscreenTarget::new(&gpu.device, [size, size], format)?;
         // Per (look, path): render + readback times; and the readback alone.
-        let mut times: [Vec<f64>; 4] = Default::default();
+        let mut times: [Vec<f64>; 6] = Default::default();
         let mut readback = Vec::new();
         for rep in 0..=opts.repeats.max(1) {
+            let column = DomeSettings::default();
             let runs = [
                 with_path(&emission_settings, SpritePath::Compute),
+                with_path(&emission_settings, SpritePath::Cpu),
                 with_path(&emission_settings, SpritePath::Triangles),
-                with_path(&DomeSettings::default(), SpritePath::Triangles),
-                with_path(&DomeSettings::default(), SpritePath::Compute),
+                with_path(&column, SpritePath::Triangles),
+                with_path(&column, SpritePath::Cpu),
+                with_path(&column, SpritePath::Compute),
             ];
             for (k, settings) in runs.into_iter().enumerate() {
                 renderer.set_settings(settings)?;
@@ -204,15 +210,17 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
             }
         }
         renderer.set_settings(DomeSettings::default())?;
-        let [e_compute, e_triangles, c_triangles, c_compute] = times.map(median);
+        let [e_compute, e_cpu, e_triangles, c_triangles, c_cpu, c_compute] = times.map(median);
         sizes.push(SizeTiming {
             size_px: size,
             column: PathTiming {
                 compute_ms: c_compute,
+                cpu_ms: c_cpu,
                 triangles_ms: c_triangles,
             },
             emission: PathTiming {
                 compute_ms: e_compute,
+                cpu_ms: e_cpu,
                 triangles_ms: e_triangles,
             },
             readback_median_ms: median(readback),

@@ -43,8 +43,10 @@ pub use state::{FrameStats, SimStatus, WindowAction, WindowState, gpu_error_bann
 pub use top_bar::TopBar;
 pub use view::View;
 
-/// Budget applied the first time the show runs on a software adapter.
-pub const SOFTWARE_BUDGET: usize = 200_000;
+/// Budget applied the first time the show runs on a software adapter. Measured at 1024²
+/// on lavapipe (docs/performance.md, "Sprites"): the CPU sprite path (`auto` there)
+/// draws 500k particles in 240 ms, less than the triangles took for 200k (365 ms).
+pub const SOFTWARE_BUDGET: usize = 500_000;
 
 /// The four paper presets on keys 1-4 (while a preset outside the two-arm family runs).
 pub const PAPER_PRESETS: [&str; 4] = [

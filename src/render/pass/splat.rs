@@ -296,8 +296,9 @@ impl ComputeSplat {
     }
 
     /// Makes the sums for the targets' size and the settings' channels (kept while
-    /// neither changes) and the bind groups over `b`. Binds nothing where the compute
-    /// path cannot draw these frames, or `b.settings` ask for the triangles.
+    /// neither changes) and the bind groups over `b`. Binds nothing where the sums
+    /// cannot be used for these frames; makes nothing while `b.settings` ask for the
+    /// triangles.
     pub fn bind(&mut self, gpu: &Gpu<'_>, b: &Bindings<'_>) -> Result<(), RenderError> {
         let (Some(target), Some(instances)) = (b.targets.first(), &b.particles.instances) else {
             self.bound = None;
@@ -305,9 +306,13 @@ impl ComputeSplat {
         };
         let size_px = target.size_px;
         let channels = channels(b.settings);
-        let wanted = sums_by(b.settings.sprites, self.software).is_some();
-        if !wanted || self.check(size_px, b.settings, Some(instances)).is_err() {
+        if self.check(size_px, b.settings, Some(instances)).is_err() {
             self.bound = None;
+            return Ok(());
+        }
+        // The triangles asked for: keep what is bound (switching back costs nothing),
+        // make nothing new.
+        if sums_by(b.settings.sprites, self.software).is_none() && self.bound.is_none() {
             return Ok(());
         }
         let device = gpu.device;

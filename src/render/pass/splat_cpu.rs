@@ -208,17 +208,23 @@ pub fn splat(
         column: g.look == LOOK_COLUMN_DENSITY,
         lut: (channels == 3 && g.colour_mode == COLOUR_COLORMAP).then(|| LinearLut::new(colormap)),
     };
-    let footprints: Vec<Footprint> = instances
+    // Indexed (a map, not a filter): collected straight into place; hidden particles
+    // and empty boxes become footprints of no pixels, skipped below.
+    let all: Vec<Footprint> = instances
         .par_iter()
         .with_min_len(4096)
-        .filter_map(|p| view.footprint(p))
-        .filter(|f| f.lo[0] <= f.hi[0] && f.lo[1] <= f.hi[1])
+        .map(|p| {
+            view.footprint(p)
+                .filter(|f| f.lo[0] <= f.hi[0] && f.lo[1] <= f.hi[1])
+                .unwrap_or(Footprint::NONE)
+        })
         .collect();
+    let footprints = || all.iter().filter(|f| f.lo[1] <= f.hi[1]);
     // Each band's footprints, in particle order (a counting sort by band).
     let bands = height.div_ceil(BAND_ROWS) as usize;
     let band_of = |row: i32| (row as u32 / BAND_ROWS) as usize;
     let mut starts = vec![0u32; bands + 1];
-    for f in &footprints {
+    for f in footprints() {
         for b in band_of(f.lo[1])..=band_of(f.hi[1]) {
             starts[b + 1] += 1;
         }
@@ -228,10 +234,9 @@ pub fn splat(
     }
     // The footprints themselves, band after band: each band then reads its own in
     // order from memory instead of gathering them from all over the particle list.
-    let mut members =
-        vec![footprints.first().copied().unwrap_or(Footprint::NONE); starts[bands] as usize];
+    let mut members = vec![Footprint::NONE; starts[bands] as usize];
     let mut next = starts.clone();
-    for f in &footprints {
+    for f in footprints() {
         for b in band_of(f.lo[1])..=band_of(f.hi[1]) {
             members[next[b] as usize] = *f;
             next[b] += 1;
