@@ -37,7 +37,7 @@ const GROUPS_PER_ROW: u32 = 32_768;
 const SUM_BYTES: u64 = 8;
 /// The gaussian's integral over its disc in sigma² units (`GAUSS_NORM` of
 /// `footprint.wgsl`): 2π (1 − t − t·9/2) / (1 − t) with t = e^(−9/2).
-const GAUSS_NORM: f64 = {
+pub(super) const GAUSS_NORM: f64 = {
     let t = 0.011_108_996_538_242_3_f64;
     2.0 * std::f64::consts::PI * (1.0 - t - t * 4.5) / (1.0 - t)
 };

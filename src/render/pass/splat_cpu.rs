@@ -30,7 +30,7 @@ const EXTENT: f32 = 3.0;
 /// `exp(-EXTENT² / 2)`.
 const TAIL: f32 = 0.011_108_997;
 /// `GAUSS_NORM` of `footprint.wgsl`.
-const GAUSS_NORM: f32 = 5.965_557_3;
+const GAUSS_NORM: f32 = super::splat::GAUSS_NORM as f32;
 /// `MAX_STRETCH` of `footprint.wgsl`.
 const MAX_STRETCH: f32 = 16.0;
 /// Rows of one band (one task).
