@@ -17,10 +17,7 @@ mod support;
 
 use support::{PictureMeaning, PictureTolerance};
 use vplanet::render::synthetic::SyntheticCloud;
-use vplanet::render::{
-    CameraMode, Colormap, DomeRenderer, DomeSettings, GpuContext, Look, Projection, Scene,
-    SpritePath,
-};
+use vplanet::render::{DomeRenderer, DomeSettings, GpuContext, Scene, SpritePath};
 
 const SIZE: [u32; 2] = [256, 256];
 
@@ -53,26 +50,7 @@ fn render_by(
     (support::render_rgba8(gpu, &mut r, SIZE), path)
 }
 
-fn fisheye() -> DomeSettings {
-    DomeSettings {
-        sprite_size_deg: 0.5,
-        tilt_deg: 20.0,
-        ..DomeSettings::default()
-    }
-}
-
-fn perspective() -> DomeSettings {
-    DomeSettings {
-        projection: Projection::Perspective,
-        distance_box_sides: 0.8,
-        sprite_size_deg: 0.4,
-        colormap: Colormap::Magma,
-        log_scaling: true,
-        look: Look::Emission,
-        camera: CameraMode::Box,
-        ..DomeSettings::default()
-    }
-}
+use support::{golden_fisheye as fisheye, golden_perspective as perspective};
 
 /// The reference of `name` for an HDR format and sprite path: `NAME-f16.png` for the
 /// triangles blended in f16, `NAME.png` for everything else (the triangles in f32; the

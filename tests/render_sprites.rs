@@ -21,10 +21,7 @@ mod support;
 
 use support::{PictureMeaning, PictureTolerance};
 use vplanet::render::synthetic::SyntheticCloud;
-use vplanet::render::{
-    CameraMode, ColorQuantity, Colormap, DomeRenderer, DomeSettings, GpuContext, Look, Projection,
-    Scene, SpritePath,
-};
+use vplanet::render::{ColorQuantity, DomeRenderer, DomeSettings, GpuContext, Scene, SpritePath};
 
 const SIZE: [u32; 2] = [256, 256];
 
@@ -55,21 +52,8 @@ fn render(
 
 /// The golden scenes (as `render_golden.rs` draws them) and three more.
 fn scenes() -> Vec<(&'static str, DomeSettings)> {
-    let fisheye = DomeSettings {
-        sprite_size_deg: 0.5,
-        tilt_deg: 20.0,
-        ..DomeSettings::default()
-    };
-    let perspective = DomeSettings {
-        projection: Projection::Perspective,
-        distance_box_sides: 0.8,
-        sprite_size_deg: 0.4,
-        colormap: Colormap::Magma,
-        log_scaling: true,
-        look: Look::Emission,
-        camera: CameraMode::Box,
-        ..DomeSettings::default()
-    };
+    let fisheye = support::golden_fisheye();
+    let perspective = support::golden_perspective();
     vec![
         ("fisheye", fisheye.clone()),
         ("perspective", perspective.clone()),

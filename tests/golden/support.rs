@@ -3,7 +3,33 @@
 
 use std::path::{Path, PathBuf};
 
-use vplanet::render::{GpuContext, OffscreenTarget};
+use vplanet::render::{
+    CameraMode, Colormap, DomeSettings, GpuContext, Look, OffscreenTarget, Projection,
+};
+
+/// The golden fisheye's settings (`tests/golden/fisheye.png`): column density, tilt 20°.
+pub fn golden_fisheye() -> DomeSettings {
+    DomeSettings {
+        sprite_size_deg: 0.5,
+        tilt_deg: 20.0,
+        ..DomeSettings::default()
+    }
+}
+
+/// The golden perspective's settings (`tests/golden/perspective.png`): emission in
+/// magma, logarithmic, box camera.
+pub fn golden_perspective() -> DomeSettings {
+    DomeSettings {
+        projection: Projection::Perspective,
+        distance_box_sides: 0.8,
+        sprite_size_deg: 0.4,
+        colormap: Colormap::Magma,
+        log_scaling: true,
+        look: Look::Emission,
+        camera: CameraMode::Box,
+        ..DomeSettings::default()
+    }
+}
 
 /// Opens the GPU or fails loudly: these tests never skip silently.
 pub fn gpu() -> GpuContext {
