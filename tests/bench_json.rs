@@ -104,3 +104,53 @@ fn bench_rejects_a_zero_repeat_naming_the_flag_and_range() {
         "{err}"
     );
 }
+
+/// `vplanet bench-render --json`: one JSON object with every size's medians by look and
+/// sprite path, the path `auto` picked and the end-to-end export. No timing threshold;
+/// asserted are the shape and that every median is a positive, finite time.
+#[test]
+fn bench_render_json_has_every_path() {
+    let out = Command::new(BIN)
+        .args([
+            "bench-render",
+            "--json",
+            "--particles",
+            "2000",
+            "--sizes",
+            "64,96",
+            "--repeats",
+            "1",
+            "--export-frames",
+            "1",
+            "--export-size",
+            "512",
+        ])
+        .output()
+        .expect("run vplanet bench-render");
+    assert!(
+        out.status.success(),
+        "bench-render failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("stdout is one JSON object");
+    assert_eq!(v["particles"], 2000);
+    let sizes = v["sizes"].as_array().expect("sizes");
+    assert_eq!(sizes.len(), 2);
+    for (s, side) in sizes.iter().zip([64, 96]) {
+        assert_eq!(s["size_px"], side);
+        assert!(s["readback_median_ms"].as_f64().unwrap() >= 0.0);
+        for look in ["column", "emission"] {
+            for path in ["compute_ms", "cpu_ms", "triangles_ms"] {
+                let ms = s[look][path]
+                    .as_f64()
+                    .unwrap_or_else(|| panic!("{look}.{path} missing in {s}"));
+                assert!(ms.is_finite() && ms > 0.0, "{look}.{path}: {ms}");
+            }
+        }
+        let auto = s["auto_path"].as_str().unwrap();
+        assert!(auto.contains("auto: a "), "{auto}");
+    }
+    assert_eq!(v["export"]["frames_written"], 1);
+    assert!(v["export"]["sprites"].as_str().unwrap().contains("auto"));
+}

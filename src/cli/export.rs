@@ -285,6 +285,10 @@ pub struct BenchRenderArgs {
     /// Frame side of the end-to-end export.
     #[arg(long, default_value_t = 2048)]
     export_size: u32,
+    /// Print the report as one JSON object (every median, per size, look and sprite
+    /// path) instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn bench_render(a: &BenchRenderArgs) -> Result<()> {
@@ -296,6 +300,10 @@ pub fn bench_render(a: &BenchRenderArgs) -> Result<()> {
         export_size_px: a.export_size,
         ..bench::BenchOptions::default()
     })?;
-    println!("{report}");
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("{report}");
+    }
     Ok(())
 }

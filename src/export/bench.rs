@@ -47,7 +47,7 @@ impl Default for BenchOptions {
 }
 
 /// Median render + readback times of one look by each sprite path, milliseconds.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct PathTiming {
     /// The compute path.
     pub compute_ms: f64,
@@ -75,7 +75,7 @@ impl std::fmt::Display for PathTiming {
 }
 
 /// Timings of one size.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct SizeTiming {
     /// Frame side, pixels.
     pub size_px: u32,
@@ -89,8 +89,8 @@ pub struct SizeTiming {
     pub auto_path: String,
 }
 
-/// Benchmark results.
-#[derive(Clone, Debug)]
+/// Benchmark results (`vplanet bench-render --json` prints them as they are here).
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct BenchReport {
     /// Adapter.
     pub adapter: String,

@@ -22,7 +22,7 @@ use crate::threads::JoinedPool;
 pub const QUEUE_DEPTH: usize = 2;
 
 /// What an export did, with the time each stage was busy.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct ExportSummary {
     /// Frames of the whole show.
     pub frames_total: u64,
