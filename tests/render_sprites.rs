@@ -124,11 +124,7 @@ fn compute_matches_the_triangles_on_every_scene() {
         let triangles = render(&gpu, &mut r, &settings, SpritePath::Triangles);
         let dir = support::out_dir();
         let file = name.replace([' ', '(', ')'], "");
-        support::save_rgba8(
-            &dir.join(format!("sprites-{file}-compute.png")),
-            SIZE,
-            &compute,
-        );
+        support::save_rgba8(&dir.join(format!("sprites-{file}.png")), SIZE, &compute);
         support::save_rgba8(
             &dir.join(format!("sprites-{file}-triangles.png")),
             SIZE,

@@ -14,6 +14,7 @@
 //! pixel can reach 2^62 of them.
 
 use super::frame::{Bindings, Frame, HdrTarget, Prepare};
+use super::splat_cpu::CpuSplat;
 use crate::render::RenderError;
 use crate::render::gpu::Gpu;
 use crate::render::gpu::layout::{self, bind_group, sequential};
@@ -209,8 +210,9 @@ struct Bound {
     resolve_group: wgpu::BindGroup,
 }
 
-/// The compute path's pipelines and, once bound, its buffers.
-pub struct ComputeSplat {
+/// The fixed-point sums of the compute and CPU paths: the compute pipelines, the
+/// resolve, and, once bound, the buffers.
+pub struct SplatSums {
     splat: wgpu::ComputePipeline,
     splat_large: wgpu::ComputePipeline,
     resolve: wgpu::RenderPipeline,
@@ -220,11 +222,11 @@ pub struct ComputeSplat {
     /// The device is a CPU (`SpritePath::Auto` makes the sums on the CPU there).
     software: bool,
     bound: Option<Bound>,
-    /// The CPU path's sums (kept to reuse the allocation).
-    cpu_sums: Vec<u64>,
+    /// The CPU path's buffers.
+    cpu: CpuSplat,
 }
 
-impl ComputeSplat {
+impl SplatSums {
     /// The pipelines, resolving into HDR targets of `hdr`.
     pub fn new(gpu: &Gpu<'_>, hdr: wgpu::TextureFormat) -> Result<Self, RenderError> {
         // Constants, colour table, its sampler, instances, sums, large footprints.
@@ -279,20 +281,8 @@ impl ComputeSplat {
             limits: gpu.device.limits(),
             software: is_software(gpu.device),
             bound: None,
-            cpu_sums: Vec::new(),
+            cpu: CpuSplat::default(),
         })
-    }
-
-    /// Whether this device can splat a frame of `size_px` with `settings` over `instances`
-    /// (the instance buffer).
-    pub fn check(
-        &self,
-        size_px: [u32; 2],
-        settings: &DomeSettings,
-        instances: Option<&wgpu::Buffer>,
-    ) -> Result<(), SplatUnavailable> {
-        let bytes = instances.map_or(0, wgpu::Buffer::size);
-        check(&self.limits, size_px, channels(settings), bytes)
     }
 
     /// Makes the sums for the targets' size and the settings' channels (kept while
@@ -306,7 +296,7 @@ impl ComputeSplat {
         };
         let size_px = target.size_px;
         let channels = channels(b.settings);
-        if self.check(size_px, b.settings, Some(instances)).is_err() {
+        if check(&self.limits, size_px, channels, instances.size()).is_err() {
             self.bound = None;
             return Ok(());
         }
@@ -399,15 +389,14 @@ impl ComputeSplat {
             return;
         };
         let count = (p.particles.count as usize).min(p.instances.len());
-        super::splat_cpu::splat(
+        let sums = self.cpu.splat(
             p.globals,
             &p.instances[..count],
             p.settings.colormap,
             b.channels,
-            &mut self.cpu_sums,
         );
         gpu.queue
-            .write_buffer(&b.sums, 0, bytemuck::cast_slice(&self.cpu_sums));
+            .write_buffer(&b.sums, 0, bytemuck::cast_slice(sums));
     }
 
     /// Makes the sums (the compute path; the CPU path's are uploaded already) and

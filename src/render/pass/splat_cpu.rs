@@ -186,72 +186,100 @@ impl View<'_> {
     }
 }
 
-/// Sums `instances` as the view `g` sees them into `sums` (`channels` 64-bit sums per
-/// pixel, row-major, `g.size_px` pixels; resized and cleared here), in units of
-/// `1 / g.splat_scale`, with the colour table of `colormap` where each particle has its
-/// own colour.
-pub fn splat(
-    g: &Globals,
-    instances: &[Instance],
-    colormap: Colormap,
-    channels: u32,
-    sums: &mut Vec<u64>,
-) {
-    let [width, height] = [g.size_px[0] as u32, g.size_px[1] as u32];
-    let channels = channels as usize;
-    sums.clear();
-    sums.resize(width as usize * height as usize * channels, 0);
-    let view = View {
-        g,
-        dome_from_world: Mat4::from_cols_array_2d(&g.dome_from_world),
-        centre: Vec2::from_array(g.centre_px),
-        column: g.look == LOOK_COLUMN_DENSITY,
-        lut: (channels == 3 && g.colour_mode == COLOUR_COLORMAP).then(|| LinearLut::new(colormap)),
-    };
-    // Indexed (a map, not a filter): collected straight into place; hidden particles
-    // and empty boxes become footprints of no pixels, skipped below.
-    let all: Vec<Footprint> = instances
-        .par_iter()
-        .with_min_len(4096)
-        .map(|p| {
-            view.footprint(p)
-                .filter(|f| f.lo[0] <= f.hi[0] && f.lo[1] <= f.hi[1])
-                .unwrap_or(Footprint::NONE)
-        })
-        .collect();
-    let footprints = || all.iter().filter(|f| f.lo[1] <= f.hi[1]);
-    // Each band's footprints, in particle order (a counting sort by band).
-    let bands = height.div_ceil(BAND_ROWS) as usize;
-    let band_of = |row: i32| (row as u32 / BAND_ROWS) as usize;
-    let mut starts = vec![0u32; bands + 1];
-    for f in footprints() {
-        for b in band_of(f.lo[1])..=band_of(f.hi[1]) {
-            starts[b + 1] += 1;
-        }
+/// The CPU path's buffers, kept from frame to frame (a 2048² frame of 1M particles
+/// needs ~32 MiB of sums and ~100 MiB of footprints; made anew each frame they cost
+/// page faults every frame).
+#[derive(Default)]
+pub struct CpuSplat {
+    /// `channels` 64-bit sums per pixel, row-major.
+    sums: Vec<u64>,
+    /// Every particle's footprint (of no pixels where hidden), in particle order.
+    footprints: Vec<Footprint>,
+    /// The footprints again, band after band.
+    members: Vec<Footprint>,
+    /// Where each band's members start (and, last, their count).
+    starts: Vec<u32>,
+}
+
+impl CpuSplat {
+    /// Sums `instances` as the view `g` sees them (`channels` 64-bit sums per pixel,
+    /// row-major, `g.size_px` pixels), in units of `1 / g.splat_scale`, with the colour
+    /// table of `colormap` where each particle has its own colour. Returns the sums.
+    pub fn splat(
+        &mut self,
+        g: &Globals,
+        instances: &[Instance],
+        colormap: Colormap,
+        channels: u32,
+    ) -> &[u64] {
+        let [width, height] = [g.size_px[0] as u32, g.size_px[1] as u32];
+        let channels = channels as usize;
+        self.sums.clear();
+        self.sums
+            .resize(width as usize * height as usize * channels, 0);
+        let view = View {
+            g,
+            dome_from_world: Mat4::from_cols_array_2d(&g.dome_from_world),
+            centre: Vec2::from_array(g.centre_px),
+            column: g.look == LOOK_COLUMN_DENSITY,
+            lut: (channels == 3 && g.colour_mode == COLOUR_COLORMAP)
+                .then(|| LinearLut::new(colormap)),
+        };
+        // Indexed (a map, not a filter): collected straight into place; hidden
+        // particles and empty boxes become footprints of no pixels, skipped below.
+        instances
+            .par_iter()
+            .with_min_len(4096)
+            .map(|p| {
+                view.footprint(p)
+                    .filter(|f| f.lo[0] <= f.hi[0] && f.lo[1] <= f.hi[1])
+                    .unwrap_or(Footprint::NONE)
+            })
+            .collect_into_vec(&mut self.footprints);
+        self.sort_into_bands(height);
+        let (starts, members) = (&self.starts, &self.members);
+        let row_len = width as usize * channels;
+        self.sums
+            .par_chunks_mut(row_len * BAND_ROWS as usize)
+            .enumerate()
+            .for_each(|(band, rows)| {
+                let first_row = band as i32 * BAND_ROWS as i32;
+                let range = starts[band] as usize..starts[band + 1] as usize;
+                for f in &members[range] {
+                    sum_rows(f, g.splat_scale, channels, first_row, row_len, rows);
+                }
+            });
+        &self.sums
     }
-    for b in 0..bands {
-        starts[b + 1] += starts[b];
-    }
-    // The footprints themselves, band after band: each band then reads its own in
-    // order from memory instead of gathering them from all over the particle list.
-    let mut members = vec![Footprint::NONE; starts[bands] as usize];
-    let mut next = starts.clone();
-    for f in footprints() {
-        for b in band_of(f.lo[1])..=band_of(f.hi[1]) {
-            members[next[b] as usize] = *f;
-            next[b] += 1;
-        }
-    }
-    let row_len = width as usize * channels;
-    sums.par_chunks_mut(row_len * BAND_ROWS as usize)
-        .enumerate()
-        .for_each(|(band, rows)| {
-            let first_row = band as i32 * BAND_ROWS as i32;
-            let range = starts[band] as usize..starts[band + 1] as usize;
-            for f in &members[range] {
-                sum_rows(f, g.splat_scale, channels, first_row, row_len, rows);
+
+    /// Each band's footprints into `members`, in particle order (a counting sort by
+    /// band), the footprints themselves: each band then reads its own in order from
+    /// memory instead of gathering them from all over the particle list.
+    fn sort_into_bands(&mut self, height: u32) {
+        let bands = height.div_ceil(BAND_ROWS) as usize;
+        let band_of = |row: i32| (row as u32 / BAND_ROWS) as usize;
+        let drawn = || self.footprints.iter().filter(|f| f.lo[1] <= f.hi[1]);
+        let starts = &mut self.starts;
+        starts.clear();
+        starts.resize(bands + 1, 0);
+        for f in drawn() {
+            for b in band_of(f.lo[1])..=band_of(f.hi[1]) {
+                starts[b + 1] += 1;
             }
-        });
+        }
+        for b in 0..bands {
+            starts[b + 1] += starts[b];
+        }
+        self.members.clear();
+        self.members.resize(starts[bands] as usize, Footprint::NONE);
+        let mut next = starts.clone();
+        for f in drawn() {
+            for slot in &mut next[band_of(f.lo[1])..=band_of(f.hi[1])] {
+                self.members[*slot as usize] = *f;
+                *slot += 1;
+            }
+        }
+    }
 }
 
 /// Adds footprint `f`'s pixels in the rows of `rows` (which start at row `first_row`).

@@ -6,7 +6,7 @@
 //! (`shaders/sprites.wgsl`), which also draws any frame the compute path cannot.
 
 use super::frame::{Bindings, DomePass, Formats, Frame, Phase, Prepare};
-use super::splat::ComputeSplat;
+use super::splat::SplatSums;
 use crate::render::RenderError;
 use crate::render::gpu::Gpu;
 use crate::render::gpu::layout::{self, bind_group, sequential};
@@ -48,7 +48,7 @@ pub struct SpritePass {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
     bind_group: Option<wgpu::BindGroup>,
-    splat: ComputeSplat,
+    splat: SplatSums,
 }
 
 impl SpritePass {
@@ -70,13 +70,8 @@ impl SpritePass {
             pipeline,
             layout,
             bind_group: None,
-            splat: ComputeSplat::new(gpu, formats.hdr)?,
+            splat: SplatSums::new(gpu, formats.hdr)?,
         })
-    }
-
-    /// The compute path (its limits say which frames it can draw).
-    pub fn compute(&self) -> &ComputeSplat {
-        &self.splat
     }
 }
 
