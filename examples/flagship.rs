@@ -1,14 +1,16 @@
 //! The flagship (`two-arms`) states and dome frames.
 //!
-//! `cargo run --release --example flagship -- simulate [OUT_DIR]` runs the `two-arms`
-//! preset (1M particles, 128³, isolated gravity, relative delta = 0.5) and writes the
-//! full states at t = 0, 2, 4, 6 to OUT_DIR (default `target/flagship`) and a
-//! subsample (every 10th particle by id, 100k) of t = 6 to
+//! `cargo run --release --example flagship -- simulate [OUT_DIR] [--set KEY=VALUE ...]`
+//! runs the `two-arms` preset (1M particles, 128³, isolated gravity with nested grids,
+//! relative delta = 0.5), with the preset overrides given, and writes the full states
+//! at t = 0, 2, 4, 6, 8 to OUT_DIR (default `target/flagship`). Without overrides it
+//! also writes a subsample (every 10th particle by id, 100k) of t = 6 to
 //! `tests/fixtures/two_arms_t6.bin`, the fixture of `tests/render_flagship.rs`.
 //!
-//! `cargo run --release --example flagship -- render [OUT_DIR] [SIZE]` renders those
-//! states as dome frames (default framing and face-on, SIZE² pixels, default 1024) into
-//! `docs/img/flagship_<view>_t<T>.png` and a 4 × 2 montage `docs/img/flagship_montage.png`.
+//! `cargo run --release --example flagship -- render [OUT_DIR] [SIZE] [IMG_DIR]` renders
+//! those states as dome frames (default framing and face-on, SIZE² pixels, default 1024)
+//! into `IMG_DIR/flagship_<view>_t<T>.png` (default `docs/img`) and a 5 × 2 montage
+//! `IMG_DIR/flagship_montage.png`.
 //!
 //! `simulate` also writes the diagnostics every 10 steps to OUT_DIR/diagnostics.csv.
 //!
@@ -23,6 +25,9 @@ use std::path::{Path, PathBuf};
 
 use flagship_fixture::State;
 use vplanet::sim::{Preset, Simulation};
+
+/// The times of the states and frames.
+const TIMES: [f64; 5] = [0.0, 2.0, 4.0, 6.0, 8.0];
 
 /// Every this many particles (by id) go into the committed fixture.
 const FIXTURE_EVERY: u32 = 10;
@@ -51,9 +56,9 @@ fn state_of(sim: &Simulation, time: f64, keep: impl Fn(u32) -> bool) -> anyhow::
     })
 }
 
-fn simulate(out: &Path) -> anyhow::Result<()> {
+fn simulate(out: &Path, overrides: &[String]) -> anyhow::Result<()> {
     std::fs::create_dir_all(out)?;
-    let preset = Preset::load("two-arms", &[])?;
+    let preset = Preset::load("two-arms", overrides)?;
     let mut sim = Simulation::new(&preset)?;
     let mut csv = std::io::BufWriter::new(std::fs::File::create(out.join("diagnostics.csv"))?);
     {
@@ -61,7 +66,7 @@ fn simulate(out: &Path) -> anyhow::Result<()> {
         writeln!(csv, "{}", vplanet::sim::CSV_HEADER_NESTED)?;
         writeln!(csv, "{}", sim.diagnostics().csv_row_nested())?;
     }
-    for t in [0.0, 2.0, 4.0, 6.0] {
+    for t in TIMES {
         let began = std::time::Instant::now();
         while sim.time() < t {
             use std::io::Write;
@@ -72,7 +77,7 @@ fn simulate(out: &Path) -> anyhow::Result<()> {
         }
         let path = out.join(format!("state_t{t}.bin"));
         state_of(&sim, t, |_| true)?.write(&path)?;
-        if t == 6.0 {
+        if t == 6.0 && overrides.is_empty() {
             let fixture = PathBuf::from("tests/fixtures/two_arms_t6.bin");
             state_of(&sim, 6.0, |id| id % FIXTURE_EVERY == 0)?.write(&fixture)?;
             println!("wrote {}", fixture.display());
@@ -124,11 +129,11 @@ fn render_state(
     Ok(px)
 }
 
-fn render(states: &Path, size: u32) -> anyhow::Result<()> {
+fn render(states: &Path, size: u32, img: &Path) -> anyhow::Result<()> {
     use vplanet::render::{DomeSettings, ViewAxis};
     let gpu = support::gpu();
-    let img = PathBuf::from("docs/img");
-    let times = [0.0, 2.0, 4.0, 6.0];
+    std::fs::create_dir_all(img)?;
+    let times = TIMES;
     let columns = times.len() as u32;
     let views = [("default", ViewAxis::Orbit), ("face-on", ViewAxis::FaceOn)];
     let half = size / 2;
@@ -177,11 +182,24 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let out = PathBuf::from(args.get(1).map_or("target/flagship", String::as_str));
     match args.first().map(String::as_str) {
-        Some("simulate") => simulate(&out),
+        Some("simulate") => {
+            let mut overrides = Vec::new();
+            let mut rest = args.iter().skip(2);
+            while let Some(a) = rest.next() {
+                match (a.as_str(), rest.next()) {
+                    ("--set", Some(kv)) => overrides.push(kv.clone()),
+                    _ => anyhow::bail!("simulate: expected --set KEY=VALUE, got {a:?}"),
+                }
+            }
+            simulate(&out, &overrides)
+        }
         Some("render") => {
             let size = args.get(2).map_or(Ok(1024), |s| s.parse())?;
-            render(&out, size)
+            let img = PathBuf::from(args.get(3).map_or("docs/img", String::as_str));
+            render(&out, size, &img)
         }
-        _ => anyhow::bail!("usage: flagship simulate|render [OUT_DIR] [SIZE]"),
+        _ => anyhow::bail!(
+            "usage: flagship simulate [OUT_DIR] [--set KEY=VALUE ...] | render [OUT_DIR] [SIZE] [IMG_DIR]"
+        ),
     }
 }

@@ -300,6 +300,9 @@ fn levels_are_refused_where_they_cannot_apply() {
             ],
             "level_grid",
         ),
+        (vec!["simulation.level_floor=-1"], "0 ..= 1000"),
+        (vec!["simulation.level_floor=nan"], "0 ..= 1000"),
+        (vec!["simulation.level_pressure=\"some\""], "level_pressure"),
     ] {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         let e = Preset::load("paper-delta-0.5", &sets)
@@ -317,18 +320,24 @@ fn levels_are_refused_where_they_cannot_apply() {
 fn nested_runs_are_bit_identical_on_any_thread_count_and_across_a_restart() {
     // The flagship at 32^3 and 20k particles: by t = 1.5 part of its halo is off the fine
     // grid, on the levels.
-    let p = preset(
-        "two-arms",
-        &[
-            "simulation.grid=32",
-            "simulation.particles=20000",
-            "simulation.levels=2",
-            "simulation.level_grid=16",
-        ],
-    );
+    for pressure in ["none", "flux"] {
+        bit_identical_with(&preset(
+            "two-arms",
+            &[
+                "simulation.grid=32",
+                "simulation.particles=20000",
+                "simulation.levels=2",
+                "simulation.level_grid=16",
+                &format!("simulation.level_pressure={pressure}"),
+            ],
+        ));
+    }
+}
+
+fn bit_identical_with(p: &Preset) {
     let run = |threads: usize| {
         common::on_threads(threads, || {
-            let mut sim = Simulation::new(&p).unwrap();
+            let mut sim = Simulation::new(p).unwrap();
             sim.advance_past(1.5).unwrap();
             let d = sim.diagnostics();
             (common::state_hash(&mut sim), d.off_grid, sim.checkpoint())
@@ -343,12 +352,114 @@ fn nested_runs_are_bit_identical_on_any_thread_count_and_across_a_restart() {
         assert_eq!(run(threads).0, one, "{threads} threads");
     }
     // A restore of the checkpoint continues as the uninterrupted run.
-    let mut restored = Simulation::restore(&p, checkpoint).unwrap();
-    let mut reference = Simulation::new(&p).unwrap();
+    let mut restored = Simulation::restore(p, checkpoint).unwrap();
+    let mut reference = Simulation::new(p).unwrap();
     reference.advance_past(1.5).unwrap();
     for _ in 0..5 {
         restored.step().unwrap();
         reference.step().unwrap();
     }
     assert_eq!(restored.checkpoint(), reference.checkpoint());
+}
+
+/// A hot isothermal sphere (c = 1, mass 1e-3: gravity a 1e-3 correction) expanding
+/// into vacuum, centred on a 32^3 fine grid of h = 0.1 with `levels` of 32 cells
+/// (`level_pressure` as given), or (`None`) alone on a 128^3 grid of the same h and four
+/// times the side, without gravity: the reference, whose gas never meets a box face.
+/// Returns the mass-weighted rms radius and the kinetic energy per unit mass at `t`,
+/// and the share of the particles off the fine grid then.
+fn hot_sphere_expansion(levels: Option<(u32, &str)>, t: f64) -> (f64, f64, f64) {
+    let mut sets = vec![
+        "simulation.model=isothermal".to_string(),
+        "simulation.temperature=1".into(),
+        "simulation.kernel=cic".into(),
+        "simulation.particles=20000".into(),
+        "simulation.cfl=0.5".into(),
+        "initial.kind=rotating_sphere".into(),
+        "initial.rotation=none".into(),
+        "initial.dispersion=0".into(),
+        "initial.radius=0.8".into(),
+        "initial.mass=1e-3".into(),
+    ];
+    match levels {
+        Some((levels, pressure)) => sets.extend([
+            "simulation.boundary=isolated".into(),
+            "simulation.grid=32".into(),
+            "simulation.box_size=3.2".into(),
+            format!("simulation.levels={levels}"),
+            "simulation.level_grid=32".into(),
+            format!("simulation.level_pressure={pressure}"),
+        ]),
+        None => sets.extend([
+            "simulation.boundary=periodic".into(),
+            "simulation.gravity=false".into(),
+            "simulation.grid=128".into(),
+            "simulation.box_size=12.8".into(),
+        ]),
+    }
+    let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+    let p = preset("two-arms", &sets);
+    let mut sim = Simulation::new(&p).unwrap();
+    sim.advance_past(t).unwrap();
+    let state = sim.predict(t).unwrap();
+    let q = &state.particles;
+    let h = sim.shape().cell_size;
+    let n_fine = 32.0 * h;
+    let centre = 0.5 * sim.box_size()[0] as f64;
+    let n = q.len() as f64;
+    let (mut r2, mut v2, mut off) = (0.0f64, 0.0f64, 0usize);
+    for i in 0..q.len() {
+        let x = [q.x[i], q.y[i], q.z[i]];
+        let d = x.map(|x| x as f64 - centre);
+        r2 += d.iter().map(|x| x * x).sum::<f64>();
+        let v = [q.vx[i], q.vy[i], q.vz[i]].map(f64::from);
+        v2 += v.iter().map(|x| x * x).sum::<f64>();
+        // Off a 32-cell fine grid centred here: within two of its cells of a face.
+        let half = 0.5 * n_fine as f64 - 2.0 * h as f64;
+        off += usize::from(d.iter().any(|x| x.abs() > half));
+    }
+    ((r2 / n).sqrt(), 0.5 * v2 / n, off as f64 / n)
+}
+
+/// Gas that crosses the fine box's face keeps being pushed by its pressure: the
+/// expansion of a hot sphere, most of whose gas is off the fine grid by the time it is
+/// measured, follows the reference that has no box face. Measured (t = 1, 57 % of the
+/// particles off the fine grid): rms radius 2.2658 with the level flux, 2.2341 without
+/// (pressureless off the grid), against the reference's 2.2636; kinetic energy 3.365,
+/// 3.014 and 3.279. The flux's kinetic energy is 2.6 % high: the levels' cells are two
+/// and four times the reference's, with the same first-order flux, whose numerical
+/// viscosity scales with h. Bounds: the radius to 0.5 % (measured 0.1 %, five times),
+/// the kinetic energy to 5 % (measured 2.6 %), and the flux at least twice as close to
+/// the reference as the pressureless levels on both (measured 13x and 3.1x), so the test
+/// fails if the levels' pressure stops acting.
+#[test]
+fn gas_leaving_the_fine_grid_keeps_its_pressure_on_the_levels() {
+    let t = 1.0;
+    let (r_ref, k_ref, _) = hot_sphere_expansion(None, t);
+    let (r_flux, k_flux, off) = hot_sphere_expansion(Some((2, "flux")), t);
+    let (r_none, k_none, _) = hot_sphere_expansion(Some((2, "none")), t);
+    eprintln!(
+        "reference r_rms {r_ref:.4} K {k_ref:.4}; flux {r_flux:.4} {k_flux:.4}; \
+         none {r_none:.4} {k_none:.4}; off the fine grid {off:.3}"
+    );
+    assert!(
+        off > 0.4,
+        "the test needs most gas off the fine grid ({off})"
+    );
+    assert!(
+        (r_flux / r_ref - 1.0).abs() < 5e-3,
+        "rms radius {r_flux} against {r_ref}"
+    );
+    assert!(
+        (k_flux / k_ref - 1.0).abs() < 0.05,
+        "kinetic energy {k_flux} against {k_ref}"
+    );
+    assert!(
+        2.0 * (r_flux - r_ref).abs() < (r_none - r_ref).abs(),
+        "radius: flux {r_flux}, none {r_none}, reference {r_ref}"
+    );
+    assert!(
+        2.0 * (k_flux - k_ref).abs() < (k_none - k_ref).abs(),
+        "kinetic energy: flux {k_flux}, none {k_none}, reference {k_ref}"
+    );
 }

@@ -80,6 +80,37 @@ pub enum Boundary {
     Isolated,
 }
 
+/// Pressure on the coarse levels around an isolated grid (`simulation.levels`).
+#[derive(
+    Clone,
+    Copy,
+    Default,
+    Debug,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    IntoStaticStr,
+    EnumString,
+    VariantArray,
+)]
+#[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case", ascii_case_insensitive)]
+pub enum LevelPressure {
+    /// None: gas off the simulation grid is pressureless, and the grid's face is a
+    /// vacuum surface for its own gas (the default: measured closest to a grid with
+    /// no face at the automatic level cells, 8 fine cells at level 1; `docs/method.md`).
+    #[default]
+    None,
+    /// The first-order acoustic flux on every coarse level, from the density and
+    /// momentum of all the gas the level holds (the finer levels' by restriction), with
+    /// a vacuum surface and a density floor for sparse cells, and the fine grid's face
+    /// seeing the gas just outside it. Closer than `none` where level 1's cells are
+    /// twice the fine grid's; at the automatic 8 fine cells it piles gas up just
+    /// outside the face (`docs/method.md`).
+    Flux,
+}
+
 /// Pressure at a face with an empty cell on one side (the cloud's surface).
 #[derive(
     Clone,
@@ -273,6 +304,15 @@ pub struct SimulationConfig {
     /// but at least 16: 32 for 128 cells; otherwise a multiple of 4, at least 16, that
     /// divides twice `grid`).
     pub level_grid: i64,
+    /// Pressure of the gas on the coarse levels (default: `none`, pressureless off the
+    /// simulation grid; `flux`: the acoustic flux on the levels too). Isothermal and
+    /// adiabatic gas only; the ideal gas is pressureless there.
+    pub level_pressure: LevelPressure,
+    /// The density below which gas on the coarse levels is pressureless, in particle
+    /// masses per coarse cell (default: 1; allowed 0 ..= 1e3): such a cell is a vacuum
+    /// surface for its neighbours, so a few particles' CIC tails carry no pressure of
+    /// their own (`docs/method.md`).
+    pub level_floor: f64,
     /// Pressure at a face touching an empty cell (default: `vacuum`, zero; `literal`: the
     /// paper's eq. (14) with the empty side at rho = u = p = 0).
     pub surface: Surface,
@@ -324,6 +364,8 @@ impl Default for SimulationConfig {
             gravity: true,
             levels: 0,
             level_grid: 0,
+            level_pressure: LevelPressure::None,
+            level_floor: 1.0,
             surface: Surface::Vacuum,
             reconstruction: Reconstruction::Constant,
             limiter: Limiter::VanLeer,
@@ -658,6 +700,7 @@ mod tests {
     fn enum_names_are_serdes() {
         names_agree::<KernelKind>();
         names_agree::<Surface>();
+        names_agree::<LevelPressure>();
         names_agree::<Reconstruction>();
         names_agree::<DispersionMode>();
     }

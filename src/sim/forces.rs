@@ -101,9 +101,19 @@ impl Simulation {
             self.times.inverse_fft = pt.inverse_fft;
             if let Some(nested) = &mut self.nested {
                 let t = Instant::now();
-                let p = &self.particles;
-                let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
-                nested.solve(&self.density, pos, p.particle_mass, &mut self.potential);
+                // The isothermal and adiabatic gas's cells ([rho, u]; empty for the
+                // kinetic model, and the ideal gas is pressureless on the levels).
+                let gas =
+                    (self.eos.is_some() && ideal_gamma.is_none()).then_some(self.gas.as_slice());
+                nested.solve(&self.density, gas, &self.particles, &mut self.potential);
+                if gas.is_some() {
+                    nested.fill_ghost_shell(
+                        &self.particles,
+                        &mut self.gas,
+                        &mut self.pressure,
+                        self.gas_rows.as_mut(),
+                    );
+                }
                 self.times.levels = t.elapsed();
             }
         } else {

@@ -117,37 +117,53 @@ impl Simulation {
 
     /// With coarse levels: the kick of the particles off the grid, from their level's
     /// field (the fused pass then gives them no grid force and drifts them with the
-    /// kicked velocity, as it does every other particle). Returns their max |a| (0
-    /// without levels; NaN if one is not finite).
+    /// kicked velocity, as it does every other particle). Returns their max |a|
+    /// measured in the fine grid's cells (`NestedLevels::kick_at`; 0 without levels;
+    /// NaN if one is not finite).
     fn kick_outer(&mut self, kick: f32) -> f64 {
         let Some(nested) = self.nested.as_ref() else {
             return 0.0;
         };
-        let p = &self.particles;
-        let kicks: Vec<(usize, [f32; 3], f32)> = nested
-            .outside()
-            .par_iter()
-            .map(|&i| {
-                let i = i as usize;
-                let f = nested.field_at([p.x[i], p.y[i], p.z[i]]);
-                (
-                    i,
-                    [f[0], f[1], f[2]],
-                    f[0] * f[0] + f[1] * f[1] + f[2] * f[2],
-                )
-            })
-            .collect();
+        let outside = nested.outside();
         let p = &mut self.particles;
-        let mut a2 = 0.0f32;
-        for &(i, a, q) in &kicks {
-            p.vx[i] += kick * a[0];
-            p.vy[i] += kick * a[1];
-            p.vz[i] += kick * a[2];
-            a2 = if q.is_finite() { a2.max(q) } else { f32::NAN };
-            if a2.is_nan() {
-                break;
-            }
-        }
+        let (x, y, z) = (&p.x, &p.y, &p.z);
+        // In place, per run of CHUNK particles: `outside` is in ascending order, so each
+        // run's share of it is one slice, and each particle's velocity is written once.
+        let a2 =
+            p.vx.par_chunks_mut(CHUNK)
+                .zip(p.vy.par_chunks_mut(CHUNK))
+                .zip(p.vz.par_chunks_mut(CHUNK))
+                .enumerate()
+                .map(|(c, ((vx, vy), vz))| {
+                    let start = c * CHUNK;
+                    let from = outside.partition_point(|&i| (i as usize) < start);
+                    let to = outside.partition_point(|&i| (i as usize) < start + vx.len());
+                    let mut a2 = 0.0f32;
+                    for (n, &i) in outside.iter().enumerate().take(to).skip(from) {
+                        let i = i as usize;
+                        let (f, q) = nested.kick_of(n, [x[i], y[i], z[i]]);
+                        let j = i - start;
+                        vx[j] += kick * f[0];
+                        vy[j] += kick * f[1];
+                        vz[j] += kick * f[2];
+                        a2 = if q.is_finite() && !a2.is_nan() {
+                            a2.max(q)
+                        } else {
+                            f32::NAN
+                        };
+                    }
+                    a2
+                })
+                .reduce(
+                    || 0.0f32,
+                    |a, b| {
+                        if a.is_nan() || b.is_nan() {
+                            f32::NAN
+                        } else {
+                            a.max(b)
+                        }
+                    },
+                );
         (a2 as f64).sqrt()
     }
 
@@ -187,8 +203,7 @@ impl Simulation {
                 .par_iter()
                 .map(|&i| {
                     let i = i as usize;
-                    let f = nested.field_at([p.x[i], p.y[i], p.z[i]]);
-                    f[0] * f[0] + f[1] * f[1] + f[2] * f[2]
+                    nested.kick_at([p.x[i], p.y[i], p.z[i]]).1
                 })
                 .reduce(|| 0.0f32, f32::max)
         });

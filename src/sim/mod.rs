@@ -257,7 +257,17 @@ impl Simulation {
                 config::Boundary::Isolated => Box::new(IsolatedFftSolver::new(shape, G)),
             },
             nested: preset.uses_levels().then(|| {
-                nested::NestedLevels::new(shape, s.levels as usize, preset.level_cells(), G)
+                let gas = match (s.level_pressure, eos) {
+                    (
+                        config::LevelPressure::Flux,
+                        Some(eos @ (Eos::Isothermal { .. } | Eos::Adiabatic { .. })),
+                    ) => Some(nested::LevelGas {
+                        eos,
+                        floor_particles: s.level_floor as f32,
+                    }),
+                    _ => None,
+                };
+                nested::NestedLevels::new(shape, s.levels as usize, preset.level_cells(), G, gas)
             }),
             mass_depositor: Depositor::default(),
             gas_depositor: Depositor::default(),
@@ -363,7 +373,9 @@ impl Simulation {
     }
 
     /// Writes, for each particle, the density of the grid cell it is in (with coarse
-    /// levels, of its level's cell for a particle off the grid).
+    /// levels, of its level's cell for a particle off the grid, and beyond every level
+    /// the density of one particle in an outermost cell, so that every particle is
+    /// drawn).
     pub fn particle_cell_density(&self, out: &mut Vec<f32>) {
         let p = &self.particles;
         let (shape, density) = (&self.shape, &self.density);
@@ -372,7 +384,9 @@ impl Simulation {
         out.par_extend((0..p.len()).into_par_iter().map(|i| {
             let (x, y, z) = (p.x[i], p.y[i], p.z[i]);
             match nested {
-                Some(n) if !kernel::on_grid(shape, x, y, z) => n.density_at([x, y, z]),
+                Some(n) if !kernel::on_grid(shape, x, y, z) => {
+                    n.density_at([x, y, z], p.particle_mass)
+                }
                 _ => density[shape.cell_of(x, y, z)],
             }
         }));

@@ -18,22 +18,37 @@
 //! monopole and quadrupole of the outermost level's mass about its centre of mass
 //! (a test particle: the grids do not feel it back).
 //!
-//! Pressure acts on level 0 only: gas off the fine grid is pressureless (its density is
-//! at most a few percent of the cloud's; `docs/method.md`).
+//! Pressure (`simulation.level_pressure = "flux"`, the default): each coarse level runs
+//! the first-order acoustic flux of the fine grid on the density and momentum of all the
+//! gas it holds (the finer levels' by restriction, so the gas just outside a finer level
+//! is pushed by the pressure of the gas just inside it), with a vacuum surface; cells
+//! holding less than `simulation.level_floor` particle masses are pressureless
+//! (`docs/method.md`, "Nested grids").
 
 use rayon::prelude::*;
 
-use super::field;
+use super::config::{Limiter, Reconstruction, Surface};
+use super::field::{self, Eos, GasGrid};
 use super::grid::GridShape;
 use super::kernel;
+use super::particles::Particles;
 use super::poisson::{IsolatedFftSolver, PoissonSolver};
 
 /// The largest `simulation.levels`.
 pub const MAX_LEVELS: usize = 5;
 
+/// `NestedLevels::outside_level` of a particle off every level.
+const BEYOND: u8 = u8::MAX;
+
+/// Fixed runs of the off-grid particles in the levels' deposit (independent of the
+/// thread count, so the sums are too).
+const DEPOSIT_PARTS: usize = 4;
+
 /// One coarse level.
 struct Level {
     shape: GridShape,
+    /// `1 / shape.cell_size` (the lookups run per particle).
+    inv_cell: f32,
     /// Position of the level's corner in the simulation's coordinates (the fine box spans
     /// `[0, L)`).
     origin: [f32; 3],
@@ -51,8 +66,28 @@ struct Level {
     potential_out: Vec<f32>,
     /// Potential of `all`, plus the coarser levels' outside mass.
     potential_all: Vec<f32>,
-    /// `[-dPhi/dx, -dPhi/dy, -dPhi/dz, Phi]` of `potential_all` per cell.
+    /// `[a_x, a_y, a_z, Phi]` per cell: `-grad Phi` of `potential_all`, plus the
+    /// pressure acceleration where the level has gas pressure.
     field: Vec<[f32; 4]>,
+    /// Momentum density `rho u` of the particles whose finest level this is (empty
+    /// without pressure).
+    momentum_out: Vec<[f32; 3]>,
+    /// `momentum_out` plus the restriction of the finer level's `momentum_all`.
+    momentum_all: Vec<[f32; 3]>,
+    /// `[rho, u_x, u_y, u_z]` of `all` and `momentum_all`, for the pressure flux.
+    gas: Vec<[f32; 4]>,
+    /// Pressure per cell (the adiabatic gas; the isothermal flux computes `T rho`).
+    pressure: Vec<f32>,
+}
+
+/// The pressure of the gas on the coarse levels.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LevelGas {
+    /// The simulation's equation of state (isothermal or adiabatic).
+    pub eos: Eos,
+    /// The density below which the levels' gas is pressureless, in particle masses per
+    /// coarse cell.
+    pub floor_particles: f32,
 }
 
 /// Monopole and quadrupole of a mass distribution about its centre of mass.
@@ -91,11 +126,15 @@ pub(crate) struct NestedLevels {
     levels: Vec<Level>,
     g: f64,
     multipole: Multipole,
-    /// The fine grid's share: the potential of the mass off the fine grid, on its cells.
-    correction: Vec<f32>,
     /// Indices of the particles off the fine grid at the last solve (in the particles'
     /// order then, which holds until the next drift).
     outside: Vec<u32>,
+    /// The level (0-based) of each of `outside` at the last solve, [`BEYOND`] off every
+    /// level: found once for the deposit and the kick (the positions do not change
+    /// between them).
+    outside_level: Vec<u8>,
+    /// Gas pressure on the coarse levels (`None`: pressureless there).
+    gas: Option<LevelGas>,
 }
 
 /// Which part of the hierarchy holds a particle.
@@ -116,9 +155,30 @@ fn inside(s: f32, n: usize) -> bool {
 }
 
 impl Level {
+    /// `gas` (and for the adiabatic gas `pressure`) from `all` and `momentum_all`; a
+    /// cell of density below `floor` is left empty (pressureless, and a vacuum surface
+    /// for its neighbours).
+    fn gas_cells(&mut self, eos: Eos, floor: f32) {
+        let adiabatic = !self.pressure.is_empty();
+        for (c, (g, (&rho, m))) in self
+            .gas
+            .iter_mut()
+            .zip(self.all.iter().zip(&self.momentum_all))
+            .enumerate()
+        {
+            *g = if rho > 0.0 && rho >= floor {
+                [rho, m[0] / rho, m[1] / rho, m[2] / rho]
+            } else {
+                [0.0; 4]
+            };
+            if adiabatic {
+                self.pressure[c] = eos.pressure(rho);
+            }
+        }
+    }
+
     fn cell_units(&self, p: [f32; 3]) -> [f32; 3] {
-        let inv = 1.0 / self.shape.cell_size;
-        std::array::from_fn(|d| (p[d] - self.origin[d]) * inv)
+        std::array::from_fn(|d| (p[d] - self.origin[d]) * self.inv_cell)
     }
 
     fn holds(&self, p: [f32; 3]) -> bool {
@@ -146,7 +206,13 @@ impl NestedLevels {
     /// `count` coarse levels of `cells` cells per axis around the cubic fine grid
     /// `fine` (`cells` a multiple of 4 that divides twice the fine grid's; checked by the
     /// preset's validation).
-    pub(crate) fn new(fine: GridShape, count: usize, cells: usize, g: f64) -> Self {
+    pub(crate) fn new(
+        fine: GridShape,
+        count: usize,
+        cells: usize,
+        g: f64,
+        gas: Option<LevelGas>,
+    ) -> Self {
         let lengths = fine.box_lengths();
         let levels = (1..=count)
             .map(|k| {
@@ -156,8 +222,17 @@ impl NestedLevels {
                     cell_size: lengths[0] * scale / cells as f32,
                 };
                 let len = shape.len();
+                let gas_len = if gas.is_some() { len } else { 0 };
+                let adiabatic = matches!(
+                    gas,
+                    Some(LevelGas {
+                        eos: Eos::Adiabatic { .. },
+                        ..
+                    })
+                );
                 Level {
                     shape,
+                    inv_cell: 1.0 / shape.cell_size,
                     origin: std::array::from_fn(|d| -(scale - 1.0) * 0.5 * lengths[d]),
                     block: if k == 1 { 2 * fine.cells[0] / cells } else { 2 },
                     offset: [cells / 4; 3],
@@ -167,6 +242,10 @@ impl NestedLevels {
                     potential_out: vec![0.0; len],
                     potential_all: vec![0.0; len],
                     field: vec![[0.0; 4]; len],
+                    momentum_out: vec![[0.0; 3]; gas_len],
+                    momentum_all: vec![[0.0; 3]; gas_len],
+                    gas: vec![[0.0; 4]; gas_len],
+                    pressure: vec![0.0; if adiabatic { len } else { 0 }],
                 }
             })
             .collect();
@@ -175,8 +254,9 @@ impl NestedLevels {
             levels,
             g,
             multipole: Multipole::default(),
-            correction: vec![0.0; fine.len()],
             outside: Vec::new(),
+            outside_level: Vec::new(),
+            gas,
         }
     }
 
@@ -193,28 +273,42 @@ impl NestedLevels {
     }
 
     /// Solves every level for the fine density `fine_density` (the mass on the fine
-    /// grid) and the particles at `pos` of mass `particle_mass` off it, and adds the
-    /// potential of the mass off the fine grid to `fine_potential`.
+    /// grid; `fine_gas` its `[rho, u]` cells where the levels have pressure) and the
+    /// `particles` off it, and adds the potential of the mass off the fine grid to
+    /// `fine_potential`.
     pub(crate) fn solve(
         &mut self,
         fine_density: &[f32],
-        pos: [&[f32]; 3],
-        particle_mass: f32,
+        fine_gas: Option<&[[f32; 4]]>,
+        particles: &Particles,
         fine_potential: &mut [f32],
     ) {
-        self.deposit_outside(pos, particle_mass);
-        self.restrict_all(fine_density);
+        let fine_gas = fine_gas.filter(|_| self.gas.is_some());
+        self.deposit_outside(particles, fine_gas.is_some());
+        self.restrict_all(fine_density, fine_gas);
         self.solve_levels();
         self.multipole = self.outermost_multipole();
+        let floor = self.gas.map_or(0.0, |g| g.floor_particles) * particles.particle_mass;
+        let eos = self.gas.map(|g| g.eos).filter(|_| fine_gas.is_some());
         for level in &mut self.levels {
-            // Gravity only (the gas off the fine grid is pressureless). The pass fills
-            // the cells that hold mass, which are every cell a particle on the level
-            // reads (its own CIC deposit reaches them).
+            if let Some(eos) = eos {
+                level.gas_cells(eos, floor / level.shape.cell_volume());
+            }
+            let gas = eos.map(|eos| GasGrid {
+                eos,
+                cells: &level.gas,
+                pressure: &level.pressure,
+                surface: Surface::Vacuum,
+                reconstruction: Reconstruction::Constant,
+                limiter: Limiter::VanLeer,
+            });
+            // The pass fills the cells that hold mass, which are every cell a particle
+            // on the level reads (its own CIC deposit reaches them).
             field::compute_field(
                 &level.shape,
                 &level.potential_all,
                 &level.all,
-                None,
+                gas,
                 &mut level.field,
             );
         }
@@ -228,21 +322,23 @@ impl NestedLevels {
                 &first.potential_out,
                 &self.fine,
                 [0.0; 3],
-                &mut self.correction,
+                fine_potential,
             );
-            fine_potential
-                .par_iter_mut()
-                .zip(self.correction.par_iter())
-                .for_each(|(p, c)| *p += c);
         }
     }
 
-    /// Deposits (CIC, serially: one fixed order) each particle off the fine grid on
-    /// its finest level, and keeps their indices.
-    fn deposit_outside(&mut self, pos: [&[f32]; 3], particle_mass: f32) {
+    /// Deposits (CIC) each particle off the fine grid on its finest level (its mass,
+    /// and with `momentum` its momentum), and keeps their indices and levels. The
+    /// particles are split into [`DEPOSIT_PARTS`] fixed runs, each deposited in order
+    /// into its own grids (in parallel), which are then added in run order: the same
+    /// sums in the same order on any number of threads.
+    fn deposit_outside(&mut self, particles: &Particles, momentum: bool) {
+        let p = particles;
+        let pos = [p.x.as_slice(), p.y.as_slice(), p.z.as_slice()];
         let fine = self.fine;
         const CHUNK: usize = 16384;
-        let parts: Vec<Vec<u32>> = (0..pos[0].len().div_ceil(CHUNK))
+        let levels = &self.levels;
+        let parts: Vec<Vec<(u32, u8)>> = (0..pos[0].len().div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
                 let r = c * CHUNK..((c + 1) * CHUNK).min(pos[0].len());
@@ -250,36 +346,157 @@ impl NestedLevels {
                 let (x, y, z) = (&pos[0][r.clone()], &pos[1][r.clone()], &pos[2][r.clone()]);
                 for i in 0..x.len() {
                     if !kernel::on_grid(&fine, x[i], y[i], z[i]) {
-                        off.push((r.start + i) as u32);
+                        let at = [x[i], y[i], z[i]];
+                        let k = levels.iter().position(|l| l.holds(at));
+                        off.push(((r.start + i) as u32, k.map_or(BEYOND, |k| k as u8)));
                     }
                 }
                 off
             })
             .collect();
         self.outside.clear();
-        for p in parts {
-            self.outside.extend(p);
+        self.outside_level.clear();
+        for part in parts {
+            for (i, k) in part {
+                self.outside.push(i);
+                self.outside_level.push(k);
+            }
         }
-        for level in &mut self.levels {
-            level.out.fill(0.0);
+        if momentum {
+            self.deposit_runs::<4>(p);
+        } else {
+            self.deposit_runs::<1>(p);
         }
-        for &i in &self.outside {
-            let i = i as usize;
-            let p = [pos[0][i], pos[1][i], pos[2][i]];
-            let Some(k) = self.levels.iter().position(|l| l.holds(p)) else {
-                continue;
-            };
-            let level = &mut self.levels[k];
-            let to_density = particle_mass / level.shape.cell_volume();
-            let (first, w) = level.cic(p);
-            let [_, ny, nz] = level.shape.cells;
-            for a in 0..2 {
-                for b in 0..2 {
-                    for c in 0..2 {
-                        let cell = ((first[0] + a) * ny + first[1] + b) * nz + first[2] + c;
-                        level.out[cell] += to_density * w[0][a] * w[1][b] * w[2][c];
+    }
+
+    /// The deposit of [`NestedLevels::deposit_outside`] with `C` values per cell: the
+    /// density (`C = 1`), or the density and the momentum density (`C = 4`).
+    fn deposit_runs<const C: usize>(&mut self, p: &Particles) {
+        let run = self.outside.len().div_ceil(DEPOSIT_PARTS).max(1);
+        let (outside, outside_level) = (&self.outside, &self.outside_level);
+        let levels = &self.levels;
+        let particle_mass = p.particle_mass;
+        // Per run, per level, per cell: [rho] or [rho, rho u].
+        let grids: Vec<Vec<Vec<[f32; C]>>> = outside
+            .par_chunks(run)
+            .zip(outside_level.par_chunks(run))
+            .map(|(idx, lvl)| {
+                let mut g: Vec<Vec<[f32; C]>> = levels
+                    .iter()
+                    .map(|l| vec![[0.0; C]; l.shape.len()])
+                    .collect();
+                for (&i, &k) in idx.iter().zip(lvl) {
+                    if k == BEYOND {
+                        continue;
+                    }
+                    let (i, k) = (i as usize, k as usize);
+                    let level = &levels[k];
+                    let grid = &mut g[k];
+                    let to_density = particle_mass / level.shape.cell_volume();
+                    let (first, w) = level.cic([p.x[i], p.y[i], p.z[i]]);
+                    let [_, ny, nz] = level.shape.cells;
+                    let v = [p.vx[i], p.vy[i], p.vz[i]];
+                    for a in 0..2 {
+                        for b in 0..2 {
+                            for c in 0..2 {
+                                let cell = ((first[0] + a) * ny + first[1] + b) * nz + first[2] + c;
+                                let rho = to_density * w[0][a] * w[1][b] * w[2][c];
+                                let q = &mut grid[cell];
+                                q[0] += rho;
+                                for d in 1..C {
+                                    q[d] += rho * v[d - 1];
+                                }
+                            }
+                        }
                     }
                 }
+                g
+            })
+            .collect();
+        self.levels
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(k, level)| {
+                level.out.fill(0.0);
+                level.momentum_out.fill([0.0; 3]);
+                for g in &grids {
+                    for (o, q) in level.out.iter_mut().zip(&g[k]) {
+                        *o += q[0];
+                    }
+                    if C == 4 {
+                        for (m, q) in level.momentum_out.iter_mut().zip(&g[k]) {
+                            for d in 0..3 {
+                                m[d] += q[1 + d];
+                            }
+                        }
+                    }
+                }
+            });
+    }
+
+    /// With level pressure, fills the fine grid's ghost shell for its pressure flux
+    /// (after [`NestedLevels::solve`], before the fine field pass). The shell is the
+    /// cells one inside the fine grid's outer layer (index 1 or n-2 along some axis,
+    /// every index in 1 ..= n-2): the neighbours of the outermost cells of the grid's
+    /// own gas. Each gets the mass and mean velocity of the particles off the grid that
+    /// sit in it (nearest cell), added to what the fine deposit put there (the tails of
+    /// CIC and TSC particles on the grid). So the face between the grid's gas and the
+    /// gas just outside carries the pressure of both sides instead of being a vacuum
+    /// surface. The fine density, and so its gravity, is left alone (that mass is on
+    /// level 1), and a shell cell whose density is zero gets no field: its particles
+    /// are kicked from level 1. `rows` (the EOS pass's mask of rows `x * ny + y` that
+    /// may hold gas) gets the shell's rows.
+    pub(crate) fn fill_ghost_shell(
+        &self,
+        particles: &Particles,
+        gas: &mut [[f32; 4]],
+        pressure: &mut [f32],
+        rows: Option<&mut Vec<bool>>,
+    ) {
+        let Some(LevelGas { eos, .. }) = self.gas else {
+            return;
+        };
+        let p = particles;
+        let [nx, ny, nz] = self.fine.cells;
+        let inv_h = 1.0 / self.fine.cell_size;
+        let to_density = p.particle_mass / self.fine.cell_volume();
+        // (cell, [mass density, momentum density]) of each particle in the shell, in
+        // the particles' order; sorted stably by cell, so the sums have one order.
+        let mut shell: Vec<(usize, [f32; 4])> = self
+            .outside
+            .iter()
+            .filter_map(|&i| {
+                let i = i as usize;
+                let x = [p.x[i], p.y[i], p.z[i]];
+                let s: [f32; 3] = std::array::from_fn(|d| (x[d] * inv_h).floor());
+                let n = [nx, ny, nz];
+                let within = (0..3).all(|d| s[d] >= 1.0 && s[d] <= (n[d] - 2) as f32);
+                let on_shell = (0..3).any(|d| s[d] == 1.0 || s[d] == (n[d] - 2) as f32);
+                (within && on_shell).then(|| {
+                    let cell = self.fine.index(s[0] as usize, s[1] as usize, s[2] as usize);
+                    let r = to_density;
+                    (cell, [r, r * p.vx[i], r * p.vy[i], r * p.vz[i]])
+                })
+            })
+            .collect();
+        shell.sort_by_key(|&(cell, _)| cell);
+        let mut rows = rows;
+        for run in shell.chunk_by(|a, b| a.0 == b.0) {
+            let cell = run[0].0;
+            let g = gas[cell];
+            let mut sum = [g[0], g[0] * g[1], g[0] * g[2], g[0] * g[3]];
+            for (_, q) in run {
+                for d in 0..4 {
+                    sum[d] += q[d];
+                }
+            }
+            let rho = sum[0];
+            gas[cell] = [rho, sum[1] / rho, sum[2] / rho, sum[3] / rho];
+            if matches!(eos, Eos::Adiabatic { .. }) {
+                pressure[cell] = eos.pressure(rho);
+            }
+            if let Some(rows) = rows.as_deref_mut() {
+                rows[cell / nz] = true;
             }
         }
     }
@@ -289,8 +506,9 @@ impl NestedLevels {
         &self.outside
     }
 
-    /// `all_k = out_k + restriction of all_(k-1)` (the fine density for level 1).
-    fn restrict_all(&mut self, fine_density: &[f32]) {
+    /// `all_k = out_k + restriction of all_(k-1)` (the fine density for level 1), and
+    /// with `fine_gas` the same for the momentum.
+    fn restrict_all(&mut self, fine_density: &[f32], fine_gas: Option<&[[f32; 4]]>) {
         for k in 0..self.levels.len() {
             let (finer, rest) = self.levels.split_at_mut(k);
             let level = &mut rest[0];
@@ -300,6 +518,21 @@ impl NestedLevels {
             };
             level.all.copy_from_slice(&level.out);
             restrict(&source_shape, source, level);
+            let Some(fine_gas) = fine_gas else {
+                continue;
+            };
+            level.momentum_all.copy_from_slice(&level.momentum_out);
+            match finer.last() {
+                Some(f) => restrict_momentum(&f.shape, |c| f.momentum_all[c], level),
+                None => restrict_momentum(
+                    &self.fine,
+                    |c| {
+                        let g = fine_gas[c];
+                        [g[0] * g[1], g[0] * g[2], g[0] * g[3]]
+                    },
+                    level,
+                ),
+            }
         }
     }
 
@@ -316,19 +549,8 @@ impl NestedLevels {
                 level.potential_out.fill(0.0);
             }
             if let Some(c) = coarser.first() {
-                let mut outside = vec![0.0f32; level.shape.len()];
-                prolong(
-                    c,
-                    &c.potential_out,
-                    &level.shape,
-                    level.origin,
-                    &mut outside,
-                );
-                for (p, o) in level.potential_all.iter_mut().zip(&outside) {
-                    *p += o;
-                }
-                for (p, o) in level.potential_out.iter_mut().zip(&outside) {
-                    *p += o;
+                for potential in [&mut level.potential_all, &mut level.potential_out] {
+                    prolong(c, &c.potential_out, &level.shape, level.origin, potential);
                 }
             }
         }
@@ -397,9 +619,40 @@ impl NestedLevels {
     /// level's field, or the multipole beyond every level. Zero on the fine grid (the
     /// fine field applies there).
     pub(crate) fn field_at(&self, p: [f32; 3]) -> [f32; 4] {
-        match self.home(p) {
-            Home::Fine => [0.0; 4],
-            Home::Beyond => self.multipole.field_at(self.g, p),
+        self.kick_at(p).0
+    }
+
+    /// [`NestedLevels::field_at`], and the squared acceleration the time step's
+    /// acceleration condition reads, in fine cells: `|a|^2 (h / h_level)^2`, so that the
+    /// condition `dt <= cfl sqrt(h / |a|)` becomes `cfl sqrt(h_level / |a|)` for a
+    /// particle on a coarse level (beyond every level: the outermost level's cell). A
+    /// particle moves on its own level's cells, so that is the length its kick is
+    /// measured against.
+    pub(crate) fn kick_at(&self, p: [f32; 3]) -> ([f32; 4], f32) {
+        self.kick_in(self.home(p), p)
+    }
+
+    /// [`NestedLevels::kick_at`] for the `n`-th particle off the grid at the last solve
+    /// (at `p`, its position then), from the level the deposit found for it.
+    pub(crate) fn kick_of(&self, n: usize, p: [f32; 3]) -> ([f32; 4], f32) {
+        let home = match self.outside_level[n] {
+            BEYOND => Home::Beyond,
+            k => Home::Level(k as usize + 1),
+        };
+        self.kick_in(home, p)
+    }
+
+    fn kick_in(&self, home: Home, p: [f32; 3]) -> ([f32; 4], f32) {
+        let scaled = |f: [f32; 4], level: &Level| {
+            let s = self.fine.cell_size / level.shape.cell_size;
+            (f, (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) * s * s)
+        };
+        match home {
+            Home::Fine => ([0.0; 4], 0.0),
+            Home::Beyond => match self.levels.last() {
+                Some(outermost) => scaled(self.multipole.field_at(self.g, p), outermost),
+                None => ([0.0; 4], 0.0),
+            },
             Home::Level(k) => {
                 let level = &self.levels[k - 1];
                 let (first, w) = level.cic(p);
@@ -416,14 +669,16 @@ impl NestedLevels {
                         }
                     }
                 }
-                f
+                scaled(f, level)
             }
         }
     }
 
-    /// The density of the cell that holds `p` on its level (0 beyond every level and on
-    /// the fine grid, whose own density applies).
-    pub(crate) fn density_at(&self, p: [f32; 3]) -> f32 {
+    /// The density of the cell that holds `p` on its level; beyond every level, that of
+    /// one particle of mass `particle_mass` in an outermost level's cell (the least it
+    /// would put there: it is drawn, as a faint particle); 0 on the fine grid, whose own
+    /// density applies.
+    pub(crate) fn density_at(&self, p: [f32; 3], particle_mass: f32) -> f32 {
         match self.home(p) {
             Home::Level(k) => {
                 let level = &self.levels[k - 1];
@@ -431,7 +686,11 @@ impl NestedLevels {
                 let [i, j, k] = std::array::from_fn(|d| s[d] as usize);
                 level.all[level.shape.index(i, j, k)]
             }
-            Home::Fine | Home::Beyond => 0.0,
+            Home::Beyond => self
+                .levels
+                .last()
+                .map_or(0.0, |l| particle_mass / l.shape.cell_volume()),
+            Home::Fine => 0.0,
         }
     }
 }
@@ -467,7 +726,50 @@ fn restrict(source_shape: &GridShape, source: &[f32], coarse: &mut Level) {
         });
 }
 
-/// Writes into `out` (cells of `target`, whose corner is at `origin`) the trilinear
+/// Adds to `coarse.momentum_all` the block averages of the finer level's momentum
+/// density (`momentum` of each of its cells, shape `source_shape`), at `coarse.offset`.
+fn restrict_momentum(
+    source_shape: &GridShape,
+    momentum: impl Fn(usize) -> [f32; 3] + Sync,
+    coarse: &mut Level,
+) {
+    let b = coarse.block;
+    let inv = 1.0 / (b * b * b) as f32;
+    let [sx, sy, sz] = source_shape.cells;
+    let [_, ny, nz] = coarse.shape.cells;
+    let o = coarse.offset;
+    let slab = ny * nz;
+    coarse
+        .momentum_all
+        .par_chunks_mut(slab)
+        .enumerate()
+        .filter(|(i, _)| *i >= o[0] && *i < o[0] + sx / b)
+        .for_each(|(i, plane)| {
+            let fi = (i - o[0]) * b;
+            for j in 0..sy / b {
+                for k in 0..sz / b {
+                    let mut sum = [0.0f32; 3];
+                    for a in 0..b {
+                        for c in 0..b {
+                            let row = ((fi + a) * sy + j * b + c) * sz + k * b;
+                            for cell in row..row + b {
+                                let m = momentum(cell);
+                                for d in 0..3 {
+                                    sum[d] += m[d];
+                                }
+                            }
+                        }
+                    }
+                    let q = &mut plane[(o[1] + j) * nz + o[2] + k];
+                    for d in 0..3 {
+                        q[d] += sum[d] * inv;
+                    }
+                }
+            }
+        });
+}
+
+/// Adds to `out` (cells of `target`, whose corner is at `origin`) the trilinear
 /// interpolation of `potential` (on `coarse`) at the target's cell centres: per target
 /// x-plane, the two coarse planes are blended first, then each target cell reads four
 /// values of that plane.
@@ -511,7 +813,7 @@ fn prolong(
                     for (k, &(ck, fz)) in az.iter().enumerate() {
                         let z0 = r0[ck] + (r0[ck + 1] - r0[ck]) * fz;
                         let z1 = r1[ck] + (r1[ck + 1] - r1[ck]) * fz;
-                        row[j * tz + k] = z0 + (z1 - z0) * fy;
+                        row[j * tz + k] += z0 + (z1 - z0) * fy;
                     }
                 }
             },

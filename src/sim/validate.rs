@@ -295,6 +295,13 @@ impl Preset {
                 format!("0 ..= {max} (0 = no coarse levels)"),
             ));
         }
+        if !(0.0..=1e3).contains(&s.level_floor) {
+            return Err(refuse(
+                "simulation.level_floor",
+                s.level_floor.to_string(),
+                "0 ..= 1000 (particle masses per coarse cell)".into(),
+            ));
+        }
         if !self.uses_levels() {
             return Ok(());
         }

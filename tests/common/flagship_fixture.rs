@@ -1,10 +1,14 @@
 //! A plain binary particle state ("snapshot-like"), independent of `src/snapshot`:
 //! the flagship (`two-arms`) state for the render tests and the docs/img frames.
 //!
-//! Layout (little endian): magic `VPSTATE1`, u64 n, f64 time, f32 box side, f32 particle
-//! mass, f32 velocity scale; then n × 3 u16 positions (x, y, z; value = u16 / 65535 ×
-//! box side: 4.9e-5 at L = 3.2, 500× finer than the cell h = 0.025), n × 3 i16
+//! Layout (little endian): magic `VPSTATE2`, u64 n, f64 time, f32 box side, f32 particle
+//! mass, f32 velocity scale, 3 × f32 position origin, 3 × f32 position span; then n × 3
+//! u16 positions (x, y, z; value = origin + u16 / 65535 × span per axis, the span being
+//! the particles' own extent: 4.9e-5 for the box L = 3.2, 500× finer than the cell
+//! h = 0.025, and 8e-4 for the 50 across that the nested grids' halo can reach), n × 3 i16
 //! velocities (value = i16 / 32767 × velocity scale), n × f32 cell density.
+//! `VPSTATE1` files (origin 0 and span the box side on every axis, 24 bytes less
+//! header) are still read; they cannot hold a particle outside the box.
 //! Written by `cargo run --release --example flagship`.
 #![allow(dead_code)]
 
@@ -26,7 +30,8 @@ pub struct State {
     pub density: Vec<f32>,
 }
 
-const MAGIC: &[u8; 8] = b"VPSTATE1";
+const MAGIC: &[u8; 8] = b"VPSTATE2";
+const MAGIC_BOX: &[u8; 8] = b"VPSTATE1";
 
 impl State {
     pub fn len(&self) -> usize {
@@ -47,16 +52,28 @@ impl State {
             .chain(&self.vz)
             .fold(0.0f32, |m, v| m.max(v.abs()))
             .max(1e-30);
-        let mut b = Vec::with_capacity(40 + n * 16);
+        let axes = [&self.x, &self.y, &self.z];
+        let origin = axes.map(|c| c.iter().copied().fold(f32::INFINITY, f32::min));
+        let span: [f32; 3] = std::array::from_fn(|d| {
+            let top = axes[d].iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            (top - origin[d]).max(1e-30)
+        });
+        let origin = origin.map(|o| if o.is_finite() { o } else { 0.0 });
+        let mut b = Vec::with_capacity(60 + n * 16);
         b.extend_from_slice(MAGIC);
         b.extend_from_slice(&(n as u64).to_le_bytes());
         b.extend_from_slice(&self.time.to_le_bytes());
         for v in [self.box_side, self.particle_mass, vmax] {
             b.extend_from_slice(&v.to_le_bytes());
         }
-        for c in [&self.x, &self.y, &self.z] {
-            for &v in c {
-                let q = (v / self.box_side * 65535.0).round().clamp(0.0, 65535.0) as u16;
+        for v in origin.iter().chain(&span) {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        for (d, c) in axes.iter().enumerate() {
+            for &v in c.iter() {
+                let q = ((v - origin[d]) / span[d] * 65535.0)
+                    .round()
+                    .clamp(0.0, 65535.0) as u16;
                 b.extend_from_slice(&q.to_le_bytes());
             }
         }
@@ -82,28 +99,44 @@ impl State {
         std::fs::File::open(path)
             .and_then(|mut f| f.read_to_end(&mut b))
             .map_err(|e| format!("{}: {e}", path.display()))?;
-        if b.len() < 36 || &b[..8] != MAGIC {
-            return Err(format!("{}: not a VPSTATE1 file", path.display()));
+        let header = match b.get(..8) {
+            Some(m) if m == MAGIC => 60,
+            Some(m) if m == MAGIC_BOX => 36,
+            _ => return Err(format!("{}: not a VPSTATE1/2 file", path.display())),
+        };
+        if b.len() < header {
+            return Err(format!("{}: truncated header", path.display()));
         }
         let n = u64::from_le_bytes(b[8..16].try_into().unwrap()) as usize;
-        if b.len() != 36 + n * 16 {
+        if n.checked_mul(16).and_then(|s| s.checked_add(header)) != Some(b.len()) {
             return Err(format!(
                 "{}: {} bytes, expected {} for {n} particles",
                 path.display(),
                 b.len(),
-                36 + n * 16
+                header + n * 16
             ));
         }
         let f32_at = |o: usize| f32::from_le_bytes(b[o..o + 4].try_into().unwrap());
         let time = f64::from_le_bytes(b[16..24].try_into().unwrap());
         let (box_side, particle_mass, vmax) = (f32_at(24), f32_at(28), f32_at(32));
-        let mut o = 36;
+        let (origin, span) = if header == 60 {
+            (
+                [f32_at(36), f32_at(40), f32_at(44)],
+                [f32_at(48), f32_at(52), f32_at(56)],
+            )
+        } else {
+            ([0.0; 3], [box_side; 3])
+        };
+        let mut o = header;
+        let mut axis = 0;
         let mut pos = || {
+            let (lo, span) = (origin[axis], span[axis]);
             let v: Vec<f32> = b[o..o + 2 * n]
                 .chunks_exact(2)
-                .map(|c| f32::from(u16::from_le_bytes([c[0], c[1]])) / 65535.0 * box_side)
+                .map(|c| lo + f32::from(u16::from_le_bytes([c[0], c[1]])) / 65535.0 * span)
                 .collect();
             o += 2 * n;
+            axis += 1;
             v
         };
         let (x, y, z) = (pos(), pos(), pos());
