@@ -45,8 +45,8 @@ impl CloudFrame {
 
     /// As [`Self::from_positions`], from the denser half of the particles by cell
     /// `density` (at or above the median of the positive densities). Particles in empty
-    /// cells (off the grid of an isolated run, 11 % of the flagship's at t = 2) coast
-    /// away ballistically and never count.
+    /// cells (off the grid of an isolated run without nested grids: they coast away
+    /// ballistically) never count.
     pub fn from_particles(
         x: &[f32],
         y: &[f32],
