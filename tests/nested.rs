@@ -463,3 +463,40 @@ fn gas_leaving_the_fine_grid_keeps_its_pressure_on_the_levels() {
         "kinetic energy: flux {k_flux}, none {k_none}, reference {k_ref}"
     );
 }
+
+/// The renderer draws a particle whose cell density is positive (the column look leaves
+/// out the zero-density particles of an empty cell). With nested grids every particle
+/// has one: the fine grid's cell, its level's cell, or beyond every level that of one
+/// particle in an outermost cell; without them the particles off the grid have none.
+#[test]
+fn with_levels_every_particle_has_a_density_to_be_drawn_with() {
+    let run = |levels: &str| {
+        let p = preset(
+            "two-arms",
+            &[
+                "simulation.grid=32",
+                "simulation.particles=20000",
+                &format!("simulation.levels={levels}"),
+                "simulation.level_grid=16",
+            ],
+        );
+        let mut sim = Simulation::new(&p).unwrap();
+        sim.advance_past(1.5).unwrap();
+        let mut density = Vec::new();
+        sim.particle_cell_density(&mut density);
+        let off = sim.diagnostics().off_grid;
+        let drawn = density.iter().filter(|&&d| d > 0.0).count();
+        (density.len() - drawn, off)
+    };
+    let (undrawn, off) = run("2");
+    assert!(off > 100, "the test needs particles off the grid ({off})");
+    assert_eq!(
+        undrawn, 0,
+        "{undrawn} particles without a density, {off} off the grid"
+    );
+    let (undrawn, off) = run("0");
+    assert_eq!(
+        undrawn, off as usize,
+        "without levels the off-grid particles have none"
+    );
+}
