@@ -423,7 +423,7 @@ fn hot_sphere_expansion(levels: Option<(u32, &str)>, t: f64) -> (f64, f64, f64) 
 
 /// Gas that crosses the fine box's face keeps being pushed by its pressure: the
 /// expansion of a hot sphere, most of whose gas is off the fine grid by the time it is
-/// measured, follows the reference that has no box face. Measured (t = 1, 57 % of the
+/// measured, follows the reference that has no box face. Measured (t = 1, 58 % of the
 /// particles off the fine grid): rms radius 2.2658 with the level flux, 2.2341 without
 /// (pressureless off the grid), against the reference's 2.2636; kinetic energy 3.365,
 /// 3.014 and 3.279. The flux's kinetic energy is 2.6 % high: the levels' cells are two

@@ -99,23 +99,7 @@ impl Simulation {
             self.times.fft = pt.fft;
             self.times.green = pt.green;
             self.times.inverse_fft = pt.inverse_fft;
-            if let Some(nested) = &mut self.nested {
-                let t = Instant::now();
-                // The isothermal and adiabatic gas's cells ([rho, u]; empty for the
-                // kinetic model, and the ideal gas is pressureless on the levels).
-                let gas =
-                    (self.eos.is_some() && ideal_gamma.is_none()).then_some(self.gas.as_slice());
-                nested.solve(&self.density, gas, &self.particles, &mut self.potential);
-                if gas.is_some() {
-                    nested.fill_ghost_shell(
-                        &self.particles,
-                        &mut self.gas,
-                        &mut self.pressure,
-                        self.gas_rows.as_mut(),
-                    );
-                }
-                self.times.levels = t.elapsed();
-            }
+            self.solve_levels(ideal_gamma.is_some());
         } else {
             self.potential.fill(0.0);
         }
@@ -136,6 +120,30 @@ impl Simulation {
         }
         self.times.field = t.elapsed();
         Ok(())
+    }
+}
+
+impl Simulation {
+    /// With coarse levels: their solve, the fine potential's share of the mass off the
+    /// grid, and (with level pressure) the fine grid's ghost shell.
+    fn solve_levels(&mut self, ideal: bool) {
+        let Some(nested) = &mut self.nested else {
+            return;
+        };
+        let t = Instant::now();
+        // The isothermal and adiabatic gas's cells ([rho, u]; empty for the kinetic
+        // model, and the ideal gas is pressureless on the levels).
+        let gas = (self.eos.is_some() && !ideal).then_some(self.gas.as_slice());
+        nested.solve(&self.density, gas, &self.particles, &mut self.potential);
+        if gas.is_some() {
+            nested.fill_ghost_shell(
+                &self.particles,
+                &mut self.gas,
+                &mut self.pressure,
+                self.gas_rows.as_mut(),
+            );
+        }
+        self.times.levels = t.elapsed();
     }
 }
 

@@ -698,32 +698,9 @@ impl NestedLevels {
 /// Adds to `coarse.all` the block averages of the finer level's density `source`
 /// (shape `source_shape`), at `coarse.offset`.
 fn restrict(source_shape: &GridShape, source: &[f32], coarse: &mut Level) {
-    let b = coarse.block;
-    let inv = 1.0 / (b * b * b) as f32;
-    let [sx, sy, sz] = source_shape.cells;
-    let [_, ny, nz] = coarse.shape.cells;
-    let o = coarse.offset;
-    let slab = ny * nz;
-    coarse
-        .all
-        .par_chunks_mut(slab)
-        .enumerate()
-        .filter(|(i, _)| *i >= o[0] && *i < o[0] + sx / b)
-        .for_each(|(i, plane)| {
-            let fi = (i - o[0]) * b;
-            for j in 0..sy / b {
-                for k in 0..sz / b {
-                    let mut sum = 0.0f32;
-                    for a in 0..b {
-                        for c in 0..b {
-                            let row = ((fi + a) * sy + j * b + c) * sz + k * b;
-                            sum += source[row..row + b].iter().sum::<f32>();
-                        }
-                    }
-                    plane[(o[1] + j) * nz + o[2] + k] += sum * inv;
-                }
-            }
-        });
+    let (block, offset, shape) = (coarse.block, coarse.offset, coarse.shape);
+    let dest: &mut [[f32; 1]] = bytemuck::cast_slice_mut(&mut coarse.all);
+    restrict_into(source_shape, |c| [source[c]], block, offset, &shape, dest);
 }
 
 /// Adds to `coarse.momentum_all` the block averages of the finer level's momentum
@@ -733,35 +710,59 @@ fn restrict_momentum(
     momentum: impl Fn(usize) -> [f32; 3] + Sync,
     coarse: &mut Level,
 ) {
-    let b = coarse.block;
+    let (block, offset, shape) = (coarse.block, coarse.offset, coarse.shape);
+    restrict_into(
+        source_shape,
+        momentum,
+        block,
+        offset,
+        &shape,
+        &mut coarse.momentum_all,
+    );
+}
+
+/// Adds to `dest` (a level of shape `shape`) the block averages of `C` values per cell
+/// of the finer grid `source_shape` (`value` of each of its cells), each block of
+/// `block` cells per axis landing on the coarse cell at `offset` plus its block index.
+/// Each row of a block is summed first, then the rows in order.
+fn restrict_into<const C: usize>(
+    source_shape: &GridShape,
+    value: impl Fn(usize) -> [f32; C] + Sync,
+    block: usize,
+    offset: [usize; 3],
+    shape: &GridShape,
+    dest: &mut [[f32; C]],
+) {
+    let b = block;
     let inv = 1.0 / (b * b * b) as f32;
     let [sx, sy, sz] = source_shape.cells;
-    let [_, ny, nz] = coarse.shape.cells;
-    let o = coarse.offset;
-    let slab = ny * nz;
-    coarse
-        .momentum_all
-        .par_chunks_mut(slab)
+    let [_, ny, nz] = shape.cells;
+    let o = offset;
+    dest.par_chunks_mut(ny * nz)
         .enumerate()
         .filter(|(i, _)| *i >= o[0] && *i < o[0] + sx / b)
         .for_each(|(i, plane)| {
             let fi = (i - o[0]) * b;
             for j in 0..sy / b {
                 for k in 0..sz / b {
-                    let mut sum = [0.0f32; 3];
+                    let mut sum = [0.0f32; C];
                     for a in 0..b {
                         for c in 0..b {
                             let row = ((fi + a) * sy + j * b + c) * sz + k * b;
+                            let mut row_sum = [0.0f32; C];
                             for cell in row..row + b {
-                                let m = momentum(cell);
-                                for d in 0..3 {
-                                    sum[d] += m[d];
+                                let v = value(cell);
+                                for d in 0..C {
+                                    row_sum[d] += v[d];
                                 }
+                            }
+                            for d in 0..C {
+                                sum[d] += row_sum[d];
                             }
                         }
                     }
                     let q = &mut plane[(o[1] + j) * nz + o[2] + k];
-                    for d in 0..3 {
+                    for d in 0..C {
                         q[d] += sum[d] * inv;
                     }
                 }
