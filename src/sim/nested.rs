@@ -27,6 +27,14 @@
 
 use rayon::prelude::*;
 
+mod gas;
+mod multipole;
+mod transfer;
+
+pub(crate) use gas::LevelGas;
+use multipole::Multipole;
+use transfer::{prolong, restrict, restrict_momentum};
+
 use super::config::{Limiter, Reconstruction, Surface};
 use super::field::{self, Eos, GasGrid};
 use super::grid::GridShape;
@@ -80,46 +88,6 @@ struct Level {
     pressure: Vec<f32>,
 }
 
-/// The pressure of the gas on the coarse levels.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct LevelGas {
-    /// The simulation's equation of state (isothermal or adiabatic).
-    pub eos: Eos,
-    /// The density below which the levels' gas is pressureless, in particle masses per
-    /// coarse cell.
-    pub floor_particles: f32,
-}
-
-/// Monopole and quadrupole of a mass distribution about its centre of mass.
-#[derive(Clone, Copy, Debug, Default)]
-struct Multipole {
-    mass: f64,
-    centre: [f64; 3],
-    /// Traceless quadrupole sum m (3 x_i x_j - r^2 delta_ij) about `centre`.
-    quadrupole: [[f64; 3]; 3],
-}
-
-impl Multipole {
-    /// `[a_x, a_y, a_z, Phi]` at `p`: Phi = -G (M / r + x.Q.x / (2 r^5)).
-    fn field_at(&self, g: f64, p: [f32; 3]) -> [f32; 4] {
-        let x: [f64; 3] = std::array::from_fn(|d| p[d] as f64 - self.centre[d]);
-        let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-        if r2 == 0.0 || self.mass == 0.0 {
-            return [0.0; 4];
-        }
-        let r = r2.sqrt();
-        let q = &self.quadrupole;
-        let qx: [f64; 3] = std::array::from_fn(|i| (0..3).map(|j| q[i][j] * x[j]).sum());
-        let xqx: f64 = (0..3).map(|i| x[i] * qx[i]).sum();
-        let (r3, r5, r7) = (r2 * r, r2 * r2 * r, r2 * r2 * r2 * r);
-        let a: [f64; 3] = std::array::from_fn(|i| {
-            g * (-self.mass * x[i] / r3 + qx[i] / r5 - 2.5 * xqx * x[i] / r7)
-        });
-        let phi = -g * (self.mass / r + 0.5 * xqx / r5);
-        [a[0] as f32, a[1] as f32, a[2] as f32, phi as f32]
-    }
-}
-
 /// The coarse levels of an isolated run.
 pub(crate) struct NestedLevels {
     fine: GridShape,
@@ -155,28 +123,6 @@ fn inside(s: f32, n: usize) -> bool {
 }
 
 impl Level {
-    /// `gas` (and for the adiabatic gas `pressure`) from `all` and `momentum_all`; a
-    /// cell of density below `floor` is left empty (pressureless, and a vacuum surface
-    /// for its neighbours).
-    fn gas_cells(&mut self, eos: Eos, floor: f32) {
-        let adiabatic = !self.pressure.is_empty();
-        for (c, (g, (&rho, m))) in self
-            .gas
-            .iter_mut()
-            .zip(self.all.iter().zip(&self.momentum_all))
-            .enumerate()
-        {
-            *g = if rho > 0.0 && rho >= floor {
-                [rho, m[0] / rho, m[1] / rho, m[2] / rho]
-            } else {
-                [0.0; 4]
-            };
-            if adiabatic {
-                self.pressure[c] = eos.pressure(rho);
-            }
-        }
-    }
-
     fn cell_units(&self, p: [f32; 3]) -> [f32; 3] {
         std::array::from_fn(|d| (p[d] - self.origin[d]) * self.inv_cell)
     }
@@ -287,7 +233,7 @@ impl NestedLevels {
         self.deposit_outside(particles, fine_gas.is_some());
         self.restrict_all(fine_density, fine_gas);
         self.solve_levels();
-        self.multipole = self.outermost_multipole();
+        self.multipole = Multipole::of_level(self.levels.last());
         let floor = self.gas.map_or(0.0, |g| g.floor_particles) * particles.particle_mass;
         let eos = self.gas.map(|g| g.eos).filter(|_| fine_gas.is_some());
         for level in &mut self.levels {
@@ -434,73 +380,6 @@ impl NestedLevels {
             });
     }
 
-    /// With level pressure, fills the fine grid's ghost shell for its pressure flux
-    /// (after [`NestedLevels::solve`], before the fine field pass). The shell is the
-    /// cells one inside the fine grid's outer layer (index 1 or n-2 along some axis,
-    /// every index in 1 ..= n-2): the neighbours of the outermost cells of the grid's
-    /// own gas. Each gets the mass and mean velocity of the particles off the grid that
-    /// sit in it (nearest cell), added to what the fine deposit put there (the tails of
-    /// CIC and TSC particles on the grid). So the face between the grid's gas and the
-    /// gas just outside carries the pressure of both sides instead of being a vacuum
-    /// surface. The fine density, and so its gravity, is left alone (that mass is on
-    /// level 1), and a shell cell whose density is zero gets no field: its particles
-    /// are kicked from level 1. `rows` (the EOS pass's mask of rows `x * ny + y` that
-    /// may hold gas) gets the shell's rows.
-    pub(crate) fn fill_ghost_shell(
-        &self,
-        particles: &Particles,
-        gas: &mut [[f32; 4]],
-        pressure: &mut [f32],
-        rows: Option<&mut Vec<bool>>,
-    ) {
-        let Some(LevelGas { eos, .. }) = self.gas else {
-            return;
-        };
-        let p = particles;
-        let [nx, ny, nz] = self.fine.cells;
-        let inv_h = 1.0 / self.fine.cell_size;
-        let to_density = p.particle_mass / self.fine.cell_volume();
-        // (cell, [mass density, momentum density]) of each particle in the shell, in
-        // the particles' order; sorted stably by cell, so the sums have one order.
-        let mut shell: Vec<(usize, [f32; 4])> = self
-            .outside
-            .iter()
-            .filter_map(|&i| {
-                let i = i as usize;
-                let x = [p.x[i], p.y[i], p.z[i]];
-                let s: [f32; 3] = std::array::from_fn(|d| (x[d] * inv_h).floor());
-                let n = [nx, ny, nz];
-                let within = (0..3).all(|d| s[d] >= 1.0 && s[d] <= (n[d] - 2) as f32);
-                let on_shell = (0..3).any(|d| s[d] == 1.0 || s[d] == (n[d] - 2) as f32);
-                (within && on_shell).then(|| {
-                    let cell = self.fine.index(s[0] as usize, s[1] as usize, s[2] as usize);
-                    let r = to_density;
-                    (cell, [r, r * p.vx[i], r * p.vy[i], r * p.vz[i]])
-                })
-            })
-            .collect();
-        shell.sort_by_key(|&(cell, _)| cell);
-        let mut rows = rows;
-        for run in shell.chunk_by(|a, b| a.0 == b.0) {
-            let cell = run[0].0;
-            let g = gas[cell];
-            let mut sum = [g[0], g[0] * g[1], g[0] * g[2], g[0] * g[3]];
-            for (_, q) in run {
-                for d in 0..4 {
-                    sum[d] += q[d];
-                }
-            }
-            let rho = sum[0];
-            gas[cell] = [rho, sum[1] / rho, sum[2] / rho, sum[3] / rho];
-            if matches!(eos, Eos::Adiabatic { .. }) {
-                pressure[cell] = eos.pressure(rho);
-            }
-            if let Some(rows) = rows.as_deref_mut() {
-                rows[cell / nz] = true;
-            }
-        }
-    }
-
     /// The particles off the fine grid at the last [`NestedLevels::solve`].
     pub(crate) fn outside(&self) -> &[u32] {
         &self.outside
@@ -553,65 +432,6 @@ impl NestedLevels {
                     prolong(c, &c.potential_out, &level.shape, level.origin, potential);
                 }
             }
-        }
-    }
-
-    /// The monopole and quadrupole of the outermost level's mass.
-    fn outermost_multipole(&self) -> Multipole {
-        let Some(level) = self.levels.last() else {
-            return Multipole::default();
-        };
-        let h = level.shape.cell_size as f64;
-        let volume = h * h * h;
-        let [nx, ny, nz] = level.shape.cells;
-        let centre_of = |i: usize, j: usize, k: usize| -> [f64; 3] {
-            [
-                level.origin[0] as f64 + (i as f64 + 0.5) * h,
-                level.origin[1] as f64 + (j as f64 + 0.5) * h,
-                level.origin[2] as f64 + (k as f64 + 0.5) * h,
-            ]
-        };
-        let (mut mass, mut first) = (0.0f64, [0.0f64; 3]);
-        for i in 0..nx {
-            for j in 0..ny {
-                for k in 0..nz {
-                    let m = level.all[level.shape.index(i, j, k)] as f64 * volume;
-                    let c = centre_of(i, j, k);
-                    mass += m;
-                    for d in 0..3 {
-                        first[d] += m * c[d];
-                    }
-                }
-            }
-        }
-        if mass <= 0.0 {
-            return Multipole::default();
-        }
-        let centre = first.map(|f| f / mass);
-        let mut quadrupole = [[0.0f64; 3]; 3];
-        for i in 0..nx {
-            for j in 0..ny {
-                for k in 0..nz {
-                    let m = level.all[level.shape.index(i, j, k)] as f64 * volume;
-                    if m == 0.0 {
-                        continue;
-                    }
-                    let c = centre_of(i, j, k);
-                    let x: [f64; 3] = std::array::from_fn(|d| c[d] - centre[d]);
-                    let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-                    for a in 0..3 {
-                        for b in 0..3 {
-                            let delta = if a == b { r2 } else { 0.0 };
-                            quadrupole[a][b] += m * (3.0 * x[a] * x[b] - delta);
-                        }
-                    }
-                }
-            }
-        }
-        Multipole {
-            mass,
-            centre,
-            quadrupole,
         }
     }
 
@@ -691,160 +511,6 @@ impl NestedLevels {
                 .last()
                 .map_or(0.0, |l| particle_mass / l.shape.cell_volume()),
             Home::Fine => 0.0,
-        }
-    }
-}
-
-/// Adds to `coarse.all` the block averages of the finer level's density `source`
-/// (shape `source_shape`), at `coarse.offset`.
-fn restrict(source_shape: &GridShape, source: &[f32], coarse: &mut Level) {
-    let (block, offset, shape) = (coarse.block, coarse.offset, coarse.shape);
-    let dest: &mut [[f32; 1]] = bytemuck::cast_slice_mut(&mut coarse.all);
-    restrict_into(source_shape, |c| [source[c]], block, offset, &shape, dest);
-}
-
-/// Adds to `coarse.momentum_all` the block averages of the finer level's momentum
-/// density (`momentum` of each of its cells, shape `source_shape`), at `coarse.offset`.
-fn restrict_momentum(
-    source_shape: &GridShape,
-    momentum: impl Fn(usize) -> [f32; 3] + Sync,
-    coarse: &mut Level,
-) {
-    let (block, offset, shape) = (coarse.block, coarse.offset, coarse.shape);
-    restrict_into(
-        source_shape,
-        momentum,
-        block,
-        offset,
-        &shape,
-        &mut coarse.momentum_all,
-    );
-}
-
-/// Adds to `dest` (a level of shape `shape`) the block averages of `C` values per cell
-/// of the finer grid `source_shape` (`value` of each of its cells), each block of
-/// `block` cells per axis landing on the coarse cell at `offset` plus its block index.
-/// Each row of a block is summed first, then the rows in order.
-fn restrict_into<const C: usize>(
-    source_shape: &GridShape,
-    value: impl Fn(usize) -> [f32; C] + Sync,
-    block: usize,
-    offset: [usize; 3],
-    shape: &GridShape,
-    dest: &mut [[f32; C]],
-) {
-    let b = block;
-    let inv = 1.0 / (b * b * b) as f32;
-    let [sx, sy, sz] = source_shape.cells;
-    let [_, ny, nz] = shape.cells;
-    let o = offset;
-    dest.par_chunks_mut(ny * nz)
-        .enumerate()
-        .filter(|(i, _)| *i >= o[0] && *i < o[0] + sx / b)
-        .for_each(|(i, plane)| {
-            let fi = (i - o[0]) * b;
-            for j in 0..sy / b {
-                for k in 0..sz / b {
-                    let mut sum = [0.0f32; C];
-                    for a in 0..b {
-                        for c in 0..b {
-                            let row = ((fi + a) * sy + j * b + c) * sz + k * b;
-                            let mut row_sum = [0.0f32; C];
-                            for cell in row..row + b {
-                                let v = value(cell);
-                                for d in 0..C {
-                                    row_sum[d] += v[d];
-                                }
-                            }
-                            for d in 0..C {
-                                sum[d] += row_sum[d];
-                            }
-                        }
-                    }
-                    let q = &mut plane[(o[1] + j) * nz + o[2] + k];
-                    for d in 0..C {
-                        q[d] += sum[d] * inv;
-                    }
-                }
-            }
-        });
-}
-
-/// Adds to `out` (cells of `target`, whose corner is at `origin`) the trilinear
-/// interpolation of `potential` (on `coarse`) at the target's cell centres: per target
-/// x-plane, the two coarse planes are blended first, then each target cell reads four
-/// values of that plane.
-fn prolong(
-    coarse: &Level,
-    potential: &[f32],
-    target: &GridShape,
-    origin: [f32; 3],
-    out: &mut [f32],
-) {
-    let [_, ty, tz] = target.cells;
-    let [_, cy, cz] = coarse.shape.cells;
-    let inv = 1.0 / coarse.shape.cell_size;
-    let h = target.cell_size;
-    let axis = |n: usize, d: usize| -> Vec<(usize, f32)> {
-        (0..n)
-            .map(|i| {
-                let x = origin[d] + (i as f32 + 0.5) * h;
-                let t = (x - coarse.origin[d]) * inv - 0.5;
-                let f = t.floor();
-                (f as usize, t - f)
-            })
-            .collect()
-    };
-    let (ax, ay, az) = (axis(target.cells[0], 0), axis(ty, 1), axis(tz, 2));
-    let coarse_slab = cy * cz;
-    out.par_chunks_mut(ty * tz)
-        .zip(ax.par_iter())
-        .for_each_init(
-            || vec![0.0f32; coarse_slab],
-            |plane, (row, &(ci, fx))| {
-                let (p0, p1) = (
-                    &potential[ci * coarse_slab..(ci + 1) * coarse_slab],
-                    &potential[(ci + 1) * coarse_slab..(ci + 2) * coarse_slab],
-                );
-                for ((q, a), b) in plane.iter_mut().zip(p0).zip(p1) {
-                    *q = a + (b - a) * fx;
-                }
-                for (j, &(cj, fy)) in ay.iter().enumerate() {
-                    let (r0, r1) = (&plane[cj * cz..], &plane[(cj + 1) * cz..]);
-                    for (k, &(ck, fz)) in az.iter().enumerate() {
-                        let z0 = r0[ck] + (r0[ck + 1] - r0[ck]) * fz;
-                        let z1 = r1[ck] + (r1[ck + 1] - r1[ck]) * fz;
-                        row[j * tz + k] += z0 + (z1 - z0) * fy;
-                    }
-                }
-            },
-        );
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_quadrupole_field_is_minus_the_gradient_of_its_potential() {
-        let m = Multipole {
-            mass: 1.3,
-            centre: [0.1, -0.2, 0.3],
-            quadrupole: [[0.4, 0.1, -0.05], [0.1, -0.1, 0.2], [-0.05, 0.2, -0.3]],
-        };
-        let p = [2.0f32, 1.5, -1.0];
-        let f = m.field_at(1.0, p);
-        for d in 0..3 {
-            let e = 1e-2f32;
-            let (mut a, mut b) = (p, p);
-            a[d] += e;
-            b[d] -= e;
-            let numeric = -(m.field_at(1.0, a)[3] - m.field_at(1.0, b)[3]) / (2.0 * e);
-            assert!(
-                (numeric - f[d]).abs() < 1e-4 * f[d].abs().max(1e-2),
-                "{d}: {numeric} vs {}",
-                f[d]
-            );
         }
     }
 }
