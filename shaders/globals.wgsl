@@ -41,8 +41,10 @@ struct Globals {
     // 1: logarithmic tone curve, 0: 1 - exp(-x).
     log_scaling: u32,
     fade: f32,
-    // 1: the shader encodes sRGB (a linear target), 0: the hardware does.
-    encode_srgb: u32,
+    // 1: the shader encodes sRGB (a linear target), 0: the hardware does, OUTPUT_LINEAR:
+    // linear light in rgb and the column density in alpha, no dither, no caption (a
+    // float target: export's EXR frames).
+    output_encoding: u32,
     // Dither amplitude, output units.
     dither: f32,
     // LOOK_EMISSION or LOOK_COLUMN_DENSITY.
@@ -78,6 +80,7 @@ const COLOUR_COLORMAP: u32 = 0u;
 const COLOUR_FIXED: u32 = 1u;
 const LOOK_EMISSION: u32 = 0u;
 const LOOK_COLUMN_DENSITY: u32 = 1u;
+const OUTPUT_LINEAR: u32 = 2u;
 
 // Column-density histogram: log10 of the mass per steradian in bins of 1/BINS_PER_DEX
 // decades from LOG_SIGMA_LO. HIST_BINS sizes the histogram buffer

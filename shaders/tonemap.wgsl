@@ -4,7 +4,8 @@
 //
 // HDR accumulation -> surface brightness (divide by the pixel solid angle) -> exposure,
 // tone curve, gamma, fade -> (sRGB) output. Black outside the fisheye circle. Then the
-// caption (caption.wgsl) over it, in the encoded values.
+// caption (caption.wgsl) over it, in the encoded values. With OUTPUT_LINEAR (a float
+// target) the linear values before the tone curve and Sigma, with no caption.
 
 @group(0) @binding(0) var<storage, read> g: Globals;
 @group(0) @binding(1) var hdr: texture_2d<f32>;
@@ -72,9 +73,13 @@ fn fs_tonemap(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     }
 
     var y: vec3<f32>;
+    // Linear output: the emission before the tone curve (unbounded), or the column
+    // density's colour as drawn and Sigma itself in alpha (in the emission look alpha
+    // is the red sum's; the export takes Sigma from a column-density render).
+    var linear = vec3<f32>(0.0);
+    let sigma = sum.r / omega;
     if (g.look == LOOK_COLUMN_DENSITY) {
         // Column density: log10 Sigma through the colormap over the automatic range.
-        let sigma = sum.r / omega;
         let lo = range[0];
         let hi = range[1];
         var t = -1.0;
@@ -84,8 +89,10 @@ fn fs_tonemap(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         let tc = clamp(t, 0.0, 1.0);
         let c = textureSampleLevel(colormap_lut, colormap_sampler, vec2<f32>(tc, 0.5), 0.0).rgb;
         y = c * smoothstep(0.0, FADE_IN, t);
+        linear = y;
     } else {
         let x = max(sum / omega, vec3<f32>(0.0)) * g.exposure;
+        linear = x;
         if (g.log_scaling != 0u) {
             y = log(vec3<f32>(1.0) + x) / log(1.0 + LOG_RANGE);
         } else {
@@ -94,6 +101,9 @@ fn fs_tonemap(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         y = pow(clamp(y, vec3<f32>(0.0), vec3<f32>(1.0)), vec3<f32>(1.0 / g.gamma));
     }
     y = y * (g.fade * coverage);
+    if (g.output_encoding == OUTPUT_LINEAR) {
+        return vec4<f32>(linear * (g.fade * coverage), sigma * coverage);
+    }
 
     // Dither in the encoded domain (where quantisation happens), never on black.
     var encoded = srgb_from_linear(y);
@@ -101,7 +111,7 @@ fn fs_tonemap(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let n = hash(vec2<u32>(texel)) - 0.5;
     encoded = clamp(encoded + vec3<f32>(n * g.dither * lit), vec3<f32>(0.0), vec3<f32>(1.0));
     encoded = caption_over(encoded, dir, coverage);
-    if (g.encode_srgb != 0u) {
+    if (g.output_encoding != 0u) {
         return vec4<f32>(encoded, 1.0);
     }
     // sRGB render target: the hardware encodes, so hand it linear values.

@@ -1,10 +1,12 @@
-//! `vplanet export` (numbered domemaster PNG frames) and `vplanet bench-render`.
+//! `vplanet export` (numbered domemaster PNG or EXR frames, a video through ffmpeg, a
+//! range of frames; `--check` verifies a frame directory) and `vplanet bench-render`.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
 
+use vplanet::export::exr_out::ExrSamples;
 use vplanet::export::{ExportOptions, bench, run_export};
 use vplanet::render::DomeSettings;
 
@@ -15,9 +17,35 @@ use super::SimArgs;
 pub struct ExportArgs {
     #[command(flatten)]
     sim: SimArgs,
-    /// Output directory (created when missing).
-    #[arg(long, value_name = "DIR")]
-    out: PathBuf,
+    /// Output directory of the frames (created when missing). Optional with --video.
+    #[arg(long, value_name = "DIR", required_unless_present_any = ["video", "check"])]
+    out: Option<PathBuf>,
+    /// Frame files: png (sRGB, --bit-depth 8 or 16), exr (linear light in half floats,
+    /// with the column density as the channel Sigma), exr-float (32-bit floats).
+    #[arg(long, value_name = "FORMAT", default_value = "png")]
+    format: FormatArg,
+    /// Only frames A to B (file numbers, 1-based, inclusive), byte-identical to those
+    /// of the whole export: the simulation runs up to frame A first. For splitting a
+    /// show across machines (docs/rendering.md).
+    #[arg(long, value_name = "A..B")]
+    frames: Option<String>,
+    /// A video of the frames through the system's ffmpeg (.mp4, .mov or .mkv); with
+    /// --out the frames are written too.
+    #[arg(long, value_name = "FILE")]
+    video: Option<PathBuf>,
+    /// Video codec: h264, hevc, prores (ProRes 4444) or ffv1 (lossless). Default: h264
+    /// for .mp4, prores for .mov, ffv1 for .mkv.
+    #[arg(long, value_name = "CODEC", requires = "video")]
+    codec: Option<String>,
+    /// Constant-rate factor of h264/hevc (0 ..= 51; default 18 and 20).
+    #[arg(long, value_name = "N", requires = "video", allow_hyphen_values = true)]
+    crf: Option<i64>,
+    /// Verify a frame directory instead of exporting: every number present (1 to the
+    /// last found, or --frames A..B, or the --duration x --fps count), each file
+    /// decoded to the end, one size and bit depth; exits non-zero listing what is
+    /// wrong. Uses --prefix.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["out", "video", "show"])]
+    check: Option<PathBuf>,
     /// File name prefix: PREFIX_00001.png, ...
     #[arg(long, default_value = "frame")]
     prefix: String,
@@ -103,6 +131,72 @@ pub struct ExportArgs {
     unit_velocity_cm_per_s: Option<f64>,
 }
 
+/// `--format` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum FormatArg {
+    Png,
+    Exr,
+    ExrFloat,
+}
+
+/// `--frames A..B` (also `A-B`).
+fn parse_frames(s: &str) -> Result<[u64; 2]> {
+    s.split_once("..")
+        .or_else(|| s.split_once('-'))
+        .and_then(|(a, b)| Some([a.trim().parse().ok()?, b.trim().parse().ok()?]))
+        .ok_or_else(|| anyhow::anyhow!("--frames {s}: expected A..B, frame numbers (e.g. 1..300)"))
+}
+
+/// `vplanet export --check DIR`.
+fn check(dir: &std::path::Path, a: &ExportArgs) -> Result<()> {
+    let expected = match (&a.frames, a.duration) {
+        (Some(f), _) => {
+            let [first, last] = parse_frames(f)?;
+            Some(first..=last)
+        }
+        (None, Some(d)) => Some(1..=(a.fps * d).round().max(0.0) as u64),
+        (None, None) => None,
+    };
+    let report = vplanet::export::check::check_frames(dir, &a.prefix, expected)
+        .with_context(|| format!("--check {}: cannot read the directory", dir.display()))?;
+    println!("{report}");
+    if !report.is_ok() {
+        anyhow::bail!("--check {}: the frames are not complete", dir.display());
+    }
+    Ok(())
+}
+
+/// `--video`, `--codec`, `--crf`.
+fn video_spec(a: &ExportArgs) -> Result<Option<vplanet::export::video::VideoSpec>> {
+    use vplanet::export::video::{VideoCodec, VideoSpec};
+    let Some(path) = &a.video else {
+        return Ok(None);
+    };
+    let codec = match &a.codec {
+        None => None,
+        Some(c) => Some(c.parse::<VideoCodec>().map_err(|_| {
+            anyhow::anyhow!(
+                "--codec {c}: unknown codec (allowed: {})",
+                <VideoCodec as strum::VariantNames>::VARIANTS.join(", ")
+            )
+        })?),
+    };
+    let crf = match a.crf {
+        None => None,
+        Some(n) => Some(
+            u8::try_from(n)
+                .ok()
+                .filter(|n| vplanet::export::video::CRF_RANGE.contains(n))
+                .ok_or_else(|| anyhow::anyhow!("--crf {n}: allowed 0 ..= 51"))?,
+        ),
+    };
+    Ok(Some(VideoSpec {
+        path: path.clone(),
+        codec,
+        crf,
+    }))
+}
+
 /// `--projection` values.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 enum ProjectionArg {
@@ -124,6 +218,9 @@ fn to_u32(flag: &str, v: i64, allowed: &str) -> Result<u32> {
 }
 
 pub fn run(a: &ExportArgs) -> Result<()> {
+    if let Some(dir) = &a.check {
+        return check(dir, a);
+    }
     let settings = match &a.dome {
         None => DomeSettings::default(),
         Some(path) => {
@@ -174,10 +271,20 @@ pub fn run(a: &ExportArgs) -> Result<()> {
         (Some(show), None) => show.duration_s(),
         (None, None) => 10.0,
     };
+    let frame_format = match a.format {
+        FormatArg::Png => vplanet::export::FrameFormat::Png,
+        FormatArg::Exr => vplanet::export::FrameFormat::Exr(ExrSamples::Half),
+        FormatArg::ExrFloat => vplanet::export::FrameFormat::Exr(ExrSamples::Float),
+    };
+    let frame_numbers = a.frames.as_deref().map(parse_frames).transpose()?;
     let opts = ExportOptions {
         preset: a.sim.preset.clone(),
         overrides,
-        out_dir: a.out.clone(),
+        out_dir: a.out.clone().unwrap_or_default(),
+        write_frames: a.out.is_some(),
+        frame_format,
+        frame_numbers,
+        video: video_spec(a)?,
         prefix: a.prefix.clone(),
         fps: a.fps,
         duration_s,
@@ -217,11 +324,22 @@ pub fn run(a: &ExportArgs) -> Result<()> {
             },
         )?
     };
+    print_summary(&summary, &opts);
+    Ok(())
+}
+
+/// The export's closing line: what was written where, and each stage's cost.
+fn print_summary(summary: &vplanet::export::ExportSummary, opts: &ExportOptions) {
+    let place = match (&opts.video, opts.write_frames) {
+        (Some(v), true) => format!("{} and {}", opts.out_dir.display(), v.path.display()),
+        (Some(v), false) => v.path.display().to_string(),
+        (None, _) => opts.out_dir.display().to_string(),
+    };
     eprintln!(
-        "wrote {} of {} frames to {} ({:.1} MiB) in {:.1} s: {:.2} frames/s (slowest stage alone: {:.2}); per frame: sim {:.0} ms, render {:.0} ms, PNG {:.0} ms x {} threads [{}]",
+        "wrote {} of {} frames to {} ({:.1} MiB) in {:.1} s: {:.2} frames/s (slowest stage alone: {:.2}); per frame: sim {:.0} ms, render {:.0} ms, files {:.0} ms x {} threads, video {:.0} ms [{}]",
         summary.frames_written,
         summary.frames_total,
-        opts.out_dir.display(),
+        place,
         summary.bytes_written as f64 / (1 << 20) as f64,
         summary.wall_s,
         summary.frames_per_s,
@@ -230,9 +348,9 @@ pub fn run(a: &ExportArgs) -> Result<()> {
         summary.render_ms_per_frame,
         summary.encode_ms_per_frame,
         summary.encoder_threads,
+        summary.video_ms_per_frame,
         summary.adapter
     );
-    Ok(())
 }
 
 /// Whether `--preset` was on the command line (its default cannot tell "not given"

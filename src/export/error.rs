@@ -86,6 +86,51 @@ pub enum ExportError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// OpenEXR encoding failed.
+    #[error("OpenEXR encoding of frame {frame}: {message}")]
+    Exr {
+        /// Frame number (as in the file name).
+        frame: u64,
+        /// The encoder's error, in words.
+        message: String,
+    },
+    /// `--video` without an `ffmpeg` to run (refused before any work).
+    #[error(
+        "--video {}: needs ffmpeg, and {program} {why}; install it (Debian/Ubuntu: \
+         sudo apt-get install ffmpeg; macOS: brew install ffmpeg) or point VPLANET_FFMPEG \
+         at it",
+        path.display()
+    )]
+    FfmpegMissing {
+        /// The video file asked for.
+        path: PathBuf,
+        /// The program looked for.
+        program: String,
+        /// What went wrong, in words.
+        why: String,
+    },
+    /// `ffmpeg` lacks the encoder of the codec asked for (refused before any work).
+    #[error("--codec {codec}: this ffmpeg ({program}) has no {encoder} encoder; {hint}")]
+    EncoderMissing {
+        /// The codec asked for.
+        codec: String,
+        /// The ffmpeg encoder it needs.
+        encoder: &'static str,
+        /// The program.
+        program: String,
+        /// What to do.
+        hint: &'static str,
+    },
+    /// `ffmpeg` failed while encoding (its last lines of error output included).
+    #[error("--video {}: ffmpeg {what}: {stderr}", path.display())]
+    Video {
+        /// The video file.
+        path: PathBuf,
+        /// What failed.
+        what: String,
+        /// The end of ffmpeg's error output.
+        stderr: String,
+    },
     /// A frame source other than the simulation failed (e.g. snapshot playback); the
     /// message is the source's own, with its cause chain.
     #[error("frame source: {0}")]

@@ -7,6 +7,8 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 use super::ExportError;
+use super::exr_out::ExrSamples;
+use super::video::VideoSpec;
 use crate::render::panorama::PanoramaKind;
 use crate::render::warp::WarpSource;
 use crate::render::{CaptionSpec, DomeSettings};
@@ -27,6 +29,29 @@ pub const MAX_FRAMES: u64 = 99_999;
 /// black outside and inside the cloud; measured compressed sizes of rendered clouds were
 /// 5-25 % of raw, so 0.4 leaves a margin without refusing exports that would fit.
 pub const PNG_SIZE_ESTIMATE: f64 = 0.4;
+/// Estimated EXR size as a fraction of the raw samples (ZIP of mostly black frames).
+pub const EXR_SIZE_ESTIMATE: f64 = 0.5;
+
+/// The frame files an export writes (`--format`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FrameFormat {
+    /// sRGB PNG, 8 or 16 bits (`--bit-depth`): the fulldome delivery.
+    #[default]
+    Png,
+    /// Linear-light OpenEXR with the column density (`src/export/exr_out.rs`).
+    Exr(ExrSamples),
+}
+
+impl FrameFormat {
+    /// The file extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Self::Png => "png",
+            Self::Exr(_) => "exr",
+        }
+    }
+}
 
 /// Options of `vplanet export` (see `docs/rendering.md`). Plain data.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -52,6 +77,15 @@ pub struct ExportOptions {
     pub bit_depth: u8,
     /// Continue after the last complete frame (`--resume`).
     pub resume: bool,
+    /// The frame files (`--format png|exr|exr-float`).
+    pub frame_format: FrameFormat,
+    /// Whether frame files are written (false: `--video` without `--out`).
+    pub write_frames: bool,
+    /// Only the frames numbered `A..=B` (`--frames A..B`, file numbers, 1-based), with
+    /// the bytes the full export writes for them.
+    pub frame_numbers: Option<[u64; 2]>,
+    /// A video of the frames through ffmpeg (`--video`).
+    pub video: Option<VideoSpec>,
     /// Camera orbit speed about the cloud, degrees of yaw per second of show (default 0).
     pub orbit_deg_per_s: f64,
     /// Parallel PNG encoder threads (default 2; at least 1).
@@ -90,6 +124,10 @@ impl Default for ExportOptions {
             size_px: 4096,
             bit_depth: 8,
             resume: false,
+            frame_format: FrameFormat::Png,
+            write_frames: true,
+            frame_numbers: None,
+            video: None,
             orbit_deg_per_s: 0.0,
             encoder_threads: 2,
             sim_threads: 0,
@@ -163,9 +201,23 @@ impl ExportOptions {
             .map(|c| c.spec())
     }
 
-    /// File name of frame `index` (0-based): `PREFIX_{index+1:05}.png`.
+    /// The frame indices (0-based) this export writes: `--frames A..B` as `A-1..B`,
+    /// else every frame.
+    pub fn frames_to_write(&self) -> std::ops::Range<u64> {
+        match self.frame_numbers {
+            Some([a, b]) => a.saturating_sub(1)..b.min(self.frame_count()),
+            None => 0..self.frame_count(),
+        }
+    }
+
+    /// File name of frame `index` (0-based): `PREFIX_{index+1:05}.png` (`.exr`).
     pub fn frame_name(&self, index: u64) -> String {
-        format!("{}_{:05}.png", self.prefix, index + 1)
+        format!(
+            "{}_{:05}.{}",
+            self.prefix,
+            index + 1,
+            self.frame_format.extension()
+        )
     }
 
     /// Path of frame `index`.
@@ -189,11 +241,23 @@ impl ExportOptions {
         }
     }
 
-    /// Estimated bytes of one PNG frame.
+    /// Estimated bytes of one frame file.
     pub fn estimated_frame_bytes(&self) -> u64 {
         let [w, h] = self.frame_size_px();
-        let raw = f64::from(w) * f64::from(h) * 3.0 * f64::from(self.bit_depth) / 8.0;
-        (raw * PNG_SIZE_ESTIMATE) as u64
+        let pixels = f64::from(w) * f64::from(h);
+        match self.frame_format {
+            FrameFormat::Png => {
+                (pixels * 3.0 * f64::from(self.bit_depth) / 8.0 * PNG_SIZE_ESTIMATE) as u64
+            }
+            FrameFormat::Exr(samples) => {
+                let bytes = if samples == ExrSamples::Half {
+                    2.0
+                } else {
+                    4.0
+                };
+                (pixels * 4.0 * bytes * EXR_SIZE_ESTIMATE) as u64
+            }
+        }
     }
 
     /// Checks every option without touching the disk: flag ranges and view settings.
@@ -277,6 +341,7 @@ impl ExportOptions {
                 "degrees per second",
             ));
         }
+        self.validate_outputs(frames)?;
         if let Some(plan) = &self.plan {
             if plan.len() as u64 != frames {
                 return Err(invalid(
@@ -314,6 +379,61 @@ impl ExportOptions {
                 reason: "render setting out of range",
                 allowed: e.allowed.into(),
             })?;
+        Ok(())
+    }
+
+    /// `--frames`, `--format`, `--video`, `--out` and `--resume` together.
+    fn validate_outputs(&self, frames: u64) -> Result<(), ExportError> {
+        if let Some([a, b]) = self.frame_numbers
+            && !(1 <= a && a <= b && b <= frames)
+        {
+            return Err(invalid(
+                "--frames",
+                format!("{a}..{b}"),
+                "not a range of this export's frame numbers",
+                format!("A..B with 1 <= A <= B <= {frames} (the frame count)"),
+            ));
+        }
+        if let FrameFormat::Exr(_) = self.frame_format {
+            if self.panorama.is_some() || self.warp.is_some() {
+                return Err(invalid(
+                    "--format",
+                    "exr",
+                    "EXR frames are the dome view's linear light",
+                    "--projection fisheye or perspective, without --warp",
+                ));
+            }
+            if self.video.is_some() {
+                return Err(invalid(
+                    "--format",
+                    "exr",
+                    "a video is made of the display frames, not linear light",
+                    "--video with PNG frames (the default) or none",
+                ));
+            }
+        }
+        match &self.video {
+            Some(video) => {
+                video.validate_values(self.frame_size_px())?;
+                if self.resume {
+                    return Err(invalid(
+                        "--resume",
+                        "given",
+                        "a video is encoded in one piece",
+                        "--resume without --video (frames only), or the whole --video again",
+                    ));
+                }
+            }
+            None if !self.write_frames => {
+                return Err(invalid(
+                    "--out",
+                    "missing",
+                    "nothing to write",
+                    "--out DIR for frames, --video FILE, or both",
+                ));
+            }
+            None => {}
+        }
         Ok(())
     }
 
@@ -370,11 +490,18 @@ impl ExportOptions {
         }
     }
 
-    /// [`Self::validate_values`], then the output directory: created if missing,
+    /// [`Self::validate_values`], then the video's folder (see
+    /// [`VideoSpec::prepare_path`]) and the output directory: created if missing,
     /// writable (a probe file is written and removed), and holding at least the
-    /// estimated size of the frames still to write (`first_missing..frame_count`).
+    /// estimated size of the frames still to write (`first_missing..` the range's end).
     pub fn validate(&self, first_missing: u64) -> Result<(), ExportError> {
         self.validate_values()?;
+        if let Some(video) = &self.video {
+            video.prepare_path()?;
+        }
+        if !self.write_frames {
+            return Ok(());
+        }
         let dir = &self.out_dir;
         let not_writable = |source| ExportError::OutputNotWritable {
             path: dir.clone(),
@@ -384,7 +511,7 @@ impl ExportOptions {
         let probe = dir.join(format!(".{}.write-probe", self.prefix));
         std::fs::write(&probe, b"probe").map_err(not_writable)?;
         std::fs::remove_file(&probe).map_err(not_writable)?;
-        let frames = self.frame_count().saturating_sub(first_missing);
+        let frames = self.frames_to_write().end.saturating_sub(first_missing);
         let needed = frames.saturating_mul(self.estimated_frame_bytes());
         if let Some(available) = free_bytes(dir)
             && available < needed

@@ -1,5 +1,6 @@
-//! The export pipeline: simulation thread -> render thread -> parallel PNG encoders,
-//! joined by bounded channels so the slowest stage sets the pace.
+//! The export pipeline: simulation thread -> render thread -> parallel frame encoders
+//! (PNG, EXR) and the video writer (ffmpeg), joined by bounded channels so the slowest
+//! stage sets the pace.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -8,8 +9,11 @@ use std::time::{Duration, Instant};
 use crossbeam_channel::{Receiver, Sender, bounded};
 
 use super::dome_output::DomeOutput;
+use super::exr_out::encode_exr;
+use super::options::FrameFormat;
 use super::png_out::{Pixels, encode_png, write_atomically};
 use super::source::{FrameData, FrameRequest, FrameSource, SimSource};
+use super::video::{Ffmpeg, VideoWriter};
 use super::{ExportError, ExportOptions};
 use crate::render::{
     DomeRenderer, GpuContext, OffscreenTarget, ParticleSet, Scene, format_for_bit_depth,
@@ -30,8 +34,10 @@ pub struct ExportSummary {
     pub frames_written: u64,
     /// Index (0-based) of the first frame this run wrote (`> 0` after `--resume`).
     pub first_frame: u64,
-    /// Bytes of PNG written by this run.
+    /// Bytes of frame files and video written by this run.
     pub bytes_written: u64,
+    /// Bytes of the video (0 without `--video`).
+    pub video_bytes: u64,
     /// Wall-clock time of the pipeline, seconds (after validation and GPU setup).
     pub wall_s: f64,
     /// Frames written per wall-clock second.
@@ -41,8 +47,11 @@ pub struct ExportSummary {
     pub sim_ms_per_frame: f64,
     /// Render + readback busy time per frame, milliseconds.
     pub render_ms_per_frame: f64,
-    /// PNG encode + write busy time per frame (one thread), milliseconds.
+    /// Frame file encode + write busy time per frame (one thread), milliseconds.
     pub encode_ms_per_frame: f64,
+    /// Time per frame the video writer spent handing frames to ffmpeg (waiting while
+    /// ffmpeg encodes), and finishing the file, milliseconds (0 without `--video`).
+    pub video_ms_per_frame: f64,
     /// Number of encoder threads.
     pub encoder_threads: usize,
     /// True when the export stopped early because [`ExportControl::cancel`] was called.
@@ -60,7 +69,8 @@ impl ExportSummary {
         let slowest = self
             .sim_ms_per_frame
             .max(self.render_ms_per_frame)
-            .max(encode);
+            .max(encode)
+            .max(self.video_ms_per_frame);
         if slowest > 0.0 { 1000.0 / slowest } else { 0.0 }
     }
 }
@@ -89,12 +99,14 @@ impl ExportControl {
     }
 }
 
-/// The first frame index (0-based) whose file is missing in the output directory
-/// (`frame_count` when all exist).
+/// The first frame index (0-based) of [`ExportOptions::frames_to_write`] whose file is
+/// missing in the output directory (the range's end when all exist).
 pub fn first_missing_frame(opts: &ExportOptions) -> u64 {
-    (0..opts.frame_count())
+    let range = opts.frames_to_write();
+    range
+        .clone()
         .find(|&k| !opts.frame_path(k).is_file())
-        .unwrap_or(opts.frame_count())
+        .unwrap_or(range.end)
 }
 
 /// Runs `vplanet export`: validates everything (options, output directory, disk space,
@@ -132,27 +144,23 @@ where
     F: FnOnce() -> Result<S, ExportError> + Send + 'static,
 {
     opts.validate_values()?;
-    let total = opts.frame_count();
+    let range = opts.frames_to_write();
+    let ffmpeg = match &opts.video {
+        Some(video) => {
+            let ffmpeg = Ffmpeg::find(&video.path)?;
+            ffmpeg.require_encoder(video.codec_in_use()?)?;
+            Some(ffmpeg)
+        }
+        None => None,
+    };
     let start = first_frame_to_write(opts)?;
-    let gpu = GpuContext::new_headless()?;
-    let adapter = gpu.adapter_summary();
-    if progress {
-        eprintln!("vplanet export: adapter {adapter}");
-    }
-    let format = format_for_bit_depth(&gpu.adapter, &gpu.device, opts.bit_depth)?;
+    let (stage, adapter, sprites) = RenderStage::new(opts, progress)?;
     let size = opts.frame_size_px();
-    let target = OffscreenTarget::new(&gpu.device, size, format)?;
-    // The dome renderer and what draws after it (warp, 360° resampling).
-    let (mut renderer, output) = DomeOutput::new(&gpu, opts, format)?;
-    renderer.set_settings(opts.settings.clone())?;
-    let sprites = renderer.sprites_in_use(&gpu.device, size).to_string();
-    if progress {
-        eprintln!("vplanet export: sprites {sprites}");
-    }
-    let bar = progress_bar(progress, total, start);
+    let bar = progress_bar(progress, range.clone(), start);
 
     let (frame_tx, frame_rx) = bounded::<FrameData>(QUEUE_DEPTH);
-    let (pixel_tx, pixel_rx) = bounded::<(u64, Pixels)>(QUEUE_DEPTH);
+    let (pixel_tx, pixel_rx) = bounded::<(u64, Arc<Pixels>)>(QUEUE_DEPTH);
+    let (video_tx, video_rx) = bounded::<(u64, Arc<Pixels>)>(QUEUE_DEPTH);
     let (done_tx, done_rx) = bounded::<StageResult>(QUEUE_DEPTH * 4);
     let began = Instant::now();
     let sim = spawn_stage("vplanet-export-sim".into(), {
@@ -160,26 +168,47 @@ where
         move || simulation_stage(&opts, start, make_source, &frame_tx, &done, &stop)
     })?;
     let render = spawn_stage("vplanet-export-render".into(), {
-        let stage = RenderStage {
-            gpu,
-            renderer,
-            output,
-            target,
+        let sinks = Sinks {
+            frames: opts.write_frames.then_some(pixel_tx),
+            video: opts.video.is_some().then_some(video_tx),
         };
         let (opts, done, stop) = (opts.clone(), done_tx.clone(), control.clone());
-        move || stage.run(&opts, &frame_rx, &pixel_tx, &done, &stop)
+        move || stage.run(&opts, &frame_rx, &sinks, &done, &stop)
     })?;
     let mut encoders = Vec::new();
     for i in 0..opts.encoder_threads.max(1) {
         let (rx, tx, opts) = (pixel_rx.clone(), done_tx.clone(), opts.clone());
-        encoders.push(spawn_stage(format!("vplanet-export-png-{i}"), move || {
-            encode_stage(&opts, size, &rx, &tx)
-        })?);
+        encoders.push(spawn_stage(
+            format!("vplanet-export-frames-{i}"),
+            move || encode_stage(&opts, size, &rx, &tx),
+        )?);
     }
     drop(pixel_rx);
+    let video = match (&opts.video, ffmpeg) {
+        (Some(spec), Some(ffmpeg)) => {
+            let job = VideoJob {
+                ffmpeg,
+                spec: spec.clone(),
+                size_px: size,
+                fps: opts.fps,
+                bit_depth: opts.bit_depth,
+                frames: start..range.end,
+            };
+            let (tx, stop) = (done_tx.clone(), control.clone());
+            Some(spawn_stage("vplanet-export-video".into(), move || {
+                job.run(&video_rx, &tx, &stop)
+            })?)
+        }
+        _ => None,
+    };
     drop(done_tx);
 
-    let (written, bytes, first_error) = collect_results(&done_rx, &bar, control);
+    let counted = if opts.write_frames {
+        Counted::Frames
+    } else {
+        Counted::VideoFrames
+    };
+    let results = collect_results(&done_rx, &bar, control, counted);
     let join = |h: std::thread::JoinHandle<Duration>, name: &str| {
         h.join().map_err(|_| ExportError::Thread(name.to_owned()))
     };
@@ -187,12 +216,17 @@ where
     let render_busy = join(render, "vplanet-export-render")?;
     let mut encode_busy = Duration::ZERO;
     for h in encoders {
-        encode_busy += join(h, "vplanet-export-png")?;
+        encode_busy += join(h, "vplanet-export-frames")?;
     }
+    let video_busy = match video {
+        Some(h) => join(h, "vplanet-export-video")?,
+        None => Duration::ZERO,
+    };
     bar.finish_and_clear();
-    if let Some(e) = first_error {
+    if let Some(e) = results.first_error {
         return Err(e);
     }
+    let written = results.written;
     let wall_s = began.elapsed().as_secs_f64();
     let per = |d: Duration| {
         if written > 0 {
@@ -202,10 +236,11 @@ where
         }
     };
     Ok(ExportSummary {
-        frames_total: total,
+        frames_total: opts.frame_count(),
         frames_written: written,
         first_frame: start,
-        bytes_written: bytes,
+        bytes_written: results.bytes + results.video_bytes,
+        video_bytes: results.video_bytes,
         wall_s,
         frames_per_s: if wall_s > 0.0 {
             written as f64 / wall_s
@@ -214,45 +249,64 @@ where
         },
         sim_ms_per_frame: per(sim_busy),
         render_ms_per_frame: per(render_busy),
-        encode_ms_per_frame: per(encode_busy),
+        encode_ms_per_frame: if opts.write_frames {
+            per(encode_busy)
+        } else {
+            0.0
+        },
+        video_ms_per_frame: per(video_busy),
         encoder_threads: opts.encoder_threads.max(1),
-        cancelled: control.is_cancelled() && start + written < total,
+        cancelled: control.is_cancelled() && start + written < range.end,
         adapter,
         sprites,
     })
 }
 
-/// What a stage reports for each frame it finishes: the frame index and the bytes
-/// written (encoders), or the error that stopped it.
-type StageResult = Result<(u64, u64), ExportError>;
+/// What a stage reports as it goes.
+#[derive(Clone, Copy, Debug)]
+enum Written {
+    /// A frame file of this many bytes.
+    File(u64),
+    /// A frame handed to ffmpeg.
+    VideoFrame,
+    /// The finished video, of this many bytes.
+    Video(u64),
+}
 
-/// The first frame this run writes: after the last complete frame with `--resume`
-/// (the temp files of a killed run are incomplete by construction and are removed),
-/// else 0, refusing a directory that already holds frames of this export.
+/// A stage's report, or the error that stopped it.
+type StageResult = Result<Written, ExportError>;
+
+/// The first frame this run writes: the range's first, or with `--resume` after the
+/// last complete frame (the temp files of a killed run are incomplete by construction
+/// and are removed), refusing a directory that already holds frames of the range.
 fn first_frame_to_write(opts: &ExportOptions) -> Result<u64, ExportError> {
-    let total = opts.frame_count();
-    let start = if opts.resume {
+    let range = opts.frames_to_write();
+    let start = if !opts.write_frames {
+        range.start
+    } else if opts.resume {
         first_missing_frame(opts)
     } else {
-        if let Some(k) = (0..total).find(|&k| opts.frame_path(k).exists()) {
+        if let Some(k) = range.clone().find(|&k| opts.frame_path(k).exists()) {
             return Err(ExportError::FramesExist {
                 path: opts.out_dir.clone(),
                 first: opts.frame_name(k),
             });
         }
-        0
+        range.start
     };
     opts.validate(start)?;
-    for k in start..total {
-        let _ = std::fs::remove_file(opts.temp_path(k));
+    if opts.write_frames {
+        for k in start..range.end {
+            let _ = std::fs::remove_file(opts.temp_path(k));
+        }
     }
     Ok(start)
 }
 
 /// Frames, frames/s and ETA on stderr (hidden without `progress`).
-fn progress_bar(progress: bool, total: u64, start: u64) -> indicatif::ProgressBar {
+fn progress_bar(progress: bool, range: std::ops::Range<u64>, start: u64) -> indicatif::ProgressBar {
     let bar = if progress {
-        indicatif::ProgressBar::new(total)
+        indicatif::ProgressBar::new(range.end - range.start)
     } else {
         indicatif::ProgressBar::hidden()
     };
@@ -261,7 +315,7 @@ fn progress_bar(progress: bool, total: u64, start: u64) -> indicatif::ProgressBa
     ) {
         bar.set_style(style.progress_chars("=> "));
     }
-    bar.set_position(start);
+    bar.set_position(start - range.start);
     bar.reset_eta();
     bar
 }
@@ -325,7 +379,7 @@ where
     let source = make_source();
     *busy += t0.elapsed();
     let mut source = source?;
-    for k in 0..opts.frame_count() {
+    for k in 0..opts.frames_to_write().end {
         if stop.is_cancelled() {
             break;
         }
@@ -359,6 +413,24 @@ where
     Ok(())
 }
 
+/// Where the render stage sends each frame's pixels: the frame file encoders, the
+/// video writer, or both.
+struct Sinks {
+    frames: Option<Sender<(u64, Arc<Pixels>)>>,
+    video: Option<Sender<(u64, Arc<Pixels>)>>,
+}
+
+impl Sinks {
+    /// Sends frame `k` to every sink; false when one has stopped.
+    fn send(&self, k: u64, pixels: Pixels) -> bool {
+        let pixels = Arc::new(pixels);
+        [&self.frames, &self.video]
+            .into_iter()
+            .flatten()
+            .all(|tx| tx.send((k, Arc::clone(&pixels))).is_ok())
+    }
+}
+
 /// Stage 2's GPU state, owned by the render thread and dropped there.
 struct RenderStage {
     gpu: GpuContext,
@@ -368,12 +440,50 @@ struct RenderStage {
 }
 
 impl RenderStage {
+    /// The GPU, the target of the frames' format, the dome renderer and what draws
+    /// after it (warp, 360° resampling), and in words the adapter and the sprite path.
+    fn new(opts: &ExportOptions, progress: bool) -> Result<(Self, String, String), ExportError> {
+        let gpu = GpuContext::new_headless()?;
+        let adapter = gpu.adapter_summary();
+        if progress {
+            eprintln!("vplanet export: adapter {adapter}");
+        }
+        let linear = matches!(opts.frame_format, FrameFormat::Exr(_));
+        let format = if linear {
+            crate::render::caps::float_output_format(&gpu.adapter, gpu.device.features())
+                .ok_or_else(|| crate::render::RenderError::Unsupported {
+                    output: "EXR frames",
+                    adapter: crate::render::gpu::describe_adapter(&gpu.adapter),
+                    missing: "an Rgba32Float or Rgba16Float render target that can be copied out"
+                        .into(),
+                })?
+        } else {
+            format_for_bit_depth(&gpu.adapter, &gpu.device, opts.bit_depth)?
+        };
+        let size = opts.frame_size_px();
+        let target = OffscreenTarget::new(&gpu.device, size, format)?;
+        let (mut renderer, output) = DomeOutput::new(&gpu, opts, format)?;
+        renderer.set_settings(opts.settings.clone())?;
+        renderer.set_linear_output(linear)?;
+        let sprites = renderer.sprites_in_use(&gpu.device, size).to_string();
+        if progress {
+            eprintln!("vplanet export: sprites {sprites}");
+        }
+        let stage = Self {
+            gpu,
+            renderer,
+            output,
+            target,
+        };
+        Ok((stage, adapter, sprites))
+    }
+
     /// Renders and reads back every frame the simulation sends, in order.
     fn run(
         mut self,
         opts: &ExportOptions,
         frames: &Receiver<FrameData>,
-        pixels: &Sender<(u64, Pixels)>,
+        sinks: &Sinks,
         done: &Sender<StageResult>,
         stop: &ExportControl,
     ) -> Duration {
@@ -394,7 +504,7 @@ impl RenderStage {
             busy += t0.elapsed();
             match result {
                 Ok(p) => {
-                    if pixels.send((frame.index, p)).is_err() {
+                    if !sinks.send(frame.index, p) {
                         break;
                     }
                 }
@@ -420,19 +530,23 @@ impl RenderStage {
     }
 }
 
-/// Stage 3 (one of several threads): PNG encode and atomic write.
+/// Stage 3 (one of several threads): frame file encode (PNG or EXR) and atomic write.
 fn encode_stage(
     opts: &ExportOptions,
     size: [u32; 2],
-    pixels: &Receiver<(u64, Pixels)>,
+    pixels: &Receiver<(u64, Arc<Pixels>)>,
     done: &Sender<StageResult>,
 ) -> Duration {
     let mut busy = Duration::ZERO;
     for (k, p) in pixels.iter() {
         let t0 = Instant::now();
-        let result = encode_png(k + 1, size, &p).and_then(|bytes| {
+        let encoded = match (opts.frame_format, p.as_ref()) {
+            (FrameFormat::Exr(samples), Pixels::Linear(v)) => encode_exr(k + 1, size, v, samples),
+            (_, p) => encode_png(k + 1, size, p),
+        };
+        let result = encoded.and_then(|bytes| {
             write_atomically(&opts.temp_path(k), &opts.frame_path(k), &bytes)
-                .map(|()| (k, bytes.len() as u64))
+                .map(|()| Written::File(bytes.len() as u64))
         });
         busy += t0.elapsed();
         let failed = result.is_err();
@@ -443,29 +557,124 @@ fn encode_stage(
     busy
 }
 
+/// The video stage's work: ffmpeg started on the stage's thread, fed the frames of
+/// `frames` in order, and finished only when every one of them came (else the hidden
+/// file is removed).
+struct VideoJob {
+    ffmpeg: Ffmpeg,
+    spec: super::video::VideoSpec,
+    size_px: [u32; 2],
+    fps: f64,
+    bit_depth: u8,
+    frames: std::ops::Range<u64>,
+}
+
+impl VideoJob {
+    fn run(
+        self,
+        pixels: &Receiver<(u64, Arc<Pixels>)>,
+        done: &Sender<StageResult>,
+        stop: &ExportControl,
+    ) -> Duration {
+        let mut busy = Duration::ZERO;
+        let t0 = Instant::now();
+        let started = VideoWriter::start(
+            &self.ffmpeg,
+            &self.spec,
+            self.size_px,
+            self.fps,
+            self.bit_depth,
+        );
+        busy += t0.elapsed();
+        let mut writer = match started {
+            Ok(w) => w,
+            Err(e) => {
+                let _ = done.send(Err(e));
+                return busy;
+            }
+        };
+        let mut next = self.frames.start;
+        for (k, p) in pixels.iter() {
+            let t0 = Instant::now();
+            let result = if k == next {
+                writer.write_frame(&p)
+            } else {
+                Err(ExportError::Thread(format!(
+                    "vplanet-export-video (frame {} came before {})",
+                    k + 1,
+                    next + 1
+                )))
+            };
+            busy += t0.elapsed();
+            let failed = result.is_err();
+            if done.send(result.map(|()| Written::VideoFrame)).is_err() || failed {
+                return busy;
+            }
+            next += 1;
+        }
+        if next < self.frames.end || stop.is_cancelled() {
+            return busy; // dropping the writer removes the unfinished video
+        }
+        let t0 = Instant::now();
+        let finished = writer.finish();
+        busy += t0.elapsed();
+        let _ = done.send(finished.map(Written::Video));
+        busy
+    }
+}
+
+/// Which reports move the progress bar and count as frames written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Counted {
+    Frames,
+    VideoFrames,
+}
+
+/// What the stages reported.
+struct Results {
+    written: u64,
+    bytes: u64,
+    video_bytes: u64,
+    first_error: Option<ExportError>,
+}
+
 /// Counts the frames written and their bytes until every stage has ended; the first
 /// error cancels the export and is returned.
 fn collect_results(
     done: &Receiver<StageResult>,
     bar: &indicatif::ProgressBar,
     control: &ExportControl,
-) -> (u64, u64, Option<ExportError>) {
-    let mut first_error = None;
-    let (mut written, mut bytes) = (0u64, 0u64);
+    counted: Counted,
+) -> Results {
+    let mut r = Results {
+        written: 0,
+        bytes: 0,
+        video_bytes: 0,
+        first_error: None,
+    };
     for result in done.iter() {
-        match result {
-            Ok((_, b)) => {
-                written += 1;
-                bytes += b;
-                bar.inc(1);
+        let frame = match result {
+            Ok(Written::File(b)) => {
+                r.bytes += b;
+                counted == Counted::Frames
+            }
+            Ok(Written::VideoFrame) => counted == Counted::VideoFrames,
+            Ok(Written::Video(b)) => {
+                r.video_bytes = b;
+                false
             }
             Err(e) => {
                 control.cancel();
-                first_error.get_or_insert(e);
+                r.first_error.get_or_insert(e);
+                false
             }
+        };
+        if frame {
+            r.written += 1;
+            bar.inc(1);
         }
     }
-    (written, bytes, first_error)
+    r
 }
 
 /// A show's simulation actions before a frame: each at its own simulation
@@ -511,9 +720,40 @@ fn render_frame(
         },
     )?;
     output.render(gpu, renderer, target)?;
+    if let FrameFormat::Exr(_) = opts.frame_format {
+        return read_linear(gpu, renderer, output, target, opts, frame);
+    }
     Ok(if opts.bit_depth == 8 {
         Pixels::Rgba8(target.read_rgba8(&gpu.device, &gpu.queue)?)
     } else {
         Pixels::Rgba16(target.read_rgba16(&gpu.device, &gpu.queue)?)
     })
+}
+
+/// The linear frame just drawn, read back, with the column density in its fourth
+/// channel: drawn a second time in the column-density look when the frame's look is
+/// the emission (whose fourth channel is no column density).
+fn read_linear(
+    gpu: &GpuContext,
+    renderer: &mut DomeRenderer,
+    output: &mut DomeOutput,
+    target: &OffscreenTarget,
+    opts: &ExportOptions,
+    frame: &FrameData,
+) -> Result<Pixels, ExportError> {
+    use crate::render::Look;
+    let mut rgb_sigma = target.read_rgba_f32(&gpu.device, &gpu.queue)?;
+    let settings = opts.frame_settings(frame.index);
+    if settings.look != Look::ColumnDensity {
+        renderer.set_settings(crate::render::DomeSettings {
+            look: Look::ColumnDensity,
+            ..settings
+        })?;
+        output.render(gpu, renderer, target)?;
+        let column = target.read_rgba_f32(&gpu.device, &gpu.queue)?;
+        for (px, col) in rgb_sigma.chunks_exact_mut(4).zip(column.chunks_exact(4)) {
+            px[3] = col[3];
+        }
+    }
+    Ok(Pixels::Linear(rgb_sigma))
 }

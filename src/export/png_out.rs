@@ -12,6 +12,8 @@ pub enum Pixels {
     Rgba8(Vec<u8>),
     /// RGBA16, sRGB-encoded.
     Rgba16(Vec<u16>),
+    /// Linear light and column density, (R, G, B, Σ) f32 (EXR frames).
+    Linear(Vec<f32>),
 }
 
 /// Encodes `pixels` (`size_px` square or not) as an RGB PNG (alpha dropped; 8 or
@@ -34,6 +36,12 @@ pub fn encode_png(frame: u64, size_px: [u32; 2], pixels: &Pixels) -> Result<Vec<
                 .collect(),
             png::BitDepth::Sixteen,
         ),
+        Pixels::Linear(_) => {
+            return Err(ExportError::Exr {
+                frame,
+                message: "linear frames are written as EXR, not PNG".into(),
+            });
+        }
     };
     let mut out = Vec::with_capacity(rgb.len() / 4);
     {

@@ -112,6 +112,18 @@ pub fn sixteen_bit_format(
         .find(|&f| is_render_target(adapter, device_features, f))
 }
 
+/// The float target of linear output (export's EXR frames): the first of
+/// `Rgba32Float` and `Rgba16Float` the adapter can draw into and copy out.
+pub fn float_output_format(
+    adapter: &wgpu::Adapter,
+    device_features: wgpu::Features,
+) -> Option<wgpu::TextureFormat> {
+    use wgpu::TextureFormat as F;
+    [F::Rgba32Float, F::Rgba16Float]
+        .into_iter()
+        .find(|&f| is_render_target(adapter, device_features, f))
+}
+
 /// The HDR accumulation format for a device: `Rgba32Float` where it can be blended
 /// (`FLOAT32_BLENDABLE` and a float32 render target), else `Rgba16Float` where that can;
 /// `None` when neither can.

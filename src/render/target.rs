@@ -165,6 +165,28 @@ impl OffscreenTarget {
             other => Err(RenderError::UnsupportedFormat(other)),
         }
     }
+
+    /// Reads a float target (`Rgba16Float` or `Rgba32Float`) back as RGBA f32 values as
+    /// drawn, `width * height * 4` of them, unclamped.
+    pub fn read_rgba_f32(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> Result<Vec<f32>, RenderError> {
+        use wgpu::TextureFormat as F;
+        let raw = self.read_raw(device, queue)?;
+        match self.format {
+            F::Rgba16Float => Ok(raw
+                .chunks_exact(2)
+                .map(|b| f32_from_f16(u16::from_le_bytes([b[0], b[1]])))
+                .collect()),
+            F::Rgba32Float => Ok(raw
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect()),
+            other => Err(RenderError::UnsupportedFormat(other)),
+        }
+    }
 }
 
 /// Reads any 8-bit colour texture (`Rgba8*` or `Bgra8*`, with `COPY_SRC` usage) back

@@ -72,6 +72,7 @@ impl DomeRenderer {
             framing: Framing::default(),
             view_rotation: None,
             range_readback,
+            linear_output: false,
         };
         renderer.shared.lut.write(queue, renderer.settings.colormap);
         Ok(renderer)

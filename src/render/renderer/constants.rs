@@ -45,7 +45,7 @@ pub struct Globals {
     pub(crate) gamma: f32,
     pub(crate) log_scaling: u32,
     pub(crate) fade: f32,
-    pub(crate) encode_srgb: u32,
+    pub(crate) output_encoding: u32,
     pub(crate) dither: f32,
     pub(crate) look: u32,
     pub(crate) high_percentile: f32,
@@ -68,6 +68,9 @@ pub(crate) const COLOUR_COLORMAP: u32 = 0;
 const COLOUR_FIXED: u32 = 1;
 const LOOK_EMISSION: u32 = 0;
 pub(crate) const LOOK_COLUMN_DENSITY: u32 = 1;
+/// `output_encoding`: the shader writes linear light and Σ (a float target; export's
+/// EXR frames); 0 and 1 are [`crate::render::gpu::format::SrgbBy::shader_flag`]'s.
+const OUTPUT_LINEAR: u32 = 2;
 
 impl Uniform for Globals {
     const WGSL_STRUCT: &'static str = "Globals";
@@ -94,7 +97,7 @@ impl Uniform for Globals {
         gamma,
         log_scaling,
         fade,
-        encode_srgb,
+        output_encoding,
         dither,
         look,
         high_percentile,
@@ -117,6 +120,7 @@ impl Uniform for Globals {
         ("LOOK_EMISSION", LOOK_EMISSION),
         ("LOOK_COLUMN_DENSITY", LOOK_COLUMN_DENSITY),
         ("HIST_BINS", HIST_BINS),
+        ("OUTPUT_LINEAR", OUTPUT_LINEAR),
     ];
 }
 
@@ -199,8 +203,16 @@ impl DomeRenderer {
             gamma: s.gamma,
             log_scaling: u32::from(s.log_scaling),
             fade: s.fade.clamp(0.0, 1.0),
-            encode_srgb: encoding.srgb.shader_flag(),
-            dither: encoding.dither,
+            output_encoding: if self.linear_output {
+                OUTPUT_LINEAR
+            } else {
+                encoding.srgb.shader_flag()
+            },
+            dither: if self.linear_output {
+                0.0
+            } else {
+                encoding.dither
+            },
             look: if column {
                 LOOK_COLUMN_DENSITY
             } else {

@@ -126,6 +126,8 @@ pub struct DomeRenderer {
     view_rotation: Option<glam::Mat4>,
     /// Where [`Self::read_column_range`] copies the range to.
     range_readback: wgpu::Buffer,
+    /// [`Self::set_linear_output`].
+    linear_output: bool,
 }
 
 impl DomeRenderer {
@@ -166,6 +168,20 @@ impl DomeRenderer {
     /// The HDR accumulation format in use.
     pub fn hdr_format(&self) -> wgpu::TextureFormat {
         self.formats.hdr
+    }
+
+    /// Linear output (export's EXR frames): the tone map writes, in place of the
+    /// display picture, the emission before the tone curve (or the column density's
+    /// colour) in linear light and the column density Σ (mass per steradian, the
+    /// cloud's mass 1) in alpha, with no dither and no caption. Needs a float output
+    /// format (`Rgba16Float`, `Rgba32Float`).
+    pub fn set_linear_output(&mut self, linear: bool) -> Result<(), RenderError> {
+        use wgpu::TextureFormat as F;
+        if linear && !matches!(self.formats.output, F::Rgba16Float | F::Rgba32Float) {
+            return Err(RenderError::UnsupportedFormat(self.formats.output));
+        }
+        self.linear_output = linear;
+        Ok(())
     }
 
     /// Turns the view by `rotation` after the settings' own transform (`None`: no turn).
