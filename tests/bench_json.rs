@@ -106,8 +106,9 @@ fn bench_rejects_a_zero_repeat_naming_the_flag_and_range() {
 }
 
 /// `vplanet bench-render --json`: one JSON object with every size's medians by look and
-/// sprite path, the path `auto` picked and the end-to-end export. No timing threshold;
-/// asserted are the shape and that every median is a positive, finite time.
+/// sprite path, the path `auto` picked, the end-to-end export and each video codec's
+/// cost. No timing threshold; asserted are the shape and that every median is a
+/// positive, finite time.
 #[test]
 fn bench_render_json_has_every_path() {
     let out = Command::new(BIN)
@@ -124,6 +125,8 @@ fn bench_render_json_has_every_path() {
             "1",
             "--export-size",
             "512",
+            "--video-frames",
+            "2",
         ])
         .output()
         .expect("run vplanet bench-render");
@@ -153,4 +156,17 @@ fn bench_render_json_has_every_path() {
     }
     assert_eq!(v["export"]["frames_written"], 1);
     assert!(v["export"]["sprites"].as_str().unwrap().contains("auto"));
+    // Every codec timed through ffmpeg (the suite's oracle, installed by .ci/run).
+    assert!(v["video_skipped"].is_null(), "{}", v["video_skipped"]);
+    let video = v["video"].as_array().expect("video");
+    let codecs: Vec<&str> = video.iter().map(|c| c["codec"].as_str().unwrap()).collect();
+    assert_eq!(
+        codecs,
+        ["h264 (.mp4)", "hevc (.mp4)", "prores (.mov)", "ffv1 (.mkv)"]
+    );
+    for c in video {
+        let ms = c["ms_per_frame"].as_f64().unwrap();
+        let bytes = c["bytes_per_frame"].as_f64().unwrap();
+        assert!(ms.is_finite() && ms > 0.0 && bytes > 0.0, "{c}");
+    }
 }

@@ -400,9 +400,12 @@ pub struct BenchRenderArgs {
     /// Frames of the end-to-end export measurement (0 skips it).
     #[arg(long, default_value_t = 12)]
     export_frames: u32,
-    /// Frame side of the end-to-end export.
+    /// Frame side of the end-to-end export and of the video encode timing.
     #[arg(long, default_value_t = 2048)]
     export_size: u32,
+    /// Frames fed to each video codec through ffmpeg (0 skips the video timing).
+    #[arg(long, default_value_t = 8)]
+    video_frames: u32,
     /// Print the report as one JSON object (every median, per size, look and sprite
     /// path) instead of text.
     #[arg(long)]
@@ -416,6 +419,7 @@ pub fn bench_render(a: &BenchRenderArgs) -> Result<()> {
         repeats: a.repeats,
         export_frames: a.export_frames,
         export_size_px: a.export_size,
+        video_frames: a.video_frames,
         ..bench::BenchOptions::default()
     })?;
     if a.json {

@@ -4,12 +4,15 @@
 //! median ms per frame (render + readback) for N particles at each size, in the default
 //! column-density look and in the earlier default (emission look, box camera), each drawn
 //! by every sprite path (compute, CPU, triangles, interleaved so all see the same machine
-//! load), PNG encode ms per frame at the largest size, and the export pipeline's
-//! frames/s end to end against the slowest stage (with the sprite path `auto` picks).
+//! load), PNG encode ms per frame at the largest size, the export pipeline's
+//! frames/s end to end against the slowest stage (with the sprite path `auto` picks),
+//! and ffmpeg's encode cost per frame for each video codec (the same rendered frames
+//! fed to each, the render not counted).
 
 use std::time::Instant;
 
 use super::png_out::{Pixels, encode_png};
+use super::video::{Ffmpeg, VideoCodec, VideoSpec, VideoWriter};
 use super::{ExportControl, ExportError, ExportOptions, SyntheticSource, run_export_with_source};
 use crate::render::synthetic::SyntheticCloud;
 use crate::render::{
@@ -31,6 +34,9 @@ pub struct BenchOptions {
     pub export_size_px: u32,
     /// Where the export writes (default `target/bench-export`; emptied first).
     pub export_dir: std::path::PathBuf,
+    /// Frames fed to each video codec (default 8; 0 skips the video timing), of the
+    /// export's size.
+    pub video_frames: u32,
 }
 
 impl Default for BenchOptions {
@@ -42,6 +48,7 @@ impl Default for BenchOptions {
             export_frames: 12,
             export_size_px: 2048,
             export_dir: "target/bench-export".into(),
+            video_frames: 8,
         }
     }
 }
@@ -108,6 +115,22 @@ pub struct BenchReport {
     pub export: super::ExportSummary,
     /// Frame side of the export.
     pub export_size_px: u32,
+    /// ffmpeg's cost per codec at the export's size (empty when skipped).
+    pub video: Vec<CodecTiming>,
+    /// Why the video timing did not run (ffmpeg missing), if it did not.
+    pub video_skipped: Option<String>,
+}
+
+/// One codec's encode cost.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CodecTiming {
+    /// The codec (its default container).
+    pub codec: String,
+    /// Median wall-clock ms per frame from the first frame written to the file renamed
+    /// (ffmpeg's own threads included).
+    pub ms_per_frame: f64,
+    /// Bytes per frame of the video.
+    pub bytes_per_frame: f64,
 }
 
 impl std::fmt::Display for BenchReport {
@@ -130,7 +153,7 @@ impl std::fmt::Display for BenchReport {
             self.png_bytes as f64 / 1048576.0
         )?;
         let e = &self.export;
-        writeln!(
+        write!(
             f,
             "export {0}x{0}, {1} frames: {2:.2} frames/s end to end; stages: sim {3:.1} ms, \
              render {4:.1} ms, PNG {5:.1} ms x{6} threads per frame -> slowest stage allows \
@@ -145,7 +168,21 @@ impl std::fmt::Display for BenchReport {
             e.slowest_stage_frames_per_s(),
             100.0 * e.frames_per_s / e.slowest_stage_frames_per_s().max(1e-9),
             e.sprites
-        )
+        )?;
+        if let Some(why) = &self.video_skipped {
+            write!(f, "\nvideo encode: not timed ({why})")?;
+        }
+        for c in &self.video {
+            write!(
+                f,
+                "\nvideo encode {0}x{0} {1}: median {2:.1} ms/frame ({3:.0} KiB/frame)",
+                self.export_size_px,
+                c.codec,
+                c.ms_per_frame,
+                c.bytes_per_frame / 1024.0
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -259,6 +296,11 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
     let export = run_export_with_source(&export_opts, false, &ExportControl::new(), move || {
         Ok(SyntheticSource::new(n, 11))
     })?;
+    let (video, video_skipped) = if opts.video_frames == 0 {
+        (Vec::new(), Some("--video-frames 0".into()))
+    } else {
+        time_video(opts)?
+    };
     let _ = std::fs::remove_dir_all(&opts.export_dir);
     Ok(BenchReport {
         adapter: export.adapter.clone(),
@@ -269,5 +311,82 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
         png_bytes,
         export,
         export_size_px: opts.export_size_px,
+        video,
+        video_skipped,
     })
+}
+
+/// ffmpeg's encode cost per frame for each codec: `video_frames` frames of the
+/// synthetic cloud turning, rendered once at the export's size, fed to each codec
+/// (interleaved over up to three repetitions), the median of the wall time per frame.
+fn time_video(opts: &BenchOptions) -> Result<(Vec<CodecTiming>, Option<String>), ExportError> {
+    let probe = opts.export_dir.join("bench.mp4");
+    let ffmpeg = match Ffmpeg::find(&probe) {
+        Ok(f) => f,
+        Err(e) => return Ok((Vec::new(), Some(e.to_string()))),
+    };
+    let size = opts.export_size_px;
+    let frames = {
+        let gpu = GpuContext::new_headless()?;
+        let cloud = SyntheticCloud::new(opts.particles, 11, 1.0, 3.2);
+        let format = wgpu::TextureFormat::Rgba8UnormSrgb;
+        let mut renderer = DomeRenderer::new(&gpu.device, &gpu.queue, format)?;
+        renderer.set_scene(Scene::from_box_size([3.2; 3]));
+        renderer.upload_particles(&gpu.device, &gpu.queue, &cloud.particle_set())?;
+        let target = OffscreenTarget::new(&gpu.device, [size, size], format)?;
+        let mut frames = Vec::new();
+        for k in 0..opts.video_frames {
+            renderer.set_settings(DomeSettings {
+                orbit_yaw_deg: 3.0 * k as f32,
+                ..DomeSettings::default()
+            })?;
+            renderer.render(&gpu.device, &gpu.queue, target.view(), [size, size])?;
+            frames.push(Pixels::Rgba8(target.read_rgba8(&gpu.device, &gpu.queue)?));
+        }
+        frames
+    };
+    let codecs = [
+        (VideoCodec::H264, "mp4"),
+        (VideoCodec::Hevc, "mp4"),
+        (VideoCodec::Prores, "mov"),
+        (VideoCodec::Ffv1, "mkv"),
+    ];
+    std::fs::create_dir_all(&opts.export_dir).map_err(|source| ExportError::Io {
+        path: opts.export_dir.clone(),
+        source,
+    })?;
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); codecs.len()];
+    let mut bytes = vec![0u64; codecs.len()];
+    for _ in 0..opts.repeats.clamp(1, 3) {
+        for (i, &(codec, ext)) in codecs.iter().enumerate() {
+            if ffmpeg.require_encoder(codec).is_err() {
+                continue;
+            }
+            let spec = VideoSpec {
+                path: opts.export_dir.join(format!("bench-{codec}.{ext}")),
+                codec: Some(codec),
+                crf: None,
+            };
+            let _ = std::fs::remove_file(&spec.path);
+            let t0 = Instant::now();
+            let mut writer = VideoWriter::start(&ffmpeg, &spec, [size, size], 30.0, 8)?;
+            for p in &frames {
+                writer.write_frame(p)?;
+            }
+            bytes[i] = writer.finish()?;
+            times[i].push(t0.elapsed().as_secs_f64() * 1e3 / frames.len() as f64);
+        }
+    }
+    let timings = codecs
+        .iter()
+        .zip(times)
+        .zip(bytes)
+        .filter(|((_, t), _)| !t.is_empty())
+        .map(|(((codec, ext), t), b)| CodecTiming {
+            codec: format!("{codec} (.{ext})"),
+            ms_per_frame: median(t),
+            bytes_per_frame: b as f64 / frames.len() as f64,
+        })
+        .collect();
+    Ok((timings, None))
 }
