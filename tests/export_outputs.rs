@@ -494,3 +494,60 @@ fn check_finds_missing_and_torn_frames() {
     assert!(report.contains(".frame_00006.png.tmp"), "{report}");
     assert!(report.trim_end().ends_with("FAILED"), "{report}");
 }
+
+/// A range exported from a restart file (`vplanet run --snapshot-every` wrote it) is
+/// byte-identical to the same frames of the export from t = 0; a range starting
+/// before the file's time is refused before any work, naming the first frame allowed.
+#[test]
+fn range_from_a_restart_file_equals_the_whole_export() {
+    let dir = fresh_dir("restart-range");
+    let run = |c: &mut Command| {
+        let out = c.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    run(vplanet()
+        .args(["run", "--particles", "20000", "--until", "0.3"])
+        .args(["--snapshot-every", "0.25", "--snapshots"])
+        .arg(dir.join("snaps")));
+    let export = ["--fps", "8", "--duration", "0.75", "--size", "512"];
+    run(vplanet()
+        .args(["export", "--particles", "20000"])
+        .args(export)
+        .arg("--out")
+        .arg(dir.join("whole")));
+    let restart = dir.join("snaps/snap_001.hdf5");
+    run(vplanet()
+        .arg("export")
+        .arg("--restart")
+        .arg(&restart)
+        .args(export)
+        .args(["--frames", "3..6", "--out"])
+        .arg(dir.join("part")));
+    for k in 3..=6 {
+        let name = format!("frame_{k:05}.png");
+        let x = std::fs::read(dir.join("whole").join(&name)).unwrap();
+        let y = std::fs::read(dir.join("part").join(&name)).unwrap();
+        assert!(x == y, "{name} from the restart differs");
+    }
+    let out = vplanet()
+        .arg("export")
+        .arg("--restart")
+        .arg(&restart)
+        .args(export)
+        .args(["--frames", "2..6", "--out"])
+        .arg(dir.join("early"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("t = 0.25") && stderr.contains("starting at frame 3"),
+        "{stderr}"
+    );
+    assert!(!dir.join("early").exists());
+}

@@ -110,6 +110,13 @@ pub struct ExportArgs {
     /// time per second of show. Damaged snapshots are reported and skipped.
     #[arg(long, value_name = "DIR_OR_FILES", num_args = 1..)]
     snapshots: Vec<PathBuf>,
+    /// Start the simulation from a restart file (a snapshot `vplanet run
+    /// --snapshot-every` wrote) instead of the preset's initial state: its stored preset
+    /// and state, continued bit-identically, so with --frames A..B a late range need
+    /// not simulate the show from t = 0. Frame A must show a time at or after the
+    /// file's.
+    #[arg(long, value_name = "FILE.hdf5", conflicts_with_all = ["show", "snapshots", "check"])]
+    restart: Option<PathBuf>,
     /// With --snapshots: keep about this many particles (a deterministic subsample by
     /// ParticleIDs, the same particles in every snapshot).
     #[arg(
@@ -302,6 +309,8 @@ pub fn run(a: &ExportArgs) -> Result<()> {
     };
     let summary = if let Some(show) = &show {
         export_show(show, opts.clone(), a)?
+    } else if let Some(path) = &a.restart {
+        export_from_restart(path, opts.clone(), a)?
     } else if a.snapshots.is_empty() {
         // The export's simulation thread runs in its own pool of this many workers.
         let opts = ExportOptions {
@@ -360,6 +369,56 @@ pub(super) fn preset_flag_given() -> bool {
         let a = a.to_string_lossy();
         a == "--preset" || a.starts_with("--preset=")
     })
+}
+
+/// `vplanet export --restart FILE`: the restart file's preset and state, refused before
+/// any work when the first frame to write shows a time before the file's.
+fn export_from_restart(
+    path: &std::path::Path,
+    mut opts: ExportOptions,
+    a: &ExportArgs,
+) -> Result<vplanet::export::ExportSummary> {
+    if !a.sim.set.is_empty() || a.sim.particles.is_some() || preset_flag_given() {
+        anyhow::bail!(
+            "--restart {}: the preset comes from the snapshot; --preset, --set and \
+             --particles are not allowed with it",
+            path.display()
+        );
+    }
+    let restart = super::snapshots::Restart::read(path)?;
+    opts.preset = restart.preset().source_name.clone();
+    opts.sim_threads = a.sim.thread_count()?;
+    opts.validate_values()?;
+    let first = if opts.resume && opts.write_frames {
+        vplanet::export::first_missing_frame(&opts)
+    } else {
+        opts.frames_to_write().start
+    };
+    let start_time = restart.output_time();
+    if first < opts.frames_to_write().end && opts.frame_time(first) < start_time {
+        let earliest = (0..opts.frame_count())
+            .find(|&k| opts.frame_time(k) >= start_time)
+            .map_or("none of this export's".into(), |k| (k + 1).to_string());
+        anyhow::bail!(
+            "--restart {}: the file is at t = {start_time}, after frame {} (t = {}); \
+             allowed: --frames starting at frame {earliest} or later",
+            path.display(),
+            first + 1,
+            opts.frame_time(first)
+        );
+    }
+    let file = path.to_path_buf();
+    Ok(vplanet::export::run_export_with_source(
+        &opts,
+        true,
+        &vplanet::export::ExportControl::new(),
+        move || {
+            let sim = restart.into_simulation().map_err(|e| {
+                vplanet::export::ExportError::Source(format!("--restart {}: {e:#}", file.display()))
+            })?;
+            Ok(vplanet::export::SimSource::from_simulation(sim))
+        },
+    )?)
 }
 
 /// `vplanet export --show`: every preset of the show loaded and the frames planned

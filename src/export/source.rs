@@ -82,6 +82,11 @@ impl SimSource {
             sim: Simulation::new(preset)?,
         })
     }
+
+    /// A simulation already built (restored from a restart file, `export --restart`).
+    pub fn from_simulation(sim: Simulation) -> Self {
+        Self { sim }
+    }
 }
 
 impl SimSource {
