@@ -1,13 +1,18 @@
 //! The OSC listener with a real UDP client on 127.0.0.1: valid commands arrive typed,
+//! the explicit forms of every switch parse whatever was sent before,
 //! `/vplanet/status` is answered to the sender, a burst of malformed packets is counted
-//! and survived, and a full channel drops instead of stalling.
+//! and survived, a full channel drops instead of stalling, and the feedback reaches its
+//! subscribers at 20 updates a second with no gap over 150 ms.
 
 use std::net::UdpSocket;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
-use vplanet::osc::{OscCommand, OscListener, OscStatus, parse_bind_address};
+use vplanet::osc::{
+    MAX_SUBSCRIBERS, OscCommand, OscLink, OscListener, OscStatus, Subscribers, parse_bind_address,
+    parse_message,
+};
 use vplanet::render::settings::DomeNumber;
 
 fn send(client: &UdpSocket, to: std::net::SocketAddr, addr: &str, args: Vec<OscType>) {
@@ -34,9 +39,16 @@ fn listener(
         fade: 0.5,
         show_time_s: None,
         commands_applied: 3,
+        ..OscStatus::default()
     }));
     // Port 0: a free port; the default address is loopback.
-    let l = OscListener::spawn(parse_bind_address("0").unwrap(), tx, status.clone()).unwrap();
+    let l = OscListener::spawn(
+        parse_bind_address("0").unwrap(),
+        tx,
+        status.clone(),
+        Arc::new(Subscribers::default()),
+    )
+    .unwrap();
     assert!(l.local_addr().ip().is_loopback());
     (l, rx, status)
 }
@@ -201,4 +213,224 @@ fn a_full_channel_drops_instead_of_stalling() {
     let mut buf = [0u8; 1536];
     assert!(c.recv_from(&mut buf).is_ok());
     drop(rx);
+}
+
+fn parsed(addr: &str, args: Vec<OscType>) -> Result<OscCommand, String> {
+    parse_message(&OscMessage {
+        addr: addr.into(),
+        args,
+    })
+    .map_err(|e| e.to_string())
+}
+
+/// Every switch has an explicit form that names the state (1 / 0, whole floats, T / F),
+/// so a controller never depends on the state before; the bare forms are kept;
+/// anything but 0 and 1 is refused naming the range.
+#[test]
+fn explicit_forms_name_the_state() {
+    use OscType::{Bool, Float, Int, String as S};
+    use vplanet::render::settings::ViewAxis;
+    for (args, want) in [
+        (vec![], OscCommand::Pause),
+        (vec![Int(1)], OscCommand::Pause),
+        (vec![Float(1.0)], OscCommand::Pause),
+        (vec![Bool(true)], OscCommand::Pause),
+        (vec![Int(0)], OscCommand::Resume),
+        (vec![Bool(false)], OscCommand::Resume),
+    ] {
+        assert_eq!(parsed("/vplanet/pause", args.clone()), Ok(want), "{args:?}");
+    }
+    assert_eq!(
+        parsed("/vplanet/blackout", vec![]),
+        Ok(OscCommand::Blackout)
+    );
+    assert_eq!(
+        parsed("/vplanet/blackout", vec![Int(1)]),
+        Ok(OscCommand::Blackout)
+    );
+    assert_eq!(
+        parsed("/vplanet/blackout", vec![Int(0)]),
+        Ok(OscCommand::Fade {
+            level: 1.0,
+            seconds: 0.0
+        })
+    );
+    for (v, on) in [(Int(1), true), (Int(0), false), (Bool(true), true)] {
+        assert_eq!(
+            parsed("/vplanet/freeze_range", vec![v.clone()]),
+            Ok(OscCommand::FreezeRange(on))
+        );
+        assert_eq!(
+            parsed("/vplanet/panels", vec![v]),
+            Ok(OscCommand::Panels(on))
+        );
+    }
+    for (name, axis) in [
+        ("orbit", ViewAxis::Orbit),
+        ("face-on", ViewAxis::FaceOn),
+        ("edge-on", ViewAxis::EdgeOn),
+    ] {
+        assert_eq!(
+            parsed("/vplanet/view", vec![S(name.into())]),
+            Ok(OscCommand::View(axis))
+        );
+    }
+    let refused = parsed("/vplanet/pause", vec![Int(2)]).unwrap_err();
+    assert!(refused.contains("allowed 0 (off) or 1 (on)"), "{refused}");
+    let refused = parsed("/vplanet/view", vec![S("top".into())]).unwrap_err();
+    assert!(refused.contains("orbit, face-on, edge-on"), "{refused}");
+    assert!(parsed("/vplanet/freeze_range", vec![]).is_err());
+    assert!(parsed("/vplanet/pause", vec![S("1".into())]).is_err());
+}
+
+/// One feedback update: its arrival and its messages by address.
+struct Update {
+    at: std::time::Instant,
+    values: std::collections::HashMap<String, OscType>,
+}
+
+/// Reads feedback updates on `socket` (an update ends with its `view` message) for
+/// `span`.
+fn updates(socket: &UdpSocket, span: Duration) -> Vec<Update> {
+    let until = std::time::Instant::now() + span;
+    let mut buf = [0u8; rosc::decoder::MTU];
+    let mut out = Vec::new();
+    let mut current = std::collections::HashMap::new();
+    while std::time::Instant::now() < until {
+        let Ok((n, _)) = socket.recv_from(&mut buf) else {
+            continue;
+        };
+        let (_, OscPacket::Message(m)) = rosc::decoder::decode_udp(&buf[..n]).unwrap() else {
+            panic!("feedback comes as messages");
+        };
+        let name = m
+            .addr
+            .strip_prefix("/vplanet/state/")
+            .unwrap_or_else(|| panic!("feedback address {}", m.addr))
+            .to_owned();
+        assert_eq!(m.args.len(), 1, "{m:?}");
+        let last = name == "view";
+        current.insert(name, m.args[0].clone());
+        if last {
+            out.push(Update {
+                at: std::time::Instant::now(),
+                values: std::mem::take(&mut current),
+            });
+        }
+    }
+    out
+}
+
+/// A fixed receiver (`--osc-feedback`) gets the state for 10 s without asking: at
+/// least 10 updates a second and no gap over 150 ms (the feedback sends every 50 ms
+/// at the latest), every one complete and numbered in order; a published change
+/// arrives in the next update.
+#[test]
+fn feedback_reaches_a_fixed_receiver_at_20_hz() {
+    let receiver = UdpSocket::bind("127.0.0.1:0").unwrap();
+    receiver
+        .set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    let link = OscLink::start(
+        parse_bind_address("0").unwrap(),
+        &[receiver.local_addr().unwrap()],
+    )
+    .unwrap();
+    link.publish(OscStatus {
+        preset: "two-arms".into(),
+        delta: 0.5,
+        ..OscStatus::default()
+    });
+    let got = updates(&receiver, Duration::from_secs(10));
+    assert!(got.len() >= 100, "{} updates in 10 s", got.len());
+    let mut worst = Duration::ZERO;
+    for pair in got.windows(2) {
+        worst = worst.max(pair[1].at - pair[0].at);
+        let seq = |u: &Update| match u.values["seq"] {
+            OscType::Int(i) => i,
+            ref other => panic!("seq {other:?}"),
+        };
+        assert_eq!(
+            seq(&pair[1]),
+            seq(&pair[0]) + 1,
+            "updates lost or reordered"
+        );
+    }
+    assert!(worst <= Duration::from_millis(150), "a gap of {worst:?}");
+    let first = &got[0].values;
+    for name in [
+        "applied",
+        "show_time",
+        "cue",
+        "cue_name",
+        "sim_time",
+        "paused",
+        "fade",
+        "preset",
+        "delta",
+        "temperature",
+        "fps",
+        "freeze_range",
+    ] {
+        assert!(
+            first.contains_key(name),
+            "{name} missing: {:?}",
+            first.keys()
+        );
+    }
+    assert_eq!(first["preset"], OscType::String("two-arms".into()));
+    assert_eq!(first["delta"], OscType::Float(0.5));
+    assert_eq!(first["cue"], OscType::Int(-1));
+
+    link.publish(OscStatus {
+        paused: true,
+        ..OscStatus::default()
+    });
+    let next = updates(&receiver, Duration::from_millis(300));
+    assert!(
+        next.iter().any(|u| u.values["paused"] == OscType::Int(1)),
+        "the change did not arrive"
+    );
+}
+
+/// `/vplanet/subscribe` starts the feedback to the sender (or to the port it names),
+/// `/vplanet/unsubscribe` ends it, and subscribers beyond the most allowed are refused
+/// and counted.
+#[test]
+fn subscriptions_start_stop_and_are_bounded() {
+    let link = OscLink::start(parse_bind_address("0").unwrap(), &[]).unwrap();
+    let to = link.local_addr();
+    let c = client();
+    c.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+    send(&c, to, "/vplanet/subscribe", vec![]);
+    assert!(
+        !updates(&c, Duration::from_millis(500)).is_empty(),
+        "no feedback after subscribing"
+    );
+    // Another socket subscribes this one by port.
+    let other = client();
+    other
+        .set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    let port = i32::from(other.local_addr().unwrap().port());
+    send(&c, to, "/vplanet/subscribe", vec![OscType::Int(port)]);
+    assert!(!updates(&other, Duration::from_millis(500)).is_empty());
+    assert_eq!(link.subscriber_count(), 2);
+
+    send(&c, to, "/vplanet/unsubscribe", vec![]);
+    assert!(eventually(|| link.subscriber_count() == 1));
+    let _ = updates(&c, Duration::from_millis(200)); // what was in flight
+    assert!(
+        updates(&c, Duration::from_millis(300)).is_empty(),
+        "feedback after unsubscribing"
+    );
+
+    let extra: Vec<UdpSocket> = (0..MAX_SUBSCRIBERS).map(|_| client()).collect();
+    for s in &extra {
+        send(s, to, "/vplanet/subscribe", vec![]);
+    }
+    assert!(eventually(|| link.counts().out_of_range == 1));
+    assert_eq!(link.subscriber_count(), MAX_SUBSCRIBERS);
+    send(&c, to, "/vplanet/subscribe", vec![OscType::Int(0)]);
+    assert!(eventually(|| link.counts().out_of_range == 2));
 }

@@ -528,3 +528,132 @@ fn osc_show_commands_act_on_a_loaded_show_under_xvfb() {
     assert!(code.success(), "{code:?}:\n{}", rest.join("\n"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The show's state as the feedback sends it: each update's values by name (an update
+/// ends with its `view` message).
+fn next_update(feedback: &UdpSocket) -> Option<std::collections::HashMap<String, OscType>> {
+    let mut buf = [0u8; rosc::decoder::MTU];
+    let mut values = std::collections::HashMap::new();
+    let until = Instant::now() + Duration::from_secs(2);
+    while Instant::now() < until {
+        let Ok((n, _)) = feedback.recv_from(&mut buf) else {
+            continue;
+        };
+        let Ok((_, OscPacket::Message(m))) = rosc::decoder::decode_udp(&buf[..n]) else {
+            panic!("feedback comes as OSC messages");
+        };
+        let name = m.addr.trim_start_matches("/vplanet/state/").to_owned();
+        let last = name == "view";
+        values.insert(name, m.args.into_iter().next()?);
+        if last {
+            return Some(values);
+        }
+    }
+    None
+}
+
+/// Waits for a feedback update that reflects every command delivered before the
+/// status request made now (its `applied` count at least the status's delivered) and
+/// for which `f` holds.
+fn feedback_until(
+    client: &UdpSocket,
+    to: SocketAddr,
+    feedback: &UdpSocket,
+    what: &str,
+    f: impl Fn(&std::collections::HashMap<String, OscType>) -> bool,
+) -> std::collections::HashMap<String, OscType> {
+    let delivered = status(client, to, DEADLINE).delivered;
+    let until = Instant::now() + DEADLINE;
+    loop {
+        if let Some(u) = next_update(feedback)
+            && matches!(u.get("applied"), Some(OscType::Int(a)) if *a >= delivered)
+            && f(&u)
+        {
+            return u;
+        }
+        assert!(Instant::now() < until, "{what}: not within {DEADLINE:?}");
+    }
+}
+
+/// Every explicit command sets its state whatever the state before (sent twice, and
+/// after the opposite), as the feedback to a `--osc-feedback` receiver reports it; the
+/// receiver gets the state without asking.
+#[test]
+fn explicit_commands_set_their_state_whatever_it_was() {
+    let dir = scratch("explicit");
+    let config = dir.join("show.toml");
+    let feedback = UdpSocket::bind("127.0.0.1:0").expect("feedback socket");
+    feedback
+        .set_read_timeout(Some(Duration::from_millis(100)))
+        .expect("timeout");
+    let mut cmd = common::xvfb_run("1024x768x24");
+    cmd.arg(BIN);
+    show_args(&mut cmd, &config, "256x256");
+    cmd.args(["--osc", "0", "--osc-feedback"])
+        .arg(feedback.local_addr().unwrap().to_string());
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the show");
+    let lines = stderr_lines(&mut child);
+    let (to, _) = osc_address(&mut child, &lines);
+    let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
+    client
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .expect("timeout");
+    status_until(&client, to, "the first published status", |s| {
+        !s.preset.is_empty()
+    });
+    let int = |v: i32| {
+        move |u: &std::collections::HashMap<String, OscType>, k: &str| {
+            u.get(k) == Some(&OscType::Int(v))
+        }
+    };
+    for (address, args, key, want) in [
+        ("/vplanet/pause", OscType::Int(1), "paused", 1),
+        ("/vplanet/pause", OscType::Int(1), "paused", 1),
+        ("/vplanet/pause", OscType::Int(0), "paused", 0),
+        ("/vplanet/pause", OscType::Int(0), "paused", 0),
+        ("/vplanet/pause", OscType::Bool(true), "paused", 1),
+        ("/vplanet/freeze_range", OscType::Int(1), "freeze_range", 1),
+        ("/vplanet/freeze_range", OscType::Int(1), "freeze_range", 1),
+        ("/vplanet/freeze_range", OscType::Int(0), "freeze_range", 0),
+        ("/vplanet/freeze_range", OscType::Int(0), "freeze_range", 0),
+    ] {
+        send(&client, to, address, vec![args.clone()]);
+        let is = int(want);
+        feedback_until(
+            &client,
+            to,
+            &feedback,
+            &format!("{address} {args:?}"),
+            |u| is(u, key),
+        );
+    }
+    for (args, want) in [
+        (OscType::Int(1), 0.0),
+        (OscType::Int(1), 0.0),
+        (OscType::Int(0), 1.0),
+        (OscType::Int(0), 1.0),
+    ] {
+        send(&client, to, "/vplanet/blackout", vec![args.clone()]);
+        feedback_until(&client, to, &feedback, &format!("blackout {args:?}"), |u| {
+            u.get("fade") == Some(&OscType::Float(want))
+        });
+    }
+    for view in ["face-on", "face-on", "edge-on", "orbit", "orbit"] {
+        send(
+            &client,
+            to,
+            "/vplanet/view",
+            vec![OscType::String(view.into())],
+        );
+        feedback_until(&client, to, &feedback, &format!("view {view}"), |u| {
+            u.get("view") == Some(&OscType::String(view.into()))
+        });
+    }
+    let (code, rest) = quit(&client, to, &mut child, &lines);
+    assert!(code.success(), "{code:?}:\n{}", rest.join("\n"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -100,6 +100,8 @@ pub struct ShowOptions {
     pub projection: Option<crate::render::Projection>,
     /// `--osc [ADDR:]PORT`: listen for OSC show control here.
     pub osc: Option<std::net::SocketAddr>,
+    /// `--osc-feedback HOST:PORT` (repeatable): send the show's state there.
+    pub osc_feedback: Vec<std::net::SocketAddr>,
     /// `--show FILE|NAME`: a show script to play live (loaded and checked).
     pub show: Option<LiveShowOptions>,
     /// Testing: one deliberate GPU validation error in this frame (hidden

@@ -3,13 +3,19 @@
 //! and keys), counts what the console refuses, and publishes the status that
 //! `/vplanet/status` answers (`docs/osc.md`).
 
-use crate::osc::{OscLink, OscStatus};
+use crate::osc::OscLink;
 use crate::ui::{Console, OscPanel, WindowState};
 
-/// Starts the listener on `address`, logging where (stderr; a non-loopback address
-/// says that it is reachable from the network).
-pub fn start(address: std::net::SocketAddr) -> Result<OscLink, crate::osc::OscError> {
-    let link = OscLink::start(address)?;
+/// Starts the listener on `address` and the feedback to `feedback`, logging where
+/// (stderr; a non-loopback address says that it is reachable from the network).
+pub fn start(
+    address: std::net::SocketAddr,
+    feedback: &[std::net::SocketAddr],
+) -> Result<OscLink, crate::osc::OscError> {
+    let link = OscLink::start(address, feedback)?;
+    for to in feedback {
+        eprintln!("vplanet show: OSC feedback to {to}");
+    }
     let bound = link.local_addr();
     if bound.ip().is_loopback() {
         eprintln!("vplanet show: OSC listening on {bound}");
@@ -30,17 +36,17 @@ pub fn apply(link: &OscLink, console: &mut Console, display_time: f64, window: &
             link.refuse(&r);
         }
     }
-    let settings = console.settings();
-    link.publish(OscStatus {
-        sim_time: display_time as f32,
-        paused: console.paused(),
-        preset: settings.console.preset.clone(),
-        fade: settings.dome.fade,
-        show_time_s: console.show_time_s().map(|t| t as f32),
-        commands_applied: 0, // set by `publish`
-    });
+    let frame_ms = window.frame.frame_ms;
+    let fps = if frame_ms > 0.0 {
+        (1000.0 / frame_ms) as f32
+    } else {
+        0.0
+    };
+    // `commands_applied` is set by `publish`.
+    link.publish(console.osc_status(display_time, fps));
     window.osc = Some(OscPanel {
         address: link.local_addr().to_string(),
         counts: link.counts(),
+        subscribers: link.subscriber_count(),
     });
 }

@@ -126,7 +126,10 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
     let quit_signal = super::signals::quit_flag()?;
 
     let (settings_path, settings, messages) = load_settings(&options);
-    let osc = options.osc.map(super::remote::start).transpose()?;
+    let osc = options
+        .osc
+        .map(|a| super::remote::start(a, &options.osc_feedback))
+        .transpose()?;
     let handle = spawn_source(&options, &settings)?;
     let mut console = Console::new(
         settings.clone(),

@@ -96,6 +96,11 @@ pub struct ShowArgs {
     /// 127.0.0.1 only; another address (e.g. 0.0.0.0:9000) only when given, and logged.
     #[arg(long, value_name = "[ADDR:]PORT")]
     pub osc: Option<String>,
+    /// Send the show's state to this OSC receiver (a Companion or QLab panel) on every
+    /// change and at least 20 times a second (docs/osc.md, "Feedback"); repeatable,
+    /// with --osc.
+    #[arg(long, value_name = "HOST:PORT", requires = "osc")]
+    pub osc_feedback: Vec<String>,
     /// Soak testing (hidden): restart the simulation every SECONDS (0.5 ..= 86400), as
     /// the operator's Restart does (`tests/live_soak.rs`, docs/reliability.md).
     #[arg(long, value_name = "SECONDS", hide = true)]
@@ -330,6 +335,33 @@ fn live_show(a: &ShowArgs) -> Result<Option<LiveShowOptions>> {
     }))
 }
 
+/// `--osc-feedback HOST:PORT` each resolved to one address (the first the name gives),
+/// at most [`vplanet::osc::MAX_SUBSCRIBERS`].
+fn feedback_addresses(given: &[String]) -> Result<Vec<std::net::SocketAddr>> {
+    use std::net::ToSocketAddrs;
+    if given.len() > vplanet::osc::MAX_SUBSCRIBERS {
+        anyhow::bail!(
+            "--osc-feedback given {} times: allowed at most {}",
+            given.len(),
+            vplanet::osc::MAX_SUBSCRIBERS
+        );
+    }
+    given
+        .iter()
+        .map(|s| {
+            s.to_socket_addrs()
+                .ok()
+                .and_then(|mut a| a.next())
+                .ok_or_else(|| {
+                    anyhow::anyhow!(
+                        "--osc-feedback {s}: expected HOST:PORT (e.g. 127.0.0.1:9001, \
+                         companion.local:12321)"
+                    )
+                })
+        })
+        .collect()
+}
+
 /// Runs the live show.
 pub fn run(a: &ShowArgs) -> Result<()> {
     let live = live_show(a)?;
@@ -394,6 +426,7 @@ pub fn run(a: &ShowArgs) -> Result<()> {
         output,
         projection,
         osc,
+        osc_feedback: feedback_addresses(&a.osc_feedback)?,
         show: live,
         debug_gpu_error_at_frame: a.debug_gpu_error_at_frame,
     };

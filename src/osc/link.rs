@@ -4,14 +4,20 @@
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use super::feedback::Feedback;
 use super::{
     CHANNEL_DEPTH, OscCommand, OscCounts, OscError, OscListener, OscRejection, OscStatus,
-    StatusBoard,
+    StatusBoard, Subscribers,
 };
 
 /// The show's side of the OSC listener.
 pub struct OscLink {
+    /// Dropped first: the feedback thread stops before the listener's socket closes.
+    _feedback: Feedback,
     listener: OscListener,
+    subscribers: std::sync::Arc<Subscribers>,
+    /// Wakes the feedback thread on a new status.
+    changed: crossbeam_channel::Sender<()>,
     commands: crossbeam_channel::Receiver<OscCommand>,
     board: StatusBoard,
     /// Commands handed out by [`OscLink::drain`] so far.
@@ -20,13 +26,28 @@ pub struct OscLink {
 
 impl OscLink {
     /// Binds `address` and starts the listener thread (`vplanet-osc`), with a channel of
-    /// [`CHANNEL_DEPTH`] commands.
-    pub fn start(address: SocketAddr) -> Result<Self, OscError> {
+    /// [`CHANNEL_DEPTH`] commands, and the feedback thread (`vplanet-osc-feedback`)
+    /// sending the state to `feedback` (for the whole show) and to whoever subscribes.
+    pub fn start(address: SocketAddr, feedback: &[SocketAddr]) -> Result<Self, OscError> {
         let (tx, commands) = crossbeam_channel::bounded(CHANNEL_DEPTH);
         let board = StatusBoard::default();
-        let listener = OscListener::spawn(address, tx, board.clone())?;
+        let subscribers = std::sync::Arc::new(Subscribers::default());
+        for &to in feedback {
+            subscribers
+                .add_fixed(to)
+                .map_err(|r| OscError::Feedback(r.to_string()))?;
+        }
+        let listener = OscListener::spawn(address, tx, board.clone(), subscribers.clone())?;
+        let (changed, wake) = crossbeam_channel::bounded(1);
+        let bind_err = |source| OscError::Bind { address, source };
+        let socket = listener.socket().map_err(bind_err)?;
+        let feedback =
+            Feedback::spawn(socket, board.clone(), subscribers.clone(), wake).map_err(bind_err)?;
         Ok(Self {
+            _feedback: feedback,
             listener,
+            subscribers,
+            changed,
             commands,
             board,
             drained: AtomicU64::new(0),
@@ -52,6 +73,12 @@ impl OscLink {
         if let Ok(mut s) = self.board.lock() {
             *s = status;
         }
+        let _ = self.changed.try_send(());
+    }
+
+    /// Subscribers now (fixed and by request).
+    pub fn subscriber_count(&self) -> usize {
+        self.subscribers.count()
     }
 
     /// Counts a refusal made by the show (see [`OscListener::refuse`]).

@@ -9,14 +9,16 @@ use std::time::Duration;
 use rosc::{OscMessage, OscPacket};
 
 use super::{
-    OscCommand, OscCounters, OscCounts, OscRejection, POLL_MS, StatusBoard, is_status_request,
-    parse_message, status_message,
+    OscCommand, OscCounters, OscCounts, OscRejection, POLL_MS, StatusBoard, Subscribers,
+    is_status_request, parse_message, status_message, subscription_request,
 };
 
 /// The listener: a named thread bound to a UDP socket. Dropping it stops and joins the
 /// thread (within `POLL_MS` ms).
 pub struct OscListener {
     local: SocketAddr,
+    /// A handle on the socket for sending (the feedback thread's).
+    socket: UdpSocket,
     counters: Arc<OscCounters>,
     stop: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
@@ -34,16 +36,20 @@ pub enum OscError {
         #[source]
         source: std::io::Error,
     },
+    /// An `--osc-feedback` address refused.
+    #[error("--osc-feedback: {0}")]
+    Feedback(String),
 }
 
 impl OscListener {
     /// Binds `address` and starts the thread `vplanet-osc`. Commands go to `commands`
     /// (`try_send`: a full channel drops and counts); status requests are answered from
-    /// `status`.
+    /// `status`; subscriptions go to `subscribers`.
     pub fn spawn(
         address: SocketAddr,
         commands: crossbeam_channel::Sender<OscCommand>,
         status: StatusBoard,
+        subscribers: Arc<Subscribers>,
     ) -> Result<Self, OscError> {
         let bind_err = |source| OscError::Bind { address, source };
         let socket = UdpSocket::bind(address).map_err(bind_err)?;
@@ -54,16 +60,28 @@ impl OscListener {
         let counters = Arc::new(OscCounters::default());
         let stop = Arc::new(AtomicBool::new(false));
         let (c, s) = (counters.clone(), stop.clone());
+        let sender = socket.try_clone().map_err(bind_err)?;
+        let ends = Ends {
+            commands,
+            status,
+            subscribers,
+        };
         let thread = std::thread::Builder::new()
             .name("vplanet-osc".into())
-            .spawn(move || listen(&socket, &commands, &status, &c, &s))
+            .spawn(move || listen(&socket, &ends, &c, &s))
             .map_err(bind_err)?;
         Ok(Self {
             local,
+            socket: sender,
             counters,
             stop,
             thread: Some(thread),
         })
+    }
+
+    /// Another handle on the bound socket (for sending from the listener's port).
+    pub fn socket(&self) -> std::io::Result<UdpSocket> {
+        self.socket.try_clone()
     }
 
     /// The address actually bound (port 0 picks a free one).
@@ -92,13 +110,19 @@ impl Drop for OscListener {
     }
 }
 
-fn listen(
-    socket: &UdpSocket,
-    commands: &crossbeam_channel::Sender<OscCommand>,
-    status: &StatusBoard,
-    counters: &OscCounters,
-    stop: &AtomicBool,
-) {
+/// Where the listener hands what it receives.
+struct Ends {
+    commands: crossbeam_channel::Sender<OscCommand>,
+    status: StatusBoard,
+    subscribers: Arc<Subscribers>,
+}
+
+fn listen(socket: &UdpSocket, ends: &Ends, counters: &OscCounters, stop: &AtomicBool) {
+    let Ends {
+        commands,
+        status,
+        subscribers,
+    } = ends;
     let mut buf = vec![0u8; rosc::decoder::MTU];
     while !stop.load(Ordering::Relaxed) {
         let (len, from) = match socket.recv_from(&mut buf) {
@@ -116,6 +140,26 @@ fn listen(
         let mut messages = Vec::new();
         flatten(packet, &mut messages);
         for msg in messages {
+            match subscription_request(&msg, from) {
+                Some(Ok((true, addr))) => {
+                    match subscribers.subscribe(addr, std::time::Instant::now()) {
+                        Ok(()) => {
+                            counters.subscriptions.fetch_add(1, Ordering::Relaxed);
+                        }
+                        Err(r) => counters.refuse(&r),
+                    }
+                    continue;
+                }
+                Some(Ok((false, addr))) => {
+                    subscribers.unsubscribe(addr);
+                    continue;
+                }
+                Some(Err(r)) => {
+                    counters.refuse(&r);
+                    continue;
+                }
+                None => {}
+            }
             if is_status_request(&msg) {
                 if !msg.args.is_empty() {
                     counters.refuse(&OscRejection::Arguments {

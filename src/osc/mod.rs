@@ -13,12 +13,17 @@ use std::sync::{Arc, Mutex};
 use rosc::{OscMessage, OscType};
 
 use crate::render::settings::DomeNumber;
-use crate::sim::Preset;
 
+mod feedback;
 mod link;
 mod listener;
+mod parse;
+pub use feedback::{
+    FEEDBACK_PERIOD_MS, MAX_SUBSCRIBERS, SUBSCRIPTION_TTL_S, Subscribers, state_messages,
+};
 pub use link::OscLink;
 pub use listener::{OscError, OscListener};
+pub use parse::parse_message;
 
 /// The address prefix of every command.
 pub const PREFIX: &str = "/vplanet";
@@ -38,9 +43,9 @@ const POLL_MS: u64 = 100;
 /// One command, parsed and range-checked.
 #[derive(Clone, Debug, PartialEq)]
 pub enum OscCommand {
-    /// `/vplanet/pause`.
+    /// `/vplanet/pause`, `/vplanet/pause 1`.
     Pause,
-    /// `/vplanet/resume`.
+    /// `/vplanet/resume`, `/vplanet/pause 0`.
     Resume,
     /// `/vplanet/restart`: the current preset from its initial conditions.
     Restart,
@@ -59,7 +64,8 @@ pub enum OscCommand {
         /// Duration, seconds.
         seconds: f32,
     },
-    /// `/vplanet/blackout`: fade 0 at once.
+    /// `/vplanet/blackout`, `/vplanet/blackout 1`: fade 0 at once (`blackout 0` is a fade
+    /// to 1 at once).
     Blackout,
     /// `/vplanet/show/go`.
     ShowGo,
@@ -71,6 +77,12 @@ pub enum OscCommand {
     Dome(DomeNumber, f32),
     /// `/vplanet/quit`: a clean exit, settings saved.
     Quit,
+    /// `/vplanet/freeze_range 0|1`: release / freeze the automatic column-density range.
+    FreezeRange(bool),
+    /// `/vplanet/view s`: the camera view by name (`orbit`, `face-on`, `edge-on`).
+    View(crate::render::settings::ViewAxis),
+    /// `/vplanet/panels 0|1`: hide / show the console's panels.
+    Panels(bool),
 }
 
 /// Why a packet or message was refused.
@@ -130,6 +142,7 @@ pub struct OscCounters {
     out_of_range: AtomicU64,
     no_show: AtomicU64,
     dropped_full: AtomicU64,
+    subscriptions: AtomicU64,
     last_error: Mutex<Option<String>>,
 }
 
@@ -154,6 +167,8 @@ pub struct OscCounts {
     pub no_show: u64,
     /// Commands dropped because the channel was full.
     pub dropped_full: u64,
+    /// `/vplanet/subscribe` requests taken (new or renewed).
+    pub subscriptions: u64,
     /// The last refusal, in words.
     pub last_error: Option<String>,
 }
@@ -179,6 +194,7 @@ impl OscCounters {
             out_of_range: g(&self.out_of_range),
             no_show: g(&self.no_show),
             dropped_full: g(&self.dropped_full),
+            subscriptions: g(&self.subscriptions),
             last_error: self.last_error.lock().ok().and_then(|e| e.clone()),
         }
     }
@@ -213,6 +229,20 @@ pub struct OscStatus {
     pub fade: f32,
     /// Show time, seconds, or `None` without a show.
     pub show_time_s: Option<f32>,
+    /// The current cue (the last key at or before the show time), if any.
+    pub cue: Option<u32>,
+    /// Its name: the key's caption, else `key N at T s` (empty without a cue).
+    pub cue_name: String,
+    /// Velocity dispersion δ of the run (`initial.dispersion`).
+    pub delta: f64,
+    /// Temperature T (or entropy S of an adiabatic run) of the run.
+    pub temperature: f64,
+    /// Frames per second of the render loop (smoothed).
+    pub fps: f32,
+    /// Whether the automatic column-density range is frozen.
+    pub freeze_range: bool,
+    /// The camera view: `orbit`, `face-on` or `edge-on`.
+    pub view: String,
     /// Commands the app had carried out (or refused) when it published this status:
     /// the reply sets it beside the listener's delivered count, so a client knows
     /// whether the reply reflects every command it sent before asking.
@@ -227,6 +257,13 @@ impl Default for OscStatus {
             preset: String::new(),
             fade: 1.0,
             show_time_s: None,
+            cue: None,
+            cue_name: String::new(),
+            delta: 0.0,
+            temperature: 0.0,
+            fps: 0.0,
+            freeze_range: false,
+            view: "orbit".into(),
             commands_applied: 0,
         }
     }
@@ -255,215 +292,43 @@ pub fn parse_bind_address(s: &str) -> Result<SocketAddr, BindAddressError> {
         .map_err(|_| BindAddressError { given: s.into() })
 }
 
-fn float_arg(address: &str, args: &[OscType], index: usize) -> Result<f64, OscRejection> {
-    match args.get(index) {
-        Some(OscType::Float(v)) => Ok(f64::from(*v)),
-        Some(OscType::Double(v)) => Ok(*v),
-        Some(OscType::Int(v)) => Ok(f64::from(*v)),
-        Some(other) => Err(OscRejection::WrongType {
-            address: address.into(),
-            index: index + 1,
-            found: type_tag(other),
-            expected: "f (or i, d)",
-        }),
-        None => Err(OscRejection::Arguments {
-            address: address.into(),
-            found: args.len(),
-            expected: "a float",
-        }),
-    }
-}
-
-fn type_tag(t: &OscType) -> String {
-    match t {
-        OscType::Int(_) => "i",
-        OscType::Float(_) => "f",
-        OscType::String(_) => "s",
-        OscType::Blob(_) => "b",
-        OscType::Time(_) => "t",
-        OscType::Long(_) => "h",
-        OscType::Double(_) => "d",
-        OscType::Char(_) => "c",
-        OscType::Color(_) => "r",
-        OscType::Midi(_) => "m",
-        OscType::Bool(true) => "T",
-        OscType::Bool(false) => "F",
-        OscType::Array(_) => "[",
-        OscType::Nil => "N",
-        OscType::Inf => "I",
-    }
-    .into()
-}
-
-fn count(
-    address: &str,
-    args: &[OscType],
-    allowed: std::ops::RangeInclusive<usize>,
-    expected: &'static str,
-) -> Result<(), OscRejection> {
-    if allowed.contains(&args.len()) {
-        Ok(())
-    } else {
-        Err(OscRejection::Arguments {
-            address: address.into(),
-            found: args.len(),
-            expected,
-        })
-    }
-}
-
-fn out_of_range(address: &str, reason: impl Into<String>) -> OscRejection {
-    OscRejection::OutOfRange {
-        address: address.into(),
-        reason: reason.into(),
-    }
-}
-
-/// Checks a preset value with the preset's own validation (the ranges of
-/// `--set` and the console).
-fn check_preset(address: &str, edit: impl FnOnce(&mut Preset)) -> Result<(), OscRejection> {
-    let mut p = Preset::default();
-    edit(&mut p);
-    p.validate()
-        .map_err(|e| out_of_range(address, e.to_string()))
-}
-
-/// Parses one message. `/vplanet/status` is not a command: see [`is_status_request`].
-pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
-    let a = msg.addr.as_str();
-    let args = &msg.args;
-    let rest = a
-        .strip_prefix(PREFIX)
-        .and_then(|r| r.strip_prefix('/'))
-        .ok_or_else(|| OscRejection::UnknownAddress(a.into()))?;
-    let none = |cmd: OscCommand| count(a, args, 0..=0, "none").map(|_| cmd);
-    match rest {
-        "pause" => none(OscCommand::Pause),
-        "resume" => none(OscCommand::Resume),
-        "restart" => none(OscCommand::Restart),
-        "blackout" => none(OscCommand::Blackout),
-        "quit" => none(OscCommand::Quit),
-        "show/go" => none(OscCommand::ShowGo),
-        "show/pause" => none(OscCommand::ShowPause),
-        "preset" => parse_preset(a, args),
-        "delta" => {
-            count(a, args, 1..=1, "one float")?;
-            let v = float_arg(a, args, 0)?;
-            check_preset(a, |p| p.initial.dispersion = v)?;
-            Ok(OscCommand::Delta(v))
+/// The address a `/vplanet/subscribe [port]` or `/vplanet/unsubscribe [port]` from
+/// `from` names (the sender's address, at `port` when given), or `None` when `msg` is
+/// neither; `Err` for a bad port.
+pub fn subscription_request(
+    msg: &OscMessage,
+    from: SocketAddr,
+) -> Option<Result<(bool, SocketAddr), OscRejection>> {
+    let subscribe = match msg.addr.as_str() {
+        "/vplanet/subscribe" => true,
+        "/vplanet/unsubscribe" => false,
+        _ => return None,
+    };
+    let address = msg.addr.clone();
+    let port = match msg.args.as_slice() {
+        [] => Ok(from.port()),
+        [OscType::Int(p)] => {
+            u16::try_from(*p)
+                .ok()
+                .filter(|&p| p > 0)
+                .ok_or_else(|| OscRejection::OutOfRange {
+                    address: address.clone(),
+                    reason: format!("port {p}: allowed 1..=65535"),
+                })
         }
-        "temperature" => {
-            count(a, args, 1..=1, "one float")?;
-            let v = float_arg(a, args, 0)?;
-            check_preset(a, |p| p.simulation.temperature = v)?;
-            Ok(OscCommand::Temperature(v))
-        }
-        "speed" => parse_speed(a, args),
-        "fade" => parse_fade(a, args),
-        "show/cue" => parse_cue(a, args),
-        _ => match rest.strip_prefix("dome/") {
-            Some(field) => parse_dome(a, field, args),
-            None => Err(OscRejection::UnknownAddress(a.into())),
-        },
-    }
-}
-
-/// `/vplanet/preset s`: a built-in preset's name.
-fn parse_preset(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
-    count(a, args, 1..=1, "one string")?;
-    let builtin = crate::sim::config::builtin();
-    match &args[0] {
-        OscType::String(name) if builtin.iter().any(|b| b.name == name) => {
-            Ok(OscCommand::Preset(name.clone()))
-        }
-        OscType::String(name) => {
-            let names: Vec<&str> = builtin.iter().map(|b| b.name).collect();
-            Err(out_of_range(
-                a,
-                format!("no built-in preset {name:?}; allowed: {}", names.join(", ")),
-            ))
-        }
-        other => Err(OscRejection::WrongType {
-            address: a.into(),
+        [other] => Err(OscRejection::WrongType {
+            address: address.clone(),
             index: 1,
-            found: type_tag(other),
-            expected: "s",
+            found: format!("{other:?}"),
+            expected: "i (a UDP port)",
         }),
-    }
-}
-
-/// `/vplanet/speed f`, inside [`SPEED_RANGE`].
-fn parse_speed(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
-    count(a, args, 1..=1, "one float")?;
-    let v = float_arg(a, args, 0)? as f32;
-    if v.is_finite() && SPEED_RANGE.contains(&v) {
-        Ok(OscCommand::Speed(v))
-    } else {
-        Err(out_of_range(
-            a,
-            format!(
-                "speed {v} outside {}..={}",
-                SPEED_RANGE.start(),
-                SPEED_RANGE.end()
-            ),
-        ))
-    }
-}
-
-/// `/vplanet/fade f [seconds f]`: the level checked as the `fade` field, the seconds
-/// inside [`FADE_SECONDS_RANGE`].
-fn parse_fade(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
-    count(a, args, 1..=2, "a level and optionally seconds")?;
-    let level = float_arg(a, args, 0)? as f32;
-    let seconds = if args.len() == 2 {
-        float_arg(a, args, 1)? as f32
-    } else {
-        0.0
+        more => Err(OscRejection::Arguments {
+            address: address.clone(),
+            found: more.len(),
+            expected: "none or a port",
+        }),
     };
-    DomeNumber::Fade
-        .check(level)
-        .map_err(|e| out_of_range(a, e.to_string()))?;
-    if !(seconds.is_finite() && FADE_SECONDS_RANGE.contains(&seconds)) {
-        return Err(out_of_range(
-            a,
-            format!(
-                "fade seconds {seconds} outside {}..={}",
-                FADE_SECONDS_RANGE.start(),
-                FADE_SECONDS_RANGE.end()
-            ),
-        ));
-    }
-    Ok(OscCommand::Fade { level, seconds })
-}
-
-/// `/vplanet/show/cue i`: a cue number >= 0 (an int, or a whole float).
-fn parse_cue(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
-    count(a, args, 1..=1, "one int")?;
-    let cue = match &args[0] {
-        OscType::Int(i) => i64::from(*i),
-        OscType::Float(f) if f.fract() == 0.0 && f.is_finite() => *f as i64,
-        other => {
-            return Err(OscRejection::WrongType {
-                address: a.into(),
-                index: 1,
-                found: type_tag(other),
-                expected: "i (or a whole f)",
-            });
-        }
-    };
-    u32::try_from(cue)
-        .map(OscCommand::ShowCue)
-        .map_err(|_| out_of_range(a, format!("cue {cue} must be >= 0")))
-}
-
-/// `/vplanet/dome/<field> f`: a numeric field of the dome settings' table, checked
-/// against its allowed values.
-fn parse_dome(a: &str, field: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
-    let f = DomeNumber::by_name(field).ok_or_else(|| OscRejection::UnknownAddress(a.into()))?;
-    count(a, args, 1..=1, "one float")?;
-    let v = float_arg(a, args, 0)? as f32;
-    f.check(v).map_err(|e| out_of_range(a, e.to_string()))?;
-    Ok(OscCommand::Dome(f, v))
+    Some(port.map(|p| (subscribe, SocketAddr::new(from.ip(), p))))
 }
 
 /// Whether `msg` asks for the status (`/vplanet/status`, no arguments).

@@ -7,7 +7,8 @@
 use egui::RichText;
 
 use super::{Console, Intent, ShowCommandError, View, WindowAction, dome::FADE_PER_S};
-use crate::osc::{OscCommand, OscCounts, OscRejection};
+use crate::osc::{OscCommand, OscCounts, OscRejection, OscStatus};
+use crate::render::settings::ViewAxis;
 
 /// What the console shows of the OSC listener (handed in with the window state).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -16,6 +17,8 @@ pub struct OscPanel {
     pub address: String,
     /// The listener's counts.
     pub counts: OscCounts,
+    /// Feedback subscribers now.
+    pub subscribers: usize,
 }
 
 /// A fade in progress: towards `level` at `per_s` (fraction of full brightness per
@@ -143,9 +146,67 @@ impl Console {
             }],
             OscCommand::Dome(field, v) => vec![Intent::DomeNumber(field, v)],
             OscCommand::Quit => vec![Intent::Window(WindowAction::Quit)],
+            OscCommand::FreezeRange(on) => {
+                let mut dome = self.view.settings.dome.clone();
+                dome.freeze_range = on;
+                vec![Intent::Dome(Box::new(dome))]
+            }
+            OscCommand::View(axis) => {
+                let mut dome = self.view.settings.dome.clone();
+                dome.view_axis = axis;
+                vec![Intent::Dome(Box::new(dome))]
+            }
+            OscCommand::Panels(visible) => {
+                let mut console = self.view.settings.console.clone();
+                console.panels_visible = visible;
+                vec![Intent::Console(Box::new(console))]
+            }
             // Carried out by `apply_remote` through the show panel.
             OscCommand::ShowGo | OscCommand::ShowPause | OscCommand::ShowCue(_) => Vec::new(),
         })
+    }
+}
+
+impl Console {
+    /// The state `/vplanet/status` answers and the feedback sends: `display_time` is
+    /// the simulation time on the dome, `fps` the render loop's rate.
+    pub fn osc_status(&self, display_time: f64, fps: f32) -> OscStatus {
+        let settings = self.settings();
+        let live = self.live_show();
+        let cue = live.and_then(|l| l.current_key());
+        let cue_name = match (live, cue) {
+            (Some(l), Some(i)) => {
+                let key = &l.show.file.keys[i];
+                match key.caption.as_deref() {
+                    Some(c) if !c.is_empty() => c.to_owned(),
+                    _ => format!("key {i} at {} s", key.t_s),
+                }
+            }
+            _ => String::new(),
+        };
+        let run = self.view.status.running.as_ref();
+        OscStatus {
+            sim_time: display_time as f32,
+            paused: self.paused(),
+            preset: settings.console.preset.clone(),
+            fade: settings.dome.fade,
+            show_time_s: self.show_time_s().map(|t| t as f32),
+            cue: cue.and_then(|i| u32::try_from(i).ok()),
+            cue_name,
+            delta: run.map_or(self.view.draft.initial.dispersion, |p| p.initial.dispersion),
+            temperature: run.map_or(self.view.draft.simulation.temperature, |p| {
+                p.simulation.temperature
+            }),
+            fps,
+            freeze_range: settings.dome.freeze_range,
+            view: match settings.dome.view_axis {
+                ViewAxis::Orbit => "orbit",
+                ViewAxis::FaceOn => "face-on",
+                ViewAxis::EdgeOn => "edge-on",
+            }
+            .into(),
+            commands_applied: 0,
+        }
     }
 }
 
@@ -183,6 +244,13 @@ pub fn osc_ui(view: &View, ui: &mut egui::Ui) {
             );
             row("No show loaded", n.no_show.to_string());
             row("Dropped (full)", n.dropped_full.to_string());
+            row(
+                "Feedback to",
+                format!(
+                    "{} subscriber(s) ({} subscribe requests)",
+                    osc.subscribers, n.subscriptions
+                ),
+            );
         });
     if let Some(e) = &n.last_error {
         ui.label(RichText::new(format!("last refused: {e}")).small().weak());
