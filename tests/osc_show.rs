@@ -657,3 +657,111 @@ fn explicit_commands_set_their_state_whatever_it_was() {
     assert!(code.success(), "{code:?}:\n{}", rest.join("\n"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A real show chases Art-Net timecode (a test sender at 30 frames per second): the
+/// show time follows the source (to within the status reply's own age, bounded here at
+/// 0.25 s), the chase's lock is Go (not paused); a jump back restarts the run (the
+/// simulation time falls back), and when the stream stops the show holds: paused, the
+/// show time standing.
+#[test]
+fn a_real_show_chases_art_net_timecode() {
+    use vplanet::show::chase::{Timecode, TimecodeRate, art_timecode_packet};
+    let dir = scratch("chase");
+    let show = dir.join("chase.toml");
+    std::fs::write(
+        &show,
+        "[[key]]\nt = 0\nfade = 1\ntime_scale = 1\n[[key]]\nt = 30\nheading_deg = 40\n",
+    )
+    .unwrap();
+    let mut cmd = common::xvfb_run("1024x768x24");
+    cmd.arg(BIN);
+    show_args(&mut cmd, &dir.join("show.toml"), "192x192");
+    cmd.args(["--osc", "0", "--chase", "artnet=127.0.0.1:0", "--show"])
+        .arg(&show);
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the show");
+    let lines = stderr_lines(&mut child);
+    let (to, seen) = osc_address(&mut child, &lines);
+    let artnet: SocketAddr = seen
+        .iter()
+        .find_map(|l| l.split("chasing Art-Net on ").nth(1))
+        .unwrap_or_else(|| panic!("no chase line in:\n{}", seen.join("\n")))
+        .trim()
+        .parse()
+        .expect("the Art-Net address");
+    let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
+    client
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .expect("timeout");
+    status_until(&client, to, "the first published status", |s| {
+        !s.preset.is_empty()
+    });
+
+    // The sender: source time `from + k/30` for `frames` frames, then returns.
+    let send_stream = move |from: f64, frames: u64| {
+        let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let start = Instant::now();
+        for k in 0..frames {
+            let due = start + Duration::from_secs_f64(k as f64 / 30.0);
+            if let Some(w) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(w);
+            }
+            let n = (from * 30.0).round() as u64 + k;
+            let tc = Timecode {
+                hours: 0,
+                minutes: (n / 1800) as u8,
+                seconds: (n / 30 % 60) as u8,
+                frames: (n % 30) as u8,
+                rate: TimecodeRate::Smpte30,
+            };
+            socket.send_to(&art_timecode_packet(tc), artnet).unwrap();
+        }
+    };
+    let begin = Instant::now();
+    let stream = std::thread::spawn(move || send_stream(2.0, 30 * 6));
+    // Locked: Go, and the show time follows the source.
+    let s = status_until(&client, to, "locked and playing", |s| {
+        !s.paused && s.show_time >= 2.0
+    });
+    assert!(s.show_time < 9.0, "{s:?}");
+    let mut checked = 0;
+    while begin.elapsed() < Duration::from_secs(5) {
+        let asked = begin.elapsed().as_secs_f64();
+        let s = status(&client, to, DEADLINE);
+        let source = 2.0 + asked;
+        if s.show_time >= 2.0 {
+            assert!(
+                (f64::from(s.show_time) - source).abs() < 0.25,
+                "show time {} against the source's {source:.3}",
+                s.show_time
+            );
+            checked += 1;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(checked >= 10, "{checked} replies checked");
+    stream.join().unwrap();
+    let before_jump = status(&client, to, DEADLINE);
+
+    // A jump back to 1 s restarts the run: the simulation time falls back.
+    let stream = std::thread::spawn(move || send_stream(1.0, 30 * 2));
+    let back = status_until(&client, to, "the jump back", |s| {
+        s.show_time < 2.5 && s.sim_time < before_jump.sim_time
+    });
+    assert!(!back.paused, "{back:?}");
+    stream.join().unwrap();
+
+    // The stream stopped: held (paused, the show time standing).
+    let held = status_until(&client, to, "held after the stream stopped", |s| s.paused);
+    std::thread::sleep(Duration::from_millis(500));
+    let later = status(&client, to, DEADLINE);
+    assert_eq!(later.show_time, held.show_time, "the held clock moved");
+    assert!(later.paused);
+
+    let (code, rest) = quit(&client, to, &mut child, &lines);
+    assert!(code.success(), "{code:?}:\n{}", rest.join("\n"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -71,6 +71,9 @@ pub enum AppError {
     /// The OSC listener could not be started (`--osc`).
     #[error(transparent)]
     Osc(#[from] crate::osc::OscError),
+    /// The receiver of a chased clock could not be started (`--chase`).
+    #[error("{0}")]
+    Timecode(String),
     /// Writing a screenshot failed (encoding or the atomic write).
     #[error(transparent)]
     Export(#[from] crate::export::ExportError),

@@ -24,6 +24,32 @@ pub struct LiveShowOptions {
     pub log: Option<PathBuf>,
     /// Testing: quit (after the frame's screenshots) once the show time reaches this.
     pub exit_after_show_s: Option<f64>,
+    /// `--chase artnet|mtc=DEVICE`: the receiver of the external clock to start (the
+    /// chase itself is in `live.chase`; `--chase osc` needs no receiver of its own).
+    pub timecode: Option<TimecodeInput>,
+}
+
+/// Where a chased clock comes from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum TimecodeInput {
+    /// ArtTimeCode on this UDP address.
+    ArtNet(std::net::SocketAddr),
+    /// MIDI timecode from this raw MIDI device (or FIFO).
+    Mtc(PathBuf),
+}
+
+impl TimecodeInput {
+    /// Starts its receiver thread, logging where it listens.
+    pub fn start(&self) -> Result<crate::osc::timecode::TimecodeReceiver, super::AppError> {
+        use crate::osc::timecode::TimecodeReceiver;
+        let r = match self {
+            Self::ArtNet(a) => TimecodeReceiver::art_net(*a),
+            Self::Mtc(p) => TimecodeReceiver::mtc(p),
+        }
+        .map_err(|e| super::AppError::Timecode(e.to_string()))?;
+        eprintln!("vplanet show: chasing {}", r.origin);
+        Ok(r)
+    }
 }
 
 /// The window's show state: the log and the exit time.

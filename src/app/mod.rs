@@ -49,7 +49,7 @@ pub mod worker;
 use std::path::PathBuf;
 
 pub use error::AppError;
-pub use live_show::LiveShowOptions;
+pub use live_show::{LiveShowOptions, TimecodeInput};
 pub use sim_thread::SimThreadOptions;
 
 use crate::render::output::OutputKind;

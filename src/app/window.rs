@@ -110,6 +110,8 @@ struct ShowApp {
     osc: Option<crate::osc::OscLink>,
     /// `--show`: the live show's log and exit time ([`super::live_show`]).
     show_hook: Option<ShowHook>,
+    /// `--chase artnet|mtc`: the receiver of the external clock, drained every frame.
+    timecode: Option<crate::osc::timecode::TimecodeReceiver>,
     /// The show time reached `--exit-after-show-s`.
     show_done: bool,
     ending: Ending,
@@ -118,6 +120,10 @@ struct ShowApp {
 /// Runs the show's event loop (called by [`super::run`] once a display is known).
 pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
     let live_show = options.show.take();
+    let timecode = match live_show.as_ref().and_then(|l| l.timecode.as_ref()) {
+        Some(input) => Some(input.start()?),
+        None => None,
+    };
     let event_loop = EventLoop::new().map_err(|e| AppError::NoDisplay {
         reason: e.to_string(),
         export_args: options.export_hint(),
@@ -168,6 +174,7 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
         settings_file: SettingsFile::new(settings_path, settings),
         osc,
         show_hook,
+        timecode,
         show_done: false,
         ending: Ending {
             done: false,
@@ -243,7 +250,13 @@ impl ShowApp {
         self.frames.last = now;
         let work_start = Instant::now();
 
-        // The show first: its time scale sets this frame's speed.
+        // The chased clock's samples, then the show: its time scale sets this frame's
+        // speed.
+        if let Some(r) = &self.timecode {
+            let samples: Vec<(f64, Instant)> =
+                r.drain().into_iter().map(|s| (s.time_s, s.at)).collect();
+            self.console.chase_samples(&samples);
+        }
         if let Some(h) = &mut self.show_hook {
             let shown = self.sim.playback.newest().is_some();
             self.show_done |= h.frame(&mut self.console, wall_s, shown);

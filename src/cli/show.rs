@@ -101,6 +101,25 @@ pub struct ShowArgs {
     /// with --osc.
     #[arg(long, value_name = "HOST:PORT", requires = "osc")]
     pub osc_feedback: Vec<String>,
+    /// With --show: the show clock follows an external clock (docs/show-control.md):
+    /// `artnet` (ArtTimeCode on 0.0.0.0:6454, or `artnet=ADDR:PORT`), `mtc=DEVICE`
+    /// (MIDI timecode from a raw MIDI device such as /dev/snd/midiC1D0) or `osc`
+    /// (`/vplanet/show/time t`, with --osc).
+    #[arg(long, value_name = "SOURCE")]
+    pub chase: Option<String>,
+    /// With --chase: seconds without time after which the source counts as lost
+    /// (0.05 ..= 10).
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 0.5,
+        allow_hyphen_values = true
+    )]
+    pub chase_lost_after: f64,
+    /// With --chase: what the show does when the source is lost: hold (the clock
+    /// stands, the simulation pauses) or free-run (the clock runs on).
+    #[arg(long, value_name = "hold|free-run", default_value = "hold")]
+    pub chase_on_loss: String,
     /// Soak testing (hidden): restart the simulation every SECONDS (0.5 ..= 86400), as
     /// the operator's Restart does (`tests/live_soak.rs`, docs/reliability.md).
     #[arg(long, value_name = "SECONDS", hide = true)]
@@ -300,6 +319,7 @@ fn live_show(a: &ShowArgs) -> Result<Option<LiveShowOptions>> {
             ("--go", a.go),
             ("--show-log", a.show_log.is_some()),
             ("--exit-after-show-s", a.exit_after_show_s.is_some()),
+            ("--chase", a.chase.is_some()),
         ] {
             if given {
                 bail!("{flag}: only with --show FILE|NAME");
@@ -327,12 +347,74 @@ fn live_show(a: &ShowArgs) -> Result<Option<LiveShowOptions>> {
         .map_err(|e| anyhow::anyhow!("--show {e}"))?;
     let path = std::path::Path::new(name);
     let path = path.is_file().then(|| path.to_path_buf());
+    let mut live = vplanet::show::LiveShow::new(show, presets, path);
+    let timecode = match &a.chase {
+        Some(spec) => {
+            let (chase, input) = chase_of(spec, a)?;
+            live.chase = Some(chase);
+            input
+        }
+        None => None,
+    };
     Ok(Some(LiveShowOptions {
-        live: vplanet::show::LiveShow::new(show, presets, path),
+        live,
         go: a.go,
         log: a.show_log.clone(),
         exit_after_show_s: a.exit_after_show_s,
+        timecode,
     }))
+}
+
+/// `--chase SOURCE` with `--chase-lost-after` and `--chase-on-loss`.
+fn chase_of(
+    spec: &str,
+    a: &ShowArgs,
+) -> Result<(vplanet::show::Chase, Option<vplanet::app::TimecodeInput>)> {
+    use vplanet::app::TimecodeInput;
+    use vplanet::show::{Chase, ChaseOptions, ChaseSource, OnLoss};
+    let lost = a.chase_lost_after;
+    if !(lost.is_finite() && (0.05..=10.0).contains(&lost)) {
+        bail!("--chase-lost-after {lost}: allowed 0.05 ..= 10 seconds");
+    }
+    let on_loss = match a.chase_on_loss.as_str() {
+        "hold" => OnLoss::Hold,
+        "free-run" => OnLoss::FreeRun,
+        other => bail!("--chase-on-loss {other}: allowed hold or free-run"),
+    };
+    let (source, input) = match spec.split_once('=') {
+        None if spec == "artnet" => (
+            ChaseSource::ArtNet,
+            Some(TimecodeInput::ArtNet(std::net::SocketAddr::from((
+                [0, 0, 0, 0],
+                vplanet::osc::timecode::ART_NET_PORT,
+            )))),
+        ),
+        None if spec == "osc" => {
+            if a.osc.is_none() {
+                bail!("--chase osc: needs --osc [ADDR:]PORT to receive /vplanet/show/time");
+            }
+            (ChaseSource::Osc, None)
+        }
+        Some(("artnet", addr)) => (
+            ChaseSource::ArtNet,
+            Some(TimecodeInput::ArtNet(addr.parse().map_err(|_| {
+                anyhow::anyhow!("--chase artnet={addr}: expected ADDR:PORT, e.g. 0.0.0.0:6454")
+            })?)),
+        ),
+        Some(("mtc", device)) if !device.is_empty() => {
+            (ChaseSource::Mtc, Some(TimecodeInput::Mtc(device.into())))
+        }
+        _ => bail!(
+            "--chase {spec}: allowed artnet, artnet=ADDR:PORT, mtc=DEVICE (a raw MIDI \
+             device, e.g. /dev/snd/midiC1D0) or osc"
+        ),
+    };
+    let options = ChaseOptions {
+        lost_after_s: lost,
+        on_loss,
+        ..ChaseOptions::default()
+    };
+    Ok((Chase::new(source, options), input))
 }
 
 /// `--osc-feedback HOST:PORT` each resolved to one address (the first the name gives),

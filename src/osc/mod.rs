@@ -18,6 +18,7 @@ mod feedback;
 mod link;
 mod listener;
 mod parse;
+pub mod timecode;
 pub use feedback::{
     FEEDBACK_PERIOD_MS, MAX_SUBSCRIBERS, SUBSCRIPTION_TTL_S, Subscribers, state_messages,
 };
@@ -73,6 +74,8 @@ pub enum OscCommand {
     ShowPause,
     /// `/vplanet/show/cue i`: jump to cue `i` (0-based).
     ShowCue(u32),
+    /// `/vplanet/show/time t`: a sample of the chased clock (`vplanet show --chase osc`).
+    ShowTime(f64),
     /// `/vplanet/dome/<field> f`: any numeric dome setting of the field table.
     Dome(DomeNumber, f32),
     /// `/vplanet/quit`: a clean exit, settings saved.

@@ -130,6 +130,18 @@ pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
         "speed" => parse_speed(a, args),
         "fade" => parse_fade(a, args),
         "show/cue" => parse_cue(a, args),
+        "show/time" => {
+            count(a, args, 1..=1, "one float")?;
+            let t = float_arg(a, args, 0)?;
+            if t.is_finite() && (0.0..=86_400.0).contains(&t) {
+                Ok(OscCommand::ShowTime(t))
+            } else {
+                Err(out_of_range(
+                    a,
+                    format!("show time {t}: allowed 0..=86400 s"),
+                ))
+            }
+        }
         _ => match rest.strip_prefix("dome/") {
             Some(field) => parse_dome(a, field, args),
             None => Err(OscRejection::UnknownAddress(a.into())),

@@ -132,6 +132,10 @@ pub struct LiveShow {
     written: Option<Written>,
     jumped: Option<PassedKey>,
     pub(super) recording: Option<super::author::Recording>,
+    /// The external clock the show clock follows, if any (`vplanet show --chase`).
+    pub chase: Option<super::chase::Chase>,
+    /// The chase's state at the last tick (to see it change).
+    chase_state: Option<super::chase::ChaseState>,
 }
 
 impl LiveShow {
@@ -154,6 +158,8 @@ impl LiveShow {
             written: None,
             jumped: None,
             recording: None,
+            chase: None,
+            chase_state: None,
         };
         s.rebuild();
         s
@@ -296,6 +302,52 @@ impl LiveShow {
         Ok(out)
     }
 
+    /// A sample of the chased clock (`time_s` of the source, arrived `at`): the show
+    /// jumps back as its cue list does when the sample is a jump backward (the
+    /// actions to carry out are returned); otherwise the next [`Self::tick`] sets the
+    /// clock to the source's time. Without a chase: nothing.
+    pub fn chase_sample(&mut self, time_s: f64, at: std::time::Instant) -> Vec<ScheduledAction> {
+        let Some(chase) = self.chase.as_mut() else {
+            return Vec::new();
+        };
+        match chase.sample(time_s, at) {
+            Some(super::chase::SampleEffect::JumpBack) => self.seek(time_s),
+            _ => Vec::new(),
+        }
+    }
+
+    /// Jumps to show time `t` as the cue list jumps to a key: the run current at `t`
+    /// restarts (the key at or before `t`, or the first), the clock is set to `t`, and
+    /// the actions between that key and `t` come with the next tick.
+    fn seek(&mut self, t: f64) -> Vec<ScheduledAction> {
+        let index = self
+            .show
+            .file
+            .keys
+            .partition_point(|k| k.t_s <= t)
+            .saturating_sub(1);
+        let actions = self.jump(index).unwrap_or_default();
+        self.clock.time_s = t;
+        actions
+    }
+
+    /// The chase's state now and whether it changed since the last call: a chase that
+    /// locks plays the clock (`Some(true)`: Go), one that is lost with
+    /// [`super::chase::OnLoss::Hold`] stands it (`Some(false)`: Pause).
+    pub fn chase_transition(&mut self, now: std::time::Instant) -> Option<bool> {
+        use super::chase::{ChaseState, OnLoss};
+        let state = self.chase.as_ref()?.state(now);
+        let before = self.chase_state.replace(state);
+        if before == Some(state) {
+            return None;
+        }
+        match state {
+            ChaseState::Locked => Some(true),
+            ChaseState::Lost(OnLoss::Hold) => Some(false),
+            ChaseState::Lost(OnLoss::FreeRun) | ChaseState::Waiting => None,
+        }
+    }
+
     /// One frame: sees what the operator changed by hand since the last frame (those
     /// fields are held), advances the clock by `wall_s`, collects the actions and keys
     /// passed, and writes the show's values at the new show time into `dome` (the
@@ -303,7 +355,15 @@ impl LiveShow {
     pub fn tick(&mut self, wall_s: f64, dome: &mut DomeSettings, speed: f64) -> LiveTick {
         self.take_over(dome, speed);
         let before = self.clock.time_s;
-        self.clock.advance(wall_s);
+        match self.chase.as_ref() {
+            // Chasing: the source's time (the clock stands until the first sample).
+            Some(chase) => {
+                if let Some(t) = chase.time_at(std::time::Instant::now()) {
+                    self.clock.time_s = t;
+                }
+            }
+            None => self.clock.advance(wall_s),
+        }
         let t = self.clock.time_s;
         let mut events = Vec::new();
         while let Some(e) = self.events.get(self.next_event) {

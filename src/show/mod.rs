@@ -10,12 +10,13 @@
 //! - [`builtin`]: the shows in `assets/shows/`, embedded in the binary.
 //! - [`live`]: the live player ([`LiveShow`]: show clock, actions as keys pass, jumps,
 //!   blackout, the operator's take-over); [`author`]: editing keys live and saving the
-//!   file atomically.
+//!   file atomically; [`chase`]: the clock following an external timecode.
 //!
 //! Plain data and arithmetic: no GPU, window or UI dependency.
 
 pub mod author;
 pub mod builtin;
+pub mod chase;
 pub mod fields;
 pub mod live;
 pub mod parse;
@@ -25,6 +26,7 @@ pub mod timeline;
 use std::path::Path;
 
 pub use author::{AuthorError, Recording};
+pub use chase::{Chase, ChaseOptions, ChaseSource, ChaseState, OnLoss};
 pub use live::{LiveField, LiveShow, LiveTick, NoSuchCue, PassedKey, ShowClock};
 pub use parse::{Key, ShowFile};
 pub use plan::{FramePlan, ScheduledAction, ShowPresets, SimAction};

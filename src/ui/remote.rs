@@ -84,7 +84,7 @@ impl Console {
     pub fn apply_remote(&mut self, cmd: OscCommand) -> Result<(), OscRejection> {
         let show_error = |address: &str, e: ShowCommandError| match e {
             ShowCommandError::NoShow => OscRejection::NoShow(address.into()),
-            ShowCommandError::Cue(e) => OscRejection::OutOfRange {
+            e => OscRejection::OutOfRange {
                 address: address.into(),
                 reason: e.to_string(),
             },
@@ -99,6 +99,11 @@ impl Console {
                 return self
                     .show_pause()
                     .map_err(|e| show_error("/vplanet/show/pause", e));
+            }
+            OscCommand::ShowTime(t) => {
+                return self
+                    .show_time_sample(t, std::time::Instant::now())
+                    .map_err(|e| show_error("/vplanet/show/time", e));
             }
             OscCommand::ShowCue(i) => {
                 return self
@@ -162,7 +167,10 @@ impl Console {
                 vec![Intent::Console(Box::new(console))]
             }
             // Carried out by `apply_remote` through the show panel.
-            OscCommand::ShowGo | OscCommand::ShowPause | OscCommand::ShowCue(_) => Vec::new(),
+            OscCommand::ShowGo
+            | OscCommand::ShowPause
+            | OscCommand::ShowCue(_)
+            | OscCommand::ShowTime(_) => Vec::new(),
         })
     }
 }

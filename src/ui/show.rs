@@ -20,6 +20,34 @@ pub enum ShowCommandError {
     /// A jump past the show's last key.
     #[error(transparent)]
     Cue(#[from] NoSuchCue),
+    /// A time for a chase of another source (or none).
+    #[error("the show does not chase OSC time (vplanet show --show ... --chase osc)")]
+    NotChasingOsc,
+}
+
+/// The chase in words: the source, its state and rate, and the show clock's offset from
+/// the source's time now.
+fn chase_line(chase: &crate::show::Chase, clock_s: f64) -> RichText {
+    use crate::show::{ChaseState, OnLoss};
+    let now = std::time::Instant::now();
+    let (state, colour) = match chase.state(now) {
+        ChaseState::Waiting => ("waiting for time", Color32::from_rgb(240, 190, 60)),
+        ChaseState::Locked => ("locked", Color32::from_rgb(90, 200, 120)),
+        ChaseState::Lost(OnLoss::Hold) => ("LOST: holding", Color32::from_rgb(240, 90, 80)),
+        ChaseState::Lost(OnLoss::FreeRun) => ("LOST: free-running", Color32::from_rgb(240, 90, 80)),
+    };
+    let rate = chase
+        .rate_hz()
+        .map_or("-".to_string(), |r| format!("{r:.1} Hz"));
+    let offset = chase
+        .time_at(now)
+        .map_or("-".to_string(), |t| format!("{:+.3} s", clock_s - t));
+    RichText::new(format!(
+        "chasing {}: {state}, {rate}, offset {offset} ({} samples)",
+        chase.source.name(),
+        chase.samples()
+    ))
+    .color(colour)
 }
 
 /// The show panel: the console's side of a live show, which it owns.
@@ -168,6 +196,9 @@ impl ShowPanel {
                 );
             }
         });
+        if let Some(chase) = &live.chase {
+            ui.label(chase_line(chase, live.clock.time_s));
+        }
     }
 
     /// The cue list: the current key highlighted, each key's time (editable) and Jump.
@@ -347,6 +378,40 @@ impl Console {
         Ok(())
     }
 
+    /// A sample of the chased clock from OSC (`/vplanet/show/time`); refused unless
+    /// the show chases OSC time.
+    pub fn show_time_sample(
+        &mut self,
+        time_s: f64,
+        at: std::time::Instant,
+    ) -> Result<(), ShowCommandError> {
+        let s = self.show.as_mut().ok_or(ShowCommandError::NoShow)?;
+        let chases_osc = s
+            .live
+            .chase
+            .as_ref()
+            .is_some_and(|c| c.source == crate::show::ChaseSource::Osc);
+        if !chases_osc {
+            return Err(ShowCommandError::NotChasingOsc);
+        }
+        self.chase_samples(&[(time_s, at)]);
+        Ok(())
+    }
+
+    /// Samples of the chased clock (time, arrival), in order: each that is a jump back
+    /// restarts the run current there, as the cue list's jump does. Without a chase:
+    /// nothing.
+    pub fn chase_samples(&mut self, samples: &[(f64, std::time::Instant)]) {
+        let Some(s) = self.show.as_mut() else {
+            return;
+        };
+        let mut intents = Vec::new();
+        for &(t, at) in samples {
+            intents.extend(sim_intents(s.live.chase_sample(t, at)));
+        }
+        self.apply_all(intents);
+    }
+
     /// Jumps to key `index` (see [`LiveShow::jump`]).
     pub fn show_cue(&mut self, index: usize) -> Result<(), ShowCommandError> {
         let s = self.show.as_mut().ok_or(ShowCommandError::NoShow)?;
@@ -367,6 +432,18 @@ impl Console {
             .is_some_and(|s| s.go_when_ready && state_shown)
         {
             let _ = self.show_go();
+        }
+        // A chase that locks is Go; one lost with "hold" is Pause.
+        if let Some(go) = self
+            .show
+            .as_mut()
+            .and_then(|s| s.live.chase_transition(std::time::Instant::now()))
+        {
+            let _ = if go {
+                self.show_go()
+            } else {
+                self.show_pause()
+            };
         }
         let s = self.show.as_mut()?;
         let settings = &mut self.view.settings;
