@@ -1,7 +1,8 @@
-//! Conservation and convergence against references that do not come from the code: the
-//! angular momentum of the rotating cloud in vacuum over the flagship's run, and the
-//! leapfrog's second order in time on the cold collapse, whose exact homologous solution
-//! is known (run in release: `cargo test --release --test conservation`).
+//! Conservation and convergence: the angular momentum of the rotating cloud in vacuum
+//! over the flagship's run, and the leapfrog's second order in time on the cold
+//! collapse, the finest run against the exact homologous solution and the coarser runs'
+//! time error against the finest (run in release:
+//! `cargo test --release --test conservation`).
 
 mod common;
 
@@ -10,12 +11,14 @@ use vplanet::sim::Simulation;
 
 #[test]
 fn the_rotating_cloud_in_vacuum_keeps_its_angular_momentum_to_t_6() {
-    // The flagship (isolated gravity, vacuum surface, NGP, relative delta = 0.5) at
-    // 64^3 cells and 100k particles, to t = 6, when the
-    // two arms have formed. Gravity by the zero-padded FFT and the vacuum surface's
-    // pressure both act along grid axes, so L_z is not conserved to round-off: the
-    // torques of the grid's anisotropy make it drift, and this bounds that drift. A
-    // particle that leaves the grid coasts and keeps its own L_z exactly.
+    // The flagship as its preset runs it (isolated gravity with four coarse levels
+    // around the grid, vacuum surface, NGP, relative delta = 0.5) at 64^3 cells and
+    // 100k particles (so 16 cells per level), to t = 6, when the two arms have formed.
+    // Gravity by the zero-padded FFT on the grid and on each level, and the vacuum
+    // surface's pressure, act along grid axes, so L_z is not conserved to round-off:
+    // the torques of the grids' anisotropy make it drift, and this bounds that drift. A
+    // particle that leaves the grid is kicked by its level's field (beyond the levels,
+    // by their monopole and quadrupole), which torques it too.
     let p = preset(
         "two-arms",
         &["simulation.grid=64", "simulation.particles=100000"],
@@ -37,10 +40,10 @@ fn the_rotating_cloud_in_vacuum_keeps_its_angular_momentum_to_t_6() {
         "L_z {l0:.5}: max |dL_z| / L_z = {worst:.2e} at t = {at_worst:.2} ({} steps)",
         sim.step_count()
     );
-    // Measured 5.6e-3 at this resolution (5.1e-3 with four coarse levels; 2.0e-3 at
-    // the flagship's 128^3 and 1M particles), largest at the end: the drift
-    // accumulates. 1e-2 is a 1.8x margin. A torque from a sign error in one axis of the flux or of the
-    // gradient gives percents within a rotation (t ~ 6 is one turn of the cloud).
+    // Measured 5.04e-3 (at t = 6.01, the last of 612 steps: the drift accumulates);
+    // 5.59e-3 with `levels = 0`. 1e-2 is a 2x margin. A torque from a sign error in one
+    // axis of the flux or of the gradient gives percents within a rotation (t ~ 6 is
+    // one turn of the cloud).
     assert!(worst < 1e-2, "L_z drifted by {worst:e} of its start");
 }
 
@@ -130,7 +133,9 @@ fn the_leapfrog_is_second_order_in_time_on_the_cold_collapse() {
         "mean r / r0 {mean} vs exact {exact}"
     );
     // The time error alone: the same run at fewer steps against the reference (same
-    // particles, same grid, so the spatial error cancels). Second order: halving the step
+    // particles, same grid, so the spatial error cancels; against an exact answer, with
+    // the Courant rule's own steps, in `sim::integrator`'s unit test on a Kepler
+    // orbit). Second order: halving the step
     // divides it by 4, i.e. by (1 - 1/1024) / (1/4 - 1/1024) = 4.01 and
     // (1/4 - 1/1024) / (1/16 - 1/1024) = 4.05 given the reference's own time error.
     let errors: Vec<f64> = [10u32, 20, 40]

@@ -192,8 +192,9 @@ fn isolated_momentum_is_conserved_to_round_off() {
                 worst = worst.max(p / d.momentum_scale);
             }
             println!("isolated {model} {kernel}: max |P| / sum m|v| = {worst:.2e}");
-            // As for the periodic solver: f32 round-off ~1e-8; a leak ~1e-3.
-            assert!(worst < 1e-5, "{model} {kernel}: {worst:e}");
+            // f32 round-off: measured 2.7e-9 (isothermal CIC) to 7.9e-9 (kinetic TSC) over
+            // the 100 steps. 1e-7 is 13x the largest; a self-force leak gives ~1e-3.
+            assert!(worst < 1e-7, "{model} {kernel}: {worst:e}");
         }
     }
 }

@@ -348,7 +348,9 @@ fn bit_identical_with(p: &Preset) {
         off_grid > 100,
         "the test needs particles off the grid ({off_grid})"
     );
-    for threads in [2, 3] {
+    // Three and eight threads oversubscribe a 2-core machine: the split of the work
+    // changes, the bits must not.
+    for threads in [2, 3, 8] {
         assert_eq!(run(threads).0, one, "{threads} threads");
     }
     // A restore of the checkpoint continues as the uninterrupted run.

@@ -402,13 +402,15 @@ fn same_seed_gives_identical_runs_on_one_two_three_and_eight_threads() {
                 sim.step().unwrap();
                 rows.push(sim.diagnostics());
             }
-            (rows, sim.particles().x.clone(), sim.particles().vz.clone())
+            (rows, sim.checkpoint())
         })
     };
     let one = run(1);
     // Bit-identical, not close: every reduction uses fixed chunks summed in order. Three
     // and eight threads oversubscribe this 2-core machine: the split of work between
-    // threads changes, the bits must not.
+    // threads changes, the bits must not. The checkpoint is the whole state a run
+    // continues from (every particle field in its order, time, step, last step, sort
+    // state, the Courant maxima); the grids are computed from it.
     for threads in [2, 3, 8] {
         let other = run(threads);
         assert!(
@@ -416,8 +418,8 @@ fn same_seed_gives_identical_runs_on_one_two_three_and_eight_threads() {
             "diagnostics differ between 1 and {threads} threads"
         );
         assert!(
-            one.1 == other.1 && one.2 == other.2,
-            "particles differ between 1 and {threads} threads"
+            one.1 == other.1,
+            "the state (checkpoint) differs between 1 and {threads} threads"
         );
     }
 }

@@ -1,12 +1,15 @@
 //! Time integration: the Courant step, the fused interpolate-kick-drift-wrap pass of
 //! the leapfrog, the sort by cell, and the step loop ([`Simulation::step`],
 //! [`Simulation::advance_past`]). The run only ever takes its own Courant steps: no
-//! output time shortens a step (outputs are predicted, `output.rs`).
+//! output time shortens a step (outputs are predicted, `output.rs`). The Courant rule,
+//! the leapfrog's kick and one particle's kick and drift are free functions of their
+//! inputs, so that the unit test drives them with an exact force (a Kepler orbit).
 
 use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::config::SimulationConfig;
 use super::diagnostics::CHUNK;
 use super::grid::GridShape;
 use super::initial::wrap_position;
@@ -29,29 +32,81 @@ pub(super) fn deposit_grouping(sorter: &CellSorter, drift_since_sort: f64) -> ke
     }
 }
 
+/// The Courant rule of the run's parameters `s` on cells of side `cell_size`:
+/// `cfl h / signal_speed` (the signal speed max|u| + c), limited by
+/// `cfl sqrt(h / max_accel)` and by `max_time_step` where that is set. Where nothing
+/// moves and nothing pushes any step is exact: the step is then one cell per unit
+/// velocity, `cfl h`.
+pub(super) fn courant_rule(
+    s: &SimulationConfig,
+    cell_size: f64,
+    signal_speed: f64,
+    max_accel: f64,
+) -> f64 {
+    let h = cell_size;
+    let mut dt = f64::INFINITY;
+    if signal_speed > 0.0 {
+        dt = s.cfl * h / signal_speed;
+    }
+    if max_accel > 0.0 {
+        dt = dt.min(s.cfl * (h / max_accel).sqrt());
+    }
+    if s.max_time_step > 0.0 {
+        dt = dt.min(s.max_time_step);
+    }
+    if !dt.is_finite() {
+        dt = s.cfl * h;
+    }
+    dt
+}
+
+/// The leapfrog's kick before a step of `dt` that follows one of `last_time_step`: half
+/// of each, so that the velocities stay half a step ahead of the positions. The first
+/// step (after none) kicks by `dt / 2`, from the initial velocities to the half step.
+pub(super) fn leapfrog_kick(last_time_step: f64, dt: f64) -> f64 {
+    0.5 * (last_time_step + dt)
+}
+
+/// One particle's kick and drift: `u = v + kick a`, then `x + drift u`, wrapped into the
+/// box of sides `l` unless `ISOLATED`. Returns the new position and velocity `u`. The
+/// eight-lane twin is `block::kick_drift_block` (the same operations in the same order).
+#[inline(always)]
+pub(super) fn kick_drift_one<const ISOLATED: bool>(
+    x: [f32; 3],
+    v: [f32; 3],
+    a: [f32; 3],
+    kick: f32,
+    drift: f32,
+    l: [f32; 3],
+) -> ([f32; 3], [f32; 3]) {
+    let u = [v[0] + kick * a[0], v[1] + kick * a[1], v[2] + kick * a[2]];
+    let moved = [
+        x[0] + drift * u[0],
+        x[1] + drift * u[1],
+        x[2] + drift * u[2],
+    ];
+    if ISOLATED {
+        (moved, u)
+    } else {
+        let wrapped = [
+            wrap_position(moved[0], l[0]),
+            wrap_position(moved[1], l[1]),
+            wrap_position(moved[2], l[2]),
+        ];
+        (wrapped, u)
+    }
+}
+
 impl Simulation {
-    /// The time step the next step will take:
-    /// `cfl h / (max|u| + c)`, limited by `cfl sqrt(h / max|a|)` and `max_time_step`.
+    /// The time step the next step will take: [`courant_rule`] on the last kick's
+    /// max |u| (plus the max sound speed) and max |a|.
     pub fn courant_time_step(&self) -> f64 {
-        let s = &self.preset.simulation;
-        let h = self.shape.cell_size as f64;
-        let mut dt = f64::INFINITY;
-        let signal = self.stats.max_speed + self.stats.max_sound_speed;
-        if signal > 0.0 {
-            dt = s.cfl * h / signal;
-        }
-        if self.stats.max_accel > 0.0 {
-            dt = dt.min(s.cfl * (h / self.stats.max_accel).sqrt());
-        }
-        if s.max_time_step > 0.0 {
-            dt = dt.min(s.max_time_step);
-        }
-        if !dt.is_finite() {
-            // Nothing moves and nothing pushes: any step is exact; take one cell per unit
-            // velocity.
-            dt = s.cfl * h;
-        }
-        dt
+        courant_rule(
+            &self.preset.simulation,
+            self.shape.cell_size as f64,
+            self.stats.max_speed + self.stats.max_sound_speed,
+            self.stats.max_accel,
+        )
     }
 
     /// Advances by one Courant step. This is the only way the state moves: outputs at
@@ -70,7 +125,7 @@ impl Simulation {
         self.times = PhaseTimes::default();
 
         let t = Instant::now();
-        let kick = 0.5 * (self.last_time_step + dt);
+        let kick = leapfrog_kick(self.last_time_step, dt);
         if let Some(super::Eos::Ideal { gamma }) = self.eos {
             // The flux's dissipation over the same kick, at the same positions.
             self.heat_particles(kick as f32, gamma);
@@ -343,21 +398,12 @@ impl KickDriftChunk<'_> {
             } else {
                 kernel::interpolate_w::<W>(shape, field, px, py, pz)
             };
-            let ux = self.vx[i] + kick * f[0];
-            let uy = self.vy[i] + kick * f[1];
-            let uz = self.vz[i] + kick * f[2];
-            self.vx[i] = ux;
-            self.vy[i] = uy;
-            self.vz[i] = uz;
-            if ISOLATED {
-                self.x[i] = px + drift * ux;
-                self.y[i] = py + drift * uy;
-                self.z[i] = pz + drift * uz;
-            } else {
-                self.x[i] = wrap_position(px + drift * ux, l[0]);
-                self.y[i] = wrap_position(py + drift * uy, l[1]);
-                self.z[i] = wrap_position(pz + drift * uz, l[2]);
-            }
+            let v = [self.vx[i], self.vy[i], self.vz[i]];
+            let a = [f[0], f[1], f[2]];
+            let (moved, [ux, uy, uz]) =
+                kick_drift_one::<ISOLATED>([px, py, pz], v, a, kick, drift, l);
+            [self.vx[i], self.vy[i], self.vz[i]] = [ux, uy, uz];
+            [self.x[i], self.y[i], self.z[i]] = moved;
             let v2 = ux * ux + uy * uy + uz * uz;
             let a2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
             finite &= (v2 + a2).is_finite();
@@ -421,5 +467,109 @@ impl KickDriftChunk<'_> {
             unsafe { block::kick_drift_block(k, [x, y, z], [vx, vy, vz], &f, &mut max) };
         }
         max
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{courant_rule, kick_drift_one, leapfrog_kick};
+    use crate::sim::config::SimulationConfig;
+
+    /// Eccentricity of the test orbit: its speed and acceleration change by 3x and 9x
+    /// between pericentre and apocentre, so the Courant step changes along it.
+    const ECCENTRICITY: f64 = 0.5;
+    /// The "cell size" of the Courant rule on this orbit (semi-major axis 1): at 0.8, its
+    /// acceleration limit sets 27-29 % of the steps (around the pericentre and the
+    /// apocentre, where v^2 / |a| = 0.75 < h), its speed limit the others.
+    const CELL: f64 = 0.8;
+
+    /// The Kepler orbit of GM = 1, semi-major axis 1 and [`ECCENTRICITY`], at pericentre
+    /// on the x axis at t = 0 and moving along +y (period 2 pi): the exact position at
+    /// `t`, from Kepler's equation M = E - e sin E solved by Newton's method.
+    fn kepler_position(t: f64) -> [f64; 3] {
+        let e = ECCENTRICITY;
+        let mean = t.rem_euclid(std::f64::consts::TAU);
+        let mut ecc = mean;
+        for _ in 0..50 {
+            ecc -= (ecc - e * ecc.sin() - mean) / (1.0 - e * ecc.cos());
+        }
+        [ecc.cos() - e, (1.0 - e * e).sqrt() * ecc.sin(), 0.0]
+    }
+
+    /// The point mass's acceleration -x / |x|^3 (GM = 1), in f64 and rounded to f32 as
+    /// the field the fused pass interpolates.
+    fn point_mass(x: [f32; 3]) -> [f32; 3] {
+        let x = x.map(f64::from);
+        let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+        x.map(|c| (-c / (r * r * r)) as f32)
+    }
+
+    fn norm(v: [f32; 3]) -> f64 {
+        (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() as f64
+    }
+
+    /// The orbit integrated to `t_end` as `Simulation::step` moves a particle: each step
+    /// the Courant rule at Courant number `cfl` on the last kick's |u| and |a| (at the
+    /// start, the initial ones), the leapfrog's kick, then the fused pass's kick and
+    /// drift in f32 with the force at the current position. Returns the distance from
+    /// the exact orbit at the first step at or past `t_end` (exact at that step's time),
+    /// and the steps taken.
+    fn kepler_error(cfl: f64, t_end: f64) -> (f64, u32) {
+        let s = SimulationConfig {
+            cfl,
+            ..SimulationConfig::default()
+        };
+        let e = ECCENTRICITY;
+        let mut x = [(1.0 - e) as f32, 0.0, 0.0];
+        let mut v = [0.0, ((1.0 + e) / (1.0 - e)).sqrt() as f32, 0.0];
+        let (mut speed, mut accel) = (norm(v), norm(point_mass(x)));
+        let (mut t, mut last, mut steps) = (0.0f64, 0.0f64, 0u32);
+        while t < t_end {
+            let dt = courant_rule(&s, CELL, speed, accel);
+            let kick = leapfrog_kick(last, dt);
+            let a = point_mass(x);
+            (x, v) = kick_drift_one::<true>(x, v, a, kick as f32, dt as f32, [0.0; 3]);
+            (speed, accel) = (norm(v), norm(a));
+            t += dt;
+            last = dt;
+            steps += 1;
+        }
+        let exact = kepler_position(t);
+        let error = (0..3)
+            .map(|d| (f64::from(x[d]) - exact[d]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        (error, steps)
+    }
+
+    /// The leapfrog with the run's own step rule is second order against an exact
+    /// answer: the simulation's PM force has a spatial error that does not shrink with
+    /// the step (tests/conservation.rs measures the time error there against a
+    /// numerical reference), a point mass's force has none.
+    #[test]
+    fn halving_the_courant_number_divides_the_error_on_a_kepler_orbit_by_four() {
+        // To t = 8, past one turn (2 pi): after exactly one turn a wrong start's error
+        // vanishes to first order (a radial kick at pericentre leaves the period
+        // unchanged), so the test ends elsewhere.
+        let t_end = 8.0;
+        let runs: Vec<(f64, u32)> = [0.125, 0.0625, 0.03125]
+            .iter()
+            .map(|&cfl| kepler_error(cfl, t_end))
+            .collect();
+        let ratios = [runs[0].0 / runs[1].0, runs[1].0 / runs[2].0];
+        println!("Kepler orbit to t = {t_end}, cfl 1/8, 1/16, 1/32: (error, steps) {runs:?}");
+        println!("error ratios {ratios:?}");
+        // Measured: errors 8.2e-2, 2.07e-2, 5.27e-3 (80, 160, 319 steps), ratios 3.95 and
+        // 3.93; the terms beyond second order and the last step's overshoot past t_end
+        // (less than one step) keep them a few percent off 4. 4 +- 0.6 fails a
+        // first-order kick, measured: a full first kick (dt instead of dt / 2) 1.26 and
+        // 1.53; a kick of the coming step alone (dt instead of the mean of the two
+        // steps) 1.80 and 1.87; of the last step alone 2.16 and 2.04.
+        for r in ratios {
+            assert!(
+                (r - 4.0).abs() < 0.6,
+                "error ratios {ratios:?} ((error, steps) {runs:?})"
+            );
+        }
     }
 }

@@ -1,4 +1,7 @@
-//! Shared helpers of the render and export tests (included with `#[path]`).
+//! Shared helpers of the render tests (included with `#[path]`).
+// Each `render_*` test binary compiles its own copy of this module and uses a different
+// subset of it (`render_caps.rs` only `gpu`), so each would warn about the rest; every
+// item here has a user in some binary.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -136,13 +139,6 @@ pub fn render_linear(
         .collect()
 }
 
-/// Compares `actual` with the reference PNG `tests/golden/NAME.png`.
-///
-/// Passes when the mean absolute difference over all channels is at most `max_mean`
-/// (in 8-bit code values) and at most `max_bad_fraction` of the pixels differ by more
-/// than 16 code values in some channel. `BLESS=1` rewrites the reference; a missing
-/// reference is written and the test fails (commit it). On failure writes
-/// `target/test-images/NAME.actual.png` and `NAME.difference.png` (|diff| × 8).
 /// The reference image `tests/golden/NAME.png` (of `size`), or `None` after `BLESS=1`
 /// rewrote it with `actual`. A missing reference is written and the test fails.
 fn reference_image(name: &str, size: [u32; 2], actual: &[u8]) -> Option<Vec<u8>> {
@@ -164,48 +160,6 @@ fn reference_image(name: &str, size: [u32; 2], actual: &[u8]) -> Option<Vec<u8>>
     let (ref_size, expected) = load_rgba8(&reference);
     assert_eq!(ref_size, size, "reference {name} has another size");
     Some(expected)
-}
-
-pub fn compare_golden(
-    name: &str,
-    size: [u32; 2],
-    actual: &[u8],
-    max_mean: f64,
-    max_bad_fraction: f64,
-) {
-    let Some(expected) = reference_image(name, size, actual) else {
-        return;
-    };
-    let mut sum = 0u64;
-    let mut bad = 0usize;
-    let mut diff = Vec::with_capacity(actual.len());
-    for (a, e) in actual.chunks_exact(4).zip(expected.chunks_exact(4)) {
-        let mut worst = 0u8;
-        for c in 0..3 {
-            let d = a[c].abs_diff(e[c]);
-            sum += u64::from(d);
-            worst = worst.max(d);
-            diff.push(d.saturating_mul(8));
-        }
-        diff.push(255);
-        if worst > 16 {
-            bad += 1;
-        }
-    }
-    let pixels = (size[0] * size[1]) as f64;
-    let mean = sum as f64 / (pixels * 3.0);
-    let bad_fraction = bad as f64 / pixels;
-    eprintln!("golden {name}: mean |diff| {mean:.4}, pixels off by >16: {bad_fraction:.5}");
-    if mean > max_mean || bad_fraction > max_bad_fraction {
-        let dir = out_dir();
-        save_rgba8(&dir.join(format!("{name}.actual.png")), size, actual);
-        save_rgba8(&dir.join(format!("{name}.difference.png")), size, &diff);
-        panic!(
-            "{name} differs from its reference: mean {mean:.4} (max {max_mean}), bad fraction \
-             {bad_fraction:.5} (max {max_bad_fraction}); see {} (re-bless with BLESS=1)",
-            dir.display()
-        );
-    }
 }
 
 /// What a dome picture means, measured in linear light: how much light there is, where
