@@ -140,7 +140,8 @@ impl Default for ExportOptions {
     }
 }
 
-fn invalid(
+/// An [`ExportError::InvalidOption`] (the video's checks use it too).
+pub(super) fn invalid(
     flag: &'static str,
     value: impl ToString,
     reason: &'static str,

@@ -13,6 +13,7 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 use serde::{Deserialize, Serialize};
 
 use super::ExportError;
+use super::options::invalid;
 use super::png_out::Pixels;
 
 /// The environment variable naming the ffmpeg program (default: `ffmpeg` on `PATH`).
@@ -127,20 +128,6 @@ pub struct VideoSpec {
     pub codec: Option<VideoCodec>,
     /// Constant-rate factor of h264/hevc (`None`: 18 for h264, 20 for hevc).
     pub crf: Option<u8>,
-}
-
-fn invalid(
-    flag: &'static str,
-    value: impl ToString,
-    reason: &'static str,
-    allowed: impl ToString,
-) -> ExportError {
-    ExportError::InvalidOption {
-        flag,
-        value: value.to_string(),
-        reason,
-        allowed: allowed.to_string(),
-    }
 }
 
 impl VideoSpec {
