@@ -51,7 +51,8 @@ fn art_net_stream_drives_the_clock_within_a_frame() {
     let rx = TimecodeReceiver::art_net("127.0.0.1:0".parse().unwrap()).unwrap();
     let to: std::net::SocketAddr = rx.origin.trim_start_matches("Art-Net on ").parse().unwrap();
     let sent: Sent = Arc::default();
-    let stop_at = 57.0;
+    // 60 s checked (the loop stops half a second before the stream).
+    let stop_at = 60.5;
     let sender = {
         let sent = sent.clone();
         std::thread::spawn(move || {
@@ -223,4 +224,46 @@ fn mtc_through_a_fifo_drives_the_clock() {
     assert_eq!((counts.samples, counts.malformed), (31, 1), "{counts:?}");
     drop(rx);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The shipped `two-arms` show chased from a timecode stream (30 frames per second)
+/// writes, frame by frame, exactly what the free-running show writes at the same show
+/// times: the dome settings, the show's frame (caption, time scale), the simulation
+/// actions and the keys passed. The dome frame is a function of these and of the
+/// simulation's state, so the chased show draws the free-running show's frames.
+#[test]
+fn chased_show_writes_the_free_running_shows_values() {
+    use vplanet::render::DomeSettings;
+    use vplanet::show::{Base, LiveShow, Show};
+    let file = vplanet::show::load_file("two-arms").unwrap();
+    let show = Show::new(file, Base::default());
+    let presets = show
+        .load_presets(None, &["simulation.particles=4096".into()])
+        .unwrap();
+    let mut free = LiveShow::new(show.clone(), presets.clone(), None);
+    let mut chased = LiveShow::new(show.clone(), presets, None);
+    chased.chase = Some(Chase::new(ChaseSource::ArtNet, ChaseOptions::default()));
+    free.go();
+    let (mut dome_free, mut dome_chased) = (DomeSettings::default(), DomeSettings::default());
+    // Samples whose arrival is still to come: the chased clock is exactly the source's
+    // time (no run-on between sample and tick), so both clocks meet exactly.
+    let arrival = Instant::now() + Duration::from_secs(3600);
+    let frames = (show.duration_s() * FPS).ceil() as u64 + 30;
+    let mut actions = 0;
+    for k in 0..=frames {
+        let t = k as f64 / FPS;
+        assert!(
+            chased.chase_sample(t, arrival).is_empty(),
+            "not a jump at {t}"
+        );
+        let c = chased.tick(1.0 / FPS, &mut dome_chased, 1.0);
+        assert_eq!(chased.clock.time_s, t);
+        let wall = t - free.clock.time_s;
+        let f = free.tick(wall, &mut dome_free, 1.0);
+        assert_eq!(free.clock.time_s, t, "the free clock at frame {k}");
+        assert_eq!(c, f, "frame {k} (t = {t})");
+        assert_eq!(dome_chased, dome_free, "dome settings at t = {t}");
+        actions += c.events.len();
+    }
+    assert!(actions >= 1, "the show's restart at its first key");
 }

@@ -88,7 +88,11 @@ fn refusals_are_typed_and_ranges_are_the_consoles() {
         OscRejection::Arguments { .. }
     ));
     assert!(matches!(
-        err("/vplanet/pause", vec![Int(1)]),
+        err("/vplanet/pause", vec![Int(1), Int(0)]),
+        OscRejection::Arguments { .. }
+    ));
+    assert!(matches!(
+        err("/vplanet/resume", vec![Int(1)]),
         OscRejection::Arguments { .. }
     ));
     assert!(matches!(
