@@ -156,7 +156,8 @@ fn art_net_stream_drives_the_clock_within_a_frame() {
 
     let counts = rx.counts();
     let frames = (stop_at * FPS) as u64;
-    let noise = frames / 10;
+    // Noise went with every tenth frame, from the first.
+    let noise = frames.div_ceil(10);
     assert!(
         counts.samples + counts.dropped_full >= frames - 30,
         "{counts:?}"
@@ -249,7 +250,7 @@ fn chased_show_writes_the_free_running_shows_values() {
     // time (no run-on between sample and tick), so both clocks meet exactly.
     let arrival = Instant::now() + Duration::from_secs(3600);
     let frames = (show.duration_s() * FPS).ceil() as u64 + 30;
-    let mut actions = 0;
+    let mut passed = 0;
     for k in 0..=frames {
         let t = k as f64 / FPS;
         assert!(
@@ -263,7 +264,11 @@ fn chased_show_writes_the_free_running_shows_values() {
         assert_eq!(free.clock.time_s, t, "the free clock at frame {k}");
         assert_eq!(c, f, "frame {k} (t = {t})");
         assert_eq!(dome_chased, dome_free, "dome settings at t = {t}");
-        actions += c.events.len();
+        passed += c.passed.len();
     }
-    assert!(actions >= 1, "the show's restart at its first key");
+    assert_eq!(
+        passed,
+        show.file.keys.len(),
+        "every key passed once, in both"
+    );
 }
