@@ -43,6 +43,7 @@ fn reduced_sweep_grows_four_arms_not_two_and_forgets_delta() {
         until: 6.0,
         snapshot_every: 1.0,
         diag_every: 10,
+        seed: vplanet::analysis::study::DEFAULT_SEED,
     };
     let out = out_dir("reproduce-modes");
     let cost = study::run(&spec, &out, |_, _| {}).expect("run");
@@ -139,6 +140,7 @@ fn in_a_larger_box_a_two_armed_bar_grows_instead() {
         until: 6.0,
         snapshot_every: 1.0,
         diag_every: 10,
+        seed: vplanet::analysis::study::DEFAULT_SEED,
     };
     let out = out_dir("reproduce-bigbox");
     study::run(&spec, &out, |_, _| {}).expect("run");
@@ -184,6 +186,7 @@ fn reproduce_rejects_bad_flags_before_any_work() {
         (vec!["--readings", "both"], "--readings both"),
         (vec!["--grid", "4"], "--grid 4"),
         (vec!["--box-size", "1"], "--box-size 1"),
+        (vec!["--seed", "0"], "--seed 0"),
         (
             vec!["--until", "2", "--figure-time", "3"],
             "--figure-time 3",
@@ -210,4 +213,37 @@ fn reproduce_rejects_bad_flags_before_any_work() {
             out.display()
         );
     }
+}
+
+/// A seed other than the presets' is in the run's name (so one output directory holds
+/// several realisations) and in its preset; the presets' own seed adds nothing to the
+/// name, so earlier runs keep theirs; names read back to the same seed.
+#[test]
+fn a_seed_names_its_run_and_sets_its_preset() {
+    let spec = RunSpec {
+        delta: 0.5,
+        reading: DispersionMode::Relative,
+        particles: 125_000,
+        kernel: KernelKind::Ngp,
+        grid: 64,
+        box_size: 3.2,
+        isolated: true,
+        levels: 4,
+        surface: Surface::Vacuum,
+        reconstruction: Reconstruction::Constant,
+        until: 8.0,
+        snapshot_every: 0.5,
+        diag_every: 10,
+        seed: 3,
+    };
+    assert_eq!(spec.tag(), "relative-d0.5-n125000-ngp-g64-iso-lv4-s3");
+    assert_eq!(spec.preset().unwrap().simulation.seed, 3);
+    let back = study::parse_tag(&spec.tag()).expect("the tag reads back");
+    assert_eq!((back.seed, back.levels, back.isolated), (3, 4, true));
+    let default = RunSpec {
+        seed: vplanet::analysis::study::DEFAULT_SEED,
+        ..spec
+    };
+    assert_eq!(default.tag(), "relative-d0.5-n125000-ngp-g64-iso-lv4");
+    assert_eq!(study::parse_tag(&default.tag()).unwrap().seed, 1);
 }

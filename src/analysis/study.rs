@@ -74,7 +74,13 @@ pub struct RunSpec {
     pub snapshot_every: f64,
     /// Steps between diagnostics rows.
     pub diag_every: u64,
+    /// `simulation.seed`: the random realisation of the initial particles (the presets'
+    /// own is 1).
+    pub seed: i64,
 }
+
+/// The presets' own seed: runs with it keep their names (no `-s` suffix).
+pub const DEFAULT_SEED: i64 = 1;
 
 // The names below are the ones serde reads in presets (`snake_case`, the same rule strum
 // applies to the same variants; `tests` below checks the two agree for every variant).
@@ -168,8 +174,9 @@ impl RunSpec {
     }
 
     /// Directory name of the run (`-L<box>` is appended when the box is not the paper's,
-    /// `-iso` for isolated boundaries, `-lit` for the literal surface flux and `-lin` for
-    /// the linear reconstruction; the defaults add nothing, so older runs keep their names).
+    /// `-iso` for isolated boundaries, `-lit` for the literal surface flux, `-lin` for
+    /// the linear reconstruction, `-lv<N>` for coarse levels and `-s<N>` for a seed other
+    /// than the presets'; the defaults add nothing, so older runs keep their names).
     pub fn tag(&self) -> String {
         let mut t = format!(
             "{}-d{}-n{}-{}-g{}",
@@ -194,6 +201,9 @@ impl RunSpec {
         if self.levels > 0 {
             t.push_str(&format!("-lv{}", self.levels));
         }
+        if self.seed != DEFAULT_SEED {
+            t.push_str(&format!("-s{}", self.seed));
+        }
         t
     }
 
@@ -217,6 +227,7 @@ impl RunSpec {
                 format!("simulation.reconstruction={}", self.reconstruction_name()),
                 format!("simulation.levels={}", self.levels),
                 format!("initial.dispersion_mode={}", self.reading_name()),
+                format!("simulation.seed={}", self.seed),
             ],
         )
     }
@@ -547,6 +558,14 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
     let kernel = parse_kernel(it.next()?)?;
     let grid = it.next()?.strip_prefix('g')?.parse().ok()?;
     let mut rest: Vec<&str> = it.collect();
+    let seed = match rest.last().and_then(|t| t.strip_prefix('s')) {
+        Some(n) => {
+            let n = n.parse().ok()?;
+            rest.pop();
+            n
+        }
+        None => DEFAULT_SEED,
+    };
     let levels = match rest.last().and_then(|t| t.strip_prefix("lv")) {
         Some(n) => {
             let n = n.parse().ok()?;
@@ -592,6 +611,7 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
         until: 0.0,
         snapshot_every: 0.0,
         diag_every: 10,
+        seed,
     })
 }
 

@@ -75,6 +75,16 @@ pub struct ReproduceArgs {
     /// Time of the 2x2 figures (default: the end time).
     #[arg(long, value_name = "T", allow_hyphen_values = true)]
     figure_time: Option<String>,
+    /// The seed of the initial particles (`simulation.seed`; the presets': 1). Other
+    /// seeds are other realisations of the same cloud: their runs are tagged `-s<N>`,
+    /// so one output directory can hold several (docs/reproduction.md, "Seeds").
+    #[arg(
+        long,
+        value_name = "N",
+        default_value = "1",
+        allow_hyphen_values = true
+    )]
+    seed: String,
     /// Worker threads for the simulation (default: all cores).
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     threads: Option<String>,
@@ -191,6 +201,7 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
             readings.push(r);
         }
     }
+    let seed = parse_int("--seed", &a.seed, 1, 1_000_000)? as i64;
     let threads = match &a.threads {
         None => 0,
         Some(t) => parse_int("--threads", t, 1, 256)?,
@@ -212,6 +223,7 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
                 until,
                 snapshot_every,
                 diag_every: 10,
+                seed,
             };
             // Builds (and so validates) every preset before any work.
             spec.preset()
@@ -235,6 +247,7 @@ pub fn run(a: &ReproduceArgs) -> Result<()> {
     let plan = plan(a)?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("--out {}: cannot create the directory", a.out.display()))?;
+    write_provenance(&a.out, &plan)?;
     let pool = vplanet::threads::JoinedPool::new("sim-worker", plan.threads, |_| {})?;
     let start = Instant::now();
     for (k, spec) in plan.specs.iter().enumerate() {
@@ -279,6 +292,37 @@ pub fn run(a: &ReproduceArgs) -> Result<()> {
         println!("{}", p.display());
     }
     Ok(())
+}
+
+/// Appends to `out/provenance.txt` what made the runs: the command line, the program's
+/// version and git commit (when run from a checkout), and each run's tag.
+fn write_provenance(out: &std::path::Path, plan: &Plan) -> Result<()> {
+    use std::io::Write;
+    let commit = std::process::Command::new("git")
+        .args(["describe", "--always", "--dirty", "--abbrev=40"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
+        .unwrap_or_else(|| "unknown (not run from a git checkout)".into());
+    let args: Vec<String> = std::env::args().collect();
+    let mut text = format!(
+        "command: {}\nversion: {}\ncommit: {commit}\n",
+        args.join(" "),
+        env!("CARGO_PKG_VERSION")
+    );
+    for spec in &plan.specs {
+        text.push_str(&format!("run: {}\n", spec.tag()));
+    }
+    text.push('\n');
+    let path = out.join("provenance.txt");
+    std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .and_then(|mut f| f.write_all(text.as_bytes()))
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 fn compare(a: &ReproduceArgs, dirs: &str) -> Result<()> {
