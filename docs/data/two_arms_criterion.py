@@ -3,6 +3,7 @@
 summary CSVs `vplanet reproduce` writes (one pair per seed).
 
     python3 docs/data/two_arms_criterion.py docs/data/seeds_n1m_s{1,2,3}
+    python3 docs/data/two_arms_criterion.py --plot docs/img/seeds_a2_relative.png docs/data/seeds_n1m_s{1,2,3}
 
 Each argument is a prefix (PREFIX_modes.csv and PREFIX_summary.csv) or an output
 directory of `vplanet reproduce` ending in "/" (DIR/modes.csv, DIR/summary.csv), whose
@@ -38,7 +39,40 @@ def forms_two_arms(rows):
     return False
 
 
+def plot(path, series):
+    """A2(t) per delta, one line per seed, with the 10-floor line of the criterion
+    (matplotlib, only for this figure)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    deltas = sorted(series, key=float)
+    fig, axes = plt.subplots(1, len(deltas), figsize=(4 * len(deltas), 3.4), sharey=True)
+    for ax, d in zip(axes, deltas):
+        for seed, rows in sorted(series[d].items()):
+            rows = sorted(rows, key=lambda r: float(r["time"]))
+            t = [float(r["time"]) for r in rows]
+            a2 = [float(r["a2"]) for r in rows]
+            label = f"seed {seed}" + (" (two arms)" if forms_two_arms(rows) else "")
+            ax.plot(t, a2, marker="o", markersize=3, label=label)
+        floor = float(next(iter(series[d].values()))[0]["a2_floor"])
+        ax.axhline(10 * floor, color="grey", linestyle="--", linewidth=1, label="10 floors")
+        ax.axvspan(4, 8, color="grey", alpha=0.08)
+        ax.set_title(f"relative δ = {d}")
+        ax.set_xlabel("t")
+        ax.legend(fontsize=8, loc="upper left")
+    axes[0].set_ylabel("A2 (within r90)")
+    fig.suptitle("isolated, 4 nested levels, 128³, 1M, NGP, vacuum surface: three seeds per δ")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
 def main(prefixes):
+    plot_path = None
+    if prefixes[:1] == ["--plot"]:
+        plot_path, prefixes = prefixes[1], prefixes[2:]
+    series = defaultdict(dict)
     per_delta = defaultdict(list)
     for prefix in prefixes:
         modes = defaultdict(list)
@@ -48,6 +82,8 @@ def main(prefixes):
         with open(f"{prefix}{sep}modes.csv") as f:
             for row in csv.DictReader(f):
                 modes[row["delta"]].append(row)
+        for d, rows in modes.items():
+            series[d][seed] = rows
         with open(f"{prefix}{sep}summary.csv") as f:
             for row in csv.DictReader(f):
                 d = row["delta"]
@@ -76,6 +112,10 @@ def main(prefixes):
             f"{stat('a2_max', '.3f')} | {stat('t_a2_max', '.2f')} | {stat('r50', '.3f')} | "
             f"{stat('dlz', '.2e')} |"
         )
+
+
+    if plot_path:
+        plot(plot_path, series)
 
 
 if __name__ == "__main__":
