@@ -256,6 +256,7 @@ impl ShowApp {
             let samples: Vec<(f64, Instant)> =
                 r.drain().into_iter().map(|s| (s.time_s, s.at)).collect();
             self.console.chase_samples(&samples);
+            self.window_state.timecode = Some((r.origin.clone(), r.counts()));
         }
         if let Some(h) = &mut self.show_hook {
             let shown = self.sim.playback.newest().is_some();

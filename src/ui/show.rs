@@ -140,6 +140,19 @@ impl ShowPanel {
     pub fn ui(&mut self, ui: &mut egui::Ui, view: &View) -> Vec<Intent> {
         let mut intents = Vec::new();
         self.status_ui(ui);
+        if let Some((origin, n)) = &view.window.timecode {
+            ui.label(
+                RichText::new(format!(
+                    "{origin}: {} samples, {} malformed, {} other packets, {} dropped",
+                    n.samples, n.malformed, n.ignored, n.dropped_full
+                ))
+                .small()
+                .weak(),
+            );
+            if let Some(e) = &n.last_error {
+                ui.label(RichText::new(format!("last refused: {e}")).small().weak());
+            }
+        }
         ui.horizontal(|ui| {
             if ui.button("Go").clicked() {
                 intents.extend(self.go());

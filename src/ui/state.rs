@@ -97,6 +97,9 @@ pub struct WindowState {
     pub export: ExportStatus,
     /// The OSC listener (`vplanet show --osc`), `None` without.
     pub osc: Option<OscPanel>,
+    /// The chased clock's receiver (`--chase artnet|mtc`): where it listens and its
+    /// counts; `None` without.
+    pub timecode: Option<(String, crate::osc::timecode::TimecodeCounts)>,
 }
 
 /// The console's banner for GPU errors: how many, the dome output's state (failing now,
