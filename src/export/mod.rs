@@ -17,6 +17,7 @@ pub mod exr_out;
 pub mod options;
 pub mod pipeline;
 pub mod png_out;
+mod render_stage;
 pub mod source;
 pub mod video;
 

@@ -8,16 +8,13 @@ use std::time::{Duration, Instant};
 
 use crossbeam_channel::{Receiver, Sender, bounded};
 
-use super::dome_output::DomeOutput;
 use super::exr_out::encode_exr;
 use super::options::FrameFormat;
 use super::png_out::{Pixels, encode_png, write_atomically};
+use super::render_stage::{RenderStage, Sinks};
 use super::source::{FrameData, FrameRequest, FrameSource, SimSource};
 use super::video::{Ffmpeg, VideoWriter};
 use super::{ExportError, ExportOptions};
-use crate::render::{
-    DomeRenderer, GpuContext, OffscreenTarget, ParticleSet, Scene, format_for_bit_depth,
-};
 use crate::sim::Preset;
 use crate::threads::JoinedPool;
 
@@ -185,20 +182,19 @@ where
     }
     drop(pixel_rx);
     let video = match (&opts.video, ffmpeg) {
-        (Some(spec), Some(ffmpeg)) => {
-            let job = VideoJob {
+        (Some(spec), Some(ffmpeg)) => Some(spawn_video(
+            VideoJob {
                 ffmpeg,
                 spec: spec.clone(),
                 size_px: size,
                 fps: opts.fps,
                 bit_depth: opts.bit_depth,
                 frames: start..range.end,
-            };
-            let (tx, stop) = (done_tx.clone(), control.clone());
-            Some(spawn_stage("vplanet-export-video".into(), move || {
-                job.run(&video_rx, &tx, &stop)
-            })?)
-        }
+            },
+            video_rx,
+            done_tx.clone(),
+            control.clone(),
+        )?),
         _ => None,
     };
     drop(done_tx);
@@ -226,8 +222,38 @@ where
     if let Some(e) = results.first_error {
         return Err(e);
     }
+    let busy = Busy {
+        sim: sim_busy,
+        render: render_busy,
+        encode: encode_busy,
+        video: video_busy,
+    };
+    Ok(ExportSummary {
+        cancelled: control.is_cancelled() && start + results.written < range.end,
+        adapter,
+        sprites,
+        ..summarise(opts, start, &results, &busy, began.elapsed().as_secs_f64())
+    })
+}
+
+/// The time each stage was busy.
+struct Busy {
+    sim: Duration,
+    render: Duration,
+    encode: Duration,
+    video: Duration,
+}
+
+/// The summary of an export that wrote `results` from frame `start` in `wall_s`
+/// (not cancelled; adapter and sprites unnamed).
+fn summarise(
+    opts: &ExportOptions,
+    start: u64,
+    results: &Results,
+    busy: &Busy,
+    wall_s: f64,
+) -> ExportSummary {
     let written = results.written;
-    let wall_s = began.elapsed().as_secs_f64();
     let per = |d: Duration| {
         if written > 0 {
             d.as_secs_f64() * 1e3 / written as f64
@@ -235,7 +261,7 @@ where
             0.0
         }
     };
-    Ok(ExportSummary {
+    ExportSummary {
         frames_total: opts.frame_count(),
         frames_written: written,
         first_frame: start,
@@ -247,24 +273,22 @@ where
         } else {
             0.0
         },
-        sim_ms_per_frame: per(sim_busy),
-        render_ms_per_frame: per(render_busy),
+        sim_ms_per_frame: per(busy.sim),
+        render_ms_per_frame: per(busy.render),
         encode_ms_per_frame: if opts.write_frames {
-            per(encode_busy)
+            per(busy.encode)
         } else {
             0.0
         },
-        video_ms_per_frame: per(video_busy),
+        video_ms_per_frame: per(busy.video),
         encoder_threads: opts.encoder_threads.max(1),
-        cancelled: control.is_cancelled() && start + written < range.end,
-        adapter,
-        sprites,
-    })
+        ..ExportSummary::default()
+    }
 }
 
 /// What a stage reports as it goes.
 #[derive(Clone, Copy, Debug)]
-enum Written {
+pub(super) enum Written {
     /// A frame file of this many bytes.
     File(u64),
     /// A frame handed to ffmpeg.
@@ -274,7 +298,7 @@ enum Written {
 }
 
 /// A stage's report, or the error that stopped it.
-type StageResult = Result<Written, ExportError>;
+pub(super) type StageResult = Result<Written, ExportError>;
 
 /// The first frame this run writes: the range's first, or with `--resume` after the
 /// last complete frame (the temp files of a killed run are incomplete by construction
@@ -413,123 +437,6 @@ where
     Ok(())
 }
 
-/// Where the render stage sends each frame's pixels: the frame file encoders, the
-/// video writer, or both.
-struct Sinks {
-    frames: Option<Sender<(u64, Arc<Pixels>)>>,
-    video: Option<Sender<(u64, Arc<Pixels>)>>,
-}
-
-impl Sinks {
-    /// Sends frame `k` to every sink; false when one has stopped.
-    fn send(&self, k: u64, pixels: Pixels) -> bool {
-        let pixels = Arc::new(pixels);
-        [&self.frames, &self.video]
-            .into_iter()
-            .flatten()
-            .all(|tx| tx.send((k, Arc::clone(&pixels))).is_ok())
-    }
-}
-
-/// Stage 2's GPU state, owned by the render thread and dropped there.
-struct RenderStage {
-    gpu: GpuContext,
-    renderer: DomeRenderer,
-    output: DomeOutput,
-    target: OffscreenTarget,
-}
-
-impl RenderStage {
-    /// The GPU, the target of the frames' format, the dome renderer and what draws
-    /// after it (warp, 360° resampling), and in words the adapter and the sprite path.
-    fn new(opts: &ExportOptions, progress: bool) -> Result<(Self, String, String), ExportError> {
-        let gpu = GpuContext::new_headless()?;
-        let adapter = gpu.adapter_summary();
-        if progress {
-            eprintln!("vplanet export: adapter {adapter}");
-        }
-        let linear = matches!(opts.frame_format, FrameFormat::Exr(_));
-        let format = if linear {
-            crate::render::caps::float_output_format(&gpu.adapter, gpu.device.features())
-                .ok_or_else(|| crate::render::RenderError::Unsupported {
-                    output: "EXR frames",
-                    adapter: crate::render::gpu::describe_adapter(&gpu.adapter),
-                    missing: "an Rgba32Float or Rgba16Float render target that can be copied out"
-                        .into(),
-                })?
-        } else {
-            format_for_bit_depth(&gpu.adapter, &gpu.device, opts.bit_depth)?
-        };
-        let size = opts.frame_size_px();
-        let target = OffscreenTarget::new(&gpu.device, size, format)?;
-        let (mut renderer, output) = DomeOutput::new(&gpu, opts, format)?;
-        renderer.set_settings(opts.settings.clone())?;
-        renderer.set_linear_output(linear)?;
-        let sprites = renderer.sprites_in_use(&gpu.device, size).to_string();
-        if progress {
-            eprintln!("vplanet export: sprites {sprites}");
-        }
-        let stage = Self {
-            gpu,
-            renderer,
-            output,
-            target,
-        };
-        Ok((stage, adapter, sprites))
-    }
-
-    /// Renders and reads back every frame the simulation sends, in order.
-    fn run(
-        mut self,
-        opts: &ExportOptions,
-        frames: &Receiver<FrameData>,
-        sinks: &Sinks,
-        done: &Sender<StageResult>,
-        stop: &ExportControl,
-    ) -> Duration {
-        let mut busy = Duration::ZERO;
-        for frame in frames.iter() {
-            if stop.is_cancelled() {
-                break;
-            }
-            let t0 = Instant::now();
-            let result = render_frame(
-                &self.gpu,
-                &mut self.renderer,
-                &mut self.output,
-                &self.target,
-                opts,
-                &frame,
-            );
-            busy += t0.elapsed();
-            match result {
-                Ok(p) => {
-                    if !sinks.send(frame.index, p) {
-                        break;
-                    }
-                }
-                Err(e) => {
-                    let _ = done.send(Err(e));
-                    break;
-                }
-            }
-        }
-        // GPU teardown on this thread, in dependency order, before it is joined:
-        // resources first, then the context (device, adapter, instance).
-        let Self {
-            gpu,
-            renderer,
-            output,
-            target,
-        } = self;
-        drop(output);
-        drop(renderer);
-        drop(target);
-        drop(gpu);
-        busy
-    }
-}
-
 /// Stage 3 (one of several threads): frame file encode (PNG or EXR) and atomic write.
 fn encode_stage(
     opts: &ExportOptions,
@@ -555,6 +462,18 @@ fn encode_stage(
         }
     }
     busy
+}
+
+/// Starts the video stage's thread (`vplanet-export-video`).
+fn spawn_video(
+    job: VideoJob,
+    pixels: Receiver<(u64, Arc<Pixels>)>,
+    done: Sender<StageResult>,
+    stop: ExportControl,
+) -> Result<std::thread::JoinHandle<Duration>, ExportError> {
+    spawn_stage("vplanet-export-video".into(), move || {
+        job.run(&pixels, &done, &stop)
+    })
 }
 
 /// The video stage's work: ffmpeg started on the stage's thread, fed the frames of
@@ -690,70 +609,4 @@ fn apply_show_events<S: FrameSource>(
         source.act(&event.action)?;
     }
     Ok(())
-}
-
-/// Uploads, renders and reads back one frame.
-fn render_frame(
-    gpu: &GpuContext,
-    renderer: &mut DomeRenderer,
-    output: &mut DomeOutput,
-    target: &OffscreenTarget,
-    opts: &ExportOptions,
-    frame: &FrameData,
-) -> Result<Pixels, ExportError> {
-    renderer.set_settings(opts.frame_settings(frame.index))?;
-    renderer.set_caption(opts.frame_caption(frame.index).as_ref())?;
-    renderer.set_scene(Scene::from_box_size(frame.box_size));
-    let nonempty = |v: &[f32]| v.len() == frame.x.len() && !v.is_empty();
-    renderer.upload_particles(
-        &gpu.device,
-        &gpu.queue,
-        &ParticleSet {
-            x: &frame.x,
-            y: &frame.y,
-            z: &frame.z,
-            quantity: nonempty(&frame.quantity).then_some(frame.quantity.as_slice()),
-            density: nonempty(&frame.density).then_some(frame.density.as_slice()),
-            particle_type: (frame.particle_type.len() == frame.x.len()
-                && !frame.particle_type.is_empty())
-            .then_some(frame.particle_type.as_slice()),
-        },
-    )?;
-    output.render(gpu, renderer, target)?;
-    if let FrameFormat::Exr(_) = opts.frame_format {
-        return read_linear(gpu, renderer, output, target, opts, frame);
-    }
-    Ok(if opts.bit_depth == 8 {
-        Pixels::Rgba8(target.read_rgba8(&gpu.device, &gpu.queue)?)
-    } else {
-        Pixels::Rgba16(target.read_rgba16(&gpu.device, &gpu.queue)?)
-    })
-}
-
-/// The linear frame just drawn, read back, with the column density in its fourth
-/// channel: drawn a second time in the column-density look when the frame's look is
-/// the emission (whose fourth channel is no column density).
-fn read_linear(
-    gpu: &GpuContext,
-    renderer: &mut DomeRenderer,
-    output: &mut DomeOutput,
-    target: &OffscreenTarget,
-    opts: &ExportOptions,
-    frame: &FrameData,
-) -> Result<Pixels, ExportError> {
-    use crate::render::Look;
-    let mut rgb_sigma = target.read_rgba_f32(&gpu.device, &gpu.queue)?;
-    let settings = opts.frame_settings(frame.index);
-    if settings.look != Look::ColumnDensity {
-        renderer.set_settings(crate::render::DomeSettings {
-            look: Look::ColumnDensity,
-            ..settings
-        })?;
-        output.render(gpu, renderer, target)?;
-        let column = target.read_rgba_f32(&gpu.device, &gpu.queue)?;
-        for (px, col) in rgb_sigma.chunks_exact_mut(4).zip(column.chunks_exact(4)) {
-            px[3] = col[3];
-        }
-    }
-    Ok(Pixels::Linear(rgb_sigma))
 }
