@@ -40,4 +40,5 @@ pub mod sim;
 pub mod snapshot;
 pub mod threads;
 pub mod ui;
+pub mod web;
 pub mod words;

@@ -1,5 +1,5 @@
 //! `vplanet bench --json` prints one JSON object with the configuration, the machine and
-//! the median of every phase (issue 16). No timing threshold: timings depend on the
+//! the median of every phase. No timing threshold: timings depend on the
 //! machine; what is asserted is the shape of the report and the order relations any
 //! honest timing satisfies.
 

@@ -1,4 +1,4 @@
-//! Every command that opens the GPU exits with status 0, every time (issue 20).
+//! Every command that opens the GPU exits with status 0, every time.
 //!
 //! Before the fix, about 1 short export in 30-50 died *after* writing all its frames
 //! (`double free or corruption`, status 134, or a segmentation fault, 139): the simulation

@@ -1,4 +1,4 @@
-//! The second-order pressure flux (`simulation.reconstruction = "linear"`, issue 17):
+//! The second-order pressure flux (`simulation.reconstruction = "linear"`):
 //! properties of the scheme measured on plane waves, the Jeans mode, momentum and the
 //! cold collapse (run in release: `cargo test --release --test flux_order`).
 //!
@@ -41,7 +41,7 @@ fn linear_reconstruction_cuts_the_sound_wave_damping_by_8x_at_32_cells() {
     let (v0, d0) = speed_and_decay(&wave(32, 8, &[]), periods);
     println!("constant: speed {v0:.5} c, -ln A over two periods {d0:.4}");
     // The first-order flux damps at c h k^2 / 4: -ln A = 2 pi^2 h / lambda * periods
-    // = 0.617 at 32 cells over two periods (measured 0.62, issue 17); 10% for the fit.
+    // = 0.617 at 32 cells over two periods (measured 0.62); 10% for the fit.
     let theory = PI * PI / 32.0 * 2.0;
     assert!(
         (d0 / theory - 1.0).abs() < 0.1,

@@ -1,4 +1,4 @@
-//! Property tests of every file the program reads (issue 13): presets, `--set` overrides,
+//! Property tests of every file the program reads: presets, `--set` overrides,
 //! show settings files, and HDF5 snapshots and restart files (byte flips and truncations of
 //! real files). The properties: never a panic, never a hang (each case has a deadline),
 //! and a refusal is an error that names what it refused (the file, or the flag).
@@ -516,7 +516,7 @@ fn mutated_osc_packets_are_refused_with_the_address_named() {
     report("OSC packets", &counter, &refused);
 }
 
-/// Mutated shipped shows (issue 11) are accepted or refused with the file named (and,
+/// Mutated shipped shows are accepted or refused with the file named (and,
 /// where the text is TOML, `file:line`); an accepted show samples to valid dome
 /// settings everywhere (each key's values are range-checked and the eases stay between
 /// them), with a finite, non-negative simulation time.

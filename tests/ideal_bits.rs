@@ -1,7 +1,7 @@
-//! Isothermal and adiabatic runs are unchanged, bit for bit, by the ideal-gas model
-//! (issue 18): a hash of the particle state and the diagnostics after a short run of
+//! Isothermal and adiabatic runs are unchanged, bit for bit, by the ideal-gas model:
+//! a hash of the particle state and the diagnostics after a short run of
 //! each existing gas model, against hashes computed with the code before the ideal gas
-//! was added (commit 14d31ac, the base of branch issue-18-ideal, with this same file).
+//! was added (commit 14d31ac, with this same file).
 //!
 //! A hard-coded hash is justified here because it is not a result of the physics being
 //! tested but a fingerprint of the exact bits the previous code produced: any change to

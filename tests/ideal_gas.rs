@@ -1,4 +1,4 @@
-//! The ideal gas with an energy equation (issue 18), run in release:
+//! The ideal gas with an energy equation, run in release:
 //! `cargo test --release --test ideal_gas`.
 //!
 //! Sod's shock tube against the exact Riemann solution, total energy, per-particle

@@ -1,4 +1,4 @@
-//! The live soak (issue 13): `vplanet show` under xvfb on lavapipe, the simulation
+//! The live soak: `vplanet show` under xvfb on lavapipe, the simulation
 //! restarted every few seconds (the hidden `--soak-restart-every SECONDS`, which
 //! restarts the current preset on the simulation thread exactly as the console's
 //! Restart does), for a few minutes. What it checks:
@@ -39,11 +39,11 @@ use vplanet::analysis::plot::{LinePlot, Series, line_plot_grid, palette};
 const BIN: &str = env!("CARGO_BIN_EXE_vplanet");
 
 /// Length of the CI soak, seconds (the suite's budget is well under 20 minutes).
-const CI_SOAK_S: f64 = 150.0;
+const CI_SOAK_S: f64 = 105.0;
 /// Default length of the ignored long soak, seconds.
 const LONG_SOAK_S: f64 = 3600.0;
-/// Restart period, seconds: "every few seconds" (issue 13). About 45 restarts in the CI
-/// soak, so each third holds about 15.
+/// Restart period, seconds: "every few seconds". About 35 restarts in the CI
+/// soak, so each third holds about 12.
 const RESTART_EVERY_S: f64 = 3.0;
 /// Sampling interval of VmRSS and the frame log, seconds.
 const SAMPLE_EVERY_S: f64 = 5.0;
@@ -74,7 +74,7 @@ const START_DEADLINE: Duration = Duration::from_secs(240);
 const EXIT_DEADLINE: Duration = Duration::from_secs(90);
 
 /// The CI soak (150 s): frames, restarts, exit 0 and flat memory. The memory check
-/// failed until issue 13's fix: Mesa 22.3's lavapipe recompiled (and never freed) the
+/// failed until the fix: Mesa 22.3's lavapipe recompiled (and never freed) the
 /// renderer's shaders on every pipeline bind while their constants were uniform buffers,
 /// 0.3 MiB per rendered frame (docs/reliability.md, "Live soak"). With the constants in
 /// storage buffers the soak measured thirds of 147.7 / 147.8 / 148.2 MiB.

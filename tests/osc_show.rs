@@ -1,8 +1,8 @@
-//! `vplanet show --osc` driven by a real UDP client (issue 12): a real show under
+//! `vplanet show --osc` driven by a real UDP client: a real show under
 //! `xvfb-run` (lavapipe) answers `/vplanet/status`, pauses, survives a burst of malformed
 //! packets, applies a fade, and `/vplanet/quit` exits 0 with the settings saved. Also:
 //! `--warp` with a bad mesh is refused before any window, and the warped dome window is
-//! drawn at the window's resolution. With a show loaded (`--show`, issue 11) the
+//! drawn at the window's resolution. With a show loaded (`--show`) the
 //! `/vplanet/show/go|pause|cue` commands run, stop and set the show clock.
 //!
 //! Every wait is bounded by a generous deadline whose expiry fails the test; no test

@@ -1,4 +1,4 @@
-//! Reduced version of the delta-sweep study (issue 5, docs/reproduction.md), fast enough
+//! Reduced version of the delta-sweep study (docs/reproduction.md), fast enough
 //! for CI: the paper's rotating sphere with relative delta = 0.5 at half the paper's
 //! resolution in every direction (64^3, 125 000 particles: the same ~3.7 particles per
 //! cell inside the sphere as 1M particles on 128^3), to t = 6.
@@ -17,7 +17,7 @@ use std::path::PathBuf;
 
 use vplanet::analysis::figures::{FigureOptions, write_all};
 use vplanet::analysis::spectrum::mode_noise_floor;
-use vplanet::analysis::study::{self, MIN_BIN_COUNT, RunSpec};
+use vplanet::analysis::study::{self, MIN_BIN_COUNT, RunCode, RunSpec};
 use vplanet::analysis::summary::summarise;
 use vplanet::sim::config::{DispersionMode, KernelKind, Reconstruction, Surface};
 
@@ -44,6 +44,7 @@ fn reduced_sweep_grows_four_arms_not_two_and_forgets_delta() {
         snapshot_every: 1.0,
         diag_every: 10,
         seed: vplanet::analysis::study::DEFAULT_SEED,
+        code: RunCode::Vplanet,
     };
     let out = out_dir("reproduce-modes");
     let cost = study::run(&spec, &out, |_, _| {}).expect("run");
@@ -141,6 +142,7 @@ fn in_a_larger_box_a_two_armed_bar_grows_instead() {
         snapshot_every: 1.0,
         diag_every: 10,
         seed: vplanet::analysis::study::DEFAULT_SEED,
+        code: RunCode::Vplanet,
     };
     let out = out_dir("reproduce-bigbox");
     study::run(&spec, &out, |_, _| {}).expect("run");
@@ -235,6 +237,7 @@ fn a_seed_names_its_run_and_sets_its_preset() {
         snapshot_every: 0.5,
         diag_every: 10,
         seed: 3,
+        code: RunCode::Vplanet,
     };
     assert_eq!(spec.tag(), "relative-d0.5-n125000-ngp-g64-iso-lv4-s3");
     assert_eq!(spec.preset().unwrap().simulation.seed, 3);
@@ -246,4 +249,15 @@ fn a_seed_names_its_run_and_sets_its_preset() {
     };
     assert_eq!(default.tag(), "relative-d0.5-n125000-ngp-g64-iso-lv4");
     assert_eq!(study::parse_tag(&default.tag()).unwrap().seed, 1);
+    // Another code's run of the same configuration: its name ends in the code.
+    let swift = RunSpec {
+        code: RunCode::Swift,
+        ..spec
+    };
+    assert_eq!(
+        swift.tag(),
+        "relative-d0.5-n125000-ngp-g64-iso-lv4-s3-swift"
+    );
+    let back = study::parse_tag(&swift.tag()).expect("the tag reads back");
+    assert_eq!((back.code, back.seed, back.levels), (RunCode::Swift, 3, 4));
 }

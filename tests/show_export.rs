@@ -1,4 +1,4 @@
-//! Show scripts (issue 11) through the exporter: a fade to black, a frozen simulation,
+//! Show scripts through the exporter: a fade to black, a frozen simulation,
 //! a keyed heading where the CPU projection predicts it, a restart at a key, the same
 //! show exported byte-identically and resumed, and bad files refused before anything
 //! is written. Small clouds at 512² on Mesa's lavapipe.
@@ -241,7 +241,7 @@ fn restart_at_a_key_goes_back_in_simulation_time() {
     })
     .unwrap();
     // One restart, from the step that reached frame 1's t = 0.25: the run takes its own
-    // Courant steps (issue 13), so the restart comes at or just past 0.25, before the
+    // Courant steps, so the restart comes at or just past 0.25, before the
     // t = 0.5 a third frame would have shown.
     let at = restarts.lock().unwrap().clone();
     assert!(

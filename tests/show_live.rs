@@ -1,4 +1,4 @@
-//! The live show player (issue 11): `vplanet show --show` under `xvfb-run` (lavapipe)
+//! The live show player: `vplanet show --show` under `xvfb-run` (lavapipe)
 //! applies each key on the first frame at or after its show time, in order, with the
 //! key's values on that frame; a keyed fade to 0 leaves the dome black. A bad show is
 //! refused with file:line before any window.

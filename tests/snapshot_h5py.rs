@@ -341,3 +341,100 @@ fn h5py_reads_the_initial_conditions_for_swift_and_gadget4() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Initial conditions written by other tools: SWIFT takes its start time from the
+/// parameter file, so ICs need no `Header/Time`. Such a file reads as the start time of
+/// the parameter file beside it, else t = 0, and says which; SWIFT's own statement of a
+/// non-periodic box (its `Parameters` group's `InitialConditions:periodic`, a string)
+/// makes its box a display box, not a periodic one.
+#[test]
+fn initial_conditions_without_a_time_read_as_their_parameter_files_start() {
+    use vplanet::snapshot::{Playback, PlaybackOptions, TimeSource, read_header};
+    let dir = scratch("no-time");
+    let s = sim(&[
+        "simulation.grid=16",
+        "simulation.particles=1500",
+        "simulation.boundary=isolated",
+    ]);
+    let opts = IcOptions {
+        code: IcCode::Swift,
+        units: Units::default(),
+        snapshot_every: 0.1,
+        command: "vplanet ics (test)".into(),
+    };
+    let written = dir.join("written");
+    write_ics(&written, &s, &opts).unwrap();
+    // Another tool's file: no Header/Time, no vplanet group, SWIFT's Parameters group.
+    let other = dir.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    let file = other.join("ics.hdf5");
+    std::fs::copy(written.join("ics.hdf5"), &file).unwrap();
+    let edit = "import sys, h5py, numpy\n\
+                f = h5py.File(sys.argv[1], 'r+')\n\
+                del f['Header'].attrs['Time']\n\
+                del f['VirtualPlanetariumICs']\n\
+                p = f.create_group('Parameters')\n\
+                p.attrs['InitialConditions:periodic'] = numpy.bytes_(b'0')\n\
+                f.close()\n";
+    let o = Command::new(h5py_python())
+        .args(["-c", edit])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(h5py_dump(&file).items.get("Header/Time").map(|_| ()), None);
+
+    // No parameter file beside it: t = 0, said so.
+    let h = read_header(&file).unwrap_or_else(|e| panic!("{}", e.chain()));
+    assert_eq!((h.time, &h.time_source), (0.0, &TimeSource::Zero));
+    assert_eq!(h.periodic, Some(false));
+    // SWIFT's parameter file beside it: its time_begin.
+    let yml = other.join("swift.yml");
+    std::fs::write(
+        &yml,
+        "TimeIntegration:\n  time_begin: 0.25   # start\n  time_end: 1\n",
+    )
+    .unwrap();
+    let h = read_header(&file).unwrap();
+    assert_eq!(h.time, 0.25);
+    assert_eq!(h.time_source, TimeSource::ParameterFile(yml.clone()));
+    let pb = Playback::open(
+        std::slice::from_ref(&file),
+        &PlaybackOptions::default(),
+        None,
+    )
+    .unwrap_or_else(|e| panic!("{}", e.chain()));
+    assert_eq!(pb.times(), [0.25]);
+    assert!(!pb.is_periodic(), "SWIFT said periodic 0");
+    assert!(
+        pb.notes()
+            .iter()
+            .any(|n| n.contains("no Header/Time") && n.contains("swift.yml")),
+        "{:?}",
+        pb.notes()
+    );
+    // The display box fits the cloud (a few radii), not SWIFT's large box.
+    let side = pb.box_size()[0];
+    let big = read_header(&file).unwrap().box_size[0];
+    assert!(
+        side < 0.25 * big as f32,
+        "display box {side} in a box of {big}"
+    );
+    // A value other than 0 or 1 is refused, naming the attribute.
+    let bad = "import sys, h5py, numpy\n\
+               f = h5py.File(sys.argv[1], 'r+')\n\
+               f['Parameters'].attrs['InitialConditions:periodic'] = numpy.bytes_(b'yes')\n\
+               f.close()\n";
+    let o = Command::new(h5py_python())
+        .args(["-c", bad])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let e = read_header(&file).unwrap_err().chain();
+    assert!(
+        e.contains("InitialConditions:periodic") && e.contains("0 or 1"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

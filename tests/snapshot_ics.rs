@@ -273,7 +273,7 @@ fn bad_flags_are_refused_before_anything_is_written() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The ideal gas (issue 18): `InternalEnergy` is each particle's own u with the energy
+/// The ideal gas: `InternalEnergy` is each particle's own u with the energy
 /// variable (bit for bit), and `A rho^(gamma-1) / (gamma - 1)` at its cell density with
 /// the entropy variable; the particles are those of step 0.
 #[test]
@@ -336,5 +336,98 @@ fn ideal_gas_initial_conditions_carry_each_particles_internal_energy() {
         let readme = std::fs::read_to_string(out.join("README.txt")).unwrap();
         assert!(readme.contains("Ideal gas"), "{readme}");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// An isolated cloud is written centred in a box that holds every particle's reach by
+/// t_end (SWIFT drops particles that leave a non-periodic box): the positions are the
+/// run's plus one offset, the file says it is not periodic, and this simulation's own
+/// run of the same preset keeps every particle inside the reach the file records.
+#[test]
+fn isolated_initial_conditions_sit_centred_in_a_box_nothing_leaves() {
+    let dir = scratch("isolated-box");
+    let run_dir = dir.join("run");
+    let preset = [
+        "--preset",
+        "two-arms",
+        "--particles",
+        "3000",
+        "--set",
+        "simulation.grid=16",
+        "--set",
+        "simulation.levels=2",
+        "--set",
+        "simulation.t_end=3",
+    ];
+    let mut args = vec!["run"];
+    args.extend_from_slice(&preset);
+    args.extend_from_slice(&[
+        "--threads",
+        "1",
+        "--snapshot-every",
+        "3",
+        "--snapshots",
+        run_dir.to_str().unwrap(),
+    ]);
+    ok(&vplanet(&args));
+    let out = dir.join("swift");
+    let mut args = vec!["ics"];
+    args.extend_from_slice(&preset);
+    args.extend_from_slice(&["--for", "swift", "--out", out.to_str().unwrap()]);
+    ok(&vplanet(&args));
+
+    let start = read(&run_dir.join("snap_000.hdf5"));
+    let ics = read(&out.join("ics.hdf5"));
+    let prov = vplanet::snapshot::read_ic_provenance(&out.join("ics.hdf5")).unwrap();
+    let grid_box = 3.2;
+    let side = ics.header.box_size[0];
+    assert_eq!(ics.header.box_size, [side; 3]);
+    assert_eq!(ics.header.periodic, Some(false));
+    // A whole number of grid boxes, the grid's centre at the box's centre.
+    let k = side / grid_box;
+    assert!((k - k.round()).abs() < 1e-9 && k >= 2.0, "side {side}");
+    assert_eq!(prov.offset, [0.5 * (side - grid_box); 3]);
+    // Coordinates are the run's positions plus the offset, rounded once to f32 (half an
+    // f32 ulp at the box's size: 2^-24 side).
+    let (a, b) = (start.part(0).unwrap(), ics.part(0).unwrap());
+    assert_eq!(a.ids, b.ids);
+    let tol = side * 2f64.powi(-24);
+    for (i, (x, y)) in a.coordinates.iter().zip(&b.coordinates).enumerate() {
+        let want = x + prov.offset[i % 3];
+        assert!((y - want).abs() <= tol, "{i}: {y} vs {want}");
+    }
+    // The reach: farthest initial radius + (fastest speed + sound speed) t_end, from the
+    // run's own step-0 state; the box holds twice it.
+    let c = 0.5 * grid_box;
+    let r0 = a
+        .coordinates
+        .chunks_exact(3)
+        .map(|p| ((p[0] - c).powi(2) + (p[1] - c).powi(2) + (p[2] - c).powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    let v0 = a
+        .velocities
+        .chunks_exact(3)
+        .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+        .fold(0.0, f64::max);
+    let reach = r0 + (v0 + 0.1f64.sqrt()) * 3.0;
+    assert!(side >= 2.0 * reach, "side {side}, reach {reach}");
+    let readme = std::fs::read_to_string(out.join("README.txt")).unwrap();
+    assert!(readme.contains("centred in a box of side"), "{readme}");
+    // This simulation's run to t_end: every particle within the reach (the rule's
+    // physics: gravity only slows the bound cloud; pressure pushes the edge at about the
+    // sound speed).
+    let end = read(&run_dir.join("snap_001.hdf5"));
+    assert_eq!(end.header.time, 3.0);
+    let r_end = end
+        .part(0)
+        .unwrap()
+        .coordinates
+        .chunks_exact(3)
+        .map(|p| ((p[0] - c).powi(2) + (p[1] - c).powi(2) + (p[2] - c).powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    assert!(
+        r_end < reach,
+        "farthest particle {r_end} at t_end, reach {reach}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

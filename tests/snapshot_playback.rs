@@ -181,7 +181,7 @@ fn playback_interpolation_is_exact_for_straight_line_motion() {
     source.fill(request, &mut fd).unwrap();
     assert_eq!(fd.box_size, [10.0; 3]);
     assert_eq!(fd.x.len(), 260);
-    // Each particle's type by name (issue 14), not smuggled through the colour quantity;
+    // Each particle's type by name, not smuggled through the colour quantity;
     // the renderer puts each type at its own colormap coordinate.
     assert!(fd.quantity.is_empty(), "no type coordinate in the quantity");
     assert_eq!(fd.particle_type.len(), 260);

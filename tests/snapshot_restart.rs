@@ -282,7 +282,7 @@ fn a_truncated_or_malformed_file_is_reported_with_file_and_dataset() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The ideal gas (issue 18): each particle's thermal state is in the restart group, so
+/// The ideal gas: each particle's thermal state is in the restart group, so
 /// a run restarted from the file continues bit-identically, with either variable,
 /// periodic or isolated, with and without relaxation.
 #[test]

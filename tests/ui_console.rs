@@ -248,7 +248,7 @@ fn keys_1_to_4_restart_within_the_running_family() {
     }
 }
 
-/// The flux of the next run (issue 17): choosing the linear reconstruction and a limiter
+/// The flux of the next run: choosing the linear reconstruction and a limiter
 /// restarts with them; the limiter is only offered for the linear reconstruction.
 #[test]
 fn flux_reconstruction_and_limiter_reach_the_simulation() {

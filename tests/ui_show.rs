@@ -1,4 +1,4 @@
-//! The console's show panel (issue 11) driven offscreen with egui_kittest (through
+//! The console's show panel driven offscreen with egui_kittest (through
 //! AccessKit): Go and Jump reach the simulation as commands, a field moved by hand is
 //! held until its Release button is pressed, Blackout toggles, "Add key here" adds a
 //! key at the show time. The show's frames are advanced by the test with fixed steps

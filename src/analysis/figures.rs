@@ -10,7 +10,7 @@ use super::plot::{
     DensityPanel, LinePlot, Series, density_figure, line_plot, line_plot_grid, palette,
 };
 use super::spectrum::{MODES, mode_noise_floor};
-use super::study::{MIN_BIN_COUNT, PANEL_LETTERS, PAPER_DELTAS, RunRecord, StudyError};
+use super::study::{MIN_BIN_COUNT, PANEL_LETTERS, PAPER_DELTAS, RunCode, RunRecord, StudyError};
 use super::summary::{SUMMARY_HEADER, summarise, write_mode_columns};
 use crate::sim::config::DispersionMode;
 
@@ -400,11 +400,13 @@ impl Family<'_> {
     }
 }
 
-/// Compares finished runs from several studies (particle counts, kernels): writes
-/// `compare_summary.csv` (one row per run, [`SUMMARY_HEADER`], at each run's end time) and,
-/// for every delta present, `figures/compare_{a2,sigma_z,z4}_d<delta>.png` with one line
-/// per (reading, particles, kernel). A2 is shown in units of its own noise floor so that
-/// different particle counts compare.
+/// Compares finished runs from several studies (particle counts, kernels, codes):
+/// writes `compare_summary.csv` (one row per run: its code, then [`SUMMARY_HEADER`], at
+/// each run's end time) and, for every delta present,
+/// `figures/compare_{a2,sigma_z,r50,lz,z24}_d<delta>.png` with one line per run, and
+/// `compare_face_on_d<delta>_n<N>_g<grid>.png`, each of this code's runs beside another
+/// code's ([`COMPARE_FACE_ON_TIMES`]). A2
+/// is shown in units of its own noise floor so that different particle counts compare.
 pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf>, StudyError> {
     let mut written = Vec::new();
     let fig_dir = out.join("figures");
@@ -412,9 +414,14 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
         path: fig_dir.clone(),
         source: e,
     })?;
-    let mut summary = format!("{SUMMARY_HEADER}\n");
+    let mut summary = format!("code,{SUMMARY_HEADER}\n");
     for r in records {
-        let _ = writeln!(summary, "{}", summarise(r, r.spec.until).csv_row());
+        let _ = writeln!(
+            summary,
+            "{},{}",
+            r.spec.code.name(),
+            summarise(r, r.spec.until).csv_row()
+        );
     }
     let path = out.join("compare_summary.csv");
     write(&path, &summary)?;
@@ -424,91 +431,190 @@ pub fn write_comparison(records: &[RunRecord], out: &Path) -> Result<Vec<PathBuf
     deltas.dedup();
     for d in deltas {
         let runs: Vec<&RunRecord> = records.iter().filter(|r| r.spec.delta == d).collect();
-        let label = |r: &RunRecord| {
-            format!(
-                "{} N={} {} {}^3 L={}{}",
-                r.spec.reading_name(),
-                r.spec.particles,
-                r.spec.kernel_name().to_uppercase(),
-                r.spec.grid,
-                r.spec.box_size,
-                r.spec.flux_label()
+        line_comparisons(&runs, d, &fig_dir, &mut written)?;
+        face_on_pairs(&runs, d, &fig_dir, &mut written)?;
+    }
+    Ok(written)
+}
+
+/// The line plots of one delta's runs against time: A2 over its noise floor, sigma_z,
+/// r50, L_z, and the power excess Z_4 and Z_2.
+fn line_comparisons(
+    runs: &[&RunRecord],
+    d: f64,
+    fig_dir: &Path,
+    written: &mut Vec<PathBuf>,
+) -> Result<(), StudyError> {
+    let label = |r: &RunRecord| {
+        if r.spec.code != RunCode::Vplanet {
+            return format!(
+                "{} N={} (its own gravity and hydrodynamics)",
+                r.spec.code.name().to_uppercase(),
+                r.spec.particles
+            );
+        }
+        format!(
+            "{} N={} {} {}^3 L={}{}",
+            r.spec.reading_name(),
+            r.spec.particles,
+            r.spec.kernel_name().to_uppercase(),
+            r.spec.grid,
+            r.spec.box_size,
+            r.spec.flux_label()
+        )
+    };
+    let colour = |i: usize| palette(i);
+    // One line per run: dashed for the absolute reading of δ.
+    let run_series = |i: usize, r: &RunRecord, points: Vec<(f64, f64)>| Series {
+        label: label(r),
+        points,
+        colour: colour(i),
+        dashed: r.spec.reading == DispersionMode::Absolute,
+    };
+    let a2: Vec<Series> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let f = mode_noise_floor(0.9 * r.spec.particles as f64);
+            let points = column_vs_time(r, "a2");
+            run_series(i, r, points.into_iter().map(|(t, a)| (t, a / f)).collect())
+        })
+        .collect();
+    let of_column = |name: &str| -> Vec<Series> {
+        let each = runs.iter().enumerate();
+        each.map(|(i, r)| run_series(i, r, column_vs_time(r, name)))
+            .collect()
+    };
+    let (sz, r50, lz) = (
+        of_column("sigma_z"),
+        of_column("r50"),
+        of_column("angular_momentum_z"),
+    );
+    let z4: Vec<Series> = runs
+        .iter()
+        .enumerate()
+        .flat_map(|(i, r)| {
+            [1usize, 3].map(|m| Series {
+                label: format!("m = {} {}", m + 1, label(r)),
+                points: excess_points(r, m),
+                colour: colour(i),
+                dashed: m == 1,
+            })
+        })
+        .collect();
+    for (name, title, ylab, log, series) in [
+        (
+            "a2",
+            format!("A2 / noise floor, δ = {d} (dashed: absolute δ)"),
+            "log10 (A2 / sqrt(π/4N))",
+            true,
+            a2,
+        ),
+        (
+            "sigma_z",
+            format!("residual vertical dispersion σ_z, δ = {d} (dashed: absolute δ)"),
+            "log10 σ_z",
+            true,
+            sz,
+        ),
+        (
+            "r50",
+            format!("half-mass radius r50, δ = {d} (dashed: absolute δ)"),
+            "r50",
+            false,
+            r50,
+        ),
+        (
+            "lz",
+            format!("angular momentum L_z of every particle, δ = {d}"),
+            "L_z",
+            false,
+            lz,
+        ),
+        (
+            "z24",
+            format!("power excess Z_4 (solid) and Z_2 (dashed), δ = {d}"),
+            "log10 max(Z_m, 0.1)",
+            true,
+            z4,
+        ),
+    ] {
+        let path = fig_dir.join(format!("compare_{name}_d{d}.png"));
+        super::plot::render_png(1000, 650, &path, |root| {
+            super::plot::draw_line_plot(
+                root,
+                &LinePlot {
+                    title,
+                    x_label: "time t".into(),
+                    y_label: ylab.into(),
+                    log_y: log,
+                    series,
+                },
             )
-        };
-        let colour = |i: usize| palette(i);
-        // One line per run: dashed for the absolute reading of δ.
-        let run_series = |i: usize, r: &RunRecord, points: Vec<(f64, f64)>| Series {
-            label: label(r),
-            points,
-            colour: colour(i),
-            dashed: r.spec.reading == DispersionMode::Absolute,
-        };
-        let a2: Vec<Series> = runs
-            .iter()
-            .enumerate()
-            .map(|(i, r)| {
-                let f = mode_noise_floor(0.9 * r.spec.particles as f64);
-                let points = column_vs_time(r, "a2");
-                run_series(i, r, points.into_iter().map(|(t, a)| (t, a / f)).collect())
-            })
-            .collect();
-        let sz: Vec<Series> = runs
-            .iter()
-            .enumerate()
-            .map(|(i, r)| run_series(i, r, column_vs_time(r, "sigma_z")))
-            .collect();
-        let z4: Vec<Series> = runs
-            .iter()
-            .enumerate()
-            .flat_map(|(i, r)| {
-                [1usize, 3].map(|m| Series {
-                    label: format!("m = {} {}", m + 1, label(r)),
-                    points: excess_points(r, m),
-                    colour: colour(i),
-                    dashed: m == 1,
-                })
-            })
-            .collect();
-        for (name, title, ylab, log, series) in [
-            (
-                "a2",
-                format!("A2 / noise floor, δ = {d} (dashed: absolute δ)"),
-                "log10 (A2 / sqrt(π/4N))",
-                true,
-                a2,
-            ),
-            (
-                "sigma_z",
-                format!("residual vertical dispersion σ_z, δ = {d} (dashed: absolute δ)"),
-                "log10 σ_z",
-                true,
-                sz,
-            ),
-            (
-                "z24",
-                format!("power excess Z_4 (solid) and Z_2 (dashed), δ = {d}"),
-                "log10 max(Z_m, 0.1)",
-                true,
-                z4,
-            ),
-        ] {
-            let path = fig_dir.join(format!("compare_{name}_d{d}.png"));
-            super::plot::render_png(1000, 650, &path, |root| {
-                super::plot::draw_line_plot(
-                    root,
-                    &LinePlot {
-                        title,
-                        x_label: "time t".into(),
-                        y_label: ylab.into(),
-                        log_y: log,
-                        series,
-                    },
-                )
-            })?;
+        })?;
+        written.push(path);
+    }
+    Ok(())
+}
+
+/// Times of the face-on comparison: the paper's arms at t = 4.5 and their winding at 6.
+pub const COMPARE_FACE_ON_TIMES: [f64; 2] = [4.5, 6.0];
+
+/// For each run of this code beside each run of another code (one delta): their face-on
+/// maps at [`COMPARE_FACE_ON_TIMES`] (the later one no later than either run's last map),
+/// run by row and time by column, on one colour scale
+/// (`compare_face_on_d<delta>_n<N>_g<grid>.png`, named by this code's run).
+fn face_on_pairs(
+    runs: &[&RunRecord],
+    delta: f64,
+    fig_dir: &Path,
+    written: &mut Vec<PathBuf>,
+) -> Result<(), StudyError> {
+    let ours = runs.iter().filter(|r| r.spec.code == RunCode::Vplanet);
+    for a in ours {
+        for b in runs.iter().filter(|r| r.spec.code != RunCode::Vplanet) {
+            // A run that ended before t = 6 (an interrupted run of the other code) is
+            // compared at its last map instead, both runs at the same time.
+            let last = |r: &RunRecord| r.maps.last().map_or(0.0, |m| m.time);
+            let t_last = last(a).min(last(b));
+            if t_last < COMPARE_FACE_ON_TIMES[0] + 0.5 {
+                continue;
+            }
+            let times = COMPARE_FACE_ON_TIMES.map(|t| t.min(t_last));
+            let mut panels = Vec::new();
+            for r in [a, b] {
+                for t in times {
+                    if let Some(m) = r.map_at(t).filter(|m| (m.time - t).abs() < 0.26) {
+                        panels.push((m, format!("{} t = {:.1}", run_name(r), m.time)));
+                    }
+                }
+            }
+            if panels.len() != 4 {
+                continue;
+            }
+            let (lo, hi) = colour_range(panels.iter().map(|(m, _)| *m));
+            let panels: Vec<DensityPanel<'_>> = panels
+                .into_iter()
+                .map(|(map, label)| DensityPanel { map, label })
+                .collect();
+            let path = fig_dir.join(format!(
+                "compare_face_on_d{delta}_n{}_g{}.png",
+                a.spec.particles, a.spec.grid
+            ));
+            let title = format!("Face-on projected density, δ = {delta} (one colour scale)");
+            density_figure(&panels, &title, SHOW_HALF_WIDTH, lo, hi, &path)?;
             written.push(path);
         }
     }
-    Ok(written)
+    Ok(())
+}
+
+/// A run's short name in panel captions: the code, N and, for this code, its grid.
+fn run_name(r: &RunRecord) -> String {
+    match r.spec.code {
+        RunCode::Vplanet => format!("vplanet N={} {}³", r.spec.particles, r.spec.grid),
+        c => format!("{} N={}", c.name().to_uppercase(), r.spec.particles),
+    }
 }
 
 /// Title of a face-on density figure of the `reading` runs at time `t`.

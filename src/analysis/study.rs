@@ -77,6 +77,39 @@ pub struct RunSpec {
     /// `simulation.seed`: the random realisation of the initial particles (the presets'
     /// own is 1).
     pub seed: i64,
+    /// The code that ran it: this simulation, or another code whose snapshots were
+    /// analysed here ([`crate::analysis::analyse_snapshots`]).
+    pub code: RunCode,
+}
+
+/// The code behind a run's data.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RunCode {
+    /// This simulation (`vplanet reproduce` ran it).
+    #[default]
+    Vplanet,
+    /// SWIFT's snapshots of initial conditions from `vplanet ics --for swift`.
+    Swift,
+    /// GADGET-4's snapshots of initial conditions from `vplanet ics --for gadget4`.
+    Gadget4,
+}
+
+impl RunCode {
+    /// The tag suffix and `--code` value (`vplanet` adds no suffix).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Vplanet => "vplanet",
+            Self::Swift => "swift",
+            Self::Gadget4 => "gadget4",
+        }
+    }
+
+    /// The code named `name` (`vplanet`, `swift`, `gadget4`).
+    pub fn parse(name: &str) -> Option<Self> {
+        [Self::Vplanet, Self::Swift, Self::Gadget4]
+            .into_iter()
+            .find(|c| c.name() == name)
+    }
 }
 
 /// The presets' own seed: runs with it keep their names (no `-s` suffix).
@@ -145,6 +178,9 @@ impl RunSpec {
         if self.reconstruction == Reconstruction::Linear {
             t.push_str(", linear");
         }
+        if self.code != RunCode::Vplanet {
+            t.push_str(&format!(", {}", self.code.name().to_uppercase()));
+        }
         t
     }
 
@@ -203,6 +239,10 @@ impl RunSpec {
         }
         if self.seed != DEFAULT_SEED {
             t.push_str(&format!("-s{}", self.seed));
+        }
+        if self.code != RunCode::Vplanet {
+            t.push('-');
+            t.push_str(self.code.name());
         }
         t
     }
@@ -288,13 +328,37 @@ pub(super) fn spectrum_rows(s: &AzimuthalSpectrum, leading: &str, out: &mut Stri
 
 /// One row: the diagnostics `d` and the dispersion of the particles `p` (of the same
 /// time).
-fn diag_row(d: &Diagnostics, p: &Particles) -> String {
+pub(super) fn diag_row(d: &Diagnostics, p: &Particles) -> String {
     let com = centre_of_mass(p);
     let mean_vz = p.vz.iter().map(|&v| v as f64).sum::<f64>() / p.len().max(1) as f64;
     let (sigma_z, _) = vertical_dispersion(p, com[2], mean_vz);
     // The a2 of the diagnostics is over the particles within r90.
     let floor = mode_noise_floor(0.9 * p.len() as f64);
     format!("{},{sigma_z:.6e},{floor:.6e}\n", d.csv_row())
+}
+
+/// The outputs of one snapshot `i` of a run at time `t`: the face-on map of `p` about its
+/// centre of mass (`half_width` on each side) as `dir/map_<i>.bin`, and its spectrum's
+/// rows appended to `spec_csv`.
+pub(super) fn write_snapshot_outputs(
+    p: &Particles,
+    half_width: f64,
+    t: f64,
+    i: usize,
+    dir: &Path,
+    edges: &[f64],
+    spec_csv: &mut String,
+) -> Result<(), StudyError> {
+    let com = centre_of_mass(p);
+    let map = project_face_on(p, [com[0], com[1]], half_width, MAP_PIXELS, t);
+    let path = dir.join(format!("map_{i:03}.bin"));
+    fs::write(&path, map.to_bytes()).map_err(|e| StudyError::io(&path, e))?;
+    spectrum_rows(
+        &azimuthal_spectrum(p, [com[0], com[1]], edges, t),
+        "",
+        spec_csv,
+    );
+    Ok(())
 }
 
 /// What a finished run took.
@@ -349,21 +413,8 @@ pub fn run(
         let predicted = sim.predict(t)?;
         let p = &predicted.particles;
         diag.push_str(&diag_row(&d, p));
-        let com = centre_of_mass(p);
-        let map = project_face_on(
-            p,
-            [com[0], com[1]],
-            0.5 * sim.box_size()[0] as f64,
-            MAP_PIXELS,
-            t,
-        );
-        let path = dir.join(format!("map_{i:03}.bin"));
-        fs::write(&path, map.to_bytes()).map_err(|e| StudyError::io(&path, e))?;
-        spectrum_rows(
-            &azimuthal_spectrum(p, [com[0], com[1]], &edges, t),
-            "",
-            &mut spec_csv,
-        );
+        let half_width = 0.5 * sim.box_size()[0] as f64;
+        write_snapshot_outputs(p, half_width, t, i, &dir, &edges, &mut spec_csv)?;
         progress(t, sim.step_count());
     }
     for (name, text) in [("diagnostics.csv", &diag), ("spectrum.csv", &spec_csv)] {
@@ -523,6 +574,10 @@ pub enum StudyError {
     /// The simulation failed.
     #[error(transparent)]
     Sim(#[from] SimError),
+    /// A snapshot or initial-conditions file could not be read (boxed: the snapshot
+    /// errors are large and studies return this error everywhere).
+    #[error(transparent)]
+    Snapshot(Box<crate::snapshot::SnapshotError>),
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {
@@ -539,8 +594,14 @@ pub enum StudyError {
     Plot(String),
 }
 
+impl From<crate::snapshot::SnapshotError> for StudyError {
+    fn from(e: crate::snapshot::SnapshotError) -> Self {
+        Self::Snapshot(Box::new(e))
+    }
+}
+
 impl StudyError {
-    fn io(path: &Path, source: std::io::Error) -> Self {
+    pub(super) fn io(path: &Path, source: std::io::Error) -> Self {
         Self::Io {
             path: path.to_path_buf(),
             source,
@@ -558,6 +619,13 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
     let kernel = parse_kernel(it.next()?)?;
     let grid = it.next()?.strip_prefix('g')?.parse().ok()?;
     let mut rest: Vec<&str> = it.collect();
+    let code = match rest.last().and_then(|t| RunCode::parse(t)) {
+        Some(c) if c != RunCode::Vplanet => {
+            rest.pop();
+            c
+        }
+        _ => RunCode::Vplanet,
+    };
     let seed = match rest.last().and_then(|t| t.strip_prefix('s')) {
         Some(n) => {
             let n = n.parse().ok()?;
@@ -612,6 +680,7 @@ pub fn parse_tag(tag: &str) -> Option<RunSpec> {
         snapshot_every: 0.0,
         diag_every: 10,
         seed,
+        code,
     })
 }
 

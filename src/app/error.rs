@@ -71,6 +71,9 @@ pub enum AppError {
     /// The OSC listener could not be started (`--osc`).
     #[error(transparent)]
     Osc(#[from] crate::osc::OscError),
+    /// The web remote could not be started (`--web`).
+    #[error(transparent)]
+    Web(#[from] crate::web::WebError),
     /// The receiver of a chased clock could not be started (`--chase`).
     #[error("{0}")]
     Timecode(String),

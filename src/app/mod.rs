@@ -19,6 +19,8 @@
 //! - [`live_show`]: `--show`: the show loaded into the console, its log and exit time.
 //! - [`remote`]: `--osc`: the listener's commands carried out by the console, the
 //!   status it answers.
+//! - [`web`]: `--web`: the web remote's requests carried out by the console, the
+//!   status its pages show, the dome preview read back.
 //! - [`window_keys`]: the dome window's key presses (the console's key table).
 //! - [`window`]: the winit application (windows, frame loop, the console's intents).
 //!
@@ -42,6 +44,7 @@ pub mod sim_thread;
 pub mod snapshot_thread;
 pub mod startup;
 pub mod surface;
+pub mod web;
 pub mod window;
 pub mod window_keys;
 pub mod worker;
@@ -51,6 +54,7 @@ use std::path::PathBuf;
 pub use error::AppError;
 pub use live_show::{LiveShowOptions, TimecodeInput};
 pub use sim_thread::SimThreadOptions;
+pub use web::WebOptions;
 
 use crate::render::output::OutputKind;
 use crate::sim::Preset;
@@ -102,6 +106,8 @@ pub struct ShowOptions {
     pub osc: Option<std::net::SocketAddr>,
     /// `--osc-feedback HOST:PORT` (repeatable): send the show's state there.
     pub osc_feedback: Vec<std::net::SocketAddr>,
+    /// `--web [ADDR:]PORT` (with `--web-token`): serve the web remote here.
+    pub web: Option<WebOptions>,
     /// `--show FILE|NAME`: a show script to play live (loaded and checked).
     pub show: Option<LiveShowOptions>,
     /// Testing: one deliberate GPU validation error in this frame (hidden

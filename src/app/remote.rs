@@ -36,17 +36,22 @@ pub fn apply(link: &OscLink, console: &mut Console, display_time: f64, window: &
             link.refuse(&r);
         }
     }
-    let frame_ms = window.frame.frame_ms;
-    let fps = if frame_ms > 0.0 {
-        (1000.0 / frame_ms) as f32
-    } else {
-        0.0
-    };
     // `commands_applied` is set by `publish`.
-    link.publish(console.osc_status(display_time, fps));
+    link.publish(console.osc_status(display_time, fps(window)));
     window.osc = Some(OscPanel {
         address: link.local_addr().to_string(),
         counts: link.counts(),
         subscribers: link.subscriber_count(),
     });
+}
+
+/// Frames per second of the render loop, from the smoothed frame time (0 before the
+/// first frame): what the OSC and web status report.
+pub(super) fn fps(window: &WindowState) -> f32 {
+    let frame_ms = window.frame.frame_ms;
+    if frame_ms > 0.0 {
+        (1000.0 / frame_ms) as f32
+    } else {
+        0.0
+    }
 }

@@ -159,6 +159,9 @@ impl Worker {
         };
         match Playback::open(&self.options.inputs, &opts, Some(reporter)) {
             Ok(pb) => {
+                for note in pb.notes() {
+                    eprintln!("note: {note}");
+                }
                 self.playback = Some(pb);
                 self.restart();
             }

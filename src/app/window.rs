@@ -13,7 +13,7 @@
 //! keyframes and display clock), `ConsoleExport` (the export panel's job),
 //! `SettingsFile` (saving the settings), `Frames` (frame counts and `--frame-log`) and
 //! `Ending` (quit, signals, the first error); the console itself ([`Console`]) and the
-//! `--osc` and `--show` hooks.
+//! `--osc`, `--web` and `--show` hooks.
 
 mod console_export;
 mod screens;
@@ -108,6 +108,8 @@ struct ShowApp {
     settings_file: SettingsFile,
     /// `--osc`: the listener, drained every frame ([`super::remote`]).
     osc: Option<crate::osc::OscLink>,
+    /// `--web`: the web remote, drained every frame ([`super::web`]).
+    web: Option<super::web::WebHook>,
     /// `--show`: the live show's log and exit time ([`super::live_show`]).
     show_hook: Option<ShowHook>,
     /// `--chase artnet|mtc`: the receiver of the external clock, drained every frame.
@@ -136,6 +138,7 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
         .osc
         .map(|a| super::remote::start(a, &options.osc_feedback))
         .transpose()?;
+    let web = options.web.as_ref().map(super::web::start).transpose()?;
     let handle = spawn_source(&options, &settings)?;
     let mut console = Console::new(
         settings.clone(),
@@ -173,6 +176,7 @@ pub fn run(mut options: ShowOptions) -> Result<(), AppError> {
         },
         settings_file: SettingsFile::new(settings_path, settings),
         osc,
+        web,
         show_hook,
         timecode,
         show_done: false,
@@ -267,6 +271,9 @@ impl ShowApp {
         if let Some(link) = &self.osc {
             super::remote::apply(link, &mut self.console, t, &mut self.window_state);
         }
+        if let Some(web) = &mut self.web {
+            web.apply(&mut self.console, t, &mut self.window_state);
+        }
 
         if self.options.debug_gpu_error_at_frame == Some(self.frames.index) {
             self.screens.provoke_validation_error();
@@ -286,6 +293,9 @@ impl ShowApp {
                 false
             });
         let dome_ms = dome_start.elapsed().as_secs_f64() * 1e3;
+        if let (Some(web), Some((gpu, image))) = (&mut self.web, self.screens.dome_image()) {
+            web.preview(gpu, image);
+        }
         self.screens.present_dome_window();
         let dome_window_ms = work_start.elapsed().as_secs_f64() * 1e3 - dome_ms;
 
@@ -406,6 +416,8 @@ impl ApplicationHandler for ShowApp {
 
     fn exiting(&mut self, _event_loop: &ActiveEventLoop) {
         self.sim.send(SimCommand::Shutdown);
+        // The web server stops, and its preview read-back goes before the GPU.
+        self.web = None;
         self.screens.release();
     }
 }

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use vplanet::analysis::figures::{self, FigureOptions};
-use vplanet::analysis::study::{self, PAPER_DELTAS, RunSpec};
+use vplanet::analysis::study::{self, PAPER_DELTAS, RunCode, RunSpec};
 use vplanet::sim::config::{KernelKind, Reconstruction, Surface};
 
 /// Arguments of `vplanet reproduce`.
@@ -92,6 +92,17 @@ pub struct ReproduceArgs {
     /// (comma-separated) and write the comparison CSV and figures into --out.
     #[arg(long, value_name = "DIRS")]
     compare: Option<String>,
+    /// Instead of running: analyse another code's snapshots (directories or files) of a
+    /// run that started from initial conditions of `vplanet ics` (`--ics`), at every
+    /// `--snapshot-every`, into `--out/runs/<tag>-<code>` (docs/cross-check.md).
+    #[arg(long, value_name = "DIR", num_args = 1.., requires = "ics")]
+    from_snapshots: Vec<PathBuf>,
+    /// The initial conditions of `--from-snapshots` (their `ics.hdf5`).
+    #[arg(long, value_name = "FILE", requires = "from_snapshots")]
+    ics: Option<PathBuf>,
+    /// The code that wrote `--from-snapshots`: swift or gadget4.
+    #[arg(long, value_name = "CODE", default_value = "swift")]
+    code: String,
 }
 
 fn parse_f64(flag: &str, v: &str, lo: f64, hi: f64, lo_open: bool) -> Result<f64> {
@@ -224,6 +235,7 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
                 snapshot_every,
                 diag_every: 10,
                 seed,
+                code: RunCode::Vplanet,
             };
             // Builds (and so validates) every preset before any work.
             spec.preset()
@@ -243,6 +255,9 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
 pub fn run(a: &ReproduceArgs) -> Result<()> {
     if let Some(dirs) = &a.compare {
         return compare(a, dirs);
+    }
+    if let Some(ics) = &a.ics {
+        return from_snapshots(a, ics);
     }
     let plan = plan(a)?;
     std::fs::create_dir_all(&a.out)
@@ -341,6 +356,53 @@ fn compare(a: &ReproduceArgs, dirs: &str) -> Result<()> {
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("--out {}: cannot create the directory", a.out.display()))?;
     for p in figures::write_comparison(&records, &a.out)? {
+        println!("{}", p.display());
+    }
+    Ok(())
+}
+
+fn from_snapshots(a: &ReproduceArgs, ics: &std::path::Path) -> Result<()> {
+    let code = match RunCode::parse(a.code.trim()) {
+        Some(c) if c != RunCode::Vplanet => c,
+        _ => bail!("--code {}: allowed swift or gadget4", a.code),
+    };
+    let snapshot_every = parse_f64("--snapshot-every", &a.snapshot_every, 0.0, 50.0, true)?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("--out {}: cannot create the directory", a.out.display()))?;
+    let start = Instant::now();
+    let run = vplanet::analysis::analyse_snapshots(
+        ics,
+        &a.from_snapshots,
+        code,
+        &a.out,
+        snapshot_every,
+        |t| eprintln!("    t = {t:.2}  ({:.0} s)", start.elapsed().as_secs_f64()),
+    )
+    .with_context(|| format!("--from-snapshots with --ics {}", ics.display()))?;
+    eprintln!(
+        "{}: {} snapshots up to t = {:.3}, {} particles at the start and {} in the last; {:.0} s",
+        run.spec.dir(&a.out).display(),
+        run.used.len(),
+        run.spec.until,
+        run.particles.0,
+        run.particles.1,
+        run.cost.wall_s
+    );
+    // The study's own tables and figures of this one run (modes.csv and summary.csv feed
+    // docs/data/two_arms_criterion.py as for our runs).
+    let record = study::load(&run.spec, &a.out)?;
+    let written = figures::write_all(
+        &[record],
+        &a.out,
+        &FigureOptions {
+            readings: vec![run.spec.reading_name().to_string()],
+            figure_time: run.spec.until.min(6.0),
+        },
+    )?;
+    for p in written
+        .iter()
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+    {
         println!("{}", p.display());
     }
     Ok(())

@@ -96,6 +96,17 @@ pub struct ShowArgs {
     /// 127.0.0.1 only; another address (e.g. 0.0.0.0:9000) only when given, and logged.
     #[arg(long, value_name = "[ADDR:]PORT")]
     pub osc: Option<String>,
+    /// Web remote on HTTP [ADDR:]PORT (docs/web.md): a touch page for a tablet or phone
+    /// and a JSON API. A bare port listens on 127.0.0.1 only; any other address (e.g.
+    /// 0.0.0.0:8090) only when given, and then every request needs the token
+    /// (--web-token, or one generated and printed at start). 0 picks a free port.
+    #[arg(long, value_name = "[ADDR:]PORT")]
+    pub web: Option<String>,
+    /// With --web: the token every request must carry (Authorization: Bearer TOKEN, or
+    /// ?token=TOKEN), 16 ..= 256 characters of A-Z a-z 0-9 - . _ ~. Default: none on
+    /// loopback, else generated at start and printed.
+    #[arg(long, value_name = "TOKEN", requires = "web")]
+    pub web_token: Option<String>,
     /// Send the show's state to this OSC receiver (a Companion or QLab panel) on every
     /// change and at least 20 times a second (docs/osc.md, "Feedback"); repeatable,
     /// with --osc.
@@ -444,6 +455,16 @@ fn feedback_addresses(given: &[String]) -> Result<Vec<std::net::SocketAddr>> {
         .collect()
 }
 
+/// `--web [ADDR:]PORT` and `--web-token`, checked before any window opens.
+fn web_options(a: &ShowArgs) -> Result<Option<vplanet::app::WebOptions>> {
+    let Some(given) = &a.web else {
+        return Ok(None);
+    };
+    let address = vplanet::web::parse_web_address(given)?;
+    let access = vplanet::web::WebAccess::for_address(address, a.web_token.as_deref())?;
+    Ok(Some(vplanet::app::WebOptions { address, access }))
+}
+
 /// Runs the live show.
 pub fn run(a: &ShowArgs) -> Result<()> {
     let live = live_show(a)?;
@@ -453,6 +474,7 @@ pub fn run(a: &ShowArgs) -> Result<()> {
         Some(s) => Some(vplanet::osc::parse_bind_address(s).map_err(anyhow::Error::msg)?),
         None => None,
     };
+    let web = web_options(a)?;
     // With a show: the show's first preset (the file's, unless --preset is given).
     let (preset, preset_name) = match &live {
         Some(l) => (
@@ -509,6 +531,7 @@ pub fn run(a: &ShowArgs) -> Result<()> {
         projection,
         osc,
         osc_feedback: feedback_addresses(&a.osc_feedback)?,
+        web,
         show: live,
         debug_gpu_error_at_frame: a.debug_gpu_error_at_frame,
     };

@@ -192,6 +192,9 @@ mod imp {
             })),
         )
         .context("--snapshots")?;
+        for note in playback.notes() {
+            eprintln!("note: {note}");
+        }
         let times = playback.times();
         let span = playback.end_time() - playback.start_time();
         eprintln!(

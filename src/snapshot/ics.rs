@@ -15,6 +15,9 @@
 //! - `SmoothingLength`: a first guess `eta (m / rho)^(1/3)`, eta = 1.2348 (48
 //!   neighbours, the cubic spline); both codes iterate it to their neighbour number
 //!   before the first step.
+//! - The box ([`IcFrame`]): periodic presets keep their box. An isolated cloud is written
+//!   centred in a larger cube that holds every particle's farthest reach by `t_end`
+//!   (SWIFT removes particles that leave a non-periodic box; GADGET-4 ignores its size).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -65,6 +68,75 @@ pub const RESOLUTION_ETA: f64 = 1.2348;
 /// The adiabatic index SWIFT is assumed to be compiled with for the isothermal
 /// equation of state (its default, `--with-adiabatic-index=5/3`).
 pub const SWIFT_ISOTHERMAL_GAMMA: f64 = 5.0 / 3.0;
+
+/// Where the initial particles sit in the other code's box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IcFrame {
+    /// The box written to `Header/BoxSize`.
+    pub box_size: [f64; 3],
+    /// Added to every vplanet position (zero for periodic presets).
+    pub offset: [f64; 3],
+    /// Isolated presets: how far from the grid's centre a particle can get by `t_end`
+    /// ([`ic_frame`]); `None` for periodic ones.
+    pub reach: Option<f64>,
+}
+
+/// The box of the initial conditions.
+///
+/// A periodic preset keeps its own box and positions. An isolated one is centred in a
+/// cube of side `k L` (L the grid box's largest side, k the smallest integer with
+/// `k L >= 2 reach`), where
+/// `reach = r_max + (v_max + c_max) t_end`: the farthest initial particle from the grid's
+/// centre, plus the distance the fastest one covers at its initial speed plus the
+/// largest sound speed for the whole run. Gravity only slows the cloud's particles (it
+/// is bound); the sound speed stands for the pressure's push on the outer gas, which an
+/// isothermal rarefaction accelerates to a few sound speeds at most where particles
+/// still resolve it. `u` is the specific internal energy of [`gas_state`].
+pub fn ic_frame(sim: &Simulation, u: &[f32]) -> IcFrame {
+    if periodic(sim) {
+        // The box of the snapshots this simulation writes (its f32 sides, widened).
+        return IcFrame {
+            box_size: sim.box_size().map(f64::from),
+            offset: [0.0; 3],
+            reach: None,
+        };
+    }
+    let preset = sim.preset();
+    let cell = preset.cell_size();
+    let box_size = preset.grid_cells().map(|n| n as f64 * cell);
+    let s = &sim.preset().simulation;
+    let p = sim.particles();
+    let centre = box_size.map(|l| 0.5 * l);
+    let mut r2_max = 0.0f64;
+    let mut v2_max = 0.0f64;
+    for i in 0..p.len() {
+        let d = [
+            f64::from(p.x[i]) - centre[0],
+            f64::from(p.y[i]) - centre[1],
+            f64::from(p.z[i]) - centre[2],
+        ];
+        r2_max = r2_max.max(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        let v = [f64::from(p.vx[i]), f64::from(p.vy[i]), f64::from(p.vz[i])];
+        v2_max = v2_max.max(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    }
+    let c_max = match s.model {
+        Model::Isothermal => s.temperature.max(0.0).sqrt(),
+        Model::Kinetic => 0.0,
+        Model::Adiabatic | Model::Ideal => u
+            .iter()
+            .map(|&u| (s.gamma * (s.gamma - 1.0) * f64::from(u).max(0.0)).sqrt())
+            .fold(0.0, f64::max),
+    };
+    let reach = r2_max.sqrt() + (v2_max.sqrt() + c_max) * s.t_end;
+    let side0 = box_size.iter().copied().fold(0.0, f64::max);
+    let k = (2.0 * reach / side0).ceil().max(1.0);
+    let side = k * side0;
+    IcFrame {
+        box_size: [side; 3],
+        offset: box_size.map(|l| 0.5 * (side - l)),
+        reach: Some(reach),
+    }
+}
 
 /// How the initial conditions are written.
 #[derive(Clone, Debug)]
@@ -227,17 +299,17 @@ pub fn write_ics(dir: &Path, sim: &Simulation, opts: &IcOptions) -> Result<IcFil
 fn write_ic_file(tmp: &Path, sim: &Simulation, opts: &IcOptions) -> Result<(), SnapshotError> {
     let p = sim.particles();
     let n = p.len();
-    let box_size = sim.box_size().map(f64::from);
+    let (u, hsml) = gas_state(sim, opts.code);
+    let frame = ic_frame(sim, &u);
     let mut file = FileBuilder::new();
     let mut header = file.create_group("Header");
-    write_header(
-        &mut header,
-        &HeaderValues::of(sim, 0.0, opts.units, Some(0)),
-    );
+    let mut values = HeaderValues::of(sim, 0.0, opts.units, Some(0));
+    values.box_size = frame.box_size;
+    write_header(&mut header, &values);
     if opts.code == IcCode::Swift {
         // SWIFT reads three sides (a scalar leaves the other two undefined) and the
         // dimension.
-        header.set_attr("BoxSize", AttrValue::F64Array(box_size.to_vec()));
+        header.set_attr("BoxSize", AttrValue::F64Array(frame.box_size.to_vec()));
         header.set_attr("Dimension", AttrValue::I32(3));
     }
     file.add_group(header.finish());
@@ -251,12 +323,16 @@ fn write_ic_file(tmp: &Path, sim: &Simulation, opts: &IcOptions) -> Result<(), S
         g.set_attr("Unit temperature in cgs (U_T)", AttrValue::F64(1.0));
         file.add_group(g.finish());
     }
-    let (u, hsml) = gas_state(sim, opts.code);
     let mut gas = file.create_group("PartType0");
+    let shift = |v: &[f32], k: usize| -> Vec<f32> {
+        v.iter()
+            .map(|&x| (f64::from(x) + frame.offset[k]) as f32)
+            .collect()
+    };
     dataset_rows(
         &mut gas,
         "Coordinates",
-        &interleave(&p.x, &p.y, &p.z),
+        &interleave(&shift(&p.x, 0), &shift(&p.y, 1), &shift(&p.z, 2)),
         3,
         false,
     );
@@ -281,7 +357,7 @@ fn write_ic_file(tmp: &Path, sim: &Simulation, opts: &IcOptions) -> Result<(), S
     file.add_group(gas.finish());
     // Where the file came from (ignored by both codes).
     let preset = sim.preset();
-    let mut vp = file.create_group("VirtualPlanetariumICs");
+    let mut vp = file.create_group(super::IC_GROUP);
     vp.set_attr("Preset", AttrValue::VarLenString(preset.to_toml()));
     vp.set_attr(
         "PresetSource",
@@ -290,6 +366,13 @@ fn write_ic_file(tmp: &Path, sim: &Simulation, opts: &IcOptions) -> Result<(), S
     vp.set_attr("Seed", AttrValue::I64(preset.simulation.seed));
     vp.set_attr("Code", AttrValue::VarLenString(opts.code.name().into()));
     vp.set_attr("Command", AttrValue::VarLenString(opts.command.clone()));
+    // Coordinates = vplanet's positions + Offset; playback and `reproduce --from-snapshots`
+    // read it (and Periodic) back.
+    vp.set_attr("Offset", AttrValue::F64Array(frame.offset.to_vec()));
+    vp.set_attr("Periodic", AttrValue::I32(i32::from(periodic(sim))));
+    if let Some(reach) = frame.reach {
+        vp.set_attr("Reach", AttrValue::F64(reach));
+    }
     file.add_group(vp.finish());
     write_file(tmp, file)
 }
@@ -400,6 +483,12 @@ pub fn swift_yml(sim: &Simulation, opts: &IcOptions) -> String {
     t
 }
 
+/// GADGET-4's `BoxSize`: the box of [`ic_frame`].
+fn gadget_box(sim: &Simulation) -> f64 {
+    let (u, _) = gas_state(sim, IcCode::Gadget4);
+    ic_frame(sim, &u).box_size[0]
+}
+
 /// GADGET-4's `param.txt`.
 pub fn gadget4_param(sim: &Simulation, opts: &IcOptions) -> String {
     let s = &sim.preset().simulation;
@@ -439,7 +528,7 @@ pub fn gadget4_param(sim: &Simulation, opts: &IcOptions) -> String {
         ("OmegaBaryon", "0".into()),
         ("HubbleParam", "1.0".into()),
         ("Hubble", "0".into()),
-        ("BoxSize", format!("{}", sim.box_size()[0])),
+        ("BoxSize", format!("{}", gadget_box(sim))),
         ("OutputListOn", "0".into()),
         ("TimeBetSnapshot", format!("{}", opts.snapshot_every)),
         ("TimeOfFirstSnapshot", "0.0".into()),
@@ -540,13 +629,16 @@ pub fn readme(sim: &Simulation, opts: &IcOptions, dir: &Path) -> String {
         },
         opts.command
     );
+    let (u_gas, _) = gas_state(sim, opts.code);
+    let frame = ic_frame(sim, &u_gas);
     let _ = writeln!(
         t,
         "{IC_FILE_NAME}: {n} gas particles (PartType0), the particles `vplanet run` starts \
-         from with seed {}\n(same positions, velocities, masses and IDs at step 0). Box {:?}, \
-         {} gravity,\nmodel {:?}, t_end {}.\n",
+         from with seed {}\n(same velocities, masses and IDs at step 0; positions + {:?}). \
+         Box {:?}, {} gravity,\nmodel {:?}, t_end {}.",
         s.seed,
-        sim.box_size(),
+        frame.offset,
+        frame.box_size,
         if !s.gravity {
             "no"
         } else if periodic(sim) {
@@ -557,6 +649,19 @@ pub fn readme(sim: &Simulation, opts: &IcOptions, dir: &Path) -> String {
         s.model,
         s.t_end
     );
+    match frame.reach {
+        Some(reach) => {
+            let _ = writeln!(
+                t,
+                "The isolated cloud is centred in a box of side {} >= 2 x {reach:.3}, its \
+                 particles'\nfarthest reach by t_end (farthest initial radius + (fastest speed \
+                 + sound speed) x t_end):\nnothing leaves it before t_end (SWIFT drops \
+                 particles that leave a non-periodic box).\n",
+                frame.box_size[0]
+            );
+        }
+        None => t.push('\n'),
+    }
     let _ = writeln!(
         t,
         "Units: G = 1. 1 length unit = {:e} cm, 1 mass unit = {:e} g,\n1 velocity unit = \

@@ -17,6 +17,8 @@
 //!
 //! See docs/snapshots.md for the layout, the conventions and the choices made.
 
+use std::path::PathBuf;
+
 mod error;
 mod ics;
 mod playback;
@@ -25,16 +27,17 @@ mod write;
 
 pub use error::SnapshotError;
 pub use ics::{
-    IC_FILE_NAME, IcCode, IcFiles, IcOptions, README_NAME, RESOLUTION_ETA, SWIFT_ISOTHERMAL_GAMMA,
-    check_ics_preset, gadget4_config, gadget4_param, gas_state, readme, swift_yml, write_ics,
+    IC_FILE_NAME, IcCode, IcFiles, IcFrame, IcOptions, README_NAME, RESOLUTION_ETA,
+    SWIFT_ISOTHERMAL_GAMMA, check_ics_preset, gadget4_config, gadget4_param, gas_state, ic_frame,
+    readme, swift_yml, write_ics,
 };
 pub use playback::{
     DEFAULT_PARTICLE_BUDGET, Playback, PlaybackFrame, PlaybackOptions, SnapshotSource,
     type_color_coordinate,
 };
 pub use read::{
-    PartTypeData, ReadOptions, RestartState, Snapshot, find_snapshots, read_header, read_restart,
-    read_snapshot, snapshot_files,
+    IC_GROUP, IcProvenance, PartTypeData, ReadOptions, RestartState, Snapshot, find_snapshots,
+    read_header, read_ic_provenance, read_restart, read_snapshot, snapshot_files,
 };
 pub use write::{WriteOptions, snapshot_file_name, write_snapshot, write_snapshot_at};
 
@@ -126,6 +129,25 @@ pub struct Header {
     /// Units from the file's attributes (`Header`, then `Parameters` (GADGET-4), then
     /// `Units` (SWIFT)), where present.
     pub units: Option<Units>,
+    /// Whether the file says its box is periodic: SWIFT's `Parameters` attribute
+    /// `InitialConditions:periodic`, or `VirtualPlanetariumICs/Periodic` of `vplanet ics`;
+    /// `None` where neither is present (then a positive `BoxSize` means periodic).
+    pub periodic: Option<bool>,
+    /// Where [`Self::time`] came from.
+    pub time_source: TimeSource,
+}
+
+/// Where a header's time came from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TimeSource {
+    /// `Header/Time`.
+    Header,
+    /// No `Header/Time` (initial conditions written for SWIFT, which takes its start
+    /// time from the parameter file): the start time of this parameter file beside it
+    /// (`time_begin` of SWIFT's YAML, `TimeBegin` of GADGET's `param.txt`).
+    ParameterFile(PathBuf),
+    /// No `Header/Time` and no parameter file beside it: read as t = 0.
+    Zero,
 }
 
 impl Header {

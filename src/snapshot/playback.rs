@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use super::read::{ReadOptions, find_snapshots, read_header, read_snapshot};
-use super::{Header, SnapshotError, Subsample, TYPE_DARK_MATTER, TYPE_GAS, TYPE_STARS, Units};
+use super::{
+    Header, SnapshotError, Subsample, TYPE_DARK_MATTER, TYPE_GAS, TYPE_STARS, TimeSource, Units,
+};
 use crate::export::{ExportError, FrameData, FrameRequest, FrameSource};
 use crate::render::ColorQuantity;
 use crate::sim::grid::minimum_image;
@@ -83,6 +85,7 @@ pub struct Playback {
     units_from_file: bool,
     loaded: Vec<Loaded>,
     skipped: Vec<String>,
+    notes: Vec<String>,
     reporter: Option<Reporter>,
 }
 
@@ -113,6 +116,7 @@ impl Playback {
             units_from_file: false,
             loaded: Vec::new(),
             skipped: Vec::new(),
+            notes: Vec::new(),
             reporter,
         };
         let mut first: Option<Header> = None;
@@ -128,6 +132,20 @@ impl Playback {
                         };
                         pb.report(err);
                         continue;
+                    }
+                    match &h.time_source {
+                        TimeSource::Header => {}
+                        TimeSource::ParameterFile(param) => pb.notes.push(format!(
+                            "{}: no Header/Time (initial conditions); read as t = {} from {}",
+                            path.display(),
+                            h.time,
+                            param.display()
+                        )),
+                        TimeSource::Zero => pb.notes.push(format!(
+                            "{}: no Header/Time (initial conditions) and no parameter file \
+                             beside it; read as t = 0",
+                            path.display()
+                        )),
                     }
                     max_total = max_total.max(h.total_of(&opts.types));
                     if first.is_none() {
@@ -147,7 +165,10 @@ impl Playback {
             pb.units = Some(u);
             pb.units_from_file = true;
         }
-        pb.periodic = first.box_size.iter().all(|&s| s > 0.0 && s.is_finite());
+        // A positive BoxSize is periodic unless the file says otherwise (SWIFT writes its
+        // box for non-periodic runs too).
+        pb.periodic = first.periodic.unwrap_or(true)
+            && first.box_size.iter().all(|&s| s > 0.0 && s.is_finite());
         pb.box_size = first.box_size;
         // Load the first usable snapshot (skipping damaged ones).
         let t0 = pb.start_time();
@@ -163,6 +184,12 @@ impl Playback {
         if let Some(r) = &mut self.reporter {
             r(&e);
         }
+    }
+
+    /// What was assumed while opening (a time read from a parameter file, ...), one
+    /// line each, for the log.
+    pub fn notes(&self) -> &[String] {
+        &self.notes
     }
 
     /// Snapshots reported and skipped so far (messages).

@@ -8,13 +8,13 @@ use std::collections::HashMap;
 
 use hdf5_pure::{AttrValue, Dataset, File, Group};
 
-use super::{Header, NUM_TYPES, SnapshotError, Subsample, Units};
+use super::{Header, NUM_TYPES, SnapshotError, Subsample, TimeSource, Units};
 
 mod files;
 mod restart;
 
 pub use files::{find_snapshots, snapshot_files};
-pub use restart::{RestartState, read_restart};
+pub use restart::{IC_GROUP, IcProvenance, RestartState, read_ic_provenance, read_restart};
 
 /// Rows read at once from a big dataset (bounds memory while subsampling).
 const BLOCK_ROWS: usize = 1 << 20;
@@ -306,7 +306,13 @@ fn header_of(file: &File, path: &Path) -> Result<Header, SnapshotError> {
     let total = a.required_counts("NumPart_Total")?;
     let high = a.counts("NumPart_Total_HighWord")?.unwrap_or_default();
     let mass_table = a.floats("MassTable")?.unwrap_or_default();
-    let time = a.required_float("Time")?;
+    let (time, time_source) = match a.first_float("Time")? {
+        Some(t) => (t, TimeSource::Header),
+        None => match start_time_beside(path) {
+            Some((t, param)) => (t, TimeSource::ParameterFile(param)),
+            None => (0.0, TimeSource::Zero),
+        },
+    };
     let redshift = a.first_float("Redshift")?.unwrap_or(0.0);
     let box_size = match a.floats("BoxSize")? {
         None => [0.0; 3],
@@ -338,6 +344,76 @@ fn header_of(file: &File, path: &Path) -> Result<Header, SnapshotError> {
         box_size,
         num_files_per_snapshot: files,
         units: units_of(file, path)?,
+        periodic: periodic_of(file, path)?,
+        time_source,
+    })
+}
+
+/// The periodicity a file states: SWIFT's `Parameters` attribute
+/// `InitialConditions:periodic` (a string or a number), else
+/// `VirtualPlanetariumICs/Periodic`.
+fn periodic_of(file: &File, path: &Path) -> Result<Option<bool>, SnapshotError> {
+    for (owner, name) in [
+        ("Parameters", "InitialConditions:periodic"),
+        ("VirtualPlanetariumICs", "Periodic"),
+    ] {
+        if !has_group(file, path, owner)? {
+            continue;
+        }
+        let a = Attrs::of(&group(file, path, owner)?, path, owner)?;
+        let Some(v) = a.map.get(name) else {
+            continue;
+        };
+        let flag = match v.as_str() {
+            Some(text) => text.trim().parse::<f64>().ok(),
+            None => a.first_float(name)?,
+        };
+        return match flag {
+            Some(f) if f == 0.0 || f == 1.0 => Ok(Some(f == 1.0)),
+            _ => Err(SnapshotError::Invalid {
+                file: path.to_path_buf(),
+                object: a.object(name),
+                reason: "allowed: 0 or 1".into(),
+            }),
+        };
+    }
+    Ok(None)
+}
+
+/// The start time in a parameter file next to `path` (initial conditions without
+/// `Header/Time`): `time_begin:` in a `*.yml` (SWIFT), else `TimeBegin` in `param.txt`
+/// (GADGET-4). Only the file's own directory is looked at, and only these names.
+fn start_time_beside(path: &Path) -> Option<(f64, PathBuf)> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut ymls: Vec<PathBuf> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "yml" || x == "yaml"))
+        .collect();
+    ymls.sort();
+    for yml in ymls {
+        let Ok(text) = std::fs::read_to_string(&yml) else {
+            continue;
+        };
+        if let Some(t) = find_value(&text, "time_begin:") {
+            return Some((t, yml));
+        }
+    }
+    let param = dir.join("param.txt");
+    let text = std::fs::read_to_string(&param).ok()?;
+    find_value(&text, "TimeBegin").map(|t| (t, param))
+}
+
+/// The finite number after `key` at the start of a line (comments after `#` or `%`
+/// dropped).
+fn find_value(text: &str, key: &str) -> Option<f64> {
+    text.lines().find_map(|line| {
+        let rest = line.trim_start().strip_prefix(key)?;
+        let value = rest.split(['#', '%']).next()?.trim();
+        value.parse::<f64>().ok().filter(|t| t.is_finite())
     })
 }
 

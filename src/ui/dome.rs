@@ -52,7 +52,7 @@ impl DomePanel {
         if console != view.settings.console {
             intents.insert(0, Intent::Console(Box::new(console)));
         }
-        super::remote::osc_ui(view, ui);
+        super::remote::remote_ui(view, ui);
         intents
     }
 }

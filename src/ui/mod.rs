@@ -36,7 +36,7 @@ pub use export::{ExportFrom, ExportPanel, ExportRequest, ExportStatus};
 pub use intent::Intent;
 pub use keys::KeyAction;
 pub use plots::History;
-pub use remote::{Fade, OscPanel};
+pub use remote::{Fade, OscPanel, WebPanel};
 pub use show::{ShowCommandError, ShowPanel};
 pub use simulation::SimulationPanel;
 pub use state::{FrameStats, SimStatus, WindowAction, WindowState, gpu_error_banner};

@@ -1,6 +1,7 @@
-//! Remote control of the console (OSC, `vplanet show --osc`): each command is carried
+//! Remote control of the console (OSC, `vplanet show --osc`, and the web remote,
+//! `vplanet show --web`, whose actions are the same commands): each command is carried
 //! out by the same console intents as the widgets and keys (pause, restart, presets,
-//! live temperature, speed, fades, dome settings, quit), and the listener's counts are
+//! live temperature, speed, fades, dome settings, quit), and the listeners' counts are
 //! shown in the dome panel. The fade in progress (buttons and `/vplanet/fade`) lives
 //! here too.
 
@@ -9,6 +10,7 @@ use egui::RichText;
 use super::{Console, Intent, ShowCommandError, View, WindowAction, dome::FADE_PER_S};
 use crate::osc::{OscCommand, OscCounts, OscRejection, OscStatus};
 use crate::render::settings::ViewAxis;
+use crate::web::{Cue, ShowStatus, WebCounts, WebStatus};
 
 /// What the console shows of the OSC listener (handed in with the window state).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -19,6 +21,19 @@ pub struct OscPanel {
     pub counts: OscCounts,
     /// Feedback subscribers now.
     pub subscribers: usize,
+}
+
+/// What the console shows of the web remote (handed in with the window state).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WebPanel {
+    /// The address bound.
+    pub address: String,
+    /// The page's address, with the token when one is needed.
+    pub url: String,
+    /// Pages connected now (an open event stream each).
+    pub clients: usize,
+    /// The server's counts.
+    pub counts: WebCounts,
 }
 
 /// A fade in progress: towards `level` at `per_s` (fraction of full brightness per
@@ -183,13 +198,7 @@ impl Console {
         let live = self.live_show();
         let cue = live.and_then(|l| l.current_key());
         let cue_name = match (live, cue) {
-            (Some(l), Some(i)) => {
-                let key = &l.show.file.keys[i];
-                match key.caption.as_deref() {
-                    Some(c) if !c.is_empty() => c.to_owned(),
-                    _ => format!("key {i} at {} s", key.t_s),
-                }
-            }
+            (Some(l), Some(i)) => key_name(&l.show.file.keys[i], i),
             _ => String::new(),
         };
         let run = self.view.status.running.as_ref();
@@ -218,8 +227,109 @@ impl Console {
     }
 }
 
+/// A show key's name: its caption, else `key N at T s`.
+fn key_name(key: &crate::show::Key, i: usize) -> String {
+    match key.caption.as_deref() {
+        Some(c) if !c.is_empty() => c.to_owned(),
+        _ => format!("key {i} at {} s", key.t_s),
+    }
+}
+
+impl Console {
+    /// The state the web remote's status and pages show: the OSC status's fields (as
+    /// [`Console::osc_status`]), the speed, the fade in progress, the show's clock and
+    /// cues, and the built-in presets. The server fills in its own counts.
+    pub fn web_status(&self, display_time: f64, fps: f32) -> WebStatus {
+        let o = self.osc_status(display_time, fps);
+        let show = self.live_show().map(|l| ShowStatus {
+            time_s: l.clock.time_s,
+            playing: l.clock.playing,
+            cue: o.cue,
+            cue_name: o.cue_name.clone(),
+            cues: l
+                .show
+                .file
+                .keys
+                .iter()
+                .enumerate()
+                .map(|(i, k)| Cue {
+                    index: u32::try_from(i).unwrap_or(u32::MAX),
+                    t_s: k.t_s,
+                    name: key_name(k, i),
+                })
+                .collect(),
+        });
+        WebStatus {
+            sim_time: display_time,
+            paused: o.paused,
+            preset: o.preset,
+            delta: o.delta,
+            temperature: o.temperature,
+            speed: self.settings().console.sim_seconds_per_second,
+            fade: o.fade,
+            fading_to: self.view.fade.map(|f| f.level),
+            view: o.view,
+            freeze_range: o.freeze_range,
+            fps,
+            snapshots: self.view.snapshot_mode,
+            show,
+            presets: crate::sim::config::builtin()
+                .iter()
+                .map(|b| b.name.to_owned())
+                .collect(),
+            ..WebStatus::default()
+        }
+    }
+}
+
+/// The remotes' sections of the dome panel: OSC (with `--osc`) and the web remote
+/// (with `--web`).
+pub fn remote_ui(view: &View, ui: &mut egui::Ui) {
+    osc_ui(view, ui);
+    web_ui(view, ui);
+}
+
+/// The web remote's section: where it listens, the pages connected and the counts.
+fn web_ui(view: &View, ui: &mut egui::Ui) {
+    let Some(web) = &view.window.web else {
+        return;
+    };
+    let n = &web.counts;
+    ui.add_space(6.0);
+    ui.label(RichText::new("Web remote").strong());
+    egui::Grid::new("web counts")
+        .num_columns(2)
+        .spacing([10.0, 4.0])
+        .show(ui, |ui| {
+            let mut row = |name: &str, value: String| {
+                ui.label(name);
+                ui.monospace(value);
+                ui.end_row();
+            };
+            row("Page", web.url.clone());
+            row("Connected", format!("{} page(s)", web.clients));
+            row("Requests", n.requests.to_string());
+            row(
+                "Commands",
+                format!("{} applied, {} refused by the show", n.applied, n.refused),
+            );
+            row("Refused: token", n.unauthorized.to_string());
+            row(
+                "Refused: input",
+                format!(
+                    "{} malformed, {} out of range, {} too large, {} foreign host",
+                    n.bad_request, n.out_of_range, n.too_large, n.forbidden_host
+                ),
+            );
+            row("Dropped (full)", n.dropped_full.to_string());
+        });
+    if let Some(e) = &n.last_error {
+        ui.label(RichText::new(format!("last refused: {e}")).small().weak());
+    }
+}
+
 /// The OSC section of the dome panel (only with `--osc`).
-pub fn osc_ui(view: &View, ui: &mut egui::Ui) {
+fn osc_ui(view: &View, ui: &mut egui::Ui) {
     let Some(osc) = &view.window.osc else {
         return;
     };

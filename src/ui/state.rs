@@ -6,7 +6,7 @@
 use crate::protocol::StepStats;
 use crate::sim::Preset;
 
-use super::{ExportRequest, ExportStatus, OscPanel};
+use super::{ExportRequest, ExportStatus, OscPanel, WebPanel};
 
 /// What the console asks of the window layer.
 #[derive(Clone, Debug, PartialEq)]
@@ -97,6 +97,8 @@ pub struct WindowState {
     pub export: ExportStatus,
     /// The OSC listener (`vplanet show --osc`), `None` without.
     pub osc: Option<OscPanel>,
+    /// The web remote (`vplanet show --web`), `None` without.
+    pub web: Option<WebPanel>,
     /// The chased clock's receiver (`--chase artnet|mtc`): where it listens and its
     /// counts; `None` without.
     pub timecode: Option<(String, crate::osc::timecode::TimecodeCounts)>,

@@ -2,6 +2,8 @@
 //! window tests.
 #![allow(dead_code)]
 
+pub mod web;
+
 use vplanet::sim::{Particles, Preset, Simulation};
 
 /// Loads a built-in preset with overrides, panicking with the error on failure.

@@ -11,7 +11,7 @@ use winit::window::{Fullscreen, Window, WindowId};
 
 use super::super::console_layer::EguiLayer;
 use super::super::dome_view::DomeView;
-use super::super::gpu::Blitter;
+use super::super::gpu::{Blitter, DomeImage};
 use super::super::playback::DisplayPlayback;
 use super::super::surface::{Gpu, WindowSurface, adapter_summary, open_for_window};
 use super::super::{AppError, ShowOptions};
@@ -375,6 +375,12 @@ impl Screens {
             }
         }
         Ok(r.drew)
+    }
+
+    /// The device and the dome image, once both exist (the web remote's preview).
+    pub(super) fn dome_image(&self) -> Option<(&Gpu, &DomeImage)> {
+        let image = self.view.as_ref().and_then(|v| v.image())?;
+        Some((self.gpu.as_ref()?, image))
     }
 
     /// Blits the dome image onto the dome window and presents it.

@@ -312,3 +312,54 @@ fn read_thermal_state(
             source,
         })
 }
+
+/// What `vplanet ics` recorded in the initial conditions it wrote (the group
+/// `VirtualPlanetariumICs`).
+#[derive(Clone, Debug)]
+pub struct IcProvenance {
+    /// The preset the particles were made from (with its overrides applied).
+    pub preset: Preset,
+    /// The code the files were written for (`swift` or `gadget4`).
+    pub code: String,
+    /// Added to vplanet's positions in `Coordinates` (zero in files without it).
+    pub offset: [f64; 3],
+}
+
+/// The group `vplanet ics` writes into its initial conditions.
+pub const IC_GROUP: &str = "VirtualPlanetariumICs";
+
+/// Reads [`IcProvenance`] from initial conditions written by `vplanet ics`.
+pub fn read_ic_provenance(path: &Path) -> Result<IcProvenance, SnapshotError> {
+    let file = open(path)?;
+    if !has_group(&file, path, IC_GROUP)? {
+        return Err(SnapshotError::Invalid {
+            file: path.to_path_buf(),
+            object: IC_GROUP.into(),
+            reason: "missing: not initial conditions written by `vplanet ics`".into(),
+        });
+    }
+    let a = Attrs::of(&group(&file, path, IC_GROUP)?, path, IC_GROUP)?;
+    let text = a.required_text("Preset")?;
+    let name = format!("{} ({IC_GROUP}/Preset)", path.display());
+    let preset = Preset::from_toml(&text, &name, &[]).map_err(|source| SnapshotError::Preset {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let code = a.required_text("Code")?;
+    let offset = match a.floats("Offset")? {
+        None => [0.0; 3],
+        Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => [v[0], v[1], v[2]],
+        Some(v) => {
+            return Err(SnapshotError::Invalid {
+                file: path.to_path_buf(),
+                object: format!("{IC_GROUP}/Offset"),
+                reason: format!("{v:?}: allowed three finite numbers"),
+            });
+        }
+    };
+    Ok(IcProvenance {
+        preset,
+        code,
+        offset,
+    })
+}
