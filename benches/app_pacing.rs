@@ -1,6 +1,6 @@
 //! `cargo bench --bench app_pacing`: the wall-clock figures that used to be test
 //! thresholds (issue 13, "No flaky timing in tests"); the tests now assert the same
-//! properties in logical time (tests/app_exchange.rs, tests/app_snapshot_playback.rs).
+//! properties in logical time (tests/cpu/app_exchange.rs, tests/cpu/app_snapshot_playback.rs).
 //!
 //! - render-side work per frame (fetch, keyframe, clock, interpolation of a 20k-particle
 //!   state) against a simulation whose every step sleeps 250 ms: median and p99;

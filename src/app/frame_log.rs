@@ -92,7 +92,7 @@ impl FrameLog {
     }
 
     /// Appends one row and flushes it, so a reader following the file while the show
-    /// runs (the live soak, `tests/live_soak.rs`) sees every frame within its frame;
+    /// runs (the live soak, `tests/cpu/live_soak.rs`) sees every frame within its frame;
     /// one small write per frame costs microseconds. A failed write is not worth
     /// stopping the show for: the log is a measurement aid (a short log shows it).
     pub fn write(&mut self, row: &FrameRow) {

@@ -132,7 +132,7 @@ pub struct ShowArgs {
     #[arg(long, value_name = "hold|free-run", default_value = "hold")]
     pub chase_on_loss: String,
     /// Soak testing (hidden): restart the simulation every SECONDS (0.5 ..= 86400), as
-    /// the operator's Restart does (`tests/live_soak.rs`, docs/reliability.md).
+    /// the operator's Restart does (`tests/cpu/live_soak.rs`, docs/reliability.md).
     #[arg(long, value_name = "SECONDS", hide = true)]
     pub soak_restart_every: Option<f64>,
     /// Play a show script live (docs/shows.md): a TOML file or a built-in name (see
@@ -153,7 +153,7 @@ pub struct ShowArgs {
     #[arg(long, value_name = "SECONDS", hide = true)]
     pub exit_after_show_s: Option<f64>,
     /// Testing (hidden): make one deliberate GPU validation error in frame N, to check
-    /// that the operator is told (console banner, non-zero exit; `tests/app_window.rs`).
+    /// that the operator is told (console banner, non-zero exit; `tests/gpu/app_window.rs`).
     #[arg(long, value_name = "N", hide = true)]
     pub debug_gpu_error_at_frame: Option<u64>,
 }

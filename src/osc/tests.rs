@@ -1,4 +1,4 @@
-//! Unit tests of the OSC parser (the listener is tested in tests/osc.rs).
+//! Unit tests of the OSC parser (the listener is tested in tests/cpu/osc.rs).
 
 use super::*;
 use crate::render::DomeSettings;

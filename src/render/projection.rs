@@ -1,7 +1,7 @@
 //! The projection, written once on the CPU: direction -> pixel and back.
 //!
 //! NOTE: keep in sync with `shaders/projection.wgsl` (the test
-//! `tests/render_projection.rs` runs the WGSL on sample points and compares).
+//! `tests/gpu/render_projection.rs` runs the WGSL on sample points and compares).
 //!
 //! Frames:
 //! - *world*: simulation coordinates, +z is "up" for the camera orbit.

@@ -1,6 +1,6 @@
 //! The 360° projections, written once on the CPU: equirectangular and cube-map frames.
 //!
-//! NOTE: keep in sync with `shaders/projection360.wgsl` (`tests/render_projection360.rs`
+//! NOTE: keep in sync with `shaders/projection360.wgsl` (`tests/gpu/render_projection360.rs`
 //! runs the WGSL on sample points and compares).
 //!
 //! Both work in the *camera frame* of the perspective mode: x = image right, y = image

@@ -472,7 +472,7 @@ mod tests {
     use super::*;
 
     /// The face states of a dense cell, a TSC-tail cell and an empty one, along z, as
-    /// the adiabatic run of `tests/flux_order.rs` met them: before the clamp the tail
+    /// the adiabatic run of `tests/cpu/flux_order.rs` met them: before the clamp the tail
     /// cell's face pressure was -5.3e-23 and the face pressure NaN.
     #[test]
     fn a_face_next_to_a_tail_cell_has_a_finite_pressure() {

@@ -544,7 +544,7 @@ mod tests {
 
     /// The leapfrog with the run's own step rule is second order against an exact
     /// answer: the simulation's PM force has a spatial error that does not shrink with
-    /// the step (tests/conservation.rs measures the time error there against a
+    /// the step (tests/cpu/conservation.rs measures the time error there against a
     /// numerical reference), a point mass's force has none.
     #[test]
     fn halving_the_courant_number_divides_the_error_on_a_kepler_orbit_by_four() {

@@ -10,7 +10,7 @@
 /// test uniform-buffer values ("inlined uniforms") every time its pipeline is bound and
 /// never frees the code: 0.3 MiB per frame drawn (docs/reliability.md, "Live soak"). It
 /// inlines only uniform-buffer loads. The structs' layout in a storage buffer follows
-/// WGSL's rules, which `tests/render_uniforms.rs` holds the Rust twins to.
+/// WGSL's rules, which `tests/cpu/render_uniforms.rs` holds the Rust twins to.
 pub fn constants() -> wgpu::BindingType {
     wgpu::BindingType::Buffer {
         ty: wgpu::BufferBindingType::Storage { read_only: true },

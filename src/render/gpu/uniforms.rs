@@ -4,7 +4,7 @@
 //! Each struct has a twin in WGSL. [`Uniform`] names the twin and lists the struct's
 //! members with their byte offsets (`std::mem::offset_of!`, through
 //! [`uniform_members!`](crate::uniform_members)) and the values of the WGSL constants
-//! its enum members take; `tests/render_uniforms.rs` parses each shader of [`layouts`]
+//! its enum members take; `tests/cpu/render_uniforms.rs` parses each shader of [`layouts`]
 //! with naga (`wgpu::naga`, the version wgpu uses) and checks the size, the member
 //! names, every offset and every constant against it, so a field added or moved on one
 //! side only fails the tests.
@@ -64,7 +64,7 @@ impl<T: Uniform> UniformBuffer<T> {
     }
 }
 
-/// What `tests/render_uniforms.rs` compares of one [`Uniform`] with its WGSL twin.
+/// What `tests/cpu/render_uniforms.rs` compares of one [`Uniform`] with its WGSL twin.
 #[derive(Clone, Debug)]
 pub struct UniformLayout {
     /// [`Uniform::WGSL_STRUCT`].

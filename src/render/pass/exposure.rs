@@ -12,7 +12,7 @@ use crate::render::gpu::pipeline::{ComputePipelineDesc, compute_pipeline};
 use crate::render::settings::Look;
 
 /// Bins of the column-density histogram (`HIST_BINS` of `shaders/globals.wgsl`;
-/// `tests/render_uniforms.rs` compares the two).
+/// `tests/cpu/render_uniforms.rs` compares the two).
 pub const HIST_BINS: u32 = 512;
 
 /// About this many pixels per side are sampled for the histogram (every

@@ -19,7 +19,7 @@ const NEAR_CULL_BOX_SIDES: f32 = 1e-4;
 const NEAR_CLAMP_BOX_SIDES: f32 = 0.05;
 
 /// The view constants of the sprite, exposure and tone-map passes (`Globals` of
-/// `shaders/globals.wgsl`, where each member is described; `tests/render_uniforms.rs`
+/// `shaders/globals.wgsl`, where each member is described; `tests/cpu/render_uniforms.rs`
 /// holds the two to the same members, offsets and enum values).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

@@ -44,7 +44,7 @@ static FORCED_OFF: AtomicBool = AtomicBool::new(false);
 
 /// Turns the block kernels off (`false`) or back on where the CPU has them (`true`),
 /// for the whole process, from the next pass on. For tests that compare the two paths
-/// (`tests/block_kernels.rs`): the results are the same bits either way, so a run that
+/// (`tests/cpu/block_kernels.rs`): the results are the same bits either way, so a run that
 /// happens to be stepping meanwhile is not changed.
 #[doc(hidden)]
 pub fn set_block_kernels(on: bool) {

@@ -13,7 +13,7 @@
 //! These tests run the real binary; the window tests run under `xvfb-run` (installed by
 //! `.ci/run`) and fail, not skip, without it.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};

@@ -11,10 +11,8 @@
 //! m = 2 pattern with 10× the shot noise: A2 noise floor sqrt(π/4N) ≈ 0.013 for the
 //! ≈ 5,000 particles of an annulus, against the arms' A2 ≈ 0.3-0.5 there.
 
-#[path = "common/flagship_fixture.rs"]
-mod flagship_fixture;
-#[path = "golden/support.rs"]
-mod support;
+use crate::flagship_fixture;
+use crate::support;
 
 use std::path::Path;
 

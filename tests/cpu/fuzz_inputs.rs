@@ -4,7 +4,7 @@
 //! and a refusal is an error that names what it refused (the file, or the flag).
 //!
 //! Case counts are sized for CI (a few seconds in all). A longer run:
-//! `VPLANET_FUZZ_CASES=5000 cargo test --release --test fuzz_inputs` (see
+//! `VPLANET_FUZZ_CASES=5000 cargo test --release --test cpu fuzz_inputs::` (see
 //! docs/reliability.md).
 
 use std::path::{Path, PathBuf};

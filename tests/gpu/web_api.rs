@@ -9,12 +9,12 @@
 //! compares the run with itself, never with a fixed time. The shows run one at a time
 //! (a lock), so that no test's frames compete with another show's.
 
-mod common;
+use crate::common;
 
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use common::web::{WebShow, get, post, request, scratch};
+use crate::common::web::{WebShow, get, post, request, scratch};
 use serde_json::Value;
 
 const BIN: &str = env!("CARGO_BIN_EXE_vplanet");

@@ -12,8 +12,7 @@
 //! two renders on the same adapter. The PNGs stay as pictures for people; re-bless with
 //! `BLESS=1 cargo test`.
 
-#[path = "golden/support.rs"]
-mod support;
+use crate::support;
 
 use support::{PictureMeaning, PictureTolerance};
 use vplanet::render::synthetic::SyntheticCloud;

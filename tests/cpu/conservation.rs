@@ -2,11 +2,9 @@
 //! over the flagship's run, and the leapfrog's second order in time on the cold
 //! collapse, the finest run against the exact homologous solution and the coarser runs'
 //! time error against the finest (run in release:
-//! `cargo test --release --test conservation`).
+//! `cargo test --release --test cpu conservation::`).
 
-mod common;
-
-use common::preset;
+use crate::common::preset;
 use vplanet::sim::Simulation;
 
 #[test]

@@ -2,7 +2,7 @@
 //! export instead; under Xvfb (`xvfb-run`, installed by `.ci/run`) it runs N frames and
 //! saves each window's own image. These tests never skip: a missing `xvfb-run` fails.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

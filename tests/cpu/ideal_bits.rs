@@ -9,9 +9,7 @@
 //! change to those models lands, recompute the hashes with `--nocapture` and say why in
 //! the commit.
 
-mod common;
-
-use common::{preset, state_hash};
+use crate::common::{preset, state_hash};
 use vplanet::sim::Simulation;
 
 /// [`state_hash`] after `steps` steps of a built-in preset with overrides.

@@ -9,9 +9,7 @@
 //! isolated and periodic boundaries; 12 steps each, so the runs pass through the
 //! deposit's index-list mode (before the first sort) and its sorted mode.
 
-mod common;
-
-use common::{preset, state_hash};
+use crate::common::{preset, state_hash};
 use vplanet::sim::Simulation;
 use vplanet::sim::kernel::{block_kernels_available, set_block_kernels};
 

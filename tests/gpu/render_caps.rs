@@ -2,8 +2,7 @@
 //! adapter reports, every output runs on the adapters CI has (Vulkan lavapipe and GL
 //! llvmpipe, `WGPU_BACKEND`), and GPU errors are counted, not lost.
 
-#[path = "golden/support.rs"]
-mod support;
+use crate::support;
 
 use vplanet::render::caps::{self, Output};
 use vplanet::render::gpu::GpuErrorLog;

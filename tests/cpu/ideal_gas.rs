@@ -1,5 +1,5 @@
 //! The ideal gas with an energy equation, run in release:
-//! `cargo test --release --test ideal_gas`.
+//! `cargo test --release --test cpu ideal_gas::`.
 //!
 //! Sod's shock tube against the exact Riemann solution, total energy, per-particle
 //! entropy, the Sedov-Taylor blast radius and the ideal-gas collapse halted by its own
@@ -10,11 +10,9 @@
 //! (likewise `SEDOV_SET`), `SOD_TRACE=1` / `SEDOV_TRACE=1` print the energy per step /
 //! the radial profiles; with `--nocapture`.
 
-mod common;
-
 use std::path::Path;
 
-use common::preset;
+use crate::common::preset;
 use vplanet::analysis::plot::{LinePlot, Series, line_plot_grid, palette};
 use vplanet::sim::Simulation;
 use vplanet::sim::config::IdealVariable;

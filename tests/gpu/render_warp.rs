@@ -2,8 +2,7 @@
 //! reproduces the domemaster, intensity 0.5 dims it, u flipped mirrors it; malformed
 //! mesh files are refused; the shipped 16:9 mirror mesh is drawn where it says.
 
-#[path = "golden/support.rs"]
-mod support;
+use crate::support;
 
 use vplanet::render::synthetic::SyntheticCloud;
 use vplanet::render::warp::{self, WarpMesh, WarpPass};

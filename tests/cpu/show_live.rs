@@ -9,7 +9,7 @@
 //! the deadlines only bound a hang. The window tests need `xvfb-run` and fail, not
 //! skip, without it.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

@@ -2,8 +2,7 @@
 //! `target/test-images/look-*.png`. Asserts only that the picture is neither empty nor
 //! blown out.
 
-#[path = "golden/support.rs"]
-mod support;
+use crate::support;
 
 use vplanet::render::synthetic::SyntheticCloud;
 use vplanet::render::{DomeRenderer, DomeSettings, Projection, Scene};

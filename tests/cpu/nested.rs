@@ -2,13 +2,13 @@
 //! particles that leave it the gravity of the whole mass. Against references outside the
 //! code: direct summation of G m / r^2 over every particle, and Kepler's third law for a
 //! test particle whose orbit reaches three times the fine box's half-width (run in
-//! release: `cargo test --release --test nested`).
+//! release: `cargo test --release --test cpu nested::`).
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 
-use common::preset;
+use crate::common::preset;
 use vplanet::sim::{Particles, Preset, Simulation};
 
 /// A small deterministic generator (xorshift64*), uniform in [0, 1).

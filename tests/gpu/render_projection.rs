@@ -2,8 +2,7 @@
 //! the WGSL (shaders/projection.wgsl) run in a compute shader on sample points, plus
 //! CPU round trips and the domemaster orientation.
 
-#[path = "golden/support.rs"]
-mod support;
+use crate::support;
 
 use glam::{Vec2, Vec3};
 use vplanet::render::projection::{

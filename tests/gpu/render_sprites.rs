@@ -16,8 +16,7 @@
 //! its exact sum once: there the compute path is held to the f32 golden references, the
 //! triangles' own f32 picture.
 
-#[path = "golden/support.rs"]
-mod support;
+use crate::support;
 
 use support::{PictureMeaning, PictureTolerance};
 use vplanet::render::synthetic::SyntheticCloud;

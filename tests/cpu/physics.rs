@@ -2,11 +2,11 @@
 //!
 //! Each tolerance is stated next to its assertion with the reason for it.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 
-use common::{linear_fit, preset, track_mode};
+use crate::common::{linear_fit, preset, track_mode};
 use vplanet::sim::config::{GreenKind, KernelKind};
 use vplanet::sim::{GridShape, PeriodicFftSolver, PoissonSolver, Simulation};
 

@@ -1,7 +1,6 @@
 //! Where particles land and how bright a uniform sky is, on the real GPU pipeline.
 
-#[path = "golden/support.rs"]
-mod support;
+use crate::support;
 
 use glam::{Vec2, Vec3};
 use vplanet::render::{

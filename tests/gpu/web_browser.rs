@@ -9,13 +9,11 @@
 //! Fails, never skips, without chromium and chromedriver (`.ci/run` installs them).
 //! Every wait has a generous deadline whose expiry fails the test.
 
-mod common;
-
 use std::net::SocketAddr;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::web::{DEADLINE, WebShow, get, request, scratch};
+use crate::common::web::{DEADLINE, WebShow, get, request, scratch};
 use serde_json::{Value, json};
 
 const BIN: &str = env!("CARGO_BIN_EXE_vplanet");

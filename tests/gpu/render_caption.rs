@@ -2,8 +2,7 @@
 //! the caption lights pixels against the CPU model of its geometry, its curvature near
 //! the horizon, opacity / fade 0, and a show export that shows it from its key on.
 
-#[path = "golden/support.rs"]
-mod support;
+use crate::support;
 
 use std::path::Path;
 use std::sync::Arc;

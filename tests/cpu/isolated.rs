@@ -1,11 +1,9 @@
 //! Isolated (vacuum) boundaries: the zero-padded Poisson solver against analytic
 //! potentials, a cold collapse against the free-fall solution, momentum conservation.
 
-mod common;
-
 use std::f64::consts::PI;
 
-use common::preset;
+use crate::common::preset;
 use vplanet::sim::{GridShape, IsolatedFftSolver, PoissonSolver, Simulation};
 
 /// Solves for `density` and returns, per cell, (distance from `centre` in cells, Phi).

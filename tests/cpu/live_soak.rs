@@ -22,11 +22,11 @@
 //! system's temp dir, printed). The one-hour soak of docs/reliability.md:
 //!
 //!     VPLANET_SOAK_SECONDS=3600 VPLANET_SOAK_OUT=soak-1h \
-//!       cargo test --release --test live_soak -- --ignored one_hour_soak --nocapture
+//!       cargo test --release --test cpu -- --ignored live_soak::one_hour_soak --nocapture
 //!
 //! It fails, not skips, without xvfb-run (installed by `.ci/run`).
 
-mod common;
+use crate::common;
 
 use std::fmt::Write as _;
 use std::fs::File;
@@ -87,7 +87,7 @@ fn resident_memory_stays_flat_through_restarts() {
 /// The long soak (one hour by default): the same checks, the memory one included, and
 /// the figures.
 #[test]
-#[ignore = "an hour long: VPLANET_SOAK_SECONDS=3600 cargo test --release --test live_soak -- --ignored one_hour_soak"]
+#[ignore = "an hour long: VPLANET_SOAK_SECONDS=3600 cargo test --release --test cpu -- --ignored live_soak::one_hour_soak"]
 fn one_hour_soak() {
     let seconds = env_f64("VPLANET_SOAK_SECONDS").unwrap_or(LONG_SOAK_S);
     soak(seconds, "long");
@@ -97,7 +97,7 @@ fn one_hour_soak() {
 /// by `VPLANET_SOAK_REPLOT`, without running one: for the figures in docs/ after a
 /// change to the plot code. Fails without the variable or on a malformed file.
 #[test]
-#[ignore = "a tool: VPLANET_SOAK_REPLOT=DIR cargo test --release --test live_soak -- --ignored replot"]
+#[ignore = "a tool: VPLANET_SOAK_REPLOT=DIR cargo test --release --test cpu -- --ignored live_soak::replot"]
 fn replot_soak_figure() {
     let dir = PathBuf::from(
         std::env::var_os("VPLANET_SOAK_REPLOT")

@@ -2,8 +2,7 @@
 //! CPU twins (src/render/projection360.rs) on sample points, particles landing where the
 //! CPU twin says, and the brightness of a uniform sky equal to the fisheye's.
 
-#[path = "golden/support.rs"]
-mod support;
+use crate::support;
 
 use glam::{Vec2, Vec3};
 use vplanet::render::panorama::{FACE_FORMAT, PanoramaKind, PanoramaPass};

@@ -1,15 +1,13 @@
 //! The second-order pressure flux (`simulation.reconstruction = "linear"`):
 //! properties of the scheme measured on plane waves, the Jeans mode, momentum and the
-//! cold collapse (run in release: `cargo test --release --test flux_order`).
+//! cold collapse (run in release: `cargo test --release --test cpu flux_order::`).
 //!
 //! Plane waves run on thin slabs `[n, 4, 4]`: a wave along x sees no y or z structure, so
 //! the slab behaves as n^3 at 1/(n^2/16) of the cost.
 
-mod common;
-
 use std::f64::consts::PI;
 
-use common::{linear_fit, mode_amplitude, mode_amplitude_of, preset, track_mode};
+use crate::common::{linear_fit, mode_amplitude, mode_amplitude_of, preset, track_mode};
 use vplanet::sim::Simulation;
 
 /// A sound wave (c = 1, lambda = box = 1, gravity off) at `cells` per wavelength, CIC,

@@ -2,7 +2,7 @@
 //! small grids whose sizes are not multiples of the transposes' 8x8 tiles, with odd and
 //! even z lengths; and the same bits on 1, 2, 3 and 8 threads.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

@@ -9,7 +9,7 @@
 //! measures how long anything took. The window tests need `xvfb-run` (installed by
 //! `.ci/run`) and fail, not skip, without it.
 
-mod common;
+use crate::common;
 
 use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
@@ -34,7 +34,7 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// A small, fast show (as tests/clean_exit.rs).
+/// A small, fast show (as tests/cpu/clean_exit.rs).
 fn show_args(cmd: &mut Command, config: &Path, dome_size: &str) {
     cmd.args([
         "show",
