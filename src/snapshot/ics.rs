@@ -364,8 +364,8 @@ fn write_ic_file(
         }
         IcCode::Gadget4 => dataset_rows(&mut gas, "ParticleIDs", &p.id, 1, false),
     }
-    dataset_rows(&mut gas, "InternalEnergy", &u, 1, false);
-    dataset_rows(&mut gas, "SmoothingLength", &hsml, 1, false);
+    dataset_rows(&mut gas, "InternalEnergy", u, 1, false);
+    dataset_rows(&mut gas, "SmoothingLength", hsml, 1, false);
     file.add_group(gas.finish());
     // Where the file came from (ignored by both codes).
     let preset = sim.preset();
