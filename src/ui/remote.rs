@@ -295,37 +295,24 @@ fn web_ui(view: &View, ui: &mut egui::Ui) {
         return;
     };
     let n = &web.counts;
-    ui.add_space(6.0);
-    ui.label(RichText::new("Web remote").strong());
-    egui::Grid::new("web counts")
-        .num_columns(2)
-        .spacing([10.0, 4.0])
-        .show(ui, |ui| {
-            let mut row = |name: &str, value: String| {
-                ui.label(name);
-                ui.monospace(value);
-                ui.end_row();
-            };
-            row("Page", web.url.clone());
-            row("Connected", format!("{} page(s)", web.clients));
-            row("Requests", n.requests.to_string());
-            row(
-                "Commands",
-                format!("{} applied, {} refused by the show", n.applied, n.refused),
-            );
-            row("Refused: token", n.unauthorized.to_string());
-            row(
-                "Refused: input",
-                format!(
-                    "{} malformed, {} out of range, {} too large, {} foreign host",
-                    n.bad_request, n.out_of_range, n.too_large, n.forbidden_host
-                ),
-            );
-            row("Dropped (full)", n.dropped_full.to_string());
-        });
-    if let Some(e) = &n.last_error {
-        ui.label(RichText::new(format!("last refused: {e}")).small().weak());
-    }
+    counts_section(ui, "Web remote", n.last_error.as_deref(), |row| {
+        row("Page", web.url.clone());
+        row("Connected", format!("{} page(s)", web.clients));
+        row("Requests", n.requests.to_string());
+        row(
+            "Commands",
+            format!("{} applied, {} refused by the show", n.applied, n.refused),
+        );
+        row("Refused: token", n.unauthorized.to_string());
+        row(
+            "Refused: input",
+            format!(
+                "{} malformed, {} out of range, {} too large, {} foreign host",
+                n.bad_request, n.out_of_range, n.too_large, n.forbidden_host
+            ),
+        );
+        row("Dropped (full)", n.dropped_full.to_string());
+    });
 }
 
 /// The OSC section of the dome panel (only with `--osc`).
@@ -334,43 +321,55 @@ fn osc_ui(view: &View, ui: &mut egui::Ui) {
         return;
     };
     let n = &osc.counts;
+    counts_section(ui, "OSC", n.last_error.as_deref(), |row| {
+        row("Listening on", osc.address.clone());
+        row("Commands", n.accepted.to_string());
+        row("Status replies", n.status_replies.to_string());
+        row(
+            "Malformed",
+            format!(
+                "{} (not OSC {}, address {}, type {}, arguments {}, range {})",
+                n.malformed(),
+                n.not_osc,
+                n.unknown_address,
+                n.wrong_type,
+                n.arguments,
+                n.out_of_range
+            ),
+        );
+        row("No show loaded", n.no_show.to_string());
+        row("Dropped (full)", n.dropped_full.to_string());
+        row(
+            "Feedback to",
+            format!(
+                "{} subscriber(s) ({} subscribe requests)",
+                osc.subscribers, n.subscriptions
+            ),
+        );
+    });
+}
+
+/// A remote's section of the dome panel: its title, a grid of name/value rows (filled by
+/// `rows`, which gets the row writer) and the last refusal, if any.
+fn counts_section(
+    ui: &mut egui::Ui,
+    title: &str,
+    last_error: Option<&str>,
+    rows: impl FnOnce(&mut dyn FnMut(&str, String)),
+) {
     ui.add_space(6.0);
-    ui.label(RichText::new("OSC").strong());
-    egui::Grid::new("osc counts")
+    ui.label(RichText::new(title).strong());
+    egui::Grid::new(title)
         .num_columns(2)
         .spacing([10.0, 4.0])
         .show(ui, |ui| {
-            let mut row = |name: &str, value: String| {
+            rows(&mut |name: &str, value: String| {
                 ui.label(name);
                 ui.monospace(value);
                 ui.end_row();
-            };
-            row("Listening on", osc.address.clone());
-            row("Commands", n.accepted.to_string());
-            row("Status replies", n.status_replies.to_string());
-            row(
-                "Malformed",
-                format!(
-                    "{} (not OSC {}, address {}, type {}, arguments {}, range {})",
-                    n.malformed(),
-                    n.not_osc,
-                    n.unknown_address,
-                    n.wrong_type,
-                    n.arguments,
-                    n.out_of_range
-                ),
-            );
-            row("No show loaded", n.no_show.to_string());
-            row("Dropped (full)", n.dropped_full.to_string());
-            row(
-                "Feedback to",
-                format!(
-                    "{} subscriber(s) ({} subscribe requests)",
-                    osc.subscribers, n.subscriptions
-                ),
-            );
+            });
         });
-    if let Some(e) = &n.last_error {
+    if let Some(e) = last_error {
         ui.label(RichText::new(format!("last refused: {e}")).small().weak());
     }
 }
