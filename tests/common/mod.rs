@@ -187,3 +187,34 @@ pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
         .expect("a thread pool")
         .install(f)
 }
+
+/// A fresh directory for one test's files, `vplanet-<area>-<name>-<pid>` under the
+/// system's temp dir (emptied if a previous run left it). Every test module passes its
+/// own `area`: they share one process, so the pid alone does not keep them apart.
+pub fn scratch(area: &str, name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("vplanet-{area}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+/// The arguments of a small, fast live show (paper-delta-0.5, 2000 particles on a 32³
+/// grid, an 800x600 console) with a dome of `dome_size` and its settings file `config`.
+pub fn small_show_args(cmd: &mut std::process::Command, config: &std::path::Path, dome_size: &str) {
+    cmd.args([
+        "show",
+        "--windowed",
+        "--preset",
+        "paper-delta-0.5",
+        "--set",
+        "simulation.grid=32",
+        "--particles",
+        "2000",
+        "--dome-size",
+        dome_size,
+        "--console-size",
+        "800x600",
+        "--config",
+    ]);
+    cmd.arg(config);
+}

@@ -185,10 +185,7 @@ pub fn post(to: SocketAddr, action: &str, body: &str, token: Option<&str>) -> Re
 
 /// A scratch directory for one test.
 pub fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vplanet-web-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
+    super::scratch("web", name)
 }
 
 /// A running `vplanet show --web ...` under xvfb-run.
@@ -210,22 +207,9 @@ impl WebShow {
     pub fn start(bin: &str, dir: &Path, extra: &[&str]) -> Self {
         use std::os::unix::process::CommandExt;
         let mut cmd = super::xvfb_run("1024x768x24");
-        cmd.arg(bin).args([
-            "show",
-            "--windowed",
-            "--preset",
-            "paper-delta-0.5",
-            "--set",
-            "simulation.grid=32",
-            "--particles",
-            "2000",
-            "--dome-size",
-            "256x256",
-            "--console-size",
-            "800x600",
-            "--config",
-        ]);
-        cmd.arg(dir.join("show.toml")).args(extra);
+        cmd.arg(bin);
+        super::small_show_args(&mut cmd, &dir.join("show.toml"), "256x256");
+        cmd.args(extra);
         // Its own process group: the end signals the show and xvfb together.
         cmd.process_group(0);
         let mut child = cmd

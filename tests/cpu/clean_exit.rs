@@ -22,10 +22,7 @@ use std::time::{Duration, Instant};
 const BIN: &str = env!("CARGO_BIN_EXE_vplanet");
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vplanet-exit-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
+    crate::common::scratch("exit", name)
 }
 
 /// Runs `cmd` to completion with a deadline (a hang is a failure too).
@@ -135,32 +132,13 @@ fn bench_render_exits_zero() {
     }
 }
 
-fn show_args(cmd: &mut Command, config: &Path) {
-    cmd.args([
-        "show",
-        "--windowed",
-        "--preset",
-        "paper-delta-0.5",
-        "--set",
-        "simulation.grid=32",
-        "--particles",
-        "2000",
-        "--dome-size",
-        "256x256",
-        "--console-size",
-        "800x600",
-        "--config",
-    ]);
-    cmd.arg(config);
-}
-
 #[test]
 fn the_show_exits_zero_after_its_frames_every_time_under_xvfb() {
     let dir = scratch("show");
     for run_index in 0..6 {
         let mut cmd = common::xvfb_run("1024x768x24");
         cmd.arg(BIN);
-        show_args(&mut cmd, &dir.join("show.toml"));
+        common::small_show_args(&mut cmd, &dir.join("show.toml"), "256x256");
         cmd.args(["--exit-after-frames", "3"]);
         let out = run(cmd, Duration::from_secs(180));
         assert!(
@@ -185,7 +163,7 @@ fn a_quit_signal_saves_settings_and_exits_zero_under_xvfb() {
         // A shell that records its pid and becomes vplanet, so the signal reaches the
         // show itself, not xvfb-run.
         let mut inner = Command::new(BIN);
-        show_args(&mut inner, &config);
+        common::small_show_args(&mut inner, &config, "256x256");
         let mut script = format!("echo $$ > '{}'; exec '{BIN}'", pid_file.display());
         for a in inner.get_args() {
             script.push_str(&format!(" '{}'", a.to_string_lossy()));

@@ -21,10 +21,7 @@ fn ok(o: &Output) -> String {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("vplanet-xcheck-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    crate::common::scratch("xcheck", name)
 }
 
 /// The diagnostics CSV of a run directory: header names and rows.

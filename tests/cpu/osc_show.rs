@@ -28,30 +28,7 @@ const START_DEADLINE: Duration = Duration::from_secs(180);
 const DEADLINE: Duration = Duration::from_secs(60);
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vplanet-oscshow-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
-}
-
-/// A small, fast show (as tests/cpu/clean_exit.rs).
-fn show_args(cmd: &mut Command, config: &Path, dome_size: &str) {
-    cmd.args([
-        "show",
-        "--windowed",
-        "--preset",
-        "paper-delta-0.5",
-        "--set",
-        "simulation.grid=32",
-        "--particles",
-        "2000",
-        "--dome-size",
-        dome_size,
-        "--console-size",
-        "800x600",
-        "--config",
-    ]);
-    cmd.arg(config);
+    crate::common::scratch("oscshow", name)
 }
 
 fn send(client: &UdpSocket, to: SocketAddr, addr: &str, args: Vec<OscType>) {
@@ -235,7 +212,7 @@ fn osc_drives_a_real_show_status_pause_malformed_burst_fade_quit_under_xvfb() {
     let config = dir.join("show.toml");
     let mut cmd = common::xvfb_run("1024x768x24");
     cmd.arg(BIN);
-    show_args(&mut cmd, &config, "256x256");
+    common::small_show_args(&mut cmd, &config, "256x256");
     // Port 0: the system picks a free port; the show logs the one bound.
     cmd.args(["--osc", "0"]);
     let mut child = cmd
@@ -411,7 +388,7 @@ fn show_warp_draws_the_mesh_at_the_dome_window_resolution_under_xvfb() {
     let mut cmd = common::xvfb_run("1024x768x24");
     cmd.arg(BIN);
     // Not square: the warp fills the window at its own size and aspect.
-    show_args(&mut cmd, &dir.join("show.toml"), "320x240");
+    common::small_show_args(&mut cmd, &dir.join("show.toml"), "320x240");
     cmd.args(["--exit-after-frames", "3", "--warp"]);
     cmd.arg(&mesh);
     cmd.arg("--screenshot-dir").arg(&shots);
@@ -478,7 +455,7 @@ fn osc_show_commands_act_on_a_loaded_show_under_xvfb() {
     .unwrap();
     let mut cmd = common::xvfb_run("1024x768x24");
     cmd.arg(BIN);
-    show_args(&mut cmd, &dir.join("show.toml"), "192x192");
+    common::small_show_args(&mut cmd, &dir.join("show.toml"), "192x192");
     cmd.args(["--osc", "0", "--show"]).arg(&show);
     let mut child = cmd
         .stdout(Stdio::null())
@@ -588,7 +565,7 @@ fn explicit_commands_set_their_state_whatever_it_was() {
         .expect("timeout");
     let mut cmd = common::xvfb_run("1024x768x24");
     cmd.arg(BIN);
-    show_args(&mut cmd, &config, "256x256");
+    common::small_show_args(&mut cmd, &config, "256x256");
     cmd.args(["--osc", "0", "--osc-feedback"])
         .arg(feedback.local_addr().unwrap().to_string());
     let mut child = cmd
@@ -675,7 +652,7 @@ fn a_real_show_chases_art_net_timecode() {
     .unwrap();
     let mut cmd = common::xvfb_run("1024x768x24");
     cmd.arg(BIN);
-    show_args(&mut cmd, &dir.join("show.toml"), "192x192");
+    common::small_show_args(&mut cmd, &dir.join("show.toml"), "192x192");
     cmd.args(["--osc", "0", "--chase", "artnet=127.0.0.1:0", "--show"])
         .arg(&show);
     let mut child = cmd

@@ -20,10 +20,7 @@ const BIN: &str = env!("CARGO_BIN_EXE_vplanet");
 const DEADLINE: Duration = Duration::from_secs(240);
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vplanet-showlive-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
+    crate::common::scratch("showlive", name)
 }
 
 /// A small show: full brightness with heading 0 from t = 0 at time scale 0.5; the

@@ -161,10 +161,7 @@ fn h5py_dump(path: &Path) -> Dump {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("vplanet-h5py-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    crate::common::scratch("h5py", name)
 }
 
 fn sim(sets: &[&str]) -> Simulation {

@@ -18,10 +18,7 @@ fn preset(sets: &[&str]) -> Preset {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("vplanet-snap-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    crate::common::scratch("snap", name)
 }
 
 const SMALL: &[&str] = &[

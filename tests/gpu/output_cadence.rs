@@ -35,10 +35,7 @@ fn preset() -> Preset {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("vplanet-cadence-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    crate::common::scratch("cadence", name)
 }
 
 /// One rayon thread, as `vplanet run --threads 1` (the deposit's sums then have the

@@ -18,10 +18,7 @@ fn fixture_dir() -> PathBuf {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("vplanet-play-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    crate::common::scratch("play", name)
 }
 
 /// The fixture's particles (tests/fixtures/make_gadget4_fixture.py): id, type, x0, v.
