@@ -5,15 +5,27 @@
 // NOTE: keep `caption_texture_coordinates` in sync with
 // `CaptionPlane::texture_coordinates` in src/render/caption.rs.
 
-// `CaptionGlobals` in src/render/pass/caption.rs is its Rust twin (the uniform layout
-// test in src/render/gpu/uniforms.rs compares the two).
-struct CaptionGlobals {
-    // unit direction of the sign's centre (projection frame), alpha (0: no caption)
+// `CaptionGlobals` and `CaptionSign` in src/render/pass/caption.rs are their Rust twins
+// (tests/render_uniforms.rs compares them).
+// The most signs one frame draws (several clouds, each with its caption).
+const CAPTION_SIGNS: u32 = 6u;
+
+struct CaptionSign {
+    // unit direction of the sign's centre (projection frame), alpha (0: not drawn)
     centre: vec4<f32>,
     // unit direction along the text, 1 / half-width (tangent-plane units)
     right: vec4<f32>,
     // unit direction towards the top of the letters, 1 / half-height
     up: vec4<f32>,
+    // where the sign's texels lie in the caption texture (the signs stacked
+    // vertically): s scale, t offset, t scale, unused
+    atlas: vec4<f32>,
+}
+
+struct CaptionGlobals {
+    signs: array<CaptionSign, CAPTION_SIGNS>,
+    // x: the number of signs (0: no caption)
+    count: vec4<u32>,
 }
 
 // Read-only storage, not uniform: Mesa 22.3 lavapipe recompiles a shader that branches
@@ -25,33 +37,37 @@ struct CaptionGlobals {
 // The halo's darkness where it is full (1: black).
 const CAPTION_HALO_ALPHA: f32 = 0.75;
 
-// (s, t, inside): texture coordinates of the sign (s right, t down, 0..1) at the unit
+// (s, t, inside): texture coordinates of `sg` (s right, t down, 0..1) at the unit
 // direction `dir`; inside 0 where `dir` misses the sign.
-fn caption_texture_coordinates(dir: vec3<f32>) -> vec3<f32> {
-    let n = dot(dir, caption.centre.xyz);
+fn caption_texture_coordinates(sg: CaptionSign, dir: vec3<f32>) -> vec3<f32> {
+    let n = dot(dir, sg.centre.xyz);
     if (n <= 1e-4) {
         return vec3<f32>(0.5, 0.5, 0.0);
     }
     let q = dir / n;
-    let u = dot(q, caption.right.xyz) * caption.right.w;
-    let v = dot(q, caption.up.xyz) * caption.up.w;
+    let u = dot(q, sg.right.xyz) * sg.right.w;
+    let v = dot(q, sg.up.xyz) * sg.up.w;
     let inside = select(0.0, 1.0, abs(u) <= 1.0 && abs(v) <= 1.0);
     return vec3<f32>((u + 1.0) * 0.5, (1.0 - v) * 0.5, inside);
 }
 
-// Composites the caption seen in direction `dir` over the sRGB-encoded colour `encoded`,
-// with `coverage` (the fisheye rim) on top of the caption's own alpha. Premultiplied
-// white text over a dark halo. Call in uniform control flow (it samples with implicit
-// derivatives; the early return depends on a uniform only).
+// Composites the captions seen in direction `dir` over the sRGB-encoded colour
+// `encoded`, with `coverage` (the fisheye rim) on top of each caption's own alpha.
+// Premultiplied white text over a dark halo. Call in uniform control flow (it samples
+// with implicit derivatives; the loop's bound is a uniform value).
 fn caption_over(encoded: vec3<f32>, dir: vec3<f32>, coverage: f32) -> vec3<f32> {
-    // No caption (or alpha 0): nothing to do; the branch is uniform (a uniform value).
-    if (caption.centre.w <= 0.0) {
-        return encoded;
+    var out = encoded;
+    let count = min(caption.count.x, CAPTION_SIGNS);
+    for (var k = 0u; k < count; k = k + 1u) {
+        let sg = caption.signs[k];
+        let st = caption_texture_coordinates(sg, dir);
+        let local = clamp(st.xy, vec2<f32>(0.0), vec2<f32>(1.0));
+        let at = vec2<f32>(local.x * sg.atlas.x, sg.atlas.y + local.y * sg.atlas.z);
+        let texel = textureSample(caption_text, caption_sampler, at).rg;
+        let alpha = sg.centre.w * st.z * coverage;
+        let ink = texel.r;
+        let cover = (ink + (1.0 - ink) * texel.g * CAPTION_HALO_ALPHA) * alpha;
+        out = out * (1.0 - cover) + vec3<f32>(ink * alpha);
     }
-    let st = caption_texture_coordinates(dir);
-    let texel = textureSample(caption_text, caption_sampler, clamp(st.xy, vec2<f32>(0.0), vec2<f32>(1.0))).rg;
-    let alpha = caption.centre.w * st.z * coverage;
-    let ink = texel.r;
-    let cover = (ink + (1.0 - ink) * texel.g * CAPTION_HALO_ALPHA) * alpha;
-    return encoded * (1.0 - cover) + vec3<f32>(ink * alpha);
+    return out;
 }

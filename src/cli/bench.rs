@@ -32,6 +32,12 @@ pub struct BenchArgs {
     /// depends on the state (the collapsed disk, the gas off the grid).
     #[arg(long, value_name = "T", default_value_t = 0.0)]
     after: f64,
+    /// The explorer's cost: these runs of `--preset` (δ values, comma separated, 2 ..= 6)
+    /// each timed alone, then stepped together in turn on the one pool (a round: every
+    /// run one step); prints the median round against one run's median step and
+    /// against the sum of the runs' medians alone.
+    #[arg(long, value_name = "D1,D2,...", allow_hyphen_values = true)]
+    explore: Option<String>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -173,6 +179,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if !(a.after.is_finite() && (0.0..=1e6).contains(&a.after)) {
         bail!("--after {}: allowed 0 ..= 1e6 (simulation time)", a.after);
     }
+    if let Some(deltas) = &a.explore {
+        return explore(a, deltas);
+    }
     let preset = a.sim.preset()?;
     let pool = a.sim.pool()?;
     pool.install(|| -> Result<()> {
@@ -257,6 +266,77 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             "  {:<18} {:8.2}   (process CPU time, all threads: load-independent)",
             "CPU per step", cpu_ms_per_step
         );
+        Ok(())
+    })
+}
+
+/// Median wall time of `steps` calls of `step`, ms.
+fn median_ms(steps: usize, mut step: impl FnMut() -> Result<()>) -> Result<f64> {
+    let mut ms = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        let t0 = std::time::Instant::now();
+        step()?;
+        ms.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok(median(ms))
+}
+
+/// `vplanet bench --explore D1,D2,...`: each run alone (two warm-up steps, then
+/// `--steps` timed), then all of them stepped in turn, a round at a time, from the
+/// same states on (each run one step per round, as `Ensemble::advance_past` steps
+/// them when they are level).
+fn explore(a: &BenchArgs, deltas: &str) -> Result<()> {
+    use vplanet::sim::ensemble::{Ensemble, RunSpec};
+    let flags = super::explore::ExploreFlags {
+        explore: true,
+        deltas: Some(deltas.to_string()),
+        presets: None,
+        elevation: 35.0,
+    };
+    let mut overrides = a.sim.set.clone();
+    if let Some(n) = &a.sim.particles {
+        overrides.push(format!("simulation.particles={n}"));
+    }
+    let specs: Vec<RunSpec> = flags
+        .runs(&a.sim.preset, &overrides)
+        .map_err(|e| anyhow::anyhow!("--explore: {e:#}"))?;
+    let pool = a.sim.pool()?;
+    pool.install(|| -> Result<()> {
+        let mut ensemble = Ensemble::from_runs(specs)?;
+        ensemble.advance_past(a.after)?;
+        println!(
+            "{} runs of {} ({} particles each), {} threads, {} timed steps per run",
+            ensemble.len(),
+            a.sim.preset,
+            ensemble.runs()[0].simulation().particles().len(),
+            rayon::current_num_threads(),
+            a.steps
+        );
+        let mut alone = Vec::new();
+        for k in 0..ensemble.len() {
+            let sim = ensemble.run_mut(k)?.simulation_mut();
+            sim.step()?;
+            sim.step()?;
+            let m = median_ms(a.steps, || Ok(sim.step().map(|_| ())?))?;
+            println!("  run {k} alone: median step {m:8.2} ms");
+            alone.push(m);
+        }
+        let n = ensemble.len();
+        let round = median_ms(a.steps, || {
+            for k in 0..n {
+                ensemble.run_mut(k)?.simulation_mut().step()?;
+            }
+            Ok(())
+        })?;
+        let sum: f64 = alone.iter().sum();
+        let one = median(alone.clone());
+        println!("  all {n} in turn: median round {round:8.2} ms");
+        println!(
+            "  round / one run's step (median of the runs alone): {:.2} x; round / sum of the runs alone: {:.3}",
+            round / one,
+            round / sum
+        );
+        println!("  load average at the end: {:?}", load_average());
         Ok(())
     })
 }

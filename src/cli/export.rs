@@ -17,6 +17,8 @@ use super::SimArgs;
 pub struct ExportArgs {
     #[command(flatten)]
     sim: SimArgs,
+    #[command(flatten)]
+    explore: super::explore::ExploreFlags,
     /// Output directory of the frames (created when missing). Optional with --video.
     #[arg(long, value_name = "DIR", required_unless_present_any = ["video", "check"])]
     out: Option<PathBuf>,
@@ -307,7 +309,9 @@ pub fn run(a: &ExportArgs) -> Result<()> {
         projector_size_px,
         ..ExportOptions::default()
     };
-    let summary = if let Some(show) = &show {
+    let summary = if a.explore.wanted() {
+        export_explorer(opts.clone(), a)?
+    } else if let Some(show) = &show {
         export_show(show, opts.clone(), a)?
     } else if let Some(path) = &a.restart {
         export_from_restart(path, opts.clone(), a)?
@@ -417,6 +421,49 @@ fn export_from_restart(
                 vplanet::export::ExportError::Source(format!("--restart {}: {e:#}", file.display()))
             })?;
             Ok(vplanet::export::SimSource::from_simulation(sim))
+        },
+    )?)
+}
+
+/// `vplanet export --explore`: every run's preset loaded and the layout checked before
+/// the output directory is touched; then the export of the runs side by side.
+fn export_explorer(
+    mut opts: ExportOptions,
+    a: &ExportArgs,
+) -> Result<vplanet::export::ExportSummary> {
+    for (given, flag) in [
+        (a.show.is_some(), "--show"),
+        (!a.snapshots.is_empty(), "--snapshots"),
+        (a.restart.is_some(), "--restart"),
+        (a.orbit != 0.0, "--orbit"),
+        (a.warp.is_some(), "--warp"),
+        (a.projection.is_some(), "--projection"),
+    ] {
+        if given {
+            anyhow::bail!(
+                "--explore: {flag} is not allowed with it (the explorer draws its own fisheye of several runs)"
+            );
+        }
+    }
+    let runs = a.explore.runs(&a.sim.preset, &opts.overrides)?;
+    opts.explorer_layout = a.explore.layout()?;
+    opts.sim_threads = a.sim.thread_count()?;
+    opts.validate_values()?;
+    eprintln!(
+        "vplanet export --explore: {} runs ({}), stepped in turn on one pool",
+        runs.len(),
+        runs.iter()
+            .map(|r| r.label.replace('\n', " "))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(vplanet::export::run_export_with_source(
+        &opts,
+        true,
+        &vplanet::export::ExportControl::new(),
+        move || {
+            let ensemble = vplanet::sim::ensemble::Ensemble::from_runs(runs)?;
+            Ok(vplanet::export::EnsembleSource::from_ensemble(ensemble))
         },
     )?)
 }

@@ -7,6 +7,7 @@ use vplanet::sim::config::{DEFAULT_PRESET, builtin};
 
 mod adapters;
 mod bench;
+mod explore;
 mod export;
 mod ics;
 mod reproduce;
@@ -40,6 +41,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Render a recorded show: numbered domemaster PNG frames on show time.
     Export(export::ExportArgs),
+    /// The δ explorer: several runs of one family side by side on one dome (today:
+    /// checks the runs and gives the `vplanet export --explore` command that draws them).
+    Explore(explore::ExploreArgs),
     /// Time the dome renderer (ms per frame by size, PNG encode, export frames/s).
     BenchRender(export::BenchRenderArgs),
     /// The live show: dome output window and operator console (the default command).
@@ -125,6 +129,7 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Some(Command::Bench(a)) => bench::run(&a),
         Some(Command::Export(a)) => export::run(&a),
+        Some(Command::Explore(a)) => explore::run(&a),
         Some(Command::BenchRender(a)) => export::bench_render(&a),
         Some(Command::Reproduce(a)) => reproduce::run(&a),
         Some(Command::Ics(a)) => ics::run(&a),

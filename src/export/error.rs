@@ -67,6 +67,9 @@ pub enum ExportError {
     /// The simulation failed.
     #[error("simulation")]
     Sim(#[from] SimError),
+    /// The explorer's runs could not be built or advanced.
+    #[error("explorer")]
+    Ensemble(#[from] crate::sim::ensemble::EnsembleError),
     /// The renderer failed (including: no GPU adapter).
     #[error(transparent)]
     Render(#[from] RenderError),

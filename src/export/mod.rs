@@ -27,4 +27,6 @@ pub use pipeline::{
     ExportControl, ExportSummary, first_missing_frame, run_export, run_export_of,
     run_export_with_source,
 };
-pub use source::{FrameData, FrameRequest, FrameSource, SimSource, SyntheticSource};
+pub use source::{
+    EnsembleSource, FrameData, FrameRequest, FrameSource, SimSource, SyntheticSource,
+};

@@ -109,6 +109,9 @@ pub struct ExportOptions {
     /// scale. One entry per frame. Not part of settings files.
     #[serde(skip)]
     pub plan: Option<Arc<Vec<FramePlan>>>,
+    /// Where an explorer's clouds go on the dome (frames with several clouds,
+    /// [`super::FrameData::clouds`]).
+    pub explorer_layout: crate::render::explorer::ExplorerLayout,
 }
 
 impl Default for ExportOptions {
@@ -136,6 +139,7 @@ impl Default for ExportOptions {
             warp: None,
             projector_size_px: None,
             plan: None,
+            explorer_layout: Default::default(),
         }
     }
 }

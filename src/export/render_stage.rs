@@ -14,6 +14,7 @@ use super::pipeline::{ExportControl, StageResult};
 use super::png_out::Pixels;
 use super::source::FrameData;
 use super::{ExportError, ExportOptions};
+use crate::render::explorer::Explorer;
 use crate::render::{
     DomeRenderer, GpuContext, OffscreenTarget, ParticleSet, Scene, format_for_bit_depth,
 };
@@ -42,6 +43,8 @@ pub(super) struct RenderStage {
     renderer: DomeRenderer,
     output: DomeOutput,
     target: OffscreenTarget,
+    /// Frames of several clouds (the explorer) are placed by it.
+    explorer: Explorer,
 }
 
 impl RenderStage {
@@ -82,6 +85,7 @@ impl RenderStage {
             renderer,
             output,
             target,
+            explorer: Explorer::new(opts.explorer_layout),
         };
         Ok((stage, adapter, sprites))
     }
@@ -104,6 +108,7 @@ impl RenderStage {
             let result = render_frame(
                 &self.gpu,
                 &mut self.renderer,
+                &mut self.explorer,
                 &mut self.output,
                 &self.target,
                 opts,
@@ -129,6 +134,7 @@ impl RenderStage {
             renderer,
             output,
             target,
+            explorer: _,
         } = self;
         drop(output);
         drop(renderer);
@@ -142,29 +148,39 @@ impl RenderStage {
 fn render_frame(
     gpu: &GpuContext,
     renderer: &mut DomeRenderer,
+    explorer: &mut Explorer,
     output: &mut DomeOutput,
     target: &OffscreenTarget,
     opts: &ExportOptions,
     frame: &FrameData,
 ) -> Result<Pixels, ExportError> {
     renderer.set_settings(opts.frame_settings(frame.index))?;
-    renderer.set_caption(opts.frame_caption(frame.index).as_ref())?;
-    renderer.set_scene(Scene::from_box_size(frame.box_size));
     let nonempty = |v: &[f32]| v.len() == frame.x.len() && !v.is_empty();
-    renderer.upload_particles(
-        &gpu.device,
-        &gpu.queue,
-        &ParticleSet {
-            x: &frame.x,
-            y: &frame.y,
-            z: &frame.z,
-            quantity: nonempty(&frame.quantity).then_some(frame.quantity.as_slice()),
-            density: nonempty(&frame.density).then_some(frame.density.as_slice()),
-            particle_type: (frame.particle_type.len() == frame.x.len()
-                && !frame.particle_type.is_empty())
-            .then_some(frame.particle_type.as_slice()),
-        },
-    )?;
+    let particles = ParticleSet {
+        x: &frame.x,
+        y: &frame.y,
+        z: &frame.z,
+        quantity: nonempty(&frame.quantity).then_some(frame.quantity.as_slice()),
+        density: nonempty(&frame.density).then_some(frame.density.as_slice()),
+        particle_type: (frame.particle_type.len() == frame.x.len()
+            && !frame.particle_type.is_empty())
+        .then_some(frame.particle_type.as_slice()),
+    };
+    if frame.clouds.is_empty() {
+        renderer.set_fixed_view(None);
+        renderer.set_caption(opts.frame_caption(frame.index).as_ref())?;
+        renderer.set_scene(Scene::from_box_size(frame.box_size));
+        renderer.upload_particles(&gpu.device, &gpu.queue, &particles)?;
+    } else {
+        explorer.upload(
+            renderer,
+            &gpu.device,
+            &gpu.queue,
+            &particles,
+            &frame.clouds,
+            frame.box_size,
+        )?;
+    }
     output.render(gpu, renderer, target)?;
     if let FrameFormat::Exr(_) = opts.frame_format {
         return read_linear(gpu, renderer, output, target, opts, frame);

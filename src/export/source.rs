@@ -2,8 +2,10 @@
 
 use super::ExportError;
 use crate::render::ColorQuantity;
+use crate::render::explorer::CloudSlice;
 use crate::render::synthetic::SyntheticCloud;
 use crate::show::SimAction;
+use crate::sim::ensemble::{Ensemble, EnsembleSpec};
 use crate::sim::{Preset, Simulation};
 
 /// One frame's particles, copied out of the source so the source can step on.
@@ -28,6 +30,10 @@ pub struct FrameData {
     /// GADGET particle type of each particle (snapshot playback; empty for a
     /// simulation): the renderer colours each type in its own colour.
     pub particle_type: Vec<u8>,
+    /// Several clouds in one frame (the explorer; empty: one cloud): which particles
+    /// are whose, each in its own simulation coordinates. The render stage places them
+    /// on the dome by the export's `explorer_layout` (`render::explorer`).
+    pub clouds: Vec<CloudSlice>,
 }
 
 /// What the exporter asks a [`FrameSource`] to fill: the state at `time` (source time),
@@ -142,6 +148,70 @@ pub fn fill_from_simulation(
         ColorQuantity::Fixed => frame.quantity.clear(),
     }
     Ok(())
+}
+
+/// An ensemble of runs (`sim::ensemble`) as a frame source: every run advanced to the
+/// frame time together, each run's state at that time appended in run order, one
+/// [`CloudSlice`] per run labelled by its run.
+pub struct EnsembleSource {
+    ensemble: Ensemble,
+    scratch: FrameData,
+}
+
+impl EnsembleSource {
+    /// The runs of `spec`, built.
+    pub fn new(spec: &EnsembleSpec) -> Result<Self, ExportError> {
+        Ok(Self::from_ensemble(Ensemble::new(spec)?))
+    }
+
+    /// An ensemble already built.
+    pub fn from_ensemble(ensemble: Ensemble) -> Self {
+        Self {
+            ensemble,
+            scratch: FrameData::default(),
+        }
+    }
+
+    /// The ensemble.
+    pub fn ensemble(&self) -> &Ensemble {
+        &self.ensemble
+    }
+}
+
+impl FrameSource for EnsembleSource {
+    fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
+        Ok(self.ensemble.advance_past(time)?)
+    }
+
+    fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError> {
+        for v in [
+            &mut frame.x,
+            &mut frame.y,
+            &mut frame.z,
+            &mut frame.quantity,
+        ] {
+            v.clear();
+        }
+        frame.density.clear();
+        frame.particle_type.clear();
+        frame.clouds.clear();
+        for run in self.ensemble.runs() {
+            let one = &mut self.scratch;
+            fill_from_simulation(run.simulation(), request, one)?;
+            let start = frame.x.len();
+            frame.x.extend_from_slice(&one.x);
+            frame.y.extend_from_slice(&one.y);
+            frame.z.extend_from_slice(&one.z);
+            frame.quantity.extend_from_slice(&one.quantity);
+            frame.density.extend_from_slice(&one.density);
+            frame.box_size = one.box_size;
+            frame.clouds.push(CloudSlice {
+                label: run.label().to_string(),
+                range: start..frame.x.len(),
+            });
+        }
+        Ok(())
+    }
 }
 
 /// A synthetic rotating cloud ([`SyntheticCloud`]) as a frame source: `time` is its

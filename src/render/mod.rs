@@ -13,6 +13,7 @@ pub mod caption;
 pub mod caption_text;
 pub mod colormap;
 pub mod error;
+pub mod explorer;
 pub mod exposure;
 pub mod gpu;
 pub mod output;
@@ -35,7 +36,7 @@ pub use error::RenderError;
 pub use exposure::{ColumnRange, LiveSmoothing};
 pub use gpu::{AdapterChoice, GpuContext};
 pub use particles::ParticleSet;
-pub use projection::{Scene, ViewGeometry};
+pub use projection::{FixedView, Scene, ViewGeometry};
 pub use renderer::{DomeRenderer, SpritesInUse, preferred_hdr_format};
 pub use settings::{
     CameraMode, ColorQuantity, ColorRange, Colormap, DomeSettings, Look, Projection, SettingError,

@@ -112,6 +112,18 @@ impl Default for Scene {
     }
 }
 
+/// A view that no camera rule moves: the camera at the origin of the world, looking
+/// through `dome_from_world` (the identity when the world is written in the dome frame:
+/// x the audience's right, y the front, z the zenith).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FixedView {
+    /// World -> dome frame (a rigid transform that keeps the camera at the origin).
+    pub dome_from_world: Mat4,
+    /// The distance at which a sprite of the emission look has its nominal brightness
+    /// (the follow camera's distance to its target), world units.
+    pub reference_distance: f32,
+}
+
 /// All geometry of one view: settings resolved to radians, pixels and one transform.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ViewGeometry {
@@ -184,6 +196,24 @@ impl ViewGeometry {
             theta_max_rad: (settings.aperture_deg.clamp(1.0, 360.0) * 0.5).to_radians(),
             focal_px: hf * 0.5 / (fov * 0.5).tan(),
         }
+    }
+
+    /// The geometry of a fixed view: the camera at the world origin, the world already
+    /// in the dome frame up to `view.dome_from_world` (projection and sizes from
+    /// `settings`; its tilt, heading and camera are not used). Several clouds placed on
+    /// one dome (`render::explorer`) are drawn through it.
+    pub fn fixed(settings: &DomeSettings, view: &FixedView, size_px: [u32; 2]) -> Self {
+        // Any valid pose: only the projection's sizes are kept from it.
+        let pose = CameraPose {
+            eye: Vec3::ZERO,
+            target: Vec3::Z,
+            up: Vec3::NEG_Y,
+        };
+        let mut geo = Self::from_pose(settings, &pose, size_px);
+        geo.dome_from_world = view.dome_from_world;
+        geo.camera_world = view.dome_from_world.inverse().transform_point3(Vec3::ZERO);
+        geo.camera_distance = view.reference_distance.max(1e-6);
+        geo
     }
 
     /// The pixel a unit dome-frame direction lands on, or `None` when it is outside the

@@ -28,6 +28,7 @@
 mod checkpoint;
 pub mod config;
 pub mod diagnostics;
+pub mod ensemble;
 mod eos_pass;
 pub mod error;
 pub mod field;

@@ -98,6 +98,7 @@ pub fn layouts() -> Vec<UniformLayout> {
     vec![
         UniformLayout::of::<renderer::constants::Globals>(),
         UniformLayout::of::<pass::caption::CaptionGlobals>(),
+        UniformLayout::of::<pass::caption::CaptionSign>(),
         UniformLayout::of::<pass::panorama::PanoramaGlobals>(),
         UniformLayout::of::<pass::warp::WarpGlobals>(),
     ]

@@ -14,46 +14,130 @@ use crate::render::gpu::layout;
 use crate::render::gpu::uniforms::{Uniform, UniformBuffer};
 use crate::render::settings::DomeSettings;
 
-/// Constants of `shaders/caption.wgsl`: unit vectors of the sign (projection frame), in
-/// w the alpha (centre) and the inverse half-extents (right, up).
+/// The most captions one frame draws (`CAPTION_SIGNS` of `shaders/caption.wgsl`).
+pub const MAX_SIGNS: usize = 6;
+
+/// Texels of empty rows between two signs stacked in the caption texture, so that the
+/// mip levels a caption is drawn with do not bleed one sign into the next.
+const ATLAS_GAP_PX: u32 = 32;
+
+/// One sign of `shaders/caption.wgsl`: unit vectors of the sign (projection frame), in
+/// w the alpha (centre) and the inverse half-extents (right, up); where its texels lie
+/// in the caption texture.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub(crate) struct CaptionGlobals {
+pub(crate) struct CaptionSign {
     centre: [f32; 4],
     right: [f32; 4],
     up: [f32; 4],
+    atlas: [f32; 4],
+}
+
+impl Uniform for CaptionSign {
+    const WGSL_STRUCT: &'static str = "CaptionSign";
+    const SHADER: &'static str = "caption.wgsl";
+    const MEMBERS: &'static [(&'static str, usize)] = crate::uniform_members!(CaptionSign {
+        centre,
+        right,
+        up,
+        atlas
+    });
+}
+
+/// Constants of `shaders/caption.wgsl`: up to [`MAX_SIGNS`] signs and their count.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub(crate) struct CaptionGlobals {
+    signs: [CaptionSign; MAX_SIGNS],
+    count: [u32; 4],
 }
 
 impl Uniform for CaptionGlobals {
     const WGSL_STRUCT: &'static str = "CaptionGlobals";
     const SHADER: &'static str = "caption.wgsl";
     const MEMBERS: &'static [(&'static str, usize)] =
-        crate::uniform_members!(CaptionGlobals { centre, right, up });
+        crate::uniform_members!(CaptionGlobals { signs, count });
+    const CONSTANTS: &'static [(&'static str, u32)] = &[("CAPTION_SIGNS", MAX_SIGNS as u32)];
+}
+
+/// Where one sign lies in the caption texture, texels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct AtlasRect {
+    /// First row.
+    top_px: u32,
+    /// Width and height.
+    size_px: [u32; 2],
+    /// Capital height.
+    cap_px: f32,
 }
 
 struct CaptionTexture {
-    text: String,
+    /// The texts it holds, in order.
+    texts: Vec<String>,
+    /// Where each text lies.
+    rects: Vec<AtlasRect>,
+    /// The whole texture's size.
     size_px: [u32; 2],
-    cap_px: f32,
     view: wgpu::TextureView,
 }
 
-/// The caption of the [`crate::render::DomeRenderer`]: the current caption, its texture
-/// (rebuilt only when the text changes) and its constants, bound by the tone-map pass
-/// after its own bindings ([`Self::binding_types`]), which composites it per pixel.
+/// The caption of the [`crate::render::DomeRenderer`]: the current captions (one, or
+/// several signs, one per cloud), their texture (the signs stacked vertically, rebuilt
+/// only when a text changes) and their constants, bound by the tone-map pass after its
+/// own bindings ([`Self::binding_types`]), which composites them per pixel.
 pub struct CaptionLayer {
     sampler: wgpu::Sampler,
     globals: UniformBuffer<CaptionGlobals>,
-    spec: Option<CaptionSpec>,
+    specs: Vec<CaptionSpec>,
     texture: CaptionTexture,
     generation: u64,
+}
+
+/// The rasterised `texts` stacked into one bitmap (widest text's width), with where
+/// each lies.
+fn atlas(texts: &[String], max_side_px: u32) -> (CaptionBitmap, Vec<AtlasRect>) {
+    let bitmaps: Vec<CaptionBitmap> = texts.iter().map(|t| rasterise(t, max_side_px)).collect();
+    let width = bitmaps
+        .iter()
+        .map(|b| b.size_px[0])
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    let mut rects = Vec::with_capacity(bitmaps.len());
+    let mut top = 0u32;
+    for b in &bitmaps {
+        rects.push(AtlasRect {
+            top_px: top,
+            size_px: b.size_px,
+            cap_px: b.cap_px,
+        });
+        top += b.size_px[1] + ATLAS_GAP_PX;
+    }
+    let height = top.saturating_sub(ATLAS_GAP_PX).max(1);
+    let mut texels = vec![[0u8; 2]; (width * height) as usize];
+    for (b, r) in bitmaps.iter().zip(&rects) {
+        let [w, h] = b.size_px;
+        for row in 0..h {
+            let src = (row * w) as usize;
+            let dst = ((r.top_px + row) * width) as usize;
+            texels[dst..dst + w as usize].copy_from_slice(&b.texels[src..src + w as usize]);
+        }
+    }
+    let cap_px = bitmaps.first().map_or(1.0, |b| b.cap_px);
+    let bitmap = CaptionBitmap {
+        size_px: [width, height],
+        cap_px,
+        texels,
+    };
+    (bitmap, rects)
 }
 
 fn text_texture(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
-    text: &str,
+    texts: &[String],
     bitmap: &CaptionBitmap,
+    rects: Vec<AtlasRect>,
 ) -> CaptionTexture {
     let levels = mip_chain(bitmap);
     let texture = device.create_texture(&wgpu::TextureDescriptor {
@@ -92,9 +176,9 @@ fn text_texture(
         );
     }
     CaptionTexture {
-        text: text.to_owned(),
+        texts: texts.to_vec(),
+        rects,
         size_px: bitmap.size_px,
-        cap_px: bitmap.cap_px,
         view: texture.create_view(&wgpu::TextureViewDescriptor::default()),
     }
 }
@@ -118,11 +202,11 @@ impl CaptionLayer {
             cap_px: 1.0,
             texels: vec![[0, 0]],
         };
-        let texture = text_texture(device, queue, "", &empty);
+        let texture = text_texture(device, queue, &[], &empty, Vec::new());
         Self {
             sampler,
             globals,
-            spec: None,
+            specs: Vec::new(),
             texture,
             generation: 0,
         }
@@ -155,32 +239,67 @@ impl CaptionLayer {
     /// The caption to draw from the next frame on (`None`: none). Checked first;
     /// nothing changes on error.
     pub fn set(&mut self, spec: Option<&CaptionSpec>) -> Result<(), RenderError> {
-        if let Some(s) = spec {
+        match spec {
+            Some(s) => self.set_all(std::slice::from_ref(s)),
+            None => self.set_all(&[]),
+        }
+    }
+
+    /// The captions to draw from the next frame on (empty texts left out; at most
+    /// [`MAX_SIGNS`]). Checked first; nothing changes on error.
+    pub fn set_all(&mut self, specs: &[CaptionSpec]) -> Result<(), RenderError> {
+        if specs.len() > MAX_SIGNS {
+            return Err(RenderError::Settings(
+                crate::render::settings::SettingError {
+                    name: "captions",
+                    value: specs.len().to_string(),
+                    allowed: "at most 6 captions in one frame",
+                },
+            ));
+        }
+        for s in specs {
             s.validate()?;
         }
-        self.spec = spec.filter(|s| !s.text.is_empty()).cloned();
+        self.specs = specs
+            .iter()
+            .filter(|s| !s.text.is_empty())
+            .cloned()
+            .collect();
         Ok(())
     }
 
-    /// The caption set.
+    /// The (first) caption set.
     pub fn spec(&self) -> Option<&CaptionSpec> {
-        self.spec.as_ref()
+        self.specs.first()
     }
 
-    /// The sign of the current caption for `settings` (rasterising on the CPU to learn
-    /// its size when the GPU texture is not built yet), for tests and previews.
+    /// The texts of the captions set.
+    fn texts(&self) -> Vec<String> {
+        self.specs.iter().map(|s| s.text.clone()).collect()
+    }
+
+    /// The sign of the (first) current caption for `settings`, for tests and previews.
     pub fn plane(&self, settings: &DomeSettings) -> Option<CaptionPlane> {
-        let spec = self.spec.as_ref()?;
-        let (size, cap) = if self.texture.text == spec.text {
-            (self.texture.size_px, self.texture.cap_px)
-        } else {
-            let b = rasterise(&spec.text, 8192);
-            (b.size_px, b.cap_px)
-        };
-        Some(caption_plane(spec, size, cap, settings))
+        self.planes(settings).into_iter().next()
     }
 
-    /// Before a frame: rasterises a changed text, writes the uniforms (alpha 0 draws
+    /// The sign of every current caption for `settings` (rasterising on the CPU to
+    /// learn their sizes when the GPU texture is not built yet), in order.
+    pub fn planes(&self, settings: &DomeSettings) -> Vec<CaptionPlane> {
+        let texts = self.texts();
+        let rects = if self.texture.texts == texts {
+            self.texture.rects.clone()
+        } else {
+            atlas(&texts, 8192).1
+        };
+        self.specs
+            .iter()
+            .zip(rects)
+            .map(|(spec, r)| caption_plane(spec, r.size_px, r.cap_px, settings))
+            .collect()
+    }
+
+    /// Before a frame: rasterises changed texts, writes the uniforms (alpha 0 draws
     /// nothing: no caption, opacity or fade 0).
     /// `settings` are the frame's (projection, tilt, heading, fade), `view_rotation` the
     /// 360° face's, if any.
@@ -191,32 +310,41 @@ impl CaptionLayer {
         settings: &DomeSettings,
         view_rotation: Option<Mat4>,
     ) {
-        let alpha = self
-            .spec
-            .as_ref()
-            .map_or(0.0, |s| s.opacity * settings.fade.clamp(0.0, 1.0));
-        let Some(spec) = self.spec.as_ref().filter(|_| alpha > 0.0) else {
+        let fade = settings.fade.clamp(0.0, 1.0);
+        if self.specs.iter().all(|s| s.opacity * fade <= 0.0) {
             self.globals.write(queue, &CaptionGlobals::zeroed());
             return;
-        };
-        if self.texture.text != spec.text {
+        }
+        let texts = self.texts();
+        if self.texture.texts != texts {
             let max = device.limits().max_texture_dimension_2d;
-            let bitmap = rasterise(&spec.text, max);
-            self.texture = text_texture(device, queue, &spec.text, &bitmap);
+            let (bitmap, rects) = atlas(&texts, max);
+            self.texture = text_texture(device, queue, &texts, &bitmap, rects);
             self.generation += 1;
         }
-        let plane = caption_plane(spec, self.texture.size_px, self.texture.cap_px, settings);
         let rot = view_rotation.unwrap_or(Mat4::IDENTITY);
         // Unit vectors with the inverse half-extent in w.
         let v = |p: Vec3, w: f32| {
             let q = rot.transform_vector3(p);
             [q.x, q.y, q.z, w]
         };
-        let globals = CaptionGlobals {
-            centre: v(plane.centre, alpha),
-            right: v(plane.right.normalize(), 1.0 / plane.right.length()),
-            up: v(plane.up.normalize(), 1.0 / plane.up.length()),
-        };
+        let [aw, ah] = self.texture.size_px.map(|n| n.max(1) as f32);
+        let mut globals = CaptionGlobals::zeroed();
+        for (k, (spec, r)) in self.specs.iter().zip(&self.texture.rects).enumerate() {
+            let plane = caption_plane(spec, r.size_px, r.cap_px, settings);
+            globals.signs[k] = CaptionSign {
+                centre: v(plane.centre, spec.opacity * fade),
+                right: v(plane.right.normalize(), 1.0 / plane.right.length()),
+                up: v(plane.up.normalize(), 1.0 / plane.up.length()),
+                atlas: [
+                    r.size_px[0] as f32 / aw,
+                    r.top_px as f32 / ah,
+                    r.size_px[1] as f32 / ah,
+                    0.0,
+                ],
+            };
+        }
+        globals.count[0] = self.specs.len() as u32;
         self.globals.write(queue, &globals);
     }
 }

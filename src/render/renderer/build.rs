@@ -71,6 +71,7 @@ impl DomeRenderer {
             particles: Default::default(),
             framing: Framing::default(),
             view_rotation: None,
+            fixed_view: None,
             range_readback,
             linear_output: false,
         };

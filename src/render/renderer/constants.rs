@@ -240,6 +240,9 @@ impl DomeRenderer {
             dir: [0.0, 0.0, 1.0],
             cos: -2.0,
         };
+        if self.fixed_view.is_some() {
+            return all;
+        }
         let Some(c) = self.framing.view_cloud else {
             return all;
         };

@@ -13,7 +13,7 @@ use crate::render::caption::{CaptionPlane, CaptionSpec};
 use crate::render::exposure::{ColumnRange, LiveSmoothing};
 use crate::render::pass::splat;
 use crate::render::pass::{DomePass, Formats, HdrTarget, Shared};
-use crate::render::projection::{Scene, ViewGeometry};
+use crate::render::projection::{FixedView, Scene, ViewGeometry};
 use crate::render::settings::{DomeSettings, SpritePath};
 
 mod build;
@@ -124,6 +124,8 @@ pub struct DomeRenderer {
     framing: Framing,
     /// An extra rotation after `dome_from_world` (the 360° faces).
     view_rotation: Option<glam::Mat4>,
+    /// A fixed view in place of the settings' camera ([`Self::set_fixed_view`]).
+    fixed_view: Option<FixedView>,
     /// Where [`Self::read_column_range`] copies the range to.
     range_readback: wgpu::Buffer,
     /// [`Self::set_linear_output`].
@@ -190,6 +192,32 @@ impl DomeRenderer {
         self.view_rotation = rotation;
     }
 
+    /// Draws through a fixed view (`Some`) instead of the settings' camera: no follow,
+    /// orbit, tilt or heading moves it, and the column-density range is taken over the
+    /// whole frame rather than the framed cloud's cone. Several clouds placed in one
+    /// sky (`render::explorer`) use it, so that one exposure covers all of them.
+    pub fn set_fixed_view(&mut self, view: Option<FixedView>) {
+        self.fixed_view = view;
+    }
+
+    /// The fixed view in use, if any.
+    pub fn fixed_view(&self) -> Option<FixedView> {
+        self.fixed_view
+    }
+
+    /// Several captions over every frame from the next [`Self::render`] on (at most
+    /// [`crate::render::pass::caption::MAX_SIGNS`]; empty texts are left out), each its
+    /// own sign, as [`Self::set_caption`] draws one. Checked first; nothing changes on
+    /// error.
+    pub fn set_captions(&mut self, captions: &[CaptionSpec]) -> Result<(), RenderError> {
+        self.shared.caption.set_all(captions)
+    }
+
+    /// Where each current caption lies for the current settings, in the order given.
+    pub fn caption_planes(&self) -> Vec<CaptionPlane> {
+        self.shared.caption.planes(&self.settings)
+    }
+
     /// The caption drawn over every frame from the next [`Self::render`] on (`None` or
     /// empty text: none), after the tone map, with alpha = opacity × `fade`
     /// (`render::caption`, docs/rendering.md). Checked first; nothing changes on error.
@@ -231,6 +259,9 @@ impl DomeRenderer {
     /// The geometry a render into a target of `size_px` will use (for previews and
     /// tests that predict where a particle lands).
     pub fn geometry(&self, size_px: [u32; 2]) -> ViewGeometry {
+        if let Some(fixed) = &self.fixed_view {
+            return ViewGeometry::fixed(&self.settings, fixed, size_px);
+        }
         ViewGeometry::framed(
             &self.settings,
             &self.scene,

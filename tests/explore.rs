@@ -1,0 +1,459 @@
+//! The δ explorer: several runs of one family stepped together, and all of them on one
+//! dome.
+//!
+//! Physics: every explorer run is bit for bit the single run of its preset at the same
+//! time, whatever output times were asked for on the way and however the runs were
+//! interleaved; restarting one run leaves the others' states untouched. Pixels (the
+//! real GPU pipeline): each cloud lands where the layout's CPU twin says, equal clouds
+//! get equal brightness under the one shared exposure, and each cloud has its caption.
+//! The command line refuses bad runs before any work, naming the flag.
+
+use glam::Vec2;
+use vplanet::export::{EnsembleSource, FrameData, FrameRequest, FrameSource};
+use vplanet::render::explorer::{Explorer, ExplorerLayout, ExplorerView};
+use vplanet::render::{
+    ColorQuantity, DomeRenderer, DomeSettings, GpuContext, OffscreenTarget, ParticleSet, ViewAxis,
+};
+use vplanet::sim::Simulation;
+use vplanet::sim::ensemble::{Ensemble, EnsembleSpec, Members, RunSpec};
+
+/// Small runs of the flagship family: 3000 particles, a 32³ grid, one coarse level.
+fn small() -> Vec<String> {
+    [
+        "simulation.particles=3000",
+        "simulation.grid=32",
+        "simulation.levels=1",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+fn spec(deltas: &[f64]) -> EnsembleSpec {
+    EnsembleSpec {
+        base_preset: "two-arms".into(),
+        overrides: small(),
+        members: Members::Deltas(deltas.to_vec()),
+    }
+}
+
+/// FNV-1a over the bits of a run's state: positions, velocities, ids, time, steps.
+fn state_bits(sim: &Simulation) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bits: u64| {
+        for b in bits.to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    let q = sim.particles();
+    for a in [&q.x, &q.y, &q.z, &q.vx, &q.vy, &q.vz] {
+        a.iter().for_each(|v| eat(u64::from(v.to_bits())));
+    }
+    q.id.iter().for_each(|&id| eat(u64::from(id)));
+    eat(sim.time().to_bits());
+    eat(sim.step_count());
+    h
+}
+
+/// The single run of `preset` advanced past `t`.
+fn single_run(run: &RunSpec, t: f64) -> Simulation {
+    let mut sim = Simulation::new(&run.preset).unwrap();
+    sim.advance_past(t).unwrap();
+    sim
+}
+
+/// Each explorer run, advanced through a sequence of frame times with the others, has
+/// the bits of its preset run alone straight to the last time (state and step count),
+/// and the state it shows at every frame time is the single run's prediction there,
+/// bit for bit.
+#[test]
+fn each_explorer_run_is_bit_identical_to_its_single_run() {
+    let mut ensemble = Ensemble::new(&spec(&[0.1, 0.5, 0.8])).unwrap();
+    let frame_times = [0.05, 0.1, 0.17, 0.25, 0.3];
+    let mut shown = Vec::new();
+    for &t in &frame_times {
+        ensemble.advance_past(t).unwrap();
+        assert!(ensemble.time() >= t);
+        shown.push(ensemble.predict(t).unwrap());
+    }
+    for (k, run) in ensemble.runs().iter().enumerate() {
+        let alone = single_run(run.spec(), 0.3);
+        assert_eq!(
+            state_bits(run.simulation()),
+            state_bits(&alone),
+            "run {k} ({}) at t = 0.3",
+            run.label()
+        );
+        assert!(alone.step_count() > 3, "the test should take several steps");
+        for (j, &t) in frame_times.iter().enumerate() {
+            let alone = single_run(run.spec(), t);
+            let want = alone.predict(t).unwrap();
+            assert!(
+                shown[j][k].particles == want.particles && shown[j][k].step == want.step,
+                "run {k} ({}) shown at t = {t} differs from its single run",
+                run.label()
+            );
+        }
+    }
+}
+
+/// A new δ for one run restarts only that run: the other runs' bits do not change at
+/// the restart, and after the ensemble advances they are the bits of an ensemble that
+/// never restarted; the restarted run is then its new preset's single run.
+#[test]
+fn changing_one_delta_leaves_the_other_runs_untouched() {
+    let s = spec(&[0.1, 0.5, 0.8]);
+    let mut ensemble = Ensemble::new(&s).unwrap();
+    let mut reference = Ensemble::new(&s).unwrap();
+    ensemble.advance_past(0.15).unwrap();
+    let before: Vec<u64> = ensemble
+        .runs()
+        .iter()
+        .map(|r| state_bits(r.simulation()))
+        .collect();
+    let new_run = RunSpec::at_delta("two-arms", &small(), 0.3).unwrap();
+    ensemble.restart(1, new_run.clone()).unwrap();
+    assert_eq!(ensemble.run(1).unwrap().label(), "δ = 0.3");
+    assert_eq!(ensemble.run(1).unwrap().simulation().time(), 0.0);
+    for k in [0, 2] {
+        assert_eq!(state_bits(ensemble.run(k).unwrap().simulation()), before[k]);
+    }
+    ensemble.advance_past(0.3).unwrap();
+    reference.advance_past(0.3).unwrap();
+    for k in [0, 2] {
+        assert_eq!(
+            state_bits(ensemble.run(k).unwrap().simulation()),
+            state_bits(reference.run(k).unwrap().simulation()),
+            "run {k}"
+        );
+    }
+    assert_eq!(
+        state_bits(ensemble.run(1).unwrap().simulation()),
+        state_bits(&single_run(&new_run, 0.3))
+    );
+    assert!(ensemble.restart(3, new_run).is_err());
+}
+
+// ---- On the dome -------------------------------------------------------------------
+
+const SIZE: [u32; 2] = [512, 512];
+
+fn gpu() -> GpuContext {
+    GpuContext::new_headless().unwrap_or_else(|e| {
+        panic!(
+            "GPU tests need an adapter; install Mesa's software Vulkan driver \
+             (`apt-get install mesa-vulkan-drivers`). Error: {e}"
+        )
+    })
+}
+
+/// The explorer's frame of `deltas` at time `t`, as the export fills it.
+fn frame_of(deltas: &[f64], t: f64) -> FrameData {
+    let mut source = EnsembleSource::new(&spec(deltas)).unwrap();
+    source.advance_past(t).unwrap();
+    let mut frame = FrameData {
+        time: t,
+        ..FrameData::default()
+    };
+    let request = FrameRequest {
+        time: t,
+        quantity: ColorQuantity::Density,
+    };
+    source.fill(request, &mut frame).unwrap();
+    assert_eq!(frame.clouds.len(), deltas.len());
+    frame
+}
+
+/// Face-on, column density, sprites large enough for 3000 particles to read as gas.
+fn settings() -> DomeSettings {
+    DomeSettings {
+        view_axis: ViewAxis::FaceOn,
+        sprite_size_deg: 0.8,
+        ..DomeSettings::default()
+    }
+}
+
+/// Uploads `frame`'s clouds placed by the default layout; renders into an sRGB8 target.
+fn render(
+    gpu: &GpuContext,
+    frame: &FrameData,
+    captions: bool,
+) -> (Vec<u8>, ExplorerView, DomeRenderer) {
+    let mut r =
+        DomeRenderer::new(&gpu.device, &gpu.queue, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+    r.set_settings(settings()).unwrap();
+    let mut explorer = Explorer::new(ExplorerLayout::default());
+    let particles = ParticleSet {
+        x: &frame.x,
+        y: &frame.y,
+        z: &frame.z,
+        quantity: Some(&frame.quantity),
+        density: Some(&frame.density),
+        particle_type: None,
+    };
+    let view = explorer
+        .upload(
+            &mut r,
+            &gpu.device,
+            &gpu.queue,
+            &particles,
+            &frame.clouds,
+            frame.box_size,
+        )
+        .unwrap();
+    if !captions {
+        r.set_captions(&[]).unwrap();
+    }
+    let target =
+        OffscreenTarget::new(&gpu.device, SIZE, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+    r.render(&gpu.device, &gpu.queue, target.view(), SIZE)
+        .unwrap();
+    let rgba = target.read_rgba8(&gpu.device, &gpu.queue).unwrap();
+    save(
+        &format!(
+            "explore-{}{}.png",
+            frame.clouds.len(),
+            if captions { "-captions" } else { "" }
+        ),
+        &rgba,
+    );
+    (rgba, view, r)
+}
+
+fn save(name: &str, rgba: &[u8]) {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-images");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = std::fs::File::create(dir.join(name)).unwrap();
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), SIZE[0], SIZE[1]);
+    enc.set_color(png::ColorType::Rgba);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header().unwrap().write_image_data(rgba).unwrap();
+}
+
+/// Linear-light luminance of an sRGB8 pixel.
+fn luminance(p: &[u8]) -> f64 {
+    let lin = |c: u8| {
+        let c = f64::from(c) / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    0.2126 * lin(p[0]) + 0.7152 * lin(p[1]) + 0.0722 * lin(p[2])
+}
+
+/// The pixels of cloud `k` of `n` in the default ring: those whose azimuth on the dome
+/// lies within half a ring step of the cloud's.
+fn in_sector(view: &ExplorerView, k: usize, px: Vec2) -> bool {
+    let c = Vec2::new(SIZE[0] as f32, SIZE[1] as f32) * 0.5;
+    let d = px - c;
+    if d.length() < 4.0 {
+        return false;
+    }
+    // Dome azimuth from the front (image down, +y) towards the right (+x).
+    let az = d.x.atan2(d.y).to_degrees();
+    let half = 180.0 / view.placements.len() as f32;
+    let off = (az - view.placements[k].azimuth_deg + 540.0).rem_euclid(360.0) - 180.0;
+    off.abs() < half
+}
+
+/// Luminance-weighted centroid and total of each cloud's sector.
+fn sectors(rgba: &[u8], view: &ExplorerView) -> Vec<(Vec2, f64)> {
+    (0..view.placements.len())
+        .map(|k| {
+            let (mut sum, mut at) = (0.0f64, glam::DVec2::ZERO);
+            for j in 0..SIZE[1] {
+                for i in 0..SIZE[0] {
+                    let p = Vec2::new(i as f32 + 0.5, j as f32 + 0.5);
+                    if !in_sector(view, k, p) {
+                        continue;
+                    }
+                    let o = ((j * SIZE[0] + i) * 4) as usize;
+                    let l = luminance(&rgba[o..o + 4]);
+                    sum += l;
+                    at += l * p.as_dvec2();
+                }
+            }
+            ((at / sum.max(1e-30)).as_vec2(), sum)
+        })
+        .collect()
+}
+
+/// Four clouds (δ = 0.1, 0.3, 0.5, 0.8 at t = 0.3): the CPU twin puts each cloud's
+/// centre at its place of the layout (azimuths -135°, -45°, 45°, 135° at 35°
+/// elevation: 0.61 of the fisheye radius from the centre), and the GPU frame's
+/// brightness centroid of each cloud's sector lies within 3 px (1° at 512²) of that
+/// pixel. The tolerance covers the fisheye's stretch across a cloud 12° in radius (the
+/// pixels per steradian grow outwards: about 0.6 px) and the clouds' own asymmetry.
+#[test]
+fn each_cloud_lands_where_the_layout_says() {
+    let gpu = gpu();
+    let frame = frame_of(&[0.1, 0.3, 0.5, 0.8], 0.3);
+    let (rgba, view, r) = render(&gpu, &frame, false);
+    let geo = r.geometry(SIZE);
+    let radius = SIZE[0] as f32 * 0.5;
+    let centre = Vec2::splat(radius);
+    let found = sectors(&rgba, &view);
+    for (k, place) in view.placements.iter().enumerate() {
+        let twin = geo
+            .pixel_from_world(view.cloud_centre_dome(k).unwrap())
+            .unwrap();
+        let az = place.azimuth_deg.to_radians();
+        let layout_px =
+            centre + Vec2::new(az.sin(), az.cos()) * (radius * (90.0 - place.elevation_deg) / 90.0);
+        assert!(
+            (twin - layout_px).length() < 0.05,
+            "cloud {k}: twin {twin} vs layout {layout_px}"
+        );
+        let (centroid, total) = found[k];
+        assert!(total > 50.0, "cloud {k} is dark: {total}");
+        assert!(
+            (centroid - twin).length() < 3.0,
+            "cloud {k} ({}): brightness centroid {centroid} vs twin {twin}",
+            frame.clouds[k].label
+        );
+    }
+}
+
+/// The same δ four times: identical runs, placed at four azimuths 90° apart (the
+/// square pixel grid maps onto itself under those turns), under the one shared
+/// exposure give four equal totals of linear luminance within 0.5 %; and the one
+/// column-density range of the frame is the one every cloud was drawn with.
+#[test]
+fn equal_clouds_get_equal_brightness() {
+    let gpu = gpu();
+    let frame = frame_of(&[0.5; 4], 0.3);
+    let (rgba, view, _) = render(&gpu, &frame, false);
+    let totals: Vec<f64> = sectors(&rgba, &view).iter().map(|s| s.1).collect();
+    let mean = totals.iter().sum::<f64>() / totals.len() as f64;
+    assert!(mean > 50.0, "{totals:?}");
+    for (k, t) in totals.iter().enumerate() {
+        assert!(
+            (t / mean - 1.0).abs() < 0.005,
+            "cloud {k}: total {t} vs mean {mean} ({totals:?})"
+        );
+    }
+}
+
+/// Each cloud has its caption: one sign per cloud at the cloud's azimuth below it,
+/// and the captioned frame has white text pixels around each sign's centre where the
+/// frame without captions has none.
+#[test]
+fn each_cloud_has_its_caption() {
+    let gpu = gpu();
+    let frame = frame_of(&[0.1, 0.3, 0.5, 0.8], 0.3);
+    let (plain, _, _) = render(&gpu, &frame, false);
+    let (captioned, view, r) = render(&gpu, &frame, true);
+    let planes = r.caption_planes();
+    assert_eq!(planes.len(), 4);
+    let geo = r.geometry(SIZE);
+    for (k, plane) in planes.iter().enumerate() {
+        let az = plane.centre.x.atan2(plane.centre.y).to_degrees();
+        assert!(
+            (az - view.placements[k].azimuth_deg).abs() < 1e-3,
+            "{k}: {az}"
+        );
+        assert!(plane.centre.z.asin().to_degrees() < view.placements[k].elevation_deg - 20.0);
+        let at = geo.pixel_from_direction(plane.centre).unwrap();
+        let white = |rgba: &[u8]| {
+            let mut n = 0;
+            for j in (at.y as i32 - 12)..(at.y as i32 + 12) {
+                for i in (at.x as i32 - 30)..(at.x as i32 + 30) {
+                    let o = ((j as u32 * SIZE[0] + i as u32) * 4) as usize;
+                    if rgba[o] > 200 && rgba[o + 1] > 200 && rgba[o + 2] > 200 {
+                        n += 1;
+                    }
+                }
+            }
+            n
+        };
+        let (with, without) = (white(&captioned), white(&plain));
+        assert!(
+            with >= 20 && without == 0,
+            "caption {k} ({}): {with} white pixels with captions, {without} without",
+            frame.clouds[k].label
+        );
+    }
+}
+
+// ---- The command line --------------------------------------------------------------
+
+fn vplanet(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_vplanet"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Bad runs are refused before any work (no output directory made), naming the flag,
+/// the value and the allowed range.
+#[test]
+fn bad_runs_are_refused_naming_the_flag() {
+    let dir = std::env::temp_dir().join(format!("vplanet-explore-refused-{}", std::process::id()));
+    let cases: [(&[&str], &[&str]); 4] = [
+        (
+            &["--deltas", "0.1,12"],
+            &["--deltas 0.1,12", "12", "0 ..= 10"],
+        ),
+        (&["--deltas", "0.3"], &["--deltas 0.3", "1 run", "2 ..= 6"]),
+        (
+            &["--deltas", "0.1,0.2,0.3,0.4,0.5,0.6,0.7"],
+            &["7 runs", "2 ..= 6"],
+        ),
+        (
+            &["--presets", "two-arms,no-such-preset"],
+            &["--presets", "no-such-preset"],
+        ),
+    ];
+    for (flags, words) in cases {
+        let mut args = vec!["export", "--explore", "--out", dir.to_str().unwrap()];
+        args.extend_from_slice(flags);
+        let out = vplanet(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{flags:?} was accepted");
+        for w in words {
+            assert!(err.contains(w), "{flags:?}: '{w}' missing from: {err}");
+        }
+        assert!(!dir.exists(), "{flags:?}: the output directory was made");
+    }
+    let out = vplanet(&["explore", "--deltas", "0.1,0.8"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("vplanet export --explore"), "{err}");
+}
+
+/// `vplanet export --explore` writes numbered domemaster frames of two runs.
+#[test]
+fn the_export_writes_frames_of_all_runs() {
+    let dir = std::env::temp_dir().join(format!("vplanet-explore-export-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = vplanet(&[
+        "export",
+        "--explore",
+        "--deltas",
+        "0.1,0.8",
+        "--particles",
+        "2000",
+        "--set",
+        "simulation.grid=32",
+        "--set",
+        "simulation.levels=1",
+        "--size",
+        "512",
+        "--fps",
+        "4",
+        "--duration",
+        "0.5",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for k in 1..=2 {
+        assert!(dir.join(format!("frame_{k:05}.png")).is_file(), "frame {k}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
