@@ -134,6 +134,56 @@ fn changing_one_delta_leaves_the_other_runs_untouched() {
     assert!(ensemble.restart(3, new_run).is_err());
 }
 
+/// Scrubbing back to a time and playing on reproduces the same states: the state shown
+/// at t = 0.12 after the scrub is the one shown there the first time, and played on to
+/// t = 0.3 every run has the bits of the run that never went back. The history keeps
+/// within its budget (here room for three keyframes: it thins to every other one and
+/// doubles its interval).
+#[test]
+fn scrubbing_back_and_playing_on_reproduces_the_same_states() {
+    use vplanet::sim::ensemble::History;
+    let mut ensemble = Ensemble::new(&spec(&[0.1, 0.8])).unwrap();
+    // One keyframe of two runs of 3000 particles: 2 × 3000 × 28 bytes.
+    let keyframe_bytes = 2 * 3000 * 28;
+    let mut history = History::new(0.04, 3 * keyframe_bytes);
+    assert!(history.record(&ensemble), "the start is the first keyframe");
+    let mut shown_first = None;
+    let mut t = 0.0;
+    while t < 0.3 {
+        t = (t + 0.01f64).min(0.3);
+        ensemble.advance_past(t).unwrap();
+        history.record(&ensemble);
+        assert!(
+            history.bytes() <= 3 * keyframe_bytes,
+            "{} bytes",
+            history.bytes()
+        );
+        if (t - 0.12).abs() < 1e-9 {
+            shown_first = Some(ensemble.predict(0.12).unwrap());
+        }
+    }
+    assert!(history.interval() > 0.04, "the history should have thinned");
+    let at_end: Vec<u64> = ensemble
+        .runs()
+        .iter()
+        .map(|r| state_bits(r.simulation()))
+        .collect();
+    ensemble.scrub_to(&history, 0.12).unwrap();
+    let shown_again = ensemble.predict(0.12).unwrap();
+    assert!(
+        shown_again == shown_first.unwrap(),
+        "the state at t = 0.12 differs after the scrub"
+    );
+    ensemble.advance_past(0.3).unwrap();
+    let replayed: Vec<u64> = ensemble
+        .runs()
+        .iter()
+        .map(|r| state_bits(r.simulation()))
+        .collect();
+    assert_eq!(replayed, at_end);
+    assert!(ensemble.scrub_to(&history, -1.0).is_err());
+}
+
 // ---- On the dome -------------------------------------------------------------------
 
 const SIZE: [u32; 2] = [512, 512];

@@ -19,6 +19,14 @@
 //! Restarting one run ([`Ensemble::restart`], e.g. a new δ) replaces that run's
 //! simulation with a new one at t = 0; the others are not touched. The next
 //! [`Ensemble::advance_past`] brings the new run up to the common time first.
+//!
+//! Scrubbing back in time ([`History`], [`Ensemble::scrub_to`]): keyframes of every
+//! run's checkpoint within a memory budget; a scrub restores the latest keyframe before
+//! the time and replays the same steps, so it shows the same bits.
+
+mod history;
+
+pub use history::History;
 
 use super::config::Preset;
 use super::{ConfigError, OutputState, SimError, Simulation};
@@ -56,6 +64,14 @@ pub enum EnsembleError {
         index: usize,
         /// Runs in the ensemble.
         count: usize,
+    },
+    /// A scrub to a time the history does not reach.
+    #[error("t = {time} is not in the history (earliest: {earliest:?})")]
+    NotInHistory {
+        /// The time asked for.
+        time: f64,
+        /// The earliest time the history reaches (`None`: it is empty).
+        earliest: Option<f64>,
     },
     /// A run's preset could not be loaded.
     #[error("run '{label}': {source}")]
