@@ -69,7 +69,7 @@ pub enum ExportError {
     Sim(#[from] SimError),
     /// The explorer's runs could not be built or advanced.
     #[error("explorer")]
-    Ensemble(#[from] crate::sim::ensemble::EnsembleError),
+    Ensemble(#[source] Box<crate::sim::ensemble::EnsembleError>),
     /// The renderer failed (including: no GPU adapter).
     #[error(transparent)]
     Render(#[from] RenderError),
@@ -146,5 +146,11 @@ pub enum ExportError {
 impl From<crate::render::warp::MeshError> for ExportError {
     fn from(e: crate::render::warp::MeshError) -> Self {
         Self::Warp(e)
+    }
+}
+
+impl From<crate::sim::ensemble::EnsembleError> for ExportError {
+    fn from(e: crate::sim::ensemble::EnsembleError) -> Self {
+        Self::Ensemble(Box::new(e))
     }
 }
