@@ -53,17 +53,25 @@ fn caption_texture_coordinates(sg: CaptionSign, dir: vec3<f32>) -> vec3<f32> {
 
 // Composites the captions seen in direction `dir` over the sRGB-encoded colour
 // `encoded`, with `coverage` (the fisheye rim) on top of each caption's own alpha.
-// Premultiplied white text over a dark halo. Call in uniform control flow (it samples
-// with implicit derivatives; the loop's bound is a uniform value).
-fn caption_over(encoded: vec3<f32>, dir: vec3<f32>, coverage: f32) -> vec3<f32> {
+// Premultiplied white text over a dark halo. `pixel_rad` is the angle one pixel spans
+// at the image centre: the mip level comes from it and the sign's texel size (signs
+// are small, so the tangent plane's units are angles there), never from screen-space
+// derivatives (with them lavapipe drew a line of a coarse level through a sign lying
+// on the image's diagonal).
+fn caption_over(encoded: vec3<f32>, dir: vec3<f32>, coverage: f32, pixel_rad: f32) -> vec3<f32> {
     var out = encoded;
     let count = min(caption.count.x, CAPTION_SIGNS);
+    let texture_px = vec2<f32>(textureDimensions(caption_text));
     for (var k = 0u; k < count; k = k + 1u) {
         let sg = caption.signs[k];
         let st = caption_texture_coordinates(sg, dir);
         let local = clamp(st.xy, vec2<f32>(0.0), vec2<f32>(1.0));
         let at = vec2<f32>(local.x * sg.atlas.x, sg.atlas.y + local.y * sg.atlas.z);
-        let texel = textureSample(caption_text, caption_sampler, at).rg;
+        // Texels per tangent-plane unit along the text: the sign's width in texels over
+        // its width (2 / right.w).
+        let texels_per_unit = sg.atlas.x * texture_px.x * sg.right.w * 0.5;
+        let lod = max(log2(max(texels_per_unit * pixel_rad, 1e-6)), 0.0);
+        let texel = textureSampleLevel(caption_text, caption_sampler, at, lod).rg;
         let alpha = sg.centre.w * st.z * coverage;
         let ink = texel.r;
         let cover = (ink + (1.0 - ink) * texel.g * CAPTION_HALO_ALPHA) * alpha;

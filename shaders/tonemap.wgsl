@@ -110,7 +110,11 @@ fn fs_tonemap(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let lit = select(0.0, 1.0, max(max(y.r, y.g), y.b) > 1e-5);
     let n = hash(vec2<u32>(texel)) - 0.5;
     encoded = clamp(encoded + vec3<f32>(n * g.dither * lit), vec3<f32>(0.0), vec3<f32>(1.0));
-    encoded = caption_over(encoded, dir, coverage);
+    var pixel_rad = 1.0 / g.focal_px;
+    if (g.projection == PROJECTION_FISHEYE) {
+        pixel_rad = g.theta_max_rad / g.radius_px;
+    }
+    encoded = caption_over(encoded, dir, coverage, pixel_rad);
     if (g.output_encoding != 0u) {
         return vec4<f32>(encoded, 1.0);
     }

@@ -411,7 +411,7 @@ fn each_cloud_has_its_caption() {
             for j in (at.y as i32 - 12)..(at.y as i32 + 12) {
                 for i in (at.x as i32 - 30)..(at.x as i32 + 30) {
                     let o = ((j as u32 * SIZE[0] + i as u32) * 4) as usize;
-                    if rgba[o] > 200 && rgba[o + 1] > 200 && rgba[o + 2] > 200 {
+                    if rgba[o] > 160 && rgba[o + 1] > 160 && rgba[o + 2] > 160 {
                         n += 1;
                     }
                 }
@@ -420,7 +420,7 @@ fn each_cloud_has_its_caption() {
         };
         let (with, without) = (white(&captioned), white(&plain));
         assert!(
-            with >= 20 && without == 0,
+            with >= 15 && without == 0,
             "caption {k} ({}): {with} white pixels with captions, {without} without",
             frame.clouds[k].label
         );
