@@ -467,9 +467,65 @@ fn bad_runs_are_refused_naming_the_flag() {
         }
         assert!(!dir.exists(), "{flags:?}: the output directory was made");
     }
-    let out = vplanet(&["explore", "--deltas", "0.1,0.8"]);
+    let out = vplanet(&["explore", "--deltas", "0.1,7,0.8"]);
+    assert!(!out.status.success());
+    let out = vplanet(&["explore", "--presets", "two-arms"]);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("vplanet export --explore"), "{err}");
+    assert!(err.contains("--presets two-arms: 1 run"), "{err}");
+}
+
+/// Without a display `vplanet explore` says how to export the same runs instead.
+#[test]
+fn without_a_display_the_window_says_how_to_export() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vplanet"))
+        .args(["explore", "--deltas", "0.1,0.8"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("vplanet export --explore --deltas 0.1,0.8"),
+        "{err}"
+    );
+}
+
+/// The live window opens on a virtual display, shows frames of two runs and quits
+/// cleanly (`--exit-after-frames`).
+#[test]
+fn the_window_shows_the_runs_and_quits() {
+    let found = std::process::Command::new("sh")
+        .args(["-c", "command -v xvfb-run"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    assert!(
+        found,
+        "the window test needs xvfb-run: apt-get install xvfb xauth (.ci/run does)"
+    );
+    let out = std::process::Command::new("xvfb-run")
+        .args([
+            "-a",
+            "-s",
+            "-screen 0 1024x768x24",
+            env!("CARGO_BIN_EXE_vplanet"),
+        ])
+        .args(["explore", "--deltas", "0.1,0.8", "--particles", "2000"])
+        .args([
+            "--set",
+            "simulation.grid=32",
+            "--set",
+            "simulation.levels=1",
+        ])
+        .args(["--size", "512", "--exit-after-frames", "8"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// `vplanet export --explore` writes numbered domemaster frames of two runs.

@@ -1,7 +1,7 @@
-//! The δ explorer on the command line: `vplanet export --explore` (several runs of one
-//! family side by side on one dome, numbered domemaster frames on show time) and
-//! `vplanet explore` (the flags checked; the live window is not built yet, so it says
-//! how to export instead).
+//! The δ explorer on the command line: `vplanet explore` (several runs of one family
+//! side by side on one dome, live in a window; without a display it says how to
+//! export) and `vplanet export --explore` (the same as numbered domemaster frames on
+//! show time).
 
 use anyhow::{Result, bail};
 use clap::Args;
@@ -121,26 +121,75 @@ pub struct ExploreArgs {
     sim: super::SimArgs,
     #[command(flatten)]
     explore: ExploreFlags,
+    /// Simulation time per second of show.
+    #[arg(
+        long,
+        value_name = "SIM_TIME_PER_SECOND",
+        default_value_t = 0.5,
+        allow_hyphen_values = true
+    )]
+    time_scale: f64,
+    /// Dome look: a TOML file of dome settings (as `vplanet export --dome`).
+    #[arg(long, value_name = "FILE.toml")]
+    dome: Option<std::path::PathBuf>,
+    /// Window size, pixels (a square shows the whole fisheye).
+    #[arg(
+        long,
+        value_name = "PX",
+        default_value_t = 1024,
+        allow_hyphen_values = true
+    )]
+    size: i64,
+    /// Quit after this many frames (tests, demos).
+    #[arg(long, value_name = "N")]
+    exit_after_frames: Option<u64>,
 }
 
-/// `vplanet explore`: checks the runs, then says how to see them (the live window of
-/// several runs is not built yet; the export is).
+/// `vplanet explore`: the runs and flags checked before anything starts, then the live
+/// window; without a display, how to export the same runs instead.
 pub fn run(a: &ExploreArgs) -> Result<()> {
     let mut overrides = a.sim.set.clone();
     if let Some(n) = &a.sim.particles {
         overrides.push(format!("simulation.particles={n}"));
     }
     let runs = a.explore.runs(&a.sim.preset, &overrides)?;
-    a.explore.layout()?;
-    let labels: Vec<String> = runs.iter().map(|r| r.label.replace('\n', " ")).collect();
-    let mut again: Vec<String> = std::env::args().skip(2).collect();
-    again.retain(|s| s != "--explore");
-    bail!(
-        "the live explorer window is not available yet; these {} runs ({}) are \
-         exported side by side on one dome with:\n  vplanet export --explore {} --out DIR \
-         --size 2048 --fps 1 --duration 7 --frames 7..7",
-        runs.len(),
-        labels.join(", "),
-        again.join(" ")
-    )
+    let layout = a.explore.layout()?;
+    if !(a.time_scale.is_finite() && a.time_scale > 0.0 && a.time_scale <= 100.0) {
+        bail!("--time-scale {}: allowed 0 < T <= 100", a.time_scale);
+    }
+    let size = u32::try_from(a.size)
+        .ok()
+        .filter(|s| (256..=8192).contains(s))
+        .ok_or_else(|| anyhow::anyhow!("--size {}: allowed 256 ..= 8192", a.size))?;
+    let settings = match &a.dome {
+        None => vplanet::render::DomeSettings::default(),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| anyhow::anyhow!("--dome {}: cannot read ({e})", path.display()))?;
+            vplanet::render::DomeSettings::from_toml_strict(&text)
+                .map_err(|e| anyhow::anyhow!("--dome {}: {e}", path.display()))?
+        }
+    };
+    if let Err(reason) = vplanet::app::display_available() {
+        let mut again: Vec<String> = std::env::args().skip(2).collect();
+        again.retain(|s| s != "--explore");
+        bail!(
+            "no display to open the explorer window on ({reason}). Without one, render \
+             these {} runs side by side to PNG frames instead, e.g.\n  vplanet export \
+             --explore {} --out frames --size 2048 --fps 1 --duration 7 --frames 7..7\n\
+             or run under a virtual display: xvfb-run -a vplanet explore ...",
+            runs.len(),
+            again.join(" ")
+        );
+    }
+    vplanet::app::explorer_window::run(vplanet::app::explorer_window::ExplorerOptions {
+        runs,
+        layout,
+        settings,
+        sim_threads: a.sim.thread_count()?,
+        time_scale: a.time_scale,
+        size_px: [size, size],
+        exit_after_frames: a.exit_after_frames,
+    })?;
+    Ok(())
 }

@@ -41,8 +41,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Render a recorded show: numbered domemaster PNG frames on show time.
     Export(export::ExportArgs),
-    /// The δ explorer: several runs of one family side by side on one dome (today:
-    /// checks the runs and gives the `vplanet export --explore` command that draws them).
+    /// The δ explorer: several runs of one family stepped together, side by side on one
+    /// dome, live (`vplanet export --explore` records it).
     Explore(explore::ExploreArgs),
     /// Time the dome renderer (ms per frame by size, PNG encode, export frames/s).
     BenchRender(export::BenchRenderArgs),
