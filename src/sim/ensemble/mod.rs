@@ -310,15 +310,6 @@ impl Ensemble {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The time every run's state can be shown at: the latest start of the runs' last
-    /// steps up to [`Self::time`] (each run's [`Simulation::output_window`] holds it).
-    pub fn showable(&self, t: f64) -> bool {
-        self.runs.iter().all(|r| {
-            let (from, to) = r.sim.output_window();
-            t <= to && t >= from
-        })
-    }
-
     /// Steps the runs until every one has reached or passed `time`: one step at a time,
     /// always the run furthest behind (the lowest index among equals), so the runs
     /// progress together. Each run takes exactly its own steps, as alone.
