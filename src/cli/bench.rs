@@ -270,21 +270,22 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     })
 }
 
-/// Median wall time of `steps` calls of `step`, ms.
-fn median_ms(steps: usize, mut step: impl FnMut() -> Result<()>) -> Result<f64> {
-    let mut ms = Vec::with_capacity(steps);
-    for _ in 0..steps {
-        let t0 = std::time::Instant::now();
-        step()?;
-        ms.push(t0.elapsed().as_secs_f64() * 1e3);
-    }
-    Ok(median(ms))
+/// Wall and process CPU time of `step`, ms.
+fn timed(step: impl FnOnce() -> Result<()>) -> Result<(f64, f64)> {
+    let (t0, c0) = (std::time::Instant::now(), process_cpu_time());
+    step()?;
+    Ok((
+        t0.elapsed().as_secs_f64() * 1e3,
+        process_cpu_time().saturating_sub(c0).as_secs_f64() * 1e3,
+    ))
 }
 
-/// `vplanet bench --explore D1,D2,...`: each run alone (two warm-up steps, then
-/// `--steps` timed), then all of them stepped in turn, a round at a time, from the
-/// same states on (each run one step per round, as `Ensemble::advance_past` steps
-/// them when they are level).
+/// `vplanet bench --explore D1,D2,...`: `--steps` repetitions of two measurements taken
+/// one after the other, so that a change of load on the machine meets both: each run
+/// alone (two consecutive steps of it, the second timed: its arrays warm in the
+/// caches, as in a single run), then one round of all runs in turn (each one step, as
+/// `Ensemble::advance_past` steps them when they are level). Wall times and process
+/// CPU times (all threads; unlike wall time, other processes do not inflate them).
 fn explore(a: &BenchArgs, deltas: &str) -> Result<()> {
     use vplanet::sim::ensemble::{Ensemble, RunSpec};
     let flags = super::explore::ExploreFlags {
@@ -304,38 +305,54 @@ fn explore(a: &BenchArgs, deltas: &str) -> Result<()> {
     pool.install(|| -> Result<()> {
         let mut ensemble = Ensemble::from_runs(specs)?;
         ensemble.advance_past(a.after)?;
+        let n = ensemble.len();
         println!(
-            "{} runs of {} ({} particles each), {} threads, {} timed steps per run",
-            ensemble.len(),
+            "{n} runs of {} ({} particles each), {} threads, {} repetitions",
             a.sim.preset,
             ensemble.runs()[0].simulation().particles().len(),
             rayon::current_num_threads(),
             a.steps
         );
-        let mut alone = Vec::new();
-        for k in 0..ensemble.len() {
-            let sim = ensemble.run_mut(k)?.simulation_mut();
-            sim.step()?;
-            sim.step()?;
-            let m = median_ms(a.steps, || Ok(sim.step().map(|_| ())?))?;
-            println!("  run {k} alone: median step {m:8.2} ms");
-            alone.push(m);
-        }
-        let n = ensemble.len();
-        let round = median_ms(a.steps, || {
-            for k in 0..n {
-                ensemble.run_mut(k)?.simulation_mut().step()?;
+        let mut alone = vec![(Vec::new(), Vec::new()); n];
+        let (mut round_wall, mut round_cpu) = (Vec::new(), Vec::new());
+        for _ in 0..a.steps {
+            for (k, (wall, cpu)) in alone.iter_mut().enumerate() {
+                let sim = ensemble.run_mut(k)?.simulation_mut();
+                sim.step()?;
+                let (w, c) = timed(|| Ok(sim.step().map(|_| ())?))?;
+                wall.push(w);
+                cpu.push(c);
             }
-            Ok(())
-        })?;
-        let sum: f64 = alone.iter().sum();
-        let one = median(alone.clone());
-        println!("  all {n} in turn: median round {round:8.2} ms");
-        println!(
-            "  round / one run's step (median of the runs alone): {:.2} x; round / sum of the runs alone: {:.3}",
-            round / one,
-            round / sum
-        );
+            let (w, c) = timed(|| {
+                for k in 0..n {
+                    ensemble.run_mut(k)?.simulation_mut().step()?;
+                }
+                Ok(())
+            })?;
+            round_wall.push(w);
+            round_cpu.push(c);
+        }
+        let medians = |v: &[(Vec<f64>, Vec<f64>)], cpu: bool| -> Vec<f64> {
+            v.iter()
+                .map(|(w, c)| median(if cpu { c.clone() } else { w.clone() }))
+                .collect()
+        };
+        let (alone_wall, alone_cpu) = (medians(&alone, false), medians(&alone, true));
+        for k in 0..n {
+            println!(
+                "  run {k} alone: median step {:8.2} ms wall, {:8.2} ms CPU",
+                alone_wall[k], alone_cpu[k]
+            );
+        }
+        let (rw, rc) = (median(round_wall), median(round_cpu));
+        println!("  all {n} in turn: median round {rw:8.2} ms wall, {rc:8.2} ms CPU");
+        for (what, round, single) in [("wall", rw, &alone_wall), ("CPU", rc, &alone_cpu)] {
+            println!(
+                "  {what}: round / one run's step (median of the runs alone) {:.2} x; round / sum of the runs alone {:.3}",
+                round / median(single.clone()),
+                round / single.iter().sum::<f64>()
+            );
+        }
         println!("  load average at the end: {:?}", load_average());
         Ok(())
     })
