@@ -563,3 +563,38 @@ fn the_export_writes_frames_of_all_runs() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `vplanet bench --explore` times the runs alone and stepped in turn, and says the
+/// ratio (no threshold here: wall-clock numbers belong to docs/explorer.md).
+#[test]
+fn the_benchmark_reports_the_cost_of_the_runs_together() {
+    let out = vplanet(&[
+        "bench",
+        "--explore",
+        "0.1,0.8",
+        "--particles",
+        "2000",
+        "--set",
+        "simulation.grid=32",
+        "--set",
+        "simulation.levels=1",
+        "--steps",
+        "2",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for w in [
+        "run 0 alone",
+        "run 1 alone",
+        "all 2 in turn",
+        "round / one run's step",
+    ] {
+        assert!(text.contains(w), "'{w}' missing from: {text}");
+    }
+    let out = vplanet(&["bench", "--explore", "0.1"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("2 ..= 6"));
+}
