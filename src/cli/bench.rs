@@ -32,6 +32,12 @@ pub struct BenchArgs {
     /// depends on the state (the collapsed disk, the gas off the grid).
     #[arg(long, value_name = "T", default_value_t = 0.0)]
     after: f64,
+    /// The explorer's cost: these runs of `--preset` (δ values, comma separated, 2 ..= 6)
+    /// each timed alone, then stepped together in turn on the one pool (a round: every
+    /// run one step); prints the median round against one run's median step and
+    /// against the sum of the runs' medians alone.
+    #[arg(long, value_name = "D1,D2,...", allow_hyphen_values = true)]
+    explore: Option<String>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -173,6 +179,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if !(a.after.is_finite() && (0.0..=1e6).contains(&a.after)) {
         bail!("--after {}: allowed 0 ..= 1e6 (simulation time)", a.after);
     }
+    if let Some(deltas) = &a.explore {
+        return explore(a, deltas);
+    }
     let preset = a.sim.preset()?;
     let pool = a.sim.pool()?;
     pool.install(|| -> Result<()> {
@@ -257,6 +266,94 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             "  {:<18} {:8.2}   (process CPU time, all threads: load-independent)",
             "CPU per step", cpu_ms_per_step
         );
+        Ok(())
+    })
+}
+
+/// Wall and process CPU time of `step`, ms.
+fn timed(step: impl FnOnce() -> Result<()>) -> Result<(f64, f64)> {
+    let (t0, c0) = (std::time::Instant::now(), process_cpu_time());
+    step()?;
+    Ok((
+        t0.elapsed().as_secs_f64() * 1e3,
+        process_cpu_time().saturating_sub(c0).as_secs_f64() * 1e3,
+    ))
+}
+
+/// `vplanet bench --explore D1,D2,...`: `--steps` repetitions of two measurements taken
+/// one after the other, so that a change of load on the machine meets both: each run
+/// alone (two consecutive steps of it, the second timed: its arrays warm in the
+/// caches, as in a single run), then one round of all runs in turn (each one step, as
+/// `Ensemble::advance_past` steps them when they are level). Wall times and process
+/// CPU times (all threads; unlike wall time, other processes do not inflate them).
+fn explore(a: &BenchArgs, deltas: &str) -> Result<()> {
+    use vplanet::sim::ensemble::{Ensemble, RunSpec};
+    let flags = super::explore::ExploreFlags {
+        explore: true,
+        deltas: Some(deltas.to_string()),
+        presets: None,
+        elevation: 35.0,
+    };
+    let mut overrides = a.sim.set.clone();
+    if let Some(n) = &a.sim.particles {
+        overrides.push(format!("simulation.particles={n}"));
+    }
+    let specs: Vec<RunSpec> = flags
+        .runs(&a.sim.preset, &overrides)
+        .map_err(|e| anyhow::anyhow!("--explore: {e:#}"))?;
+    let pool = a.sim.pool()?;
+    pool.install(|| -> Result<()> {
+        let mut ensemble = Ensemble::from_runs(specs)?;
+        ensemble.advance_past(a.after)?;
+        let n = ensemble.len();
+        println!(
+            "{n} runs of {} ({} particles each), {} threads, {} repetitions",
+            a.sim.preset,
+            ensemble.runs()[0].simulation().particles().len(),
+            rayon::current_num_threads(),
+            a.steps
+        );
+        let mut alone = vec![(Vec::new(), Vec::new()); n];
+        let (mut round_wall, mut round_cpu) = (Vec::new(), Vec::new());
+        for _ in 0..a.steps {
+            for (k, (wall, cpu)) in alone.iter_mut().enumerate() {
+                let sim = ensemble.run_mut(k)?.simulation_mut();
+                sim.step()?;
+                let (w, c) = timed(|| Ok(sim.step().map(|_| ())?))?;
+                wall.push(w);
+                cpu.push(c);
+            }
+            let (w, c) = timed(|| {
+                for k in 0..n {
+                    ensemble.run_mut(k)?.simulation_mut().step()?;
+                }
+                Ok(())
+            })?;
+            round_wall.push(w);
+            round_cpu.push(c);
+        }
+        let medians = |v: &[(Vec<f64>, Vec<f64>)], cpu: bool| -> Vec<f64> {
+            v.iter()
+                .map(|(w, c)| median(if cpu { c.clone() } else { w.clone() }))
+                .collect()
+        };
+        let (alone_wall, alone_cpu) = (medians(&alone, false), medians(&alone, true));
+        for k in 0..n {
+            println!(
+                "  run {k} alone: median step {:8.2} ms wall, {:8.2} ms CPU",
+                alone_wall[k], alone_cpu[k]
+            );
+        }
+        let (rw, rc) = (median(round_wall), median(round_cpu));
+        println!("  all {n} in turn: median round {rw:8.2} ms wall, {rc:8.2} ms CPU");
+        for (what, round, single) in [("wall", rw, &alone_wall), ("CPU", rc, &alone_cpu)] {
+            println!(
+                "  {what}: round / one run's step (median of the runs alone) {:.2} x; round / sum of the runs alone {:.3}",
+                round / median(single.clone()),
+                round / single.iter().sum::<f64>()
+            );
+        }
+        println!("  load average at the end: {:?}", load_average());
         Ok(())
     })
 }

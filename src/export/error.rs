@@ -67,6 +67,9 @@ pub enum ExportError {
     /// The simulation failed.
     #[error("simulation")]
     Sim(#[from] SimError),
+    /// The explorer's runs could not be built or advanced.
+    #[error("explorer")]
+    Ensemble(#[source] Box<crate::sim::ensemble::EnsembleError>),
     /// The renderer failed (including: no GPU adapter).
     #[error(transparent)]
     Render(#[from] RenderError),
@@ -143,5 +146,11 @@ pub enum ExportError {
 impl From<crate::render::warp::MeshError> for ExportError {
     fn from(e: crate::render::warp::MeshError) -> Self {
         Self::Warp(e)
+    }
+}
+
+impl From<crate::sim::ensemble::EnsembleError> for ExportError {
+    fn from(e: crate::sim::ensemble::EnsembleError) -> Self {
+        Self::Ensemble(Box::new(e))
     }
 }

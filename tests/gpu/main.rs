@@ -14,6 +14,7 @@ mod support;
 
 mod app_window;
 mod cli_adapters;
+mod explore;
 mod export_frames;
 mod export_outputs;
 mod output_cadence;
