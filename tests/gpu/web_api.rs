@@ -447,18 +447,20 @@ fn a_burst_of_1000_requests_keeps_frame_times_in_their_spread_and_applies_every_
         base.len(),
         burst.len()
     );
-    // The burst's frames stay inside the range the quiet run showed: nine in ten no
-    // longer than its longest frame, and none half as long again (a stall of the
-    // frame loop, e.g. waiting on the server or carrying out a backlog at once, would
-    // be one long frame). The client's 50 threads share the machine's cores with the
-    // show, so a shift of the median is the client's cost, not the show's.
+    // The burst does not stall the frame loop. A stall (the loop waiting on the server,
+    // or on the burst's backlog at once) is the burst's time, seconds, in one frame;
+    // what else moves the frame times is the machine: the client's 50 threads share
+    // its cores with the show, and the other tests of this binary start and stop
+    // beside it (on 2 cores a software adapter's frame can take twice as long from one
+    // moment to the next). So the bounds are against the quiet run's longest frame:
+    // nine in ten of the burst's frames within twice it, none over three times it.
     assert!(
-        x90 <= bmax,
-        "burst p90 {x90:.1} ms over the baseline's max {bmax:.1} ms"
+        x90 <= 2.0 * bmax,
+        "burst p90 {x90:.1} ms over 2 x the baseline's max {bmax:.1} ms"
     );
     assert!(
-        xmax <= 1.5 * bmax,
-        "burst max {xmax:.1} ms over 1.5 x baseline max {bmax:.1} ms"
+        xmax <= 3.0 * bmax,
+        "burst max {xmax:.1} ms over 3 x baseline max {bmax:.1} ms"
     );
     assert!(show.stop().success());
 }
