@@ -80,10 +80,16 @@ fn art_net_stream_drives_the_clock_within_a_frame() {
                         0.0
                     };
                 let t = (t * FPS).round() / FPS;
+                // The record is locked across the send: the loop drains the receiver
+                // before it reads the record, so a packet it has taken is always on
+                // record (without the lock a loop frame could take the jump's packet
+                // and still read the time before it).
+                let mut record = sent.lock().unwrap();
                 socket
                     .send_to(&art_timecode_packet(timecode(t)), to)
                     .unwrap();
-                *sent.lock().unwrap() = Some((t, Instant::now()));
+                *record = Some((t, Instant::now()));
+                drop(record);
                 // Noise a lighting network carries: DMX, junk, a bad timecode.
                 if k.is_multiple_of(10) {
                     let mut dmx = art_timecode_packet(timecode(0.0));
