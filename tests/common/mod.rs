@@ -218,3 +218,25 @@ pub fn small_show_args(cmd: &mut std::process::Command, config: &std::path::Path
     ]);
     cmd.arg(config);
 }
+
+/// Kills the process group of a child started with `process_group(0)` (xvfb-run, its
+/// X server and the show under it) when a failing test unwinds past it: a panicking
+/// test must not leave a show running beside the tests after it. On the way out of a
+/// passing test it does nothing (the test has ended the show itself).
+pub struct KillGroupOnPanic(i32);
+
+impl KillGroupOnPanic {
+    /// The guard of `child`'s group (its id: `child` leads it).
+    pub fn of(child: &std::process::Child) -> Self {
+        Self(child.id() as i32)
+    }
+}
+
+impl Drop for KillGroupOnPanic {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            // SAFETY: kill(2) on the process group this test started.
+            unsafe { libc::kill(-self.0, libc::SIGKILL) };
+        }
+    }
+}

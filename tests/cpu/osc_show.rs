@@ -13,6 +13,7 @@ use crate::common;
 
 use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
+use std::os::unix::process::CommandExt as _;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
@@ -218,8 +219,10 @@ fn osc_drives_a_real_show_status_pause_malformed_burst_fade_quit_under_xvfb() {
     let mut child = cmd
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
+        .process_group(0)
         .spawn()
         .expect("start the show");
+    let _kill = common::KillGroupOnPanic::of(&child);
     let lines = stderr_lines(&mut child);
     let (to, _) = osc_address(&mut child, &lines);
     assert!(
@@ -395,8 +398,10 @@ fn show_warp_draws_the_mesh_at_the_dome_window_resolution_under_xvfb() {
     let mut child = cmd
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
+        .process_group(0)
         .spawn()
         .expect("start the show");
+    let _kill = common::KillGroupOnPanic::of(&child);
     let lines = stderr_lines(&mut child);
     let until = Instant::now() + START_DEADLINE;
     let code = loop {
@@ -460,8 +465,10 @@ fn osc_show_commands_act_on_a_loaded_show_under_xvfb() {
     let mut child = cmd
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
+        .process_group(0)
         .spawn()
         .expect("start the show");
+    let _kill = common::KillGroupOnPanic::of(&child);
     let lines = stderr_lines(&mut child);
     let (to, _) = osc_address(&mut child, &lines);
     let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
@@ -571,8 +578,10 @@ fn explicit_commands_set_their_state_whatever_it_was() {
     let mut child = cmd
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
+        .process_group(0)
         .spawn()
         .expect("start the show");
+    let _kill = common::KillGroupOnPanic::of(&child);
     let lines = stderr_lines(&mut child);
     let (to, _) = osc_address(&mut child, &lines);
     let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
@@ -658,8 +667,10 @@ fn a_real_show_chases_art_net_timecode() {
     let mut child = cmd
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
+        .process_group(0)
         .spawn()
         .expect("start the show");
+    let _kill = common::KillGroupOnPanic::of(&child);
     let lines = stderr_lines(&mut child);
     let (to, seen) = osc_address(&mut child, &lines);
     let artnet: SocketAddr = seen
