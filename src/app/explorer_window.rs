@@ -27,7 +27,7 @@ use super::AppError;
 use super::surface::{Gpu, WindowSurface, open_for_window};
 use crate::export::{EnsembleSource, FrameData, FrameRequest, FrameSource};
 use crate::render::explorer::{Explorer, ExplorerLayout};
-use crate::render::{ColorQuantity, DomeRenderer, DomeSettings, ParticleSet};
+use crate::render::{ColorQuantity, DomeRenderer, DomeSettings};
 use crate::sim::ensemble::{Ensemble, RunSpec};
 use crate::threads::JoinedPool;
 
@@ -249,15 +249,7 @@ impl ExplorerApp {
             return Ok(());
         };
         if let Some(frame) = newest {
-            let nonempty = |v: &[f32]| v.len() == frame.x.len() && !v.is_empty();
-            let particles = ParticleSet {
-                x: &frame.x,
-                y: &frame.y,
-                z: &frame.z,
-                quantity: nonempty(&frame.quantity).then_some(frame.quantity.as_slice()),
-                density: nonempty(&frame.density).then_some(frame.density.as_slice()),
-                particle_type: None,
-            };
+            let particles = frame.particle_set();
             screen.explorer.upload(
                 &mut screen.renderer,
                 &screen.gpu.device,

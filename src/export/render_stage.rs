@@ -15,9 +15,7 @@ use super::png_out::Pixels;
 use super::source::FrameData;
 use super::{ExportError, ExportOptions};
 use crate::render::explorer::Explorer;
-use crate::render::{
-    DomeRenderer, GpuContext, OffscreenTarget, ParticleSet, Scene, format_for_bit_depth,
-};
+use crate::render::{DomeRenderer, GpuContext, OffscreenTarget, Scene, format_for_bit_depth};
 
 /// Where the render stage sends each frame's pixels: the frame file encoders, the
 /// video writer, or both.
@@ -155,17 +153,7 @@ fn render_frame(
     frame: &FrameData,
 ) -> Result<Pixels, ExportError> {
     renderer.set_settings(opts.frame_settings(frame.index))?;
-    let nonempty = |v: &[f32]| v.len() == frame.x.len() && !v.is_empty();
-    let particles = ParticleSet {
-        x: &frame.x,
-        y: &frame.y,
-        z: &frame.z,
-        quantity: nonempty(&frame.quantity).then_some(frame.quantity.as_slice()),
-        density: nonempty(&frame.density).then_some(frame.density.as_slice()),
-        particle_type: (frame.particle_type.len() == frame.x.len()
-            && !frame.particle_type.is_empty())
-        .then_some(frame.particle_type.as_slice()),
-    };
+    let particles = frame.particle_set();
     if frame.clouds.is_empty() {
         renderer.set_fixed_view(None);
         renderer.set_caption(opts.frame_caption(frame.index).as_ref())?;

@@ -1,9 +1,9 @@
 //! Where export frames come from: the simulation, or a synthetic cloud (tests, bench).
 
 use super::ExportError;
-use crate::render::ColorQuantity;
 use crate::render::explorer::CloudSlice;
 use crate::render::synthetic::SyntheticCloud;
+use crate::render::{ColorQuantity, ParticleSet};
 use crate::show::SimAction;
 use crate::sim::ensemble::{Ensemble, EnsembleSpec};
 use crate::sim::{Preset, Simulation};
@@ -34,6 +34,24 @@ pub struct FrameData {
     /// are whose, each in its own simulation coordinates. The render stage places them
     /// on the dome by the export's `explorer_layout` (`render::explorer`).
     pub clouds: Vec<CloudSlice>,
+}
+
+impl FrameData {
+    /// The frame's particles as the renderer takes them: the colour quantity, the
+    /// densities and the types only where there is one per particle.
+    pub fn particle_set(&self) -> ParticleSet<'_> {
+        let n = self.x.len();
+        let per_particle = |len: usize| len == n && n > 0;
+        ParticleSet {
+            x: &self.x,
+            y: &self.y,
+            z: &self.z,
+            quantity: per_particle(self.quantity.len()).then_some(self.quantity.as_slice()),
+            density: per_particle(self.density.len()).then_some(self.density.as_slice()),
+            particle_type: per_particle(self.particle_type.len())
+                .then_some(self.particle_type.as_slice()),
+        }
+    }
 }
 
 /// What the exporter asks a [`FrameSource`] to fill: the state at `time` (source time),
