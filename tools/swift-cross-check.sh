@@ -11,6 +11,7 @@
 #   OUT_DIR            default: cross-check-out
 #   PARTICLES          default: 50000
 #   THREADS            default: all cores
+#   VPLANET            (environment) the vplanet binary to use; default: build this checkout
 #
 # Needs Debian's build tools and SWIFT's dependencies:
 #   apt-get install -y autoconf automake libtool make gcc libhdf5-dev libgsl-dev libfftw3-dev
@@ -39,9 +40,15 @@ out=$(cd "$out" && pwd)
 log() { echo "cross-check [$(date -u +%H:%M:%S)]: $*"; }
 start=$(date +%s)
 
-# vplanet itself.
-(cd "$here" && cargo build --release --bin vplanet)
-vplanet="$here/target/release/vplanet"
+# vplanet itself: built from this checkout, or the binary named by VPLANET (a copy kept
+# apart, so that rebuilding the checkout during a run of hours does not change the
+# program halfway).
+if [ -n "${VPLANET:-}" ]; then
+    vplanet=$(cd "$(dirname "$VPLANET")" && pwd)/$(basename "$VPLANET")
+else
+    (cd "$here" && cargo build --release --bin vplanet)
+    vplanet="$here/target/release/vplanet"
+fi
 
 # 1. SWIFT.
 configure_flags=(--with-equation-of-state=isothermal-gas --disable-mpi)

@@ -19,6 +19,7 @@ mod clean_exit;
 mod config;
 mod conservation;
 mod cross_check;
+mod explorer_player;
 mod flux_order;
 mod fuzz_inputs;
 mod ideal_bits;

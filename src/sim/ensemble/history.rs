@@ -127,6 +127,50 @@ impl History {
         self.interval *= 2.0;
     }
 
+    /// Replaces run `index` of `ensemble` with a new run of `spec` and steps it alone
+    /// through every keyframe's time, putting its own checkpoint in each keyframe: the
+    /// state it had last at or before the keyframe's time (from which a scrub steps it
+    /// on, as it does every run). Afterwards the new run stands past the last
+    /// keyframe's time and every keyframe is a keyframe of the runs as they now are;
+    /// scrub to show a time. `on_step` sees the new run at t = 0 and after each step,
+    /// and returns false to stop (the history is then left half-rewritten: drop it).
+    /// Returns whether it completed.
+    pub fn restart_run(
+        &mut self,
+        ensemble: &mut Ensemble,
+        index: usize,
+        spec: super::RunSpec,
+        on_step: &mut dyn FnMut(&Simulation) -> bool,
+    ) -> Result<bool, EnsembleError> {
+        ensemble.restart(index, spec)?;
+        let run = &mut ensemble.runs[index];
+        if !on_step(&run.sim) {
+            return Ok(false);
+        }
+        let mut before = run.sim.checkpoint();
+        for key in &mut self.keyframes {
+            while run.sim.time() <= key.latest_time {
+                before = run.sim.checkpoint();
+                run.sim.step().map_err(|source| EnsembleError::Run {
+                    label: run.spec.label.clone(),
+                    source,
+                })?;
+                if !on_step(&run.sim) {
+                    return Ok(false);
+                }
+            }
+            if let Some(slot) = key.runs.get_mut(index) {
+                *slot = before.clone();
+            }
+            key.bytes = key
+                .runs
+                .iter()
+                .map(|c| checkpoint_bytes(&c.particles))
+                .sum();
+        }
+        Ok(true)
+    }
+
     /// The latest keyframe from which every run can show `time`.
     fn before(&self, time: f64) -> Option<&Keyframe> {
         self.keyframes.iter().rev().find(|k| k.latest_time <= time)

@@ -25,8 +25,13 @@
 //! the time and replays the same steps, so it shows the same bits.
 
 mod history;
+mod player;
 
 pub use history::History;
+pub use player::{
+    A2Sample, DEFAULT_HISTORY_BUDGET_BYTES, DEFAULT_KEYFRAME_INTERVAL, DEFAULT_SAMPLE_INTERVAL,
+    PlayState, Player, PlayerCommand,
+};
 
 use super::config::Preset;
 use super::{ConfigError, OutputState, SimError, Simulation};
