@@ -1,5 +1,5 @@
 //! The console window's egui layer: input from winit, one UI pass of the
-//! [`Console`] per frame, painting onto the window surface (over the dome image in
+//! console per frame, painting onto the window surface (over the dome image in
 //! single-window mode), the dome preview texture, and the console screenshot.
 
 use std::path::Path;
@@ -11,7 +11,6 @@ use super::AppError;
 use super::gpu::{Blitter, DomeImage};
 use super::surface::{Gpu, WindowSurface};
 use crate::render::OffscreenTarget;
-use crate::ui::Console;
 
 /// Background of the console where no panel is.
 const CONSOLE_BACKGROUND: wgpu::Color = wgpu::Color {
@@ -56,6 +55,12 @@ impl EguiLayer {
         let _ = self.state.on_window_event(window, event);
     }
 
+    /// Whether a text field of the console has the keyboard (its keys are then not
+    /// the window's shortcuts).
+    pub fn wants_keyboard_input(&self) -> bool {
+        self.ctx.egui_wants_keyboard_input()
+    }
+
     /// Registers `image` as the console's preview texture (or points the registered
     /// one at the new image).
     pub fn set_preview(
@@ -82,20 +87,21 @@ impl EguiLayer {
         }
     }
 
-    /// Runs the console's UI for one frame and paints it onto `win`; in single-window
+    /// Runs a console's UI (`console`: the show's [`crate::ui::Console::ui`], the
+    /// explorer's) for one frame and paints it onto `win`; in single-window
     /// mode (`under`) over the dome image. With `screenshot_dir`, the same paint jobs
     /// also go into an offscreen target saved as `console.png`, with `dome.png`.
     pub fn draw(
         &mut self,
         gpu: &Gpu,
         win: &mut WindowSurface,
-        console: &mut Console,
+        mut console: impl FnMut(&mut egui::Ui),
         mut under: Option<(&mut Blitter, &DomeImage)>,
         screenshot_dir: Option<&Path>,
         dome_image: Option<&DomeImage>,
     ) -> Result<(), AppError> {
         let raw = self.state.take_egui_input(&win.window);
-        let out = self.ctx.run_ui(raw, |ui| console.ui(ui));
+        let out = self.ctx.run_ui(raw, |ui| console(ui));
         self.state
             .handle_platform_output(&win.window, out.platform_output);
         let jobs = self.ctx.tessellate(out.shapes, out.pixels_per_point);

@@ -1,38 +1,40 @@
-//! `vplanet explore`: the δ explorer's dome window. Several runs of one family
-//! (`sim::ensemble`) on one dome (`render::explorer`), live.
+//! `vplanet explore`: the δ explorer's windows. Several runs of one family
+//! (`sim::ensemble`) on one dome (`render::explorer`), live, with an operator console
+//! (`ui::explorer`): the runs as previews with their δ to change, the time to scrub,
+//! every run's A2(t) on one plot.
 //!
-//! Threads: `vplanet-explore-sim` owns the ensemble inside its own rayon pool
-//! (`sim-worker-N`: the runs stepped in turn, each step parallel) and hands each frame
-//! (every run's state at the frame's time, `export::EnsembleSource`) to the window
-//! through a bounded channel of one frame: it computes the next frame while the window
-//! shows this one, and waits when the window has not taken it yet, so the show runs at
-//! the slower of the two and no run ever gets ahead of the others. The main thread
-//! places, renders and presents the newest frame each redraw. Frame `k` shows
-//! simulation time `k × time_scale / 30` (30 frames per second of show).
+//! Threads: `vplanet-explore-sim` ([`super::explorer_sim`]) owns the runs and hands
+//! each frame through a bounded channel of one; the main thread places, renders and
+//! presents the newest frame in the dome window, draws the console in its own window
+//! and sends the console's and the keys' commands back (bounded, 64).
 //!
-//! No console yet: Escape or Q quits.
+//! Keys (the dome window, and the console when no text field has the keyboard):
+//! Space play/pause, L live, Left/Right scrub 0.5 back/on, Escape or Q quit.
 
+use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
-use crossbeam_channel::{Receiver, Sender, bounded};
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
-use winit::event::WindowEvent;
+use winit::event::{ElementState, KeyEvent, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use super::AppError;
+use super::console_layer::EguiLayer;
+use super::explorer_sim::{ExplorerSim, ExplorerSimOptions};
 use super::surface::{Gpu, WindowSurface, open_for_window};
-use crate::export::{EnsembleSource, FrameData, FrameRequest, FrameSource};
+use crate::export::FrameData;
 use crate::render::explorer::{Explorer, ExplorerLayout};
-use crate::render::{ColorQuantity, DomeRenderer, DomeSettings};
-use crate::sim::ensemble::{Ensemble, RunSpec};
-use crate::threads::JoinedPool;
+use crate::render::{DomeRenderer, DomeSettings};
+use crate::sim::ensemble::{PlayerCommand, RunSpec};
+use crate::ui::explorer::ExplorerConsole;
 
-/// Frames per second of show: frame `k` is at `k × time_scale / FRAMES_PER_S`.
-const FRAMES_PER_S: f64 = 30.0;
+/// How far Left and Right scrub, simulation time.
+const KEY_SCRUB: f64 = 0.5;
+/// The console window's size, pixels.
+const CONSOLE_SIZE_PX: [u32; 2] = [1100, 860];
 
 /// What `vplanet explore` opens.
 pub struct ExplorerOptions {
@@ -46,65 +48,61 @@ pub struct ExplorerOptions {
     pub sim_threads: usize,
     /// Simulation time per second of show.
     pub time_scale: f64,
-    /// Window size, pixels.
+    /// Dome window size, pixels.
     pub size_px: [u32; 2],
+    /// Open the operator console window beside the dome window.
+    pub console: bool,
     /// Quit after this many presented frames (tests).
     pub exit_after_frames: Option<u64>,
+    /// Save the console's image (`console.png`) here on the last frame or on exit.
+    pub screenshot_dir: Option<PathBuf>,
+    /// Commands carried out as if given on the console when the dome has presented
+    /// the given number of frames (tests and demos; `--at FRAME:COMMAND`).
+    pub scripted: Vec<(u64, PlayerCommand)>,
 }
 
-/// The window's GPU side.
+/// The windows' GPU side.
 struct Screen {
     renderer: DomeRenderer,
     explorer: Explorer,
-    surface: WindowSurface,
+    dome: WindowSurface,
+    console: Option<(WindowSurface, EguiLayer)>,
     gpu: Gpu,
-}
-
-/// The simulation thread and its ends.
-struct SimThread {
-    frames: Receiver<FrameData>,
-    stop: Arc<AtomicBool>,
-    handle: Option<std::thread::JoinHandle<Result<(), String>>>,
-}
-
-impl SimThread {
-    /// Stops the thread (its channel end dropped, so a waiting send returns) and joins
-    /// it; returns its error, if any.
-    fn finish(mut self) -> Option<String> {
-        self.stop.store(true, Ordering::SeqCst);
-        let handle = self.handle.take();
-        drop(self.frames);
-        match handle.map(std::thread::JoinHandle::join) {
-            Some(Ok(Err(e))) => Some(e),
-            Some(Err(_)) => Some("the simulation thread panicked".into()),
-            _ => None,
-        }
-    }
 }
 
 struct ExplorerApp {
     options: ExplorerOptions,
-    sim: Option<SimThread>,
+    sim: Option<ExplorerSim>,
     screen: Option<Screen>,
+    console: ExplorerConsole,
     frame: Option<FrameData>,
     presented: u64,
+    /// Commands the channel refused (full): shown on the console.
+    dropped_commands: u64,
     error: Option<AppError>,
 }
 
-/// Runs the explorer window until the operator quits (or `exit_after_frames`).
+/// Runs the explorer windows until the operator quits (or `exit_after_frames`).
 pub fn run(options: ExplorerOptions) -> Result<(), AppError> {
     let event_loop = EventLoop::new().map_err(|e| AppError::NoDisplay {
         reason: e.to_string(),
         export_args: "--explore --out frames --size 2048".into(),
     })?;
     event_loop.set_control_flow(ControlFlow::Poll);
-    let sim = spawn_sim(&options)?;
+    let sim = ExplorerSim::spawn(ExplorerSimOptions {
+        runs: options.runs.clone(),
+        threads: options.sim_threads,
+        time_scale: options.time_scale,
+        colormap: options.settings.colormap,
+    })?;
     let mut app = ExplorerApp {
         options,
         sim: Some(sim),
         screen: None,
+        console: ExplorerConsole::default(),
         frame: None,
         presented: 0,
+        dropped_commands: 0,
         error: None,
     };
     let ran = event_loop.run_app(&mut app).map_err(|e| AppError::Window {
@@ -113,7 +111,13 @@ pub fn run(options: ExplorerOptions) -> Result<(), AppError> {
     });
     // The GPU goes before the thread is joined (it may be waiting on the channel).
     app.screen = None;
-    let sim_error = app.sim.take().and_then(SimThread::finish);
+    if let Some(sim) = &app.sim {
+        while let Ok(status) = sim.status.try_recv() {
+            app.console.set_status(status);
+        }
+    }
+    eprintln!("{}", app.console.status().summary());
+    let sim_error = app.sim.take().and_then(ExplorerSim::finish);
     ran?;
     if let Some(e) = app.error {
         return Err(e);
@@ -127,73 +131,11 @@ pub fn run(options: ExplorerOptions) -> Result<(), AppError> {
     }
 }
 
-fn spawn_sim(options: &ExplorerOptions) -> Result<SimThread, AppError> {
-    let (tx, rx) = bounded::<FrameData>(1);
-    let stop = Arc::new(AtomicBool::new(false));
-    let (runs, threads, time_scale) = (
-        options.runs.clone(),
-        options.sim_threads,
-        options.time_scale,
-    );
-    let flag = stop.clone();
-    let handle = std::thread::Builder::new()
-        .name("vplanet-explore-sim".into())
-        .spawn(move || simulate(runs, threads, time_scale, &tx, &flag))
-        .map_err(|_| AppError::Thread("vplanet-explore-sim"))?;
-    Ok(SimThread {
-        frames: rx,
-        stop,
-        handle: Some(handle),
-    })
-}
-
-/// The simulation thread: builds the runs, then every frame advances them together to
-/// its time and sends their states, until stopped or the window is gone.
-fn simulate(
-    runs: Vec<RunSpec>,
-    threads: usize,
-    time_scale: f64,
-    tx: &Sender<FrameData>,
-    stop: &AtomicBool,
-) -> Result<(), String> {
-    let pool = JoinedPool::new("sim-worker", threads, |_| {}).map_err(|e| e.to_string())?;
-    pool.install(|| {
-        let ensemble = Ensemble::from_runs(runs).map_err(|e| e.to_string())?;
-        let mut source = EnsembleSource::from_ensemble(ensemble);
-        for k in 0u64.. {
-            if stop.load(Ordering::SeqCst) {
-                break;
-            }
-            let time = k as f64 * time_scale / FRAMES_PER_S;
-            source.advance_past(time).map_err(|e| chain(&e))?;
-            let mut frame = FrameData {
-                index: k,
-                time,
-                ..FrameData::default()
-            };
-            let request = FrameRequest {
-                time,
-                quantity: ColorQuantity::Density,
-            };
-            source.fill(request, &mut frame).map_err(|e| chain(&e))?;
-            if tx.send(frame).is_err() {
-                break;
-            }
-        }
-        Ok(())
-    })
-}
-
-/// An error and its causes, one after the other.
-fn chain(e: &dyn std::error::Error) -> String {
-    let mut out = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        out.push_str(": ");
-        out.push_str(&c.to_string());
-        cause = c.source();
+fn window_error(context: &'static str) -> impl FnOnce(winit::error::OsError) -> AppError {
+    move |e| AppError::Window {
+        context,
+        source: Box::new(e),
     }
-    out
 }
 
 impl ExplorerApp {
@@ -219,30 +161,59 @@ impl ExplorerApp {
         let window = Arc::new(
             event_loop
                 .create_window(attrs)
-                .map_err(|e| AppError::Window {
-                    context: "opening the explorer window",
-                    source: Box::new(e),
-                })?,
+                .map_err(window_error("opening the explorer window"))?,
         );
         let (gpu, surface, _errors) = open_for_window(event_loop, window.clone())?;
-        let surface = WindowSurface::with_surface(&gpu, window, surface, true)?;
-        let mut renderer = DomeRenderer::new(&gpu.device, &gpu.queue, surface.config.format)?;
+        let dome = WindowSurface::with_surface(&gpu, window, surface, true)?;
+        let mut renderer = DomeRenderer::new(&gpu.device, &gpu.queue, dome.config.format)?;
         renderer.set_settings(self.options.settings.clone())?;
+        let console = if self.options.console {
+            let [cw, ch] = CONSOLE_SIZE_PX;
+            let window = Arc::new(
+                event_loop
+                    .create_window(
+                        Window::default_attributes()
+                            .with_title("Virtual Planetarium — explorer console")
+                            .with_inner_size(PhysicalSize::new(cw, ch)),
+                    )
+                    .map_err(window_error("opening the explorer's console window"))?,
+            );
+            let surface = WindowSurface::new(&gpu, window.clone(), false)?;
+            let layer = EguiLayer::new(&gpu, &window, surface.config.format);
+            Some((surface, layer))
+        } else {
+            None
+        };
         self.screen = Some(Screen {
             renderer,
             explorer: Explorer::new(self.options.layout),
-            surface,
+            dome,
+            console,
             gpu,
         });
         Ok(())
     }
 
-    /// Takes the newest frame, places and draws it, presents.
+    fn send(&mut self, command: PlayerCommand) {
+        let sent = self.sim.as_ref().is_some_and(|s| s.send(command));
+        if !sent {
+            self.dropped_commands += 1;
+        }
+    }
+
+    /// Takes the newest status and frame, places and draws the dome, draws the
+    /// console, presents both, and sends what the console asked for.
     fn redraw(&mut self, event_loop: &ActiveEventLoop) -> Result<(), AppError> {
         let mut newest = None;
         if let Some(sim) = &self.sim {
+            while let Ok(status) = sim.status.try_recv() {
+                self.console.set_status(status);
+            }
             while let Ok(f) = sim.frames.try_recv() {
-                newest = Some(f);
+                if let Some(t) = f.thumbnails {
+                    self.console.set_thumbnails(t);
+                }
+                newest = Some(f.data);
             }
         }
         let Some(screen) = self.screen.as_mut() else {
@@ -260,22 +231,54 @@ impl ExplorerApp {
             )?;
             self.frame = Some(frame);
         }
-        if self.frame.is_none() {
-            return Ok(());
+        let last = self
+            .options
+            .exit_after_frames
+            .is_some_and(|n| self.presented + 1 >= n);
+        let mut commands = Vec::new();
+        if let Some((surface, layer)) = screen.console.as_mut() {
+            let dir = self.options.screenshot_dir.as_deref().filter(|_| last);
+            let console = &mut self.console;
+            let dropped = self.dropped_commands;
+            layer.draw(
+                &screen.gpu,
+                surface,
+                |ui| {
+                    if dropped > 0 {
+                        console.note_dropped(dropped);
+                    }
+                    commands = console.ui(ui);
+                },
+                None,
+                dir,
+                None,
+            )?;
         }
-        let Some(texture) = screen.surface.acquire(&screen.gpu) else {
-            return Ok(());
-        };
-        let view = texture
-            .texture
-            .create_view(&wgpu::TextureViewDescriptor::default());
-        let size = screen.surface.size_px();
-        screen
-            .renderer
-            .render(&screen.gpu.device, &screen.gpu.queue, &view, size)?;
-        screen.surface.window.pre_present_notify();
-        screen.gpu.queue.present(texture);
-        self.presented += 1;
+        if self.frame.is_some()
+            && let Some(texture) = screen.dome.acquire(&screen.gpu)
+        {
+            let view = texture
+                .texture
+                .create_view(&wgpu::TextureViewDescriptor::default());
+            let size = screen.dome.size_px();
+            screen
+                .renderer
+                .render(&screen.gpu.device, &screen.gpu.queue, &view, size)?;
+            screen.dome.window.pre_present_notify();
+            screen.gpu.queue.present(texture);
+            self.presented += 1;
+            let due: Vec<PlayerCommand> = self
+                .options
+                .scripted
+                .iter()
+                .filter(|(at, _)| *at == self.presented)
+                .map(|(_, c)| c.clone())
+                .collect();
+            commands.extend(due);
+        }
+        for c in commands {
+            self.send(c);
+        }
         if self
             .options
             .exit_after_frames
@@ -284,6 +287,32 @@ impl ExplorerApp {
             event_loop.exit();
         }
         Ok(())
+    }
+
+    /// The explorer's keys; true when the key asks to quit.
+    fn key(&mut self, event: &KeyEvent) -> bool {
+        let status = self.console.status();
+        let command = match &event.logical_key {
+            Key::Named(NamedKey::Escape) => return true,
+            Key::Character(c) if c.eq_ignore_ascii_case("q") => return true,
+            Key::Named(NamedKey::Space) => Some(if status.playing {
+                PlayerCommand::Pause
+            } else {
+                PlayerCommand::Play
+            }),
+            Key::Character(c) if c.eq_ignore_ascii_case("l") => Some(PlayerCommand::Live),
+            Key::Named(NamedKey::ArrowLeft) => {
+                Some(PlayerCommand::ScrubTo(status.shown_time - KEY_SCRUB))
+            }
+            Key::Named(NamedKey::ArrowRight) => {
+                Some(PlayerCommand::ScrubTo(status.shown_time + KEY_SCRUB))
+            }
+            _ => None,
+        };
+        if let Some(c) = command {
+            self.send(c);
+        }
+        false
     }
 }
 
@@ -297,25 +326,40 @@ impl ApplicationHandler for ExplorerApp {
         }
     }
 
-    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, id: WindowId, event: WindowEvent) {
+        let Some(screen) = self.screen.as_mut() else {
+            if matches!(event, WindowEvent::CloseRequested) {
+                event_loop.exit();
+            }
+            return;
+        };
+        let on_console = screen
+            .console
+            .as_ref()
+            .is_some_and(|(s, _)| s.window.id() == id);
+        let mut console_has_keys = false;
+        if on_console && let Some((surface, layer)) = screen.console.as_mut() {
+            layer.on_window_event(&surface.window, &event);
+            console_has_keys = layer.wants_keyboard_input();
+        }
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
-            WindowEvent::KeyboardInput { event, .. } if event.state.is_pressed() => {
-                let quit = match &event.logical_key {
-                    Key::Named(NamedKey::Escape) => true,
-                    Key::Character(c) => c.eq_ignore_ascii_case("q"),
-                    _ => false,
-                };
-                if quit {
-                    event_loop.exit();
-                }
+            WindowEvent::KeyboardInput { event, .. }
+                if event.state == ElementState::Pressed
+                    && !console_has_keys
+                    && self.key(&event) =>
+            {
+                event_loop.exit();
             }
             WindowEvent::Resized(size) => {
-                if let Some(s) = self.screen.as_mut() {
-                    s.surface.resize(&s.gpu, size);
+                if let Some(screen) = self.screen.as_mut() {
+                    match screen.console.as_mut() {
+                        Some((s, _)) if on_console => s.resize(&screen.gpu, size),
+                        _ => screen.dome.resize(&screen.gpu, size),
+                    }
                 }
             }
-            WindowEvent::RedrawRequested => {
+            WindowEvent::RedrawRequested if !on_console => {
                 if let Err(e) = self.redraw(event_loop) {
                     self.fail(event_loop, e);
                 }
@@ -326,7 +370,7 @@ impl ApplicationHandler for ExplorerApp {
 
     fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
         if let Some(s) = &self.screen {
-            s.surface.window.request_redraw();
+            s.dome.window.request_redraw();
         }
     }
 

@@ -31,6 +31,7 @@ pub mod console_layer;
 pub mod dome_view;
 pub mod error;
 pub mod exchange;
+pub mod explorer_sim;
 pub mod explorer_window;
 pub mod export_job;
 pub mod frame_log;

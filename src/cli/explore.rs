@@ -8,7 +8,8 @@ use clap::Args;
 
 use vplanet::render::explorer::ExplorerLayout;
 use vplanet::sim::ensemble::{
-    DEFAULT_DELTAS, EnsembleError, EnsembleSpec, MAX_RUNS, MIN_RUNS, Members, RunSpec,
+    DEFAULT_DELTAS, EnsembleError, EnsembleSpec, MAX_RUNS, MIN_RUNS, Members, PlayerCommand,
+    RunSpec, check_delta,
 };
 
 /// Which runs the explorer compares, and where they go on the dome.
@@ -143,6 +144,66 @@ pub struct ExploreArgs {
     /// Quit after this many frames (tests, demos).
     #[arg(long, value_name = "N")]
     exit_after_frames: Option<u64>,
+    /// The dome window only, without the operator console window.
+    #[arg(long)]
+    no_console: bool,
+    /// Save the console's image as DIR/console.png on the last frame
+    /// (with --exit-after-frames).
+    #[arg(long, value_name = "DIR")]
+    screenshot_dir: Option<std::path::PathBuf>,
+    /// A console command at a frame, as if the operator gave it then (tests, demos;
+    /// repeatable): FRAME:pause, FRAME:play, FRAME:live, FRAME:scrub=T,
+    /// FRAME:delta=RUN,D (RUN counted from 1, in ring order).
+    #[arg(long = "at", value_name = "FRAME:COMMAND", hide = true)]
+    at: Vec<String>,
+}
+
+/// One `--at FRAME:COMMAND`, checked.
+fn parse_at(s: &str, runs: usize) -> Result<(u64, PlayerCommand)> {
+    let bad = |why: &str| anyhow::anyhow!("--at {s}: {why}");
+    let (frame, command) = s
+        .split_once(':')
+        .ok_or_else(|| bad("expected FRAME:COMMAND"))?;
+    let frame: u64 = frame
+        .trim()
+        .parse()
+        .map_err(|_| bad("FRAME must be a frame count 0 ..= 2^64-1"))?;
+    let number = |v: &str, what: &str| -> Result<f64> {
+        v.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| bad(&format!("{what} '{v}' is not a number")))
+    };
+    let command = match command.trim().split_once('=') {
+        None if command.trim() == "pause" => PlayerCommand::Pause,
+        None if command.trim() == "play" => PlayerCommand::Play,
+        None if command.trim() == "live" => PlayerCommand::Live,
+        Some(("scrub", t)) => PlayerCommand::ScrubTo(number(t, "T")?),
+        Some(("delta", v)) => {
+            let (run, delta) = v
+                .split_once(',')
+                .ok_or_else(|| bad("expected delta=RUN,D"))?;
+            let run: usize = run
+                .trim()
+                .parse()
+                .ok()
+                .filter(|r| (1..=runs).contains(r))
+                .ok_or_else(|| bad(&format!("RUN '{run}' is outside 1 ..= {runs}")))?;
+            let delta = number(delta, "D")?;
+            check_delta(delta).map_err(|e| bad(&e.to_string()))?;
+            PlayerCommand::SetDelta {
+                run: run - 1,
+                delta,
+            }
+        }
+        _ => {
+            return Err(bad(
+                "COMMAND is one of pause, play, live, scrub=T, delta=RUN,D",
+            ));
+        }
+    };
+    Ok((frame, command))
 }
 
 /// `vplanet explore`: the runs and flags checked before anything starts, then the live
@@ -154,6 +215,16 @@ pub fn run(a: &ExploreArgs) -> Result<()> {
     }
     let runs = a.explore.runs(&a.sim.preset, &overrides)?;
     let layout = a.explore.layout()?;
+    if a.screenshot_dir.is_some() && (a.exit_after_frames.is_none() || a.no_console) {
+        bail!(
+            "--screenshot-dir needs --exit-after-frames N and the console (the console's \
+             image is taken on the last frame)"
+        );
+    }
+    let scripted =
+        a.at.iter()
+            .map(|s| parse_at(s, runs.len()))
+            .collect::<Result<Vec<_>>>()?;
     if !(a.time_scale.is_finite() && a.time_scale > 0.0 && a.time_scale <= 100.0) {
         bail!("--time-scale {}: allowed 0 < T <= 100", a.time_scale);
     }
@@ -190,6 +261,9 @@ pub fn run(a: &ExploreArgs) -> Result<()> {
         time_scale: a.time_scale,
         size_px: [size, size],
         exit_after_frames: a.exit_after_frames,
+        console: !a.no_console,
+        screenshot_dir: a.screenshot_dir.clone(),
+        scripted,
     })?;
     Ok(())
 }

@@ -29,4 +29,5 @@ pub use pipeline::{
 };
 pub use source::{
     EnsembleSource, FrameData, FrameRequest, FrameSource, SimSource, SyntheticSource,
+    fill_from_ensemble,
 };

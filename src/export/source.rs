@@ -202,34 +202,46 @@ impl FrameSource for EnsembleSource {
     }
 
     fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError> {
-        for v in [
-            &mut frame.x,
-            &mut frame.y,
-            &mut frame.z,
-            &mut frame.quantity,
-        ] {
-            v.clear();
-        }
-        frame.density.clear();
-        frame.particle_type.clear();
-        frame.clouds.clear();
-        for run in self.ensemble.runs() {
-            let one = &mut self.scratch;
-            fill_from_simulation(run.simulation(), request, one)?;
-            let start = frame.x.len();
-            frame.x.extend_from_slice(&one.x);
-            frame.y.extend_from_slice(&one.y);
-            frame.z.extend_from_slice(&one.z);
-            frame.quantity.extend_from_slice(&one.quantity);
-            frame.density.extend_from_slice(&one.density);
-            frame.box_size = one.box_size;
-            frame.clouds.push(CloudSlice {
-                label: run.label().to_string(),
-                range: start..frame.x.len(),
-            });
-        }
-        Ok(())
+        fill_from_ensemble(&self.ensemble, request, &mut self.scratch, frame)
     }
+}
+
+/// Fills `frame` with every run of `ensemble` at `request.time` (each run inside its
+/// last step: advance it past the time first), appended in run order, one
+/// [`CloudSlice`] per run labelled by its run; `scratch` holds one run's state on the way.
+pub fn fill_from_ensemble(
+    ensemble: &Ensemble,
+    request: FrameRequest,
+    scratch: &mut FrameData,
+    frame: &mut FrameData,
+) -> Result<(), ExportError> {
+    for v in [
+        &mut frame.x,
+        &mut frame.y,
+        &mut frame.z,
+        &mut frame.quantity,
+    ] {
+        v.clear();
+    }
+    frame.density.clear();
+    frame.particle_type.clear();
+    frame.clouds.clear();
+    for run in ensemble.runs() {
+        let one = &mut *scratch;
+        fill_from_simulation(run.simulation(), request, one)?;
+        let start = frame.x.len();
+        frame.x.extend_from_slice(&one.x);
+        frame.y.extend_from_slice(&one.y);
+        frame.z.extend_from_slice(&one.z);
+        frame.quantity.extend_from_slice(&one.quantity);
+        frame.density.extend_from_slice(&one.density);
+        frame.box_size = one.box_size;
+        frame.clouds.push(CloudSlice {
+            label: run.label().to_string(),
+            range: start..frame.x.len(),
+        });
+    }
+    Ok(())
 }
 
 /// A synthetic rotating cloud ([`SyntheticCloud`]) as a frame source: `time` is its

@@ -26,6 +26,7 @@ pub mod settings;
 pub mod shaders;
 pub mod synthetic;
 pub mod target;
+pub mod thumbnail;
 pub mod warp;
 
 pub use pass::panorama;

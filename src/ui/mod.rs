@@ -15,6 +15,7 @@
 //! [`crate::protocol`], never on the window layer (`src/app`).
 
 pub mod dome;
+pub mod explorer;
 pub mod export;
 pub mod help;
 mod intent;

@@ -39,4 +39,5 @@ mod snapshot_h5py;
 mod snapshot_ics;
 mod snapshot_restart;
 mod ui_console;
+mod ui_explorer;
 mod ui_show;

@@ -492,40 +492,107 @@ fn without_a_display_the_window_says_how_to_export() {
     );
 }
 
-/// The live window opens on a virtual display, shows frames of two runs and quits
-/// cleanly (`--exit-after-frames`).
+/// The live windows open on a virtual display (dome and console), the console's
+/// commands reach the runs (given through `--at` as the console gives them: pause, a
+/// new δ for run 2, a scrub back), and the console shows a face-on preview of each run.
 #[test]
-fn the_window_shows_the_runs_and_quits() {
-    let found = std::process::Command::new("sh")
-        .args(["-c", "command -v xvfb-run"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    assert!(
-        found,
-        "the window test needs xvfb-run: apt-get install xvfb xauth (.ci/run does)"
-    );
-    let out = std::process::Command::new("xvfb-run")
-        .args([
-            "-a",
-            "-s",
-            "-screen 0 1024x768x24",
-            env!("CARGO_BIN_EXE_vplanet"),
-        ])
-        .args(["explore", "--deltas", "0.1,0.8", "--particles", "2000"])
+fn the_console_drives_the_runs_and_shows_their_previews() {
+    let dir = crate::common::scratch("explore", "console");
+    let out = crate::common::xvfb_run("2400x1200x24")
+        .arg(env!("CARGO_BIN_EXE_vplanet"))
+        .args(["explore", "--deltas", "0.1,0.8", "--particles", "3000"])
         .args([
             "--set",
             "simulation.grid=32",
             "--set",
             "simulation.levels=1",
         ])
-        .args(["--size", "512", "--exit-after-frames", "8"])
+        .args([
+            "--size",
+            "512",
+            "--time-scale",
+            "3",
+            "--exit-after-frames",
+            "90",
+        ])
+        .args([
+            "--at",
+            "30:pause",
+            "--at",
+            "35:delta=2,0.3",
+            "--at",
+            "50:scrub=0.1",
+        ])
+        .arg("--screenshot-dir")
+        .arg(&dir)
         .output()
         .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    // The last status: paused at the scrubbed time (0.1, or the frontier if the runs
+    // had not got that far when it was asked), run 2 now at δ = 0.3.
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("explorer: t = "))
+        .unwrap_or_else(|| panic!("no summary line: {err}"));
+    let number_after = |key: &str| -> f64 {
+        let rest = &line[line.find(key).unwrap_or_else(|| panic!("{key}: {line}")) + key.len()..];
+        let end = rest
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(rest.len());
+        rest[..end].parse().unwrap()
+    };
+    let (shown, frontier) = (number_after("t = "), number_after("computed to "));
+    assert!(frontier > 0.0, "the runs advanced: {line}");
     assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        (shown - frontier.min(0.1)).abs() < 1e-3,
+        "scrubbed to min(0.1, frontier): {line}"
     );
+    assert!(line.contains("paused"), "{line}");
+    assert!(
+        line.contains("runs: δ = 0.1 (") && line.contains("δ = 0.3 ("),
+        "run 2 restarted at δ = 0.3, run 1 kept: {line}"
+    );
+    assert!(!line.contains("δ = 0.8"), "{line}");
+
+    // The console's image: each run's preview (inside its coloured frame) shows a
+    // cloud, bright in the middle, dark at the corners.
+    let ([w, h], rgba) = crate::support::load_rgba8(&dir.join("console.png"));
+    let px = |x: u32, y: u32| {
+        let i = 4 * (y * w + x) as usize;
+        [rgba[i], rgba[i + 1], rgba[i + 2]]
+    };
+    // Frame colours of runs 1 and 2 (`ui::explorer::run_colour`), above the plot.
+    for (k, colour) in [(0, [110u8, 170, 255]), (1, [120, 220, 140])] {
+        let near = |p: [u8; 3]| (0..3).all(|c| p[c].abs_diff(colour[c]) <= 4);
+        let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+        for y in 0..h.saturating_sub(340) {
+            for x in 0..w {
+                if near(px(x, y)) {
+                    (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+                }
+            }
+        }
+        assert!(
+            x1 > x0 + 60 && y1 > y0 + 60,
+            "run {k}: no preview frame of its colour found ({x0},{y0})-({x1},{y1})"
+        );
+        let lum = |p: [u8; 3]| {
+            0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2])
+        };
+        let (cx, cy) = ((x0 + x1) / 2, (y0 + y1) / 2);
+        let mut centre = 0.0f64;
+        for dy in 0..5 {
+            for dx in 0..5 {
+                centre = centre.max(lum(px(cx - 2 + dx, cy - 2 + dy)));
+            }
+        }
+        let corner = lum(px(x0 + 6, y1 - 30)).max(lum(px(x1 - 6, y0 + 30)));
+        assert!(
+            centre > 60.0 && centre > 3.0 * corner.max(1.0),
+            "run {k}: the preview's centre ({centre:.0}) is not brighter than its corners ({corner:.0})"
+        );
+    }
 }
 
 /// `vplanet export --explore` writes numbered domemaster frames of two runs.

@@ -424,7 +424,7 @@ impl Screens {
             _ => None,
         };
         let dir = options.screenshot_dir.as_deref().filter(|_| screenshot);
-        egui.draw(gpu, win, console, under, dir, image)
+        egui.draw(gpu, win, |ui| console.ui(ui), under, dir, image)
     }
 }
 
