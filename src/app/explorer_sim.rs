@@ -154,6 +154,7 @@ fn simulate(options: ExplorerSimOptions, ends: &Ends, stop: &AtomicBool) -> Resu
         let frame_time = options.time_scale / FRAMES_PER_S;
         let mut scratch = FrameData::default();
         let mut refused = None;
+        let mut done = 0u64;
         let mut changed = true;
         let mut index = 0u64;
         let mut last_thumbnails: Option<Instant> = None;
@@ -164,7 +165,8 @@ fn simulate(options: ExplorerSimOptions, ends: &Ends, stop: &AtomicBool) -> Resu
                     Err(TryRecvError::Empty) => break,
                     Err(TryRecvError::Disconnected) => return Ok(()),
                 };
-                refused = carry_out(&mut player, &command, ends, stop).err();
+                refused = carry_out(&mut player, &command, done, ends, stop).err();
+                done += 1;
                 changed = true;
                 if stop.load(Ordering::SeqCst) {
                     return Ok(());
@@ -173,7 +175,11 @@ fn simulate(options: ExplorerSimOptions, ends: &Ends, stop: &AtomicBool) -> Resu
             let before = player.shown_time();
             player.advance_frame(frame_time).map_err(|e| chain(&e))?;
             changed |= player.shown_time() != before;
-            if !ends.publish(status_of(&player, None, refused.clone())) {
+            let status = ExplorerStatus {
+                commands_done: done,
+                ..status_of(&player, None, refused.clone())
+            };
+            if !ends.publish(status) {
                 return Ok(());
             }
             if !changed {
@@ -225,10 +231,14 @@ fn simulate(options: ExplorerSimOptions, ends: &Ends, stop: &AtomicBool) -> Resu
 fn carry_out(
     player: &mut Player,
     command: &PlayerCommand,
+    done: u64,
     ends: &Ends,
     stop: &AtomicBool,
 ) -> Result<(), String> {
-    let mut status = status_of(player, None, None);
+    let mut status = ExplorerStatus {
+        commands_done: done,
+        ..status_of(player, None, None)
+    };
     let target = player.frontier_time();
     let what = match command {
         PlayerCommand::SetDelta { run, delta } => {
@@ -287,6 +297,7 @@ fn status_of(player: &Player, busy: Option<String>, refused: Option<String>) -> 
         busy,
         refused,
         keyframes: (history.len(), history.bytes(), history.interval()),
+        commands_done: 0,
     }
 }
 

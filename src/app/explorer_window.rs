@@ -26,6 +26,7 @@ use super::console_layer::EguiLayer;
 use super::explorer_sim::{ExplorerSim, ExplorerSimOptions};
 use super::surface::{Gpu, WindowSurface, open_for_window};
 use crate::export::FrameData;
+use crate::osc::{OscCommand, OscLink, OscRejection, OscStatus};
 use crate::render::explorer::{Explorer, ExplorerLayout};
 use crate::render::{DomeRenderer, DomeSettings};
 use crate::sim::ensemble::{PlayerCommand, RunSpec};
@@ -56,6 +57,8 @@ pub struct ExplorerOptions {
     pub exit_after_frames: Option<u64>,
     /// Save the console's image (`console.png`) here on the last frame or on exit.
     pub screenshot_dir: Option<PathBuf>,
+    /// OSC control on this UDP address (docs/osc.md, "The explorer").
+    pub osc: Option<std::net::SocketAddr>,
     /// Commands carried out as if given on the console when the dome has presented
     /// the given number of frames (tests and demos; `--at FRAME:COMMAND`).
     pub scripted: Vec<(u64, PlayerCommand)>,
@@ -79,6 +82,15 @@ struct ExplorerApp {
     presented: u64,
     /// Commands the channel refused (full): shown on the console.
     dropped_commands: u64,
+    /// Commands sent to the simulation thread so far (every source).
+    sent_commands: u64,
+    osc: Option<OscLink>,
+    /// OSC commands drained so far, and per drained command the count of sent commands
+    /// once it was forwarded: it has taken effect when the simulation thread has done
+    /// that many (`/vplanet/status`'s applied count).
+    osc_drained: u64,
+    osc_marks: std::collections::VecDeque<(u64, u64)>,
+    osc_applied: u64,
     error: Option<AppError>,
 }
 
@@ -89,6 +101,18 @@ pub fn run(options: ExplorerOptions) -> Result<(), AppError> {
         export_args: "--explore --out frames --size 2048".into(),
     })?;
     event_loop.set_control_flow(ControlFlow::Poll);
+    // Bound before the runs start: a port in use fails here, naming the address.
+    let osc = match options.osc {
+        Some(address) => {
+            let link = OscLink::start(address, &[]).map_err(|e| AppError::Window {
+                context: "starting OSC",
+                source: Box::new(e),
+            })?;
+            eprintln!("vplanet explore: OSC listening on {}", link.local_addr());
+            Some(link)
+        }
+        None => None,
+    };
     let sim = ExplorerSim::spawn(ExplorerSimOptions {
         runs: options.runs.clone(),
         threads: options.sim_threads,
@@ -103,6 +127,11 @@ pub fn run(options: ExplorerOptions) -> Result<(), AppError> {
         frame: None,
         presented: 0,
         dropped_commands: 0,
+        sent_commands: 0,
+        osc,
+        osc_drained: 0,
+        osc_marks: std::collections::VecDeque::new(),
+        osc_applied: 0,
         error: None,
     };
     let ran = event_loop.run_app(&mut app).map_err(|e| AppError::Window {
@@ -196,7 +225,9 @@ impl ExplorerApp {
 
     fn send(&mut self, command: PlayerCommand) {
         let sent = self.sim.as_ref().is_some_and(|s| s.send(command));
-        if !sent {
+        if sent {
+            self.sent_commands += 1;
+        } else {
             self.dropped_commands += 1;
         }
     }
@@ -279,6 +310,8 @@ impl ExplorerApp {
         for c in commands {
             self.send(c);
         }
+        self.osc_commands(event_loop);
+        self.publish_osc();
         if self
             .options
             .exit_after_frames
@@ -287,6 +320,67 @@ impl ExplorerApp {
             event_loop.exit();
         }
         Ok(())
+    }
+
+    /// Forwards the commands OSC sent since the last frame (a quit exits the event
+    /// loop); what the explorer has no use for is refused and counted.
+    fn osc_commands(&mut self, event_loop: &ActiveEventLoop) {
+        let Some(drained) = self.osc.as_ref().map(OscLink::drain) else {
+            return;
+        };
+        for command in drained {
+            let forward = match command {
+                OscCommand::Explore(c) => Some(c),
+                OscCommand::Pause => Some(PlayerCommand::Pause),
+                OscCommand::Resume => Some(PlayerCommand::Play),
+                OscCommand::Quit => {
+                    event_loop.exit();
+                    None
+                }
+                other => {
+                    if let Some(link) = &self.osc {
+                        link.refuse(&OscRejection::NotInThisMode {
+                            address: format!("{other:?}"),
+                            reason: "vplanet explore takes /vplanet/explore/*, pause, \
+                                     resume, quit and status"
+                                .into(),
+                        });
+                    }
+                    None
+                }
+            };
+            if let Some(c) = forward {
+                self.send(c);
+            }
+            self.osc_drained += 1;
+            self.osc_marks
+                .push_back((self.sent_commands, self.osc_drained));
+        }
+    }
+
+    /// What `/vplanet/status` and the feedback say: the shown (scrub) time, paused or
+    /// not, and the runs with their δ as the preset's name ("explore: δ = 0.1, ...").
+    fn publish_osc(&mut self) {
+        let Some(link) = &self.osc else {
+            return;
+        };
+        let s = self.console.status();
+        while let Some(&(sent, drained)) = self.osc_marks.front() {
+            if sent > s.commands_done {
+                break;
+            }
+            self.osc_applied = drained;
+            self.osc_marks.pop_front();
+        }
+        let labels: Vec<String> = s.runs.iter().map(|r| r.label.replace('\n', " ")).collect();
+        link.publish_counted(OscStatus {
+            sim_time: s.shown_time as f32,
+            paused: !s.playing,
+            preset: format!("explore: {}", labels.join(", ")),
+            delta: s.runs.first().map_or(0.0, |r| r.delta),
+            commands_applied: self.osc_applied,
+            ..OscStatus::default()
+        });
     }
 
     /// The explorer's keys; true when the key asks to quit.

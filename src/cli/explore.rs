@@ -144,6 +144,10 @@ pub struct ExploreArgs {
     /// Quit after this many frames (tests, demos).
     #[arg(long, value_name = "N")]
     exit_after_frames: Option<u64>,
+    /// OSC control on UDP [ADDR:]PORT (docs/osc.md, "The explorer"): a bare port
+    /// listens on 127.0.0.1.
+    #[arg(long, value_name = "[ADDR:]PORT")]
+    osc: Option<String>,
     /// The dome window only, without the operator console window.
     #[arg(long)]
     no_console: bool,
@@ -153,7 +157,7 @@ pub struct ExploreArgs {
     screenshot_dir: Option<std::path::PathBuf>,
     /// A console command at a frame, as if the operator gave it then (tests, demos;
     /// repeatable): FRAME:pause, FRAME:play, FRAME:live, FRAME:scrub=T,
-    /// FRAME:delta=RUN,D (RUN counted from 1, in ring order).
+    /// FRAME:delta=RUN,D (RUN counted from 0 in ring order, as OSC's).
     #[arg(long = "at", value_name = "FRAME:COMMAND", hide = true)]
     at: Vec<String>,
 }
@@ -188,14 +192,11 @@ fn parse_at(s: &str, runs: usize) -> Result<(u64, PlayerCommand)> {
                 .trim()
                 .parse()
                 .ok()
-                .filter(|r| (1..=runs).contains(r))
-                .ok_or_else(|| bad(&format!("RUN '{run}' is outside 1 ..= {runs}")))?;
+                .filter(|r| *r < runs)
+                .ok_or_else(|| bad(&format!("RUN '{run}' is outside 0 ..= {}", runs - 1)))?;
             let delta = number(delta, "D")?;
             check_delta(delta).map_err(|e| bad(&e.to_string()))?;
-            PlayerCommand::SetDelta {
-                run: run - 1,
-                delta,
-            }
+            PlayerCommand::SetDelta { run, delta }
         }
         _ => {
             return Err(bad(
@@ -221,6 +222,11 @@ pub fn run(a: &ExploreArgs) -> Result<()> {
              image is taken on the last frame)"
         );
     }
+    let osc = a
+        .osc
+        .as_deref()
+        .map(vplanet::osc::parse_bind_address)
+        .transpose()?;
     let scripted =
         a.at.iter()
             .map(|s| parse_at(s, runs.len()))
@@ -264,6 +270,7 @@ pub fn run(a: &ExploreArgs) -> Result<()> {
         console: !a.no_console,
         screenshot_dir: a.screenshot_dir.clone(),
         scripted,
+        osc,
     })?;
     Ok(())
 }

@@ -76,6 +76,16 @@ impl OscLink {
         let _ = self.changed.try_send(());
     }
 
+    /// Replaces what `/vplanet/status` answers, keeping its `commands_applied`: for a
+    /// mode that carries commands out on another thread (the explorer) and counts them
+    /// itself, so a reply never claims a command that has not taken effect yet.
+    pub fn publish_counted(&self, status: OscStatus) {
+        if let Ok(mut s) = self.board.lock() {
+            *s = status;
+        }
+        let _ = self.changed.try_send(());
+    }
+
     /// Subscribers now (fixed and by request).
     pub fn subscriber_count(&self) -> usize {
         self.subscribers.count()

@@ -86,6 +86,10 @@ pub enum OscCommand {
     View(crate::render::settings::ViewAxis),
     /// `/vplanet/panels 0|1`: hide / show the console's panels.
     Panels(bool),
+    /// `/vplanet/explore/...`: the δ explorer's runs (`vplanet explore`; docs/osc.md):
+    /// `play`, `pause [1|0]`, `live`, `time f` (scrub), `delta i f` (run `i`, 0-based,
+    /// restarts it at δ = f).
+    Explore(crate::sim::ensemble::PlayerCommand),
 }
 
 /// Why a packet or message was refused.
@@ -131,6 +135,15 @@ pub enum OscRejection {
     /// --show` loads one).
     #[error("{0}: no show loaded")]
     NoShow(String),
+    /// A command of another mode: `/vplanet/explore/*` outside `vplanet explore`, or a
+    /// show's command inside it.
+    #[error("{address}: {reason}")]
+    NotInThisMode {
+        /// The address.
+        address: String,
+        /// Which commands this mode takes.
+        reason: String,
+    },
 }
 
 /// Counts of what the listener received. Read with [`OscCounters::snapshot`].
@@ -166,7 +179,9 @@ pub struct OscCounts {
     pub arguments: u64,
     /// Messages with values out of range.
     pub out_of_range: u64,
-    /// Show commands refused because no show is loaded (not malformed).
+    /// Well-formed commands refused because this mode has nothing to apply them to
+    /// (not malformed): a show's commands while no show is loaded, the explorer's
+    /// outside `vplanet explore`, and the show's inside it.
     pub no_show: u64,
     /// Commands dropped because the channel was full.
     pub dropped_full: u64,
@@ -210,7 +225,7 @@ impl OscCounters {
             OscRejection::WrongType { .. } => &self.wrong_type,
             OscRejection::Arguments { .. } => &self.arguments,
             OscRejection::OutOfRange { .. } => &self.out_of_range,
-            OscRejection::NoShow(_) => &self.no_show,
+            OscRejection::NoShow(_) | OscRejection::NotInThisMode { .. } => &self.no_show,
         };
         c.fetch_add(1, Ordering::Relaxed);
         if let Ok(mut e) = self.last_error.lock() {

@@ -6,10 +6,15 @@ use rosc::{OscMessage, OscType};
 use super::{FADE_SECONDS_RANGE, OscCommand, OscRejection, PREFIX, SPEED_RANGE};
 use crate::render::settings::{DomeNumber, ViewAxis};
 use crate::sim::Preset;
+use crate::sim::ensemble::{DISPERSION_RANGE, MAX_RUNS, PlayerCommand};
 
+/// A float argument as a number. A 32-bit float is read as the shortest decimal that
+/// is that float (`0.3f32` is δ = 0.3, not 0.30000001192092896): controllers send what
+/// an operator typed or a fader stands at, and the preset, the console and the dome's
+/// caption should show that number.
 fn float_arg(address: &str, args: &[OscType], index: usize) -> Result<f64, OscRejection> {
     match args.get(index) {
-        Some(OscType::Float(v)) => Ok(f64::from(*v)),
+        Some(OscType::Float(v)) => Ok(v.to_string().parse().unwrap_or(f64::from(*v))),
         Some(OscType::Double(v)) => Ok(*v),
         Some(OscType::Int(v)) => Ok(f64::from(*v)),
         Some(other) => Err(OscRejection::WrongType {
@@ -142,10 +147,86 @@ pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
                 ))
             }
         }
-        _ => match rest.strip_prefix("dome/") {
-            Some(field) => parse_dome(a, field, args),
-            None => Err(OscRejection::UnknownAddress(a.into())),
+        _ => match (rest.strip_prefix("dome/"), rest.strip_prefix("explore/")) {
+            (Some(field), _) => parse_dome(a, field, args),
+            (_, Some(what)) => parse_explore(a, what, args).map(OscCommand::Explore),
+            _ => Err(OscRejection::UnknownAddress(a.into())),
         },
+    }
+}
+
+/// Longest simulation time `/vplanet/explore/time` takes.
+pub const EXPLORE_TIME_MAX: f64 = 1.0e6;
+
+/// `/vplanet/explore/<what>`: the explorer's play, pause, live, scrub and δ commands,
+/// each argument checked (the run index against the most runs an explorer holds; the
+/// explorer checks it against its own runs).
+fn parse_explore(a: &str, what: &str, args: &[OscType]) -> Result<PlayerCommand, OscRejection> {
+    let none = |cmd: PlayerCommand| count(a, args, 0..=0, "none").map(|_| cmd);
+    match what {
+        "play" => none(PlayerCommand::Play),
+        "live" => none(PlayerCommand::Live),
+        "pause" if args.is_empty() => Ok(PlayerCommand::Pause),
+        "pause" => Ok(if switch_arg(a, args)? {
+            PlayerCommand::Pause
+        } else {
+            PlayerCommand::Play
+        }),
+        "time" => {
+            count(a, args, 1..=1, "one float")?;
+            let t = float_arg(a, args, 0)?;
+            if t.is_finite() && (0.0..=EXPLORE_TIME_MAX).contains(&t) {
+                Ok(PlayerCommand::ScrubTo(t))
+            } else {
+                Err(out_of_range(
+                    a,
+                    format!("time {t}: allowed 0 ..= {EXPLORE_TIME_MAX} (simulation time)"),
+                ))
+            }
+        }
+        "delta" => {
+            count(
+                a,
+                args,
+                2..=2,
+                "one int (the run, 0-based) and one float (δ)",
+            )?;
+            let run = match &args[0] {
+                OscType::Int(i) => i64::from(*i),
+                OscType::Float(f) if f.fract() == 0.0 && f.is_finite() => *f as i64,
+                other => {
+                    return Err(OscRejection::WrongType {
+                        address: a.into(),
+                        index: 1,
+                        found: type_tag(other),
+                        expected: "i (or a whole f)",
+                    });
+                }
+            };
+            let last = (MAX_RUNS - 1) as i64;
+            if !(0..=last).contains(&run) {
+                return Err(out_of_range(
+                    a,
+                    format!("run {run}: allowed 0 ..= {last} (0-based, in ring order)"),
+                ));
+            }
+            let delta = float_arg(a, args, 1)?;
+            if !(delta.is_finite() && DISPERSION_RANGE.contains(&delta)) {
+                return Err(out_of_range(
+                    a,
+                    format!(
+                        "delta {delta}: allowed {} ..= {}",
+                        DISPERSION_RANGE.start(),
+                        DISPERSION_RANGE.end()
+                    ),
+                ));
+            }
+            Ok(PlayerCommand::SetDelta {
+                run: run as usize,
+                delta,
+            })
+        }
+        _ => Err(OscRejection::UnknownAddress(a.into())),
     }
 }
 

@@ -22,9 +22,10 @@ fn the_address_space_parses_typed() {
         ok("/vplanet/preset", vec![String("paper-delta-0.8".into())]),
         OscCommand::Preset("paper-delta-0.8".into())
     );
+    // A 32-bit float is read as its shortest decimal: δ = 0.3, as typed.
     assert_eq!(
         ok("/vplanet/delta", vec![Float(0.3)]),
-        OscCommand::Delta(f64::from(0.3f32))
+        OscCommand::Delta(0.3)
     );
     assert_eq!(
         ok("/vplanet/temperature", vec![Int(2)]),

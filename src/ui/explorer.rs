@@ -45,6 +45,9 @@ pub struct ExplorerStatus {
     pub refused: Option<String>,
     /// Keyframes held, their bytes and the interval between them.
     pub keyframes: (usize, usize, f64),
+    /// Commands the simulation thread has carried out (or refused) so far, from every
+    /// source, in the order they were sent.
+    pub commands_done: u64,
 }
 
 impl ExplorerStatus {

@@ -181,6 +181,12 @@ impl Console {
                 console.panels_visible = visible;
                 vec![Intent::Console(Box::new(console))]
             }
+            OscCommand::Explore(_) => {
+                return Err(OscRejection::NotInThisMode {
+                    address: "/vplanet/explore".into(),
+                    reason: "the explorer's commands apply in `vplanet explore` only".into(),
+                });
+            }
             // Carried out by `apply_remote` through the show panel.
             OscCommand::ShowGo
             | OscCommand::ShowPause

@@ -434,3 +434,96 @@ fn subscriptions_start_stop_and_are_bounded() {
     send(&c, to, "/vplanet/subscribe", vec![OscType::Int(0)]);
     assert!(eventually(|| link.counts().out_of_range == 2));
 }
+
+/// The explorer's addresses parse into its commands; every bad argument is refused
+/// naming the address, the value and the allowed range.
+#[test]
+fn explorer_addresses_are_typed_and_range_checked() {
+    use vplanet::sim::ensemble::PlayerCommand as P;
+    let ok = |addr: &str, args: Vec<OscType>, want: P| {
+        assert_eq!(parsed(addr, args), Ok(OscCommand::Explore(want)), "{addr}");
+    };
+    ok("/vplanet/explore/play", vec![], P::Play);
+    ok("/vplanet/explore/pause", vec![], P::Pause);
+    ok("/vplanet/explore/pause", vec![OscType::Int(0)], P::Play);
+    ok(
+        "/vplanet/explore/pause",
+        vec![OscType::Bool(true)],
+        P::Pause,
+    );
+    ok("/vplanet/explore/live", vec![], P::Live);
+    ok(
+        "/vplanet/explore/time",
+        vec![OscType::Float(2.5)],
+        P::ScrubTo(2.5),
+    );
+    ok(
+        "/vplanet/explore/delta",
+        vec![OscType::Int(3), OscType::Float(0.25)],
+        P::SetDelta {
+            run: 3,
+            delta: 0.25,
+        },
+    );
+    ok(
+        "/vplanet/explore/delta",
+        vec![OscType::Float(1.0), OscType::Double(0.5)],
+        P::SetDelta { run: 1, delta: 0.5 },
+    );
+    // A 32-bit 0.3 is δ = 0.3 (its shortest decimal), not 0.30000001192092896.
+    ok(
+        "/vplanet/explore/delta",
+        vec![OscType::Int(1), OscType::Float(0.3)],
+        P::SetDelta { run: 1, delta: 0.3 },
+    );
+    let refused = |addr: &str, args: Vec<OscType>, words: &str| {
+        let e = parsed(addr, args).expect_err(addr);
+        assert!(e.contains(addr) && e.contains(words), "{addr}: {e}");
+    };
+    refused(
+        "/vplanet/explore/delta",
+        vec![OscType::Int(6), OscType::Float(0.3)],
+        "run 6: allowed 0 ..= 5",
+    );
+    refused(
+        "/vplanet/explore/delta",
+        vec![OscType::Int(-1), OscType::Float(0.3)],
+        "run -1: allowed 0 ..= 5",
+    );
+    refused(
+        "/vplanet/explore/delta",
+        vec![OscType::Int(1), OscType::Float(12.0)],
+        "delta 12: allowed 0 ..= 10",
+    );
+    refused(
+        "/vplanet/explore/delta",
+        vec![OscType::Int(1), OscType::Float(f32::NAN)],
+        "allowed 0 ..= 10",
+    );
+    refused(
+        "/vplanet/explore/delta",
+        vec![OscType::Float(0.3)],
+        "1 argument(s), expected one int (the run, 0-based) and one float",
+    );
+    refused(
+        "/vplanet/explore/delta",
+        vec![OscType::String("1".into()), OscType::Float(0.3)],
+        "argument 1 has type tag s",
+    );
+    refused(
+        "/vplanet/explore/time",
+        vec![OscType::Float(-1.0)],
+        "time -1: allowed 0 ..= 1000000",
+    );
+    refused(
+        "/vplanet/explore/time",
+        vec![OscType::Float(f32::INFINITY)],
+        "allowed 0 ..= 1000000",
+    );
+    refused(
+        "/vplanet/explore/live",
+        vec![OscType::Int(1)],
+        "expected none",
+    );
+    refused("/vplanet/explore/rewind", vec![], "unknown address");
+}

@@ -768,3 +768,92 @@ fn a_real_show_chases_art_net_timecode() {
     assert!(code.success(), "{code:?}:\n{}", rest.join("\n"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `vplanet explore --osc`: a real explorer under xvfb runs, pauses, restarts one run
+/// at a new δ and scrubs back by OSC; its status names the runs with their δ and the
+/// scrub time; commands of the show and bad runs are refused and change nothing; quit
+/// exits 0.
+#[test]
+fn osc_drives_the_explorer_runs_under_xvfb() {
+    let mut child = common::xvfb_run("2400x1200x24")
+        .arg(BIN)
+        .args(["explore", "--deltas", "0.1,0.8", "--particles", "3000"])
+        .args([
+            "--set",
+            "simulation.grid=32",
+            "--set",
+            "simulation.levels=1",
+        ])
+        .args(["--size", "256", "--time-scale", "3", "--osc", "0"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .expect("start the explorer");
+    let _kill = common::KillGroupOnPanic::of(&child);
+    let lines = stderr_lines(&mut child);
+    let (to, _) = osc_address(&mut child, &lines);
+    let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
+    client
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .expect("timeout");
+
+    let running = status_until(&client, to, "the runs advance", |s| {
+        s.preset == "explore: δ = 0.1, δ = 0.8" && s.sim_time > 0.2 && !s.paused
+    });
+    send(&client, to, "/vplanet/explore/pause", vec![]);
+    let paused = status_after(&client, to, &running, "/vplanet/explore/pause");
+    assert!(paused.paused, "{paused:?}");
+    let held = paused.sim_time;
+    std::thread::sleep(Duration::from_millis(300));
+    let still = status(&client, to, DEADLINE);
+    assert_eq!(still.sim_time, held, "paused: the shown time stays");
+
+    send(
+        &client,
+        to,
+        "/vplanet/explore/delta",
+        vec![OscType::Int(1), OscType::Float(0.3)],
+    );
+    send(
+        &client,
+        to,
+        "/vplanet/explore/time",
+        vec![OscType::Float(0.1)],
+    );
+    let changed = status_until(&client, to, "run 1 at δ = 0.3, shown at t = 0.1", |s| {
+        s.preset == "explore: δ = 0.1, δ = 0.3" && (s.sim_time - 0.1).abs() < 1e-6
+    });
+    assert!(changed.paused, "a scrub pauses: {changed:?}");
+
+    // Refused, nothing changes: the show's commands, a run that is not there, a
+    // negative time.
+    send(&client, to, "/vplanet/show/go", vec![]);
+    send(&client, to, "/vplanet/delta", vec![OscType::Float(0.5)]);
+    send(
+        &client,
+        to,
+        "/vplanet/explore/delta",
+        vec![OscType::Int(4), OscType::Float(0.5)],
+    );
+    send(
+        &client,
+        to,
+        "/vplanet/explore/time",
+        vec![OscType::Float(-2.0)],
+    );
+    let after = status_after(&client, to, &changed, "/vplanet/explore/pause");
+    assert_eq!(after.preset, "explore: δ = 0.1, δ = 0.3", "{after:?}");
+    assert!((after.sim_time - 0.1).abs() < 1e-6, "{after:?}");
+
+    let (code, rest) = quit(&client, to, &mut child, &lines);
+    assert!(code.success(), "exit {code:?}: {}", rest.join("\n"));
+    let summary = rest
+        .iter()
+        .find(|l| l.starts_with("explorer: t = "))
+        .unwrap_or_else(|| panic!("no summary: {}", rest.join("\n")));
+    assert!(
+        summary.contains("paused") && summary.contains("δ = 0.3 ("),
+        "{summary}"
+    );
+}

@@ -38,6 +38,7 @@ fn status(busy: Option<&str>) -> ExplorerStatus {
         busy: busy.map(String::from),
         refused: None,
         keyframes: (2, 1000, 0.05),
+        commands_done: 0,
     }
 }
 

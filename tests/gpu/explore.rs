@@ -519,7 +519,7 @@ fn the_console_drives_the_runs_and_shows_their_previews() {
             "--at",
             "30:pause",
             "--at",
-            "35:delta=2,0.3",
+            "35:delta=1,0.3",
             "--at",
             "50:scrub=0.1",
         ])
