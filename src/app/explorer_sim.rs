@@ -28,8 +28,8 @@ use crate::render::settings::Colormap;
 use crate::render::thumbnail::{Thumbnail, face_on_thumbnails};
 use crate::sim::Simulation;
 use crate::sim::ensemble::{
-    DEFAULT_HISTORY_BUDGET_BYTES, DEFAULT_KEYFRAME_INTERVAL, DEFAULT_SAMPLE_INTERVAL, Ensemble,
-    History, PlayState, Player, PlayerCommand, RunSpec,
+    DEFAULT_KEYFRAME_INTERVAL, DEFAULT_SAMPLE_INTERVAL, Ensemble, History, PlayState, Player,
+    PlayerCommand, RunSpec,
 };
 use crate::threads::JoinedPool;
 use crate::ui::explorer::{ExplorerStatus, RunStatus};
@@ -68,6 +68,8 @@ pub struct ExplorerSimOptions {
     pub time_scale: f64,
     /// The previews' colormap (the dome's).
     pub colormap: Colormap,
+    /// Memory budget of the scrub history's keyframes, bytes.
+    pub history_budget_bytes: usize,
 }
 
 /// The running thread and the window's ends of its channels.
@@ -149,7 +151,7 @@ fn simulate(options: ExplorerSimOptions, ends: &Ends, stop: &AtomicBool) -> Resu
     let pool = JoinedPool::new("sim-worker", options.threads, |_| {}).map_err(|e| e.to_string())?;
     pool.install(|| {
         let ensemble = Ensemble::from_runs(options.runs).map_err(|e| chain(&e))?;
-        let history = History::new(DEFAULT_KEYFRAME_INTERVAL, DEFAULT_HISTORY_BUDGET_BYTES);
+        let history = History::new(DEFAULT_KEYFRAME_INTERVAL, options.history_budget_bytes);
         let mut player = Player::new(ensemble, history, DEFAULT_SAMPLE_INTERVAL);
         let frame_time = options.time_scale / FRAMES_PER_S;
         let mut scratch = FrameData::default();

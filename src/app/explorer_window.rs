@@ -55,6 +55,10 @@ pub struct ExplorerOptions {
     pub console: bool,
     /// Quit after this many presented frames (tests).
     pub exit_after_frames: Option<u64>,
+    /// Quit once the runs show this simulation time (demos, the docs' screenshot).
+    pub exit_at_time: Option<f64>,
+    /// Memory budget of the scrub history's keyframes, bytes.
+    pub history_budget_bytes: usize,
     /// Save the console's image (`console.png`) here on the last frame or on exit.
     pub screenshot_dir: Option<PathBuf>,
     /// OSC control on this UDP address (docs/osc.md, "The explorer").
@@ -118,6 +122,7 @@ pub fn run(options: ExplorerOptions) -> Result<(), AppError> {
         threads: options.sim_threads,
         time_scale: options.time_scale,
         colormap: options.settings.colormap,
+        history_budget_bytes: options.history_budget_bytes,
     })?;
     let mut app = ExplorerApp {
         options,
@@ -262,10 +267,16 @@ impl ExplorerApp {
             )?;
             self.frame = Some(frame);
         }
-        let last = self
+        let at_time = self
             .options
-            .exit_after_frames
-            .is_some_and(|n| self.presented + 1 >= n);
+            .exit_at_time
+            .zip(self.frame.as_ref())
+            .is_some_and(|(t, f)| f.time >= t);
+        let last = at_time
+            || self
+                .options
+                .exit_after_frames
+                .is_some_and(|n| self.presented + 1 >= n);
         let mut commands = Vec::new();
         if let Some((surface, layer)) = screen.console.as_mut() {
             let dir = self.options.screenshot_dir.as_deref().filter(|_| last);
@@ -312,10 +323,11 @@ impl ExplorerApp {
         }
         self.osc_commands(event_loop);
         self.publish_osc();
-        if self
-            .options
-            .exit_after_frames
-            .is_some_and(|n| self.presented >= n)
+        if at_time
+            || self
+                .options
+                .exit_after_frames
+                .is_some_and(|n| self.presented >= n)
         {
             event_loop.exit();
         }

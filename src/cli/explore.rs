@@ -8,8 +8,8 @@ use clap::Args;
 
 use vplanet::render::explorer::ExplorerLayout;
 use vplanet::sim::ensemble::{
-    DEFAULT_DELTAS, EnsembleError, EnsembleSpec, MAX_RUNS, MIN_RUNS, Members, PlayerCommand,
-    RunSpec, check_delta,
+    DEFAULT_DELTAS, DEFAULT_HISTORY_BUDGET_BYTES, EnsembleError, EnsembleSpec, MAX_RUNS, MIN_RUNS,
+    Members, PlayerCommand, RunSpec, check_delta,
 };
 
 /// Which runs the explorer compares, and where they go on the dome.
@@ -144,6 +144,20 @@ pub struct ExploreArgs {
     /// Quit after this many frames (tests, demos).
     #[arg(long, value_name = "N")]
     exit_after_frames: Option<u64>,
+    /// Memory for the scrub history, MB (64 ..= 262144): keyframes of every run every
+    /// 0.05, their interval doubled whenever they would pass it, so a scrub replays at
+    /// most one interval (docs/explorer.md, "Scrubbing back").
+    #[arg(
+        long,
+        value_name = "MB",
+        default_value_t = (DEFAULT_HISTORY_BUDGET_BYTES / 1_000_000) as i64,
+        allow_hyphen_values = true
+    )]
+    history_mb: i64,
+    /// Quit once the runs show this simulation time (demos; with --screenshot-dir, the
+    /// console's image then).
+    #[arg(long, value_name = "T", allow_hyphen_values = true, hide = true)]
+    exit_at: Option<f64>,
     /// OSC control on UDP [ADDR:]PORT (docs/osc.md, "The explorer"): a bare port
     /// listens on 127.0.0.1.
     #[arg(long, value_name = "[ADDR:]PORT")]
@@ -216,11 +230,21 @@ pub fn run(a: &ExploreArgs) -> Result<()> {
     }
     let runs = a.explore.runs(&a.sim.preset, &overrides)?;
     let layout = a.explore.layout()?;
-    if a.screenshot_dir.is_some() && (a.exit_after_frames.is_none() || a.no_console) {
+    if a.screenshot_dir.is_some()
+        && ((a.exit_after_frames.is_none() && a.exit_at.is_none()) || a.no_console)
+    {
         bail!(
-            "--screenshot-dir needs --exit-after-frames N and the console (the console's \
-             image is taken on the last frame)"
+            "--screenshot-dir needs --exit-after-frames N (or --exit-at T) and the console \
+             (the console's image is taken on the last frame)"
         );
+    }
+    if let Some(t) = a.exit_at
+        && !(t.is_finite() && (0.0..=1.0e6).contains(&t))
+    {
+        bail!("--exit-at {t}: allowed 0 ..= 1000000 (simulation time)");
+    }
+    if !(64..=262_144).contains(&a.history_mb) {
+        bail!("--history-mb {}: allowed 64 ..= 262144", a.history_mb);
     }
     let osc = a
         .osc
@@ -267,6 +291,8 @@ pub fn run(a: &ExploreArgs) -> Result<()> {
         time_scale: a.time_scale,
         size_px: [size, size],
         exit_after_frames: a.exit_after_frames,
+        exit_at_time: a.exit_at,
+        history_budget_bytes: a.history_mb as usize * 1_000_000,
         console: !a.no_console,
         screenshot_dir: a.screenshot_dir.clone(),
         scripted,

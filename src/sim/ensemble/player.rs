@@ -28,10 +28,11 @@ use crate::sim::diagnostics::fill_position_diagnostics;
 pub const DEFAULT_KEYFRAME_INTERVAL: f64 = 0.05;
 /// Default A2 sample interval, simulation time units.
 pub const DEFAULT_SAMPLE_INTERVAL: f64 = 0.05;
-/// Default memory budget of the keyframes' particle arrays (4 runs of 1M particles to
-/// t = 8 at 0.05: 161 keyframes of 112 MB would be 18 GB; the budget thins them to an
-/// interval of 0.4 at most 2 GiB).
-pub const DEFAULT_HISTORY_BUDGET_BYTES: usize = 2 << 30;
+/// Default memory budget of the keyframes' particle arrays: 2 GB (`vplanet explore
+/// --history-mb`). Four runs of 1M particles to t = 8 at 0.05 would take 161
+/// keyframes of 112 MB, 18 GB; the budget holds 17, so by t = 8 the interval has
+/// doubled to 0.8 (10 keyframes, 1.1 GB).
+pub const DEFAULT_HISTORY_BUDGET_BYTES: usize = 2_000_000_000;
 
 /// One A2 sample of one run.
 #[derive(Clone, Copy, Debug, PartialEq)]
