@@ -34,6 +34,8 @@ use crate::ui::explorer::ExplorerConsole;
 
 /// How far Left and Right scrub, simulation time.
 const KEY_SCRUB: f64 = 0.5;
+/// Longest time the dome window goes without being drawn again.
+const DOME_REFRESH: std::time::Duration = std::time::Duration::from_millis(500);
 /// The console window's size, pixels.
 const CONSOLE_SIZE_PX: [u32; 2] = [1100, 860];
 
@@ -53,7 +55,7 @@ pub struct ExplorerOptions {
     pub size_px: [u32; 2],
     /// Open the operator console window beside the dome window.
     pub console: bool,
-    /// Quit after this many presented frames (tests).
+    /// Quit after this many redraws once the first frame is there (tests).
     pub exit_after_frames: Option<u64>,
     /// Quit once the runs show this simulation time (demos, the docs' screenshot).
     pub exit_at_time: Option<f64>,
@@ -63,8 +65,8 @@ pub struct ExplorerOptions {
     pub screenshot_dir: Option<PathBuf>,
     /// OSC control on this UDP address (docs/osc.md, "The explorer").
     pub osc: Option<std::net::SocketAddr>,
-    /// Commands carried out as if given on the console when the dome has presented
-    /// the given number of frames (tests and demos; `--at FRAME:COMMAND`).
+    /// Commands carried out as if given on the console at the given redraw, counted
+    /// from the first frame (tests and demos; `--at FRAME:COMMAND`).
     pub scripted: Vec<(u64, PlayerCommand)>,
 }
 
@@ -83,6 +85,12 @@ struct ExplorerApp {
     screen: Option<Screen>,
     console: ExplorerConsole,
     frame: Option<FrameData>,
+    /// The dome needs drawing (a new frame, a resize).
+    dome_stale: bool,
+    /// When the dome was last drawn: it is drawn again at least every
+    /// [`DOME_REFRESH`] (a window system that lost the image gets it back).
+    dome_drawn: Option<std::time::Instant>,
+    /// Redraws so far (what `--exit-after-frames` and `--at` count).
     presented: u64,
     /// Commands the channel refused (full): shown on the console.
     dropped_commands: u64,
@@ -130,6 +138,8 @@ pub fn run(options: ExplorerOptions) -> Result<(), AppError> {
         screen: None,
         console: ExplorerConsole::default(),
         frame: None,
+        dome_stale: false,
+        dome_drawn: None,
         presented: 0,
         dropped_commands: 0,
         sent_commands: 0,
@@ -266,6 +276,7 @@ impl ExplorerApp {
                 frame.box_size,
             )?;
             self.frame = Some(frame);
+            self.dome_stale = true;
         }
         let at_time = self
             .options
@@ -296,7 +307,12 @@ impl ExplorerApp {
                 None,
             )?;
         }
-        if self.frame.is_some()
+        // The dome is drawn when there is something new to show: a paused explorer
+        // does not redraw the same particles (on a software adapter that would take
+        // the cores from the runs).
+        let refresh = self.dome_drawn.is_none_or(|t| t.elapsed() >= DOME_REFRESH);
+        if (self.dome_stale || refresh)
+            && self.frame.is_some()
             && let Some(texture) = screen.dome.acquire(&screen.gpu)
         {
             let view = texture
@@ -308,6 +324,13 @@ impl ExplorerApp {
                 .render(&screen.gpu.device, &screen.gpu.queue, &view, size)?;
             screen.dome.window.pre_present_notify();
             screen.gpu.queue.present(texture);
+            self.dome_stale = false;
+            self.dome_drawn = Some(std::time::Instant::now());
+        } else if screen.console.is_none() {
+            // Nothing presented paces this loop: do not spin.
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        if self.frame.is_some() {
             self.presented += 1;
             let due: Vec<PlayerCommand> = self
                 .options
@@ -461,7 +484,10 @@ impl ApplicationHandler for ExplorerApp {
                 if let Some(screen) = self.screen.as_mut() {
                     match screen.console.as_mut() {
                         Some((s, _)) if on_console => s.resize(&screen.gpu, size),
-                        _ => screen.dome.resize(&screen.gpu, size),
+                        _ => {
+                            screen.dome.resize(&screen.gpu, size);
+                            self.dome_stale = true;
+                        }
                     }
                 }
             }

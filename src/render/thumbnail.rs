@@ -3,9 +3,11 @@
 //! clouds at one scale and one logarithmic range (three decades below the densest
 //! pixel of any of them), through the dome's colormap. So, as on the dome, equal
 //! column densities look the same in every preview. The scale: the square is four
-//! half-mass radii across (of the largest r50 among the clouds), so the inner disk,
-//! where the arms grow (r ≲ 0.3 once the cloud has collapsed), fills it rather than
-//! the halo; at the start it shows the whole sphere.
+//! half-mass radii across, of the most compact cloud (the smallest r50), so the inner
+//! disk, where the arms grow (r ≲ 0.3 once the cloud has collapsed), fills it rather
+//! than the halo, and a cloud that stayed more diffuse (a large δ keeps its random
+//! motions as pressure) overflows its square at the same scale instead of shrinking the
+//! others'; at the start it shows the whole sphere.
 
 use rayon::prelude::*;
 
@@ -48,8 +50,8 @@ pub fn face_on_thumbnails(
         .iter()
         .zip(&centres)
         .map(|(c, &centre)| radius_holding(0.5, x, y, z, c, centre))
-        .fold(0.0f32, f32::max)
-        .max(1e-3)
+        .fold(f32::INFINITY, f32::min)
+        .clamp(1e-3, 1e6)
         * HALF_WIDTH_IN_R50;
     let counts: Vec<Vec<u32>> = clouds
         .par_iter()

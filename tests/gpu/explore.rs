@@ -471,9 +471,15 @@ fn bad_runs_are_refused_naming_the_flag() {
     assert!(!out.status.success());
     // The window's own flags, refused before any window or run (no display needed).
     for (flags, words) in [
-        (&["--history-mb", "10"][..], "--history-mb 10: allowed 64 ..= 262144"),
+        (
+            &["--history-mb", "10"][..],
+            "--history-mb 10: allowed 64 ..= 262144",
+        ),
         (&["--at", "3:delta=5,0.2"], "RUN '5' is outside 0 ..= 3"),
-        (&["--at", "3:delta=1,11"], "--at 3:delta=1,11: delta = 11 is outside"),
+        (
+            &["--at", "3:delta=1,11"],
+            "--at 3:delta=1,11: delta = 11 is outside",
+        ),
         (&["--at", "x:pause"], "FRAME must be a frame count"),
         (&["--at", "4:rewind"], "COMMAND is one of pause, play, live"),
         (&["--exit-at", "-1"], "--exit-at -1: allowed 0 ..= 1000000"),
@@ -484,7 +490,10 @@ fn bad_runs_are_refused_naming_the_flag() {
         let out = vplanet(&args);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{flags:?} was accepted");
-        assert!(err.contains(words), "{flags:?}: '{words}' missing from: {err}");
+        assert!(
+            err.contains(words),
+            "{flags:?}: '{words}' missing from: {err}"
+        );
     }
     let out = vplanet(&["explore", "--presets", "two-arms"]);
     let err = String::from_utf8_lossy(&out.stderr);

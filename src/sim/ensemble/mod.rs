@@ -319,16 +319,28 @@ impl Ensemble {
     /// always the run furthest behind (the lowest index among equals), so the runs
     /// progress together. Each run takes exactly its own steps, as alone.
     pub fn advance_past(&mut self, time: f64) -> Result<(), EnsembleError> {
-        while let Some(run) = self
+        self.advance_past_seeing(time, &mut |_, _| {})
+    }
+
+    /// [`Self::advance_past`], showing `after_step` each run (its index and its
+    /// simulation) after each of its steps.
+    pub fn advance_past_seeing(
+        &mut self,
+        time: f64,
+        after_step: &mut dyn FnMut(usize, &Simulation),
+    ) -> Result<(), EnsembleError> {
+        while let Some((k, run)) = self
             .runs
             .iter_mut()
-            .filter(|r| r.sim.time() < time)
-            .min_by(|a, b| a.sim.time().total_cmp(&b.sim.time()))
+            .enumerate()
+            .filter(|(_, r)| r.sim.time() < time)
+            .min_by(|(_, a), (_, b)| a.sim.time().total_cmp(&b.sim.time()))
         {
             run.sim.step().map_err(|source| EnsembleError::Run {
                 label: run.spec.label.clone(),
                 source,
             })?;
+            after_step(k, &run.sim);
         }
         Ok(())
     }

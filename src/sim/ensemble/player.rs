@@ -17,8 +17,9 @@
 //! to t = 4 on two cores); it reports its progress and can be abandoned (quit).
 //!
 //! The m = 2 amplitude A2 of each run (the diagnostics' A2: within r90, about the z
-//! axis) is sampled at every multiple of [`Player::sample_interval`] a run's time
-//! passes, into one series per run: the console's shared A2(t) plot.
+//! axis) is sampled at the first step past every multiple of
+//! [`Player::sample_interval`], into one series per run: the console's shared A2(t)
+//! plot.
 
 use super::{Ensemble, EnsembleError, History, RunSpec, check_delta, delta_label};
 use crate::sim::Simulation;
@@ -241,15 +242,16 @@ impl Player {
 
     /// Brings every run past `time` and shows it; at the frontier, keyframes and samples.
     fn show(&mut self, time: f64) -> Result<(), EnsembleError> {
-        self.ensemble.advance_past(time)?;
+        let (samples, radii2, interval) =
+            (&mut self.samples, &mut self.radii2, self.sample_interval);
+        self.ensemble.advance_past_seeing(time, &mut |k, sim| {
+            sample_into(&mut samples[k], sim, radii2, interval);
+        })?;
         self.shown_time = time;
         if time > self.frontier_time {
             self.frontier_time = time;
         }
         self.history.record(&self.ensemble);
-        for k in 0..self.ensemble.len() {
-            self.sample(k);
-        }
         Ok(())
     }
 
@@ -257,13 +259,25 @@ impl Player {
     /// after its last sample.
     fn sample(&mut self, k: usize) {
         let sim = self.ensemble.runs[k].simulation();
-        let due = self.samples[k]
-            .last()
-            .is_none_or(|s| sim.time() >= next_multiple(s.time, self.sample_interval));
-        if due {
-            let s = sample_of(sim, &mut self.radii2);
-            self.samples[k].push(s);
-        }
+        sample_into(
+            &mut self.samples[k],
+            sim,
+            &mut self.radii2,
+            self.sample_interval,
+        );
+    }
+}
+
+/// Appends a sample of `sim` to `series` when its time has reached the next multiple
+/// of `interval` after the last sample (every step of a run is seen, so a sample is
+/// taken at the first step past each multiple, however fast the frames move). A replay
+/// over sampled ground adds nothing.
+fn sample_into(series: &mut Vec<A2Sample>, sim: &Simulation, radii2: &mut Vec<f32>, interval: f64) {
+    let due = series
+        .last()
+        .is_none_or(|s| sim.time() >= next_multiple(s.time, interval));
+    if due {
+        series.push(sample_of(sim, radii2));
     }
 }
 
