@@ -191,18 +191,7 @@ fn parse_explore(a: &str, what: &str, args: &[OscType]) -> Result<PlayerCommand,
                 2..=2,
                 "one int (the run, 0-based) and one float (δ)",
             )?;
-            let run = match &args[0] {
-                OscType::Int(i) => i64::from(*i),
-                OscType::Float(f) if f.fract() == 0.0 && f.is_finite() => *f as i64,
-                other => {
-                    return Err(OscRejection::WrongType {
-                        address: a.into(),
-                        index: 1,
-                        found: type_tag(other),
-                        expected: "i (or a whole f)",
-                    });
-                }
-            };
+            let run = whole_arg(a, args, 0)?;
             let last = (MAX_RUNS - 1) as i64;
             if !(0..=last).contains(&run) {
                 return Err(out_of_range(
@@ -350,21 +339,24 @@ fn parse_fade(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
 /// `/vplanet/show/cue i`: a cue number >= 0 (an int, or a whole float).
 fn parse_cue(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
     count(a, args, 1..=1, "one int")?;
-    let cue = match &args[0] {
-        OscType::Int(i) => i64::from(*i),
-        OscType::Float(f) if f.fract() == 0.0 && f.is_finite() => *f as i64,
-        other => {
-            return Err(OscRejection::WrongType {
-                address: a.into(),
-                index: 1,
-                found: type_tag(other),
-                expected: "i (or a whole f)",
-            });
-        }
-    };
+    let cue = whole_arg(a, args, 0)?;
     u32::try_from(cue)
         .map(OscCommand::ShowCue)
         .map_err(|_| out_of_range(a, format!("cue {cue} must be >= 0")))
+}
+
+/// A whole-number argument: an int, or a float with no fraction (desks send floats).
+fn whole_arg(a: &str, args: &[OscType], index: usize) -> Result<i64, OscRejection> {
+    match &args[index] {
+        OscType::Int(i) => Ok(i64::from(*i)),
+        OscType::Float(f) if f.fract() == 0.0 && f.is_finite() => Ok(*f as i64),
+        other => Err(OscRejection::WrongType {
+            address: a.into(),
+            index: index + 1,
+            found: type_tag(other),
+            expected: "i (or a whole f)",
+        }),
+    }
 }
 
 /// `/vplanet/dome/<field> f`: a numeric field of the dome settings' table, checked

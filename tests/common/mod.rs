@@ -12,6 +12,45 @@ pub fn preset(name: &str, sets: &[&str]) -> Preset {
     Preset::load(name, &sets).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
+/// Small runs of the flagship family for the explorer's tests: 3000 particles, a 32³
+/// grid, one coarse level.
+pub fn small_two_arms() -> Vec<String> {
+    [
+        "simulation.particles=3000",
+        "simulation.grid=32",
+        "simulation.levels=1",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+/// FNV-1a over the bits of a run's state: positions, velocities, ids, time, steps
+/// (nothing computed from them, so it does not change the run).
+pub fn state_bits(sim: &Simulation) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bits: u64| {
+        for b in bits.to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    let q = sim.particles();
+    for a in [&q.x, &q.y, &q.z, &q.vx, &q.vy, &q.vz] {
+        a.iter().for_each(|v| eat(u64::from(v.to_bits())));
+    }
+    q.id.iter().for_each(|&id| eat(u64::from(id)));
+    eat(sim.time().to_bits());
+    eat(sim.step_count());
+    h
+}
+
+/// The single run of `run`'s preset advanced past `t`.
+pub fn single_run(run: &vplanet::sim::ensemble::RunSpec, t: f64) -> Simulation {
+    let mut sim = Simulation::new(&run.preset).unwrap();
+    sim.advance_past(t).unwrap();
+    sim
+}
+
 /// FNV-1a over the bits of the particle state (positions, velocities, ids), the time
 /// and the diagnostics: a fingerprint of the exact bits a run produced.
 pub fn state_hash(sim: &mut Simulation) -> u64 {

@@ -3,49 +3,14 @@
 //! the single run of that run's preset at the shown time; the other runs are untouched
 //! by a δ change; the A2(t) series are the runs' own diagnostics.
 
+use crate::common::{single_run, small_two_arms, state_bits};
 use vplanet::sim::Simulation;
 use vplanet::sim::ensemble::{
     A2Sample, Ensemble, History, PlayState, Player, PlayerCommand, RunSpec,
 };
 
-/// Small runs of the flagship family: 3000 particles, a 32³ grid, one coarse level.
-fn small() -> Vec<String> {
-    [
-        "simulation.particles=3000",
-        "simulation.grid=32",
-        "simulation.levels=1",
-    ]
-    .map(String::from)
-    .to_vec()
-}
-
 fn run_at(delta: f64) -> RunSpec {
-    RunSpec::at_delta("two-arms", &small(), delta).unwrap()
-}
-
-/// FNV-1a over the bits of a run's state: positions, velocities, ids, time, steps.
-fn state_bits(sim: &Simulation) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |bits: u64| {
-        for b in bits.to_le_bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    };
-    let q = sim.particles();
-    for a in [&q.x, &q.y, &q.z, &q.vx, &q.vy, &q.vz] {
-        a.iter().for_each(|v| eat(u64::from(v.to_bits())));
-    }
-    q.id.iter().for_each(|&id| eat(u64::from(id)));
-    eat(sim.time().to_bits());
-    eat(sim.step_count());
-    h
-}
-
-fn single_run(run: &RunSpec, t: f64) -> Simulation {
-    let mut sim = Simulation::new(&run.preset).unwrap();
-    sim.advance_past(t).unwrap();
-    sim
+    RunSpec::at_delta("two-arms", &small_two_arms(), delta).unwrap()
 }
 
 /// Asserts that every run of `player` is its single run (of `specs`) at the shown time.

@@ -184,6 +184,43 @@ fn osc_address(child: &mut Child, lines: &mpsc::Receiver<String>) -> (SocketAddr
     }
 }
 
+/// A program started under OSC control, and the test's ends of it.
+struct Launched {
+    child: Child,
+    /// Kills the program's process group if the test fails.
+    _kill: common::KillGroupOnPanic,
+    lines: mpsc::Receiver<String>,
+    /// Where it listens.
+    to: SocketAddr,
+    /// The test's socket (500 ms read timeout).
+    client: UdpSocket,
+}
+
+/// Starts `cmd` (a program given `--osc 0`) in its own process group, reads its stderr
+/// until it logs the OSC address, and opens the test's socket.
+fn launch(mut cmd: Command) -> Launched {
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .expect("start the program");
+    let _kill = common::KillGroupOnPanic::of(&child);
+    let lines = stderr_lines(&mut child);
+    let (to, _) = osc_address(&mut child, &lines);
+    let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
+    client
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .expect("timeout");
+    Launched {
+        child,
+        _kill,
+        lines,
+        to,
+        client,
+    }
+}
+
 /// Sends `/vplanet/quit` and waits (at most [`DEADLINE`]) for the show to exit; returns
 /// its status and the stderr lines not read yet.
 fn quit(
@@ -216,23 +253,17 @@ fn osc_drives_a_real_show_status_pause_malformed_burst_fade_quit_under_xvfb() {
     common::small_show_args(&mut cmd, &config, "256x256");
     // Port 0: the system picks a free port; the show logs the one bound.
     cmd.args(["--osc", "0"]);
-    let mut child = cmd
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .process_group(0)
-        .spawn()
-        .expect("start the show");
-    let _kill = common::KillGroupOnPanic::of(&child);
-    let lines = stderr_lines(&mut child);
-    let (to, _) = osc_address(&mut child, &lines);
+    let Launched {
+        mut child,
+        _kill,
+        lines,
+        to,
+        client,
+    } = launch(cmd);
     assert!(
         to.ip().is_loopback(),
         "a bare port listens on loopback: {to}"
     );
-    let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
-    client
-        .set_read_timeout(Some(Duration::from_millis(500)))
-        .expect("timeout");
 
     // The status reply, once the show's frame loop has published one (the preset is
     // set from the first frame on; before that the board holds the empty default).
@@ -462,19 +493,13 @@ fn osc_show_commands_act_on_a_loaded_show_under_xvfb() {
     cmd.arg(BIN);
     common::small_show_args(&mut cmd, &dir.join("show.toml"), "192x192");
     cmd.args(["--osc", "0", "--show"]).arg(&show);
-    let mut child = cmd
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .process_group(0)
-        .spawn()
-        .expect("start the show");
-    let _kill = common::KillGroupOnPanic::of(&child);
-    let lines = stderr_lines(&mut child);
-    let (to, _) = osc_address(&mut child, &lines);
-    let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
-    client
-        .set_read_timeout(Some(Duration::from_millis(500)))
-        .expect("timeout");
+    let Launched {
+        mut child,
+        _kill,
+        lines,
+        to,
+        client,
+    } = launch(cmd);
 
     let s = status_until(&client, to, "the first published status", |s| {
         !s.preset.is_empty()
@@ -575,19 +600,13 @@ fn explicit_commands_set_their_state_whatever_it_was() {
     common::small_show_args(&mut cmd, &config, "256x256");
     cmd.args(["--osc", "0", "--osc-feedback"])
         .arg(feedback.local_addr().unwrap().to_string());
-    let mut child = cmd
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .process_group(0)
-        .spawn()
-        .expect("start the show");
-    let _kill = common::KillGroupOnPanic::of(&child);
-    let lines = stderr_lines(&mut child);
-    let (to, _) = osc_address(&mut child, &lines);
-    let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
-    client
-        .set_read_timeout(Some(Duration::from_millis(500)))
-        .expect("timeout");
+    let Launched {
+        mut child,
+        _kill,
+        lines,
+        to,
+        client,
+    } = launch(cmd);
     status_until(&client, to, "the first published status", |s| {
         !s.preset.is_empty()
     });
@@ -775,8 +794,8 @@ fn a_real_show_chases_art_net_timecode() {
 /// exits 0.
 #[test]
 fn osc_drives_the_explorer_runs_under_xvfb() {
-    let mut child = common::xvfb_run("2400x1200x24")
-        .arg(BIN)
+    let mut cmd = common::xvfb_run("2400x1200x24");
+    cmd.arg(BIN)
         .args(["explore", "--deltas", "0.1,0.8", "--particles", "3000"])
         .args([
             "--set",
@@ -784,19 +803,14 @@ fn osc_drives_the_explorer_runs_under_xvfb() {
             "--set",
             "simulation.levels=1",
         ])
-        .args(["--size", "256", "--time-scale", "3", "--osc", "0"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .process_group(0)
-        .spawn()
-        .expect("start the explorer");
-    let _kill = common::KillGroupOnPanic::of(&child);
-    let lines = stderr_lines(&mut child);
-    let (to, _) = osc_address(&mut child, &lines);
-    let client = UdpSocket::bind("127.0.0.1:0").expect("client socket");
-    client
-        .set_read_timeout(Some(Duration::from_millis(500)))
-        .expect("timeout");
+        .args(["--size", "256", "--time-scale", "3", "--osc", "0"]);
+    let Launched {
+        mut child,
+        _kill,
+        lines,
+        to,
+        client,
+    } = launch(cmd);
 
     let running = status_until(&client, to, "the runs advance", |s| {
         s.preset == "explore: δ = 0.1, δ = 0.8" && s.sim_time > 0.2 && !s.paused

@@ -8,58 +8,21 @@
 //! get equal brightness under the one shared exposure, and each cloud has its caption.
 //! The command line refuses bad runs before any work, naming the flag.
 
+use crate::common::{single_run, small_two_arms, state_bits};
 use glam::Vec2;
 use vplanet::export::{EnsembleSource, FrameData, FrameRequest, FrameSource};
 use vplanet::render::explorer::{Explorer, ExplorerLayout, ExplorerView};
 use vplanet::render::{
     ColorQuantity, DomeRenderer, DomeSettings, GpuContext, OffscreenTarget, ParticleSet, ViewAxis,
 };
-use vplanet::sim::Simulation;
 use vplanet::sim::ensemble::{Ensemble, EnsembleSpec, Members, RunSpec};
-
-/// Small runs of the flagship family: 3000 particles, a 32³ grid, one coarse level.
-fn small() -> Vec<String> {
-    [
-        "simulation.particles=3000",
-        "simulation.grid=32",
-        "simulation.levels=1",
-    ]
-    .map(String::from)
-    .to_vec()
-}
 
 fn spec(deltas: &[f64]) -> EnsembleSpec {
     EnsembleSpec {
         base_preset: "two-arms".into(),
-        overrides: small(),
+        overrides: small_two_arms(),
         members: Members::Deltas(deltas.to_vec()),
     }
-}
-
-/// FNV-1a over the bits of a run's state: positions, velocities, ids, time, steps.
-fn state_bits(sim: &Simulation) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |bits: u64| {
-        for b in bits.to_le_bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    };
-    let q = sim.particles();
-    for a in [&q.x, &q.y, &q.z, &q.vx, &q.vy, &q.vz] {
-        a.iter().for_each(|v| eat(u64::from(v.to_bits())));
-    }
-    q.id.iter().for_each(|&id| eat(u64::from(id)));
-    eat(sim.time().to_bits());
-    eat(sim.step_count());
-    h
-}
-
-/// The single run of `preset` advanced past `t`.
-fn single_run(run: &RunSpec, t: f64) -> Simulation {
-    let mut sim = Simulation::new(&run.preset).unwrap();
-    sim.advance_past(t).unwrap();
-    sim
 }
 
 /// Each explorer run, advanced through a sequence of frame times with the others, has
@@ -111,7 +74,7 @@ fn changing_one_delta_leaves_the_other_runs_untouched() {
         .iter()
         .map(|r| state_bits(r.simulation()))
         .collect();
-    let new_run = RunSpec::at_delta("two-arms", &small(), 0.3).unwrap();
+    let new_run = RunSpec::at_delta("two-arms", &small_two_arms(), 0.3).unwrap();
     ensemble.restart(1, new_run.clone()).unwrap();
     assert_eq!(ensemble.run(1).unwrap().label(), "δ = 0.3");
     assert_eq!(ensemble.run(1).unwrap().simulation().time(), 0.0);
