@@ -246,7 +246,12 @@ fn carry_out(
         PlayerCommand::SetDelta { run, delta } => {
             format!("restarting run {} at δ = {delta}", run + 1)
         }
-        _ => "replaying".to_string(),
+        PlayerCommand::ScrubTo(t) => format!(
+            "replaying to t = {:.2}",
+            t.clamp(player.earliest_time(), player.frontier_time())
+        ),
+        PlayerCommand::Live => "replaying to the latest time".to_string(),
+        PlayerCommand::Play | PlayerCommand::Pause => String::new(),
     };
     let mut last = Instant::now();
     let mut on_step = |sim: &Simulation| {

@@ -182,6 +182,16 @@ impl Ensemble {
     /// latest keyframe at or before `time`, then stepped past it (the steps it took
     /// the first time). Fails when `time` is before the history's first keyframe.
     pub fn scrub_to(&mut self, history: &History, time: f64) -> Result<(), EnsembleError> {
+        self.scrub_to_seeing(history, time, &mut |_, _| {})
+    }
+
+    /// [`Self::scrub_to`], showing `after_step` each run after each step of the replay.
+    pub fn scrub_to_seeing(
+        &mut self,
+        history: &History,
+        time: f64,
+        after_step: &mut dyn FnMut(usize, &Simulation),
+    ) -> Result<(), EnsembleError> {
         let Some(key) = history.before(time) else {
             return Err(EnsembleError::NotInHistory {
                 time,
@@ -203,6 +213,6 @@ impl Ensemble {
                     }
                 })?;
         }
-        self.advance_past(time)
+        self.advance_past_seeing(time, after_step)
     }
 }

@@ -169,9 +169,9 @@ impl Player {
         Ok(self.shown_time)
     }
 
-    /// Carries out one command. `on_step` sees each catch-up step of a restarted run
-    /// (its simulation) and returns false to abandon the catch-up (the player is then
-    /// left for dropping, as when quitting).
+    /// Carries out one command. `on_step` sees each step a command takes: a restarted
+    /// run's catch-up (false abandons it; the player is then left for dropping, as when
+    /// quitting) and a scrub's replay (for its progress).
     pub fn apply(
         &mut self,
         command: &PlayerCommand,
@@ -181,11 +181,11 @@ impl Player {
             PlayerCommand::Play => self.state = PlayState::Playing,
             PlayerCommand::Pause => self.state = PlayState::Paused,
             PlayerCommand::Live => {
-                self.scrub(self.frontier_time)?;
+                self.scrub(self.frontier_time, on_step)?;
                 self.state = PlayState::Playing;
             }
             PlayerCommand::ScrubTo(time) => {
-                self.scrub(time)?;
+                self.scrub(time, on_step)?;
                 self.state = PlayState::Paused;
             }
             PlayerCommand::SetDelta { run, delta } => self.set_delta(run, delta, on_step)?,
@@ -193,8 +193,14 @@ impl Player {
         Ok(())
     }
 
-    /// Shows `time` (clamped to the computed span; NaN is refused as out of range).
-    fn scrub(&mut self, time: f64) -> Result<(), EnsembleError> {
+    /// Shows `time` (clamped to the computed span; NaN is refused as out of range);
+    /// `on_step` sees each run after each step of the replay (its answer is not asked:
+    /// a replay is at most one keyframe interval).
+    fn scrub(
+        &mut self,
+        time: f64,
+        on_step: &mut dyn FnMut(&Simulation) -> bool,
+    ) -> Result<(), EnsembleError> {
         if !time.is_finite() {
             return Err(EnsembleError::NotInHistory {
                 time,
@@ -202,7 +208,10 @@ impl Player {
             });
         }
         let time = time.clamp(self.earliest_time(), self.frontier_time);
-        self.ensemble.scrub_to(&self.history, time)?;
+        self.ensemble
+            .scrub_to_seeing(&self.history, time, &mut |_, sim| {
+                on_step(sim);
+            })?;
         self.shown_time = time;
         Ok(())
     }
