@@ -25,11 +25,11 @@ use super::AppError;
 use crate::export::{FrameData, FrameRequest, fill_from_ensemble};
 use crate::render::ColorQuantity;
 use crate::render::settings::Colormap;
-use crate::render::thumbnail::{Thumbnail, face_on_thumbnails};
+use crate::render::thumbnail::{HALF_WIDTH_IN_R50, Thumbnail, face_on_thumbnails};
 use crate::sim::Simulation;
 use crate::sim::ensemble::{
     DEFAULT_KEYFRAME_INTERVAL, DEFAULT_SAMPLE_INTERVAL, Ensemble, History, PlayState, Player,
-    PlayerCommand, RunSpec,
+    PlayerCommand, RunSpec, sample_at,
 };
 use crate::threads::JoinedPool;
 use crate::ui::explorer::{ExplorerStatus, RunStatus};
@@ -177,11 +177,7 @@ fn simulate(options: ExplorerSimOptions, ends: &Ends, stop: &AtomicBool) -> Resu
             let before = player.shown_time();
             player.advance_frame(frame_time).map_err(|e| chain(&e))?;
             changed |= player.shown_time() != before;
-            let status = ExplorerStatus {
-                commands_done: done,
-                ..status_of(&player, None, refused.clone())
-            };
-            if !ends.publish(status) {
+            if !ends.publish(status_of(&player, refused.clone(), done)) {
                 return Ok(());
             }
             if !changed {
@@ -209,8 +205,8 @@ fn simulate(options: ExplorerSimOptions, ends: &Ends, stop: &AtomicBool) -> Resu
                 face_on_thumbnails(
                     &data.x,
                     &data.y,
-                    &data.z,
                     &data.clouds,
+                    preview_half_width(&player),
                     thumbnail_px(data.clouds.first().map_or(0, |c| c.range.len())),
                     options.colormap,
                 )
@@ -228,6 +224,22 @@ fn simulate(options: ExplorerSimOptions, ends: &Ends, stop: &AtomicBool) -> Resu
     })
 }
 
+/// Half the previews' side: [`HALF_WIDTH_IN_R50`] half-mass radii of the most compact
+/// run at the shown time, read from the runs' own samples (the diagnostics' r50, not
+/// computed again per preview).
+fn preview_half_width(player: &Player) -> f32 {
+    let r50 = (0..player.ensemble().len())
+        .filter_map(|k| sample_at(player.samples(k), player.shown_time()))
+        .map(|s| s.r50)
+        .fold(f64::INFINITY, f64::min);
+    let r50 = if r50.is_finite() && r50 > 0.0 {
+        r50
+    } else {
+        1.0
+    };
+    HALF_WIDTH_IN_R50 * r50 as f32
+}
+
 /// Carries out one command, reporting a δ change's catch-up as it goes. Returns the
 /// refusal shown on the console when the command could not be carried out.
 fn carry_out(
@@ -237,10 +249,7 @@ fn carry_out(
     ends: &Ends,
     stop: &AtomicBool,
 ) -> Result<(), String> {
-    let mut status = ExplorerStatus {
-        commands_done: done,
-        ..status_of(player, None, None)
-    };
+    let mut status = status_of(player, None, done);
     let target = player.frontier_time();
     let what = match command {
         PlayerCommand::SetDelta { run, delta } => {
@@ -280,8 +289,8 @@ fn describe(command: &PlayerCommand) -> String {
     }
 }
 
-/// The console's view of `player`.
-fn status_of(player: &Player, busy: Option<String>, refused: Option<String>) -> ExplorerStatus {
+/// The console's view of `player`, `done` commands carried out so far.
+fn status_of(player: &Player, refused: Option<String>, done: u64) -> ExplorerStatus {
     let runs = player
         .ensemble()
         .runs()
@@ -301,15 +310,15 @@ fn status_of(player: &Player, busy: Option<String>, refused: Option<String>) -> 
         earliest_time: player.earliest_time(),
         playing: player.state() == PlayState::Playing,
         runs,
-        busy,
+        busy: None,
         refused,
         keyframes: (history.len(), history.bytes(), history.interval()),
-        commands_done: 0,
+        commands_done: done,
     }
 }
 
 /// An error and its causes, one after the other.
-pub fn chain(e: &dyn std::error::Error) -> String {
+fn chain(e: &dyn std::error::Error) -> String {
     let mut out = e.to_string();
     let mut cause = e.source();
     while let Some(c) = cause {

@@ -2,7 +2,8 @@
 //! particles counted on a square of pixels in x-y about its own centre of mass, all
 //! clouds at one scale and one logarithmic range (three decades below the densest
 //! pixel of any of them), through the dome's colormap. So, as on the dome, equal
-//! column densities look the same in every preview. The scale: the square is four
+//! column densities look the same in every preview. The scale (the caller's: the
+//! explorer reads the runs' r50 from their diagnostics samples): the square is four
 //! half-mass radii across, of the most compact cloud (the smallest r50), so the inner
 //! disk, where the arms grow (r ≲ 0.3 once the cloud has collapsed), fills it rather
 //! than the halo, and a cloud that stayed more diffuse (a large δ keeps its random
@@ -31,28 +32,23 @@ pub struct Thumbnail {
     pub half_width: f32,
 }
 
-/// The previews of `clouds` (slices of the combined position arrays), `size_px`
-/// square, in `colormap`.
+/// The previews of `clouds` (slices of the combined position arrays), each a square
+/// `2 × half_width` across about its cloud's centre of mass, `size_px` pixels a side,
+/// in `colormap`.
 pub fn face_on_thumbnails(
     x: &[f32],
     y: &[f32],
-    z: &[f32],
     clouds: &[CloudSlice],
+    half_width: f32,
     size_px: usize,
     colormap: Colormap,
 ) -> Vec<Thumbnail> {
     let size_px = size_px.max(8);
+    let half_width = half_width.clamp(1e-3, 1e6);
     let centres: Vec<[f32; 2]> = clouds
         .iter()
         .map(|c| centre_xy(&x[c.range.clone()], &y[c.range.clone()]))
         .collect();
-    let half_width = clouds
-        .iter()
-        .zip(&centres)
-        .map(|(c, &centre)| radius_holding(0.5, x, y, z, c, centre))
-        .fold(f32::INFINITY, f32::min)
-        .clamp(1e-3, 1e6)
-        * HALF_WIDTH_IN_R50;
     let counts: Vec<Vec<u32>> = clouds
         .par_iter()
         .zip(&centres)
@@ -101,29 +97,6 @@ fn centre_xy(x: &[f32], y: &[f32]) -> [f32; 2] {
     [(sx / n) as f32, (sy / n) as f32]
 }
 
-/// The radius holding the fraction `f` of the cloud's particles about its x-y centre
-/// (in 3D, the z centre taken as the mean).
-fn radius_holding(
-    f: f64,
-    x: &[f32],
-    y: &[f32],
-    z: &[f32],
-    cloud: &CloudSlice,
-    [cx, cy]: [f32; 2],
-) -> f32 {
-    let r = cloud.range.clone();
-    if r.is_empty() {
-        return 0.0;
-    }
-    let cz = (z[r.clone()].iter().map(|&v| f64::from(v)).sum::<f64>() / r.len() as f64) as f32;
-    let mut d2: Vec<f32> = r
-        .map(|i| (x[i] - cx).powi(2) + (y[i] - cy).powi(2) + (z[i] - cz).powi(2))
-        .collect();
-    let k = ((f * d2.len() as f64) as usize).min(d2.len() - 1);
-    let (_, v, _) = d2.select_nth_unstable_by(k, f32::total_cmp);
-    v.sqrt()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -134,7 +107,6 @@ mod tests {
     fn equal_clouds_give_equal_previews() {
         let mut x = Vec::new();
         let mut y = Vec::new();
-        let mut z = Vec::new();
         let mut clouds = Vec::new();
         for (k, (offset, copies)) in [(0.0f32, 1), (5.0, 1), (-3.0, 2)].iter().enumerate() {
             let start = x.len();
@@ -143,7 +115,6 @@ mod tests {
                     for j in 0..40 {
                         x.push(offset + (i as f32 - 19.5) * 0.05);
                         y.push(2.0 * offset + (j as f32 - 19.5) * 0.05);
-                        z.push(0.0);
                     }
                 }
             }
@@ -152,7 +123,7 @@ mod tests {
                 range: start..x.len(),
             });
         }
-        let t = face_on_thumbnails(&x, &y, &z, &clouds, 32, Colormap::Inferno);
+        let t = face_on_thumbnails(&x, &y, &clouds, 1.0, 32, Colormap::Inferno);
         assert_eq!(t.len(), 3);
         assert_eq!(t[0], t[1], "equal clouds, equal previews");
         let centre = |im: &Thumbnail| {

@@ -11,7 +11,7 @@ use egui::{Color32, RichText};
 use egui_plot::{HLine, Legend, Line, LineStyle, Plot, PlotPoints, VLine};
 
 use crate::render::thumbnail::Thumbnail;
-use crate::sim::ensemble::{A2Sample, DISPERSION_RANGE, PlayerCommand};
+use crate::sim::ensemble::{A2Sample, DISPERSION_RANGE, PlayerCommand, sample_at};
 
 /// One run as the console shows it.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -58,12 +58,7 @@ impl ExplorerStatus {
             .runs
             .iter()
             .map(|r| {
-                let a2 = r
-                    .samples
-                    .iter()
-                    .rev()
-                    .find(|s| s.time <= self.shown_time + 1e-9)
-                    .map_or(f64::NAN, |s| s.a2);
+                let a2 = sample_at(&r.samples, self.shown_time).map_or(f64::NAN, |s| s.a2);
                 format!("{} (A2 {a2:.4})", r.label.replace('\n', " "))
             })
             .collect();
@@ -354,12 +349,7 @@ impl ExplorerConsole {
         }
         // The sample at the shown time (the series runs on to the frontier).
         let shown = self.status.shown_time;
-        let now = run
-            .samples
-            .iter()
-            .rev()
-            .find(|s| s.time <= shown + 1e-9)
-            .or(run.samples.first());
+        let now = sample_at(&run.samples, shown).or(run.samples.first());
         ui.label(
             RichText::new(match now {
                 Some(s) => format!("A2 {:.3}   r50 {:.3}   (t = {:.2})", s.a2, s.r50, s.time),

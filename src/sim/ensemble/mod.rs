@@ -30,7 +30,7 @@ mod player;
 pub use history::History;
 pub use player::{
     A2Sample, DEFAULT_HISTORY_BUDGET_BYTES, DEFAULT_KEYFRAME_INTERVAL, DEFAULT_SAMPLE_INTERVAL,
-    PlayState, Player, PlayerCommand,
+    PlayState, Player, PlayerCommand, sample_at,
 };
 
 use super::config::Preset;

@@ -46,6 +46,12 @@ pub struct A2Sample {
     pub r50: f64,
 }
 
+/// The sample a series shows at `time`: its last one at or before it (a series runs on
+/// to the frontier, so after a scrub back the later samples are ahead of the time).
+pub fn sample_at(series: &[A2Sample], time: f64) -> Option<&A2Sample> {
+    series.iter().rev().find(|s| s.time <= time + 1e-9)
+}
+
 /// What the player is doing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PlayState {
