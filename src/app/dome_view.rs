@@ -6,6 +6,7 @@ use super::AppError;
 use super::gpu::{DOME_IMAGE_FORMAT, DomeImage};
 use super::playback::{DisplayFrame, DisplayPlayback};
 use super::surface::Gpu;
+use crate::render::explorer::{Explorer, ExplorerLayout};
 use crate::render::output::{OutputKind, OutputStage};
 use crate::render::{CaptionSpec, ColorQuantity, DomeRenderer, DomeSettings, ParticleSet, Scene};
 
@@ -25,6 +26,8 @@ pub struct UploadKey {
     pub quantity: ColorQuantity,
     /// Whether sprite sizes follow the density.
     pub adaptive_sprites: bool,
+    /// Clouds in that keyframe (the explorer's runs; 0: one cloud).
+    pub clouds: usize,
 }
 
 /// What [`DomeView::render`] did.
@@ -51,6 +54,8 @@ pub struct DomeView {
     rendered_caption: Option<Option<CaptionSpec>>,
     rendered_size: [u32; 2],
     positions: DisplayFrame,
+    /// Places the explorer's runs on the dome when a state holds several clouds.
+    explorer: Explorer,
 }
 
 impl DomeView {
@@ -71,6 +76,7 @@ impl DomeView {
             rendered_caption: None,
             rendered_size: [0, 0],
             positions: DisplayFrame::default(),
+            explorer: Explorer::new(ExplorerLayout::default()),
         })
     }
 
@@ -115,14 +121,30 @@ impl DomeView {
             self.rendered_settings = Some(settings);
         }
         let caption_changed = self.rendered_caption.as_ref() != Some(&caption);
-        if caption_changed {
+        let exploring = playback
+            .colour_keyframe()
+            .is_some_and(|k| !k.clouds.is_empty());
+        let was_exploring = self.uploaded.is_some_and(|k| k.clouds > 0);
+        if exploring != was_exploring {
+            // Into or out of the explorer: its view and captions go, or come, with
+            // the next upload.
+            self.uploaded = None;
+            if !exploring {
+                self.renderer.set_fixed_view(None);
+            }
+        }
+        if caption_changed && exploring {
+            // The explorer's upload sets the clouds' captions and this one after them.
+            self.uploaded = None;
+            self.rendered_caption = Some(caption.clone());
+        } else if caption_changed || (was_exploring && !exploring) {
             // A refused caption (out of range) is said once and not drawn; the show
             // file's captions were checked at load, so this is a hand-made one.
             if let Err(e) = self.renderer.set_caption(caption.as_ref()) {
                 out.warning = Some(e.to_string());
                 let _ = self.renderer.set_caption(None);
             }
-            self.rendered_caption = Some(caption);
+            self.rendered_caption = Some(caption.clone());
         }
         let settings_changed = settings_changed || caption_changed;
         let Some(colour) = playback.colour_keyframe() else {
@@ -140,6 +162,7 @@ impl DomeView {
             particles: colour.len(),
             quantity: self.renderer.settings().color_quantity,
             adaptive_sprites: self.renderer.settings().adaptive_sprites,
+            clouds: colour.clouds.len(),
         };
         let needs_upload = self.uploaded != Some(key);
         if !(needs_upload || settings_changed || out.new_image || self.rendered_size != size) {
@@ -157,21 +180,31 @@ impl DomeView {
                 ColorQuantity::Speed => fits(&colour.speed).map(|()| colour.speed.as_slice()),
                 ColorQuantity::Fixed => None,
             };
-            self.renderer
-                .set_scene(Scene::from_box_size(colour.box_size));
-            self.renderer.upload_particles(
-                &gpu.device,
-                &gpu.queue,
-                &ParticleSet {
-                    x: &self.positions.x,
-                    y: &self.positions.y,
-                    z: &self.positions.z,
-                    quantity,
-                    density,
-                    particle_type: (colour.particle_type.len() == n)
-                        .then_some(colour.particle_type.as_slice()),
-                },
-            )?;
+            let particles = ParticleSet {
+                x: &self.positions.x,
+                y: &self.positions.y,
+                z: &self.positions.z,
+                quantity,
+                density,
+                particle_type: (colour.particle_type.len() == n)
+                    .then_some(colour.particle_type.as_slice()),
+            };
+            if colour.clouds.is_empty() {
+                self.renderer
+                    .set_scene(Scene::from_box_size(colour.box_size));
+                self.renderer
+                    .upload_particles(&gpu.device, &gpu.queue, &particles)?;
+            } else {
+                self.explorer.upload(
+                    &mut self.renderer,
+                    &gpu.device,
+                    &gpu.queue,
+                    &particles,
+                    &colour.clouds,
+                    colour.box_size,
+                    caption.as_ref(),
+                )?;
+            }
             out.uploaded = Some(n);
             self.uploaded = Some(key);
         }

@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 
 use crate::protocol::StepStats;
+use crate::render::explorer::CloudSlice;
 
 /// Bit of [`Shared::middle`] set when the middle slot holds a state the reader has not
 /// taken yet.
@@ -48,6 +49,10 @@ pub struct SimState {
     /// GADGET particle type of each particle (snapshot playback; empty for a
     /// simulation): the renderer colours each type in its own colour.
     pub particle_type: Vec<u8>,
+    /// Several clouds in one state (the explorer's runs): which particles are whose,
+    /// each run in its own simulation coordinates and in its own id order. Empty: one
+    /// cloud.
+    pub clouds: Vec<CloudSlice>,
     /// Timings.
     pub stats: StepStats,
 }

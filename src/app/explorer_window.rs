@@ -274,6 +274,7 @@ impl ExplorerApp {
                 &particles,
                 &frame.clouds,
                 frame.box_size,
+                None,
             )?;
             self.frame = Some(frame);
             self.dome_stale = true;

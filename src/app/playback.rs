@@ -11,6 +11,7 @@
 use std::time::Instant;
 
 use super::exchange::SimState;
+use crate::render::explorer::CloudSlice;
 use crate::sim::grid::minimum_image;
 use crate::sim::initial::wrap_position;
 
@@ -28,6 +29,21 @@ pub fn subsample_index(k: usize, n: usize, budget: usize) -> usize {
         // k * n / budget < n for k < budget; u128 avoids overflow for huge n.
         ((k as u128 * n as u128) / budget as u128) as usize
     }
+}
+
+/// The subsample indices whose particles lie in `range` of the `n`: contiguous,
+/// since [`subsample_index`] is increasing in k (the first k with
+/// `k n / budget >= start` is `ceil(start budget / n)`).
+pub fn subsample_range(
+    range: std::ops::Range<usize>,
+    n: usize,
+    budget: usize,
+) -> std::ops::Range<usize> {
+    if budget == 0 || budget >= n {
+        return range;
+    }
+    let first = |i: usize| (i as u128 * budget as u128).div_ceil(n as u128) as usize;
+    first(range.start)..first(range.end.min(n))
 }
 
 /// Number of particles the subsample of `n` with `budget` holds.
@@ -67,6 +83,11 @@ impl Keyframe {
         pick(&state.drift.vz, &mut self.drift.vz, n, m, budget);
         self.drift.time_step = state.drift.time_step;
         self.drift.isolated = state.drift.isolated;
+        self.clouds.clear();
+        self.clouds.extend(state.clouds.iter().map(|c| CloudSlice {
+            label: c.label.clone(),
+            range: subsample_range(c.range.clone(), n, budget),
+        }));
     }
 
     /// Whether `t` lies inside the step that produced this keyframe, with the drift

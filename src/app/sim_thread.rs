@@ -9,7 +9,9 @@ use std::time::{Duration, Instant};
 use super::AppError;
 use super::worker::{self, Ends, Job};
 use crate::protocol::{LiveCopy, SimCommand, SimEvent, StepStats};
-use crate::sim::{Preset, SimError, Simulation};
+use crate::render::explorer::CloudSlice;
+use crate::sim::ensemble::{Ensemble, RunSpec};
+use crate::sim::{Particles, Preset, SimError, Simulation};
 
 pub use super::worker::{COMMAND_CAPACITY, DisplayTime, EVENT_CAPACITY, SimHandle};
 
@@ -90,6 +92,7 @@ impl SimHandle {
                 step_gate: hooks.step_gate,
                 panic_at_step: hooks.panic_at_step,
                 sim: None,
+                ensemble: None,
                 restart: None,
                 soak: options.soak_restart_every.map(|every| Soak {
                     every,
@@ -100,6 +103,7 @@ impl SimHandle {
                 steps_per_s: 0.0,
                 last_diagnostics: None,
                 density: Vec::new(),
+                scratch: Particles::default(),
             };
             std::thread::Builder::new()
                 .name("vplanet-sim".into())
@@ -130,13 +134,38 @@ struct Worker {
     step_gate: Option<crossbeam_channel::Receiver<()>>,
     panic_at_step: Option<u64>,
     sim: Option<Simulation>,
+    /// The explorer's runs, when it runs instead of `sim` (at most one of the two).
+    ensemble: Option<Ensemble>,
     /// A restart asked for by the commands of this round (the last one wins).
-    restart: Option<Box<Preset>>,
+    restart: Option<Restart>,
     /// The soak's restart clock (`SimThreadOptions::soak_restart_every`).
     soak: Option<Soak>,
     steps_per_s: f64,
     last_diagnostics: Option<Instant>,
     density: Vec<f32>,
+    /// One explorer run's predicted particles on the way into the published state.
+    scratch: Particles,
+}
+
+/// What a restart builds: one run, or the explorer's runs.
+enum Restart {
+    Run(Box<Preset>),
+    Explore(Vec<RunSpec>),
+}
+
+impl Restart {
+    /// A temperature change asked for before the restart is carried out goes into
+    /// what it builds.
+    fn set_temperature(&mut self, t: f64) {
+        let set = |p: &mut Preset| {
+            p.simulation.temperature = t;
+            p.simulation.entropy = t;
+        };
+        match self {
+            Restart::Run(p) => set(p),
+            Restart::Explore(runs) => runs.iter_mut().for_each(|r| set(&mut r.preset)),
+        }
+    }
 }
 
 /// The soak's periodic restart: the preset of the last restart and when it was built.
@@ -150,14 +179,14 @@ struct Soak {
 impl Soak {
     /// The preset to restart now, if the period has passed since the last build and no
     /// other restart is queued.
-    fn due(&mut self, queued: bool) -> Option<Box<Preset>> {
+    fn due(&mut self, queued: bool) -> Option<Restart> {
         if queued || self.built_at.elapsed() < self.every {
             return None;
         }
         let preset = self.preset.clone()?;
         self.restarts += 1;
         eprintln!("vplanet show: soak restart {}", self.restarts);
-        Some(Box::new(preset))
+        Some(Restart::Run(Box::new(preset)))
     }
 }
 
@@ -167,9 +196,12 @@ impl Job for Worker {
     }
 
     fn wants_work(&mut self) -> bool {
-        self.sim
-            .as_ref()
-            .is_some_and(|sim| self.ends.wants_work(sim.time()))
+        let time = match (&self.sim, &self.ensemble) {
+            (Some(sim), _) => sim.time(),
+            (None, Some(e)) => e.time(),
+            (None, None) => return false,
+        };
+        self.ends.wants_work(time)
     }
 
     fn handle(&mut self, cmd: SimCommand) -> bool {
@@ -177,16 +209,13 @@ impl Job for Worker {
             return true;
         };
         match cmd {
-            SimCommand::Restart(p) => self.restart = Some(p),
+            SimCommand::Restart(p) => self.restart = Some(Restart::Run(p)),
+            SimCommand::Explore(runs) => self.restart = Some(Restart::Explore(*runs)),
             SimCommand::SetTemperature(t) => {
-                if let Some(p) = self.restart.as_mut() {
-                    p.simulation.temperature = t;
-                    p.simulation.entropy = t;
-                } else if let Some(sim) = &mut self.sim {
-                    match sim.set_temperature(t) {
-                        Ok(()) => self.ends.emit(SimEvent::TemperatureSet(t)),
-                        Err(e) => self.ends.error(e.to_string()),
-                    }
+                if let Some(r) = self.restart.as_mut() {
+                    r.set_temperature(t);
+                } else {
+                    self.set_temperature(t);
                 }
             }
             SimCommand::Snapshot(reply) => {
@@ -196,6 +225,13 @@ impl Job for Worker {
                         particles: sim.particles().clone(),
                         time: sim.time(),
                     });
+                } else if self.ensemble.is_some() {
+                    // (The reply sender is dropped: the requester hears "no state".)
+                    self.ends.error(
+                        "recording from now takes one run; the explorer's runs are \
+                         exported with `vplanet export --explore`"
+                            .into(),
+                    );
                 }
             }
             SimCommand::Shutdown => return false,
@@ -212,8 +248,12 @@ impl Job for Worker {
             self.restart = Some(p);
         }
         match self.restart.take() {
-            Some(preset) => {
+            Some(Restart::Run(preset)) => {
                 self.restart(*preset);
+                true
+            }
+            Some(Restart::Explore(runs)) => {
+                self.explore(runs);
                 true
             }
             None => false,
@@ -221,7 +261,11 @@ impl Job for Worker {
     }
 
     fn work(&mut self) {
-        self.step();
+        if self.ensemble.is_some() {
+            self.step_round();
+        } else {
+            self.step();
+        }
     }
 }
 
@@ -231,9 +275,11 @@ impl Worker {
         self.ends.emit(SimEvent::Generating {
             generation: self.ends.generation,
             preset: Box::new(preset.clone()),
+            runs: Vec::new(),
         });
         // Free the old run's memory before building the new one.
         self.sim = None;
+        self.ensemble = None;
         self.ends.pacing.work_wall_s = 0.0;
         self.steps_per_s = 0.0;
         let t0 = Instant::now();
@@ -314,6 +360,174 @@ impl Worker {
         }
     }
 
+    /// A live temperature change: the one run's, or every explorer run's.
+    fn set_temperature(&mut self, t: f64) {
+        let result = match (&mut self.sim, &mut self.ensemble) {
+            (Some(sim), _) => sim.set_temperature(t).map_err(|e| e.to_string()),
+            (None, Some(e)) => e.set_temperature(t).map_err(|e| e.to_string()),
+            (None, None) => return,
+        };
+        match result {
+            Ok(()) => self.ends.emit(SimEvent::TemperatureSet(t)),
+            Err(e) => self.ends.error(e),
+        }
+    }
+
+    /// Builds the explorer's runs (each exactly its preset's single run) in place of
+    /// the current run, as a restart does.
+    fn explore(&mut self, runs: Vec<RunSpec>) {
+        self.ends.generation += 1;
+        let Some(first) = runs.first().map(|r| r.preset.clone()) else {
+            self.ends
+                .error("the explorer needs at least two runs".into());
+            return;
+        };
+        self.ends.emit(SimEvent::Generating {
+            generation: self.ends.generation,
+            preset: Box::new(first),
+            runs: runs.iter().map(|r| r.label.clone()).collect(),
+        });
+        self.sim = None;
+        self.ensemble = None;
+        self.ends.pacing.work_wall_s = 0.0;
+        self.steps_per_s = 0.0;
+        let t0 = Instant::now();
+        let built =
+            std::panic::catch_unwind(|| Ensemble::from_runs(runs)).unwrap_or_else(|payload| {
+                Err(crate::sim::ensemble::EnsembleError::Run {
+                    label: "explorer".into(),
+                    source: panicked("building the runs", &*payload),
+                })
+            });
+        match built {
+            Ok(ensemble) => {
+                let generate_ms = t0.elapsed().as_secs_f64() * 1e3;
+                let particles = ensemble
+                    .runs()
+                    .iter()
+                    .map(|r| r.simulation().particles().len())
+                    .sum();
+                let grid = ensemble.runs()[0].simulation().shape().cells;
+                self.ensemble = Some(ensemble);
+                self.publish_ensemble(StepStats::default());
+                self.ends.emit(SimEvent::Started {
+                    generation: self.ends.generation,
+                    particles,
+                    grid,
+                    generate_ms,
+                });
+            }
+            Err(e) => self.ends.error(e.to_string()),
+        }
+    }
+
+    /// One round of the explorer's runs ([`Ensemble::step_round`]), then one state.
+    fn step_round(&mut self) {
+        self.ends.pacing.step_once = false;
+        let Some(ensemble) = &mut self.ensemble else {
+            return;
+        };
+        let t0 = Instant::now();
+        let result =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| ensemble.step_round()))
+                .unwrap_or_else(|payload| {
+                    Err(crate::sim::ensemble::EnsembleError::Run {
+                        label: "explorer".into(),
+                        source: panicked(&format!("a round at t = {}", ensemble.time()), &*payload),
+                    })
+                });
+        let wall = t0.elapsed().as_secs_f64();
+        match result {
+            Ok(()) => {
+                self.ends.pacing.record_work(wall);
+                self.steps_per_s = 1.0 / self.ends.pacing.work_wall_s.max(1e-9);
+                let first = ensemble.runs()[0].simulation();
+                let stats = StepStats {
+                    steps_per_s: self.steps_per_s,
+                    time_step: first.last_time_step(),
+                    phases: first.phase_times(),
+                    publish_ms: 0.0,
+                };
+                self.publish_ensemble(stats);
+            }
+            Err(e) => {
+                self.ensemble = None;
+                self.ends.error(e.to_string());
+            }
+        }
+    }
+
+    /// Publishes every explorer run at the common time, each predicted inside its last
+    /// step (as its single run's outputs are) and in particle id order, one after the
+    /// other, one [`CloudSlice`] per run. No drift: the render side interpolates
+    /// between these states.
+    fn publish_ensemble(&mut self, mut stats: StepStats) {
+        let Some(ensemble) = &self.ensemble else {
+            return;
+        };
+        let t0 = Instant::now();
+        let time = ensemble.time();
+        let box_size = ensemble.runs()[0].simulation().box_size();
+        let (scratch, density) = (&mut self.scratch, &mut self.density);
+        let mut failed = None;
+        self.ends.publish(time, 0, box_size, |s| {
+            let total: usize = ensemble
+                .runs()
+                .iter()
+                .map(|r| r.simulation().particles().len())
+                .sum();
+            for v in [&mut s.x, &mut s.y, &mut s.z, &mut s.density, &mut s.speed] {
+                v.clear();
+                v.resize(total, 0.0);
+            }
+            let d = &mut s.drift;
+            for v in [&mut d.vx, &mut d.vy, &mut d.vz] {
+                v.clear();
+            }
+            d.time_step = 0.0;
+            d.isolated = ensemble.runs()[0].simulation().is_isolated();
+            s.particle_type.clear();
+            s.clouds.clear();
+            let mut start = 0;
+            for run in ensemble.runs() {
+                let sim = run.simulation();
+                if let Err(e) = sim.predicted_particles(time, scratch) {
+                    failed = Some(format!("{}: {e}", run.label()));
+                    break;
+                }
+                sim.particle_cell_density(density);
+                let n = scratch.len();
+                for i in 0..n {
+                    let id = scratch.id[i] as usize;
+                    if id >= n {
+                        continue;
+                    }
+                    let at = start + id;
+                    s.x[at] = scratch.x[i];
+                    s.y[at] = scratch.y[i];
+                    s.z[at] = scratch.z[i];
+                    s.density[at] = density.get(i).copied().unwrap_or(0.0);
+                    s.speed[at] = sim.particles().speed(i);
+                }
+                s.clouds.push(CloudSlice {
+                    label: run.label().to_string(),
+                    range: start..start + n,
+                });
+                start += n;
+            }
+            s.step = ensemble
+                .runs()
+                .iter()
+                .map(|r| r.simulation().step_count())
+                .sum();
+            stats.publish_ms = t0.elapsed().as_secs_f64() * 1e3;
+            s.stats = stats;
+        });
+        if let Some(e) = failed {
+            self.ends.error(e);
+        }
+    }
+
     fn diagnostics(&mut self, force: bool) {
         let due = self
             .last_diagnostics
@@ -356,6 +570,7 @@ impl Worker {
                 }
                 d.time_step = sim.last_time_step();
                 d.isolated = sim.is_isolated();
+                s.clouds.clear();
                 for i in 0..n {
                     let id = p.id[i] as usize;
                     if id >= n {

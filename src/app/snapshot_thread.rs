@@ -118,6 +118,9 @@ impl Job for Worker {
     fn handle(&mut self, cmd: SimCommand) -> bool {
         match self.ends.common_command(cmd) {
             Some(SimCommand::Restart(_)) => self.restart = true,
+            Some(SimCommand::Explore(_)) => self.ends.error(
+                "the explorer compares simulations; snapshot playback has none to run".into(),
+            ),
             Some(SimCommand::Shutdown) => return false,
             // Nothing to change live, and no simulation state to copy.
             _ => {}

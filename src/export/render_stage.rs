@@ -167,6 +167,7 @@ fn render_frame(
             &particles,
             &frame.clouds,
             frame.box_size,
+            opts.frame_caption(frame.index).as_ref(),
         )?;
     }
     output.render(gpu, renderer, target)?;

@@ -88,51 +88,82 @@ pub trait FrameSource {
             "this frame source cannot {}",
             match action {
                 SimAction::Restart(_) => "restart",
+                SimAction::Explore(_) => "start the explorer",
                 SimAction::Temperature(_) => "change the temperature",
             }
         )))
     }
 }
 
-/// The simulation as a frame source.
+/// The simulation as a frame source: one run, or (after a show's `explore` key) the
+/// explorer's runs side by side.
 pub struct SimSource {
-    sim: Simulation,
+    running: Running,
+    scratch: FrameData,
+}
+
+/// What a [`SimSource`] runs.
+enum Running {
+    One(Box<Simulation>),
+    Explorer(Ensemble),
 }
 
 impl SimSource {
     /// Builds the simulation of `preset`.
     pub fn new(preset: &Preset) -> Result<Self, ExportError> {
-        Ok(Self {
-            sim: Simulation::new(preset)?,
-        })
+        Ok(Self::from_simulation(Simulation::new(preset)?))
     }
 
     /// A simulation already built (restored from a restart file, `export --restart`).
     pub fn from_simulation(sim: Simulation) -> Self {
-        Self { sim }
+        Self {
+            running: Running::One(Box::new(sim)),
+            scratch: FrameData::default(),
+        }
     }
 }
 
 impl SimSource {
-    /// Current simulation time (at or after the last frame's time).
+    /// Current simulation time (at or after the last frame's time; the explorer: the
+    /// time every run has reached).
     pub fn time(&self) -> f64 {
-        self.sim.time()
+        match &self.running {
+            Running::One(sim) => sim.time(),
+            Running::Explorer(e) => e.time(),
+        }
     }
 }
 
 impl FrameSource for SimSource {
     fn advance_past(&mut self, time: f64) -> Result<(), ExportError> {
-        Ok(self.sim.advance_past(time)?)
+        match &mut self.running {
+            Running::One(sim) => Ok(sim.advance_past(time)?),
+            Running::Explorer(e) => Ok(e.advance_past(time)?),
+        }
     }
 
     fn fill(&mut self, request: FrameRequest, frame: &mut FrameData) -> Result<(), ExportError> {
-        fill_from_simulation(&self.sim, request, frame)
+        match &self.running {
+            Running::One(sim) => {
+                frame.clouds.clear();
+                fill_from_simulation(sim, request, frame)
+            }
+            Running::Explorer(e) => fill_from_ensemble(e, request, &mut self.scratch, frame),
+        }
     }
 
     fn act(&mut self, action: &SimAction) -> Result<(), ExportError> {
         match action {
-            SimAction::Restart(preset) => self.sim = Simulation::new(preset)?,
-            SimAction::Temperature(t) => self.sim.set_temperature(*t)?,
+            SimAction::Restart(preset) => {
+                self.running = Running::One(Box::new(Simulation::new(preset)?))
+            }
+            SimAction::Explore(runs) => {
+                self.running = Running::Explorer(Ensemble::from_runs(runs.to_vec())?);
+            }
+            SimAction::Temperature(t) => match &mut self.running {
+                Running::One(sim) => sim.set_temperature(*t)?,
+                Running::Explorer(e) => e.set_temperature(*t)?,
+            },
         }
         Ok(())
     }

@@ -5,6 +5,7 @@ use std::collections::VecDeque;
 
 use crossbeam_channel::{Receiver, Sender, TrySendError, bounded};
 
+use crate::sim::ensemble::RunSpec;
 use crate::sim::{Diagnostics, Particles, Preset};
 
 /// A copy of the running simulation state, for "record from now" exports (the
@@ -25,6 +26,10 @@ pub enum SimCommand {
     /// Build new initial conditions from this preset (off the render thread) and run
     /// them: covers "load preset", "set parameters" and "restart".
     Restart(Box<Preset>),
+    /// Several runs side by side (the δ explorer, `sim::ensemble`), each exactly its
+    /// preset's single run, stepped to one common time and published as one state with
+    /// one cloud per run: replaces the current run as a restart does.
+    Explore(Box<Vec<RunSpec>>),
     /// Change the pressure law live, no restart: the isothermal temperature T, or for
     /// an adiabatic run its entropy S (the value is read by the running model).
     SetTemperature(f64),
@@ -48,8 +53,10 @@ pub enum SimEvent {
     Generating {
         /// The new run.
         generation: u64,
-        /// What it runs.
+        /// What it runs (the explorer: its first run's preset).
         preset: Box<Preset>,
+        /// The explorer's runs by label ("δ = 0.3"); empty for one run.
+        runs: Vec<String>,
     },
     /// Run `generation` has its initial state published.
     Started {

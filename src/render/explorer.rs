@@ -293,8 +293,10 @@ impl Explorer {
 
     /// Places the `clouds` of `particles` (each in its own simulation coordinates, in
     /// a box of `box_size`) by the renderer's settings and this layout, uploads them as
-    /// one particle set, and sets the renderer's fixed view and captions. Returns the
-    /// view (the placement's CPU twin).
+    /// one particle set, and sets the renderer's fixed view and captions (the clouds',
+    /// then `extra_caption`, a show's own caption). Returns the view (the placement's
+    /// CPU twin).
+    #[allow(clippy::too_many_arguments)] // one upload: the GPU, the particles, where they go
     pub fn upload(
         &mut self,
         renderer: &mut DomeRenderer,
@@ -303,6 +305,7 @@ impl Explorer {
         particles: &ParticleSet<'_>,
         clouds: &[CloudSlice],
         box_size: [f32; 3],
+        extra_caption: Option<&CaptionSpec>,
     ) -> Result<ExplorerView, RenderError> {
         self.layout.validate()?;
         let scene = Scene::from_box_size(box_size);
@@ -321,7 +324,9 @@ impl Explorer {
         let view = ExplorerView::new(renderer.settings(), &self.layout, &scene, &frames);
         view.place(particles, clouds, &mut self.placed);
         let labels: Vec<&str> = clouds.iter().map(|c| c.label.as_str()).collect();
-        renderer.set_captions(&view.captions(&labels))?;
+        let mut captions = view.captions(&labels);
+        captions.extend(extra_caption.cloned());
+        renderer.set_captions(&captions)?;
         renderer.set_scene(scene);
         renderer.set_fixed_view(Some(view.fixed_view()));
         let [x, y, z] = &self.placed;

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use super::fields::Target;
 use super::live::LiveShow;
-use super::parse::{Key, ShowFile, parse};
+use super::parse::{ExploreKey, Key, ShowFile, parse};
 use super::timeline::{AngleArc, Ease};
 use crate::render::DomeSettings;
 use crate::render::settings::{ChoiceValue, DomeChoice, DomeNumber};
@@ -87,6 +87,8 @@ fn empty_key(t_s: f64) -> Key {
         preset_line: 0,
         temperature: None,
         caption: None,
+        explore: None,
+        explore_line: 0,
     }
 }
 
@@ -98,6 +100,7 @@ impl LiveShow {
         if keys.get(i).is_none_or(|k| k.t_s != t_s) {
             keys.insert(i, empty_key(t_s));
             self.presets.keys.insert(i, None);
+            self.presets.explores.insert(i, None);
         }
         let key = &mut keys[i];
         for &(target, v) in values {
@@ -297,6 +300,18 @@ pub fn to_toml(file: &ShowFile) -> String {
         if let Some(c) = &k.caption {
             out.push_str(&format!("caption = {}\n", quote(c)));
         }
+        match &k.explore {
+            Some(ExploreKey::Deltas(d)) => {
+                let items: Vec<String> = d.iter().map(|v| format!("{v:?}")).collect();
+                out.push_str(&format!("explore = [{}]\n", items.join(", ")));
+            }
+            Some(ExploreKey::Presets(p)) => {
+                let items: Vec<String> = p.iter().map(|v| quote(v)).collect();
+                out.push_str(&format!("explore = [{}]\n", items.join(", ")));
+            }
+            Some(ExploreKey::Off) => out.push_str("explore = false\n"),
+            None => {}
+        }
     }
     out
 }
@@ -323,6 +338,7 @@ mod tests {
             .map(|k| Key {
                 line: 0,
                 preset_line: 0,
+                explore_line: 0,
                 ..k.clone()
             })
             .collect()
@@ -344,6 +360,18 @@ mod tests {
             let t = f64::from(i) * 0.05;
             assert_eq!(sa.sample(t), sb.sample(t), "t = {t}");
         }
+    }
+
+    /// `explore` (δ values, presets, off) is written back as it was read.
+    #[test]
+    fn explore_keys_read_back() {
+        let text = "[[key]]\nt = 0\nexplore = [0.1, 0.3, 0.5, 0.8]\n\
+                    [[key]]\nt = 2\nexplore = [\"two-arms\", \"my cloud.toml\"]\n\
+                    [[key]]\nt = 4\nexplore = false\n";
+        let a = parse(text, "a.toml").unwrap();
+        let back = to_toml(&a);
+        let b = parse(&back, "b.toml").unwrap_or_else(|e| panic!("{e}\n{back}"));
+        assert_eq!(without_lines(&a), without_lines(&b), "\n{back}");
     }
 
     /// Key times stay strictly increasing: a time at or past a neighbour is refused

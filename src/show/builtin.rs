@@ -64,7 +64,7 @@ mod tests {
 
     /// The δ tour restarts through δ = 0.3, 0.5, 0.8 after starting at 0.1, each run
     /// run for 12 s at 0.6 (simulation time 7.2) before the next, with a caption naming
-    /// its δ.
+    /// its δ; then the explorer runs the four side by side for 12 s.
     #[test]
     fn delta_tour_restarts_through_the_deltas() {
         use super::super::{Base, Show, SimAction, parse::parse};
@@ -77,10 +77,23 @@ mod tests {
             .into_iter()
             .filter_map(|e| match e.action {
                 SimAction::Restart(p) => Some((e.show_time_s, p.source_name.clone())),
-                SimAction::Temperature(_) => None,
+                SimAction::Temperature(_) | SimAction::Explore(_) => None,
             })
             .collect();
         assert_eq!(restarts.len(), 3);
+        // Then the four side by side from t = 48: the explorer at the tour's δ.
+        let explore: Vec<(f64, Vec<f64>)> = show
+            .events(&presets)
+            .into_iter()
+            .filter_map(|e| match e.action {
+                SimAction::Explore(runs) => {
+                    Some((e.show_time_s, runs.iter().map(|r| r.delta()).collect()))
+                }
+                _ => None,
+            })
+            .collect();
+        assert_eq!(explore, [(48.0, vec![0.1, 0.3, 0.5, 0.8])]);
+        assert!((show.sim_time(59.999) - 7.2).abs() < 0.01);
         for ((t, name), (want_t, delta)) in
             restarts
                 .iter()

@@ -118,6 +118,7 @@ pub fn known_key_fields() -> String {
         "preset",
         "temperature",
         "caption",
+        "explore",
         "time_scale",
         "caption_alt_deg",
         "caption_az_deg",

@@ -252,7 +252,8 @@ impl LiveShow {
 
     /// Jumps to key `index`: the clock is set to its time (playing or not, as it was)
     /// and the simulation restarts with the run that is current at that key (the
-    /// preset of the last restart key at or before it, or the show's first preset),
+    /// preset, or the explorer's runs, of the last restart key at or before it, or the
+    /// show's first preset),
     /// with the last temperature of that run up to the key. The simulation does not
     /// fast-forward: it runs from simulation time 0 at the key (docs/shows.md).
     /// Returns the actions to carry out; `Err` for an index past the last key.
@@ -268,18 +269,15 @@ impl LiveShow {
         let upto = self.events.partition_point(|e| e.show_time_s <= t);
         let restart_at = self.events[..upto]
             .iter()
-            .rposition(|e| matches!(e.action, SimAction::Restart(_)));
-        let preset = match restart_at {
-            Some(i) => match &self.events[i].action {
-                SimAction::Restart(p) => p.clone(),
-                SimAction::Temperature(_) => unreachable!("found as a restart"),
-            },
-            None => self.presets.initial.clone(),
+            .rposition(|e| e.action.is_restart());
+        let action = match restart_at {
+            Some(i) => self.events[i].action.clone(),
+            None => SimAction::Restart(self.presets.initial.clone()),
         };
         let mut out = vec![ScheduledAction {
             show_time_s: t,
             advance_past: None,
-            action: SimAction::Restart(preset),
+            action,
         }];
         if let Some(temp) = self.events[restart_at.map_or(0, |i| i + 1)..upto]
             .iter()

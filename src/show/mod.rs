@@ -28,7 +28,7 @@ use std::path::Path;
 pub use author::{AuthorError, Recording};
 pub use chase::{Chase, ChaseOptions, ChaseSource, ChaseState, OnLoss};
 pub use live::{LiveField, LiveShow, LiveTick, NoSuchCue, PassedKey, ShowClock};
-pub use parse::{Key, ShowFile};
+pub use parse::{ExploreKey, Key, ShowFile};
 pub use plan::{FramePlan, ScheduledAction, ShowPresets, SimAction};
 pub use timeline::{AngleArc, Base, Caption, Ease, Show, ShowFrame};
 

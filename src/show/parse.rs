@@ -36,7 +36,34 @@ pub struct Key {
     pub temperature: Option<f64>,
     /// `caption = "..."`: the caption from this key on (`""` clears it).
     pub caption: Option<String>,
+    /// `explore = [...]`: the δ explorer from this key on, or (`false`) one run again.
+    pub explore: Option<ExploreKey>,
+    /// Line of `explore` (for messages).
+    pub explore_line: usize,
 }
+
+impl Key {
+    /// Whether the simulation starts again at this key (`restart`, `preset` or
+    /// `explore`): its simulation time goes back to 0.
+    pub fn restarts(&self) -> bool {
+        self.restart || self.preset.is_some() || self.explore.is_some()
+    }
+}
+
+/// A key's `explore` (docs/shows.md, "The explorer in a show").
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExploreKey {
+    /// `explore = [0.1, 0.3, 0.5, 0.8]`: the current preset at each δ, side by side.
+    Deltas(Vec<f64>),
+    /// `explore = ["two-arms", "my-cloud.toml"]`: these presets side by side (names or
+    /// paths, next to the show file first).
+    Presets(Vec<String>),
+    /// `explore = false`: back to one run of the current preset.
+    Off,
+}
+
+/// What `explore` accepts, in words.
+const EXPLORE_ALLOWED: &str = "2 ..= 6 δ values (each 0 ..= 10), 2 ..= 6 preset names, or false";
 
 /// A parsed show file (see docs/shows.md).
 #[derive(Clone, Debug, PartialEq)]
@@ -233,6 +260,8 @@ fn parse_key(
         preset_line: line,
         temperature: None,
         caption: None,
+        explore: None,
+        explore_line: line,
     };
     let mut has_t = false;
     for (name, v) in table.iter() {
@@ -263,6 +292,10 @@ fn parse_key(
                 key.preset_line = ctx.line(v);
             }
             "caption" => key.caption = Some(ctx.string(v, "caption")?),
+            "explore" => {
+                key.explore = Some(parse_explore(ctx, v)?);
+                key.explore_line = ctx.line(v);
+            }
             "temperature" => {
                 let t = ctx.number(v, "temperature")?;
                 if !(t.is_finite() && TEMPERATURE_RANGE.contains(&t)) {
@@ -303,6 +336,38 @@ fn parse_key(
         });
     }
     Ok(key)
+}
+
+/// `explore`: an array of 2 ..= 6 numbers (δ) or of 2 ..= 6 strings (presets), or
+/// `false`.
+fn parse_explore(ctx: &Ctx<'_>, v: &Spanned<DeValue<'_>>) -> Result<ExploreKey, ShowError> {
+    use crate::sim::ensemble::{MAX_RUNS, MIN_RUNS, check_delta};
+    if v.get_ref().as_bool() == Some(false) {
+        return Ok(ExploreKey::Off);
+    }
+    let wrong = |reason| ctx.field_error(v, "explore", reason, EXPLORE_ALLOWED);
+    let items = v.get_ref().as_array().ok_or_else(|| wrong("wrong type"))?;
+    if !(MIN_RUNS..=MAX_RUNS).contains(&items.len()) {
+        return Err(wrong("the explorer compares 2 ..= 6 runs"));
+    }
+    if items.iter().all(|i| i.get_ref().as_str().is_some()) {
+        let names = items
+            .iter()
+            .map(|i| ctx.string(i, "explore"))
+            .collect::<Result<_, _>>()?;
+        return Ok(ExploreKey::Presets(names));
+    }
+    let mut deltas = Vec::with_capacity(items.len());
+    for item in items.iter() {
+        let d = ctx
+            .number(item, "explore")
+            .map_err(|_| wrong("mixed or wrong types"))?;
+        if check_delta(d).is_err() {
+            return Err(ctx.field_error(item, "explore", "δ out of range", EXPLORE_ALLOWED));
+        }
+        deltas.push(d);
+    }
+    Ok(ExploreKey::Deltas(deltas))
 }
 
 /// The value of a discrete field: a TOML boolean for a switch, else one of the enum's
@@ -387,5 +452,46 @@ mod tests {
         assert!(s.keys[1].restart);
         assert_eq!(s.keys[1].temperature, Some(0.2));
         assert_eq!(s.keys[0].discrete.len(), 2);
+    }
+
+    /// `explore` takes 2 ..= 6 δ or presets, or false; anything else is refused with
+    /// its line, value and what is allowed.
+    #[test]
+    fn explore_keys_parse_and_bad_ones_are_refused() {
+        let s = parse(
+            "[[key]]\nt = 0\nexplore = [0.1, 0.5]\n[[key]]\nt = 1\nexplore = [\"a\", \"b\", \"c\"]\n\
+             [[key]]\nt = 2\nexplore = false\n",
+            "f",
+        )
+        .unwrap();
+        assert_eq!(s.keys[0].explore, Some(ExploreKey::Deltas(vec![0.1, 0.5])));
+        assert_eq!(s.keys[0].explore_line, 3);
+        assert_eq!(
+            s.keys[1].explore,
+            Some(ExploreKey::Presets(vec![
+                "a".into(),
+                "b".into(),
+                "c".into()
+            ]))
+        );
+        assert_eq!(s.keys[2].explore, Some(ExploreKey::Off));
+        assert!(s.keys.iter().all(Key::restarts));
+        let e = err("[[key]]\nt = 0\nexplore = [0.1]\n");
+        assert_eq!(
+            e,
+            "test.toml:3: `explore` = [0.1]: the explorer compares 2 ..= 6 runs \
+             (allowed: 2 ..= 6 δ values (each 0 ..= 10), 2 ..= 6 preset names, or false)"
+        );
+        let e = err("[[key]]\nt = 0\nexplore = [0.1, 11]\n");
+        assert!(
+            e.starts_with("test.toml:3: `explore` = 11: δ out of range"),
+            "{e}"
+        );
+        let e = err("[[key]]\nt = 0\nexplore = [0.1, \"two-arms\"]\n");
+        assert!(e.contains("mixed or wrong types"), "{e}");
+        let e = err("[[key]]\nt = 0\nexplore = true\n");
+        assert!(e.contains("`explore` = true: wrong type"), "{e}");
+        let e = err("[[key]]\nt = 0\nexplore = [1, 2, 3, 4, 5, 6, 7]\n");
+        assert!(e.contains("compares 2 ..= 6 runs"), "{e}");
     }
 }

@@ -7,15 +7,20 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use super::parse::ExploreKey;
 use super::{Show, ShowError, ShowFrame};
 use crate::sim::Preset;
 use crate::sim::config::DEFAULT_PRESET;
+use crate::sim::ensemble::RunSpec;
 
 /// Something the show does to the simulation at a key.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SimAction {
     /// Start again from this preset's initial conditions at simulation time 0.
     Restart(Arc<Preset>),
+    /// Start the δ explorer at simulation time 0: these runs side by side, each
+    /// exactly its preset's single run (`sim::ensemble`).
+    Explore(Arc<Vec<RunSpec>>),
     /// Set the isothermal temperature (adiabatic: the entropy) from here on.
     Temperature(f64),
 }
@@ -52,6 +57,17 @@ pub struct ShowPresets {
     pub initial: Arc<Preset>,
     /// Per key (same index as [`super::ShowFile::keys`]): the preset of its `preset`.
     pub keys: Vec<Option<Arc<Preset>>>,
+    /// Per key: the runs of its `explore` (δ values of the preset current there, or
+    /// presets), loaded and checked.
+    pub explores: Vec<Option<Arc<Vec<RunSpec>>>>,
+}
+
+impl SimAction {
+    /// Whether the action starts the simulation again at time 0 (a restart, or the
+    /// explorer).
+    pub fn is_restart(&self) -> bool {
+        matches!(self, SimAction::Restart(_) | SimAction::Explore(_))
+    }
 }
 
 impl Show {
@@ -95,7 +111,7 @@ impl Show {
                 })?
             }
         };
-        let keys = file
+        let keys: Vec<Option<Arc<Preset>>> = file
             .keys
             .iter()
             .map(|k| {
@@ -105,22 +121,76 @@ impl Show {
                     .transpose()
             })
             .collect::<Result<_, _>>()?;
-        Ok(ShowPresets { initial, keys })
-    }
-
-    /// The simulation actions of every key, by time.
-    pub fn events(&self, presets: &ShowPresets) -> Vec<ScheduledAction> {
-        let mut current = presets.initial.clone();
-        let mut out = Vec::new();
-        for (key, preset) in self.file.keys.iter().zip(&presets.keys) {
+        let mut current = initial.clone();
+        let mut explores = Vec::with_capacity(keys.len());
+        for (k, preset) in file.keys.iter().zip(&keys) {
             if let Some(p) = preset {
                 current = p.clone();
             }
-            if key.restart || preset.is_some() {
+            let refuse = |source: crate::sim::ensemble::EnsembleError| ShowError::Field {
+                file: file.source_name.clone(),
+                line: k.explore_line,
+                field: "explore".into(),
+                value: source.to_string(),
+                reason: "the run cannot be built",
+                allowed: "δ 0 ..= 10 of a preset that loads".into(),
+            };
+            let runs = match &k.explore {
+                Some(ExploreKey::Deltas(d)) => Some(
+                    d.iter()
+                        .map(|&v| RunSpec::with_dispersion(&current, v).map_err(refuse))
+                        .collect::<Result<Vec<_>, _>>()?,
+                ),
+                Some(ExploreKey::Presets(names)) => Some(
+                    names
+                        .iter()
+                        .map(|n| {
+                            load(n, k.explore_line).map(|p| RunSpec::labelled(n, (*p).clone()))
+                        })
+                        .collect::<Result<Vec<_>, _>>()?,
+                ),
+                Some(ExploreKey::Off) | None => None,
+            };
+            explores.push(runs.map(Arc::new));
+        }
+        Ok(ShowPresets {
+            initial,
+            keys,
+            explores,
+        })
+    }
+
+    /// The simulation actions of every key, by time. A key's `preset` starts one run
+    /// of it; `explore` the explorer (or, `false`, one run of the current preset); and
+    /// `restart = true` starts again whichever of the two is running.
+    pub fn events(&self, presets: &ShowPresets) -> Vec<ScheduledAction> {
+        let mut current = presets.initial.clone();
+        let mut exploring: Option<Arc<Vec<RunSpec>>> = None;
+        let mut out = Vec::new();
+        for ((key, preset), runs) in self
+            .file
+            .keys
+            .iter()
+            .zip(&presets.keys)
+            .zip(&presets.explores)
+        {
+            if let Some(p) = preset {
+                current = p.clone();
+                exploring = None;
+            }
+            match (&key.explore, runs) {
+                (Some(ExploreKey::Off), _) => exploring = None,
+                (Some(_), Some(runs)) => exploring = Some(runs.clone()),
+                _ => {}
+            }
+            if key.restarts() {
                 out.push(ScheduledAction {
                     show_time_s: key.t_s,
                     advance_past: None,
-                    action: SimAction::Restart(current.clone()),
+                    action: match &exploring {
+                        Some(runs) => SimAction::Explore(runs.clone()),
+                        None => SimAction::Restart(current.clone()),
+                    },
                 });
             }
             if let Some(t) = key.temperature {
@@ -224,6 +294,79 @@ mod tests {
         );
         assert_eq!(key.grid_cells(), [32; 3]);
         assert_eq!(key.simulation.particles, 4096);
+    }
+
+    /// `explore` starts the explorer with the current preset at each δ (each run the
+    /// preset's single run at that δ); `restart = true` starts the explorer again;
+    /// a `preset` or `explore = false` goes back to one run. Each resets the
+    /// simulation time.
+    #[test]
+    fn explore_keys_start_the_explorer_and_restart_it() {
+        let text = "preset = \"two-arms\"\nset = [\"simulation.grid=16\", \"simulation.particles=4096\"]\n\
+            [[key]]\nt = 0\n\
+            [[key]]\nt = 1\nexplore = [0.1, 0.8]\n\
+            [[key]]\nt = 2\nrestart = true\n\
+            [[key]]\nt = 3\nexplore = false\n\
+            [[key]]\nt = 4\nexplore = [\"cold-collapse\", \"two-arms\"]\ntemperature = 0.2\n\
+            [[key]]\nt = 5\npreset = \"cold-collapse\"\n";
+        let show = Show::new(parse(text, "t.toml").unwrap(), Base::default());
+        let presets = show.load_presets(None, &[]).unwrap();
+        let events = show.events(&presets);
+        let kinds: Vec<(f64, String)> = events
+            .iter()
+            .map(|e| {
+                let what = match &e.action {
+                    SimAction::Restart(p) => format!("run {}", p.source_name),
+                    SimAction::Explore(runs) => format!(
+                        "explore {}",
+                        runs.iter()
+                            .map(|r| r.label.replace('\n', " "))
+                            .collect::<Vec<_>>()
+                            .join(" | ")
+                    ),
+                    SimAction::Temperature(t) => format!("T {t}"),
+                };
+                (e.show_time_s, what)
+            })
+            .collect();
+        let at = |t: f64| -> Vec<&str> {
+            kinds
+                .iter()
+                .filter(|(s, _)| *s == t)
+                .map(|(_, w)| w.as_str())
+                .collect()
+        };
+        assert_eq!(at(1.0), ["explore δ = 0.1 | δ = 0.8"], "{kinds:?}");
+        assert_eq!(at(2.0), ["explore δ = 0.1 | δ = 0.8"], "restart = true");
+        assert!(at(3.0)[0].starts_with("run ") && at(3.0)[0].contains("two-arms"));
+        assert_eq!(
+            at(4.0),
+            ["explore δ = 0 cold-collapse | δ = 0.5 two-arms", "T 0.2"]
+        );
+        assert!(at(5.0)[0].contains("cold-collapse"), "{kinds:?}");
+        // Each δ run is the preset's single run at that δ, with the show's overrides.
+        let SimAction::Explore(runs) = &events[0].action else {
+            panic!("{kinds:?}")
+        };
+        let single = Preset::load(
+            "two-arms",
+            &[
+                "simulation.grid=16".into(),
+                "simulation.particles=4096".into(),
+                "initial.dispersion=0.8".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(runs[1].preset.initial, single.initial);
+        assert_eq!(runs[1].preset.simulation, single.simulation);
+        for t in [1.0, 2.0, 3.0, 4.0, 5.0] {
+            assert_eq!(show.sim_time(t), 0.0, "t = {t} starts again");
+        }
+        // A bad preset of `explore` names its line.
+        let bad = "[[key]]\nt = 0\nexplore = [\"two-arms\", \"no-such\"]\n";
+        let show = Show::new(parse(bad, "b.toml").unwrap(), Base::default());
+        let e = show.load_presets(None, &[]).unwrap_err().to_string();
+        assert!(e.starts_with("b.toml:3: preset no-such"), "{e}");
     }
 
     #[test]

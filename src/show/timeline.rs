@@ -290,7 +290,7 @@ impl Show {
             if let Some(c) = &key.caption {
                 captions.push((key.t_s, c.clone()));
             }
-            if key.restart || key.preset.is_some() {
+            if key.restarts() {
                 restarts.push(key.t_s);
             }
         }

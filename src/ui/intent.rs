@@ -9,6 +9,7 @@ use crate::protocol::{ConsoleSettings, SimCommand};
 use crate::render::DomeSettings;
 use crate::render::settings::DomeNumber;
 use crate::sim::Preset;
+use crate::sim::ensemble::RunSpec;
 
 /// One thing the operator (by widget, key, OSC or a show's key) asks of the console.
 #[derive(Clone, Debug, PartialEq)]
@@ -17,6 +18,9 @@ pub enum Intent {
     Draft(Box<Preset>),
     /// A new run from the draft's initial conditions.
     Restart,
+    /// The explorer in place of the run: these runs side by side on the dome (a
+    /// show's `explore` key, or the panel's Compare δ), until the next restart.
+    Explore(Box<Vec<RunSpec>>),
     /// A preset (built-in name or path) becomes the draft, and the run restarts.
     LoadPreset(String),
     /// Pause (`true`) or resume.
@@ -68,6 +72,7 @@ impl Console {
         match intent {
             Intent::Draft(p) => self.view.draft = *p,
             Intent::Restart => self.restart(),
+            Intent::Explore(runs) => self.explore(*runs),
             Intent::LoadPreset(name) => self.load_preset(&name),
             Intent::SetPaused(p) => self.set_paused(p),
             Intent::TogglePause => self.set_paused(!self.view.paused),

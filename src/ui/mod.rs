@@ -183,6 +183,13 @@ impl Console {
         self.view.status.generating = true;
     }
 
+    /// Runs the explorer's `runs` side by side in place of the run (the next restart
+    /// goes back to one run, of the draft).
+    pub fn explore(&mut self, runs: Vec<crate::sim::ensemble::RunSpec>) {
+        self.control.send(SimCommand::Explore(Box::new(runs)));
+        self.view.status.generating = true;
+    }
+
     /// Loads a preset (built-in name or path) into the draft and restarts.
     pub fn load_preset(&mut self, name: &str) {
         match Preset::load(name, &[]) {
@@ -246,12 +253,22 @@ impl Console {
         let snapshots = self.view.snapshot_mode;
         let status = &mut self.view.status;
         match e {
-            SimEvent::Generating { generation, preset } => {
+            SimEvent::Generating {
+                generation,
+                preset,
+                runs,
+            } => {
                 status.generation = generation;
                 status.generating = true;
                 status.error = None;
-                self.history.start_run(generation, run_label(&preset));
+                let label = if runs.is_empty() {
+                    run_label(&preset)
+                } else {
+                    format!("explorer: {}", runs.join(", "))
+                };
+                self.history.start_run(generation, label);
                 status.running = Some(*preset);
+                status.exploring = runs;
             }
             SimEvent::Started {
                 generation,

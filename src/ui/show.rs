@@ -76,6 +76,18 @@ fn key_summary(key: &crate::show::Key) -> String {
             .iter()
             .map(|v| format!("{} {v}", v.field().name())),
     );
+    // The explorer first: the line is cut at 60 characters.
+    match &key.explore {
+        Some(crate::show::ExploreKey::Deltas(d)) => {
+            let d: Vec<String> = d.iter().map(f64::to_string).collect();
+            parts.insert(0, format!("explore δ {}", d.join(", ")));
+        }
+        Some(crate::show::ExploreKey::Presets(p)) => {
+            parts.insert(0, format!("explore {}", p.join(", ")));
+        }
+        Some(crate::show::ExploreKey::Off) => parts.insert(0, "one run".into()),
+        None => {}
+    }
     if let Some(p) = &key.preset {
         parts.push(format!("preset {p}"));
     } else if key.restart {
@@ -336,7 +348,8 @@ impl ShowPanel {
 }
 
 /// The show's simulation actions as the console's intents: a restart as Restart with
-/// the key's preset (which becomes the draft), a temperature as the live T / S slider.
+/// the key's preset (which becomes the draft), the explorer as Explore with its runs,
+/// a temperature as the live T / S slider.
 fn sim_intents(actions: Vec<ScheduledAction>) -> Vec<Intent> {
     let mut intents = Vec::new();
     for e in actions {
@@ -345,6 +358,7 @@ fn sim_intents(actions: Vec<ScheduledAction>) -> Vec<Intent> {
                 intents.push(Intent::Draft(Box::new((*p).clone())));
                 intents.push(Intent::Restart);
             }
+            SimAction::Explore(runs) => intents.push(Intent::Explore(Box::new((*runs).clone()))),
             SimAction::Temperature(v) => intents.push(Intent::Temperature(v)),
         }
     }

@@ -375,6 +375,43 @@ fn controls_ui(ui: &mut egui::Ui, view: &View, edit: &mut Edit) {
             edit.intents.push(Intent::Step);
         }
     });
+    if !snapshots {
+        explorer_row_ui(ui, view, edit);
+    }
+}
+
+/// The explorer's row: Compare δ runs the draft at the paper's four δ side by side
+/// (one cloud each on the dome, one camera rule, one exposure); while it runs, the
+/// runs are named and Restart goes back to one run.
+fn explorer_row_ui(ui: &mut egui::Ui, view: &View, edit: &mut Edit) {
+    use crate::sim::ensemble::{DEFAULT_DELTAS, RunSpec};
+    ui.horizontal(|ui| {
+        let deltas = DEFAULT_DELTAS.map(|d| d.to_string()).join(", ");
+        if ui
+            .button("Compare δ")
+            .on_hover_text(format!(
+                "The explorer: these parameters at δ = {deltas} side by side on the \
+                 dome, one camera rule and one exposure for all; Restart goes back to \
+                 one run"
+            ))
+            .clicked()
+        {
+            let runs: Result<Vec<RunSpec>, _> = DEFAULT_DELTAS
+                .iter()
+                .map(|&d| RunSpec::with_dispersion(&edit.draft, d))
+                .collect();
+            edit.intents.push(match runs {
+                Ok(runs) => Intent::Explore(Box::new(runs)),
+                Err(e) => Intent::Notify(format!("Compare δ: {e}")),
+            });
+        }
+        if !view.status.exploring.is_empty() {
+            ui.label(
+                RichText::new(format!("Explorer: {}", view.status.exploring.join(" · ")))
+                    .color(Color32::from_rgb(120, 190, 255)),
+            );
+        }
+    });
 }
 
 /// The speed slider (simulation or snapshot time per real second).

@@ -34,8 +34,10 @@ pub struct SimStatus {
     pub generation: u64,
     /// Initial conditions are being generated.
     pub generating: bool,
-    /// The preset of the current run.
+    /// The preset of the current run (the explorer: its first run's).
     pub running: Option<Preset>,
+    /// The explorer's runs by label, when it runs (empty: one run).
+    pub exploring: Vec<String>,
     /// Simulation time of the newest state.
     pub time: f64,
     /// Steps of the newest state.

@@ -275,7 +275,9 @@ fn restart_command_takes_effect_with_the_new_parameters() {
     preset.initial.dispersion = 0.2;
     sim.control.send(SimCommand::Restart(Box::new(preset)));
     let generating = wait_for(&sim, Duration::from_secs(30), |e| match e {
-        SimEvent::Generating { generation, preset } => Some((
+        SimEvent::Generating {
+            generation, preset, ..
+        } => Some((
             *generation,
             preset.initial.dispersion,
             preset.simulation.seed,
@@ -386,4 +388,139 @@ fn render_side_work_per_frame_does_not_depend_on_a_slow_simulation() {
     }
     drop(gate);
     sim.control.send(SimCommand::Shutdown);
+}
+
+/// The live show's explorer (`SimCommand::Explore`, what a show's `explore` key and
+/// the console's Compare δ send): the event names the runs; the published state holds
+/// one labelled cloud per run, each run's particles in id order at the common time,
+/// bit for bit its preset's single run predicted at that time; a restart goes back to
+/// one run with no clouds.
+#[test]
+fn the_explorer_publishes_each_run_as_its_single_run() {
+    use vplanet::sim::ensemble::RunSpec;
+    use vplanet::sim::{Particles, Simulation};
+    let mut sim = SimHandle::spawn(
+        small_preset(1500, 1),
+        SimThreadOptions {
+            threads: 1,
+            free_run: true,
+            ..Default::default()
+        },
+    )
+    .expect("spawn");
+    let runs = vec![
+        RunSpec::with_dispersion(&small_preset(1200, 3), 0.1).unwrap(),
+        RunSpec::with_dispersion(&small_preset(1500, 4), 0.8).unwrap(),
+    ];
+    sim.control
+        .send(SimCommand::Explore(Box::new(runs.clone())));
+    let named = wait_for(&sim, Duration::from_secs(30), |e| match e {
+        SimEvent::Generating {
+            generation, runs, ..
+        } if !runs.is_empty() => Some((*generation, runs.clone())),
+        _ => None,
+    });
+    // (The spawn's own first restart and this one may be carried out in one round:
+    // the last wins, so the explorer is run 1 or 2.)
+    let (generation, labels) = named.expect("the explorer's Generating event");
+    assert_eq!(labels, ["δ = 0.1", "δ = 0.8"]);
+    // A state some rounds in (liveness bound only).
+    let until = Instant::now() + Duration::from_secs(60);
+    let mut seen: Option<SimState> = None;
+    while Instant::now() < until && seen.is_none() {
+        if sim.reader.fetch()
+            && let Some(s) = sim.reader.current().expect("slot")
+            && s.generation == generation
+            && s.time > 0.05
+        {
+            seen = Some(s.clone());
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let s = seen.expect("an explorer state past t = 0.05 within 60 s");
+    let labels: Vec<&str> = s.clouds.iter().map(|c| c.label.as_str()).collect();
+    assert_eq!(labels, ["δ = 0.1", "δ = 0.8"]);
+    assert_eq!(s.clouds[0].range, 0..1200);
+    assert_eq!(s.clouds[1].range, 1200..2700);
+    assert_eq!(s.len(), 2700);
+    for (run, cloud) in runs.iter().zip(&s.clouds) {
+        let mut single = Simulation::new(&run.preset).unwrap();
+        single.advance_past(s.time).unwrap();
+        let mut p = Particles::default();
+        single.predicted_particles(s.time, &mut p).unwrap();
+        let n = p.len();
+        let mut by_id = [vec![0f32; n], vec![0f32; n], vec![0f32; n]];
+        for i in 0..n {
+            let id = p.id[i] as usize;
+            by_id[0][id] = p.x[i];
+            by_id[1][id] = p.y[i];
+            by_id[2][id] = p.z[i];
+        }
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (axis, (mine, want)) in [&s.x, &s.y, &s.z].into_iter().zip(&by_id).enumerate() {
+            assert_eq!(
+                bits(&mine[cloud.range.clone()]),
+                bits(want),
+                "{} axis {axis} at t = {}",
+                cloud.label,
+                s.time
+            );
+        }
+    }
+    // Restart: one run again, no clouds.
+    sim.control
+        .send(SimCommand::Restart(Box::new(small_preset(1000, 5))));
+    let until = Instant::now() + Duration::from_secs(30);
+    let mut back = None;
+    while Instant::now() < until && back.is_none() {
+        if sim.reader.fetch()
+            && let Some(s) = sim.reader.current().expect("slot")
+            && s.generation == generation + 1
+        {
+            back = Some((s.len(), s.clouds.len()));
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert_eq!(back, Some((1000, 0)));
+}
+
+/// The render side's subsample keeps each cloud's particles together: every particle
+/// a keyframe's cloud range holds came from that cloud, and the ranges tile the
+/// subsample.
+#[test]
+fn a_subsample_keeps_each_cloud_its_own_particles() {
+    use vplanet::render::explorer::CloudSlice;
+    let n = 2700;
+    let mut s = state(1, 0.5, (0..n).map(|i| i as f32 / n as f32).collect());
+    s.clouds = vec![
+        CloudSlice {
+            label: "a".into(),
+            range: 0..1200,
+        },
+        CloudSlice {
+            label: "b".into(),
+            range: 1200..1201,
+        },
+        CloudSlice {
+            label: "c".into(),
+            range: 1201..2700,
+        },
+    ];
+    for budget in [0, 7, 500, 1000, 2699, 5000] {
+        let mut k = Keyframe::default();
+        k.copy_from(&s, budget);
+        let mut next = 0;
+        for (mine, theirs) in k.clouds.iter().zip(&s.clouds) {
+            assert_eq!(mine.range.start, next, "budget {budget}: tiles");
+            for j in mine.range.clone() {
+                let from = subsample_index(j, n, budget);
+                assert!(
+                    theirs.range.contains(&from),
+                    "budget {budget}: {j} <- {from}"
+                );
+            }
+            next = mine.range.end;
+        }
+        assert_eq!(next, k.len(), "budget {budget}");
+    }
 }

@@ -186,6 +186,72 @@ fn show_smoke_under_xvfb_saves_a_fisheye_dome_and_the_console() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A show whose first key opens the explorer (`explore = [0.1, 0.8]`), played live
+/// under xvfb: the simulation thread runs the two runs and the dome window shows them
+/// side by side at the layout's places, azimuths -90° and 90° at 35° elevation (left
+/// and right of the centre, 156 px out at 512²). Each half's brightness centroid is
+/// within 12 px of its place (the offline twin of this picture, tests/gpu/show_export.rs,
+/// holds 8 px; the live frame is interpolated between published states and drawn at
+/// the software adapter's particle budget), and the middle of the dome stays dark.
+#[test]
+fn a_show_key_opens_the_explorer_live() {
+    let dir = out_dir("explore-live");
+    std::fs::create_dir_all(&dir).unwrap();
+    let show = dir.join("explore.toml");
+    std::fs::write(
+        &show,
+        "[[key]]\nt = 0\nexplore = [0.1, 0.8]\nview_axis = \"face-on\"\nsprite_size_deg = 0.8\n\
+         [[key]]\nt = 600\n",
+    )
+    .unwrap();
+    let mut cmd = common::xvfb_run("1280x800x24");
+    cmd.arg(BIN).args([
+        "show",
+        "--windowed",
+        "--no-config",
+        "--go",
+        "--particles",
+        "8000",
+        "--set",
+        "simulation.grid=32",
+        "--dome-size",
+        "512x512",
+        "--console-size",
+        "1280x800",
+        "--exit-after-frames",
+        "30",
+        "--show",
+    ]);
+    cmd.arg(&show).arg("--screenshot-dir").arg(&dir);
+    let (ok, text) = run_with_deadline("explore-live", cmd, Duration::from_secs(300));
+    assert!(ok, "vplanet show failed:\n{text}");
+    let (w, _, dome) = read_png(&dir.join("dome.png"));
+    let half = w as f32 / 2.0;
+    let place = (90.0 - 35.0) / 90.0 * half;
+    let mut sums = [(0.0f64, 0.0f64, 0.0f64); 2];
+    let mut middle = 0usize;
+    for (i, p) in dome.iter().enumerate() {
+        let (x, y) = ((i as u32 % w) as f32 + 0.5, (i as u32 / w) as f32 + 0.5);
+        let l = f64::from(luminance(*p));
+        if (x - half).hypot(y - half) < 0.3 * half && l > 40.0 {
+            middle += 1;
+        }
+        let s = &mut sums[usize::from(x >= half)];
+        *s = (s.0 + l, s.1 + l * f64::from(x), s.2 + l * f64::from(y));
+    }
+    assert_eq!(middle, 0, "the dome's middle holds no cloud");
+    for (side, want_x) in [(0, half - place), (1, half + place)] {
+        let (l, lx, ly) = sums[side];
+        assert!(l > 1e4, "half {side} is dark ({l}):\n{text}");
+        let (cx, cy) = ((lx / l) as f32, (ly / l) as f32);
+        assert!(
+            (cx - want_x).abs() < 12.0 && (cy - half).abs() < 12.0,
+            "half {side}: centroid ({cx}, {cy}) vs ({want_x}, {half})"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Pixels of the GPU error banner's red (170, 30, 30), give or take the rounding of
 /// the console's rendering.
 fn banner_pixels(image: &[[u8; 3]]) -> usize {

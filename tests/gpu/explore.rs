@@ -212,6 +212,7 @@ fn render(
             &particles,
             &frame.clouds,
             frame.box_size,
+            None,
         )
         .unwrap();
     if !captions {

@@ -391,3 +391,49 @@ fn bad_show_files_are_refused_before_anything_is_written() {
         assert!(!out.exists(), "case {i}: the output directory was created");
     }
 }
+
+/// An `explore` key turns the one cloud into the explorer's runs side by side: from
+/// that key on every frame holds the two runs (δ = 0.1 and 0.8 of the show's preset)
+/// at the layout's places, azimuths -90° and 90° at 35° elevation, i.e. left and right
+/// of the image centre at 0.61 of the fisheye radius (156 px at 512²). Each half's
+/// brightness centroid lies within 8 px of its place: the clouds' own asymmetry
+/// (4096 particles, about 12° across) and the fisheye's stretch, against a 156 px
+/// offset a one-cloud frame would not show.
+#[test]
+fn an_explore_key_puts_the_runs_side_by_side() {
+    let dir = fresh_dir("explore");
+    let text = "[[key]]\nt = 0\nview_axis = \"face-on\"\nsprite_size_deg = 0.8\n\
+                [[key]]\nt = 0.5\nexplore = [0.1, 0.8]\n";
+    let opts = show_options(&dir, text, Base::default(), 2.0, 3);
+    let preset = vplanet::sim::Preset::load("two-arms", &small_sets()).unwrap();
+    run_export_with_source(&opts, false, &ExportControl::new(), move || {
+        SimSource::new(&preset)
+    })
+    .unwrap();
+    assert!(lit(&pixels(&opts, 0)) > 1000, "one cloud before the key");
+    let half = SIZE as f32 / 2.0;
+    let place = (90.0 - 35.0) / 90.0 * half;
+    for k in [1, 2] {
+        let rgb = pixels(&opts, k);
+        // Luminance-weighted centroids of the left and right halves.
+        let mut sums = [(0.0f64, 0.0f64, 0.0f64); 2];
+        for (i, p) in rgb.chunks_exact(3).enumerate() {
+            let (x, y) = (
+                (i as u32 % SIZE) as f64 + 0.5,
+                (i as u32 / SIZE) as f64 + 0.5,
+            );
+            let w = f64::from(p[0]) + f64::from(p[1]) + f64::from(p[2]);
+            let s = &mut sums[usize::from(x >= f64::from(half))];
+            *s = (s.0 + w, s.1 + w * x, s.2 + w * y);
+        }
+        for (side, want_x) in [(0, half - place), (1, half + place)] {
+            let (w, wx, wy) = sums[side];
+            assert!(w > 1e4, "frame {k}: the {side} half is dark ({w})");
+            let (cx, cy) = ((wx / w) as f32, (wy / w) as f32);
+            assert!(
+                (cx - want_x).abs() < 8.0 && (cy - half).abs() < 8.0,
+                "frame {k}, half {side}: centroid ({cx}, {cy}) vs ({want_x}, {half})"
+            );
+        }
+    }
+}

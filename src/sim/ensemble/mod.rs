@@ -164,11 +164,29 @@ impl RunSpec {
             label: name.to_string(),
             source,
         })?;
+        Ok(Self::labelled(name, preset))
+    }
+
+    /// The run of `preset`, loaded from `name`, labelled by its δ and the name's stem
+    /// ("δ = 0.5\ntwo-arms").
+    pub fn labelled(name: &str, preset: Preset) -> Self {
         let short = std::path::Path::new(name)
             .file_stem()
             .map_or(name.to_string(), |s| s.to_string_lossy().into_owned());
         let label = format!("{}\n{short}", delta_label(preset.initial.dispersion));
-        Ok(Self { label, preset })
+        Self { label, preset }
+    }
+
+    /// The run of an already loaded `preset` (the console's draft) at dispersion
+    /// `delta`: the same preset [`RunSpec::at_delta`] loads for it.
+    pub fn with_dispersion(preset: &Preset, delta: f64) -> Result<Self, EnsembleError> {
+        check_delta(delta)?;
+        let mut preset = preset.clone();
+        preset.initial.dispersion = delta;
+        Ok(Self {
+            label: delta_label(delta),
+            preset,
+        })
     }
 
     /// The δ of the run's preset.
@@ -343,6 +361,37 @@ impl Ensemble {
             after_step(k, &run.sim);
         }
         Ok(())
+    }
+
+    /// Sets every run's isothermal temperature (adiabatic: entropy) from here on, as
+    /// a single run's live change does.
+    pub fn set_temperature(&mut self, temperature: f64) -> Result<(), EnsembleError> {
+        self.runs.iter_mut().try_for_each(|r| {
+            r.sim
+                .set_temperature(temperature)
+                .map_err(|source| EnsembleError::Run {
+                    label: r.spec.label.clone(),
+                    source,
+                })
+        })
+    }
+
+    /// One round of the runs: every run behind the one furthest ahead steps until it
+    /// has reached that run's time; when all stand at one time (at the start), every
+    /// run takes one step. Each run takes exactly its own steps, as alone (the live
+    /// show's explorer publishes one state a round, `app::sim_thread`).
+    pub fn step_round(&mut self) -> Result<(), EnsembleError> {
+        let lead = self
+            .runs
+            .iter()
+            .map(|r| r.sim.time())
+            .fold(f64::NEG_INFINITY, f64::max);
+        let target = if lead > self.time() {
+            lead
+        } else {
+            lead.next_up()
+        };
+        self.advance_past(target)
     }
 
     /// Replaces run `index` with a new run of `spec` at t = 0 (its initial conditions
