@@ -297,15 +297,20 @@ impl Worker {
                 self.sim = Some(sim);
                 self.publish(StepStats::default());
                 self.diagnostics(true);
-                self.ends.emit(SimEvent::Started {
-                    generation: self.ends.generation,
-                    particles,
-                    grid,
-                    generate_ms,
-                });
+                self.started(particles, grid, generate_ms);
             }
             Err(e) => self.ends.error(e.to_string()),
         }
+    }
+
+    /// Reports the current run built and its first state published.
+    fn started(&self, particles: usize, grid: [usize; 3], generate_ms: f64) {
+        self.ends.emit(SimEvent::Started {
+            generation: self.ends.generation,
+            particles,
+            grid,
+            generate_ms,
+        });
     }
 
     fn step(&mut self) {
@@ -410,12 +415,7 @@ impl Worker {
                 let grid = ensemble.runs()[0].simulation().shape().cells;
                 self.ensemble = Some(ensemble);
                 self.publish_ensemble(StepStats::default());
-                self.ends.emit(SimEvent::Started {
-                    generation: self.ends.generation,
-                    particles,
-                    grid,
-                    generate_ms,
-                });
+                self.started(particles, grid, generate_ms);
             }
             Err(e) => self.ends.error(e.to_string()),
         }

@@ -58,8 +58,11 @@ impl Default for BenchOptions {
 pub struct PathTiming {
     /// The compute path.
     pub compute_ms: f64,
-    /// The CPU path.
+    /// The CPU path (with its coarse sums, the default).
     pub cpu_ms: f64,
+    /// The CPU path with every sprite summed at full resolution
+    /// (`coarse_sprites = false`).
+    pub cpu_full_ms: f64,
     /// The triangle path.
     pub triangles_ms: f64,
 }
@@ -71,11 +74,14 @@ impl std::fmt::Display for PathTiming {
         let speedup = |ms: f64| self.triangles_ms / ms.max(1e-9);
         write!(
             f,
-            "compute {:.1} ms ({:.2}x), cpu {:.1} ms ({:.2}x), triangles {:.1} ms",
+            "compute {:.1} ms ({:.2}x), cpu {:.1} ms ({:.2}x; full resolution {:.1} ms, {:.2}x), \
+             triangles {:.1} ms",
             self.compute_ms,
             speedup(self.compute_ms),
             self.cpu_ms,
             speedup(self.cpu_ms),
+            self.cpu_full_ms,
+            speedup(self.cpu_full_ms),
             self.triangles_ms
         )
     }
@@ -113,6 +119,9 @@ pub struct BenchReport {
     pub png_bytes: usize,
     /// End-to-end export.
     pub export: super::ExportSummary,
+    /// The same export with every sprite summed at full resolution
+    /// (`coarse_sprites = false`), run just before it.
+    pub export_full_resolution: super::ExportSummary,
     /// Frame side of the export.
     pub export_size_px: u32,
     /// ffmpeg's cost per codec at the export's size (empty when skipped).
@@ -169,6 +178,12 @@ impl std::fmt::Display for BenchReport {
             100.0 * e.frames_per_s / e.slowest_stage_frames_per_s().max(1e-9),
             e.sprites
         )?;
+        write!(
+            f,
+            "\n  (every sprite at full resolution: {:.2} frames/s, render {:.1} ms)",
+            self.export_full_resolution.frames_per_s,
+            self.export_full_resolution.render_ms_per_frame
+        )?;
         if let Some(why) = &self.video_skipped {
             write!(f, "\nvideo encode: not timed ({why})")?;
         }
@@ -215,10 +230,15 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
         sprites,
         ..base.clone()
     };
+    let full = |base: &DomeSettings| DomeSettings {
+        sprites: SpritePath::Cpu,
+        coarse_sprites: false,
+        ..base.clone()
+    };
     for &size in &opts.sizes_px {
         let target = OffscreenTarget::new(&gpu.device, [size, size], format)?;
         // Per (look, path): render + readback times; and the readback alone.
-        let mut times: [Vec<f64>; 6] = Default::default();
+        let mut times: [Vec<f64>; 8] = Default::default();
         let mut readback = Vec::new();
         for rep in 0..=opts.repeats.max(1) {
             let column = DomeSettings::default();
@@ -229,6 +249,8 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
                 with_path(&column, SpritePath::Triangles),
                 with_path(&column, SpritePath::Cpu),
                 with_path(&column, SpritePath::Compute),
+                full(&column),
+                full(&emission_settings),
             ];
             for (k, settings) in runs.into_iter().enumerate() {
                 renderer.set_settings(settings)?;
@@ -247,17 +269,28 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
             }
         }
         renderer.set_settings(DomeSettings::default())?;
-        let [e_compute, e_cpu, e_triangles, c_triangles, c_cpu, c_compute] = times.map(median);
+        let [
+            e_compute,
+            e_cpu,
+            e_triangles,
+            c_triangles,
+            c_cpu,
+            c_compute,
+            c_cpu_full,
+            e_cpu_full,
+        ] = times.map(median);
         sizes.push(SizeTiming {
             size_px: size,
             column: PathTiming {
                 compute_ms: c_compute,
                 cpu_ms: c_cpu,
+                cpu_full_ms: c_cpu_full,
                 triangles_ms: c_triangles,
             },
             emission: PathTiming {
                 compute_ms: e_compute,
                 cpu_ms: e_cpu,
+                cpu_full_ms: e_cpu_full,
                 triangles_ms: e_triangles,
             },
             readback_median_ms: median(readback),
@@ -266,36 +299,11 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
                 .to_string(),
         });
     }
-    let (png_size_px, png_encode_median_ms, png_bytes) = match last_pixels {
-        Some((size, px)) => {
-            let pixels = Pixels::Rgba8(px);
-            let mut t = Vec::new();
-            let mut bytes = 0;
-            for _ in 0..opts.repeats.max(1) {
-                let t0 = Instant::now();
-                bytes = encode_png(1, [size, size], &pixels)?.len();
-                t.push(t0.elapsed().as_secs_f64() * 1e3);
-            }
-            (size, median(t), bytes)
-        }
-        None => (0, 0.0, 0),
-    };
+    let (png_size_px, png_encode_median_ms, png_bytes) = time_png(last_pixels, opts.repeats)?;
     drop(renderer);
     drop(gpu);
 
-    let _ = std::fs::remove_dir_all(&opts.export_dir);
-    let export_opts = ExportOptions {
-        preset: "synthetic".into(),
-        out_dir: opts.export_dir.clone(),
-        fps: 30.0,
-        duration_s: f64::from(opts.export_frames.max(1)) / 30.0,
-        size_px: opts.export_size_px,
-        ..ExportOptions::default()
-    };
-    let n = opts.particles;
-    let export = run_export_with_source(&export_opts, false, &ExportControl::new(), move || {
-        Ok(SyntheticSource::new(n, 11))
-    })?;
+    let (export_full_resolution, export) = time_export(opts)?;
     let (video, video_skipped) = if opts.video_frames == 0 {
         (Vec::new(), Some("--video-frames 0".into()))
     } else {
@@ -310,10 +318,65 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, ExportError> {
         png_encode_median_ms,
         png_bytes,
         export,
+        export_full_resolution,
         export_size_px: opts.export_size_px,
         video,
         video_skipped,
     })
+}
+
+/// PNG encode time of the last frame drawn (its side, the median ms, its bytes).
+fn time_png(
+    last_pixels: Option<(u32, Vec<u8>)>,
+    repeats: usize,
+) -> Result<(u32, f64, usize), ExportError> {
+    Ok(match last_pixels {
+        Some((size, px)) => {
+            let pixels = Pixels::Rgba8(px);
+            let mut t = Vec::new();
+            let mut bytes = 0;
+            for _ in 0..repeats.max(1) {
+                let t0 = Instant::now();
+                bytes = encode_png(1, [size, size], &pixels)?.len();
+                t.push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+            (size, median(t), bytes)
+        }
+        None => (0, 0.0, 0),
+    })
+}
+
+/// The end-to-end export of the synthetic cloud, first with every sprite at full
+/// resolution (`coarse_sprites = false`), then with the default settings.
+fn time_export(
+    opts: &BenchOptions,
+) -> Result<(super::ExportSummary, super::ExportSummary), ExportError> {
+    let _ = std::fs::remove_dir_all(&opts.export_dir);
+    let export_opts = ExportOptions {
+        preset: "synthetic".into(),
+        out_dir: opts.export_dir.clone(),
+        fps: 30.0,
+        duration_s: f64::from(opts.export_frames.max(1)) / 30.0,
+        size_px: opts.export_size_px,
+        ..ExportOptions::default()
+    };
+    let n = opts.particles;
+    let full_opts = ExportOptions {
+        settings: DomeSettings {
+            coarse_sprites: false,
+            ..export_opts.settings.clone()
+        },
+        ..export_opts.clone()
+    };
+    let export_full_resolution =
+        run_export_with_source(&full_opts, false, &ExportControl::new(), move || {
+            Ok(SyntheticSource::new(n, 11))
+        })?;
+    let _ = std::fs::remove_dir_all(&opts.export_dir);
+    let export = run_export_with_source(&export_opts, false, &ExportControl::new(), move || {
+        Ok(SyntheticSource::new(n, 11))
+    })?;
+    Ok((export_full_resolution, export))
 }
 
 /// ffmpeg's encode cost per frame for each codec: `video_frames` frames of the

@@ -231,6 +231,11 @@ pub struct DomeSettings {
     pub color_range: ColorRange,
     /// Brightness multiplier for fades, 0 (black) ..= 1 (default: 1).
     pub fade: f32,
+    /// The CPU sprite path sums wide sprites (sigma of 3 pixels and more) at half or a
+    /// quarter of the resolution and upsamples them (docs/rendering.md, "Coarse sums"):
+    /// within 1 % of each sprite's peak, several times fewer pixel updates in sparse
+    /// gas (default: true; false sums every sprite at full resolution).
+    pub coarse_sprites: bool,
     /// How the sprites are drawn: `"auto"` (default), `"compute"`, `"cpu"` or
     /// `"triangles"`.
     pub sprites: SpritePath,
@@ -264,6 +269,7 @@ impl Default for DomeSettings {
             colormap: Colormap::Inferno,
             color_range: ColorRange::Auto,
             fade: 1.0,
+            coarse_sprites: true,
             sprites: SpritePath::Auto,
         }
     }

@@ -144,7 +144,7 @@ fn bench_render_json_has_every_path() {
         assert_eq!(s["size_px"], side);
         assert!(s["readback_median_ms"].as_f64().unwrap() >= 0.0);
         for look in ["column", "emission"] {
-            for path in ["compute_ms", "cpu_ms", "triangles_ms"] {
+            for path in ["compute_ms", "cpu_ms", "cpu_full_ms", "triangles_ms"] {
                 let ms = s[look][path]
                     .as_f64()
                     .unwrap_or_else(|| panic!("{look}.{path} missing in {s}"));

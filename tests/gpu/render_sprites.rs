@@ -10,7 +10,11 @@
 //! code value apart on every scene. Allowed: no pixel more than 2 code values apart
 //! (the rasteriser's sub-pixel snapping of the corners and its own `exp` may round a
 //! pixel the other way), and the picture's meaning within
-//! [`PictureTolerance::CONFORMING`]. With an f16 target (GL llvmpipe; GPUs without
+//! [`PictureTolerance::CONFORMING`]. The CPU path with its coarse sums (the default,
+//! `coarse_sprites`) draws each wide sprite within 1 % of its peak of the full-resolution
+//! gaussian (docs/rendering.md, "Coarse sums"): measured at most 3 code values from the
+//! triangles; allowed 4 (the 1 % in the sRGB mid-tones is 1-2 code values, on top of the
+//! full-resolution path's 2), and the same picture meaning. With an f16 target (GL llvmpipe; GPUs without
 //! float32 blending) the triangles lose the small increments in dense regions
 //! (`render_golden::f16_accumulation_stays_near_f32`) while the compute path rounds only
 //! its exact sum once: there the compute path is held to the f32 golden references, the
@@ -41,8 +45,20 @@ fn render(
     settings: &DomeSettings,
     path: SpritePath,
 ) -> Vec<u8> {
+    render_with(gpu, r, settings, path, true)
+}
+
+/// [`render`] with the CPU path's coarse sums on or off.
+fn render_with(
+    gpu: &GpuContext,
+    r: &mut DomeRenderer,
+    settings: &DomeSettings,
+    path: SpritePath,
+    coarse_sprites: bool,
+) -> Vec<u8> {
     r.set_settings(DomeSettings {
         sprites: path,
+        coarse_sprites,
         ..settings.clone()
     })
     .unwrap();
@@ -112,13 +128,22 @@ fn compute_matches_the_triangles_on_every_scene() {
     let mut r = renderer(&gpu);
     let f32_hdr = r.hdr_format() == wgpu::TextureFormat::Rgba32Float;
     let mut failures = Vec::new();
-    for (name, settings, path) in scenes()
+    let variants = [
+        (SpritePath::Compute, false, 2),
+        (SpritePath::Cpu, false, 2),
+        (SpritePath::Cpu, true, 4),
+    ];
+    for (name, settings, (path, coarse, limit)) in scenes()
         .into_iter()
-        .flat_map(|(n, s)| [SpritePath::Compute, SpritePath::Cpu].map(|p| (n, s.clone(), p)))
+        .flat_map(|(n, s)| variants.map(|v| (n, s.clone(), v)))
     {
-        let compute = render(&gpu, &mut r, &settings, path);
+        let compute = render_with(&gpu, &mut r, &settings, path, coarse);
         assert_eq!(r.sprites_in_use(&gpu.device, SIZE).path, path, "{name}");
-        let name = format!("{name} ({path:?})");
+        let name = if coarse {
+            format!("{name} ({path:?}, coarse)")
+        } else {
+            format!("{name} ({path:?})")
+        };
         let name = name.as_str();
         let triangles = render(&gpu, &mut r, &settings, SpritePath::Triangles);
         let dir = support::out_dir();
@@ -136,11 +161,11 @@ fn compute_matches_the_triangles_on_every_scene() {
         );
         let got = PictureMeaning::of(SIZE, &compute);
         if f32_hdr {
-            let (over, max) = pixel_differences(&compute, &triangles, 2);
+            let (over, max) = pixel_differences(&compute, &triangles, limit);
             eprintln!("{name}: largest difference {max} code values");
             if over > 0 {
                 failures.push(format!(
-                    "{name}: {over} pixels differ by more than 2 (max {max})"
+                    "{name}: {over} pixels differ by more than {limit} (max {max})"
                 ));
             }
             let want = PictureMeaning::of(SIZE, &triangles);

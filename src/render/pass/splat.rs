@@ -394,6 +394,7 @@ impl SplatSums {
             &p.instances[..count],
             p.settings.colormap,
             b.channels,
+            p.settings.coarse_sprites,
         );
         gpu.queue
             .write_buffer(&b.sums, 0, bytemuck::cast_slice(sums));

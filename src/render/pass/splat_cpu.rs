@@ -35,6 +35,29 @@ const GAUSS_NORM: f32 = super::splat::GAUSS_NORM as f32;
 const MAX_STRETCH: f32 = 16.0;
 /// Rows of one band (one task).
 const BAND_ROWS: u32 = 8;
+/// Coarse levels of the sums below the target's resolution (half, quarter).
+const COARSE_LEVELS: usize = 2;
+/// A footprint whose narrower sigma is at least this many pixels of a coarse level is
+/// summed there (docs/rendering.md, "Coarse sums"): its reduced sigma is then still
+/// 1.96 pixels of that level, and the bilinear upsampling reproduces the gaussian to
+/// within 1 % of its peak (at 1.5 pixels: 1.7 %).
+const COARSE_FROM_SIGMAS: f32 = 2.0;
+
+/// The variance (pixels² of the target) the upsampling from `level` adds along each
+/// axis: a bilinear (tent) step from 2^j to 2^(j-1) pixels adds (2^j)² / 6 of the
+/// target's pixels², for j = level down to 1.
+fn upsampling_variance(level: u32) -> f32 {
+    (1..=level).map(|j| (4u32.pow(j)) as f32 / 6.0).sum()
+}
+
+/// The level a footprint whose narrower sigma is `sigma_px` (target pixels) is summed
+/// at: the coarsest with `sigma_px >= COARSE_FROM_SIGMAS * 2^level`.
+fn level_for(sigma_px: f32) -> u32 {
+    (1..=COARSE_LEVELS as u32)
+        .rev()
+        .find(|&l| sigma_px >= COARSE_FROM_SIGMAS * (1u32 << l) as f32)
+        .unwrap_or(0)
+}
 
 /// One particle's footprint, ready to sum.
 #[derive(Clone, Copy, Debug)]
@@ -48,9 +71,12 @@ struct Footprint {
     c: f32,
     /// Flux per pixel at the centre, times each channel's colour.
     value: [f32; 3],
-    /// The pixel box (inclusive, inside the target).
+    /// The pixel box (inclusive, inside its level's target).
     lo: [i32; 2],
     hi: [i32; 2],
+    /// The resolution it is summed at ([`COARSE_LEVELS`]): 0 the target's, L one
+    /// 2^L times coarser (its centre, box and form in that level's pixels).
+    level: u8,
 }
 
 /// The colour table as the GPU samples it: sRGB texels decoded, then filtered linearly
@@ -93,6 +119,8 @@ struct View<'a> {
     centre: Vec2,
     column: bool,
     lut: Option<LinearLut>,
+    /// Wide footprints go to the coarse levels.
+    coarse: bool,
 }
 
 impl Footprint {
@@ -105,6 +133,7 @@ impl Footprint {
         value: [0.0; 3],
         lo: [0, 0],
         hi: [-1, -1],
+        level: 0,
     };
 }
 
@@ -146,8 +175,19 @@ impl View<'_> {
             Vec2::X
         };
         let e_t = Vec2::new(-e_r.y, e_r.x);
-        let s_r = (k_radial * sigma).max(g.min_sigma_px);
-        let s_t = (k_tangential * sigma).max(g.min_sigma_px);
+        let mut s_r = (k_radial * sigma).max(g.min_sigma_px);
+        let mut s_t = (k_tangential * sigma).max(g.min_sigma_px);
+        let level = if self.coarse {
+            level_for(s_r.min(s_t))
+        } else {
+            0
+        };
+        if level > 0 {
+            // What the upsampling will add is taken off first.
+            let added = upsampling_variance(level);
+            s_r = (s_r * s_r - added).sqrt();
+            s_t = (s_t * s_t - added).sqrt();
+        }
         let rel = if self.column {
             1.0
         } else {
@@ -163,11 +203,17 @@ impl View<'_> {
             // One channel: the fixed colour is applied when resolved.
             [1.0; 3]
         };
+        // In the level's pixels from here (its pixel i covers the target's
+        // [2^L i, 2^L (i + 1)), so a position p of the target is p / 2^L there); the
+        // value stays per pixel of the target.
+        let scale = (1u32 << level) as f32;
+        let (pixel, s_r, s_t) = (pixel / scale, s_r / scale, s_t / scale);
         // The box of the ellipse of EXTENT sigmas (pixel centres at i + 0.5).
         let (ar, at) = (e_r * s_r, e_t * s_t);
         let spread = ar * ar + at * at;
         let half = EXTENT * Vec2::new(spread.x.sqrt(), spread.y.sqrt());
-        let size = Vec2::from_array(g.size_px);
+        let size = level_size(g.size_px, level).map(|v| v as f32);
+        let size = Vec2::from_array(size);
         let lo = (pixel - half - 0.5).ceil().clamp(Vec2::ZERO, size);
         let hi = (pixel + half - 0.5)
             .floor()
@@ -182,8 +228,15 @@ impl View<'_> {
             value: colour.map(|c| c * peak),
             lo: [lo.x as i32, lo.y as i32],
             hi: [hi.x as i32, hi.y as i32],
+            level: level as u8,
         })
     }
+}
+
+/// Pixels of `level` (2^level times coarser than `size_px`, rounded up).
+fn level_size(size_px: [f32; 2], level: u32) -> [u32; 2] {
+    let k = 1u32 << level;
+    size_px.map(|v| (v as u32).div_ceil(k))
 }
 
 /// The CPU path's buffers, kept from frame to frame (a 2048² frame of 1M particles
@@ -191,32 +244,41 @@ impl View<'_> {
 /// page faults every frame).
 #[derive(Default)]
 pub struct CpuSplat {
-    /// `channels` 64-bit sums per pixel, row-major.
-    sums: Vec<u64>,
+    /// Per level (the target's, then the coarse ones): `channels` 64-bit sums per
+    /// pixel, row-major.
+    sums: [Vec<u64>; COARSE_LEVELS + 1],
     /// Every particle's footprint (of no pixels where hidden), in particle order.
     footprints: Vec<Footprint>,
-    /// The footprints again, band after band.
+    /// The footprints again, band after band, level after level.
     members: Vec<Footprint>,
-    /// Where each band's members start (and, last, their count).
+    /// Where each band's members start (and, last, their count), the bands of level 0
+    /// first.
     starts: Vec<u32>,
 }
 
 impl CpuSplat {
     /// Sums `instances` as the view `g` sees them (`channels` 64-bit sums per pixel,
     /// row-major, `g.size_px` pixels), in units of `1 / g.splat_scale`, with the colour
-    /// table of `colormap` where each particle has its own colour. Returns the sums.
+    /// table of `colormap` where each particle has its own colour. With `coarse`, wide
+    /// footprints are summed at half or a quarter of the resolution and upsampled into
+    /// the sums (docs/rendering.md, "Coarse sums"). Returns the sums.
     pub fn splat(
         &mut self,
         g: &Globals,
         instances: &[Instance],
         colormap: Colormap,
         channels: u32,
+        coarse: bool,
     ) -> &[u64] {
-        let [width, height] = [g.size_px[0] as u32, g.size_px[1] as u32];
         let channels = channels as usize;
-        self.sums.clear();
-        self.sums
-            .resize(width as usize * height as usize * channels, 0);
+        let levels = if coarse { COARSE_LEVELS + 1 } else { 1 };
+        let sizes: Vec<[u32; 2]> = (0..levels as u32)
+            .map(|l| level_size(g.size_px, l))
+            .collect();
+        for (sums, [w, h]) in self.sums.iter_mut().zip(&sizes) {
+            sums.clear();
+            sums.resize(*w as usize * *h as usize * channels, 0);
+        }
         let view = View {
             g,
             dome_from_world: Mat4::from_cols_array_2d(&g.dome_from_world),
@@ -224,6 +286,7 @@ impl CpuSplat {
             column: g.look == LOOK_COLUMN_DENSITY,
             lut: (channels == 3 && g.colour_mode == COLOUR_COLORMAP)
                 .then(|| LinearLut::new(colormap)),
+            coarse,
         };
         // Indexed (a map, not a filter): collected straight into place; hidden
         // particles and empty boxes become footprints of no pixels, skipped below.
@@ -236,34 +299,59 @@ impl CpuSplat {
                     .unwrap_or(Footprint::NONE)
             })
             .collect_into_vec(&mut self.footprints);
-        self.sort_into_bands(height);
+        let first_band = self.sort_into_bands(&sizes);
         let (starts, members) = (&self.starts, &self.members);
-        let row_len = width as usize * channels;
-        self.sums
-            .par_chunks_mut(row_len * BAND_ROWS as usize)
-            .enumerate()
-            .for_each(|(band, rows)| {
-                let first_row = band as i32 * BAND_ROWS as i32;
-                let range = starts[band] as usize..starts[band + 1] as usize;
-                for f in &members[range] {
-                    sum_rows(f, g.splat_scale, channels, first_row, row_len, rows);
-                }
-            });
-        &self.sums
+        for (level, (sums, [width, _])) in self.sums.iter_mut().zip(&sizes).enumerate() {
+            let row_len = *width as usize * channels;
+            let first = first_band[level];
+            sums.par_chunks_mut(row_len * BAND_ROWS as usize)
+                .enumerate()
+                .for_each(|(band, rows)| {
+                    let first_row = band as i32 * BAND_ROWS as i32;
+                    let range = starts[first + band] as usize..starts[first + band + 1] as usize;
+                    for f in &members[range] {
+                        sum_rows(f, g.splat_scale, channels, first_row, row_len, rows);
+                    }
+                });
+        }
+        // Coarsest first: each level upsampled into the next finer one.
+        for level in (1..levels).rev() {
+            let (fine, coarse) = self.sums.split_at_mut(level);
+            upsample_into(
+                &coarse[0],
+                sizes[level],
+                &mut fine[level - 1],
+                sizes[level - 1],
+                channels,
+            );
+        }
+        &self.sums[0]
     }
 
     /// Each band's footprints into `members`, in particle order (a counting sort by
-    /// band), the footprints themselves: each band then reads its own in order from
-    /// memory instead of gathering them from all over the particle list.
-    fn sort_into_bands(&mut self, height: u32) {
-        let bands = height.div_ceil(BAND_ROWS) as usize;
-        let band_of = |row: i32| (row as u32 / BAND_ROWS) as usize;
-        let drawn = || self.footprints.iter().filter(|f| f.lo[1] <= f.hi[1]);
+    /// level and band), the footprints themselves: each band then reads its own in
+    /// order from memory instead of gathering them from all over the particle list.
+    /// Returns the index of each level's first band in `starts`.
+    fn sort_into_bands(&mut self, sizes: &[[u32; 2]]) -> Vec<usize> {
+        let mut first_band = Vec::with_capacity(sizes.len() + 1);
+        let mut bands = 0;
+        for [_, h] in sizes {
+            first_band.push(bands);
+            bands += h.div_ceil(BAND_ROWS) as usize;
+        }
+        let band_of = |f: &Footprint, row: i32| {
+            first_band[f.level as usize] + (row as u32 / BAND_ROWS) as usize
+        };
+        let drawn = || {
+            self.footprints
+                .iter()
+                .filter(|f| f.lo[1] <= f.hi[1] && (f.level as usize) < sizes.len())
+        };
         let starts = &mut self.starts;
         starts.clear();
         starts.resize(bands + 1, 0);
         for f in drawn() {
-            for b in band_of(f.lo[1])..=band_of(f.hi[1]) {
+            for b in band_of(f, f.lo[1])..=band_of(f, f.hi[1]) {
                 starts[b + 1] += 1;
             }
         }
@@ -274,12 +362,53 @@ impl CpuSplat {
         self.members.resize(starts[bands] as usize, Footprint::NONE);
         let mut next = starts.clone();
         for f in drawn() {
-            for slot in &mut next[band_of(f.lo[1])..=band_of(f.hi[1])] {
+            for slot in &mut next[band_of(f, f.lo[1])..=band_of(f, f.hi[1])] {
                 self.members[*slot as usize] = *f;
                 *slot += 1;
             }
         }
+        first_band
     }
+}
+
+/// Adds the bilinear upsampling of `coarse` (pixels twice as large) into `fine`, in
+/// integers (so the result is the same whatever the threads do): a fine pixel centre
+/// sits a quarter of a coarse pixel from its two nearest coarse centres along each
+/// axis, weights 3/4 and 1/4 (clamped at the edges), rounded once per pixel.
+fn upsample_into(
+    coarse: &[u64],
+    [cw, ch]: [u32; 2],
+    fine: &mut [u64],
+    [fw, _]: [u32; 2],
+    channels: usize,
+) {
+    let (cw, ch) = (cw as usize, ch as usize);
+    let fw = fw as usize;
+    // The two coarse neighbours of fine index i and the weight (of 4) of the first.
+    let taps = |i: usize, n: usize| -> (usize, usize, u64) {
+        let c = i / 2;
+        if i.is_multiple_of(2) {
+            // Centre at c - 1/4: 3/4 of c, 1/4 of c - 1.
+            (c, c.saturating_sub(1), 3)
+        } else {
+            (c, (c + 1).min(n - 1), 3)
+        }
+    };
+    fine.par_chunks_mut(fw * channels)
+        .enumerate()
+        .for_each(|(y, row)| {
+            let (y0, y1, wy) = taps(y, ch);
+            let (r0, r1) = (&coarse[y0 * cw * channels..], &coarse[y1 * cw * channels..]);
+            for x in 0..fw {
+                let (x0, x1, wx) = taps(x, cw);
+                for k in 0..channels {
+                    let v = wy * (wx * r0[x0 * channels + k] + (4 - wx) * r0[x1 * channels + k])
+                        + (4 - wy)
+                            * (wx * r1[x0 * channels + k] + (4 - wx) * r1[x1 * channels + k]);
+                    row[x * channels + k] += (v + 8) >> 4;
+                }
+            }
+        });
 }
 
 /// Adds footprint `f`'s pixels in the rows of `rows` (which start at row `first_row`).
@@ -341,5 +470,86 @@ fn sum_rows(
                 q *= step;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bytemuck::Zeroable;
+
+    /// A perspective view of 256² pixels, focal length 256 px, column density, sprites
+    /// of `sigma_px` pixels at the centre (one particle 1 unit in front).
+    fn view(sigma_px: f32) -> Globals {
+        let mut g = Globals::zeroed();
+        g.dome_from_world = Mat4::IDENTITY.to_cols_array_2d();
+        g.size_px = [256.0, 256.0];
+        g.centre_px = [128.0, 128.0];
+        g.projection = PROJECTION_FISHEYE + 1;
+        g.focal_px = 256.0;
+        g.sprite_sigma_rad = sigma_px / 256.0;
+        g.min_sigma_px = 0.7;
+        g.flux = 1.0;
+        g.reference_distance = 1.0;
+        g.near_cull = 1e-3;
+        g.near_clamp = 1e-3;
+        g.look = LOOK_COLUMN_DENSITY;
+        g.splat_scale = 1e9;
+        g
+    }
+
+    /// One sprite summed with and without the coarse levels, at σ on either side of
+    /// each level's threshold and at sub-pixel offsets: the flux is the same to 0.1 %
+    /// and every pixel within 1 % of the full-resolution peak (docs/rendering.md,
+    /// "Coarse sums"; the fixed point's rounding is 1e-9 of it).
+    #[test]
+    fn coarse_sums_keep_the_gaussian_and_its_flux() {
+        for sigma_px in [3.9, 4.0, 6.0, 8.0, 12.0, 25.0] {
+            for (dx, dy) in [(0.0, 0.0), (0.3, -0.45), (0.71, 0.2)] {
+                let g = view(sigma_px);
+                let p = Instance {
+                    position: [dx / 256.0, dy / 256.0, 1.0],
+                    color: 0.0,
+                    size: 1.0,
+                };
+                let mut splat = CpuSplat::default();
+                let full = splat.splat(&g, &[p], Colormap::Inferno, 1, false).to_vec();
+                let coarse = splat.splat(&g, &[p], Colormap::Inferno, 1, true).to_vec();
+                let (total_full, total_coarse) = (
+                    full.iter().sum::<u64>() as f64,
+                    coarse.iter().sum::<u64>() as f64,
+                );
+                assert!(
+                    (total_coarse / total_full - 1.0).abs() < 1e-3,
+                    "σ {sigma_px}: flux {total_coarse} vs {total_full}"
+                );
+                let peak = *full.iter().max().unwrap() as f64;
+                let worst = full
+                    .iter()
+                    .zip(&coarse)
+                    .map(|(&a, &b)| (a as f64 - b as f64).abs())
+                    .fold(0.0, f64::max);
+                eprintln!(
+                    "σ {sigma_px} at ({dx}, {dy}): {:.3} % of the peak",
+                    100.0 * worst / peak
+                );
+                assert!(
+                    worst <= 0.01 * peak,
+                    "σ {sigma_px} at ({dx}, {dy}): {:.3} % of the peak",
+                    100.0 * worst / peak
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn levels_follow_the_thresholds() {
+        assert_eq!(level_for(3.99), 0);
+        assert_eq!(level_for(4.0), 1);
+        assert_eq!(level_for(7.99), 1);
+        assert_eq!(level_for(8.0), 2);
+        assert_eq!(level_for(100.0), 2);
+        assert!((upsampling_variance(1) - 4.0 / 6.0).abs() < 1e-6);
+        assert!((upsampling_variance(2) - 20.0 / 6.0).abs() < 1e-6);
     }
 }
