@@ -30,9 +30,12 @@ fn write(path: &Path, text: &str) -> Result<(), StudyError> {
     })
 }
 
+/// "δ = 0.3 (b)": the paper's panel letter for its four deltas, none for the others.
 fn delta_label(d: f64) -> String {
-    let i = PAPER_DELTAS.iter().position(|&p| p == d).unwrap_or(0);
-    format!("δ = {d} ({})", PANEL_LETTERS[i])
+    match PAPER_DELTAS.iter().position(|&p| p == d) {
+        Some(i) => format!("δ = {d} ({})", PANEL_LETTERS[i]),
+        None => format!("δ = {d}"),
+    }
 }
 
 /// The log10 colour range shared by a set of maps: from the largest surface density

@@ -94,8 +94,13 @@ pub fn density_figure(
             .titled(title, (FONT, title_font_px(title, 1180, 22.0)).into_font())
             .map_err(plot_err)?;
         let (left, right) = root.split_horizontally(1040);
-        // One run fills the figure; two to four share a 2x2 grid (δ = 0.1 (a) … 0.8 (d)).
-        let grid = if panels.len() == 1 { (1, 1) } else { (2, 2) };
+        // One run fills the figure; two to four share a 2x2 grid (δ = 0.1 (a) … 0.8 (d));
+        // more (the δ map) a 3x3 one.
+        let grid = match panels.len() {
+            1 => (1, 1),
+            2..=4 => (2, 2),
+            _ => (3, 3),
+        };
         let areas = left.split_evenly(grid);
         for (area, panel) in areas.iter().zip(panels) {
             let m = panel.map;

@@ -34,6 +34,9 @@ pub const PAPER_BOX: f64 = 3.2;
 
 /// The paper's four dispersions.
 pub const PAPER_DELTAS: [f64; 4] = [0.1, 0.3, 0.5, 0.8];
+/// The deltas `vplanet reproduce --deltas` takes (the δ map's 0, 0.1, ..., 0.8 and
+/// beyond; the presets' range of `initial.dispersion` is 0 ..= 10).
+pub const DELTA_RANGE: std::ops::RangeInclusive<f64> = 0.0..=2.0;
 
 /// Panel letters of the paper's figure, by delta index.
 pub const PANEL_LETTERS: [char; 4] = ['a', 'b', 'c', 'd'];
@@ -53,7 +56,8 @@ pub const MAP_PIXELS: usize = 256;
 /// One run of the study.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunSpec {
-    /// Initial dispersion delta (one of the paper presets).
+    /// Initial dispersion delta (the paper's four run their own presets, others
+    /// `paper-delta-0.5` with the dispersion set).
     pub delta: f64,
     /// The reading of delta.
     pub reading: DispersionMode,
@@ -129,9 +133,15 @@ impl RunSpec {
         reconstruction_name(self.reconstruction)
     }
 
-    /// The preset name of this delta.
+    /// The preset of this delta: the paper's own (`paper-delta-<delta>`) for its four,
+    /// else `paper-delta-0.5` with `initial.dispersion` set ([`Self::preset`]): the
+    /// four files differ only in that value.
     pub fn preset_name(&self) -> String {
-        format!("paper-delta-{}", self.delta)
+        if PAPER_DELTAS.contains(&self.delta) {
+            format!("paper-delta-{}", self.delta)
+        } else {
+            "paper-delta-0.5".into()
+        }
     }
 
     /// Directory name of the run (`-L<box>` is appended when the box is not the paper's,
@@ -192,6 +202,7 @@ impl RunSpec {
                 format!("simulation.reconstruction={}", self.reconstruction_name()),
                 format!("simulation.levels={}", self.levels),
                 format!("initial.dispersion_mode={}", self.reading_name()),
+                format!("initial.dispersion={}", self.delta),
                 format!("simulation.seed={}", self.seed),
             ],
         )
@@ -558,4 +569,47 @@ pub fn discover(out: &Path) -> Result<Vec<RunRecord>, StudyError> {
         records.push(r);
     }
     Ok(records)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(delta: f64) -> RunSpec {
+        RunSpec {
+            delta,
+            reading: DispersionMode::Relative,
+            particles: 4096,
+            kernel: KernelKind::Ngp,
+            grid: 16,
+            box_size: PAPER_BOX,
+            isolated: false,
+            levels: 0,
+            surface: Surface::Vacuum,
+            reconstruction: Reconstruction::Constant,
+            until: 1.0,
+            snapshot_every: 0.5,
+            diag_every: 10,
+            seed: DEFAULT_SEED,
+            code: RunCode::Vplanet,
+        }
+    }
+
+    /// A δ of the map between the paper's runs the paper preset with only the
+    /// dispersion changed; the paper's own four run exactly their presets.
+    #[test]
+    fn map_deltas_are_the_paper_preset_at_that_dispersion() {
+        let between = spec(0.2).preset().unwrap();
+        assert_eq!(between.initial.dispersion, 0.2);
+        let mut half = spec(0.5).preset().unwrap();
+        half.initial.dispersion = 0.2;
+        assert_eq!(between.initial, half.initial);
+        assert_eq!(between.simulation, half.simulation);
+        for d in PAPER_DELTAS {
+            let own = spec(d).preset().unwrap();
+            assert!(own.source_name.contains(&format!("paper-delta-{d}")));
+            assert_eq!(own.initial.dispersion, d);
+        }
+        assert_eq!(spec(0.0).tag(), "relative-d0-n4096-ngp-g16");
+    }
 }

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use vplanet::analysis::figures::{self, FigureOptions};
-use vplanet::analysis::study::{self, PAPER_DELTAS, RunCode, RunSpec};
+use vplanet::analysis::study::{self, RunCode, RunSpec};
 use vplanet::sim::config::{KernelKind, Reconstruction, Surface};
 
 /// Arguments of `vplanet reproduce`.
@@ -58,7 +58,8 @@ pub struct ReproduceArgs {
     /// (limited piecewise-linear, second order).
     #[arg(long, value_name = "KIND", default_value = "constant")]
     reconstruction: String,
-    /// Comma-separated subset of the paper's deltas 0.1,0.3,0.5,0.8.
+    /// Comma-separated deltas, each 0 ..= 2 (default: the paper's 0.1,0.3,0.5,0.8;
+    /// the others run `paper-delta-0.5` with `initial.dispersion` set).
     #[arg(long, value_name = "LIST", default_value = "0.1,0.3,0.5,0.8")]
     deltas: String,
     /// Comma-separated readings of delta: absolute, relative.
@@ -186,13 +187,13 @@ fn plan(a: &ReproduceArgs) -> Result<Plan> {
     let mut deltas = Vec::new();
     for d in a.deltas.split(',') {
         match d.trim().parse::<f64>() {
-            Ok(x) if PAPER_DELTAS.contains(&x) => {
+            Ok(x) if study::DELTA_RANGE.contains(&x) => {
                 if !deltas.contains(&x) {
                     deltas.push(x)
                 }
             }
             _ => bail!(
-                "--deltas {}: '{}' is not one of the paper's deltas 0.1, 0.3, 0.5, 0.8",
+                "--deltas {}: '{}' is not a delta in 0 ..= 2 (the paper's: 0.1, 0.3, 0.5, 0.8)",
                 a.deltas,
                 d.trim()
             ),
