@@ -68,10 +68,9 @@ def plot(path, series):
     fig.savefig(path, dpi=110)
 
 
-def main(prefixes):
-    plot_path = None
-    if prefixes[:1] == ["--plot"]:
-        plot_path, prefixes = prefixes[1], prefixes[2:]
+def load(prefixes):
+    """Per delta: each seed's modes rows (`series[d][seed]`), and each seed's run
+    summary with whether it forms two arms (`per_delta[d]`)."""
     series = defaultdict(dict)
     per_delta = defaultdict(list)
     for prefix in prefixes:
@@ -97,6 +96,14 @@ def main(prefixes):
                         "seed": seed,
                     }
                 )
+    return series, per_delta
+
+
+def main(prefixes):
+    plot_path = None
+    if prefixes[:1] == ["--plot"]:
+        plot_path, prefixes = prefixes[1], prefixes[2:]
+    series, per_delta = load(prefixes)
     print("| relative δ | seeds with two arms | A2 max: mean (range) | t(A2 max): mean (range) | r50(8): mean (range) | ΔL_z / L_z(0) at 8: mean (range) |")
     print("| --- | --- | --- | --- | --- | --- |")
     for d in sorted(per_delta, key=float):
