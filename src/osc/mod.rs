@@ -90,6 +90,10 @@ pub enum OscCommand {
     /// `play`, `pause [1|0]`, `live`, `time f` (scrub), `delta i f` (run `i`, 0-based,
     /// restarts it at δ = f).
     Explore(crate::sim::ensemble::PlayerCommand),
+    /// `/vplanet/compare [f f ...]`: the show's explorer, the console's Compare δ: the
+    /// current parameters at these 2 ..= 6 δ (none: 0.1, 0.3, 0.5, 0.8) side by side;
+    /// `/vplanet/restart` goes back to one run.
+    Compare(Vec<f64>),
 }
 
 /// Why a packet or message was refused.

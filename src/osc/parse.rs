@@ -135,6 +135,7 @@ pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
         "speed" => parse_speed(a, args),
         "fade" => parse_fade(a, args),
         "show/cue" => parse_cue(a, args),
+        "compare" => parse_compare(a, args),
         "show/time" => {
             count(a, args, 1..=1, "one float")?;
             let t = float_arg(a, args, 0)?;
@@ -152,6 +153,34 @@ pub fn parse_message(msg: &OscMessage) -> Result<OscCommand, OscRejection> {
             (_, Some(what)) => parse_explore(a, what, args).map(OscCommand::Explore),
             _ => Err(OscRejection::UnknownAddress(a.into())),
         },
+    }
+}
+
+/// `/vplanet/compare [f f ...]`: none (the paper's four δ) or 2 ..= 6 δ, each in the
+/// presets' range.
+fn parse_compare(a: &str, args: &[OscType]) -> Result<OscCommand, OscRejection> {
+    use crate::sim::ensemble::{DEFAULT_DELTAS, MIN_RUNS};
+    if args.is_empty() {
+        return Ok(OscCommand::Compare(DEFAULT_DELTAS.to_vec()));
+    }
+    count(
+        a,
+        args,
+        MIN_RUNS..=MAX_RUNS,
+        "none, or 2 ..= 6 floats (the δ of each run)",
+    )?;
+    let deltas = (0..args.len())
+        .map(|i| float_arg(a, args, i))
+        .collect::<Result<Vec<_>, _>>()?;
+    match deltas
+        .iter()
+        .find(|d| !(d.is_finite() && DISPERSION_RANGE.contains(d)))
+    {
+        Some(bad) => Err(out_of_range(
+            a,
+            format!("delta {bad}: allowed 0 ..= 10 for each run"),
+        )),
+        None => Ok(OscCommand::Compare(deltas)),
     }
 }
 

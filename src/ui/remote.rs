@@ -181,6 +181,20 @@ impl Console {
                 console.panels_visible = visible;
                 vec![Intent::Console(Box::new(console))]
             }
+            OscCommand::Compare(_) if snapshots => {
+                return Err(snapshots_refuse("/vplanet/compare"));
+            }
+            OscCommand::Compare(deltas) => {
+                let runs = deltas
+                    .iter()
+                    .map(|&d| crate::sim::ensemble::RunSpec::with_dispersion(&self.view.draft, d))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|e| OscRejection::OutOfRange {
+                        address: "/vplanet/compare".into(),
+                        reason: e.to_string(),
+                    })?;
+                vec![Intent::Explore(Box::new(runs))]
+            }
             OscCommand::Explore(_) => {
                 return Err(OscRejection::NotInThisMode {
                     address: "/vplanet/explore".into(),
@@ -211,7 +225,13 @@ impl Console {
         OscStatus {
             sim_time: display_time as f32,
             paused: self.paused(),
-            preset: settings.console.preset.clone(),
+            // While the explorer runs its runs name what is shown (as `vplanet explore`
+            // says them).
+            preset: if self.view.status.exploring.is_empty() {
+                settings.console.preset.clone()
+            } else {
+                format!("explore: {}", self.view.status.exploring.join(", ")).replace('\n', " ")
+            },
             fade: settings.dome.fade,
             show_time_s: self.show_time_s().map(|t| t as f32),
             cue: cue.and_then(|i| u32::try_from(i).ok()),

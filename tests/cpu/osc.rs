@@ -437,6 +437,33 @@ fn subscriptions_start_stop_and_are_bounded() {
 
 /// The explorer's addresses parse into its commands; every bad argument is refused
 /// naming the address, the value and the allowed range.
+/// `/vplanet/compare`: the show's explorer at the paper's four δ, or at 2 ..= 6 given
+/// ones; a count or a δ out of range is refused naming it.
+#[test]
+fn compare_takes_the_paper_deltas_or_two_to_six() {
+    assert_eq!(
+        parsed("/vplanet/compare", vec![]),
+        Ok(OscCommand::Compare(vec![0.1, 0.3, 0.5, 0.8]))
+    );
+    assert_eq!(
+        parsed(
+            "/vplanet/compare",
+            vec![OscType::Float(0.3), OscType::Double(0.8)]
+        ),
+        Ok(OscCommand::Compare(vec![0.3, 0.8]))
+    );
+    let e = parsed("/vplanet/compare", vec![OscType::Float(0.3)]).unwrap_err();
+    assert!(e.contains("none, or 2 ..= 6 floats"), "{e}");
+    let e = parsed(
+        "/vplanet/compare",
+        vec![OscType::Float(0.3), OscType::Float(11.0)],
+    )
+    .unwrap_err();
+    assert!(e.contains("delta 11: allowed 0 ..= 10"), "{e}");
+    let e = parsed("/vplanet/compare", vec![OscType::Float(0.1); 7]).unwrap_err();
+    assert!(e.contains("7 argument(s)"), "{e}");
+}
+
 #[test]
 fn explorer_addresses_are_typed_and_range_checked() {
     use vplanet::sim::ensemble::PlayerCommand as P;
