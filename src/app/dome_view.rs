@@ -56,6 +56,8 @@ pub struct DomeView {
     positions: DisplayFrame,
     /// Places the explorer's runs on the dome when a state holds several clouds.
     explorer: Explorer,
+    /// The renderer holds the explorer's fixed view and captions (set by its upload).
+    explorer_shown: bool,
 }
 
 impl DomeView {
@@ -77,6 +79,7 @@ impl DomeView {
             rendered_size: [0, 0],
             positions: DisplayFrame::default(),
             explorer: Explorer::new(ExplorerLayout::default()),
+            explorer_shown: false,
         })
     }
 
@@ -124,13 +127,14 @@ impl DomeView {
         let exploring = playback
             .colour_keyframe()
             .is_some_and(|k| !k.clouds.is_empty());
-        let was_exploring = self.uploaded.is_some_and(|k| k.clouds > 0);
+        let was_exploring = self.explorer_shown;
         if exploring != was_exploring {
             // Into or out of the explorer: its view and captions go, or come, with
             // the next upload.
             self.uploaded = None;
             if !exploring {
                 self.renderer.set_fixed_view(None);
+                self.explorer_shown = false;
             }
         }
         if caption_changed && exploring {
@@ -204,6 +208,7 @@ impl DomeView {
                     colour.box_size,
                     caption.as_ref(),
                 )?;
+                self.explorer_shown = true;
             }
             out.uploaded = Some(n);
             self.uploaded = Some(key);
