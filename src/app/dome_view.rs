@@ -123,33 +123,10 @@ impl DomeView {
             }
             self.rendered_settings = Some(settings);
         }
-        let caption_changed = self.rendered_caption.as_ref() != Some(&caption);
         let exploring = playback
             .colour_keyframe()
             .is_some_and(|k| !k.clouds.is_empty());
-        let was_exploring = self.explorer_shown;
-        if exploring != was_exploring {
-            // Into or out of the explorer: its view and captions go, or come, with
-            // the next upload.
-            self.uploaded = None;
-            if !exploring {
-                self.renderer.set_fixed_view(None);
-                self.explorer_shown = false;
-            }
-        }
-        if caption_changed && exploring {
-            // The explorer's upload sets the clouds' captions and this one after them.
-            self.uploaded = None;
-            self.rendered_caption = Some(caption.clone());
-        } else if caption_changed || (was_exploring && !exploring) {
-            // A refused caption (out of range) is said once and not drawn; the show
-            // file's captions were checked at load, so this is a hand-made one.
-            if let Err(e) = self.renderer.set_caption(caption.as_ref()) {
-                out.warning = Some(e.to_string());
-                let _ = self.renderer.set_caption(None);
-            }
-            self.rendered_caption = Some(caption.clone());
-        }
+        let caption_changed = self.set_caption(&caption, exploring, &mut out);
         let settings_changed = settings_changed || caption_changed;
         let Some(colour) = playback.colour_keyframe() else {
             // Nothing published yet: a black dome.
@@ -217,6 +194,43 @@ impl DomeView {
         self.rendered_size = size;
         out.drew = true;
         Ok(out)
+    }
+
+    /// Hands the caption to the renderer when it changed, and goes into or out of the
+    /// explorer's view (`exploring`: the state holds several clouds; the explorer's
+    /// upload then sets the clouds' captions and this one after them). Returns whether
+    /// the caption changed.
+    fn set_caption(
+        &mut self,
+        caption: &Option<CaptionSpec>,
+        exploring: bool,
+        out: &mut Rendered,
+    ) -> bool {
+        let caption_changed = self.rendered_caption.as_ref() != Some(caption);
+        let was_exploring = self.explorer_shown;
+        if exploring != was_exploring {
+            // Into or out of the explorer: its view and captions go, or come, with
+            // the next upload.
+            self.uploaded = None;
+            if !exploring {
+                self.renderer.set_fixed_view(None);
+                self.explorer_shown = false;
+            }
+        }
+        if caption_changed && exploring {
+            // The explorer's upload sets the clouds' captions and this one after them.
+            self.uploaded = None;
+            self.rendered_caption = Some(caption.clone());
+        } else if caption_changed || (was_exploring && !exploring) {
+            // A refused caption (out of range) is said once and not drawn; the show
+            // file's captions were checked at load, so this is a hand-made one.
+            if let Err(e) = self.renderer.set_caption(caption.as_ref()) {
+                out.warning = Some(e.to_string());
+                let _ = self.renderer.set_caption(None);
+            }
+            self.rendered_caption = Some(caption.clone());
+        }
+        caption_changed
     }
 
     fn draw(&mut self, gpu: &Gpu, size: [u32; 2]) -> Result<(), AppError> {
