@@ -81,7 +81,8 @@ def plot(path, configs):
     for ax in (ax_f, ax_a):
         ax.axvline(0.5, color="grey", linestyle=":", linewidth=1)
         ax.legend(fontsize=8)
-    fig.suptitle("The δ map: 1M particles, 128³, three seeds per δ, criterion of section 10")
+    seeds = sorted({len(runs) for _, per_delta in configs for runs in per_delta.values()})
+    fig.suptitle(f"The δ map: 1M particles, 128³, {'-'.join(map(str, seeds))} seeds per δ, criterion of section 10")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
