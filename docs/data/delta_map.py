@@ -14,26 +14,12 @@ table per configuration and the verdict.
 """
 import sys
 
-from two_arms_criterion import load
+from two_arms_criterion import load, print_table
 
 
 def table(name, per_delta):
     print(f"\n**{name}**\n")
-    print("| relative δ | seeds with two arms | A2 max: mean (range) | t(A2 max): mean (range) | r50(8): mean (range) | ΔL_z / L_z(0) at 8: mean (range) |")
-    print("| --- | --- | --- | --- | --- | --- |")
-    for d in sorted(per_delta, key=float):
-        runs = per_delta[d]
-
-        def stat(key, fmt):
-            v = [r[key] for r in runs]
-            return f"{sum(v) / len(v):{fmt}} ({min(v):{fmt}}–{max(v):{fmt}})"
-
-        arms = [r["seed"] for r in runs if r["arms"]]
-        print(
-            f"| {d} | {len(arms)} of {len(runs)} ({', '.join(sorted(arms)) or 'none'}) | "
-            f"{stat('a2_max', '.3f')} | {stat('t_a2_max', '.2f')} | {stat('r50', '.3f')} | "
-            f"{stat('dlz', '.2e')} |"
-        )
+    print_table(per_delta)
 
 
 def verdict(per_delta):

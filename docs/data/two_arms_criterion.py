@@ -99,11 +99,9 @@ def load(prefixes):
     return series, per_delta
 
 
-def main(prefixes):
-    plot_path = None
-    if prefixes[:1] == ["--plot"]:
-        plot_path, prefixes = prefixes[1], prefixes[2:]
-    series, per_delta = load(prefixes)
+def print_table(per_delta):
+    """The Markdown table of section 10: per delta the seeds with two arms and the
+    mean and range of A2 max, its time, r50(8) and dLz/Lz0."""
     print("| relative δ | seeds with two arms | A2 max: mean (range) | t(A2 max): mean (range) | r50(8): mean (range) | ΔL_z / L_z(0) at 8: mean (range) |")
     print("| --- | --- | --- | --- | --- | --- |")
     for d in sorted(per_delta, key=float):
@@ -120,6 +118,13 @@ def main(prefixes):
             f"{stat('dlz', '.2e')} |"
         )
 
+
+def main(prefixes):
+    plot_path = None
+    if prefixes[:1] == ["--plot"]:
+        plot_path, prefixes = prefixes[1], prefixes[2:]
+    series, per_delta = load(prefixes)
+    print_table(per_delta)
 
     if plot_path:
         plot(plot_path, series)
